@@ -1,0 +1,1 @@
+//! vtm-base (placeholder until implemented).

@@ -1,0 +1,1 @@
+//! vtm-camera (placeholder until implemented).

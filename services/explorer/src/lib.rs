@@ -1,0 +1,1 @@
+//! vtm-explorer (placeholder until implemented).

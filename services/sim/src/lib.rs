@@ -1,0 +1,1 @@
+//! vtm-sim (placeholder until implemented).

@@ -1,0 +1,1 @@
+//! vtm-vision (placeholder until implemented).

@@ -1,0 +1,1 @@
+//! vtm-map/1 (being written).

@@ -1,0 +1,2 @@
+//! `vtm-world/1` world files (being written).
+pub struct World;
