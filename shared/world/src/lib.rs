@@ -23,4 +23,4 @@ pub mod world;
 pub use camera::{CameraCalibration, CameraModel};
 pub use error::{WorldError, WorldErrorKind};
 pub use geometry::{azimuth_to_yaw, yaw_to_azimuth, Pose2};
-pub use world::World;
+pub use world::{Base, Crossing, Exit, PathSeg, Start, Surface, World};
