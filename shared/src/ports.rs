@@ -1,0 +1,361 @@
+//! Typed iceoryx2 ports built from the [`crate::topics`] contracts.
+//!
+//! Every publisher owns a notifier on the topic's event service and notifies
+//! after each send; every subscriber owns a listener, so consumers sleep in a
+//! WaitSet ([`crate::runtime::EventLoop`]) and never busy-poll.
+
+use std::fmt::Debug;
+use std::mem::MaybeUninit;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher as IoxPublisher;
+use iceoryx2::port::subscriber::Subscriber as IoxSubscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+
+use crate::error::{IpcError, IpcErrorKind};
+use crate::payloads::FrameHeader;
+use crate::topics::{Topic, TopicSpec};
+
+/// The iceoryx2 service flavour used by every process (inter-process).
+pub type Svc = ipc::Service;
+/// A node of this project.
+pub type VtmNode = Node<Svc>;
+/// A received camera frame, borrowed in place from shared memory.
+pub type FrameSample = Sample<Svc, [u8], FrameHeader>;
+
+fn service_name(spec: &TopicSpec, event: bool) -> Result<ServiceName, IpcError> {
+    let name = if event {
+        spec.event_name()
+    } else {
+        spec.service_name()
+    };
+    ServiceName::new(&name).map_err(|e| {
+        IpcError::new(
+            IpcErrorKind::Open,
+            &name,
+            format!("invalid service name: {e:?}"),
+        )
+    })
+}
+
+fn open_event(node: &VtmNode, spec: &TopicSpec) -> Result<PortFactoryEvent, IpcError> {
+    let name = service_name(spec, true)?;
+    node.service_builder(&name)
+        .event()
+        .max_notifiers(spec.qos.max_publishers + 2)
+        .max_listeners(spec.qos.max_subscribers + 2)
+        .max_nodes(spec.qos.max_nodes)
+        .open_or_create()
+        .map_err(|e| IpcError::open(&spec.event_name(), e))
+}
+
+type PortFactoryEvent = iceoryx2::service::port_factory::event::PortFactory<Svc>;
+
+macro_rules! apply_qos {
+    ($builder:expr, $q:expr) => {
+        $builder
+            .history_size($q.history_size)
+            .subscriber_max_buffer_size($q.subscriber_max_buffer_size)
+            .subscriber_max_borrowed_samples($q.subscriber_max_borrowed_samples)
+            .max_publishers($q.max_publishers)
+            .max_subscribers($q.max_subscribers)
+            .max_nodes($q.max_nodes)
+            .enable_safe_overflow($q.safe_overflow)
+    };
+}
+
+/// Publisher of a fixed-size payload, with its wake-up notifier.
+pub struct Publisher<T: Debug + ZeroCopySend + Copy + 'static> {
+    topic: TopicSpec,
+    publisher: IoxPublisher<Svc, T, ()>,
+    notifier: Notifier<Svc>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
+    /// Opens (or creates, with the contract's QoS) the topic and a publisher on it.
+    pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
+        let spec = topic.spec;
+        let q = spec.qos;
+        let name = service_name(&spec, false)?;
+        let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
+            .open_or_create()
+            .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        let publisher = service
+            .publisher_builder()
+            .max_loaned_samples(q.publisher_max_loaned_samples)
+            .create()
+            .map_err(|e| IpcError::port(&spec.service_name(), "publisher", e))?;
+        let notifier = open_event(node, &spec)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.event_name(), "notifier", e))?;
+        Ok(Publisher {
+            topic: spec,
+            publisher,
+            notifier,
+        })
+    }
+
+    /// Sends a copy of `value` (payloads are small) and wakes the subscribers.
+    /// Returns the number of subscribers reached.
+    pub fn send(&self, value: &T) -> Result<usize, IpcError> {
+        let n = self
+            .publisher
+            .send_copy(*value)
+            .map_err(|e| IpcError::io(&self.topic.service_name(), "send", e))?;
+        self.notify();
+        Ok(n)
+    }
+
+    fn notify(&self) {
+        // A failed notification only delays the subscriber until its timeout.
+        let _ = self.notifier.notify();
+    }
+}
+
+/// Subscriber of a fixed-size payload, with its wake-up listener.
+pub struct Subscriber<T: Debug + ZeroCopySend + Copy + 'static> {
+    topic: TopicSpec,
+    subscriber: IoxSubscriber<Svc, T, ()>,
+    listener: Listener<Svc>,
+}
+
+impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
+    /// Opens (or creates, with the contract's QoS) the topic and a subscriber on it.
+    pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
+        let spec = topic.spec;
+        let q = spec.qos;
+        let name = service_name(&spec, false)?;
+        let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
+            .open_or_create()
+            .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.service_name(), "subscriber", e))?;
+        let listener = open_event(node, &spec)?
+            .listener_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.event_name(), "listener", e))?;
+        Ok(Subscriber {
+            topic: spec,
+            subscriber,
+            listener,
+        })
+    }
+
+    /// The listener to attach to an [`crate::runtime::EventLoop`].
+    pub fn listener(&self) -> &Listener<Svc> {
+        &self.listener
+    }
+
+    /// Calls `f` with every sample waiting, oldest first; returns how many.
+    pub fn drain(&self, mut f: impl FnMut(&T)) -> Result<usize, IpcError> {
+        let mut n = 0;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(sample)) => {
+                    n += 1;
+                    f(sample.payload());
+                }
+                Ok(None) => return Ok(n),
+                Err(e) => return Err(IpcError::io(&self.topic.service_name(), "receive", e)),
+            }
+        }
+    }
+
+    /// The newest waiting sample, dropping older ones.
+    pub fn latest(&self) -> Result<Option<T>, IpcError> {
+        let mut last = None;
+        self.drain(|v| last = Some(*v))?;
+        Ok(last)
+    }
+}
+
+/// Publisher of camera frames: writes straight into the loaned shared memory.
+pub struct FramePublisher {
+    topic: TopicSpec,
+    publisher: IoxPublisher<Svc, [u8], FrameHeader>,
+    notifier: Notifier<Svc>,
+    len: usize,
+}
+
+impl FramePublisher {
+    pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
+        let spec = topic.spec;
+        let q = spec.qos;
+        let len = spec.slice_len.unwrap_or(crate::payloads::FRAME_BYTES);
+        let name = service_name(&spec, false)?;
+        let service = apply_qos!(
+            node.service_builder(&name)
+                .publish_subscribe::<[u8]>()
+                .user_header::<FrameHeader>(),
+            q
+        )
+        .open_or_create()
+        .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        let publisher = service
+            .publisher_builder()
+            .initial_max_slice_len(len)
+            .max_loaned_samples(q.publisher_max_loaned_samples)
+            .create()
+            .map_err(|e| IpcError::port(&spec.service_name(), "publisher", e))?;
+        let notifier = open_event(node, &spec)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.event_name(), "notifier", e))?;
+        Ok(FramePublisher {
+            topic: spec,
+            publisher,
+            notifier,
+            len,
+        })
+    }
+
+    /// Loans a frame, lets `fill` write every byte of it in place, sends it
+    /// with `header` and wakes the subscribers. `fill` must initialise the
+    /// whole slice (the renderer and the converters do). Returns the number of
+    /// subscribers reached.
+    pub fn publish_with<E>(
+        &self,
+        header: FrameHeader,
+        fill: impl FnOnce(&mut [MaybeUninit<u8>]) -> Result<(), E>,
+    ) -> Result<Result<usize, E>, IpcError> {
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(self.len)
+            .map_err(|e| IpcError::io(&self.topic.service_name(), "loan", e))?;
+        *sample.user_header_mut() = header;
+        if let Err(e) = fill(sample.payload_mut()) {
+            return Ok(Err(e));
+        }
+        // SAFETY: `fill` returned Ok, which by this function's contract means it
+        // wrote every byte of the slice.
+        let sample = unsafe { sample.assume_init() };
+        let n = sample
+            .send()
+            .map_err(|e| IpcError::io(&self.topic.service_name(), "send", e))?;
+        let _ = self.notifier.notify();
+        Ok(Ok(n))
+    }
+}
+
+/// Subscriber of camera frames: samples are read in place, never copied.
+pub struct FrameSubscriber {
+    topic: TopicSpec,
+    subscriber: IoxSubscriber<Svc, [u8], FrameHeader>,
+    listener: Listener<Svc>,
+}
+
+impl FrameSubscriber {
+    pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
+        let spec = topic.spec;
+        let q = spec.qos;
+        let name = service_name(&spec, false)?;
+        let service = apply_qos!(
+            node.service_builder(&name)
+                .publish_subscribe::<[u8]>()
+                .user_header::<FrameHeader>(),
+            q
+        )
+        .open_or_create()
+        .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.service_name(), "subscriber", e))?;
+        let listener = open_event(node, &spec)?
+            .listener_builder()
+            .create()
+            .map_err(|e| IpcError::port(&spec.event_name(), "listener", e))?;
+        Ok(FrameSubscriber {
+            topic: spec,
+            subscriber,
+            listener,
+        })
+    }
+
+    pub fn listener(&self) -> &Listener<Svc> {
+        &self.listener
+    }
+
+    /// The newest waiting frame (older ones are released unread), borrowed
+    /// from shared memory: `sample.payload()` is the publisher's buffer.
+    pub fn latest(&self) -> Result<Option<FrameSample>, IpcError> {
+        let mut last = None;
+        loop {
+            match self.subscriber.receive() {
+                Ok(Some(s)) => last = Some(s),
+                Ok(None) => return Ok(last),
+                Err(e) => return Err(IpcError::io(&self.topic.service_name(), "receive", e)),
+            }
+        }
+    }
+
+    /// The next waiting frame in order, if any.
+    pub fn next(&self) -> Result<Option<FrameSample>, IpcError> {
+        self.subscriber
+            .receive()
+            .map_err(|e| IpcError::io(&self.topic.service_name(), "receive", e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::payloads::{source_kind, Steering, FRAME_BYTES};
+    use crate::topics::{CAMERA_FRAME, STEERING};
+
+    fn unique_ns() {
+        // Each test process gets its own namespace so parallel runs never meet.
+        std::env::set_var("VTM_NS", format!("vtmtest{}", std::process::id()));
+    }
+
+    #[test]
+    fn struct_and_frame_round_trip_in_shared_memory() {
+        unique_ns();
+        let node = crate::runtime::create_node("ports-test").unwrap();
+        let sub = Subscriber::new(&node, &STEERING).unwrap();
+        let publ = Publisher::new(&node, &STEERING).unwrap();
+        let cmd = Steering {
+            seq: 7,
+            forward_mps: 0.4,
+            turn_rate_radps: -0.1,
+            ..Default::default()
+        };
+        assert_eq!(publ.send(&cmd).unwrap(), 1);
+        // The notification is pending on the listener.
+        let n = sub
+            .listener()
+            .timed_wait(|_| {}, std::time::Duration::from_secs(2))
+            .unwrap();
+        assert!(n >= 1);
+        assert_eq!(sub.latest().unwrap(), Some(cmd));
+        assert_eq!(sub.latest().unwrap(), None);
+
+        let fsub = FrameSubscriber::new(&node, &CAMERA_FRAME).unwrap();
+        let fpub = FramePublisher::new(&node, &CAMERA_FRAME).unwrap();
+        let header = FrameHeader::rgb8(3, 99, source_kind::SIM);
+        let sent = fpub
+            .publish_with::<()>(header, |buf| {
+                assert_eq!(buf.len(), FRAME_BYTES);
+                for (i, b) in buf.iter_mut().enumerate() {
+                    b.write((i % 251) as u8);
+                }
+                Ok(())
+            })
+            .unwrap()
+            .unwrap();
+        assert_eq!(sent, 1);
+        let frame = fsub.latest().unwrap().expect("frame arrives");
+        assert_eq!(*frame.user_header(), header);
+        assert_eq!(frame.payload().len(), FRAME_BYTES);
+        assert!(frame
+            .payload()
+            .iter()
+            .enumerate()
+            .all(|(i, &b)| b == (i % 251) as u8));
+    }
+}
