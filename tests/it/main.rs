@@ -1,1 +1,7 @@
+//! The one integration-test target of the workspace: cross-process tests that
+//! start real service binaries, and end-to-end checks against ground truth.
+//!
+//! Each module uses its own iceoryx2 namespace (`VTM_NS`) so tests can run in
+//! parallel without seeing each other's topics.
 
+mod common;
