@@ -1,0 +1,296 @@
+//! The ARCOS server side (sans-io): bytes from the client in, echoes and SIPs out, driving a
+//! [`SimRobot`].
+
+use crate::robot::SimRobot;
+use std::f64::consts::TAU;
+use vtm_proto::arcos::{
+    self, decode_command, ArcosDecoder, ArcosEvent, Command, DecoderStats, RobotIdentity, Sip,
+    SipTail,
+};
+
+/// SIP period, ns (ARCOS default SIPCycle 100 ms).
+pub const SIP_PERIOD_NS: u64 = 100_000_000;
+/// Watchdog: the robot stops after this long without a packet.
+pub const WATCHDOG_NS: u64 = 2_000_000_000;
+
+/// Connection state of the server.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServerState {
+    /// Waiting for SYNC0.
+    Idle,
+    /// SYNC0 echoed, waiting for SYNC1.
+    GotSync0,
+    /// SYNC1 echoed, waiting for SYNC2.
+    GotSync1,
+    /// SYNC2 echoed, waiting for OPEN.
+    Synced,
+    /// Servers open: SIPs flow.
+    Open,
+}
+
+/// Counters the server keeps.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ServerStats {
+    pub decoder: DecoderStats,
+    pub commands: u64,
+    pub bad_commands: u64,
+    pub sips: u64,
+    pub watchdog_stops: u64,
+    pub sessions_opened: u64,
+}
+
+/// Sans-io ARCOS server.
+#[derive(Debug)]
+pub struct ArcosServer {
+    robot: SimRobot,
+    identity: RobotIdentity,
+    dec: ArcosDecoder,
+    state: ServerState,
+    next_sip_ns: Option<u64>,
+    last_packet_ns: u64,
+    watchdog_tripped: bool,
+    sonar_on: bool,
+    tcm2_in_sip: bool,
+    compass_deg: f64,
+    stats: ServerStats,
+    battery_dv: u8,
+    last_command: Option<Command>,
+}
+
+impl ArcosServer {
+    /// A server for `robot` answering SYNC2 with `identity`.
+    pub fn new(robot: SimRobot, identity: RobotIdentity) -> Self {
+        ArcosServer {
+            robot,
+            identity,
+            dec: ArcosDecoder::new(),
+            state: ServerState::Idle,
+            next_sip_ns: None,
+            last_packet_ns: 0,
+            watchdog_tripped: false,
+            sonar_on: false,
+            tcm2_in_sip: false,
+            compass_deg: 0.0,
+            stats: ServerStats::default(),
+            battery_dv: 130,
+            last_command: None,
+        }
+    }
+
+    /// The identity `vtm-sim` reports: ("vtm-sim", "Pioneer", "p3at-sh").
+    pub fn default_identity() -> RobotIdentity {
+        RobotIdentity {
+            name: "vtm-sim".into(),
+            class: "Pioneer".into(),
+            subclass: "p3at-sh".into(),
+        }
+    }
+
+    pub fn robot(&self) -> &SimRobot {
+        &self.robot
+    }
+    pub fn robot_mut(&mut self) -> &mut SimRobot {
+        &mut self.robot
+    }
+    pub fn state(&self) -> ServerState {
+        self.state
+    }
+    pub fn stats(&self) -> ServerStats {
+        let mut s = self.stats;
+        s.decoder = self.dec.stats();
+        s
+    }
+    /// The last command decoded (for logs and tests).
+    pub fn last_command(&self) -> Option<&Command> {
+        self.last_command.as_ref()
+    }
+    /// Compass value reported in the SIP COMPASS byte (degrees) when TCM2 mode 1 is on.
+    pub fn set_compass_deg(&mut self, deg: f64) {
+        self.compass_deg = deg;
+    }
+
+    /// The link went away (TCP peer closed, a new peer connected): forget partial input and
+    /// the sync progress. An open session stays open, as a real robot whose cable was pulled:
+    /// it keeps sending SIPs until CLOSE or the watchdog.
+    pub fn link_reset(&mut self) {
+        self.dec.reset();
+        if self.state != ServerState::Open {
+            self.state = ServerState::Idle;
+        }
+    }
+
+    fn close(&mut self) {
+        self.state = ServerState::Idle;
+        self.next_sip_ns = None;
+        self.robot.stop();
+        self.robot.enable_motors(false);
+        self.sonar_on = false;
+    }
+
+    /// Feeds bytes received at `now_ns`; returns bytes to send back (sync echoes).
+    pub fn handle_bytes(&mut self, bytes: &[u8], now_ns: u64) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut packets = Vec::new();
+        for ev in self.dec.consume(bytes) {
+            if let ArcosEvent::Packet(p) = ev {
+                packets.push(p);
+            }
+        }
+        for p in packets {
+            self.last_packet_ns = now_ns;
+            if self.watchdog_tripped {
+                self.watchdog_tripped = false;
+            }
+            let cmd = match decode_command(p.payload()) {
+                Ok(c) => c,
+                Err(_) => {
+                    self.stats.bad_commands += 1;
+                    continue;
+                }
+            };
+            self.stats.commands += 1;
+            self.handle_command(cmd, now_ns, &mut out);
+        }
+        out
+    }
+
+    fn echo(&self, idx: u8, out: &mut Vec<u8>) {
+        if idx == 2 {
+            let _ = arcos::frame(&self.identity.sync2_payload(), out);
+        } else {
+            let _ = arcos::frame(&[idx], out);
+        }
+    }
+
+    fn handle_command(&mut self, cmd: Command, now_ns: u64, out: &mut Vec<u8>) {
+        use ServerState::*;
+        self.last_command = Some(cmd.clone());
+        if self.state != Open {
+            // Before OPEN only the sync sequence, OPEN and CLOSE mean anything.
+            match (self.state, cmd.sync_index()) {
+                (_, Some(0)) => {
+                    self.echo(0, out);
+                    self.state = GotSync0;
+                }
+                (GotSync0, Some(1)) => {
+                    self.echo(1, out);
+                    self.state = GotSync1;
+                }
+                (GotSync1, Some(2)) => {
+                    self.echo(2, out);
+                    self.state = Synced;
+                }
+                (Synced, Some(1)) => {
+                    self.state = Open;
+                    self.stats.sessions_opened += 1;
+                    self.robot.reset_odometry();
+                    self.robot.enable_motors(false);
+                    self.next_sip_ns = Some(now_ns);
+                }
+                (Synced, Some(2)) | (Idle, Some(2)) => self.close(),
+                _ => self.state = Idle,
+            }
+            return;
+        }
+        let mm = |v: i16| f64::from(v) / 1000.0;
+        let r = &mut self.robot;
+        match cmd {
+            Command::Pulse | Command::Open | Command::Sync0 | Command::Sync1 => {}
+            Command::Close | Command::Sync2 => self.close(),
+            Command::Enable(on) => r.enable_motors(on),
+            Command::SetA(a) => r.set_accel(mm(a)),
+            Command::SetV(v) => r.set_max_vel(f64::from(v) / 1000.0),
+            Command::SetO => r.reset_odometry(),
+            Command::SetRv(w) => r.set_max_rot_vel(f64::from(w).to_radians()),
+            Command::Vel(v) => r.set_vel(mm(v)),
+            Command::RVel(w) => r.set_rot_vel(f64::from(w).to_radians()),
+            Command::SetRa(a) => r.set_rot_accel(f64::from(a).to_radians()),
+            Command::Vel2(left, right) => {
+                r.set_wheels(f64::from(left) * 0.020, f64::from(right) * 0.020)
+            }
+            Command::Stop => r.stop(),
+            Command::EStop => r.estop(),
+            Command::Sonar(v) => self.sonar_on = v != 0,
+            Command::Tcm2(m) => self.tcm2_in_sip = m == 1,
+            // Accepted, not simulated: MOVE/HEAD/DHEAD/ROTATE, CONFIG, SAY, HOSTBAUD, ...
+            _ => {}
+        }
+    }
+
+    /// Called regularly with the injected clock: runs the watchdog and returns a SIP when one
+    /// is due (every [`SIP_PERIOD_NS`] while open).
+    pub fn poll(&mut self, now_ns: u64) -> Vec<u8> {
+        let mut out = Vec::new();
+        if self.state != ServerState::Open {
+            return out;
+        }
+        if !self.watchdog_tripped && now_ns.saturating_sub(self.last_packet_ns) >= WATCHDOG_NS {
+            self.watchdog_tripped = true;
+            self.stats.watchdog_stops += 1;
+            self.robot.stop();
+        }
+        if let Some(due) = self.next_sip_ns {
+            if now_ns >= due {
+                self.sip().encode(&mut out);
+                self.stats.sips += 1;
+                // Keep the cadence; skip missed slots instead of bursting.
+                let mut next = due + SIP_PERIOD_NS;
+                if next <= now_ns {
+                    next = now_ns + SIP_PERIOD_NS - (now_ns - due) % SIP_PERIOD_NS;
+                }
+                self.next_sip_ns = Some(next);
+            }
+        }
+        out
+    }
+
+    /// Time the next SIP is due, if open.
+    pub fn next_sip_due_ns(&self) -> Option<u64> {
+        self.next_sip_ns
+    }
+
+    /// The SIP for the current robot state (p3at-sh units: mm, DistConvFactor 1.0).
+    pub fn sip(&self) -> Sip {
+        let odo = self.robot.odometry_pose();
+        let wrap15 = |m: f64| ((m * 1000.0).round() as i64).rem_euclid(0x8000) as u16;
+        let th = ((odo.yaw_rad / TAU) * 4096.0).round() as i64;
+        let th = ((th + 2048).rem_euclid(4096) - 2048) as i16;
+        let (l, rgt) = self.robot.wheel_speeds();
+        let (_, w) = self.robot.velocity();
+        let mut flags = u16::from(self.robot.motors_enabled());
+        if self.sonar_on {
+            flags |= 0x2;
+        }
+        let compass = if self.tcm2_in_sip {
+            (self.compass_deg.rem_euclid(360.0) / 2.0).round() as u8
+        } else {
+            0
+        };
+        Sip {
+            moving: self.robot.is_moving(),
+            x_raw: wrap15(odo.east_m),
+            y_raw: wrap15(odo.north_m),
+            th_raw: th,
+            left_vel: (l * 1000.0).round().clamp(-32768.0, 32767.0) as i16,
+            right_vel: (rgt * 1000.0).round().clamp(-32768.0, 32767.0) as i16,
+            battery: self.battery_dv,
+            stall_bumpers: 0,
+            control: th,
+            flags,
+            compass,
+            sonars: Vec::new(),
+            tail: SipTail {
+                grip_state: Some(0),
+                anport: Some(0),
+                analog: Some(0),
+                digin: Some(0),
+                digout: Some(0),
+                battery_x10: Some(u16::from(self.battery_dv) * 10),
+                charge_state: Some(0),
+                rot_vel: Some((w.to_degrees() * 10.0).round().clamp(-32768.0, 32767.0) as i16),
+                fault_flags: Some(0),
+                ..Default::default()
+            },
+        }
+    }
+}
