@@ -54,12 +54,15 @@ pub fn init_logging() {
         .with_ansi(false)
         .with_writer(std::io::stderr)
         .try_init();
-    iceoryx2::prelude::set_log_level(LogLevel::Error);
+    iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
 }
 
 /// Creates this process's node, named after the service, with iceoryx2 signal
 /// handling disabled. Creating a node also cleans up dead nodes.
 pub fn create_node(name: &str) -> Result<VtmNode, IpcError> {
+    // iceoryx2 warns about its missing config file at every start; keep its
+    // logger to errors unless IOX2_LOG_LEVEL says otherwise.
+    iceoryx2::prelude::set_log_level_from_env_or(LogLevel::Error);
     let node_name = NodeName::new(name).map_err(|e| {
         IpcError::new(
             IpcErrorKind::Node,

@@ -1,0 +1,99 @@
+//! `vtm-picture`: writes `world.png` (top-down map of a world) and
+//! `camera.png` (a rendered camera frame) for people to look at.
+//!
+//! ```text
+//! vtm-picture --world worlds/middle.toml --out out/ [--pose EAST,NORTH,AZIMUTH_DEG]
+//! ```
+
+use anyhow::{bail, Context, Result};
+use clap::Parser;
+use image::RgbImage;
+use std::path::PathBuf;
+use vtm_render::map::MapCanvas;
+use vtm_render::Renderer;
+use vtm_world::{azimuth_to_yaw, CameraModel, Pose2, World};
+
+#[derive(Debug, Parser)]
+#[command(about = "Write world.png (map) and camera.png (rendered frame) for a vtm-world/1 file")]
+struct Args {
+    /// The world file (vtm-world/1 TOML).
+    #[arg(long)]
+    world: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Camera pose as EAST,NORTH,AZIMUTH_DEG (metres, metres, degrees clockwise
+    /// from north); default: the world's start pose.
+    #[arg(long, allow_hyphen_values = true)]
+    pose: Option<String>,
+    /// Camera calibration (vtm-camera/1); default: the built-in calibration
+    /// shipped in launch/config/camera.toml.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Renderer seed (texture, shadows, noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Frame sequence number (sensor noise).
+    #[arg(long, default_value_t = 0)]
+    frame: u64,
+    /// Map scale in pixels per metre.
+    #[arg(long, default_value_t = 12.0)]
+    px_per_m: f64,
+}
+
+fn parse_pose(s: &str) -> Result<Pose2> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        bail!("--pose {s:?}: expected EAST,NORTH,AZIMUTH_DEG, e.g. --pose 3.0,0.0,90");
+    }
+    let mut v = [0.0; 3];
+    for (slot, p) in v.iter_mut().zip(&parts) {
+        *slot = p
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .with_context(|| format!("--pose {s:?}: {p:?} is not a finite number"))?;
+    }
+    Ok(Pose2::new(v[0], v[1], azimuth_to_yaw(v[2])))
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let world = World::load(&args.world).map_err(anyhow::Error::new)?;
+    let camera = match &args.camera {
+        Some(p) => CameraModel::load(p).map_err(anyhow::Error::new)?,
+        None => CameraModel::default(),
+    };
+    let pose = match &args.pose {
+        Some(s) => parse_pose(s)?,
+        None => world.start_pose(),
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))?;
+
+    let mut map = MapCanvas::new(&world, args.px_per_m);
+    map.draw_world(&world);
+    map.pose(&pose, [240, 200, 20]);
+    let map_path = args.out.join("world.png");
+    map.img
+        .save(&map_path)
+        .with_context(|| format!("cannot write {}", map_path.display()))?;
+
+    let renderer = Renderer::new(&world, &camera, args.seed);
+    let mut frame = vec![0u8; renderer.frame_len()];
+    renderer.render_into(&pose, args.frame, &mut frame);
+    let img = RgbImage::from_raw(renderer.width() as u32, renderer.height() as u32, frame)
+        .context("frame buffer does not match the camera size")?;
+    let cam_path = args.out.join("camera.png");
+    img.save(&cam_path)
+        .with_context(|| format!("cannot write {}", cam_path.display()))?;
+    println!(
+        "wrote {} and {} (pose east {:.2} m, north {:.2} m, azimuth {:.1} deg)",
+        map_path.display(),
+        cam_path.display(),
+        pose.east_m,
+        pose.north_m,
+        pose.azimuth_deg()
+    );
+    Ok(())
+}
