@@ -1,1 +1,231 @@
-//! vtm-explorer (placeholder until implemented).
+//! `vtm-explorer`: topological exploration of a garden path network with one
+//! marked crossing (the base).
+//!
+//! Main type: [`Explorer`]. It is fed one [`CrossingObs`] per crossing arrival
+//! (from the `vision/crossing` topic, `vtm.CrossingDescription.v1`) and
+//! answers with a [`Decision`] (published on `explorer/decision`,
+//! `vtm.ExitDecision.v1`); [`Explorer::on_exit_unavailable`] handles vision
+//! reporting that an exit it was sent to is not there. The library is pure:
+//! no I/O, time comes in the observations, randomness is a seeded
+//! `ChaCha8Rng` that is part of the serialisable state. The binary wires the
+//! topics, persists [`Explorer::to_state_json`] with [`write_atomic`] after
+//! every update and writes the outputs ([`Explorer::map`] as `vtm-map/1`,
+//! [`to_dot`], [`to_svg`], the [`Progress`] line).
+//!
+//! Strategies ([`StrategyKind`]):
+//! - `Paper`: Košnar, Krajník, Přeučil, "Visual Topological Mapping", section
+//!   2, exactly as published — a new vertex at every crossing reached by an
+//!   unexplored exit, the complementary edge from the entry azimuth, greedy
+//!   nearest vertex with an unexplored exit (shortest path in the map), a
+//!   uniform random choice among unexplored exits; the metric heuristic
+//!   (after `heuristic_after_s` without the base, a roulette wheel weighted by
+//!   deviation from the odometric direction to the base); the merging phase
+//!   on a base sighting (Algorithms 2 and 3); the terminal condition.
+//! - `Default`: the same greedy search, plus loop closures proposed from
+//!   odometry and compass: a new vertex is merged with an existing one when the
+//!   whole induced merge (the paper's recursive merge of same-type exits) is
+//!   consistent — every merged pair within a drift gate that grows with the
+//!   map distance between them, matching exit signatures (one wrong exit count
+//!   tolerated), never the base — and no other candidate is nearly as good.
+//!   Ambiguous cases stay unmerged until a base sighting resolves them as in
+//!   the paper. Known edges are checked on arrival (a mismatch means vision
+//!   missed the crossing and drove straight through it), straight-through
+//!   degree-2 reports are treated as spurious crossings, repeated visits vote
+//!   on exits and exits vision cannot find are refuted.
+//!
+//! Bounds for comparison (m paths, n crossings): every path must be traversed
+//! at least once (m); depth-first search with recognisable crossings traverses
+//! each path at most twice (2m); with indistinguishable crossings and one
+//! movable marker, Dudek, Jenkin, Milios and Wilkes ("Robotic exploration as
+//! graph construction", IEEE T-RA 1991) need O(m n^2) (O(n^3)) moves; with a
+//! fixed base as here, the paper's method has no polynomial bound and needs
+//! 3-5 m in its Table 1. `examples/compare.rs` measures both strategies with
+//! the [`graphsim`] simulator.
+
+pub mod explorer;
+pub mod graphsim;
+pub mod model;
+pub mod output;
+
+pub use explorer::{Explorer, ExplorerConfig, StrategyKind, STATE_FORMAT};
+pub use output::{to_dot, to_svg};
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::io::Write;
+use std::path::Path;
+
+/// One crossing arrival, as vision reports it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CrossingObs {
+    pub seq: u64,
+    /// Exits seen, NOT including the way the robot came in (azimuths, degrees).
+    pub exits_deg: Vec<f64>,
+    /// Azimuth, seen from this crossing, of the path the robot arrived by.
+    /// `None` when unknown (the exit is then not recorded).
+    pub entry_deg: Option<f64>,
+    pub base_seen: bool,
+    /// `[east, north]` from odometry and compass.
+    pub odom_m: [f64; 2],
+    pub time_ns: u64,
+}
+
+/// The answer for one crossing.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Decision {
+    Exit { seq: u64, azimuth_deg: f64 },
+    Complete { seq: u64 },
+}
+
+impl Decision {
+    pub fn seq(&self) -> u64 {
+        match *self {
+            Decision::Exit { seq, .. } | Decision::Complete { seq } => seq,
+        }
+    }
+}
+
+/// Progress summary; `Display` is the one-line progress report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Progress {
+    pub vertices: usize,
+    pub unexplored_exits: usize,
+    /// Crossing arrivals reported so far (crossings traversed).
+    pub traversals: u64,
+    pub elapsed_ns: u64,
+    pub complete: bool,
+    pub closures: u64,
+    pub base_merges: u64,
+}
+
+impl fmt::Display for Progress {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "vertices {} | unexplored exits {} | crossings traversed {} | elapsed {:.1} s | closures {} | base merges {}{}",
+            self.vertices,
+            self.unexplored_exits,
+            self.traversals,
+            self.elapsed_ns as f64 * 1e-9,
+            self.closures,
+            self.base_merges,
+            if self.complete { " | complete" } else { "" }
+        )
+    }
+}
+
+/// What kind of failure an [`ExplorerError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExplorerErrorKind {
+    /// Reading or writing a file failed.
+    Io,
+    /// A saved state is unreadable or inconsistent.
+    State,
+    /// A configuration value is wrong.
+    Config,
+}
+
+/// An explorer failure: what failed, where, and what to do.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("explorer {kind:?} error: {message}")]
+pub struct ExplorerError {
+    pub kind: ExplorerErrorKind,
+    pub message: String,
+}
+
+impl ExplorerError {
+    pub fn new(kind: ExplorerErrorKind, message: impl Into<String>) -> Self {
+        ExplorerError {
+            kind,
+            message: message.into(),
+        }
+    }
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same
+/// directory is written, fsynced and renamed over `path`, then the directory
+/// is fsynced. A crash leaves either the old or the new file, never a torn one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExplorerError> {
+    let io = |what: &str, p: &Path, e: std::io::Error| {
+        ExplorerError::new(
+            ExplorerErrorKind::Io,
+            format!(
+                "{what} {}: {e}; check the directory exists and is writable",
+                p.display()
+            ),
+        )
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path.file_name().ok_or_else(|| {
+        ExplorerError::new(
+            ExplorerErrorKind::Io,
+            format!("{} has no file name", path.display()),
+        )
+    })?;
+    let mut tmp_name = name.to_os_string();
+    tmp_name.push(format!(".tmp.{}", std::process::id()));
+    let tmp = dir.join(tmp_name);
+    {
+        let mut f = std::fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
+        f.write_all(bytes)
+            .map_err(|e| io("cannot write", &tmp, e))?;
+        f.sync_all().map_err(|e| io("cannot fsync", &tmp, e))?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io("cannot rename onto", path, e)
+    })?;
+    if let Ok(d) = std::fs::File::open(&dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_atomic_replaces_whole_files() {
+        let dir = std::env::temp_dir().join(format!("vtm-explorer-atomic-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("state.json");
+        write_atomic(&p, b"first version, rather long").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        // No temporary file is left behind.
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // A missing directory is a typed I/O error, not a panic.
+        let e = write_atomic(&dir.join("no/such/dir/x.json"), b"x").unwrap_err();
+        assert_eq!(e.kind, ExplorerErrorKind::Io);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn progress_is_one_line() {
+        let p = Progress {
+            vertices: 3,
+            unexplored_exits: 2,
+            traversals: 7,
+            elapsed_ns: 12_500_000_000,
+            complete: false,
+            closures: 1,
+            base_merges: 0,
+        };
+        let s = p.to_string();
+        assert!(!s.contains('\n'));
+        assert!(
+            s.contains("vertices 3")
+                && s.contains("unexplored exits 2")
+                && s.contains("crossings traversed 7")
+        );
+        assert!(s.contains("12.5 s"), "{s}");
+    }
+}

@@ -1,0 +1,413 @@
+//! The explorer's internal map: vertices with exit slots, merging
+//! (the paper's Algorithms 2 and 3, optionally checked), shortest paths.
+
+use serde::{Deserialize, Serialize};
+use std::collections::{BinaryHeap, VecDeque};
+use vtm_world::geometry::{azimuth_diff_deg, wrap_deg};
+use vtm_world::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
+
+/// One exit of a vertex.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Slot {
+    pub azimuth_deg: f64,
+    /// Vertex reached by this exit, `None` while unexplored.
+    pub to: Option<usize>,
+    pub length_m: Option<f64>,
+    /// How many observations (or traversals) support this exit.
+    pub seen: u32,
+}
+
+/// One vertex of the explorer's map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Vertex {
+    pub alive: bool,
+    pub base: bool,
+    /// Estimated `[east, north]` (odometry frame).
+    pub pos: [f64; 2],
+    /// Weight of the position estimate (number of fused estimates).
+    pub weight: f64,
+    pub slots: Vec<Slot>,
+    /// Azimuths of exits vision reported but could not find when sent there.
+    pub refuted: Vec<f64>,
+}
+
+/// A checked merge was refused: the two vertices cannot be one place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MergeConflict;
+
+/// Tolerances of a checked merge (a loop-closure hypothesis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MergeCheck {
+    /// Two slots are of the same type when their azimuths differ by less.
+    pub precision_deg: f64,
+    /// Position gate: `r_min_m + drift_frac * (map distance between the two)`.
+    pub r_min_m: f64,
+    pub drift_frac: f64,
+    /// Exits present at one vertex and not the other that are tolerated.
+    pub max_slot_mismatch: usize,
+}
+
+/// The explorer's map.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Graph {
+    pub v: Vec<Vertex>,
+    pub base: Option<usize>,
+    /// Union-find forwarding of merged vertices (`fwd[i] == i` for live ones).
+    pub fwd: Vec<usize>,
+}
+
+impl Graph {
+    pub fn find(&self, mut i: usize) -> usize {
+        while self.fwd[i] != i {
+            i = self.fwd[i];
+        }
+        i
+    }
+
+    pub fn alive(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.v.len()).filter(|&i| self.v[i].alive)
+    }
+
+    pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> usize {
+        let id = self.v.len();
+        self.v.push(Vertex {
+            alive: true,
+            base,
+            pos,
+            weight: 1.0,
+            slots: Vec::new(),
+            refuted: Vec::new(),
+        });
+        self.fwd.push(id);
+        if base && self.base.is_none() {
+            self.base = Some(id);
+        }
+        id
+    }
+
+    /// Index of the slot of `v` nearest `az` within `tol`.
+    pub fn slot_near(&self, v: usize, az: f64, tol: f64) -> Option<usize> {
+        nearest(&self.v[v].slots, az, tol)
+    }
+
+    fn is_refuted(&self, v: usize, az: f64, tol: f64) -> bool {
+        self.v[v]
+            .refuted
+            .iter()
+            .any(|r| azimuth_diff_deg(*r, az).abs() < tol)
+    }
+
+    /// Adds an observed exit to `v`, fusing it with a slot of the same type.
+    /// Returns the slot index, or `None` when the azimuth was refuted before.
+    pub fn observe_slot(&mut self, v: usize, az: f64, tol: f64) -> Option<usize> {
+        if let Some(k) = self.slot_near(v, az, tol) {
+            let s = &mut self.v[v].slots[k];
+            let n = s.seen as f64;
+            s.azimuth_deg =
+                wrap_deg(s.azimuth_deg + azimuth_diff_deg(az, s.azimuth_deg) / (n + 1.0));
+            s.seen += 1;
+            return Some(k);
+        }
+        if self.is_refuted(v, az, tol) {
+            return None;
+        }
+        self.v[v].slots.push(Slot {
+            azimuth_deg: wrap_deg(az),
+            to: None,
+            length_m: None,
+            seen: 1,
+        });
+        Some(self.v[v].slots.len() - 1)
+    }
+
+    /// Removes an exit vision could not find.
+    pub fn refute(&mut self, v: usize, az: f64, tol: f64) {
+        if let Some(k) = self.slot_near(v, az, tol) {
+            let s = self.v[v].slots.remove(k);
+            self.v[v].refuted.push(s.azimuth_deg);
+        } else {
+            self.v[v].refuted.push(wrap_deg(az));
+        }
+    }
+
+    pub fn unexplored(&self, v: usize) -> Vec<usize> {
+        (0..self.v[v].slots.len())
+            .filter(|&k| self.v[v].slots[k].to.is_none())
+            .collect()
+    }
+
+    pub fn total_unexplored(&self) -> usize {
+        self.alive().map(|v| self.unexplored(v).len()).sum()
+    }
+
+    /// First slot to take from `from` on a shortest path (fewest edges, then
+    /// fewest metres) to a vertex satisfying `goal`; `None` if unreachable.
+    pub fn route_to(&self, from: usize, goal: impl Fn(usize) -> bool) -> Option<(usize, usize)> {
+        // BFS by hops, tracking the first slot; tie broken by length.
+        let n = self.v.len();
+        let mut best: Vec<Option<(usize, f64, usize)>> = vec![None; n]; // (hops, metres, first slot)
+        best[from] = Some((0, 0.0, usize::MAX));
+        let mut q = VecDeque::from([from]);
+        let mut found: Option<(usize, f64, usize, usize)> = None;
+        while let Some(x) = q.pop_front() {
+            let (h, m, first) = best[x].unwrap_or((0, 0.0, usize::MAX));
+            if let Some((fh, ..)) = found {
+                if h > fh {
+                    break;
+                }
+            }
+            if x != from && goal(x) {
+                if found.is_none_or(|(fh, fm, ..)| h < fh || (h == fh && m < fm)) {
+                    found = Some((h, m, first, x));
+                }
+                continue;
+            }
+            for (k, s) in self.v[x].slots.iter().enumerate() {
+                let Some(t) = s.to else { continue };
+                let nm = m + s.length_m.unwrap_or(10.0);
+                let nf = if x == from { k } else { first };
+                match best[t] {
+                    None => {
+                        best[t] = Some((h + 1, nm, nf));
+                        q.push_back(t);
+                    }
+                    Some((bh, bm, _)) if bh == h + 1 && nm < bm => best[t] = Some((h + 1, nm, nf)),
+                    _ => {}
+                }
+            }
+        }
+        found.map(|(_, _, first, x)| (first, x))
+    }
+
+    /// Map distance in metres between two vertices (Dijkstra), `None` if not connected.
+    pub fn distance_m(&self, a: usize, b: usize) -> Option<f64> {
+        #[derive(PartialEq)]
+        struct Item(f64, usize);
+        impl Eq for Item {}
+        impl PartialOrd for Item {
+            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for Item {
+            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+                o.0.total_cmp(&self.0)
+            }
+        }
+        let mut dist = vec![f64::INFINITY; self.v.len()];
+        dist[a] = 0.0;
+        let mut h = BinaryHeap::from([Item(0.0, a)]);
+        while let Some(Item(d, x)) = h.pop() {
+            if x == b {
+                return Some(d);
+            }
+            if d > dist[x] {
+                continue;
+            }
+            for s in &self.v[x].slots {
+                if let Some(t) = s.to {
+                    let nd = d + s.length_m.unwrap_or(10.0);
+                    if nd < dist[t] {
+                        dist[t] = nd;
+                        h.push(Item(nd, t));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Merges `a` and `b`, then repeatedly merges vertices reached from one
+    /// vertex by exits of the same type (Algorithms 2 and 3 of the paper).
+    /// With `check`, every merged pair must pass [`Graph::compatible`] against
+    /// `snapshot` (the map before this merge); on the first failure the
+    /// merge is abandoned and `Err` returned, leaving `self` partly merged —
+    /// run it on a clone to test a hypothesis. Returns the position residual
+    /// of the worst pair relative to its gate (0 without check).
+    pub fn merge(
+        &mut self,
+        a: usize,
+        b: usize,
+        check: Option<(&MergeCheck, &Graph)>,
+        precision_deg: f64,
+    ) -> Result<f64, MergeConflict> {
+        let mut work = vec![(a, b)];
+        let mut worst: f64 = 0.0;
+        while let Some((x, y)) = work.pop() {
+            let (x, y) = (self.find(x), self.find(y));
+            if x == y {
+                continue;
+            }
+            if let Some((c, snap)) = check {
+                worst = worst.max(self.compatible(x, y, c, snap)?);
+            }
+            let (keep, gone) = if self.v[y].base || (!self.v[x].base && y < x) {
+                (y, x)
+            } else {
+                (x, y)
+            };
+            let g = std::mem::replace(
+                &mut self.v[gone],
+                Vertex {
+                    alive: false,
+                    base: false,
+                    pos: [0.0; 2],
+                    weight: 0.0,
+                    slots: Vec::new(),
+                    refuted: Vec::new(),
+                },
+            );
+            self.fwd[gone] = keep;
+            // Redirect every edge into `gone`.
+            for v in &mut self.v {
+                for s in &mut v.slots {
+                    if s.to == Some(gone) {
+                        s.to = Some(keep);
+                    }
+                }
+            }
+            let k = &mut self.v[keep];
+            let w = k.weight + g.weight;
+            if !k.base {
+                for i in 0..2 {
+                    k.pos[i] = (k.pos[i] * k.weight + g.pos[i] * g.weight) / w;
+                }
+            }
+            k.weight = w;
+            k.refuted.extend(g.refuted);
+            for mut s in g.slots {
+                if s.to == Some(gone) {
+                    s.to = Some(keep);
+                }
+                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
+            }
+            // Slots of the same type within the kept vertex (Algorithm 2's loop).
+            let slots = std::mem::take(&mut self.v[keep].slots);
+            for s in slots {
+                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
+            }
+            if check.is_some() && self.v[keep].slots.iter().any(|s| s.to == Some(keep)) {
+                return Err(MergeConflict); // a path to itself: the world has none
+            }
+            if self.base == Some(gone) {
+                self.base = Some(keep);
+            }
+        }
+        Ok(worst)
+    }
+
+    /// Whether `x` and `y` may be one place: neither is the base, positions
+    /// within the drift gate, exit signatures equal up to `max_slot_mismatch`.
+    /// Returns the position residual over the gate (`< 1`).
+    fn compatible(&self, x: usize, y: usize, c: &MergeCheck, snap: &Graph) -> Result<f64, MergeConflict> {
+        let (vx, vy) = (&self.v[x], &self.v[y]);
+        if vx.base || vy.base {
+            return Err(MergeConflict);
+        }
+        let d = ((vx.pos[0] - vy.pos[0]).powi(2) + (vx.pos[1] - vy.pos[1]).powi(2)).sqrt();
+        let (sx, sy) = (snap.find(x), snap.find(y));
+        let md = if sx < snap.v.len() && sy < snap.v.len() {
+            snap.distance_m(sx, sy).unwrap_or(200.0)
+        } else {
+            200.0
+        };
+        let gate = c.r_min_m + c.drift_frac * md;
+        if d > gate {
+            return Err(MergeConflict);
+        }
+        let mut used = vec![false; vy.slots.len()];
+        let mut mismatch = 0;
+        for s in &vx.slots {
+            match nearest_unused(&vy.slots, &used, s.azimuth_deg, c.precision_deg) {
+                Some(k) => used[k] = true,
+                None => mismatch += 1,
+            }
+        }
+        mismatch += used.iter().filter(|u| !**u).count();
+        if mismatch > c.max_slot_mismatch {
+            return Err(MergeConflict);
+        }
+        Ok(d / gate + 0.25 * mismatch as f64)
+    }
+
+    /// The map in `vtm-map/1` form, vertices renumbered densely in order of id.
+    pub fn to_map(&self, complete: bool) -> TopoMap {
+        let live: Vec<usize> = self.alive().collect();
+        let mut id = vec![u32::MAX; self.v.len()];
+        for (n, &v) in live.iter().enumerate() {
+            id[v] = n as u32;
+        }
+        let mut edges = Vec::new();
+        for &v in &live {
+            for s in &self.v[v].slots {
+                edges.push(MapEdge {
+                    from: id[v],
+                    to: s.to.map(|t| id[self.find(t)]),
+                    azimuth_deg: wrap_deg(s.azimuth_deg),
+                    length_m: s.length_m,
+                });
+            }
+        }
+        let base = self.base.map(|b| id[self.find(b)]);
+        TopoMap {
+            format: MAP_FORMAT.to_string(),
+            complete,
+            base,
+            vertices: live
+                .iter()
+                .map(|&v| MapVertex {
+                    id: id[v],
+                    base: Some(id[v]) == base,
+                    position_m: Some(self.v[v].pos),
+                })
+                .collect(),
+            edges,
+        }
+    }
+}
+
+fn nearest(slots: &[Slot], az: f64, tol: f64) -> Option<usize> {
+    let mut best: Option<(f64, usize)> = None;
+    for (k, s) in slots.iter().enumerate() {
+        let d = azimuth_diff_deg(s.azimuth_deg, az).abs();
+        if d < tol && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, k));
+        }
+    }
+    best.map(|(_, k)| k)
+}
+
+fn nearest_unused(slots: &[Slot], used: &[bool], az: f64, tol: f64) -> Option<usize> {
+    let mut best: Option<(f64, usize)> = None;
+    for (k, s) in slots.iter().enumerate() {
+        let d = azimuth_diff_deg(s.azimuth_deg, az).abs();
+        if !used[k] && d < tol && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, k));
+        }
+    }
+    best.map(|(_, k)| k)
+}
+
+/// Adds `s` to `slots`, fusing it with a slot of the same type; two
+/// explored targets of one type are queued for merging.
+fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, usize)>) {
+    match nearest(slots, s.azimuth_deg, tol) {
+        Some(k) => {
+            let t = &mut slots[k];
+            let (n1, n2) = (t.seen.max(1) as f64, s.seen.max(1) as f64);
+            t.azimuth_deg = wrap_deg(
+                t.azimuth_deg + azimuth_diff_deg(s.azimuth_deg, t.azimuth_deg) * n2 / (n1 + n2),
+            );
+            t.seen += s.seen;
+            if t.length_m.is_none() {
+                t.length_m = s.length_m;
+            }
+            match (t.to, s.to) {
+                (None, q) => t.to = q,
+                (Some(p), Some(q)) if p != q => work.push((p, q)),
+                _ => {}
+            }
+        }
+        None => slots.push(s),
+    }
+}

@@ -1,0 +1,109 @@
+//! Map pictures: GraphViz DOT and SVG at the estimated positions.
+
+use std::fmt::Write;
+use vtm_world::map::TopoMap;
+
+/// GraphViz DOT of a map: one node per vertex (the base doubled and filled),
+/// one arc per directed edge labelled by its azimuth; unexplored exits point
+/// to small grey stubs.
+pub fn to_dot(map: &TopoMap) -> String {
+    let mut s = String::from("digraph vtm_map {\n  node [shape=circle];\n");
+    for v in &map.vertices {
+        let pos = v
+            .position_m
+            .map(|p| format!(", pos=\"{:.1},{:.1}!\"", p[0] / 4.0, p[1] / 4.0))
+            .unwrap_or_default();
+        if v.base {
+            let _ = writeln!(s, "  v{} [label=\"{} (base)\", shape=doublecircle, style=filled, fillcolor=\"#d22828\"{pos}];", v.id, v.id);
+        } else {
+            let _ = writeln!(s, "  v{} [label=\"{}\"{pos}];", v.id, v.id);
+        }
+    }
+    for (i, e) in map.edges.iter().enumerate() {
+        match e.to {
+            Some(t) => {
+                let _ = writeln!(
+                    s,
+                    "  v{} -> v{} [label=\"{:.0}\"];",
+                    e.from, t, e.azimuth_deg
+                );
+            }
+            None => {
+                let _ = writeln!(s, "  u{i} [shape=point, color=grey];\n  v{} -> u{i} [label=\"{:.0}?\", style=dashed, color=grey];", e.from, e.azimuth_deg);
+            }
+        }
+    }
+    s.push_str("}\n");
+    s
+}
+
+/// SVG of a map drawn at the estimated vertex positions (north up), the base
+/// highlighted, each edge drawn from its `from` end and labelled with its
+/// azimuth; unexplored exits are short dashed stubs.
+pub fn to_svg(map: &TopoMap) -> String {
+    let pts: Vec<[f64; 2]> = map.vertices.iter().filter_map(|v| v.position_m).collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (0.0f64, 0.0f64, 1.0f64, 1.0f64);
+    if let Some(p) = pts.first() {
+        (x0, y0, x1, y1) = (p[0], p[1], p[0], p[1]);
+    }
+    for p in &pts {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    let margin = 10.0;
+    let scale = 600.0 / (x1 - x0 + 2.0 * margin).max(y1 - y0 + 2.0 * margin);
+    let w = (x1 - x0 + 2.0 * margin) * scale;
+    let h = (y1 - y0 + 2.0 * margin) * scale;
+    let tx = |p: [f64; 2]| ((p[0] - x0 + margin) * scale, (y1 - p[1] + margin) * scale);
+    let pos_of = |id: u32| {
+        map.vertices
+            .iter()
+            .find(|v| v.id == id)
+            .and_then(|v| v.position_m)
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.1} {h:.1}\">");
+    let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#eef5e8\"/>");
+    for e in &map.edges {
+        let Some(a) = pos_of(e.from) else { continue };
+        let (ax, ay) = tx(a);
+        let rad = e.azimuth_deg.to_radians();
+        match e.to.and_then(pos_of) {
+            Some(b) => {
+                let (bx, by) = tx(b);
+                let _ = writeln!(s, "<line x1=\"{ax:.1}\" y1=\"{ay:.1}\" x2=\"{bx:.1}\" y2=\"{by:.1}\" stroke=\"#8a6d3b\" stroke-width=\"3\"/>");
+            }
+            None => {
+                let (bx, by) = (ax + 4.0 * scale * rad.sin(), ay - 4.0 * scale * rad.cos());
+                let _ = writeln!(s, "<line x1=\"{ax:.1}\" y1=\"{ay:.1}\" x2=\"{bx:.1}\" y2=\"{by:.1}\" stroke=\"grey\" stroke-width=\"2\" stroke-dasharray=\"4 3\"/>");
+            }
+        }
+        let (lx, ly) = (ax + 2.5 * scale * rad.sin(), ay - 2.5 * scale * rad.cos());
+        let _ = writeln!(s, "<text x=\"{lx:.1}\" y=\"{ly:.1}\" font-size=\"10\" font-family=\"sans-serif\" fill=\"#333\">{:.0}</text>", e.azimuth_deg);
+    }
+    for v in &map.vertices {
+        let Some(p) = v.position_m else { continue };
+        let (x, y) = tx(p);
+        let (fill, r) = if v.base {
+            ("#d22828", 9.0)
+        } else {
+            ("#3b6ea8", 6.0)
+        };
+        let _ = writeln!(
+            s,
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"{r}\" fill=\"{fill}\" stroke=\"black\"/>"
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" font-family=\"sans-serif\">{}{}</text>",
+            x + 8.0,
+            y - 8.0,
+            v.id,
+            if v.base { " base" } else { "" }
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
