@@ -154,11 +154,14 @@ pub struct CrossingDescription {
     pub entry_azimuth_deg: f64,
     /// With [`crossing_flags::EXIT_UNAVAILABLE`]: the exit that was not found.
     pub unavailable_azimuth_deg: f64,
-    /// Odometry pose at the crossing centre.
-    pub odom_x_m: f64,
-    pub odom_y_m: f64,
-    pub odom_heading_rad: f64,
-    /// Odometry connection session the pose belongs to.
+    /// Dead-reckoned position of the crossing centre, `[east, north]` metres
+    /// from where this vision process started: odometry distance increments
+    /// along the compass heading (robust to odometry resets on reconnection).
+    pub dr_east_m: f64,
+    pub dr_north_m: f64,
+    /// Compass azimuth of the robot when the exits were measured, degrees.
+    pub compass_azimuth_deg: f64,
+    /// Odometry connection session at the report.
     pub odom_session: u32,
     pub _reserved: u32,
 }
