@@ -1,1 +1,26 @@
-//! vtm-base (placeholder until implemented).
+//! `vtm-base`: the base driver, the only process that owns the robot's serial links.
+//!
+//! Main types:
+//! - [`ArcosClient`] (module [`client`]): the sans-io ARCOS connection state machine — clear a
+//!   stale session (CLOSE), SYNC0/1/2 with restarts, robot identity → [`RobotParams`], OPEN,
+//!   ENABLE 1; steering → VEL/RVEL clamped and re-sent, PULSE when idle, stop on steering
+//!   timeout; SIP odometry with the 15-bit wrap; link loss and reconnect with backoff and a
+//!   session counter; optional HOSTBAUD switch with fallback.
+//! - [`Tcm2Client`] (module [`tcm2_client`]): compass init (`h`, `sdo=t`, `go`), word parsing,
+//!   silence detection.
+//! - [`link`]: the I/O layer — serial device or pty (`serialport`), or TCP `host:port`.
+//!
+//! The binary `vtm-base` reads topic `vision/steering` (`Steering`) and writes
+//! `base/odometry` (`Odometry`) and `base/compass` (`CompassHeading`).
+
+pub mod client;
+pub mod error;
+pub mod link;
+pub mod params;
+pub mod tcm2_client;
+
+pub use client::{ArcosClient, ClientConfig, ClientEvent, ClientStats, LinkPhase, OdometryState};
+pub use error::{BaseError, BaseErrorKind};
+pub use link::{Link, LinkSpec};
+pub use params::RobotParams;
+pub use tcm2_client::{CompassEvent, CompassReading, Tcm2Client, Tcm2ClientConfig};

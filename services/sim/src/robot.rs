@@ -299,7 +299,10 @@ impl SimRobot {
         if !self.motors {
             return (0.0, 0.0);
         }
-        (v.clamp(-self.max_v, self.max_v), w.clamp(-self.max_w, self.max_w))
+        (
+            v.clamp(-self.max_v, self.max_v),
+            w.clamp(-self.max_w, self.max_w),
+        )
     }
 
     fn slew(cur: f64, target: f64, acc: f64, dec: f64, dt: f64) -> f64 {
@@ -320,7 +323,10 @@ impl SimRobot {
         }
         let (tv, tw) = self.targets();
         let (dec, rdec) = if self.estop {
-            (self.limits.estop_decel_mps2, self.limits.estop_rot_decel_rad_s2)
+            (
+                self.limits.estop_decel_mps2,
+                self.limits.estop_rot_decel_rad_s2,
+            )
         } else {
             (self.decel, self.rot_decel)
         };
@@ -342,7 +348,10 @@ impl SimRobot {
             + gaussian(&mut self.rng, e.dist_noise_m_per_sqrt_m * d.abs().sqrt());
         let dth_o = dth * (1.0 + e.rot_scale_error)
             + e.heading_drift_rad_per_m * d.abs()
-            + gaussian(&mut self.rng, e.heading_noise_rad_per_sqrt_m * motion.sqrt());
+            + gaussian(
+                &mut self.rng,
+                e.heading_noise_rad_per_sqrt_m * motion.sqrt(),
+            );
         let mid_o = self.odo.yaw_rad + dth_o / 2.0;
         self.odo.east_m += d_o * mid_o.cos();
         self.odo.north_m += d_o * mid_o.sin();

@@ -89,7 +89,9 @@ impl Tcm2Emulator {
     /// The systematic error the emulator adds at true magnetic heading `h` (degrees).
     pub fn distortion_deg(&self, heading_deg: f64) -> f64 {
         self.cfg.distortion_amplitude_deg
-            * (heading_deg + self.cfg.distortion_phase_deg).to_radians().sin()
+            * (heading_deg + self.cfg.distortion_phase_deg)
+                .to_radians()
+                .sin()
     }
 
     /// The noiseless reading for a true yaw (rad, CCW from east): magnetic azimuth plus distortion.
@@ -102,7 +104,11 @@ impl Tcm2Emulator {
         let noise = gaussian(&mut self.rng, self.cfg.noise_deg);
         let hdg = wrap_deg(self.expected_heading_deg(true_yaw_rad) + noise);
         // Rounded to the 0.1° the word carries; 360.0 would be out of range.
-        let hdg = if (hdg * 10.0).round() >= 3600.0 { 0.0 } else { hdg };
+        let hdg = if (hdg * 10.0).round() >= 3600.0 {
+            0.0
+        } else {
+            hdg
+        };
         self.words += 1;
         match self.format {
             OutputFormat::Nmea => format_nmea(hdg),
@@ -170,7 +176,7 @@ impl Tcm2Emulator {
 
     /// Returns an output word when one is due in continuous mode.
     pub fn poll(&mut self, now_ns: u64, true_yaw_rad: f64) -> Vec<u8> {
-        if !self.continuous || !(self.cfg.rate_hz > 0.0) {
+        if !self.continuous || self.cfg.rate_hz.is_nan() || self.cfg.rate_hz <= 0.0 {
             return Vec::new();
         }
         let period = (1e9 / self.cfg.rate_hz) as u64;

@@ -1,0 +1,185 @@
+//! The I/O layer: a serial device or pseudo-terminal (`serialport`), or a TCP socket
+//! (MobileSim/AMRISim and `vtm-sim` serve ARCOS on TCP 8101).
+
+use crate::error::{BaseError, BaseErrorKind};
+use std::io::{ErrorKind, Read, Write};
+use std::net::TcpStream;
+use std::time::Duration;
+
+/// Where the robot (or compass) is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LinkSpec {
+    /// A serial device or pty path.
+    Serial(String),
+    /// `tcp:HOST:PORT`.
+    Tcp(String),
+}
+
+impl LinkSpec {
+    /// Parses `tcp:HOST:PORT` or a device path.
+    pub fn parse(s: &str) -> Result<LinkSpec, BaseError> {
+        if let Some(addr) = s.strip_prefix("tcp:") {
+            let ok = addr
+                .rsplit_once(':')
+                .map(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok())
+                .unwrap_or(false);
+            if !ok {
+                return Err(BaseError::new(
+                    BaseErrorKind::BadLinkSpec,
+                    s,
+                    "expected tcp:HOST:PORT, e.g. tcp:127.0.0.1:8101",
+                ));
+            }
+            return Ok(LinkSpec::Tcp(addr.to_string()));
+        }
+        if s.is_empty() {
+            return Err(BaseError::new(
+                BaseErrorKind::BadLinkSpec,
+                s,
+                "empty link: give a device path (/dev/ttyUSB0, a pty) or tcp:HOST:PORT",
+            ));
+        }
+        Ok(LinkSpec::Serial(s.to_string()))
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            LinkSpec::Serial(p) => p.clone(),
+            LinkSpec::Tcp(a) => format!("tcp:{a}"),
+        }
+    }
+}
+
+/// An open link.
+pub enum Link {
+    Serial(Box<dyn serialport::SerialPort>),
+    Tcp(TcpStream),
+}
+
+impl std::fmt::Debug for Link {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Link::Serial(p) => write!(f, "Link::Serial({:?})", p.name()),
+            Link::Tcp(s) => write!(f, "Link::Tcp({:?})", s.peer_addr().ok()),
+        }
+    }
+}
+
+impl Link {
+    /// Opens `spec` (serial at `baud`, 8N1); reads time out after `read_timeout`.
+    pub fn open(spec: &LinkSpec, baud: u32, read_timeout: Duration) -> Result<Link, BaseError> {
+        match spec {
+            LinkSpec::Serial(path) => {
+                let port = serialport::new(path, baud)
+                    .timeout(read_timeout)
+                    .open()
+                    .map_err(|e| {
+                        BaseError::new(
+                            BaseErrorKind::Open,
+                            path,
+                            format!(
+                                "cannot open serial port at {baud} baud: {e}; check the path, \
+                                 permissions (dialout group) and that nothing else holds it"
+                            ),
+                        )
+                    })?;
+                Ok(Link::Serial(port))
+            }
+            LinkSpec::Tcp(addr) => {
+                use std::net::ToSocketAddrs;
+                let sa = addr
+                    .to_socket_addrs()
+                    .ok()
+                    .and_then(|mut a| a.next())
+                    .ok_or_else(|| {
+                        BaseError::new(BaseErrorKind::Open, addr, "cannot resolve address")
+                    })?;
+                let s =
+                    TcpStream::connect_timeout(&sa, Duration::from_millis(500)).map_err(|e| {
+                        BaseError::new(
+                            BaseErrorKind::Open,
+                            addr,
+                            format!(
+                                "TCP connect failed: {e}; is the simulator running and listening?"
+                            ),
+                        )
+                    })?;
+                s.set_nodelay(true).ok();
+                s.set_read_timeout(Some(read_timeout)).map_err(|e| {
+                    BaseError::new(BaseErrorKind::Io, addr, format!("set_read_timeout: {e}"))
+                })?;
+                Ok(Link::Tcp(s))
+            }
+        }
+    }
+
+    /// Reads what is available (waiting at most the read timeout). `Ok(0)` means nothing
+    /// arrived in time; an `Err` means the link is gone (EOF, hang-up, I/O error).
+    pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, BaseError> {
+        let r = match self {
+            Link::Serial(p) => p.read(buf),
+            Link::Tcp(s) => match s.read(buf) {
+                Ok(0) => {
+                    return Err(BaseError::new(
+                        BaseErrorKind::Io,
+                        self.name(),
+                        "peer closed the connection",
+                    ))
+                }
+                r => r,
+            },
+        };
+        match r {
+            Ok(n) => Ok(n),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(BaseError::new(
+                BaseErrorKind::Io,
+                self.name(),
+                format!("read: {e}"),
+            )),
+        }
+    }
+
+    /// Writes all of `bytes`.
+    pub fn write_all(&mut self, bytes: &[u8]) -> Result<(), BaseError> {
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        let r = match self {
+            Link::Serial(p) => p.write_all(bytes).and_then(|_| p.flush()),
+            Link::Tcp(s) => s.write_all(bytes),
+        };
+        r.map_err(|e| BaseError::new(BaseErrorKind::Io, self.name(), format!("write: {e}")))
+    }
+
+    /// Changes the baud rate (serial only; a no-op on TCP).
+    pub fn set_baud(&mut self, baud: u32) -> Result<(), BaseError> {
+        match self {
+            Link::Serial(p) => p.set_baud_rate(baud).map_err(|e| {
+                BaseError::new(
+                    BaseErrorKind::Io,
+                    self.name(),
+                    format!("set baud {baud}: {e}"),
+                )
+            }),
+            Link::Tcp(_) => Ok(()),
+        }
+    }
+
+    pub fn name(&self) -> String {
+        match self {
+            Link::Serial(p) => p.name().unwrap_or_else(|| "serial".into()),
+            Link::Tcp(s) => s
+                .peer_addr()
+                .map(|a| format!("tcp:{a}"))
+                .unwrap_or_else(|_| "tcp".into()),
+        }
+    }
+}
