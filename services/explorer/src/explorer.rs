@@ -253,7 +253,7 @@ impl Explorer {
         }
 
         let v = match (self.at, self.leg) {
-            (Some(_), Some(leg)) => self.arrive(leg, &exits, entry, odom, obs.base_seen),
+            (Some(_), Some(leg)) => self.arrive(leg, &exits, entry, odom, obs.base_seen, 0),
             _ => {
                 // The very first crossing.
                 let v = self.g.add_vertex(odom, obs.base_seen);
@@ -285,10 +285,28 @@ impl Explorer {
                 if s == seq && azimuth_diff_deg(a, azimuth_deg).abs() < 1e-6 =>
             {
                 self.leg = None;
-                if let Some(v) = self.at {
+                let Some(v) = self.at else {
+                    return Decision::Complete { seq };
+                };
+                let explored = self
+                    .g
+                    .slot_near(v, a, self.cfg.precision_deg)
+                    .is_some_and(|k| self.g.v[v].slots[k].to.is_some());
+                let d = if explored {
+                    // A known exit is not there: the robot is not where the map
+                    // says. Keep the map, go another way this once.
+                    let saved = self.g.clone();
+                    if let Some(k) = self.g.slot_near(v, a, self.cfg.precision_deg) {
+                        self.g.v[v].slots.remove(k);
+                    }
+                    let d = self.decide(seq, self.last_time_ns);
+                    self.g = saved;
+                    self.complete = false;
+                    d
+                } else {
                     self.g.refute(v, a, self.cfg.precision_deg);
-                }
-                let d = self.decide(seq, self.last_time_ns);
+                    self.decide(seq, self.last_time_ns)
+                };
                 self.owe(seq, d)
             }
             Some((_, d)) => d,
@@ -322,6 +340,7 @@ impl Explorer {
         entry: Option<f64>,
         odom: [f64; 2],
         base_seen: bool,
+        depth: u32,
     ) -> usize {
         let tol = self.cfg.precision_deg;
         let u = self.g.find(leg.from);
@@ -343,7 +362,11 @@ impl Explorer {
             Some(t) => {
                 // The arrival does not look like `t`: most likely vision missed
                 // `t` and drove straight through it. Continue from `t`.
-                let through = self.straight_slot(t, u);
+                let through = if depth < 2 {
+                    self.straight_slot(t, u)
+                } else {
+                    None
+                };
                 match through {
                     Some(k) => {
                         let az = self.g.v[t].slots[k].azimuth_deg;
@@ -356,7 +379,7 @@ impl Explorer {
                         };
                         let saved = self.at_odom;
                         self.at_odom = sub.odom_m;
-                        let r = self.arrive(sub, exits, entry, odom, base_seen);
+                        let r = self.arrive(sub, exits, entry, odom, base_seen, depth + 1);
                         self.at_odom = saved;
                         r
                     }
@@ -443,19 +466,26 @@ impl Explorer {
         if vt.base && !base_seen {
             return false;
         }
-        let gate = self.cfg.r_min_m + self.cfg.drift_frac * length.max(10.0) * 2.0;
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * length;
         if dist(vt.pos, est) > gate {
             return false;
         }
         let mut seen: Vec<f64> = exits.to_vec();
         seen.extend(entry);
-        let mut mismatch = 0;
-        for a in &seen {
-            if self.g.slot_near(t, *a, self.cfg.precision_deg).is_none() {
-                mismatch += 1;
-            }
-        }
-        mismatch <= 1 && seen.len() + 1 >= vt.slots.len()
+        let extra = seen
+            .iter()
+            .filter(|a| self.g.slot_near(t, **a, self.cfg.precision_deg).is_none())
+            .count();
+        let missing = vt
+            .slots
+            .iter()
+            .filter(|s| {
+                !seen
+                    .iter()
+                    .any(|a| azimuth_diff_deg(*a, s.azimuth_deg).abs() < self.cfg.precision_deg)
+            })
+            .count();
+        extra + missing <= 2
     }
 
     /// Adds the exits seen on a repeated visit (wrong exit counts get voted).

@@ -229,3 +229,6 @@ mod tests {
         assert!(s.contains("12.5 s"), "{s}");
     }
 }
+
+#[cfg(test)]
+mod explore_tests;

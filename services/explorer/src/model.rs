@@ -299,7 +299,13 @@ impl Graph {
     /// Whether `x` and `y` may be one place: neither is the base, positions
     /// within the drift gate, exit signatures equal up to `max_slot_mismatch`.
     /// Returns the position residual over the gate (`< 1`).
-    fn compatible(&self, x: usize, y: usize, c: &MergeCheck, snap: &Graph) -> Result<f64, MergeConflict> {
+    fn compatible(
+        &self,
+        x: usize,
+        y: usize,
+        c: &MergeCheck,
+        snap: &Graph,
+    ) -> Result<f64, MergeConflict> {
         let (vx, vy) = (&self.v[x], &self.v[y]);
         if vx.base || vy.base {
             return Err(MergeConflict);
