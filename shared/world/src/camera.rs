@@ -51,12 +51,12 @@ impl Default for CameraCalibration {
             format: CameraFormatTag::V1,
             width_px: 640,
             height_px: 480,
-            fx_px: 800.0,
-            fy_px: 800.0,
+            fx_px: 400.0,
+            fy_px: 400.0,
             cx_px: 319.5,
             cy_px: 239.5,
-            height_m: 1.0,
-            tilt_deg: 28.3,
+            height_m: 1.4,
+            tilt_deg: 16.0,
             forward_m: 0.2,
         }
     }
@@ -217,10 +217,19 @@ mod tests {
     }
 
     #[test]
-    fn view_spans_about_one_to_five_metres() {
-        let (near, far) = CameraModel::default().view_depth_m();
-        assert!((1.0..1.5).contains(&near), "near {near}");
-        assert!((4.5..6.0).contains(&far), "far {far}");
+    fn view_spans_about_one_to_five_metres_and_three_to_each_side() {
+        let m = CameraModel::default();
+        let (near, _) = m.view_depth_m();
+        assert!((1.0..1.8).contains(&near), "near {near}");
+        // The ground 5 m ahead is inside the image, about 3-4 m to each side.
+        let (_, v5) = m.ground_to_pixel(Vector2::new(5.0, 0.0)).unwrap();
+        assert!(m.in_image(320.0, v5), "5 m ahead at row {v5}");
+        let side = m.pixel_to_ground(0.0, v5).unwrap();
+        assert!((2.5..5.0).contains(&side.y), "5 m ahead sees {} m to the left", side.y);
+        // The bottom row is wider than the widest path (2 m).
+        let l = m.pixel_to_ground(0.0, 479.0).unwrap();
+        let r = m.pixel_to_ground(639.0, 479.0).unwrap();
+        assert!(l.y - r.y > 2.3, "bottom row spans {} m", l.y - r.y);
     }
 
     #[test]
@@ -228,7 +237,11 @@ mod tests {
         let m = CameraModel::default();
         for v in (0..480).step_by(37) {
             for u in (0..640).step_by(41) {
-                let g = m.pixel_to_ground(u as f64, v as f64).unwrap();
+                // Rows above the horizon see sky.
+                let Some(g) = m.pixel_to_ground(u as f64, v as f64) else {
+                    assert!(v < 240, "row {v} should see the ground");
+                    continue;
+                };
                 let (u2, v2) = m.ground_to_pixel(g).unwrap();
                 assert!((u2 - u as f64).abs() < 1e-6 && (v2 - v as f64).abs() < 1e-6);
             }
