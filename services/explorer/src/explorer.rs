@@ -521,34 +521,86 @@ impl Explorer {
             drift_frac: self.cfg.drift_frac,
             max_slot_mismatch: self.cfg.max_slot_mismatch,
         };
-        let mut cands: Vec<(f64, usize)> = Vec::new();
+        let mut cands: Vec<(f64, usize, Graph)> = Vec::new();
         for w in self.g.alive().collect::<Vec<_>>() {
             if w == v || self.g.v[w].base {
                 continue;
             }
             let mut trial = self.g.clone();
-            if let Ok(cost) = trial.merge(v, w, Some((&check, &self.g)), self.cfg.precision_deg) {
-                cands.push((cost, w));
+            match trial.merge(v, w, Some((&check, &self.g)), self.cfg.precision_deg) {
+                Ok(cost) => cands.push((cost, w, trial)),
+                Err(_) => {
+                    // Maybe vision missed the crossing we just left, earlier,
+                    // on the edge of `w` we arrived by: split that edge first.
+                    if let Some(split) = self.split_for_miss(v, w) {
+                        let mut trial = split.clone();
+                        if let Ok(cost) =
+                            trial.merge(v, w, Some((&check, &split)), self.cfg.precision_deg)
+                        {
+                            cands.push((cost + 0.5, w, trial));
+                        }
+                    }
+                }
             }
         }
         cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let Some(&(best, w)) = cands.first() else {
+        let mut it = cands.into_iter();
+        let Some((best, _, graph)) = it.next() else {
             return;
         };
-        if let Some(&(second, _)) = cands.get(1) {
+        if let Some((second, _, _)) = it.next() {
             if second < best * self.cfg.ambiguity_ratio + 0.05 {
                 return;
             }
         }
-        let snap = self.g.clone();
-        let mut trial = self.g.clone();
-        if trial
-            .merge(v, w, Some((&check, &snap)), self.cfg.precision_deg)
-            .is_ok()
-        {
-            self.g = trial;
-            self.closures += 1;
+        self.g = graph;
+        self.closures += 1;
+    }
+
+    /// The map with the edge of `w` that fresh vertex `v` entered by split
+    /// at `x` (the vertex `v` was reached from), as if vision had driven
+    /// through `x` unreported when that edge was explored.
+    fn split_for_miss(&self, v: usize, w: usize) -> Option<Graph> {
+        let tol = self.cfg.precision_deg;
+        let vv = &self.g.v[v];
+        let explored: Vec<&crate::model::Slot> =
+            vv.slots.iter().filter(|s| s.to.is_some()).collect();
+        let [entry] = explored.as_slice() else {
+            return None;
+        };
+        let x = self.g.find(entry.to?);
+        let ks = self.g.slot_near(w, entry.azimuth_deg, tol)?;
+        let y = self.g.find(self.g.v[w].slots[ks].to?);
+        if y == x || y == w || x == w {
+            return None;
         }
+        let len_wy = self.g.v[w].slots[ks].length_m.unwrap_or(f64::INFINITY);
+        let k_xv = self.g.v[x].slots.iter().position(|s| s.to == Some(v))?;
+        let opp = self.g.v[x].slots[k_xv].azimuth_deg + 180.0;
+        let k2 = (0..self.g.v[x].slots.len()).find(|&k| {
+            k != k_xv
+                && self.g.v[x].slots[k].to.is_none()
+                && azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, opp).abs() < 45.0
+        })?;
+        let (pw, px, py) = (self.g.v[w].pos, self.g.v[x].pos, self.g.v[y].pos);
+        if dist(pw, px) + dist(px, py) > 1.3 * len_wy + self.cfg.r_min_m {
+            return None;
+        }
+        let ky = (0..self.g.v[y].slots.len())
+            .filter(|&k| self.g.v[y].slots[k].to.map(|t| self.g.find(t)) == Some(w))
+            .min_by(|&a, &b| {
+                let la = (self.g.v[y].slots[a].length_m.unwrap_or(0.0) - len_wy).abs();
+                let lb = (self.g.v[y].slots[b].length_m.unwrap_or(0.0) - len_wy).abs();
+                la.total_cmp(&lb)
+            })?;
+        let mut g = self.g.clone();
+        g.v[w].slots[ks].to = Some(x);
+        g.v[w].slots[ks].length_m = Some(dist(pw, px));
+        g.v[x].slots[k2].to = Some(y);
+        g.v[x].slots[k2].length_m = Some(dist(px, py));
+        g.v[y].slots[ky].to = Some(x);
+        g.v[y].slots[ky].length_m = Some(dist(px, py));
+        Some(g)
     }
 
     fn decide(&mut self, seq: u64, time_ns: u64) -> Decision {
