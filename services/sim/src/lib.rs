@@ -13,6 +13,7 @@
 //! everything from the launch clock.
 
 pub mod arcos_server;
+pub mod pty;
 pub mod robot;
 pub mod tcm2_emu;
 
