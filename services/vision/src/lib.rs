@@ -1,1 +1,38 @@
-//! vtm-vision (placeholder until implemented).
+//! `vtm-vision`: the GeNav visual navigation of the paper's section 3. The
+//! main type is [`Genav`], a pure state machine (no I/O, no clock) that turns
+//! camera frames plus compass and odometry into steering commands and crossing
+//! descriptions, and carries out the explorer's exit decisions.
+//!
+//! The binary `vtm-vision` reads topics `camera/frame` (in place, no copy),
+//! `base/compass`, `base/odometry` and `explorer/decision`, and writes
+//! `vision/steering` (every frame; a stop when inputs go stale) and
+//! `vision/crossing` (re-sent every 200 ms until decided).
+//!
+//! Modules:
+//! - [`color`]: HSV spec compiled into an RGB lookup table ([`color::ColorLut`]);
+//!   [`adapt`]: optional adaptive path colour.
+//! - [`traverse`]: path traversing from the bottom row up and equation (2) inputs.
+//! - [`filter`]: the second-order adaptive filter for middle and width.
+//! - [`crossing`]: crossing recognition (centre, periphery regions, base blob)
+//!   and exit azimuths over several frames.
+//! - [`genav`]: the behaviours and the crossing passage state machine.
+//! - [`annotate`]: debug pictures.
+//! - [`harness`]: a stepped closed loop against a simulated world for accuracy figures.
+
+pub mod adapt;
+pub mod annotate;
+pub mod color;
+pub mod config;
+pub mod crossing;
+pub mod error;
+pub mod filter;
+pub mod genav;
+pub mod traverse;
+
+pub use annotate::annotate;
+pub use config::{HsvRange, VisionConfig};
+pub use crossing::OdomPose;
+pub use error::{VisionError, VisionErrorKind};
+pub use genav::{
+    CrossingReport, Decision, FrameAnalysis, Genav, InputFault, SteeringCmd, StepInput, StepOutput,
+};

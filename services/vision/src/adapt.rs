@@ -1,0 +1,119 @@
+//! [`ColorAdapter`]: adaptive path colour (the paper's future work). It learns
+//! the HSV statistics of the path in front of the robot (the middle of the
+//! traversed rows) and, every few frames, recompiles the lookup table from a
+//! box of `mean ± k·sd`, kept inside the configured box widened by a margin so
+//! that it cannot drift onto the grass.
+
+use crate::color::{rgb_to_hsv, ColorLut};
+use crate::config::{HsvRange, VisionConfig};
+use crate::traverse::{Traversal, ViewGeometry};
+
+/// Running colour statistics of the path.
+#[derive(Debug, Clone)]
+pub struct ColorAdapter {
+    rate: f64,
+    sigmas: f64,
+    every: u32,
+    frames: u32,
+    n: u64,
+    /// Means and mean squares of hue (unit vector), sat, val.
+    hc: f64,
+    hs: f64,
+    s: [f64; 2],
+    v: [f64; 2],
+    limit: HsvRange,
+    base: Vec<HsvRange>,
+    learnt: Option<HsvRange>,
+}
+
+impl ColorAdapter {
+    pub fn new(cfg: &VisionConfig) -> Self {
+        // The hull of the configured boxes, widened: the learnt box stays inside.
+        let mut lim = cfg.path_hsv[0];
+        for r in &cfg.path_hsv[1..] {
+            lim.hue_min_deg = lim.hue_min_deg.min(r.hue_min_deg);
+            lim.hue_max_deg = lim.hue_max_deg.max(r.hue_max_deg);
+            lim.sat_min = lim.sat_min.min(r.sat_min);
+            lim.sat_max = lim.sat_max.max(r.sat_max);
+            lim.val_min = lim.val_min.min(r.val_min);
+            lim.val_max = lim.val_max.max(r.val_max);
+        }
+        lim.hue_min_deg = (lim.hue_min_deg - 10.0).max(0.0);
+        lim.hue_max_deg = (lim.hue_max_deg + 10.0).min(360.0);
+        lim.sat_min = (lim.sat_min - 0.05).max(0.0);
+        lim.sat_max = (lim.sat_max + 0.1).min(1.0);
+        lim.val_min = (lim.val_min - 0.1).max(0.0);
+        lim.val_max = (lim.val_max + 0.05).min(1.0);
+        ColorAdapter {
+            rate: cfg.adapt_rate,
+            sigmas: cfg.adapt_sigmas,
+            every: cfg.adapt_every_frames.max(1),
+            frames: 0,
+            n: 0,
+            hc: 0.0,
+            hs: 0.0,
+            s: [0.0; 2],
+            v: [0.0; 2],
+            limit: lim,
+            base: cfg.base_hsv.clone(),
+            learnt: None,
+        }
+    }
+
+    /// The box learnt so far.
+    pub fn learnt(&self) -> Option<HsvRange> {
+        self.learnt
+    }
+
+    /// Feeds one traversed frame; returns a new table when it is time to rebuild.
+    pub fn observe(&mut self, frame: &[u8], t: &Traversal, geo: &ViewGeometry) -> Option<ColorLut> {
+        if t.rows.len() < 20 {
+            return None;
+        }
+        let w = geo.width;
+        for r in t.rows.iter().step_by(4) {
+            let (l, rr) = (r.left as usize, r.right as usize);
+            let span = rr - l;
+            let (a, b) = (l + span / 5, rr - span / 5);
+            for u in (a..=b).step_by(8) {
+                let i = (r.v as usize * w + u) * 3;
+                let Some(p) = frame.get(i..i + 3) else { continue };
+                let (h, s, v) = rgb_to_hsv(p[0] as f64, p[1] as f64, p[2] as f64);
+                // Fast start, then slow adaptation.
+                let k = if self.n < 2000 { 1.0 / (self.n as f64 + 1.0) } else { self.rate / 100.0 };
+                let hr = h.to_radians();
+                self.hc += k * (hr.cos() - self.hc);
+                self.hs += k * (hr.sin() - self.hs);
+                self.s[0] += k * (s - self.s[0]);
+                self.s[1] += k * (s * s - self.s[1]);
+                self.v[0] += k * (v - self.v[0]);
+                self.v[1] += k * (v * v - self.v[1]);
+                self.n += 1;
+            }
+        }
+        self.frames += 1;
+        if self.n < 500 || self.frames % self.every != 0 {
+            return None;
+        }
+        let hm = self.hs.atan2(self.hc).to_degrees().rem_euclid(360.0);
+        let rlen = (self.hc * self.hc + self.hs * self.hs).sqrt().clamp(1e-6, 1.0);
+        let hsd = (-2.0 * rlen.ln()).sqrt().to_degrees().max(2.0);
+        let ssd = (self.s[1] - self.s[0] * self.s[0]).max(1e-6).sqrt().max(0.02);
+        let vsd = (self.v[1] - self.v[0] * self.v[0]).max(1e-6).sqrt().max(0.03);
+        let k = self.sigmas;
+        let lim = self.limit;
+        let r = HsvRange {
+            hue_min_deg: (hm - k * hsd).clamp(lim.hue_min_deg, lim.hue_max_deg),
+            hue_max_deg: (hm + k * hsd).clamp(lim.hue_min_deg, lim.hue_max_deg),
+            sat_min: (self.s[0] - k * ssd).clamp(lim.sat_min, lim.sat_max),
+            sat_max: (self.s[0] + k * ssd).clamp(lim.sat_min, lim.sat_max),
+            val_min: (self.v[0] - k * vsd).clamp(lim.val_min, lim.val_max),
+            val_max: (self.v[0] + k * vsd).clamp(lim.val_min, lim.val_max),
+        };
+        if r.hue_max_deg - r.hue_min_deg < 4.0 || r.sat_max - r.sat_min < 0.04 || r.val_max - r.val_min < 0.06 {
+            return None;
+        }
+        self.learnt = Some(r);
+        Some(ColorLut::compile(&[r], &self.base))
+    }
+}

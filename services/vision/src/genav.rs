@@ -1,0 +1,737 @@
+//! [`Genav`]: the whole GeNav behaviour (paper, section 3) as a pure state
+//! machine: path traversing, crossing recognition, crossing passage.
+//! No I/O and no clock: each [`Genav::step`] gets one frame and the latest
+//! sensor values with the time.
+
+use nalgebra::Vector2;
+use std::collections::VecDeque;
+use vtm_shared::payloads::behaviour;
+use vtm_world::geometry::{azimuth_diff_deg, wrap_deg};
+use vtm_world::CameraModel;
+
+use crate::adapt::ColorAdapter;
+use crate::color::ColorLut;
+use crate::config::VisionConfig;
+use crate::crossing::{
+    analyze_frame, AnalysisParams, CrossingFrame, CrossingMeasurement, CrossingTracker, ExitParams,
+    GroundGrid, OdomPose, Scratch,
+};
+use crate::filter::AdaptiveFilter2;
+use crate::traverse::{features, traverse, PathFeatures, Traversal, ViewGeometry};
+
+/// The explorer's answer to a crossing report.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Decision {
+    /// Leave the crossing reported as `seq` by `azimuth_deg`.
+    Exit { seq: u64, azimuth_deg: f64 },
+    /// Exploration is complete: stop.
+    Complete { seq: u64 },
+}
+
+/// The sensor values that go with one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInput {
+    /// Launch time of the frame, ns.
+    pub now_ns: u64,
+    /// The latest compass azimuth, `None` when the compass is silent or invalid.
+    pub compass_deg: Option<f64>,
+    /// The latest odometry pose, `None` when odometry is missing.
+    pub odom: Option<OdomPose>,
+}
+
+/// A velocity command.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SteeringCmd {
+    pub forward_mps: f64,
+    /// Counter-clockwise positive.
+    pub turn_rate_radps: f64,
+    /// One of `vtm_shared::payloads::behaviour`.
+    pub mode: u32,
+}
+
+impl SteeringCmd {
+    pub fn stop(mode: u32) -> Self {
+        SteeringCmd {
+            forward_mps: 0.0,
+            turn_rate_radps: 0.0,
+            mode,
+        }
+    }
+}
+
+/// A crossing description for the explorer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossingReport {
+    /// Counts reports of this Genav, from 1.
+    pub seq: u64,
+    pub time_ns: u64,
+    /// Exits, degrees clockwise from north, excluding the way back.
+    pub exits_azimuth_deg: Vec<f64>,
+    /// Azimuth (seen from the crossing) of the path the robot arrived by.
+    pub entry_azimuth_deg: Option<f64>,
+    pub base_seen: bool,
+    pub dead_end: bool,
+    /// The exit the robot was sent to but could not find.
+    pub unavailable_azimuth_deg: Option<f64>,
+    /// Odometry pose at the crossing centre.
+    pub odom: OdomPose,
+}
+
+/// Why a frame could not be used; the output is then a stop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InputFault {
+    /// The frame does not have `width * height * 3` bytes.
+    FrameSize { got: usize, want: usize },
+    /// Almost black frame (mean brightness given).
+    Dark { mean: f64 },
+    /// Almost white frame.
+    Saturated { mean: f64 },
+    /// Pixel noise without image structure (mean neighbour difference given).
+    Noise { neighbour_diff: f64 },
+    /// No path in front of the robot.
+    NoPath,
+    /// No compass reading.
+    CompassSilent,
+    /// No odometry.
+    OdometryMissing,
+}
+
+impl std::fmt::Display for InputFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            InputFault::FrameSize { got, want } => write!(
+                f,
+                "frame has {got} bytes, expected {want} (640x480 RGB8): check the camera format"
+            ),
+            InputFault::Dark { mean } => write!(f, "frame is black (mean {mean:.1}): camera covered or off?"),
+            InputFault::Saturated { mean } => write!(f, "frame is white (mean {mean:.1}): overexposed?"),
+            InputFault::Noise { neighbour_diff } => write!(
+                f,
+                "frame is noise (neighbour difference {neighbour_diff:.1}): camera signal broken?"
+            ),
+            InputFault::NoPath => write!(f, "no path colour in front of the robot: stopped"),
+            InputFault::CompassSilent => write!(f, "no compass reading: stopped until it is back"),
+            InputFault::OdometryMissing => write!(f, "no odometry: stopped until it is back"),
+        }
+    }
+}
+
+/// The result of one step.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StepOutput {
+    pub steering: SteeringCmd,
+    /// A new crossing report to send (then re-send [`Genav::pending_report`] until decided).
+    pub crossing: Option<CrossingReport>,
+    /// Set when the input was unusable and the robot was stopped.
+    pub fault: Option<InputFault>,
+}
+
+/// What the last frame showed, for debugging pictures ([`crate::annotate`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameAnalysis {
+    pub traversal: Traversal,
+    pub features: PathFeatures,
+    pub crossing: Option<CrossingFrame>,
+    /// Current crossing centre estimate, robot frame.
+    pub centre_robot: Option<Vector2<f64>>,
+    /// Exits of the last report, as bearings relative to the heading (degrees, CCW positive).
+    pub exit_bearings_deg: Vec<f64>,
+    pub mode: u32,
+}
+
+#[derive(Debug, Clone)]
+enum State {
+    Traverse {
+        inhibit_until_ns: u64,
+        inhibit_centre: Option<Vector2<f64>>,
+    },
+    Approach {
+        tracker: Box<CrossingTracker>,
+        start: Vector2<f64>,
+        measuring: bool,
+    },
+    Wait {
+        report: CrossingReport,
+    },
+    Turn {
+        target_deg: f64,
+        started_ns: Option<u64>,
+        settle: u32,
+        report: CrossingReport,
+    },
+    Depart {
+        start: Vector2<f64>,
+        centre: Vector2<f64>,
+        report: CrossingReport,
+    },
+    Complete,
+}
+
+/// The GeNav behaviour. See the crate documentation.
+pub struct Genav {
+    cfg: VisionConfig,
+    geo: ViewGeometry,
+    grid: GroundGrid,
+    lut: ColorLut,
+    scratch: Scratch,
+    trav: Traversal,
+    width_f: AdaptiveFilter2,
+    middle_f: AdaptiveFilter2,
+    departures: u32,
+    ends: u32,
+    state: State,
+    seq: u64,
+    trail: VecDeque<Vector2<f64>>,
+    session: Option<u32>,
+    analysis: FrameAnalysis,
+    adapter: Option<ColorAdapter>,
+    frames: u64,
+    last_measurement: Option<CrossingMeasurement>,
+}
+
+impl Genav {
+    /// Builds the behaviour; `cfg` should have passed [`VisionConfig::validate`].
+    pub fn new(cfg: VisionConfig, camera: CameraModel) -> Genav {
+        let geo = ViewGeometry::new(&camera, cfg.max_range_m);
+        let grid = GroundGrid::new(&camera, &geo);
+        let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+        let adapter = cfg.adaptive_color.then(|| ColorAdapter::new(&cfg));
+        Genav {
+            width_f: AdaptiveFilter2::new(cfg.width_process_noise, 0.01, cfg.filter_adapt_rate),
+            middle_f: AdaptiveFilter2::new(cfg.middle_process_noise, 25.0, cfg.filter_adapt_rate),
+            cfg,
+            geo,
+            grid,
+            lut,
+            scratch: Scratch::default(),
+            trav: Traversal::default(),
+            departures: 0,
+            ends: 0,
+            state: State::Traverse {
+                inhibit_until_ns: 0,
+                inhibit_centre: None,
+            },
+            seq: 0,
+            trail: VecDeque::new(),
+            session: None,
+            analysis: FrameAnalysis::default(),
+            adapter,
+            frames: 0,
+            last_measurement: None,
+        }
+    }
+
+    pub fn config(&self) -> &VisionConfig {
+        &self.cfg
+    }
+
+    /// The colour table in use.
+    pub fn lut(&self) -> &ColorLut {
+        &self.lut
+    }
+
+    pub fn geometry(&self) -> &ViewGeometry {
+        &self.geo
+    }
+
+    /// What the last frame showed.
+    pub fn analysis(&self) -> &FrameAnalysis {
+        &self.analysis
+    }
+
+    /// The report waiting for a decision (re-send it until one arrives).
+    pub fn pending_report(&self) -> Option<&CrossingReport> {
+        match &self.state {
+            State::Wait { report } => Some(report),
+            _ => None,
+        }
+    }
+
+    /// The last crossing measurement (for the harness and debugging).
+    pub fn last_measurement(&self) -> Option<&CrossingMeasurement> {
+        self.last_measurement.as_ref()
+    }
+
+    /// The behaviour mode now (one of `behaviour`).
+    pub fn mode(&self) -> u32 {
+        match self.state {
+            State::Traverse { .. } => behaviour::TRAVERSE,
+            State::Approach { .. } => behaviour::APPROACH,
+            State::Wait { .. } => behaviour::WAIT_DECISION,
+            State::Turn { .. } => behaviour::TURN,
+            State::Depart { .. } => behaviour::DEPART,
+            State::Complete => behaviour::COMPLETE,
+        }
+    }
+
+    /// Takes the explorer's decision. Decisions for another report than the
+    /// pending one (duplicates, stale re-sends) are ignored.
+    pub fn on_decision(&mut self, d: &Decision) {
+        let State::Wait { report } = &self.state else {
+            return;
+        };
+        match *d {
+            Decision::Exit { seq, azimuth_deg } if seq == report.seq && azimuth_deg.is_finite() => {
+                self.state = State::Turn {
+                    target_deg: wrap_deg(azimuth_deg),
+                    started_ns: None,
+                    settle: 0,
+                    report: report.clone(),
+                };
+            }
+            Decision::Complete { seq } if seq == report.seq => self.state = State::Complete,
+            _ => {}
+        }
+    }
+
+    fn fault(&mut self, f: InputFault) -> StepOutput {
+        self.analysis.mode = behaviour::FAULT;
+        let mode = match self.state {
+            State::Wait { .. } => behaviour::WAIT_DECISION,
+            State::Complete => behaviour::COMPLETE,
+            _ => behaviour::FAULT,
+        };
+        StepOutput {
+            steering: SteeringCmd::stop(mode),
+            crossing: None,
+            fault: Some(f),
+        }
+    }
+
+    /// Cheap whole-frame plausibility on a sparse sample.
+    fn plausibility(&self, frame: &[u8]) -> Option<InputFault> {
+        let (w, h) = (self.geo.width, self.geo.height);
+        let mut sum = 0u64;
+        let mut diff = 0u64;
+        let mut n = 0u64;
+        for v in (8..h).step_by(24) {
+            for u in (8..w - 1).step_by(24) {
+                let i = (v * w + u) * 3;
+                let (a, b) = (&frame[i..i + 3], &frame[i + 3..i + 6]);
+                sum += a.iter().map(|&x| x as u64).sum::<u64>();
+                diff += a.iter().zip(b).map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs() as u64).sum::<u64>();
+                n += 3;
+            }
+        }
+        if n == 0 {
+            return None;
+        }
+        let mean = sum as f64 / n as f64;
+        let nd = diff as f64 / n as f64;
+        if mean < 12.0 {
+            Some(InputFault::Dark { mean })
+        } else if mean > 243.0 {
+            Some(InputFault::Saturated { mean })
+        } else if nd > 60.0 {
+            Some(InputFault::Noise { neighbour_diff: nd })
+        } else {
+            None
+        }
+    }
+
+    fn steer_traverse(&mut self, f: &PathFeatures, max_v: f64, mode: u32) -> SteeringCmd {
+        let h = self.geo.height as f64;
+        let rows = self.trav.rows_followed(self.geo.height as u32) as f64;
+        self.middle_f.step(f.mean_offset_px, None);
+        // Equation (2): v = alpha (h - r), turn = beta * sum_{i=r}^{h} (w/2 - m_i).
+        let v = (self.cfg.alpha_mps_per_row * rows.min(h)).min(max_v);
+        let turn = (self.cfg.beta_radps_per_px_row * rows * self.middle_f.value())
+            .clamp(-self.cfg.max_turn_radps, self.cfg.max_turn_radps);
+        SteeringCmd {
+            forward_mps: v.max(0.0),
+            turn_rate_radps: turn,
+            mode,
+        }
+    }
+
+    fn path_width(&self, f: &PathFeatures) -> f64 {
+        let w = if self.width_f.updates() >= 3 {
+            self.width_f.value()
+        } else {
+            f.median_width_m
+        };
+        if w.is_finite() {
+            w.clamp(0.8, 3.0)
+        } else {
+            1.5
+        }
+    }
+
+    fn reset_detection(&mut self) {
+        self.width_f.reset();
+        self.middle_f.reset();
+        self.departures = 0;
+        self.ends = 0;
+    }
+
+    /// One camera frame with the latest sensor values.
+    pub fn step(&mut self, frame: &[u8], inp: &StepInput) -> StepOutput {
+        self.frames += 1;
+        let want = self.geo.width * self.geo.height * 3;
+        if frame.len() != want || self.geo.width < 16 || self.geo.height < 16 {
+            return self.fault(InputFault::FrameSize {
+                got: frame.len(),
+                want,
+            });
+        }
+        if let Some(f) = self.plausibility(frame) {
+            return self.fault(f);
+        }
+        if matches!(self.state, State::Complete) {
+            return StepOutput {
+                steering: SteeringCmd::stop(behaviour::COMPLETE),
+                ..Default::default()
+            };
+        }
+        let Some(compass) = inp.compass_deg.filter(|c| c.is_finite()) else {
+            return self.fault(InputFault::CompassSilent);
+        };
+        let Some(odom) = inp.odom.filter(|o| o.x_m.is_finite() && o.y_m.is_finite() && o.heading_rad.is_finite()) else {
+            return self.fault(InputFault::OdometryMissing);
+        };
+        if self.session != Some(odom.session) {
+            if self.session.is_some() {
+                tracing::warn!(session = odom.session, "odometry restarted: crossing tracking reset");
+                self.trail.clear();
+                if matches!(self.state, State::Approach { .. } | State::Depart { .. }) {
+                    self.state = State::Traverse {
+                        inhibit_until_ns: 0,
+                        inhibit_centre: None,
+                    };
+                    self.reset_detection();
+                }
+            }
+            self.session = Some(odom.session);
+        }
+        let pos = odom.position();
+        if self.trail.back().is_none_or(|q| (q - pos).norm() > 0.05) {
+            self.trail.push_back(pos);
+            if self.trail.len() > 400 {
+                self.trail.pop_front();
+            }
+        }
+
+        let mut trav = std::mem::take(&mut self.trav);
+        traverse(
+            frame,
+            &self.lut,
+            &self.geo,
+            self.cfg.row_step_px,
+            self.cfg.min_width_px,
+            self.cfg.boundary_gap_px,
+            self.cfg.min_bottom_path_px,
+            &mut trav,
+        );
+        self.trav = trav;
+        let feats = features(&self.trav, &self.geo);
+        self.analysis.traversal.clone_from(&self.trav);
+        self.analysis.features = feats;
+        self.analysis.crossing = None;
+        self.analysis.centre_robot = None;
+
+        let out = self.run_state(frame, inp.now_ns, compass, &odom, &feats);
+        self.analysis.mode = out.steering.mode;
+        if let Some(r) = &out.crossing {
+            self.analysis.exit_bearings_deg = r
+                .exits_azimuth_deg
+                .iter()
+                .map(|a| azimuth_diff_deg(compass, *a))
+                .collect();
+        }
+        out
+    }
+
+    fn run_state(&mut self, frame: &[u8], now: u64, compass: f64, odom: &OdomPose, feats: &PathFeatures) -> StepOutput {
+        let pos = odom.position();
+        let state = std::mem::replace(&mut self.state, State::Complete);
+        let (next, out) = match state {
+            State::Traverse {
+                inhibit_until_ns,
+                inhibit_centre,
+            } => {
+                if self.trav.rows.is_empty() {
+                    self.state = State::Traverse {
+                        inhibit_until_ns,
+                        inhibit_centre,
+                    };
+                    return self.fault(InputFault::NoPath);
+                }
+                if let Some(a) = self.adapter.as_mut() {
+                    if let Some(lut) = a.observe(frame, &self.trav, &self.geo) {
+                        self.lut = lut;
+                    }
+                }
+                let inhibited = now < inhibit_until_ns
+                    || inhibit_centre.is_some_and(|c| (pos - c).norm() < self.cfg.inhibit_m);
+                let armed = !inhibited && self.width_f.updates() >= self.cfg.arm_frames;
+                let z = feats.width_m;
+                let pred = self.width_f.predict_value();
+                let gate = (self.cfg.width_departure_ratio * pred).max(self.cfg.width_departure_min_m);
+                if z.is_finite() {
+                    let departs = armed && z - pred > gate;
+                    if departs {
+                        self.departures += 1;
+                        self.width_f.step(z, Some(gate));
+                    } else {
+                        self.departures = 0;
+                        self.width_f.step(z, None);
+                    }
+                }
+                let ends = armed
+                    && feats.ends_inside
+                    && feats.reach_m < self.geo.far_m - self.cfg.end_margin_m;
+                self.ends = if ends { self.ends + 1 } else { 0 };
+                if self.departures >= self.cfg.departure_frames || self.ends >= self.cfg.end_frames {
+                    let w = self.path_width(feats);
+                    let mut tracker = CrossingTracker::new(self.trail.iter().copied());
+                    let fx = if self.ends >= self.cfg.end_frames {
+                        feats.reach_m - 0.75 * w
+                    } else {
+                        self.geo.far_m.min(feats.reach_m + 1.0) - 0.5
+                    };
+                    let (a, b) = if feats.line_ok { (feats.line_a_m, feats.line_b) } else { (0.0, 0.0) };
+                    tracker.set_fallback_centre(odom.to_odom(Vector2::new(fx, a + b * fx)));
+                    tracing::debug!(departures = self.departures, ends = self.ends, "crossing detected");
+                    let st = State::Approach {
+                        tracker: Box::new(tracker),
+                        start: pos,
+                        measuring: true,
+                    };
+                    self.state = st;
+                    return self.run_state(frame, now, compass, odom, feats);
+                }
+                let steer = self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
+                (
+                    State::Traverse {
+                        inhibit_until_ns,
+                        inhibit_centre,
+                    },
+                    StepOutput {
+                        steering: steer,
+                        ..Default::default()
+                    },
+                )
+            }
+            State::Approach {
+                mut tracker,
+                start,
+                mut measuring,
+            } => {
+                if measuring {
+                    let (a, b) = if feats.line_ok { (feats.line_a_m, feats.line_b) } else { (0.0, 0.0) };
+                    let params = AnalysisParams {
+                        line_a_m: a,
+                        line_b: b,
+                        path_width_m: self.path_width(feats),
+                        template_ratio: self.cfg.centre_template_ratio,
+                    };
+                    let cf = analyze_frame(frame, &self.lut, &self.geo, &mut self.grid, &params, &mut self.scratch);
+                    tracker.add(&cf, odom, compass, self.cfg.base_min_area_m2);
+                    self.analysis.crossing = Some(cf);
+                } else {
+                    tracker.note_position(pos);
+                }
+                let centre = tracker.centre().unwrap_or(pos);
+                let c = odom.to_robot(centre);
+                self.analysis.centre_robot = Some(c);
+                if measuring && (c.x < self.cfg.measure_min_ahead_m || tracker.frames() >= self.cfg.measure_frames) {
+                    measuring = false;
+                }
+                let dist = c.norm();
+                let travelled = (pos - start).norm();
+                if dist <= self.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > self.cfg.approach_max_m {
+                    let params = ExitParams {
+                        back_exclusion_deg: self.cfg.back_exclusion_deg,
+                        merge_deg: self.cfg.exit_merge_deg,
+                        min_frames: self.cfg.exit_min_frames,
+                        base_min_area_m2: self.cfg.base_min_area_m2,
+                        base_min_frame_ratio: self.cfg.base_min_frame_ratio,
+                    };
+                    match tracker.finish(&params) {
+                        Some(m) => {
+                            self.seq += 1;
+                            let report = CrossingReport {
+                                seq: self.seq,
+                                time_ns: now,
+                                dead_end: m.exits_azimuth_deg.is_empty(),
+                                exits_azimuth_deg: m.exits_azimuth_deg.iter().copied().take(vtm_shared::payloads::MAX_EXITS).collect(),
+                                entry_azimuth_deg: Some(m.entry_azimuth_deg),
+                                base_seen: m.base_seen,
+                                unavailable_azimuth_deg: None,
+                                odom: *odom,
+                            };
+                            self.last_measurement = Some(m);
+                            (
+                                State::Wait { report: report.clone() },
+                                StepOutput {
+                                    steering: SteeringCmd::stop(behaviour::WAIT_DECISION),
+                                    crossing: Some(report),
+                                    fault: None,
+                                },
+                            )
+                        }
+                        None => {
+                            tracing::info!("crossing not confirmed: resuming path traversing");
+                            self.reset_detection();
+                            (
+                                State::Traverse {
+                                    inhibit_until_ns: 0,
+                                    inhibit_centre: None,
+                                },
+                                StepOutput {
+                                    steering: SteeringCmd::stop(behaviour::TRAVERSE),
+                                    ..Default::default()
+                                },
+                            )
+                        }
+                    }
+                } else {
+                    let ang = c.y.atan2(c.x);
+                    let v = (self.cfg.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
+                    let turn = (1.5 * ang).clamp(-self.cfg.max_turn_radps, self.cfg.max_turn_radps);
+                    (
+                        State::Approach {
+                            tracker,
+                            start,
+                            measuring,
+                        },
+                        StepOutput {
+                            steering: SteeringCmd {
+                                forward_mps: v,
+                                turn_rate_radps: turn,
+                                mode: behaviour::APPROACH,
+                            },
+                            ..Default::default()
+                        },
+                    )
+                }
+            }
+            State::Wait { report } => (
+                State::Wait { report },
+                StepOutput {
+                    steering: SteeringCmd::stop(behaviour::WAIT_DECISION),
+                    ..Default::default()
+                },
+            ),
+            State::Turn {
+                target_deg,
+                started_ns,
+                mut settle,
+                report,
+            } => {
+                let started = started_ns.unwrap_or(now);
+                let diff = azimuth_diff_deg(target_deg, compass);
+                if diff.abs() <= self.cfg.turn_tolerance_deg {
+                    settle += 1;
+                } else {
+                    settle = 0;
+                }
+                let timed_out = now.saturating_sub(started) as f64 * 1e-9 > self.cfg.turn_timeout_s;
+                if settle >= self.cfg.turn_settle_frames || timed_out {
+                    if !timed_out && self.exit_ahead(feats) {
+                        let centre = report.odom.position();
+                        (
+                            State::Depart {
+                                start: pos,
+                                centre,
+                                report,
+                            },
+                            StepOutput {
+                                steering: SteeringCmd::stop(behaviour::DEPART),
+                                ..Default::default()
+                            },
+                        )
+                    } else {
+                        // Report the missing exit back instead of guessing.
+                        self.seq += 1;
+                        let mut r = report.clone();
+                        r.seq = self.seq;
+                        r.time_ns = now;
+                        r.exits_azimuth_deg
+                            .retain(|a| azimuth_diff_deg(*a, target_deg).abs() > self.cfg.exit_merge_deg);
+                        r.unavailable_azimuth_deg = Some(target_deg);
+                        tracing::info!(azimuth = target_deg, "exit not found after turning: reported unavailable");
+                        (
+                            State::Wait { report: r.clone() },
+                            StepOutput {
+                                steering: SteeringCmd::stop(behaviour::WAIT_DECISION),
+                                crossing: Some(r),
+                                fault: None,
+                            },
+                        )
+                    }
+                } else {
+                    // Clockwise (positive azimuth error) is a negative CCW rate.
+                    let mag = (self.cfg.turn_gain_radps_per_deg * diff.abs())
+                        .clamp(self.cfg.turn_min_radps, self.cfg.turn_max_radps);
+                    let rate = if diff.abs() <= self.cfg.turn_tolerance_deg { 0.0 } else { -diff.signum() * mag };
+                    (
+                        State::Turn {
+                            target_deg,
+                            started_ns: Some(started),
+                            settle,
+                            report,
+                        },
+                        StepOutput {
+                            steering: SteeringCmd {
+                                forward_mps: 0.0,
+                                turn_rate_radps: rate,
+                                mode: behaviour::TURN,
+                            },
+                            ..Default::default()
+                        },
+                    )
+                }
+            }
+            State::Depart { start, centre, report } => {
+                if self.trav.rows.is_empty() {
+                    self.state = State::Depart { start, centre, report };
+                    return self.fault(InputFault::NoPath);
+                }
+                if (pos - start).norm() >= self.cfg.depart_m {
+                    self.reset_detection();
+                    let steer = self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
+                    (
+                        State::Traverse {
+                            inhibit_until_ns: now.saturating_add((self.cfg.inhibit_s * 1e9) as u64),
+                            inhibit_centre: Some(centre),
+                        },
+                        StepOutput {
+                            steering: steer,
+                            ..Default::default()
+                        },
+                    )
+                } else {
+                    let steer = self.steer_traverse(feats, self.cfg.depart_mps, behaviour::DEPART);
+                    (
+                        State::Depart { start, centre, report },
+                        StepOutput {
+                            steering: steer,
+                            ..Default::default()
+                        },
+                    )
+                }
+            }
+            State::Complete => (
+                State::Complete,
+                StepOutput {
+                    steering: SteeringCmd::stop(behaviour::COMPLETE),
+                    ..Default::default()
+                },
+            ),
+        };
+        self.state = next;
+        out
+    }
+
+    /// After turning at a crossing centre: is there a path leading away in front?
+    fn exit_ahead(&self, f: &PathFeatures) -> bool {
+        let Some(last) = self.trav.rows.last() else {
+            return false;
+        };
+        let Some(g) = self.geo.ground(last.middle(), last.v as usize) else {
+            return false;
+        };
+        f.reach_m >= self.cfg.exit_check_reach_m && g.y.abs() <= 0.35 * g.x + 0.3
+    }
+}

@@ -1,0 +1,434 @@
+//! Path traversing (paper, section 3.1): [`traverse`] walks the image from the
+//! bottom row upward and returns a [`Traversal`] of path rows; [`ViewGeometry`]
+//! turns rows and columns into ground metres through the camera calibration.
+
+use crate::color::{ColorLut, BASE, PATH};
+use nalgebra::Vector2;
+use vtm_world::CameraModel;
+
+/// Per-row ground geometry of the calibrated camera: row `v` sees the ground
+/// line `x = row_x_m[v]` (robot frame, metres ahead), and column `u` on it lies
+/// `(cx - u) * row_lat_m_per_px[v]` metres to the left.
+#[derive(Debug, Clone)]
+pub struct ViewGeometry {
+    pub width: usize,
+    pub height: usize,
+    pub cx_px: f64,
+    /// Ground distance ahead of each row (infinite above the horizon).
+    pub row_x_m: Vec<f64>,
+    /// Lateral metres per pixel of each row (0 above the horizon).
+    pub row_lat_m_per_px: Vec<f64>,
+    /// Ground distance of the bottom row and of [`ViewGeometry::top_row`].
+    pub near_m: f64,
+    pub far_m: f64,
+    /// The highest row analysed: the first one no farther than the range
+    /// limit (rows above it see the far ground and the sky).
+    pub top_row: usize,
+}
+
+impl ViewGeometry {
+    /// The geometry of `camera`, analysing the ground up to `max_range_m` ahead.
+    pub fn new(camera: &CameraModel, max_range_m: f64) -> Self {
+        let width = camera.width_px() as usize;
+        let height = camera.height_px() as usize;
+        let cx = camera.calibration().cx_px;
+        let mut row_x_m = Vec::with_capacity(height);
+        let mut row_lat = Vec::with_capacity(height);
+        for v in 0..height {
+            let a = camera.pixel_to_ground(cx, v as f64);
+            let b = camera.pixel_to_ground(cx + 1.0, v as f64);
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    row_x_m.push(a.x);
+                    row_lat.push((a.y - b.y).abs());
+                }
+                _ => {
+                    row_x_m.push(f64::INFINITY);
+                    row_lat.push(0.0);
+                }
+            }
+        }
+        let near_m = row_x_m.last().copied().unwrap_or(f64::NAN);
+        let top_row = row_x_m
+            .iter()
+            .position(|x| x.is_finite() && *x <= max_range_m)
+            .unwrap_or(height.saturating_sub(1));
+        let far_m = row_x_m.get(top_row).copied().unwrap_or(f64::NAN);
+        ViewGeometry {
+            top_row,
+            width,
+            height,
+            cx_px: cx,
+            row_x_m,
+            row_lat_m_per_px: row_lat,
+            near_m,
+            far_m,
+        }
+    }
+
+    /// Ground point (robot frame) of pixel `(u, v)`; `None` above the horizon.
+    #[inline]
+    pub fn ground(&self, u: f64, v: usize) -> Option<Vector2<f64>> {
+        let x = *self.row_x_m.get(v)?;
+        if !x.is_finite() {
+            return None;
+        }
+        Some(Vector2::new(x, (self.cx_px - u) * self.row_lat_m_per_px[v]))
+    }
+}
+
+/// One traversed row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathRow {
+    /// Image row.
+    pub v: u16,
+    /// First and last path column of the run.
+    pub left: u16,
+    pub right: u16,
+    /// The run reaches the left / right image border.
+    pub clipped_left: bool,
+    pub clipped_right: bool,
+}
+
+impl PathRow {
+    pub fn middle(&self) -> f64 {
+        (self.left as f64 + self.right as f64) / 2.0
+    }
+    pub fn width_px(&self) -> u32 {
+        self.right as u32 - self.left as u32 + 1
+    }
+}
+
+/// The result of traversing one frame.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Traversal {
+    /// Rows from the bottom up, every `row_step_px`.
+    pub rows: Vec<PathRow>,
+    /// The paper's `r`: the last processed row (the image height when no path was found).
+    pub last_row: u32,
+    /// Mean column of path pixels on the bottom row, if any.
+    pub bottom_mean_px: Option<f64>,
+    /// Path pixels on the bottom row.
+    pub bottom_path_px: u32,
+    /// Path-class pixels seen on the scanned rows / pixels scanned (plausibility).
+    pub scanned_px: u32,
+    pub scanned_path_px: u32,
+}
+
+impl Traversal {
+    /// The paper's `h - r`: how many image rows the path was followed.
+    pub fn rows_followed(&self, height: u32) -> u32 {
+        height.saturating_sub(self.last_row)
+    }
+}
+
+#[inline(always)]
+fn is_path(c: u8) -> bool {
+    c & (PATH | BASE) != 0
+}
+
+/// Traverses one RGB8 frame of `geo.width x geo.height` (the caller checks the size).
+///
+/// As the paper describes: the bottom row's path pixels give a mean column;
+/// from it the boundaries are searched outward (a boundary is
+/// `boundary_gap_px` consecutive non-path pixels); middle and width follow;
+/// the next row up (every `row_step_px`) starts at the current middle; the
+/// walk stops at the first row narrower than `min_width_px`, or at the range
+/// limit [`ViewGeometry::top_row`].
+pub fn traverse(
+    frame: &[u8],
+    lut: &ColorLut,
+    geo: &ViewGeometry,
+    row_step_px: u32,
+    min_width_px: u32,
+    boundary_gap_px: u32,
+    min_bottom_path_px: u32,
+    out: &mut Traversal,
+) {
+    let w = geo.width;
+    let h = geo.height;
+    out.rows.clear();
+    out.last_row = h as u32;
+    out.bottom_mean_px = None;
+    out.bottom_path_px = 0;
+    out.scanned_px = 0;
+    out.scanned_path_px = 0;
+    if w < 2 || h < 2 || frame.len() < w * h * 3 {
+        return;
+    }
+    let class = |u: usize, v: usize| -> u8 {
+        let i = (v * w + u) * 3;
+        lut.class(frame[i], frame[i + 1], frame[i + 2])
+    };
+    // Bottom row: mean of path pixels.
+    let vb = h - 1;
+    let mut sum = 0usize;
+    let mut n = 0u32;
+    let row = &frame[vb * w * 3..(vb + 1) * w * 3];
+    for (u, p) in row.chunks_exact(3).enumerate() {
+        if is_path(lut.class(p[0], p[1], p[2])) {
+            sum += u;
+            n += 1;
+        }
+    }
+    out.bottom_path_px = n;
+    out.scanned_px += w as u32;
+    out.scanned_path_px += n;
+    if n < min_bottom_path_px.max(1) {
+        return;
+    }
+    let mean = sum as f64 / n as f64;
+    out.bottom_mean_px = Some(mean);
+    let gap = boundary_gap_px.max(1) as usize;
+    let step = row_step_px.max(1) as usize;
+    let mut start = (mean.round() as usize).min(w - 1);
+    let mut v = vb;
+    loop {
+        // Find a path pixel at or near the start column (the middle may fall
+        // on a grain of another colour).
+        let mut s = None;
+        for d in 0..=gap {
+            if start >= d && is_path(class(start - d, v)) {
+                s = Some(start - d);
+                break;
+            }
+            if start + d < w && is_path(class(start + d, v)) {
+                s = Some(start + d);
+                break;
+            }
+        }
+        let Some(s) = s else {
+            out.last_row = v as u32;
+            break;
+        };
+        // Outward boundary search.
+        let mut left = s;
+        let mut miss = 0;
+        let mut u = s;
+        while u > 0 {
+            u -= 1;
+            out.scanned_px += 1;
+            if is_path(class(u, v)) {
+                out.scanned_path_px += 1;
+                left = u;
+                miss = 0;
+            } else {
+                miss += 1;
+                if miss >= gap {
+                    break;
+                }
+            }
+        }
+        let mut right = s;
+        miss = 0;
+        u = s;
+        while u + 1 < w {
+            u += 1;
+            out.scanned_px += 1;
+            if is_path(class(u, v)) {
+                out.scanned_path_px += 1;
+                right = u;
+                miss = 0;
+            } else {
+                miss += 1;
+                if miss >= gap {
+                    break;
+                }
+            }
+        }
+        let r = PathRow {
+            v: v as u16,
+            left: left as u16,
+            right: right as u16,
+            clipped_left: left == 0,
+            clipped_right: right == w - 1,
+        };
+        if r.width_px() < min_width_px {
+            out.last_row = v as u32;
+            break;
+        }
+        out.rows.push(r);
+        start = ((left + right) / 2).min(w - 1);
+        if v < geo.top_row + step {
+            out.last_row = geo.top_row as u32;
+            break;
+        }
+        v -= step;
+    }
+}
+
+/// Frame-level features of a traversal used by steering and crossing detection.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PathFeatures {
+    /// Mean of `w/2 - m_i` over the rows (px, positive: path to the left).
+    pub mean_offset_px: f64,
+    /// Path width across its direction, the widest of the unclipped rows
+    /// (5-row median), m. NaN when no row qualifies.
+    pub width_m: f64,
+    /// Typical path width across its direction (median over unclipped rows), m.
+    pub median_width_m: f64,
+    /// Ground distance of the last path row, m.
+    pub reach_m: f64,
+    /// The path ends inside the image (grass above, not leaving by a side).
+    pub ends_inside: bool,
+    /// Approach centreline `y = a + b x` fitted on the near rows (robot frame).
+    pub line_a_m: f64,
+    pub line_b: f64,
+    pub line_ok: bool,
+}
+
+/// Computes [`PathFeatures`] from a traversal.
+pub fn features(t: &Traversal, geo: &ViewGeometry) -> PathFeatures {
+    let mut f = PathFeatures {
+        width_m: f64::NAN,
+        median_width_m: f64::NAN,
+        reach_m: f64::NAN,
+        ..Default::default()
+    };
+    if t.rows.is_empty() {
+        return f;
+    }
+    let half = geo.width as f64 / 2.0;
+    f.mean_offset_px = t.rows.iter().map(|r| half - r.middle()).sum::<f64>() / t.rows.len() as f64;
+    // Ground middles and widths.
+    let mut widths: Vec<(usize, f64)> = Vec::with_capacity(t.rows.len());
+    let mids: Vec<Vector2<f64>> = t
+        .rows
+        .iter()
+        .map(|r| geo.ground(r.middle(), r.v as usize).unwrap_or_default())
+        .collect();
+    for (i, r) in t.rows.iter().enumerate() {
+        if r.clipped_left || r.clipped_right {
+            continue;
+        }
+        let v = r.v as usize;
+        let wm = r.width_px() as f64 * geo.row_lat_m_per_px[v];
+        // Slope of the middle line around this row, for the cross-section.
+        let (a, b) = (i.saturating_sub(2), (i + 2).min(mids.len() - 1));
+        let cos = if b > a {
+            let d = mids[b] - mids[a];
+            let n = d.norm();
+            if n > 1e-6 {
+                (d.x / n).abs().max(0.3)
+            } else {
+                1.0
+            }
+        } else {
+            1.0
+        };
+        widths.push((i, wm * cos));
+    }
+    if !widths.is_empty() {
+        let mut all: Vec<f64> = widths.iter().map(|w| w.1).collect();
+        all.sort_by(f64::total_cmp);
+        f.median_width_m = all[all.len() / 2];
+        let mut best = f64::NEG_INFINITY;
+        for k in 0..widths.len() {
+            let lo = k.saturating_sub(2);
+            let hi = (k + 3).min(widths.len());
+            let mut win: Vec<f64> = widths[lo..hi].iter().map(|w| w.1).collect();
+            win.sort_by(f64::total_cmp);
+            best = best.max(win[win.len() / 2]);
+        }
+        f.width_m = best;
+    }
+    let last = t.rows[t.rows.len() - 1];
+    f.reach_m = geo.row_x_m[last.v as usize];
+    f.ends_inside = t.last_row as usize > geo.top_row
+        && !last.clipped_left
+        && !last.clipped_right
+        && f.reach_m < geo.far_m - 0.3;
+    // Centreline fit on rows up to 1.6 m beyond the nearest row.
+    let x0 = mids[0].x;
+    let pts: Vec<&Vector2<f64>> = mids.iter().filter(|p| p.x <= x0 + 1.6).collect();
+    if pts.len() >= 3 {
+        let n = pts.len() as f64;
+        let mx = pts.iter().map(|p| p.x).sum::<f64>() / n;
+        let my = pts.iter().map(|p| p.y).sum::<f64>() / n;
+        let sxx: f64 = pts.iter().map(|p| (p.x - mx).powi(2)).sum();
+        let sxy: f64 = pts.iter().map(|p| (p.x - mx) * (p.y - my)).sum();
+        if sxx > 1e-6 {
+            f.line_b = (sxy / sxx).clamp(-1.5, 1.5);
+            f.line_a_m = my - f.line_b * mx;
+            f.line_ok = true;
+        }
+    }
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::VisionConfig;
+
+    fn lut() -> ColorLut {
+        let c = VisionConfig::default();
+        ColorLut::compile(&c.path_hsv, &c.base_hsv)
+    }
+
+    /// A frame drawn from ground truth: path where |y - (a + b x)| <= w/2.
+    fn straight(a: f64, b: f64, w: f64, end_x: f64) -> Vec<u8> {
+        let cam = CameraModel::default();
+        let mut f = vec![0u8; 640 * 480 * 3];
+        for v in 0..480 {
+            for u in 0..640 {
+                let on = cam.pixel_to_ground(u as f64, v as f64).is_some_and(|g| {
+                    (g.y - (a + b * g.x)).abs() <= w / 2.0 * (1.0 + b * b).sqrt() && g.x <= end_x
+                });
+                let px = if on { [170, 150, 120] } else { [70, 120, 50] };
+                f[(v * 640 + u) * 3..(v * 640 + u) * 3 + 3].copy_from_slice(&px);
+            }
+        }
+        f
+    }
+
+    #[test]
+    fn straight_path_ahead_is_followed_to_the_top() {
+        let cam = CameraModel::default();
+        let geo = ViewGeometry::new(&cam, 5.5);
+        let mut t = Traversal::default();
+        traverse(&straight(0.0, 0.0, 1.5, 99.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        assert_eq!(t.last_row as usize, geo.top_row);
+        assert!((geo.far_m - 5.5).abs() < 0.05 && geo.near_m < 1.8, "{} {}", geo.near_m, geo.far_m);
+        let f = features(&t, &geo);
+        assert!(f.mean_offset_px.abs() < 2.0, "{f:?}");
+        assert!((f.median_width_m - 1.5).abs() < 0.05, "{f:?}");
+        assert!(!f.ends_inside);
+        assert!(f.line_ok && f.line_a_m.abs() < 0.03 && f.line_b.abs() < 0.02);
+    }
+
+    #[test]
+    fn path_to_the_left_gives_positive_offset_and_true_width() {
+        let cam = CameraModel::default();
+        let geo = ViewGeometry::new(&cam, 5.5);
+        let mut t = Traversal::default();
+        // Heading 20 degrees off the path, path drifting left.
+        let b = 20f64.to_radians().tan();
+        traverse(&straight(0.1, b, 1.4, 99.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        let f = features(&t, &geo);
+        assert!(f.mean_offset_px > 20.0, "{f:?}");
+        assert!((f.median_width_m - 1.4).abs() < 0.1, "{f:?}");
+        assert!((f.line_b - b).abs() < 0.05, "{f:?}");
+    }
+
+    #[test]
+    fn path_ending_ahead_is_seen_ending_inside() {
+        let cam = CameraModel::default();
+        let geo = ViewGeometry::new(&cam, 5.5);
+        let mut t = Traversal::default();
+        traverse(&straight(0.0, 0.0, 1.5, 3.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        let f = features(&t, &geo);
+        assert!(f.ends_inside && (f.reach_m - 3.0).abs() < 0.1, "{f:?}");
+    }
+
+    #[test]
+    fn no_path_and_short_frames() {
+        let cam = CameraModel::default();
+        let geo = ViewGeometry::new(&cam, 5.5);
+        let mut t = Traversal::default();
+        traverse(&vec![0u8; 640 * 480 * 3], &lut(), &geo, 4, 40, 4, 40, &mut t);
+        assert!(t.rows.is_empty() && t.last_row == 480);
+        traverse(&[1, 2, 3], &lut(), &geo, 4, 40, 4, 40, &mut t);
+        assert!(t.rows.is_empty());
+    }
+}
