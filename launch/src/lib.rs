@@ -1,1 +1,27 @@
-//! placeholder
+//! `vtm-launch`: the launcher and supervisor of the vtm pipeline.
+//!
+//! The main type is [`supervisor::Supervisor`], which runs the services of a
+//! [`file::LaunchFile`] (TOML, format `vtm-launch/1`) as supervised child
+//! processes. The pieces:
+//! - [`file`]: parsing, `${VAR}` substitution and defaults ([`file::parse`], [`file::load`]);
+//! - [`check`]: the pure consistency check ([`check::check`]): every subscribed
+//!   topic has a publisher of the same payload type, known topics and binaries,
+//!   unique names, QoS port limits; errors name the file and line;
+//! - [`policy`]: the pure restart-policy state machine ([`policy::Core`]):
+//!   exit events and times in, [`policy::Action`]s out;
+//! - [`supervisor`]: the process shell around the core;
+//! - [`status`]: the status file `$VTM_RUN_DIR/launch-status.json`.
+//!
+//! The launcher itself reads and writes no topic; it only lists and cleans up
+//! iceoryx2 nodes (`vtm_shared::runtime::cleanup_dead_nodes`).
+
+pub mod check;
+pub mod error;
+pub mod file;
+pub mod policy;
+pub mod status;
+pub mod supervisor;
+
+pub use error::{LaunchError, LaunchErrorKind, LaunchErrors};
+pub use file::{LaunchFile, Overrides, ServiceSpec};
+pub use supervisor::{RunReport, Supervisor};

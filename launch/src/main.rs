@@ -1,1 +1,169 @@
-fn main() {}
+//! `vtm-launch`: checks a launch file, then runs and supervises its services.
+//!
+//! Exit status: 0 run complete (or check passed); 2 bad launch file or usage;
+//! 3 time limit reached; 4 a service failed or exceeded its restart budget;
+//! 5 a service could not be started; 1 the launcher itself failed;
+//! 130 interrupted by SIGINT/SIGTERM.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::Parser;
+use vtm_launch::check::check;
+use vtm_launch::file::{load, Overrides};
+use vtm_launch::supervisor::{install_signal_handler, resolve_binary};
+use vtm_launch::{LaunchErrors, Supervisor};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "vtm-launch",
+    version,
+    about = "Run and supervise the vtm services of a launch file"
+)]
+struct Cli {
+    /// The launch file (format vtm-launch/1), e.g. launch/sim.toml.
+    file: Option<PathBuf>,
+    /// Only check the launch file, start nothing.
+    #[arg(long)]
+    check: bool,
+    /// Remove stale iceoryx2 resources of dead nodes, report, and exit.
+    #[arg(long)]
+    cleanup: bool,
+    /// Set a launch-file variable (overrides [vars]), e.g. --set world=worlds/small.toml.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Namespace of every service name (VTM_NS).
+    #[arg(long)]
+    namespace: Option<String>,
+    /// Run directory (VTM_RUN_DIR); holds launch-status.json.
+    #[arg(long)]
+    run_dir: Option<PathBuf>,
+    /// Simulated seconds per real second (VTM_TIME_SCALE).
+    #[arg(long)]
+    time_scale: Option<f64>,
+    /// End the run (exit status 3) after this many real seconds; 0: no limit.
+    #[arg(long)]
+    time_limit: Option<f64>,
+    /// Directory of the service binaries (default: next to vtm-launch, then $PATH).
+    #[arg(long)]
+    bin_dir: Vec<PathBuf>,
+}
+
+fn report(e: &LaunchErrors) {
+    eprintln!("{e}");
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    vtm_shared::runtime::init_logging();
+    if cli.cleanup {
+        return match vtm_shared::runtime::cleanup_dead_nodes() {
+            Ok(r) => {
+                println!(
+                    "iceoryx2 cleanup: {} alive nodes, {} dead nodes removed, {} could not be removed, {} inaccessible",
+                    r.alive, r.dead_removed, r.dead_failed, r.inaccessible
+                );
+                if r.dead_failed > 0 {
+                    eprintln!(
+                        "some dead nodes could not be removed: run as the user that started them"
+                    );
+                    ExitCode::from(1)
+                } else {
+                    ExitCode::SUCCESS
+                }
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::from(1)
+            }
+        };
+    }
+    let Some(path) = cli.file.clone() else {
+        eprintln!("error: no launch file given (usage: vtm-launch [--check] FILE, or vtm-launch --cleanup)");
+        return ExitCode::from(2);
+    };
+    let mut vars = BTreeMap::new();
+    for kv in &cli.set {
+        match kv.split_once('=') {
+            Some((k, v)) if !k.is_empty() => {
+                vars.insert(k.to_string(), v.to_string());
+            }
+            _ => {
+                eprintln!("error: --set {kv:?} is not KEY=VALUE");
+                return ExitCode::from(2);
+            }
+        }
+    }
+    let overrides = Overrides {
+        vars,
+        namespace: cli.namespace.clone(),
+        run_dir: cli.run_dir.clone(),
+        time_scale: cli.time_scale,
+        time_limit_s: cli.time_limit,
+    };
+    let file = match load(&path, &overrides) {
+        Ok(f) => f,
+        Err(e) => {
+            report(&e);
+            return ExitCode::from(2);
+        }
+    };
+    let checked = match check(&file) {
+        Ok(r) => r,
+        Err(e) => {
+            report(&e);
+            return ExitCode::from(2);
+        }
+    };
+    let mut bin_dirs = cli.bin_dir.clone();
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.to_path_buf()))
+    {
+        bin_dirs.push(dir);
+    }
+    let mut binaries = Vec::new();
+    let mut missing = Vec::new();
+    for s in &file.services {
+        match resolve_binary(&file.path, s, &bin_dirs) {
+            Ok(b) => binaries.push(b),
+            Err(e) => missing.push(e),
+        }
+    }
+    if cli.check {
+        if !missing.is_empty() {
+            for e in &missing {
+                eprintln!("warning: {e}");
+            }
+        }
+        println!("{}: ok: {}", path.display(), checked.summary());
+        return ExitCode::SUCCESS;
+    }
+    if !missing.is_empty() {
+        report(&LaunchErrors(missing));
+        return ExitCode::from(5);
+    }
+    if let Err(e) = install_signal_handler() {
+        eprintln!("error: {e}");
+        return ExitCode::from(1);
+    }
+    // Keep this process's own iceoryx2 view in the launch's namespace.
+    std::env::set_var("VTM_NS", &file.namespace);
+    let sup = match Supervisor::new(file, binaries) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    let report = sup.run();
+    for (name, line) in &report.last_lines {
+        if !line.is_empty() {
+            println!("{line}");
+        } else {
+            eprintln!("[vtm-launch] {name} printed no summary line");
+        }
+    }
+    ExitCode::from(report.outcome.exit_code() as u8)
+}

@@ -1,0 +1,325 @@
+//! The pure restart-policy core of the supervisor: a state machine that takes
+//! exit events and times in and gives actions out. No processes, no clock:
+//! the shell ([`crate::supervisor`]) feeds it `now_ns` readings.
+
+use std::collections::VecDeque;
+use std::time::Duration;
+
+/// When a service that exited is started again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RestartMode {
+    /// After any exit (an exit 0 of an `ends_run` service still completes the run).
+    Always,
+    /// After a non-zero exit or a signal; an exit 0 leaves it stopped.
+    OnFailure,
+    /// Never; a failure of such a service fails the run.
+    Never,
+}
+
+/// Restart policy of one service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RestartPolicy {
+    pub mode: RestartMode,
+    /// Delay before the first restart; doubles with each restart in the window.
+    pub backoff_initial: Duration,
+    pub backoff_max: Duration,
+    /// At most this many restarts within `window`; one more fails the run.
+    pub max_restarts: u32,
+    pub window: Duration,
+}
+
+impl Default for RestartPolicy {
+    fn default() -> Self {
+        RestartPolicy {
+            mode: RestartMode::OnFailure,
+            backoff_initial: Duration::from_millis(100),
+            backoff_max: Duration::from_secs(5),
+            max_restarts: 10,
+            window: Duration::from_secs(60),
+        }
+    }
+}
+
+/// What the core needs to know of a service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ServicePlan {
+    pub policy: RestartPolicy,
+    pub ends_run: bool,
+}
+
+/// How a service's process ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExitKind {
+    /// Exit status 0.
+    Success,
+    /// A non-zero exit status.
+    Code(i32),
+    /// Killed by a signal.
+    Signal(i32),
+    /// It could not be started (binary missing, waited file never appeared).
+    StartFailed,
+}
+
+impl ExitKind {
+    pub fn is_success(self) -> bool {
+        self == ExitKind::Success
+    }
+}
+
+impl std::fmt::Display for ExitKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ExitKind::Success => write!(f, "exit 0"),
+            ExitKind::Code(c) => write!(f, "exit {c}"),
+            ExitKind::Signal(s) => write!(f, "signal {s}"),
+            ExitKind::StartFailed => write!(f, "start failed"),
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// An `ends_run` service exited 0, or every service finished with exit 0.
+    Complete,
+    /// The time limit passed first.
+    TimeLimit,
+    /// A service exceeded `max_restarts` within its window.
+    RestartBudget { service: usize },
+    /// A `restart = "never"` service failed.
+    ServiceFailed { service: usize },
+    /// SIGINT or SIGTERM reached the launcher.
+    Interrupted,
+}
+
+impl Outcome {
+    /// The launcher's exit status for this outcome.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Outcome::Complete => 0,
+            Outcome::TimeLimit => 3,
+            Outcome::RestartBudget { .. } | Outcome::ServiceFailed { .. } => 4,
+            Outcome::Interrupted => 130,
+        }
+    }
+}
+
+/// What the shell must do.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Action {
+    /// Start (or restart) service `i`; report back with [`Core::started`] or
+    /// [`Core::exited`] with [`ExitKind::StartFailed`].
+    Start(usize),
+    /// Remove the iceoryx2 resources of dead nodes (a service just died).
+    Cleanup,
+    /// Stop every service in reverse order, then exit with the outcome.
+    StopAll(Outcome),
+}
+
+/// Where a service stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Not started yet (initial start, in order).
+    Pending,
+    /// A start was asked for and not yet confirmed.
+    Starting,
+    Running {
+        since_ns: u64,
+    },
+    /// Waiting to be restarted.
+    Backoff {
+        until_ns: u64,
+    },
+    /// Exited and not to be restarted.
+    Finished(ExitKind),
+}
+
+/// The restart state machine over all services of a launch.
+#[derive(Debug, Clone)]
+pub struct Core {
+    plans: Vec<ServicePlan>,
+    phases: Vec<Phase>,
+    /// Restart times within the window, per service.
+    history: Vec<VecDeque<u64>>,
+    restarts: Vec<u32>,
+    last_exit: Vec<Option<ExitKind>>,
+    deadline_ns: Option<u64>,
+    outcome: Option<Outcome>,
+}
+
+fn ns(d: Duration) -> u64 {
+    u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
+}
+
+impl Core {
+    /// A core for `plans`, started at `now_ns`, ending the run after
+    /// `time_limit` if given.
+    pub fn new(plans: Vec<ServicePlan>, now_ns: u64, time_limit: Option<Duration>) -> Core {
+        let n = plans.len();
+        Core {
+            plans,
+            phases: vec![Phase::Pending; n],
+            history: vec![VecDeque::new(); n],
+            restarts: vec![0; n],
+            last_exit: vec![None; n],
+            deadline_ns: time_limit.map(|l| now_ns.saturating_add(ns(l))),
+            outcome: None,
+        }
+    }
+
+    pub fn phase(&self, i: usize) -> Phase {
+        self.phases[i]
+    }
+
+    pub fn restarts(&self, i: usize) -> u32 {
+        self.restarts[i]
+    }
+
+    pub fn last_exit(&self, i: usize) -> Option<ExitKind> {
+        self.last_exit[i]
+    }
+
+    /// The outcome once the run is over.
+    pub fn outcome(&self) -> Option<Outcome> {
+        self.outcome
+    }
+
+    fn stop(&mut self, o: Outcome) -> Vec<Action> {
+        if self.outcome.is_some() {
+            return vec![];
+        }
+        self.outcome = Some(o);
+        vec![Action::StopAll(o)]
+    }
+
+    /// What is due at `now_ns`: the next initial start (services start in
+    /// order, each once the previous one is running), restarts whose
+    /// backoff elapsed, the time limit.
+    pub fn poll(&mut self, now_ns: u64) -> Vec<Action> {
+        if self.outcome.is_some() {
+            return vec![];
+        }
+        if self.deadline_ns.is_some_and(|d| now_ns >= d) {
+            return self.stop(Outcome::TimeLimit);
+        }
+        let mut out = Vec::new();
+        for i in 0..self.phases.len() {
+            match self.phases[i] {
+                Phase::Backoff { until_ns } if now_ns >= until_ns => {
+                    self.phases[i] = Phase::Starting;
+                    out.push(Action::Start(i));
+                }
+                _ => {}
+            }
+        }
+        // Initial starts: the first pending one, once all before it are up
+        // (or finished with exit 0).
+        if let Some(i) = self.phases.iter().position(|p| *p == Phase::Pending) {
+            let before_ready = self.phases[..i].iter().all(|p| {
+                matches!(
+                    p,
+                    Phase::Running { .. } | Phase::Finished(ExitKind::Success)
+                )
+            });
+            if before_ready {
+                self.phases[i] = Phase::Starting;
+                out.push(Action::Start(i));
+            }
+        }
+        out
+    }
+
+    /// Service `i` is running (its process was spawned).
+    pub fn started(&mut self, i: usize, now_ns: u64) {
+        if self.phases[i] == Phase::Starting {
+            self.phases[i] = Phase::Running { since_ns: now_ns };
+        }
+    }
+
+    /// Service `i`'s process ended (or could not start) at `now_ns`.
+    pub fn exited(&mut self, i: usize, now_ns: u64, kind: ExitKind) -> Vec<Action> {
+        self.last_exit[i] = Some(kind);
+        if self.outcome.is_some() {
+            self.phases[i] = Phase::Finished(kind);
+            return vec![];
+        }
+        let plan = self.plans[i];
+        let mut out = Vec::new();
+        if kind != ExitKind::StartFailed {
+            out.push(Action::Cleanup);
+        }
+        if kind.is_success() && plan.ends_run {
+            self.phases[i] = Phase::Finished(kind);
+            out.extend(self.stop(Outcome::Complete));
+            return out;
+        }
+        let restart = match plan.policy.mode {
+            RestartMode::Always => true,
+            RestartMode::OnFailure => !kind.is_success(),
+            RestartMode::Never => false,
+        };
+        if !restart {
+            self.phases[i] = Phase::Finished(kind);
+            if !kind.is_success() {
+                out.extend(self.stop(Outcome::ServiceFailed { service: i }));
+            } else if self
+                .phases
+                .iter()
+                .all(|p| *p == Phase::Finished(ExitKind::Success))
+            {
+                out.extend(self.stop(Outcome::Complete));
+            }
+            return out;
+        }
+        let window = ns(plan.policy.window);
+        let h = &mut self.history[i];
+        while h
+            .front()
+            .is_some_and(|&t| now_ns.saturating_sub(t) >= window)
+        {
+            h.pop_front();
+        }
+        if h.len() >= plan.policy.max_restarts as usize {
+            self.phases[i] = Phase::Finished(kind);
+            out.extend(self.stop(Outcome::RestartBudget { service: i }));
+            return out;
+        }
+        let delay = backoff(&plan.policy, h.len());
+        h.push_back(now_ns);
+        self.restarts[i] += 1;
+        self.phases[i] = Phase::Backoff {
+            until_ns: now_ns.saturating_add(ns(delay)),
+        };
+        out
+    }
+
+    /// SIGINT or SIGTERM arrived.
+    pub fn interrupt(&mut self) -> Vec<Action> {
+        self.stop(Outcome::Interrupted)
+    }
+
+    /// The next time [`Core::poll`] has something to do, if any.
+    pub fn next_deadline(&self) -> Option<u64> {
+        if self.outcome.is_some() {
+            return None;
+        }
+        self.phases
+            .iter()
+            .filter_map(|p| match p {
+                Phase::Backoff { until_ns } => Some(*until_ns),
+                _ => None,
+            })
+            .chain(self.deadline_ns)
+            .min()
+    }
+}
+
+/// The delay before a restart, given `recent` restarts within the window:
+/// `backoff_initial * 2^recent`, at most `backoff_max`.
+pub fn backoff(p: &RestartPolicy, recent: usize) -> Duration {
+    let factor = 1u32.checked_shl(recent.min(31) as u32).unwrap_or(u32::MAX);
+    p.backoff_initial
+        .checked_mul(factor)
+        .unwrap_or(p.backoff_max)
+        .min(p.backoff_max)
+}

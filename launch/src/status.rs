@@ -1,0 +1,60 @@
+//! The status file `$VTM_RUN_DIR/launch-status.json`, rewritten atomically
+//! (write a temporary file, then rename) on every change, for operators and tests.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+/// The status file's format tag.
+pub const STATUS_FORMAT: &str = "vtm-launch-status/1";
+/// The status file's name inside the run directory.
+pub const STATUS_FILE: &str = "launch-status.json";
+
+/// The whole launch, as the status file shows it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LaunchStatus {
+    pub format: String,
+    pub namespace: String,
+    pub launch_file: String,
+    pub launcher_pid: u32,
+    /// `running`, `stopping` or `done`.
+    pub state: String,
+    /// Once stopping: `complete`, `time limit`, ... (see `Outcome`).
+    pub outcome: Option<String>,
+    pub exit_code: Option<i32>,
+    pub services: Vec<ServiceStatus>,
+}
+
+/// One service in the status file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ServiceStatus {
+    pub name: String,
+    pub binary: String,
+    /// The running process (also its process group), if any.
+    pub pid: Option<u32>,
+    /// Restarts so far.
+    pub restarts: u32,
+    /// `pending`, `starting`, `running`, `backoff`, `finished`.
+    pub state: String,
+    pub last_exit: Option<String>,
+}
+
+/// The status file path for a run directory.
+pub fn status_path(run_dir: &Path) -> PathBuf {
+    run_dir.join(STATUS_FILE)
+}
+
+/// Writes `status` to `path` atomically.
+pub fn write_status(path: &Path, status: &LaunchStatus) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!("json.tmp{}", std::process::id()));
+    let text = serde_json::to_string_pretty(status).map_err(std::io::Error::other)?;
+    std::fs::write(&tmp, text + "\n")?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Reads a status file.
+pub fn read_status(path: &Path) -> Result<LaunchStatus, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: not a launch status: {e}", path.display()))
+}
