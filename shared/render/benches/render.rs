@@ -9,6 +9,21 @@ use std::time::{Duration, Instant};
 use vtm_render::Renderer;
 use vtm_world::{CameraModel, Pose2, World};
 
+/// CPU time of this thread: the machine is shared, so frames per CPU-second
+/// is the one-core figure; wall-clock frames/s is printed too.
+fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
 fn main() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds/middle.toml");
     let world = World::load(std::path::Path::new(path)).expect("worlds/middle.toml loads");
@@ -39,18 +54,21 @@ fn main() {
             r.render_into(&pose, k, &mut frame);
         }
         let start = Instant::now();
+        let cpu0 = thread_cpu_s();
         let mut n = 0u64;
-        while start.elapsed() < Duration::from_secs(1) {
+        while start.elapsed() < Duration::from_secs(2) {
             r.render_into(black_box(&pose), n, black_box(&mut frame));
             n += 1;
         }
-        let secs = start.elapsed().as_secs_f64();
-        let fps = n as f64 / secs;
+        let cpu = thread_cpu_s() - cpu0;
+        let wall = start.elapsed().as_secs_f64();
+        let fps = n as f64 / cpu;
         worst = worst.min(fps);
         println!(
-            "{name:>12}: {fps:7.1} frames/s  {:6.3} ms/frame  ({n} frames)",
-            1e3 * secs / n as f64
+            "{name:>12}: {fps:7.1} frames/s  {:6.3} ms/frame (CPU time)   wall {:7.1} frames/s  ({n} frames)",
+            1e3 * cpu / n as f64,
+            n as f64 / wall
         );
     }
-    println!("slowest pose: {worst:.1} frames/s (target >= 200)");
+    println!("slowest pose: {worst:.1} frames/s per CPU-second on one core (target >= 200)");
 }

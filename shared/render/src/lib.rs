@@ -15,8 +15,10 @@
 //! noise and exposure jitter seeded by `(seed, frame_seq)`. Output is a pure
 //! function of `(world, camera, seed, pose, frame_seq)`.
 //!
-//! Speed: everything that does not depend on the pose is precomputed. Each
-//! pixel's ground point in the robot frame is tabulated once; the world
+//! Speed: everything that does not depend on the pose is precomputed. The
+//! ground seen by each image row is tabulated once (for a pinhole camera
+//! without roll a row sees a straight, evenly sampled line across the robot's
+//! path: constant forward distance, lateral offset linear in the column); the world
 //! surface (signed distance to the noisy path edge, illumination, colour
 //! variation) is rasterised once into a grid of [`CELL_M`] cells. Per pixel a
 //! frame costs one rigid transform, a bilinear lookup and three integer
@@ -29,7 +31,7 @@ use nalgebra::Vector2;
 use std::mem::MaybeUninit;
 use vtm_world::{CameraModel, Pose2, World};
 
-use noise::{hash2, mix64, smoothstep, value_noise, SplitMix};
+use noise::{hash2_fast, mix64, smoothstep, value_noise, SplitMix};
 
 pub use map::world_map_rgb;
 
@@ -39,6 +41,9 @@ pub const CELL_M: f64 = 0.04;
 pub const MAX_CELLS: usize = 24_000_000;
 /// Signed distance units per metre stored in the grid (0.5 cm steps).
 const SD_PER_M: f64 = 200.0;
+/// Entries of the sensor noise table (a power of two, more than a frame's
+/// pixels, read sequentially from a per-frame random offset).
+const NOISE_LEN: usize = 1 << 19;
 /// Colour of the sky above the horizon.
 pub const SKY_RGB: [u8; 3] = [168, 198, 232];
 
@@ -57,12 +62,77 @@ struct Cell {
     flags: u8,
 }
 
+/// The ground seen by one image row, robot frame: pixel `u` sees
+/// `[x_m, y0_m + dy_m * u]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RowRay {
+    x_m: f64,
+    y0_m: f64,
+    dy_m: f64,
+}
+
 const FAR_GRASS: Cell = Cell {
     sd: -127,
     light: 128,
     var: 128,
     flags: 0,
 };
+
+/// Side of the square tiles the render grid is stored in (locality in both
+/// directions, whatever the robot's heading).
+const TILE: usize = 16;
+
+/// A cell as rendering reads it: the signed distances at its four corners
+/// (for bilinear interpolation from a single load) and its own fields.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(C, align(8))]
+struct Packed {
+    /// `sd` of cells (x, y), (x+1, y), (x, y+1), (x+1, y+1).
+    sd: [i8; 4],
+    light: u8,
+    var: u8,
+    flags: u8,
+    _pad: u8,
+}
+
+/// `Packed::flags`: near the base marker (test the exact disc).
+const NEAR_BASE: u8 = 1;
+/// `Packed::flags`: all four corners are grass beyond the blend band.
+const PURE_GRASS: u8 = 2;
+/// `Packed::flags`: all four corners are path beyond the blend band.
+const PURE_PATH: u8 = 4;
+
+const FAR_PACKED: Packed = Packed {
+    sd: [-127; 4],
+    light: 128,
+    var: 128,
+    flags: PURE_GRASS,
+    _pad: 0,
+};
+
+/// Base colours for one value of the medium-scale variation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Albedo {
+    grass: [i32; 3],
+    gravel: [i32; 3],
+    spot: i32,
+}
+
+fn albedo_table() -> Vec<Albedo> {
+    (0..256)
+        .map(|var| {
+            let dv = var - 128;
+            let dry = (dv - 30).max(0);
+            Albedo {
+                // Green, varied; the brightest patches turn dry and yellowish.
+                grass: [70 + dv / 5 + dry / 2, 120 + dv / 3, 46 + dv / 8],
+                // Sand / grey-brown gravel.
+                gravel: [168 + dv / 4, 152 + dv / 4, 124 + dv / 5],
+                spot: dv / 8,
+            }
+        })
+        .collect()
+}
 
 /// The synthetic camera. Cheap to share (`&self` rendering); building it
 /// rasterises the world (a fraction of a second for the shipped worlds).
@@ -71,13 +141,17 @@ pub struct Renderer {
     width: usize,
     height: usize,
     seed: u64,
-    /// Robot-frame ground point per pixel `[x forward, y left]`; NaN for sky.
-    ground: Vec<[f32; 2]>,
+    /// Robot-frame ground line of each row (`None` above the horizon).
+    rows: Vec<Option<RowRay>>,
     /// Per-pixel lens falloff, 128 = 1.0.
     vignette: Vec<u8>,
     /// Sky colour per row (only used above the horizon).
     sky_rows: Vec<[u8; 3]>,
+    /// Rasterised world during construction (row-major); emptied by `pack`.
     grid: Vec<Cell>,
+    /// The render grid: `TILE` x `TILE` tiles of [`Packed`] cells.
+    tiles: Vec<Packed>,
+    tiles_x: usize,
     nx: usize,
     ny: usize,
     origin: Vector2<f64>,
@@ -87,6 +161,11 @@ pub struct Renderer {
     base_rgb: [u8; 3],
     /// Seeds of the per-pixel grain hashes.
     grain_seed: u32,
+    /// Triangular sensor noise `[r, g, b, _]`, read from a frame-dependent
+    /// offset.
+    noise: Vec<[i8; 4]>,
+    /// Base colours by `var`.
+    albedo: Vec<Albedo>,
 }
 
 impl Renderer {
@@ -94,16 +173,23 @@ impl Renderer {
     pub fn new(world: &World, camera: &CameraModel, seed: u64) -> Renderer {
         let width = camera.width_px() as usize;
         let height = camera.height_px() as usize;
-        let mut ground = Vec::with_capacity(width * height);
         let mut vignette = Vec::with_capacity(width * height);
         let cal = camera.calibration();
         let diag2 = (cal.cx_px.powi(2) + cal.cy_px.powi(2)).max(1.0);
+        let last = (width.max(2) - 1) as f64;
+        let rows = (0..height)
+            .map(|v| {
+                let a = camera.pixel_to_ground(0.0, v as f64)?;
+                let b = camera.pixel_to_ground(last, v as f64)?;
+                Some(RowRay {
+                    x_m: a.x,
+                    y0_m: a.y,
+                    dy_m: (b.y - a.y) / last,
+                })
+            })
+            .collect();
         for v in 0..height {
             for u in 0..width {
-                match camera.pixel_to_ground(u as f64, v as f64) {
-                    Some(g) => ground.push([g.x as f32, g.y as f32]),
-                    None => ground.push([f32::NAN, f32::NAN]),
-                }
                 let r2 = ((u as f64 - cal.cx_px).powi(2) + (v as f64 - cal.cy_px).powi(2)) / diag2;
                 vignette.push((128.0 * (1.0 - 0.22 * r2)).round() as u8);
             }
@@ -132,10 +218,12 @@ impl Renderer {
             width,
             height,
             seed,
-            ground,
+            rows,
             vignette,
             sky_rows,
             grid: vec![FAR_GRASS; nx * ny],
+            tiles: Vec::new(),
+            tiles_x: 0,
             nx,
             ny,
             origin: lo,
@@ -144,9 +232,62 @@ impl Renderer {
             base_r2: base.radius_m * base.radius_m,
             base_rgb: base.color_rgb,
             grain_seed: (mix64(seed ^ 0x6772_6169_6e00) & 0xffff_ffff) as u32,
+            albedo: albedo_table(),
+            noise: (0..NOISE_LEN as u64)
+                .map(|k| {
+                    let h = mix64(seed ^ 0x4e4f_4953_4500 ^ (k << 8));
+                    let tri = |b: u64| {
+                        let (x, y) = ((b & 255) as i32, ((b >> 8) & 255) as i32);
+                        ((x + y - 255) >> 4) as i8
+                    };
+                    let (r, g) = (tri(h), tri(h >> 16));
+                    let b = ((r as i32 + g as i32 + tri(h >> 32) as i32) / 2) as i8;
+                    [r, g, b, 0]
+                })
+                .collect(),
         };
         r.rasterise(world);
+        r.pack();
         r
+    }
+
+    /// Converts the row-major raster into the tiled render grid.
+    fn pack(&mut self) {
+        let (nx, ny) = (self.nx, self.ny);
+        self.tiles_x = nx.div_ceil(TILE);
+        let tiles_y = ny.div_ceil(TILE);
+        self.tiles = vec![FAR_PACKED; self.tiles_x * tiles_y * TILE * TILE];
+        let at = |x: usize, y: usize| {
+            if x < nx && y < ny {
+                self.grid[y * nx + x]
+            } else {
+                FAR_GRASS
+            }
+        };
+        let mut tiles = std::mem::take(&mut self.tiles);
+        for y in 0..ny {
+            for x in 0..nx {
+                let c = at(x, y);
+                tiles[tile_index(self.tiles_x, x, y)] = Packed {
+                    sd: [c.sd, at(x + 1, y).sd, at(x, y + 1).sd, at(x + 1, y + 1).sd],
+                    light: c.light,
+                    var: c.var,
+                    flags: {
+                        let sd = [c.sd, at(x + 1, y).sd, at(x, y + 1).sd, at(x + 1, y + 1).sd];
+                        let mut f = c.flags;
+                        if sd.iter().all(|&v| v <= -4) {
+                            f |= PURE_GRASS;
+                        } else if sd.iter().all(|&v| v >= 4) {
+                            f |= PURE_PATH;
+                        }
+                        f
+                    },
+                    _pad: 0,
+                };
+            }
+        }
+        self.tiles = tiles;
+        self.grid = Vec::new();
     }
 
     /// Frame width in pixels.
@@ -221,7 +362,7 @@ impl Renderer {
         for iy in y0..=y1 {
             for ix in x0..=x1 {
                 if (self.cell_centre(ix, iy) - self.base_at).norm() <= br {
-                    self.grid[iy * self.nx + ix].flags |= 1;
+                    self.grid[iy * self.nx + ix].flags |= NEAR_BASE;
                 }
             }
         }
@@ -307,106 +448,124 @@ impl Renderer {
         let (s, c) = ((s * inv) as f32, (c * inv) as f32);
         let gx0 = ((pose.east_m - self.origin.x) * inv) as f32;
         let gy0 = ((pose.north_m - self.origin.y) * inv) as f32;
-        // Grain lattices in cell units: gravel 6 mm and 2 cm, grass 5 mm and 1.6 cm.
-        let k_fine = (self.cell_m / 0.006) as f32;
-        let k_mid = (self.cell_m / 0.02) as f32;
-        let k_blade = (self.cell_m / 0.005) as f32;
-        let k_tuft = (self.cell_m / 0.016) as f32;
+        // Grain lattices in cell units: 5.5 mm and 1.8 cm.
+        let k_fine = (self.cell_m / 0.0055) as f32;
+        let k_mid = (self.cell_m / 0.018) as f32;
         let base_gx = ((self.base_at.x - self.origin.x) * inv) as f32;
         let base_gy = ((self.base_at.y - self.origin.y) * inv) as f32;
         let base_r2 = (self.base_r2 * inv * inv) as f32;
         let (nx, ny) = (self.nx as i32, self.ny as i32);
+        let tiles_x = self.tiles_x;
         let gs = self.grain_seed;
-        let noise_seed = frame_key as u32;
+        let mask = NOISE_LEN - 1;
+        let stride = 1;
+        let mut nidx = (frame_key >> 40) as usize & mask;
 
-        for (i, px) in out.chunks_exact_mut(3).take(n).enumerate() {
-            let [rx, ry] = self.ground[i];
-            if rx.is_nan() {
-                let sky = self.sky_rows[i / self.width];
-                px[0] = wrap(sky[0]);
-                px[1] = wrap(sky[1]);
-                px[2] = wrap(sky[2]);
+        let n = n.min(out.len() / 3);
+        let w = self.width;
+        for (v, row) in out[..n * 3].chunks_mut(w * 3).enumerate() {
+            let Some(ray) = self.rows[v] else {
+                let sky = self.sky_rows[v];
+                for px in row.chunks_exact_mut(3) {
+                    px[0] = wrap(sky[0]);
+                    px[1] = wrap(sky[1]);
+                    px[2] = wrap(sky[2]);
+                }
+                nidx = (nidx + stride * w) & mask;
                 continue;
-            }
-            // Position in grid units.
-            let fx = gx0 + c * rx - s * ry;
-            let fy = gy0 + s * rx + c * ry;
-            let ixf = fx.floor();
-            let iyf = fy.floor();
-            let (ix, iy) = (ixf as i32, iyf as i32);
-            let (sd, cell) = if ix >= 0 && iy >= 0 && ix + 1 < nx && iy + 1 < ny {
-                let k = (iy * nx + ix) as usize;
-                let c00 = self.grid[k];
-                let c10 = self.grid[k + 1];
-                let c01 = self.grid[k + self.nx];
-                let c11 = self.grid[k + self.nx + 1];
-                let tx = fx - ixf;
-                let ty = fy - iyf;
-                let top = c00.sd as f32 + (c10.sd as f32 - c00.sd as f32) * tx;
-                let bot = c01.sd as f32 + (c11.sd as f32 - c01.sd as f32) * tx;
-                (top + (bot - top) * ty, c00)
-            } else {
-                (FAR_GRASS.sd as f32, FAR_GRASS)
             };
-            let dv = cell.var as i32 - 128;
+            // Grid position of the row's first pixel and step per column.
+            let (x, y0, dy) = (ray.x_m as f32, ray.y0_m as f32, ray.dy_m as f32);
+            let fx0 = gx0 + c * x - s * y0;
+            let fy0 = gy0 + s * x + c * y0;
+            let (dfx, dfy) = (-s * dy, c * dy);
+            let vig_row = &self.vignette[v * w..(v + 1) * w];
+            for (u, px) in row.chunks_exact_mut(3).enumerate() {
+                nidx = (nidx + stride) & mask;
+                let fx = fx0 + dfx * u as f32;
+                let fy = fy0 + dfy * u as f32;
+                // Truncation is the floor for the non-negative positions used.
+                let (ix, iy) = (fx as i32, fy as i32);
+                let (ixf, iyf) = (ix as f32, iy as f32);
+                let cell = if fx >= 0.0 && fy >= 0.0 && ix < nx && iy < ny {
+                    self.tiles[tile_index(tiles_x, ix as usize, iy as usize)]
+                } else {
+                    FAR_PACKED
+                };
+                // Path weight in 1/256: the edge blends over 2 cm (4 sd units).
+                let t = if cell.flags & PURE_GRASS != 0 {
+                    0
+                } else if cell.flags & PURE_PATH != 0 {
+                    256
+                } else {
+                    let [s00, s10, s01, s11] = cell.sd.map(|v| v as f32);
+                    let tx = fx - ixf;
+                    let ty = fy - iyf;
+                    let top = s00 + (s10 - s00) * tx;
+                    let bot = s01 + (s11 - s01) * tx;
+                    let sd = top + (bot - top) * ty;
+                    ((sd * 32.0) as i32 + 128).clamp(0, 256)
+                };
 
-            // Grass albedo.
-            let hb = hash2((fx * k_blade) as i32, (fy * k_blade) as i32, gs);
-            let ht = hash2((fx * k_tuft) as i32, (fy * k_tuft) as i32, gs ^ 0x55);
-            let blade = (hb & 63) as i32 - 32 + ((ht & 31) as i32 - 16);
-            let dry = (dv - 30).max(0);
-            let gr = 70 + dv / 5 + dry / 2 + blade * 3 / 5;
-            let gg = 120 + dv / 3 + blade;
-            let gb = 46 + dv / 8 + blade * 2 / 5;
+                // One fine (5-6 mm) and one mid (1.6-2 cm) lattice hash feed both
+                // textures: grass blades / tufts and gravel grains / pebbles.
+                let hf = hash2_fast((fx * k_fine) as i32, (fy * k_fine) as i32, gs);
+                let hm = hash2_fast((fx * k_mid) as i32, (fy * k_mid) as i32, gs ^ 0x5555);
 
-            // Gravel albedo (only where it shows).
-            // Path weight in 1/256: the edge blends over 2 cm (4 sd units).
-            let t = ((sd * 32.0) as i32 + 128).clamp(0, 256);
-            let (mut r, mut g, mut b) = if t == 0 {
-                (gr, gg, gb)
-            } else {
-                let hf = hash2((fx * k_fine) as i32, (fy * k_fine) as i32, gs ^ 0xAA);
-                let hm = hash2((fx * k_mid) as i32, (fy * k_mid) as i32, gs ^ 0x33);
-                let mut grain = (hf & 63) as i32 - 32 + ((hm & 15) as i32 - 8);
-                if (hf >> 8) & 15 == 0 {
-                    grain += 40; // a pale pebble
+                let alb = &self.albedo[cell.var as usize];
+                let (mut r, mut g, mut b) = (0, 0, 0);
+                if t < 256 {
+                    let blade = ((hf >> 24) & 63) as i32 - 32 + (((hm >> 24) & 31) as i32 - 16);
+                    r = alb.grass[0] + ((blade * 5) >> 3);
+                    g = alb.grass[1] + blade;
+                    b = alb.grass[2] + ((blade * 3) >> 3);
                 }
-                let grey = ((hf >> 12) & 15) as i32 - 8; // grey-brown mix per grain
-                let pr = 168 + dv / 4 + grain - grey;
-                let pg = 152 + dv / 4 + grain * 15 / 16;
-                let pb = 124 + dv / 5 + grain * 7 / 8 + grey * 2;
-                (
-                    gr + ((pr - gr) * t >> 8),
-                    gg + ((pg - gg) * t >> 8),
-                    gb + ((pb - gb) * t >> 8),
-                )
-            };
-            if cell.flags & 1 != 0 {
-                let dx = fx - base_gx;
-                let dy = fy - base_gy;
-                if dx * dx + dy * dy <= base_r2 {
-                    let hf = hash2((fx * k_mid) as i32, (fy * k_mid) as i32, gs ^ 0x77);
-                    let spot = (hf & 15) as i32 - 8 + dv / 8;
-                    r = self.base_rgb[0] as i32 + spot;
-                    g = self.base_rgb[1] as i32 + spot;
-                    b = self.base_rgb[2] as i32 + spot;
+                if t > 0 {
+                    let mut grain = ((hf >> 16) & 63) as i32 - 32 + (((hm >> 16) & 15) as i32 - 8);
+                    if (hf >> 8) & 15 == 0 {
+                        grain += 40; // a pale pebble
+                    }
+                    let grey = ((hf >> 12) & 15) as i32 - 8; // grey-brown mix per grain
+                    let pr = alb.gravel[0] + grain - grey;
+                    let pg = alb.gravel[1] + grain - (grain >> 4);
+                    let pb = alb.gravel[2] + grain - (grain >> 3) + grey * 2;
+                    if t == 256 {
+                        (r, g, b) = (pr, pg, pb);
+                    } else {
+                        r += ((pr - r) * t) >> 8;
+                        g += ((pg - g) * t) >> 8;
+                        b += ((pb - b) * t) >> 8;
+                    }
                 }
+                if cell.flags & NEAR_BASE != 0 {
+                    let dx = fx - base_gx;
+                    let dy = fy - base_gy;
+                    if dx * dx + dy * dy <= base_r2 {
+                        let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
+                        r = self.base_rgb[0] as i32 + spot;
+                        g = self.base_rgb[1] as i32 + spot;
+                        b = self.base_rgb[2] as i32 + spot;
+                    }
+                }
+
+                // Illumination, vignetting, exposure, sensor noise.
+                let l = (cell.light as i32 * vig_row[u] as i32 * gain) >> 14;
+                let nz = self.noise[nidx];
+                r = ((r * l) >> 7) + nz[0] as i32;
+                g = ((g * l) >> 7) + nz[1] as i32;
+                b = ((b * l) >> 7) + nz[2] as i32;
+                px[0] = wrap(r.clamp(0, 255) as u8);
+                px[1] = wrap(g.clamp(0, 255) as u8);
+                px[2] = wrap(b.clamp(0, 255) as u8);
             }
-
-            // Illumination, vignetting, exposure, sensor noise.
-            let l = (cell.light as i32 * self.vignette[i] as i32 * gain) >> 14;
-            let hn = hash2(i as i32, 0, noise_seed);
-            let n0 = ((hn & 255) as i32 + ((hn >> 8) & 255) as i32 - 255) >> 4;
-            let n1 = (((hn >> 16) & 255) as i32 + ((hn >> 24) & 255) as i32 - 255) >> 4;
-            let n2 = (n0 + n1) >> 1;
-            r = ((r * l) >> 7) + n0;
-            g = ((g * l) >> 7) + n1;
-            b = ((b * l) >> 7) + n2;
-            px[0] = wrap(r.clamp(0, 255) as u8);
-            px[1] = wrap(g.clamp(0, 255) as u8);
-            px[2] = wrap(b.clamp(0, 255) as u8);
         }
     }
+}
+
+/// Index of cell `(x, y)` in a tiled grid `tiles_x` tiles wide.
+#[inline(always)]
+fn tile_index(tiles_x: usize, x: usize, y: usize) -> usize {
+    (((y / TILE) * tiles_x + x / TILE) * TILE + y % TILE) * TILE + x % TILE
 }
 
 #[cfg(test)]

@@ -143,12 +143,24 @@ impl MapCanvas {
         // Fill the triangle by sampling its bounding box.
         let pts = [tip, left, right].map(|q| self.to_px(q));
         let (x0, x1) = (
-            pts.iter().map(|q| q.0).fold(f64::INFINITY, f64::min).floor() as i64,
-            pts.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max).ceil() as i64,
+            pts.iter()
+                .map(|q| q.0)
+                .fold(f64::INFINITY, f64::min)
+                .floor() as i64,
+            pts.iter()
+                .map(|q| q.0)
+                .fold(f64::NEG_INFINITY, f64::max)
+                .ceil() as i64,
         );
         let (y0, y1) = (
-            pts.iter().map(|q| q.1).fold(f64::INFINITY, f64::min).floor() as i64,
-            pts.iter().map(|q| q.1).fold(f64::NEG_INFINITY, f64::max).ceil() as i64,
+            pts.iter()
+                .map(|q| q.1)
+                .fold(f64::INFINITY, f64::min)
+                .floor() as i64,
+            pts.iter()
+                .map(|q| q.1)
+                .fold(f64::NEG_INFINITY, f64::max)
+                .ceil() as i64,
         );
         let side = |a: (f64, f64), b: (f64, f64), q: (f64, f64)| {
             (b.0 - a.0) * (q.1 - a.1) - (b.1 - a.1) * (q.0 - a.0)

@@ -16,6 +16,19 @@ pub fn hash2(x: i32, y: i32, seed: u32) -> u32 {
     h
 }
 
+/// A cheaper lattice hash for per-pixel texture grain (three multiplies);
+/// its low and high bytes are both usable.
+#[inline(always)]
+pub fn hash2_fast(x: i32, y: i32, seed: u32) -> u32 {
+    let mut h = (x as u32)
+        .wrapping_mul(0x9E37_79B1)
+        .wrapping_add((y as u32).wrapping_mul(0x85EB_CA77))
+        ^ seed;
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x2C1B_3C6D);
+    h ^ (h >> 13)
+}
+
 /// SplitMix64 step: a well-mixed 64-bit hash of `x`.
 #[inline(always)]
 pub fn mix64(x: u64) -> u64 {

@@ -1,2 +1,273 @@
 //! Renderer tests against ground truth: pixels projected through the
-//! calibration to the world and classified by a plain colour rule.
+//! calibration to the world and classified by a plain colour rule, compared
+//! with `World::surface_at`.
+
+use super::*;
+use vtm_world::{azimuth_to_yaw, CameraCalibration, Surface};
+
+fn world(name: &str) -> World {
+    let p = format!("{}/../../worlds/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    World::load(std::path::Path::new(&p)).unwrap()
+}
+
+/// What a pixel neighbourhood looks like, by a colour rule that knows nothing
+/// of the renderer: green-dominant is grass, a strongly red-dominant blob is
+/// the (red) base marker, anything else (sand, grey-brown) is path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Looks {
+    Grass,
+    Path,
+    Marker,
+}
+
+fn looks(frame: &[u8], w: usize, h: usize, u: usize, v: usize) -> Looks {
+    // Mean over a 5x5 window to see through grain and sensor noise.
+    let (mut r, mut g, mut b, mut n) = (0u32, 0u32, 0u32, 0u32);
+    for y in v.saturating_sub(2)..(v + 3).min(h) {
+        for x in u.saturating_sub(2)..(u + 3).min(w) {
+            let k = 3 * (y * w + x);
+            r += frame[k] as u32;
+            g += frame[k + 1] as u32;
+            b += frame[k + 2] as u32;
+            n += 1;
+        }
+    }
+    let (r, g, b) = (
+        r as f64 / n as f64,
+        g as f64 / n as f64,
+        b as f64 / n as f64,
+    );
+    if r > 1.8 * g && r > 1.8 * b {
+        Looks::Marker
+    } else if g > 1.15 * r {
+        Looks::Grass
+    } else {
+        Looks::Path
+    }
+}
+
+fn expected(s: Surface) -> Looks {
+    match s {
+        Surface::Grass => Looks::Grass,
+        Surface::Path => Looks::Path,
+        Surface::BaseMarker => Looks::Marker,
+    }
+}
+
+/// Poses to test in a world: the start, every crossing facing every exit,
+/// points along every path at both travel directions and offset sideways,
+/// and an approach to the base.
+fn poses(w: &World) -> Vec<Pose2> {
+    let mut out = vec![w.start_pose()];
+    for c in 0..w.crossings.len() {
+        let at = w.crossings[c].at;
+        for e in w.exits(c) {
+            out.push(Pose2::new(at.x, at.y, azimuth_to_yaw(e.azimuth_deg)));
+        }
+    }
+    for (i, p) in w.paths.iter().enumerate() {
+        for from in [p.a, p.b] {
+            for (k, side) in [(0.3, 0.0), (0.6, 0.4), (0.8, -0.3)] {
+                let (q, yaw) = w.point_along(i, from, k * p.length_m);
+                let l = Vector2::new(-yaw.sin(), yaw.cos());
+                let q = q + l * side;
+                out.push(Pose2::new(q.x, q.y, yaw + 0.15 * side));
+            }
+        }
+    }
+    let b = w.crossings[w.base.crossing].at;
+    let e = w.exits(w.base.crossing)[0];
+    let (q, yaw) = w.point_along(e.path, w.base.crossing, 2.0);
+    let _ = b;
+    out.push(Pose2::new(q.x, q.y, yaw + std::f64::consts::PI));
+    out
+}
+
+/// Pixels seeing ground further ahead than this are not compared.
+const MAX_COMPARE_M: f64 = 7.0;
+
+struct Agreement {
+    agree: usize,
+    total: usize,
+    per_class: [usize; 3],
+}
+
+fn agreement(world: &World, seed: u64, step: usize) -> Agreement {
+    let cam = CameraModel::default();
+    let r = Renderer::new(world, &cam, seed);
+    let (w, h) = (r.width(), r.height());
+    let mut frame = vec![0u8; r.frame_len()];
+    let mut a = Agreement {
+        agree: 0,
+        total: 0,
+        per_class: [0; 3],
+    };
+    let ring: Vec<Vector2<f64>> = (0..8)
+        .map(|k| {
+            let t = k as f64 * std::f64::consts::TAU / 8.0;
+            Vector2::new(t.cos(), t.sin()) * 0.18
+        })
+        .collect();
+    for (fi, pose) in poses(world).iter().enumerate() {
+        r.render_into(pose, fi as u64, &mut frame);
+        for v in (2..h - 2).step_by(step) {
+            for u in (2..w - 2).step_by(step) {
+                // Sky, and ground further than the vision service looks
+                // (where a 5x5 window spans decimetres), are not compared.
+                let Some(g) = cam.pixel_to_ground(u as f64, v as f64) else {
+                    continue;
+                };
+                if g.x > MAX_COMPARE_M {
+                    continue;
+                }
+                let p = pose.to_world(g);
+                let s = world.surface_at(p);
+                // Away from edges: the class is the same 18 cm around.
+                if ring.iter().any(|d| world.surface_at(p + d) != s) {
+                    continue;
+                }
+                a.total += 1;
+                a.per_class[s as usize] += 1;
+                if looks(&frame, w, h, u, v) == expected(s) {
+                    a.agree += 1;
+                }
+            }
+        }
+    }
+    a
+}
+
+#[test]
+fn rendered_classes_match_ground_truth_in_small_world() {
+    let a = agreement(&world("small"), 3, 23);
+    let frac = a.agree as f64 / a.total as f64;
+    eprintln!(
+        "small: agreement {frac:.4} over {} samples {:?}",
+        a.total, a.per_class
+    );
+    assert!(frac >= 0.98, "agreement {frac:.4} over {} samples", a.total);
+    // Both classes and the marker are actually sampled.
+    assert!(
+        a.per_class[0] > 1000 && a.per_class[1] > 1000,
+        "{:?}",
+        a.per_class
+    );
+    assert!(
+        a.per_class[2] > 10,
+        "base marker not seen: {:?}",
+        a.per_class
+    );
+}
+
+#[test]
+fn rendered_classes_match_ground_truth_in_rosarium_other_seed() {
+    let a = agreement(&world("rosarium"), 99, 29);
+    let frac = a.agree as f64 / a.total as f64;
+    assert!(frac >= 0.98, "agreement {frac:.4} over {} samples", a.total);
+}
+
+#[test]
+fn deterministic_and_noise_depends_on_frame_seq() {
+    let w = world("minimal");
+    let cam = CameraModel::default();
+    let r1 = Renderer::new(&w, &cam, 5);
+    let r2 = Renderer::new(&w, &cam, 5);
+    let pose = w.start_pose();
+    let mut a = vec![0u8; r1.frame_len()];
+    let mut b = vec![0xffu8; r1.frame_len()];
+    r1.render_into(&pose, 17, &mut a);
+    r2.render_into(&pose, 17, &mut b);
+    // Same inputs, same bytes; and every byte was written (the buffers
+    // started out different).
+    assert!(a == b);
+    let mut c = vec![0u8; r1.frame_len()];
+    r1.render_into(&pose, 18, &mut c);
+    let differ = a.iter().zip(&c).filter(|(x, y)| x != y).count();
+    assert!(
+        differ > a.len() / 2,
+        "sensor noise should change most bytes"
+    );
+    // ... but only as noise and exposure jitter (+-3%): the mean stays close.
+    let mean = |f: &[u8]| f.iter().map(|&x| x as f64).sum::<f64>() / f.len() as f64;
+    assert!((mean(&a) - mean(&c)).abs() < 0.07 * mean(&a));
+    // A different seed gives a different texture.
+    let r3 = Renderer::new(&w, &cam, 6);
+    r3.render_into(&pose, 17, &mut c);
+    assert!(a != c);
+}
+
+#[test]
+fn uninit_variant_writes_the_same_frame() {
+    let w = world("minimal");
+    let r = Renderer::new(&w, &CameraModel::default(), 1);
+    let pose = Pose2::new(3.0, 0.3, 0.2);
+    let mut a = vec![0u8; r.frame_len()];
+    r.render_into(&pose, 4, &mut a);
+    let mut u = vec![MaybeUninit::<u8>::uninit(); r.frame_len()];
+    r.render_into_uninit(&pose, 4, &mut u);
+    // SAFETY: render_into_uninit initialises every byte of a frame-sized buffer.
+    let b: Vec<u8> = u.iter().map(|x| unsafe { x.assume_init() }).collect();
+    assert!(a == b);
+}
+
+#[test]
+fn short_or_long_buffers_do_not_panic() {
+    let w = world("minimal");
+    let r = Renderer::new(&w, &CameraModel::default(), 1);
+    let pose = w.start_pose();
+    let mut short = vec![7u8; 1000];
+    r.render_into(&pose, 0, &mut short);
+    let mut long = vec![7u8; r.frame_len() + 5];
+    r.render_into(&pose, 0, &mut long);
+    assert_eq!(&long[r.frame_len()..], &[7u8; 5]);
+    r.render_into(&pose, 0, &mut []);
+    // Poses far outside the world see grass, not a panic.
+    let far = Pose2::new(1e6, -1e6, 1.0);
+    r.render_into(&far, 0, &mut long);
+    let non_finite = Pose2::new(f64::NAN, 0.0, f64::INFINITY);
+    r.render_into(&non_finite, 0, &mut long);
+}
+
+#[test]
+fn sky_above_the_horizon() {
+    let w = world("minimal");
+    let cal = CameraCalibration {
+        tilt_deg: 5.0,
+        ..CameraCalibration::default()
+    };
+    let cam = CameraModel::new(cal).unwrap();
+    let r = Renderer::new(&w, &cam, 1);
+    let mut f = vec![0u8; r.frame_len()];
+    r.render_into(&w.start_pose(), 0, &mut f);
+    // Top-left pixel looks up: sky blue.
+    assert!(cam.pixel_to_ground(0.0, 0.0).is_none());
+    let (red, green, blue) = (f[0], f[1], f[2]);
+    assert!(blue > green && green > red && blue > 200, "{:?}", &f[..3]);
+    // Bottom row sees the ground.
+    let k = r.frame_len() - 3;
+    assert!(f[k + 2] < 200);
+}
+
+#[test]
+fn base_marker_colour_follows_the_world() {
+    let text = std::fs::read_to_string(format!(
+        "{}/../../worlds/rosarium.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+    .replace("#d22828", "#2040e0")
+    .replace("radius_m = 0.5", "radius_m = 0.6");
+    let w = World::from_toml_str(&text).unwrap();
+    let cam = CameraModel::default();
+    let r = Renderer::new(&w, &cam, 2);
+    // Stand 3 m before the base facing it: the base centre is in view.
+    let b = w.crossings[w.base.crossing].at;
+    let pose = Pose2::new(b.x - 3.0, b.y, 0.0);
+    let mut f = vec![0u8; r.frame_len()];
+    r.render_into(&pose, 0, &mut f);
+    let (u, v) = cam.ground_to_pixel(pose.to_robot(b)).unwrap();
+    let (u, v) = (u.round() as usize, v.round() as usize);
+    let k = 3 * (v * r.width() + u);
+    let px = &f[k..k + 3];
+    assert!(px[2] as u32 > 2 * px[0] as u32 && px[2] > px[1], "{px:?}");
+}
