@@ -9,6 +9,7 @@
 //! run_dir = "/tmp/vtm-${ns}"   # VTM_RUN_DIR
 //! time_limit_s = 0             # 0: none
 //! stop_grace_ms = 3000         # SIGTERM, then SIGKILL after this
+//! remove_at_start = ["${run_dir}/explorer-state.json"]  # stale state of an earlier run
 //!
 //! [vars]                       # defaults for ${VAR}; `--set KEY=VALUE` overrides
 //! world = "worlds/default.toml"
@@ -30,6 +31,7 @@
 //! report_last_line = false     # print its last stdout line when the run ends
 //! wait_for_file = "${run_dir}/sim.pty"  # start only once this file exists
 //! wait_timeout_s = 10
+//! fatal_exit_codes = [3]       # these exit codes fail the run, no restart
 //! publishes = ["camera/frame"] # only for binaries not in topics::SERVICES;
 //! subscribes = [{ topic = "sim/ground_truth", type = "vtm.GroundTruthPose.v1" }]
 //! ```
@@ -60,6 +62,8 @@ pub struct LaunchFile {
     pub run_dir: PathBuf,
     pub time_limit: Option<Duration>,
     pub stop_grace: Duration,
+    /// Files removed before anything starts (state of a previous run).
+    pub remove_at_start: Vec<PathBuf>,
     /// Environment of every service (before the `VTM_*` the launcher sets).
     pub env: Vec<(String, String)>,
     pub services: Vec<ServiceSpec>,
@@ -81,8 +85,11 @@ pub struct ServiceSpec {
     /// Declared ports, overriding `topics::SERVICES` (for other binaries).
     pub publishes: Option<Vec<PortDecl>>,
     pub subscribes: Option<Vec<PortDecl>>,
+    /// Start only once this file exists and was written after the launch began.
     pub wait_for_file: Option<PathBuf>,
     pub wait_timeout: Duration,
+    /// Exit codes that fail the run at once (no restart).
+    pub fatal_exit_codes: Vec<i32>,
 }
 
 /// A topic a service declares it publishes or subscribes to.
@@ -135,6 +142,8 @@ struct RawFile {
     time_limit_s: Option<Spanned<NumOrStr>>,
     stop_grace_ms: Option<Spanned<u64>>,
     #[serde(default)]
+    remove_at_start: Vec<Spanned<String>>,
+    #[serde(default)]
     vars: BTreeMap<String, Spanned<String>>,
     #[serde(default)]
     env: BTreeMap<String, Spanned<String>>,
@@ -164,6 +173,8 @@ struct RawService {
     subscribes: Option<Vec<Spanned<RawPort>>>,
     wait_for_file: Option<Spanned<String>>,
     wait_timeout_s: Option<Spanned<u64>>,
+    #[serde(default)]
+    fatal_exit_codes: Vec<i32>,
 }
 
 /// Reads and parses a launch file.
@@ -403,6 +414,11 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
     cx.vars.insert("time_limit_s".into(), format!("{limit_s}"));
     let stop_grace = Duration::from_millis(raw.stop_grace_ms.map(|g| *g.get_ref()).unwrap_or(3000));
 
+    let remove_at_start = raw
+        .remove_at_start
+        .iter()
+        .map(|p| PathBuf::from(cx.subst(p)))
+        .collect();
     let env: Vec<(String, String)> = raw
         .env
         .iter()
@@ -549,6 +565,7 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
             subscribes,
             wait_for_file,
             wait_timeout,
+            fatal_exit_codes: r.fatal_exit_codes.clone(),
         });
     }
     if !cx.errors.is_empty() {
@@ -561,6 +578,7 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
         run_dir,
         time_limit,
         stop_grace,
+        remove_at_start,
         env,
         services,
     })

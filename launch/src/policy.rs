@@ -41,10 +41,13 @@ impl Default for RestartPolicy {
 }
 
 /// What the core needs to know of a service.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServicePlan {
     pub policy: RestartPolicy,
     pub ends_run: bool,
+    /// Exit codes that fail the run at once, whatever the restart mode
+    /// (e.g. the explorer's "the map is wrong").
+    pub fatal_codes: Vec<i32>,
 }
 
 /// How a service's process ended.
@@ -243,17 +246,25 @@ impl Core {
             self.phases[i] = Phase::Finished(kind);
             return vec![];
         }
-        let plan = self.plans[i];
+        let plan = &self.plans[i];
         let mut out = Vec::new();
         if kind != ExitKind::StartFailed {
             out.push(Action::Cleanup);
         }
-        if kind.is_success() && plan.ends_run {
+        if let ExitKind::Code(c) = kind {
+            if plan.fatal_codes.contains(&c) {
+                self.phases[i] = Phase::Finished(kind);
+                out.extend(self.stop(Outcome::ServiceFailed { service: i }));
+                return out;
+            }
+        }
+        let (policy, ends_run) = (plan.policy, plan.ends_run);
+        if kind.is_success() && ends_run {
             self.phases[i] = Phase::Finished(kind);
             out.extend(self.stop(Outcome::Complete));
             return out;
         }
-        let restart = match plan.policy.mode {
+        let restart = match policy.mode {
             RestartMode::Always => true,
             RestartMode::OnFailure => !kind.is_success(),
             RestartMode::Never => false,
@@ -271,7 +282,7 @@ impl Core {
             }
             return out;
         }
-        let window = ns(plan.policy.window);
+        let window = ns(policy.window);
         let h = &mut self.history[i];
         while h
             .front()
@@ -279,12 +290,12 @@ impl Core {
         {
             h.pop_front();
         }
-        if h.len() >= plan.policy.max_restarts as usize {
+        if h.len() >= policy.max_restarts as usize {
             self.phases[i] = Phase::Finished(kind);
             out.extend(self.stop(Outcome::RestartBudget { service: i }));
             return out;
         }
-        let delay = backoff(&plan.policy, h.len());
+        let delay = backoff(&policy, h.len());
         h.push_back(now_ns);
         self.restarts[i] += 1;
         self.phases[i] = Phase::Backoff {

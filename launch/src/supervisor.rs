@@ -145,6 +145,9 @@ pub struct Supervisor {
     sig_r: OwnedFd,
     _sig_w: OwnedFd,
     interrupts_seen: usize,
+    /// Wall-clock start, for `wait_for_file` freshness (a filesystem time);
+    /// one second early to allow for coarse file timestamps.
+    started_wall: std::time::SystemTime,
 }
 
 /// How a run ended, for the launcher's exit status.
@@ -189,6 +192,13 @@ impl Supervisor {
         };
         std::fs::create_dir_all(&file.run_dir)
             .map_err(|e| io(&format!("cannot create {}", file.run_dir.display()), e))?;
+        for f in &file.remove_at_start {
+            match std::fs::remove_file(f) {
+                Ok(()) => log(format_args!("removed {} (remove_at_start)", f.display())),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => return Err(io(&format!("cannot remove {}", f.display()), e)),
+            }
+        }
         let (sig_r, sig_w) = pipe_nonblocking().map_err(|e| io("cannot create a pipe", e))?;
         SIGNAL_PIPE_W.store(sig_w.as_raw_fd(), Ordering::SeqCst);
         let plans = file
@@ -197,6 +207,7 @@ impl Supervisor {
             .map(|s| ServicePlan {
                 policy: s.policy,
                 ends_run: s.ends_run,
+                fatal_codes: s.fatal_exit_codes.clone(),
             })
             .collect();
         let epoch_ns = monotonic_ns();
@@ -215,6 +226,7 @@ impl Supervisor {
             sig_r,
             _sig_w: sig_w,
             interrupts_seen: INTERRUPTS.load(Ordering::SeqCst),
+            started_wall: std::time::SystemTime::now() - Duration::from_secs(1),
         })
     }
 
@@ -256,6 +268,14 @@ impl Supervisor {
                 self.status_path.display()
             ));
         }
+    }
+
+    /// True when `f` exists and was written since this launch began (a file
+    /// left by an earlier run does not count).
+    fn fresh(&self, f: &Path) -> bool {
+        std::fs::metadata(f)
+            .and_then(|m| m.modified())
+            .is_ok_and(|t| t >= self.started_wall)
     }
 
     fn now(&self) -> u64 {
@@ -307,7 +327,7 @@ impl Supervisor {
         match a {
             Action::Start(i) => {
                 if let Some(f) = &self.file.services[i].wait_for_file {
-                    if !f.exists() {
+                    if !self.fresh(f) {
                         log(format_args!(
                             "{} waits for {}",
                             self.file.services[i].name,
@@ -350,7 +370,7 @@ impl Supervisor {
         while k < self.waiting.len() {
             let (i, deadline) = self.waiting[k];
             let f = self.file.services[i].wait_for_file.clone();
-            if f.as_ref().is_none_or(|f| f.exists()) {
+            if f.as_ref().is_none_or(|f| self.fresh(f)) {
                 self.waiting.swap_remove(k);
                 self.start_now(i, queue);
             } else if Instant::now() >= deadline {
