@@ -5,3 +5,4 @@
 //! parallel without seeing each other's topics.
 
 mod common;
+mod robot_link;

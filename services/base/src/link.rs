@@ -83,6 +83,8 @@ impl Link {
                             ),
                         )
                     })?;
+                // Whatever waited in the line before we opened it is stale.
+                let _ = port.clear(serialport::ClearBuffer::Input);
                 Ok(Link::Serial(port))
             }
             LinkSpec::Tcp(addr) => {

@@ -20,7 +20,10 @@ use vtm_sim::{ArcosServer, OdometryErrorModel, RobotLimits, SimRobot, Tcm2Config
 use vtm_world::World;
 
 #[derive(Parser, Debug)]
-#[command(name = "vtm-sim", about = "Simulated Pioneer 3-AT (ARCOS) and TCM2 compass")]
+#[command(
+    name = "vtm-sim",
+    about = "Simulated Pioneer 3-AT (ARCOS) and TCM2 compass"
+)]
 struct Args {
     /// World file (`vtm-world/1`); the robot starts at its `[start]`.
     #[arg(long)]
@@ -83,7 +86,8 @@ fn write_path_file(file: &Path, content: &str) -> Result<()> {
         std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
     }
     let tmp = file.with_extension("tmp");
-    std::fs::write(&tmp, format!("{content}\n")).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::write(&tmp, format!("{content}\n"))
+        .with_context(|| format!("writing {}", tmp.display()))?;
     std::fs::rename(&tmp, file).with_context(|| format!("renaming to {}", file.display()))?;
     Ok(())
 }
@@ -114,7 +118,8 @@ fn run() -> Result<()> {
     }
     let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
     let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let world = World::load(&args.world).with_context(|| format!("loading world {}", args.world.display()))?;
+    let world = World::load(&args.world)
+        .with_context(|| format!("loading world {}", args.world.display()))?;
     let start = world.start_pose();
     let err = if args.odo_exact {
         OdometryErrorModel::exact()
@@ -138,8 +143,14 @@ fn run() -> Result<()> {
     let run_dir = runtime::run_dir();
     let arcos_pty = Pty::open().context("opening the ARCOS pseudo-terminal")?;
     let tcm2_pty = Pty::open().context("opening the TCM2 pseudo-terminal")?;
-    let pty_file = args.pty_file.clone().unwrap_or_else(|| run_dir.join("sim-arcos.pty"));
-    let cpty_file = args.compass_pty_file.clone().unwrap_or_else(|| run_dir.join("sim-tcm2.pty"));
+    let pty_file = args
+        .pty_file
+        .clone()
+        .unwrap_or_else(|| run_dir.join("sim-arcos.pty"));
+    let cpty_file = args
+        .compass_pty_file
+        .clone()
+        .unwrap_or_else(|| run_dir.join("sim-tcm2.pty"));
     write_path_file(&pty_file, &arcos_pty.path().display().to_string())?;
     write_path_file(&cpty_file, &tcm2_pty.path().display().to_string())?;
     info!(
@@ -159,7 +170,10 @@ fn run() -> Result<()> {
         if let Some(f) = &args.tcp_file {
             write_path_file(f, &addr.to_string())?;
         }
-        Some(TcpSide { listener, stream: None })
+        Some(TcpSide {
+            listener,
+            stream: None,
+        })
     };
 
     let node;
@@ -181,15 +195,34 @@ fn run() -> Result<()> {
         // Wait for input or the next step (bounded).
         let now = clock.now_ns();
         let wait_launch_ns = next_step.saturating_sub(now);
-        let wait_real_ms = (clock.real_duration(Duration::from_nanos(wait_launch_ns)).as_millis() as i32).clamp(0, 20);
+        let wait_real_ms = (clock
+            .real_duration(Duration::from_nanos(wait_launch_ns))
+            .as_millis() as i32)
+            .clamp(0, 20);
         let mut fds = vec![
-            libc::pollfd { fd: arcos_pty.fd(), events: libc::POLLIN, revents: 0 },
-            libc::pollfd { fd: tcm2_pty.fd(), events: libc::POLLIN, revents: 0 },
+            libc::pollfd {
+                fd: arcos_pty.fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            },
+            libc::pollfd {
+                fd: tcm2_pty.fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            },
         ];
         if let Some(t) = &tcp {
-            fds.push(libc::pollfd { fd: t.listener.as_raw_fd(), events: libc::POLLIN, revents: 0 });
+            fds.push(libc::pollfd {
+                fd: t.listener.as_raw_fd(),
+                events: libc::POLLIN,
+                revents: 0,
+            });
             if let Some(s) = &t.stream {
-                fds.push(libc::pollfd { fd: s.as_raw_fd(), events: libc::POLLIN, revents: 0 });
+                fds.push(libc::pollfd {
+                    fd: s.as_raw_fd(),
+                    events: libc::POLLIN,
+                    revents: 0,
+                });
             }
         }
         // SAFETY: fds is a valid array of pollfd for its length.
@@ -265,7 +298,10 @@ fn run() -> Result<()> {
 
         // Physics on the fixed step; never more than 1 s of catch-up.
         if now.saturating_sub(next_step) > 1_000_000_000 {
-            warn!("vtm-sim: fell behind by {} ms; skipping ahead", (now - next_step) / 1_000_000);
+            warn!(
+                "vtm-sim: fell behind by {} ms; skipping ahead",
+                (now - next_step) / 1_000_000
+            );
             next_step = now;
         }
         let mut stepped = false;
