@@ -401,7 +401,7 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
             limit_s = s;
         }
     }
-    if !(limit_s.is_finite() && limit_s >= 0.0 && limit_s < 1e7) {
+    if !(limit_s.is_finite() && (0.0..1e7).contains(&limit_s)) {
         cx.err(
             LaunchErrorKind::Value,
             tl_line,

@@ -25,3 +25,6 @@ pub mod supervisor;
 pub use error::{LaunchError, LaunchErrorKind, LaunchErrors};
 pub use file::{LaunchFile, Overrides, ServiceSpec};
 pub use supervisor::{RunReport, Supervisor};
+
+#[cfg(test)]
+mod tests;
