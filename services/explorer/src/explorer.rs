@@ -1,6 +1,6 @@
 //! The exploration strategies over the [`Graph`] model.
 
-use crate::model::{Graph, MergeCheck};
+use crate::model::Graph;
 use crate::{CrossingObs, Decision, ExplorerError, ExplorerErrorKind, Progress};
 use rand::Rng;
 use rand::SeedableRng;
@@ -46,7 +46,8 @@ pub struct ExplorerConfig {
     pub heuristic_after_s: f64,
     /// Roulette weight of an exit: `180 - deviation + heuristic_floor`.
     pub heuristic_floor: f64,
-    /// Default strategy: loop-closure gate (see [`MergeCheck`]).
+    /// Default strategy: an arrival is a known vertex when its odometric
+    /// estimate is within `r_min_m + drift_frac * (metres of the leg)`.
     pub r_min_m: f64,
     pub drift_frac: f64,
     pub max_slot_mismatch: usize,
@@ -55,6 +56,14 @@ pub struct ExplorerConfig {
     /// A degree-2 report whose exits are within this of straight on is
     /// treated as a spurious crossing by the default strategy.
     pub straight_tol_deg: f64,
+    /// Default strategy: an exit leads straight to a vertex when its azimuth
+    /// is within this of the bearing between their estimated positions.
+    #[serde(default = "default_geometry_tol")]
+    pub geometry_tol_deg: f64,
+}
+
+fn default_geometry_tol() -> f64 {
+    40.0
 }
 
 impl ExplorerConfig {
@@ -69,6 +78,7 @@ impl ExplorerConfig {
             max_slot_mismatch: 1,
             ambiguity_ratio: 2.0,
             straight_tol_deg: 30.0,
+            geometry_tol_deg: default_geometry_tol(),
         }
     }
 }
@@ -253,7 +263,10 @@ impl Explorer {
         }
 
         let v = match (self.at, self.leg) {
-            (Some(_), Some(leg)) => self.arrive(leg, &exits, entry, odom, obs.base_seen, 0),
+            (Some(_), Some(leg)) if self.cfg.strategy == StrategyKind::Default => {
+                self.arrive_default(leg, &exits, entry, odom, obs.base_seen)
+            }
+            (Some(_), Some(leg)) => self.arrive(leg, &exits, entry, odom, obs.base_seen),
             _ => {
                 // The very first crossing.
                 let v = self.g.add_vertex(odom, obs.base_seen);
@@ -263,6 +276,7 @@ impl Explorer {
                 if let Some(en) = entry {
                     self.g.observe_slot(v, en, self.cfg.precision_deg);
                 }
+                self.g.v[v].reports = 1;
                 v
             }
         };
@@ -340,7 +354,6 @@ impl Explorer {
         entry: Option<f64>,
         odom: [f64; 2],
         base_seen: bool,
-        depth: u32,
     ) -> usize {
         let tol = self.cfg.precision_deg;
         let u = self.g.find(leg.from);
@@ -350,42 +363,7 @@ impl Explorer {
         let slot = self.g.slot_near(u, leg.azimuth_deg, tol);
         let known = slot.and_then(|k| self.g.v[u].slots[k].to.map(|t| self.g.find(t)));
         let v = match known {
-            Some(t)
-                if self.cfg.strategy == StrategyKind::Paper
-                    || self.consistent(t, est, length, exits, entry, base_seen) =>
-            {
-                if self.cfg.strategy == StrategyKind::Default {
-                    self.vote(t, exits, entry);
-                }
-                t
-            }
-            Some(t) => {
-                // The arrival does not look like `t`: most likely vision missed
-                // `t` and drove straight through it. Continue from `t`.
-                let through = if depth < 2 {
-                    self.straight_slot(t, u)
-                } else {
-                    None
-                };
-                match through {
-                    Some(k) => {
-                        let az = self.g.v[t].slots[k].azimuth_deg;
-                        let tpos = self.g.v[t].pos;
-                        let sub = Leg {
-                            from: t,
-                            azimuth_deg: az,
-                            odom_m: [odom[0] - (est[0] - tpos[0]), odom[1] - (est[1] - tpos[1])],
-                            length_m: 0.0,
-                        };
-                        let saved = self.at_odom;
-                        self.at_odom = sub.odom_m;
-                        let r = self.arrive(sub, exits, entry, odom, base_seen, depth + 1);
-                        self.at_odom = saved;
-                        r
-                    }
-                    None => t,
-                }
-            }
+            Some(t) => t,
             None => {
                 // An unexplored exit: a new vertex, with the complementary edge.
                 let v = self.g.add_vertex(est, base_seen && self.g.base.is_none());
@@ -397,6 +375,7 @@ impl Explorer {
                             to: None,
                             length_m: None,
                             seen: 1,
+                            suspect: 0,
                         });
                         self.g.v[u].slots.len() - 1
                     }
@@ -415,15 +394,13 @@ impl Explorer {
                                 to: None,
                                 length_m: None,
                                 seen: 1,
+                                suspect: 0,
                             });
                             self.g.v[v].slots.len() - 1
                         }
                     };
                     self.g.v[v].slots[back].to = Some(u);
                     self.g.v[v].slots[back].length_m = Some(length);
-                }
-                if self.cfg.strategy == StrategyKind::Default && !base_seen {
-                    self.try_close(v);
                 }
                 self.g.find(v)
             }
@@ -445,162 +422,293 @@ impl Explorer {
                 _ => {}
             }
         }
-        if self.cfg.strategy == StrategyKind::Default && !self.g.v[v].base {
-            self.try_close(v);
-            v = self.g.find(v);
-        }
         v
     }
 
-    /// Whether an observation agrees with the predicted vertex `t`.
-    fn consistent(
-        &self,
-        t: usize,
-        est: [f64; 2],
-        length: f64,
+    /// Default strategy: places an arrival by odometry and compass (the
+    /// nearest vertex within the drift gate whose exits fit, else a new
+    /// vertex) and links the leg it ended, checked against the map geometry.
+    fn arrive_default(
+        &mut self,
+        leg: Leg,
         exits: &[f64],
         entry: Option<f64>,
+        odom: [f64; 2],
         base_seen: bool,
-    ) -> bool {
-        let vt = &self.g.v[t];
-        if vt.base && !base_seen {
-            return false;
+    ) -> usize {
+        let tol = self.cfg.precision_deg;
+        let u = self.g.find(leg.from);
+        let travelled = leg.length_m + dist(odom, self.at_odom);
+        let up = self.g.v[u].pos;
+        let est = [
+            up[0] + odom[0] - leg.odom_m[0],
+            up[1] + odom[1] - leg.odom_m[1],
+        ];
+        let ku = self.slot_or_add(u, leg.azimuth_deg);
+        let base = self.g.base.map(|b| self.g.find(b));
+        let v = match (base_seen, base) {
+            (true, Some(b)) => b,
+            (true, None) => self.g.add_vertex(est, true),
+            (false, _) => match self.associate(u, est, exits, entry, travelled) {
+                Some(w) => w,
+                None => self.g.add_vertex(est, false),
+            },
+        };
+        let fresh = self.g.v[v].reports == 0;
+        for &a in exits {
+            self.g.observe_slot(v, a, tol);
         }
-        let gate = self.cfg.r_min_m + self.cfg.drift_frac * length;
-        if dist(vt.pos, est) > gate {
-            return false;
+        let kv = entry.map(|en| match self.g.observe_slot(v, en, tol) {
+            Some(k) => k,
+            None => self.slot_or_add(v, en),
+        });
+        let vx = &mut self.g.v[v];
+        vx.reports += 1;
+        if !fresh && !vx.base {
+            let w = vx.weight.min(4.0);
+            for (p, e) in vx.pos.iter_mut().zip(est) {
+                *p = (*p * w + e) / (w + 1.0);
+            }
+            vx.weight += 1.0;
         }
-        let mut seen: Vec<f64> = exits.to_vec();
-        seen.extend(entry);
+        self.connect(u, ku, v, kv);
+        self.split_through(v);
+        v
+    }
+
+    /// The slot of `v` of the type of `az`, added when there is none (an
+    /// exit the robot drove through is real even if it was refuted before).
+    fn slot_or_add(&mut self, v: usize, az: f64) -> usize {
+        let tol = self.cfg.precision_deg;
+        if let Some(k) = self.g.slot_near(v, az, tol) {
+            return k;
+        }
+        self.g.v[v]
+            .refuted
+            .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        self.g.v[v].slots.push(crate::model::Slot {
+            azimuth_deg: wrap_deg(az),
+            to: None,
+            length_m: None,
+            seen: 1,
+            suspect: 0,
+        });
+        self.g.v[v].slots.len() - 1
+    }
+
+    /// The known vertex an arrival at `est` is, if any: within the drift
+    /// gate, exits matching up to two (a dropped and a phantom exit), the
+    /// nearest in gate units with a penalty per mismatched exit.
+    fn associate(
+        &self,
+        u: usize,
+        est: [f64; 2],
+        exits: &[f64],
+        entry: Option<f64>,
+        travelled: f64,
+    ) -> Option<usize> {
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let mut best: Option<(f64, usize)> = None;
+        for w in self.g.alive() {
+            if w == u || self.g.v[w].base {
+                continue;
+            }
+            let d = dist(self.g.v[w].pos, est);
+            if d >= gate {
+                continue;
+            }
+            let mism = self.mismatch(w, exits, entry);
+            if mism > 2 {
+                continue;
+            }
+            let score = d / gate + 0.25 * mism as f64;
+            if best.is_none_or(|(b, _)| score < b) {
+                best = Some((score, w));
+            }
+        }
+        best.map(|(_, w)| w)
+    }
+
+    /// Exits of a report not at `w` plus exits of `w` not in the report.
+    fn mismatch(&self, w: usize, exits: &[f64], entry: Option<f64>) -> usize {
+        let tol = self.cfg.precision_deg;
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
         let extra = seen
             .iter()
-            .filter(|a| self.g.slot_near(t, **a, self.cfg.precision_deg).is_none())
+            .filter(|a| self.g.slot_near(w, **a, tol).is_none())
             .count();
-        let missing = vt
+        let missing = self.g.v[w]
             .slots
             .iter()
             .filter(|s| {
                 !seen
                     .iter()
-                    .any(|a| azimuth_diff_deg(*a, s.azimuth_deg).abs() < self.cfg.precision_deg)
+                    .any(|a| azimuth_diff_deg(*a, s.azimuth_deg).abs() < tol)
             })
             .count();
-        extra + missing <= 2
+        extra + missing
     }
 
-    /// Adds the exits seen on a repeated visit (wrong exit counts get voted).
-    fn vote(&mut self, t: usize, exits: &[f64], entry: Option<f64>) {
-        for &a in exits.iter().chain(entry.iter()) {
-            self.g.observe_slot(t, a, self.cfg.precision_deg);
-        }
+    /// How far `x` is off the straight way from `a` to `b` (metres of detour).
+    fn detour(&self, a: usize, x: usize, b: usize) -> f64 {
+        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+        dist(pa, px) + dist(px, pb) - dist(pa, pb)
     }
 
-    /// The slot of `t` straight on for a robot that entered `t` from `u`.
-    fn straight_slot(&self, t: usize, u: usize) -> Option<usize> {
-        let back = self.g.v[t]
-            .slots
+    /// Whether `x` lies between `a` and `b` (a crossing driven through).
+    fn between(&self, a: usize, x: usize, b: usize) -> bool {
+        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+        let dab = dist(pa, pb);
+        let near = 0.2 * dab;
+        dist(pa, px) > near
+            && dist(px, pb) > near
+            && self.detour(a, x, b) < self.cfg.r_min_m * 0.4 + 0.03 * dab
+    }
+
+    /// The slot of `x` pointing toward `y`: the one already leading there,
+    /// else the free one nearest the bearing within the geometry tolerance.
+    fn slot_toward(&self, x: usize, y: usize) -> Option<usize> {
+        let slots = &self.g.v[x].slots;
+        if let Some(k) = slots
             .iter()
-            .position(|s| s.to.map(|x| self.g.find(x)) == Some(u))?;
-        let opp = self.g.v[t].slots[back].azimuth_deg + 180.0;
+            .position(|s| s.to.map(|t| self.g.find(t)) == Some(y))
+        {
+            return Some(k);
+        }
+        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
         let mut best: Option<(f64, usize)> = None;
-        for (k, s) in self.g.v[t].slots.iter().enumerate() {
-            let d = azimuth_diff_deg(s.azimuth_deg, opp).abs();
-            if k != back && d < 45.0 && best.is_none_or(|(bd, _)| d < bd) {
+        for (k, s) in slots.iter().enumerate() {
+            let d = azimuth_diff_deg(s.azimuth_deg, b).abs();
+            if s.to.is_none() && d < self.cfg.geometry_tol_deg && best.is_none_or(|(bd, _)| d < bd)
+            {
                 best = Some((d, k));
             }
         }
         best.map(|(_, k)| k)
     }
 
-    /// Default strategy: merge `v` with the one vertex it is consistently
-    /// the same place as (checked merge on a copy), if unambiguous.
-    fn try_close(&mut self, v: usize) {
-        let check = MergeCheck {
-            precision_deg: self.cfg.precision_deg,
-            r_min_m: self.cfg.r_min_m,
-            drift_frac: self.cfg.drift_frac,
-            max_slot_mismatch: self.cfg.max_slot_mismatch,
-        };
-        let mut cands: Vec<(f64, usize, Graph)> = Vec::new();
-        for w in self.g.alive().collect::<Vec<_>>() {
-            if w == v || self.g.v[w].base {
-                continue;
-            }
-            let mut trial = self.g.clone();
-            match trial.merge(v, w, Some((&check, &self.g)), self.cfg.precision_deg) {
-                Ok(cost) => cands.push((cost, w, trial)),
-                Err(_) => {
-                    // Maybe vision missed the crossing we just left, earlier,
-                    // on the edge of `w` we arrived by: split that edge first.
-                    if let Some(split) = self.split_for_miss(v, w) {
-                        let mut trial = split.clone();
-                        if let Ok(cost) =
-                            trial.merge(v, w, Some((&check, &split)), self.cfg.precision_deg)
-                        {
-                            cands.push((cost + 0.5, w, trial));
-                        }
-                    }
-                }
-            }
-        }
-        cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut it = cands.into_iter();
-        let Some((best, _, graph)) = it.next() else {
-            return;
-        };
-        if let Some((second, _, _)) = it.next() {
-            if second < best * self.cfg.ambiguity_ratio + 0.05 {
-                return;
-            }
-        }
-        self.g = graph;
-        self.closures += 1;
+    /// Whether slot `k` of `x` may lead straight to `y`.
+    fn points_at(&self, x: usize, k: usize, y: usize) -> bool {
+        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
+        azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
     }
 
-    /// The map with the edge of `w` that fresh vertex `v` entered by split
-    /// at `x` (the vertex `v` was reached from), as if vision had driven
-    /// through `x` unreported when that edge was explored.
-    fn split_for_miss(&self, v: usize, w: usize) -> Option<Graph> {
-        let tol = self.cfg.precision_deg;
-        let vv = &self.g.v[v];
-        let explored: Vec<&crate::model::Slot> =
-            vv.slots.iter().filter(|s| s.to.is_some()).collect();
-        let [entry] = explored.as_slice() else {
-            return None;
+    /// Links the leg that left `u` by slot `ku` and entered `v` by slot
+    /// `kv`, through the known vertices it must have passed unreported.
+    /// A leg whose geometry does not fit a direct path is left unlinked
+    /// the first time (the exit stays unexplored and is driven again).
+    fn connect(&mut self, u: usize, ku: usize, v: usize, kv: Option<usize>) {
+        if u == v {
+            return;
+        }
+        let mut via: Vec<usize> = self
+            .g
+            .alive()
+            .filter(|&x| x != u && x != v && self.between(u, x, v))
+            .filter(|&x| {
+                let (a, b) = (self.slot_toward(x, u), self.slot_toward(x, v));
+                a.is_some() && b.is_some() && a != b
+            })
+            .collect();
+        via.sort_by(|&a, &b| {
+            let pu = self.g.v[u].pos;
+            dist(pu, self.g.v[a].pos).total_cmp(&dist(pu, self.g.v[b].pos))
+        });
+        let mut nodes = vec![u];
+        nodes.extend(via);
+        nodes.push(v);
+        let last = nodes.len() - 1;
+        for i in 0..last {
+            let (p, q) = (nodes[i], nodes[i + 1]);
+            let kp = if i == 0 {
+                Some(ku)
+            } else {
+                self.slot_toward(p, q)
+            };
+            let kq = if i + 1 == last {
+                kv
+            } else {
+                self.slot_toward(q, p)
+            };
+            let Some(kp) = kp else { continue };
+            let fits = self.points_at(p, kp, q) && kq.is_none_or(|k| self.points_at(q, k, p));
+            if last == 1 && !fits && self.g.v[p].slots[kp].to.is_none() {
+                let s = &mut self.g.v[p].slots[kp];
+                s.suspect += 1;
+                if s.suspect < 2 {
+                    continue;
+                }
+            }
+            self.link(p, kp, q, kq);
+        }
+    }
+
+    /// Sets `p.kp -> q` and `q.kq -> p` unless either already leads elsewhere.
+    fn link(&mut self, p: usize, kp: usize, q: usize, kq: Option<usize>) {
+        let free = |x: usize, k: usize, y: usize| {
+            self.g.v[x].slots[k].to.is_none_or(|t| self.g.find(t) == y)
         };
-        let x = self.g.find(entry.to?);
-        let ks = self.g.slot_near(w, entry.azimuth_deg, tol)?;
-        let y = self.g.find(self.g.v[w].slots[ks].to?);
-        if y == x || y == w || x == w {
-            return None;
+        if !free(p, kp, q) || kq.is_some_and(|k| !free(q, k, p)) {
+            return;
         }
-        let len_wy = self.g.v[w].slots[ks].length_m.unwrap_or(f64::INFINITY);
-        let k_xv = self.g.v[x].slots.iter().position(|s| s.to == Some(v))?;
-        let opp = self.g.v[x].slots[k_xv].azimuth_deg + 180.0;
-        let k2 = (0..self.g.v[x].slots.len()).find(|&k| {
-            k != k_xv
-                && self.g.v[x].slots[k].to.is_none()
-                && azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, opp).abs() < 45.0
-        })?;
-        let (pw, px, py) = (self.g.v[w].pos, self.g.v[x].pos, self.g.v[y].pos);
-        if dist(pw, px) + dist(px, py) > 1.3 * len_wy + self.cfg.r_min_m {
-            return None;
+        let len = dist(self.g.v[p].pos, self.g.v[q].pos);
+        let s = &mut self.g.v[p].slots[kp];
+        s.to = Some(q);
+        s.length_m.get_or_insert(len);
+        if let Some(k) = kq {
+            let s = &mut self.g.v[q].slots[k];
+            s.to = Some(p);
+            s.length_m.get_or_insert(len);
         }
-        let ky = (0..self.g.v[y].slots.len())
-            .filter(|&k| self.g.v[y].slots[k].to.map(|t| self.g.find(t)) == Some(w))
-            .min_by(|&a, &b| {
-                let la = (self.g.v[y].slots[a].length_m.unwrap_or(0.0) - len_wy).abs();
-                let lb = (self.g.v[y].slots[b].length_m.unwrap_or(0.0) - len_wy).abs();
-                la.total_cmp(&lb)
-            })?;
-        let mut g = self.g.clone();
-        g.v[w].slots[ks].to = Some(x);
-        g.v[w].slots[ks].length_m = Some(dist(pw, px));
-        g.v[x].slots[k2].to = Some(y);
-        g.v[x].slots[k2].length_m = Some(dist(px, py));
-        g.v[y].slots[ky].to = Some(x);
-        g.v[y].slots[ky].length_m = Some(dist(px, py));
-        Some(g)
+    }
+
+    /// A vertex `x` found between the two ends of a known edge splits it:
+    /// vision drove through `x` unreported when that edge was recorded.
+    fn split_through(&mut self, x: usize) {
+        for _ in 0..4 {
+            let mut found = None;
+            'search: for a in self.g.alive() {
+                if a == x {
+                    continue;
+                }
+                for (ka, s) in self.g.v[a].slots.iter().enumerate() {
+                    let Some(b) = s.to.map(|t| self.g.find(t)) else {
+                        continue;
+                    };
+                    if b == x || b == a || !self.between(a, x, b) {
+                        continue;
+                    }
+                    let (Some(ka2), Some(kb2)) = (self.slot_toward(x, a), self.slot_toward(x, b))
+                    else {
+                        continue;
+                    };
+                    if ka2 == kb2
+                        || self.g.v[x].slots[ka2].to.is_some()
+                        || self.g.v[x].slots[kb2].to.is_some()
+                    {
+                        continue;
+                    }
+                    let Some(kb) = self.g.v[b]
+                        .slots
+                        .iter()
+                        .position(|s| s.to.map(|t| self.g.find(t)) == Some(a))
+                    else {
+                        continue;
+                    };
+                    found = Some((a, ka, b, kb, ka2, kb2));
+                    break 'search;
+                }
+            }
+            let Some((a, ka, b, kb, xa, xb)) = found else {
+                return;
+            };
+            self.g.v[a].slots[ka].to = None;
+            self.g.v[a].slots[ka].length_m = None;
+            self.g.v[b].slots[kb].to = None;
+            self.g.v[b].slots[kb].length_m = None;
+            self.link(a, ka, x, Some(xa));
+            self.link(x, xb, b, Some(kb));
+        }
     }
 
     fn decide(&mut self, seq: u64, time_ns: u64) -> Decision {

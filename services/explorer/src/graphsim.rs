@@ -124,6 +124,23 @@ pub struct RunResult {
     pub score: Score,
     /// The decision sequence, for determinism checks.
     pub decisions: Vec<Decision>,
+    /// The vision errors that happened, in order (for diagnosis).
+    pub events: Vec<SimEvent>,
+    /// The true crossing of every report (`None` for a spurious one).
+    pub visited: Vec<Option<usize>>,
+}
+
+/// A simulated vision error, with the report number it preceded or affected.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum SimEvent {
+    /// Crossing `crossing` was driven through unreported before report `seq`.
+    Missed { seq: u64, crossing: usize },
+    /// Report `seq` is a spurious crossing mid-path.
+    Spurious { seq: u64 },
+    /// Report `seq` at `crossing` dropped one real exit.
+    Dropped { seq: u64, crossing: usize },
+    /// Report `seq` at `crossing` added a non-existent exit.
+    Phantom { seq: u64, crossing: usize },
 }
 
 /// The start of a world, in simulator form.
@@ -218,6 +235,8 @@ pub fn run_with(
     let mut paths_driven = 0;
     let mut unavailable = 0;
     let mut decisions = Vec::new();
+    let mut events = Vec::new();
+    let mut visited = Vec::new();
     let mut complete = false;
     let mut first = true;
     let mut leg_len = truth.exits[c][entry].length_m * leg_frac;
@@ -242,6 +261,8 @@ pub fn run_with(
             time_ns += (leg_len * 0.5 / sim.speed_mps * 1e9) as u64;
             seq += 1;
             traversals += 1;
+            events.push(SimEvent::Spurious { seq });
+            visited.push(None);
             let obs = CrossingObs {
                 seq,
                 exits_deg: vec![wrap_deg(path_az + e.azimuth_sigma_deg * gauss(&mut rng))],
@@ -278,6 +299,10 @@ pub fn run_with(
                     |a, b| if b.1 < a.1 { b } else { a },
                 );
             if k != usize::MAX {
+                events.push(SimEvent::Missed {
+                    seq: seq + 1,
+                    crossing: c,
+                });
                 let x = &exits[k];
                 entry = entry_of(c, x.to, x.path);
                 leg_len = x.length_m;
@@ -300,6 +325,7 @@ pub fn run_with(
             if !seen.is_empty() && rng.gen::<bool>() {
                 let i = rng.gen_range(0..seen.len());
                 seen.remove(i);
+                events.push(SimEvent::Dropped { seq, crossing: c });
             } else {
                 for _ in 0..20 {
                     let a = rng.gen::<f64>() * 360.0;
@@ -308,11 +334,13 @@ pub fn run_with(
                         .all(|x| azimuth_diff_deg(x.azimuth_deg, a).abs() > 50.0)
                     {
                         seen.push(a);
+                        events.push(SimEvent::Phantom { seq, crossing: c });
                         break;
                     }
                 }
             }
         }
+        visited.push(Some(c));
         let obs = CrossingObs {
             seq,
             exits_deg: seen,
@@ -385,5 +413,7 @@ pub fn run_with(
         map,
         score,
         decisions,
+        events,
+        visited,
     }
 }

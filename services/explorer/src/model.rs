@@ -15,6 +15,10 @@ pub struct Slot {
     pub length_m: Option<f64>,
     /// How many observations (or traversals) support this exit.
     pub seen: u32,
+    /// Default strategy: traversals of this exit whose arrival did not fit
+    /// the geometry of a direct path (left unlinked, to be driven again).
+    #[serde(default)]
+    pub suspect: u32,
 }
 
 /// One vertex of the explorer's map.
@@ -29,6 +33,9 @@ pub struct Vertex {
     pub slots: Vec<Slot>,
     /// Azimuths of exits vision reported but could not find when sent there.
     pub refuted: Vec<f64>,
+    /// Crossing reports placed at this vertex (default strategy).
+    #[serde(default)]
+    pub reports: u32,
 }
 
 /// A checked merge was refused: the two vertices cannot be one place.
@@ -77,6 +84,7 @@ impl Graph {
             weight: 1.0,
             slots: Vec::new(),
             refuted: Vec::new(),
+            reports: 0,
         });
         self.fwd.push(id);
         if base && self.base.is_none() {
@@ -116,6 +124,7 @@ impl Graph {
             to: None,
             length_m: None,
             seen: 1,
+            suspect: 0,
         });
         Some(self.v[v].slots.len() - 1)
     }
@@ -255,6 +264,7 @@ impl Graph {
                     weight: 0.0,
                     slots: Vec::new(),
                     refuted: Vec::new(),
+                    reports: 0,
                 },
             );
             self.fwd[gone] = keep;
@@ -274,6 +284,7 @@ impl Graph {
                 }
             }
             k.weight = w;
+            k.reports += g.reports;
             k.refuted.extend(g.refuted);
             for mut s in g.slots {
                 if s.to == Some(gone) {
