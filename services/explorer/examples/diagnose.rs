@@ -74,6 +74,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if verbose {
                     println!("  visited {:?}", r.visited);
                     println!("  decisions {:?}", r.decisions);
+                    println!("  map {}", serde_json::to_string(&r.map)?);
                 }
             }
         }

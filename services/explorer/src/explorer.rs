@@ -94,6 +94,16 @@ struct Leg {
     length_m: f64,
 }
 
+/// A straight-through degree-2 report driven on as a possible spurious
+/// crossing (default strategy), kept until the next report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct PassThrough {
+    seq: u64,
+    entry_deg: f64,
+    odom_m: [f64; 2],
+    time_ns: u64,
+}
+
 /// The explorer: the map, the robot's place in it, the seeded RNG and the
 /// decision it owes. Serialisable as a whole (see [`Explorer::to_state_json`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -107,6 +117,8 @@ pub struct Explorer {
     /// Odometry at the current vertex.
     at_odom: [f64; 2],
     leg: Option<Leg>,
+    #[serde(default)]
+    passed: Option<PassThrough>,
     last: Option<(u64, Decision)>,
     traversals: u64,
     first_time_ns: Option<u64>,
@@ -128,6 +140,7 @@ impl Explorer {
             at: None,
             at_odom: [0.0; 2],
             leg: None,
+            passed: None,
             last: None,
             traversals: 0,
             first_time_ns: None,
@@ -253,6 +266,12 @@ impl Explorer {
                     let seg = dist(odom, self.at_odom);
                     leg.length_m += seg;
                     self.at_odom = odom;
+                    self.passed = Some(PassThrough {
+                        seq: obs.seq,
+                        entry_deg: en,
+                        odom_m: odom,
+                        time_ns: obs.time_ns,
+                    });
                     let d = Decision::Exit {
                         seq: obs.seq,
                         azimuth_deg: *only,
@@ -262,15 +281,29 @@ impl Explorer {
             }
         }
 
+        self.place(obs.seq, &exits, entry, odom, obs.base_seen, obs.time_ns)
+    }
+
+    /// Places a crossing report in the map and decides where to go.
+    fn place(
+        &mut self,
+        seq: u64,
+        exits: &[f64],
+        entry: Option<f64>,
+        odom: [f64; 2],
+        base_seen: bool,
+        time_ns: u64,
+    ) -> Decision {
+        self.passed = None;
         let v = match (self.at, self.leg) {
             (Some(_), Some(leg)) if self.cfg.strategy == StrategyKind::Default => {
-                self.arrive_default(leg, &exits, entry, odom, obs.base_seen)
+                self.arrive_default(leg, exits, entry, odom, base_seen)
             }
-            (Some(_), Some(leg)) => self.arrive(leg, &exits, entry, odom, obs.base_seen),
+            (Some(_), Some(leg)) => self.arrive(leg, exits, entry, odom, base_seen),
             _ => {
                 // The very first crossing.
-                let v = self.g.add_vertex(odom, obs.base_seen);
-                for &a in &exits {
+                let v = self.g.add_vertex(odom, base_seen);
+                for &a in exits {
                     self.g.observe_slot(v, a, self.cfg.precision_deg);
                 }
                 if let Some(en) = entry {
@@ -281,14 +314,14 @@ impl Explorer {
             }
         };
         let v = self.g.find(v);
-        if obs.base_seen {
-            self.last_base_ns = Some(obs.time_ns);
+        if base_seen {
+            self.last_base_ns = Some(time_ns);
         }
         self.at = Some(v);
         self.at_odom = odom;
         self.leg = None;
-        let d = self.decide(obs.seq, obs.time_ns);
-        self.owe(obs.seq, d)
+        let d = self.decide(seq, time_ns);
+        self.owe(seq, d)
     }
 
     /// Vision could not find the exit it was sent to at crossing `seq`: the
@@ -298,6 +331,17 @@ impl Explorer {
             Some((s, Decision::Exit { azimuth_deg: a, .. }))
                 if s == seq && azimuth_diff_deg(a, azimuth_deg).abs() < 1e-6 =>
             {
+                if let Some(p) = self.passed.take().filter(|p| p.seq == seq) {
+                    // Not a spurious crossing: a real one without a way
+                    // straight on. Place it with the exits vision did find.
+                    self.leg.get_or_insert(Leg {
+                        from: self.at.unwrap_or(0),
+                        azimuth_deg: a,
+                        odom_m: p.odom_m,
+                        length_m: 0.0,
+                    });
+                    return self.place(seq, &[], Some(p.entry_deg), p.odom_m, false, p.time_ns);
+                }
                 self.leg = None;
                 let Some(v) = self.at else {
                     return Decision::Complete { seq };
@@ -562,7 +606,7 @@ impl Explorer {
         let near = 0.2 * dab;
         dist(pa, px) > near
             && dist(px, pb) > near
-            && self.detour(a, x, b) < self.cfg.r_min_m * 0.4 + 0.03 * dab
+            && self.detour(a, x, b) < self.cfg.r_min_m * 0.4 + 0.12 * dab
     }
 
     /// The slot of `x` pointing toward `y`: the one already leading there,
@@ -607,7 +651,11 @@ impl Explorer {
             .filter(|&x| x != u && x != v && self.between(u, x, v))
             .filter(|&x| {
                 let (a, b) = (self.slot_toward(x, u), self.slot_toward(x, v));
-                a.is_some() && b.is_some() && a != b
+                a.is_some()
+                    && b.is_some()
+                    && a != b
+                    && self.points_at(u, ku, x)
+                    && kv.is_none_or(|k| self.points_at(v, k, x))
             })
             .collect();
         via.sort_by(|&a, &b| {
@@ -675,7 +723,7 @@ impl Explorer {
                     let Some(b) = s.to.map(|t| self.g.find(t)) else {
                         continue;
                     };
-                    if b == x || b == a || !self.between(a, x, b) {
+                    if b == x || b == a || !self.between(a, x, b) || !self.points_at(a, ka, x) {
                         continue;
                     }
                     let (Some(ka2), Some(kb2)) = (self.slot_toward(x, a), self.slot_toward(x, b))
@@ -695,6 +743,9 @@ impl Explorer {
                     else {
                         continue;
                     };
+                    if !self.points_at(b, kb, x) {
+                        continue;
+                    }
                     found = Some((a, ka, b, kb, ka2, kb2));
                     break 'search;
                 }
