@@ -114,6 +114,8 @@ pub struct VisionConfig {
     pub centre_template_ratio: f64,
     /// Periphery regions whose bearing is within this of the way back are the approach path, degrees.
     pub back_exclusion_deg: f64,
+    /// Region centres count for exits only this far beyond the crossing disc, m.
+    pub beyond_disc_m: f64,
     /// Bearings of region points closer than this are one exit, degrees.
     pub exit_merge_deg: f64,
     /// An exit needs region points from at least this many frames.
@@ -211,9 +213,10 @@ impl Default for VisionConfig {
             arm_frames: 8,
             measure_frames: 200,
             measure_min_ahead_m: 2.9,
-            centre_template_ratio: 0.62,
+            centre_template_ratio: 0.68,
             back_exclusion_deg: 40.0,
             exit_merge_deg: 22.0,
+            beyond_disc_m: 0.7,
             exit_min_frames: 3,
             base_min_area_m2: 0.12,
             base_min_frame_ratio: 0.3,
@@ -318,6 +321,7 @@ impl VisionConfig {
             ("width_departure_min_m", self.width_departure_min_m),
             ("end_margin_m", self.end_margin_m),
             ("back_exclusion_deg", self.back_exclusion_deg),
+            ("beyond_disc_m", self.beyond_disc_m),
             ("base_min_area_m2", self.base_min_area_m2),
             ("turn_min_radps", self.turn_min_radps),
             ("depart_m", self.depart_m),

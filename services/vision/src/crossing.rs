@@ -144,7 +144,7 @@ pub struct Region {
     /// Image position of its middle sample.
     pub u: f64,
     pub v: f64,
-    /// Its centre on the ground, robot frame.
+    /// Its centre on the ground, robot frame: the midpoint of its two ends.
     pub ground: Vector2<f64>,
     /// Its length on the ground, m.
     pub size_m: f64,
@@ -161,6 +161,8 @@ pub struct CrossingFrame {
     pub regions: Vec<Region>,
     /// Base-coloured ground near the centre, m^2.
     pub base_area_m2: f64,
+    /// Radius of the largest path disc at the centre (the crossing disc), m.
+    pub disc_radius_m: f64,
 }
 
 /// Constants of the per-frame analysis.
@@ -252,9 +254,12 @@ fn find_centre(grid: &GroundGrid, mask: &[bool], p: &AnalysisParams) -> Option<V
                 }
             }
         }
+        if std::env::var_os("VTM_VISION_PROBE").is_some() {
+            eprintln!("centre x={x:.2} total={total} vis={vis} path={path}");
+        }
         ok_at[k] = total > 0
             && vis as f64 >= 0.8 * total as f64
-            && path as f64 >= 0.97 * vis as f64;
+            && path + (2u32).max(vis / 100) >= vis;
     }
     for k in 0..=ok_at.len() {
         let ok = k < ok_at.len() && ok_at[k];
@@ -397,7 +402,10 @@ pub fn analyze_frame(
         if pts.len() < 2 {
             continue;
         }
-        let mean = pts.iter().fold(Vector2::zeros(), |a, b| a + b) / pts.len() as f64;
+        // The midpoint of the run's two ends: both lie on the edges of the
+        // exit strip, so their midpoint lies on its centreline however
+        // obliquely (or across a corner) the periphery cuts it.
+        let mean = (pts[0] + pts[pts.len() - 1]) / 2.0;
         let size: f64 = pts.windows(2).map(|q| (q[1] - q[0]).norm()).sum();
         let (um, vm, _, _) = scratch.border[(start + end) / 2];
         out.regions.push(Region {
@@ -407,6 +415,31 @@ pub fn analyze_frame(
             size_m: size,
             connected: conn * 2 >= pts.len(),
         });
+    }
+
+    // Disc radius: grow the circle at the centre until it holds grass.
+    if let Some(c) = out.centre {
+        let mut r = (p.template_ratio * p.path_width_m).clamp(0.4, 2.0);
+        loop {
+            let rn = r + 0.05;
+            let rc = (rn / CELL_M).ceil() as i64;
+            let mut bad = 0;
+            for dx in -rc..=rc {
+                for dy in -rc..=rc {
+                    let q = c + Vector2::new(dx as f64 * CELL_M, dy as f64 * CELL_M);
+                    if (q - c).norm() <= rn {
+                        if let Some(i) = grid.index(q) {
+                            bad += (grid.cells[i] != UNSEEN && !scratch.mask[i]) as u32;
+                        }
+                    }
+                }
+            }
+            if bad > 2 || rn > 3.0 {
+                break;
+            }
+            r = rn;
+        }
+        out.disc_radius_m = r;
     }
 
     // Base blob near the centre.
@@ -479,6 +512,8 @@ pub struct ExitParams {
     pub min_frames: u32,
     pub base_min_area_m2: f64,
     pub base_min_frame_ratio: f64,
+    /// Region centres count only this far beyond the crossing disc, m.
+    pub beyond_disc_m: f64,
 }
 
 /// Per-frame crossing measurements accumulated in the odometry frame.
@@ -492,6 +527,9 @@ pub struct CrossingTracker {
     frames: u32,
     base_frames: u32,
     centre_frames: u32,
+    disc_sum: f64,
+    /// Path width of the approach, m.
+    path_width_m: f64,
     /// Sum of unit vectors of (compass azimuth + odometry heading) in degrees.
     offset_sum: Vector2<f64>,
     /// Recent robot positions (odometry frame).
@@ -508,9 +546,19 @@ impl CrossingTracker {
         }
     }
 
-    /// Sets the centre guess used until the disc is measured.
-    pub fn set_fallback_centre(&mut self, c: Vector2<f64>) {
+    /// Sets the centre guess used until the disc is measured, and the approach path width.
+    pub fn set_fallback_centre(&mut self, c: Vector2<f64>, path_width_m: f64) {
         self.fallback_centre = Some(c);
+        self.path_width_m = path_width_m;
+    }
+
+    /// Mean measured radius of the crossing disc (or 0.75 x the path width), m.
+    pub fn disc_radius_m(&self) -> f64 {
+        if self.centre_frames > 0 {
+            self.disc_sum / self.centre_frames as f64
+        } else {
+            0.75 * self.path_width_m
+        }
     }
 
     /// Adds one frame's measurement taken at `odom` with `compass_deg`.
@@ -524,6 +572,7 @@ impl CrossingTracker {
             self.centre_sum += odom.to_odom(c) * w;
             self.centre_w += w;
             self.centre_frames += 1;
+            self.disc_sum += f.disc_radius_m;
             if f.base_area_m2 >= base_min_area_m2 {
                 self.base_frames += 1;
             }
@@ -593,11 +642,14 @@ impl CrossingTracker {
         let back_angle = back_dir.y.atan2(back_dir.x);
         let back_az = self.azimuth_of(back_angle);
         // Bearings of connected region centres from the crossing centre.
+        // Regions near the disc are cuts of the disc itself or neighbouring
+        // exits merged where they leave it: only those clearly beyond count.
+        let min_dist = self.disc_radius_m() + p.beyond_disc_m;
         let mut b: Vec<(f64, f64, u32)> = Vec::new();
         for &(q, size, frame) in &self.points {
             let d = q - c;
             let dist = d.norm();
-            if dist < 0.6 {
+            if dist < min_dist {
                 continue;
             }
             let az = self.azimuth_of(d.y.atan2(d.x));

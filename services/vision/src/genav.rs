@@ -464,19 +464,33 @@ impl Genav {
                 let inhibited = now < inhibit_until_ns
                     || inhibit_centre.is_some_and(|c| (pos - c).norm() < self.cfg.inhibit_m);
                 let armed = !inhibited && self.width_f.updates() >= self.cfg.arm_frames;
+                // The widest row against the predicted (filtered typical) width.
                 let z = feats.width_m;
                 let pred = self.width_f.predict_value();
                 let gate = (self.cfg.width_departure_ratio * pred).max(self.cfg.width_departure_min_m);
-                if z.is_finite() {
-                    let departs = armed && z - pred > gate;
-                    if departs {
-                        self.departures += 1;
-                        self.width_f.step(z, Some(gate));
-                    } else {
-                        self.departures = 0;
-                        self.width_f.step(z, None);
+                let departs = armed && z.is_finite() && z - pred > gate;
+                if departs {
+                    self.departures += 1;
+                } else {
+                    self.departures = 0;
+                    if feats.median_width_m.is_finite() {
+                        self.width_f.step(feats.median_width_m, None);
                     }
                 }
+                tracing::trace!(
+                    now_s = now as f64 * 1e-9,
+                    x = pos.x,
+                    y = pos.y,
+                    z,
+                    pred,
+                    gate,
+                    armed,
+                    departures = self.departures,
+                    reach = feats.reach_m,
+                    ends_inside = feats.ends_inside,
+                    rows = self.trav.rows.len(),
+                    "traverse"
+                );
                 let ends = armed
                     && feats.ends_inside
                     && feats.reach_m < self.geo.far_m - self.cfg.end_margin_m;
@@ -490,7 +504,7 @@ impl Genav {
                         self.geo.far_m.min(feats.reach_m + 1.0) - 0.5
                     };
                     let (a, b) = if feats.line_ok { (feats.line_a_m, feats.line_b) } else { (0.0, 0.0) };
-                    tracker.set_fallback_centre(odom.to_odom(Vector2::new(fx, a + b * fx)));
+                    tracker.set_fallback_centre(odom.to_odom(Vector2::new(fx, a + b * fx)), w);
                     tracing::debug!(departures = self.departures, ends = self.ends, "crossing detected");
                     let st = State::Approach {
                         tracker: Box::new(tracker),
@@ -526,6 +540,16 @@ impl Genav {
                         template_ratio: self.cfg.centre_template_ratio,
                     };
                     let cf = analyze_frame(frame, &self.lut, &self.geo, &mut self.grid, &params, &mut self.scratch);
+                    tracing::trace!(
+                        x = pos.x,
+                        y = pos.y,
+                        a,
+                        b,
+                        w = params.path_width_m,
+                        centre = ?cf.centre.map(|c| odom.to_odom(c)),
+                        regions = cf.regions.len(),
+                        "approach analysis"
+                    );
                     tracker.add(&cf, odom, compass, self.cfg.base_min_area_m2);
                     self.analysis.crossing = Some(cf);
                 } else {
@@ -546,6 +570,7 @@ impl Genav {
                         min_frames: self.cfg.exit_min_frames,
                         base_min_area_m2: self.cfg.base_min_area_m2,
                         base_min_frame_ratio: self.cfg.base_min_frame_ratio,
+                        beyond_disc_m: self.cfg.beyond_disc_m,
                     };
                     match tracker.finish(&params) {
                         Some(m) => {

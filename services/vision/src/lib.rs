@@ -27,6 +27,7 @@ pub mod crossing;
 pub mod error;
 pub mod filter;
 pub mod genav;
+pub mod harness;
 pub mod traverse;
 
 pub use annotate::annotate;

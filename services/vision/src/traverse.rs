@@ -262,8 +262,9 @@ pub fn traverse(
 pub struct PathFeatures {
     /// Mean of `w/2 - m_i` over the rows (px, positive: path to the left).
     pub mean_offset_px: f64,
-    /// Path width across its direction, the widest of the unclipped rows
-    /// (5-row median), m. NaN when no row qualifies.
+    /// Path width across its direction, the widest row (5-row median; rows
+    /// clipped by the image border count with their visible part), m. NaN
+    /// without rows.
     pub width_m: f64,
     /// Typical path width across its direction (median over unclipped rows), m.
     pub median_width_m: f64,
@@ -297,10 +298,10 @@ pub fn features(t: &Traversal, geo: &ViewGeometry) -> PathFeatures {
         .iter()
         .map(|r| geo.ground(r.middle(), r.v as usize).unwrap_or_default())
         .collect();
+    // Clipped rows only bound the width from below: they count for the
+    // widest row (a departure test) but not for the typical width.
+    let mut typical: Vec<f64> = Vec::with_capacity(t.rows.len());
     for (i, r) in t.rows.iter().enumerate() {
-        if r.clipped_left || r.clipped_right {
-            continue;
-        }
         let v = r.v as usize;
         let wm = r.width_px() as f64 * geo.row_lat_m_per_px[v];
         // Slope of the middle line around this row, for the cross-section.
@@ -317,11 +318,15 @@ pub fn features(t: &Traversal, geo: &ViewGeometry) -> PathFeatures {
             1.0
         };
         widths.push((i, wm * cos));
+        if !(r.clipped_left || r.clipped_right) {
+            typical.push(wm * cos);
+        }
+    }
+    if !typical.is_empty() {
+        typical.sort_by(f64::total_cmp);
+        f.median_width_m = typical[typical.len() / 2];
     }
     if !widths.is_empty() {
-        let mut all: Vec<f64> = widths.iter().map(|w| w.1).collect();
-        all.sort_by(f64::total_cmp);
-        f.median_width_m = all[all.len() / 2];
         let mut best = f64::NEG_INFINITY;
         for k in 0..widths.len() {
             let lo = k.saturating_sub(2);
