@@ -60,6 +60,11 @@ pub struct ExplorerConfig {
     /// is within this of the bearing between their estimated positions.
     #[serde(default = "default_geometry_tol")]
     pub geometry_tol_deg: f64,
+    /// Default strategy: before completing, revisit every crossing reported
+    /// only once with two exits (vision may have dropped a third one that
+    /// leads to a branch reachable only through it). Costs 0.2-0.7 m.
+    #[serde(default)]
+    pub verify_once_seen: bool,
 }
 
 fn default_geometry_tol() -> f64 {
@@ -79,6 +84,7 @@ impl ExplorerConfig {
             ambiguity_ratio: 2.0,
             straight_tol_deg: 30.0,
             geometry_tol_deg: default_geometry_tol(),
+            verify_once_seen: false,
         }
     }
 }
@@ -776,13 +782,35 @@ impl Explorer {
             };
         }
         let g = &self.g;
-        match g.route_to(at, |x| {
-            g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none())
-        }) {
+        let open_at = |x: usize| g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none());
+        let mut route = g.route_to(at, open_at);
+        if route.is_none()
+            && self.cfg.strategy == StrategyKind::Default
+            && self.cfg.verify_once_seen
+        {
+            // Verification before completion: a vertex reported only once
+            // with at most two exits may hide an exit vision dropped.
+            route = g.route_to(at, |x| {
+                g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+            });
+        }
+        match route {
             Some((k, _)) => Decision::Exit {
                 seq,
                 azimuth_deg: self.g.v[at].slots[k].azimuth_deg,
             },
+            None if self.cfg.strategy == StrategyKind::Default
+                && self.g.total_unexplored() > 0
+                && !self.g.v[at].slots.is_empty() =>
+            {
+                // Unexplored exits the map cannot reach (a leg left unlinked):
+                // drive on at random until the map connects them.
+                let k = self.rng.gen_range(0..self.g.v[at].slots.len());
+                Decision::Exit {
+                    seq,
+                    azimuth_deg: self.g.v[at].slots[k].azimuth_deg,
+                }
+            }
             None => {
                 // Terminal condition: no vertex has an unexplored exit.
                 self.complete = self.g.total_unexplored() == 0;
