@@ -37,6 +37,9 @@ pub struct ClientConfig {
     pub host_baud_code: Option<u8>,
     /// Revert to 9600 if no SIP arrives within this long after HOSTBAUD.
     pub baud_fallback_ns: u64,
+    /// Ask the robot for its compass (TCM2 command 3: continuous 0xC0 packets) after OPEN;
+    /// they come out as [`ClientEvent::RobotCompass`].
+    pub robot_compass: bool,
     /// Caps below the robot's own limits, m/s and rad/s.
     pub max_forward_mps: f64,
     pub max_turn_radps: f64,
@@ -56,6 +59,7 @@ impl Default for ClientConfig {
             backoff_max_ns: 800 * MS,
             host_baud_code: None,
             baud_fallback_ns: 900 * MS,
+            robot_compass: false,
             max_forward_mps: 1.2,
             max_turn_radps: 300f64.to_radians(),
         }
@@ -382,6 +386,9 @@ impl ArcosClient {
                 self.identity = Some(id);
                 self.send(&Command::Open);
                 self.send(&Command::Enable(true));
+                if self.cfg.robot_compass {
+                    self.send(&Command::Tcm2(3));
+                }
                 self.last_enable_ns = now_ns;
                 self.enter(LinkPhase::Opening, now_ns);
             }

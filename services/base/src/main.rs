@@ -24,7 +24,8 @@ struct Args {
     /// Robot link: /dev/ttyUSB0, a pty path, tcp:HOST:PORT (MobileSim/AMRISim/vtm-sim: tcp:127.0.0.1:8101) or @FILE.
     #[arg(long)]
     robot: String,
-    /// Compass link (TCM2 on its own port): a device path, pty path or @FILE.
+    /// Compass link (TCM2 on its own port): a device path, pty path or @FILE; or `robot` for
+    /// the TCM2 wired to the robot (0xC0 packets through the ARCOS link).
     #[arg(long)]
     compass: Option<String>,
     /// After connecting, switch the robot link to 38400 baud with HOSTBAUD (falls back to 9600).
@@ -79,6 +80,9 @@ struct Reopening {
     baud: u32,
     next_try_ns: u64,
     last_error: Option<String>,
+    /// Set after the first failure of an outage: further opens and failures log at debug level
+    /// until the link works again (bounded log rate).
+    in_outage: bool,
 }
 
 impl Reopening {
@@ -89,6 +93,7 @@ impl Reopening {
             baud: 9600,
             next_try_ns: 0,
             last_error: None,
+            in_outage: false,
         }
     }
 
@@ -104,7 +109,11 @@ impl Reopening {
             .and_then(|spec| Ok(Link::open(&spec, self.baud, Duration::from_millis(5))?));
         match r {
             Ok(l) => {
-                info!(link = %l.name(), "{what} link open");
+                if self.in_outage {
+                    tracing::debug!(link = %l.name(), "{what} link open");
+                } else {
+                    info!(link = %l.name(), "{what} link open");
+                }
                 self.link = Some(l);
                 self.last_error = None;
                 true
@@ -120,6 +129,16 @@ impl Reopening {
                 }
                 false
             }
+        }
+    }
+
+    /// Logs a link failure: once per outage at warn level, then at debug level.
+    fn report_failure(&mut self, what: &str, e: &str) {
+        if self.in_outage {
+            tracing::debug!("{what} link failed: {e}");
+        } else {
+            warn!("{what} link failed: {e}; reopening every 0.5 s");
+            self.in_outage = true;
         }
     }
 
@@ -186,7 +205,11 @@ fn run() -> Result<()> {
     let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
     let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
     let robot_src = LinkSource::parse(&args.robot)?;
-    let compass_src = args.compass.as_deref().map(LinkSource::parse).transpose()?;
+    let robot_compass = args.compass.as_deref() == Some("robot");
+    let compass_src = match args.compass.as_deref() {
+        None | Some("robot") => None,
+        Some(c) => Some(LinkSource::parse(c)?),
+    };
 
     let node = runtime::create_node("vtm-base")?;
     let steering = Subscriber::new(&node, &topics::STEERING)?;
@@ -195,6 +218,7 @@ fn run() -> Result<()> {
 
     let cfg = ClientConfig {
         host_baud_code: args.baud_38400.then_some(2),
+        robot_compass,
         max_forward_mps: args.max_forward_mps,
         max_turn_radps: args.max_turn_degps.to_radians(),
         ..ClientConfig::default()
@@ -223,14 +247,14 @@ fn run() -> Result<()> {
             Ok(n) if n > 0 => client.handle_bytes(&buf[..n], clock.now_ns()),
             Ok(_) => {}
             Err(e) => {
-                warn!("robot link failed: {e}");
+                robot.report_failure("robot", &e);
                 client.link_down(clock.now_ns());
             }
         }
         steering.drain(|s| client.set_steering(s.forward_mps, s.turn_rate_radps, now))?;
         let out = client.tick(clock.now_ns());
         if let Err(e) = robot.write(&out) {
-            warn!("robot link failed: {e}");
+            robot.report_failure("robot", &e);
             client.link_down(clock.now_ns());
         }
         while let Some(ev) = client.poll_event() {
@@ -266,7 +290,15 @@ fn run() -> Result<()> {
                 }
                 ClientEvent::SteeringTimeout => warn!("no steering for 0.3 s: robot stopped"),
                 ClientEvent::RobotCompass { heading_deg, error } => {
-                    tracing::debug!(heading_deg, error, "compass via robot")
+                    compass_seq += 1;
+                    compass_pub.send(&CompassHeading {
+                        seq: compass_seq,
+                        time_ns: clock.now_ns(),
+                        azimuth_deg: heading_deg.rem_euclid(360.0),
+                        error_bits: u32::from(error as u16),
+                        flags: if error == 0 { compass_flags::VALID } else { 0 },
+                        ..Default::default()
+                    })?;
                 }
                 ClientEvent::Closed => {}
             }
@@ -275,14 +307,17 @@ fn run() -> Result<()> {
             let now = clock.now_ns();
             link.ensure_open(now, "compass");
             match link.read(&mut buf) {
-                Ok(n) if n > 0 => tcm.handle_bytes(&buf[..n], clock.now_ns()),
+                Ok(n) if n > 0 => {
+                    link.in_outage = false;
+                    tcm.handle_bytes(&buf[..n], clock.now_ns())
+                }
                 Ok(_) => {}
-                Err(e) => warn!("compass link failed: {e}"),
+                Err(e) => link.report_failure("compass", &e),
             }
             if link.link.is_some() {
                 let out = tcm.tick(clock.now_ns());
                 if let Err(e) = link.write(&out) {
-                    warn!("compass link failed: {e}");
+                    link.report_failure("compass", &e);
                 }
             }
             while let Some(ev) = tcm.poll_event() {

@@ -465,3 +465,63 @@ fn baud_switch_falls_back_when_robot_does_not_follow() {
     assert_eq!(h.client.stats().baud_fallbacks, 1);
     assert!(h.client.is_connected() && h.client.session() == 2);
 }
+
+#[test]
+fn baud_switch_succeeds_when_sips_keep_coming() {
+    // A link where the robot follows HOSTBAUD (modelled as the bytes still flowing).
+    let cfg = ClientConfig {
+        host_baud_code: Some(2),
+        ..ClientConfig::default()
+    };
+    let mut h = Harness::new(OdometryErrorModel::exact(), cfg);
+    h.connect();
+    h.run_for(2_000 * MS);
+    assert!(h
+        .events
+        .iter()
+        .any(|(_, e)| *e == ClientEvent::SetBaud(38400)));
+    assert!(!h
+        .events
+        .iter()
+        .any(|(_, e)| *e == ClientEvent::SetBaud(9600)));
+    assert_eq!(h.client.phase(), LinkPhase::Connected);
+    assert_eq!(h.client.stats().baud_fallbacks, 0);
+    assert_eq!(h.client.session(), 1);
+}
+
+#[test]
+fn robot_compass_packets_follow_the_true_heading() {
+    let cfg = ClientConfig {
+        robot_compass: true,
+        ..ClientConfig::default()
+    };
+    let mut h = Harness::new(OdometryErrorModel::exact(), cfg);
+    h.connect();
+    let mut readings = Vec::new();
+    let end = h.now + 4_000 * MS;
+    let mut next = h.now;
+    while h.now < end {
+        if h.now >= next {
+            h.client.set_steering(0.0, 0.5, h.now);
+            next += 100 * MS;
+        }
+        let az = vtm_world::geometry::yaw_to_azimuth(h.server.robot().true_pose().yaw_rad);
+        h.server.set_compass_deg(az);
+        let n0 = h.events.len();
+        h.step();
+        for (_, e) in &h.events[n0..] {
+            if let ClientEvent::RobotCompass { heading_deg, error } = e {
+                readings.push((*heading_deg, *error, az));
+            }
+        }
+    }
+    assert!(readings.len() >= 35, "only {} 0xC0 packets", readings.len());
+    for (hd, err, az) in readings {
+        assert_eq!(err, 0);
+        // Turning at 0.5 rad/s, a 10 ms step moves 0.3 deg; the packet carries 0.1 deg.
+        assert!(
+            vtm_world::geometry::azimuth_diff_deg(hd, az).abs() < 0.5,
+            "{hd} vs {az}"
+        );
+    }
+}

@@ -5,7 +5,7 @@ use crate::robot::SimRobot;
 use std::f64::consts::TAU;
 use vtm_proto::arcos::{
     self, decode_command, ArcosDecoder, ArcosEvent, Command, DecoderStats, RobotIdentity, Sip,
-    SipTail,
+    SipTail, Tcm2Packet,
 };
 
 /// SIP period, ns (ARCOS default SIPCycle 100 ms).
@@ -51,6 +51,9 @@ pub struct ArcosServer {
     watchdog_tripped: bool,
     sonar_on: bool,
     tcm2_in_sip: bool,
+    /// TCM2 packets (0xC0) to send: continuous, or one pending.
+    tcm2_continuous: bool,
+    tcm2_one: bool,
     compass_deg: f64,
     stats: ServerStats,
     battery_dv: u8,
@@ -70,6 +73,8 @@ impl ArcosServer {
             watchdog_tripped: false,
             sonar_on: false,
             tcm2_in_sip: false,
+            tcm2_continuous: false,
+            tcm2_one: false,
             compass_deg: 0.0,
             stats: ServerStats::default(),
             battery_dv: 130,
@@ -125,6 +130,9 @@ impl ArcosServer {
         self.robot.stop();
         self.robot.enable_motors(false);
         self.sonar_on = false;
+        self.tcm2_in_sip = false;
+        self.tcm2_continuous = false;
+        self.tcm2_one = false;
     }
 
     /// Feeds bytes received at `now_ns`; returns bytes to send back (sync echoes).
@@ -211,7 +219,17 @@ impl ArcosServer {
             Command::Stop => r.stop(),
             Command::EStop => r.estop(),
             Command::Sonar(v) => self.sonar_on = v != 0,
-            Command::Tcm2(m) => self.tcm2_in_sip = m == 1,
+            Command::Tcm2(m) => match m {
+                0 => {
+                    self.tcm2_in_sip = false;
+                    self.tcm2_continuous = false;
+                }
+                1 => self.tcm2_in_sip = true,
+                2 => self.tcm2_one = true,
+                3 => self.tcm2_continuous = true,
+                // Calibration and reset: accepted, nothing to simulate.
+                _ => {}
+            },
             // Accepted, not simulated: MOVE/HEAD/DHEAD/ROTATE, CONFIG, SAY, HOSTBAUD, ...
             _ => {}
         }
@@ -233,6 +251,9 @@ impl ArcosServer {
             if now_ns >= due {
                 self.sip().encode(&mut out);
                 self.stats.sips += 1;
+                if self.tcm2_continuous || std::mem::take(&mut self.tcm2_one) {
+                    let _ = arcos::frame(&self.tcm2_packet().payload(), &mut out);
+                }
                 // Keep the cadence; skip missed slots instead of bursting.
                 let mut next = due + SIP_PERIOD_NS;
                 if next <= now_ns {
@@ -247,6 +268,25 @@ impl ArcosServer {
     /// Time the next SIP is due, if open.
     pub fn next_sip_due_ns(&self) -> Option<u64> {
         self.next_sip_ns
+    }
+
+    /// The 0xC0 compass packet for the current compass value (set with
+    /// [`set_compass_deg`](Self::set_compass_deg)).
+    pub fn tcm2_packet(&self) -> Tcm2Packet {
+        let h = self.compass_deg.rem_euclid(360.0);
+        Tcm2Packet {
+            heading_x10: ((h * 10.0).round() as i16).rem_euclid(3600),
+            pitch_x10: 0,
+            roll_x10: 0,
+            bx_x100: (2000.0 * h.to_radians().cos()).round() as i16,
+            by_x100: (-2000.0 * h.to_radians().sin()).round() as i16,
+            bz_x100: 4000,
+            temp_x10: 215,
+            error: 0,
+            cal_h: 0,
+            cal_v: 0,
+            cal_m_x100: 0,
+        }
     }
 
     /// The SIP for the current robot state (p3at-sh units: mm, DistConvFactor 1.0).

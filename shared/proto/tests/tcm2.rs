@@ -179,8 +179,17 @@ fn commands_parse_and_print() {
     }
 }
 
+/// Cases per property: 256 by default (well under 2 s each); `VTM_FUZZ_CASES` raises it for
+/// a longer, still bounded, fuzz run.
+fn fuzz_cases() -> u32 {
+    std::env::var("VTM_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(256)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz_cases(), ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..2048)) {
