@@ -107,7 +107,11 @@ pub fn bearing_deg(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
 }
 
 /// Closest point on segment `a`-`b` to `p`, with its parameter in `[0, 1]`.
-pub fn closest_on_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> (Vector2<f64>, f64) {
+pub fn closest_on_segment(
+    p: Vector2<f64>,
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+) -> (Vector2<f64>, f64) {
     let ab = b - a;
     let len2 = ab.norm_squared();
     if len2 <= 0.0 {
@@ -115,6 +119,55 @@ pub fn closest_on_segment(p: Vector2<f64>, a: Vector2<f64>, b: Vector2<f64>) -> 
     }
     let t = ((p - a).dot(&ab) / len2).clamp(0.0, 1.0);
     (a + ab * t, t)
+}
+
+/// Compass-aided dead reckoning: distance increments from wheel odometry,
+/// direction from the compass. Unlike the odometry pose it does not drift in
+/// heading, and it survives odometry resets (a new connection session): the
+/// first pose of a new session only re-anchors the increments.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DeadReckoner {
+    /// Estimated position, `[east, north]` metres from where it started.
+    pub east_m: f64,
+    pub north_m: f64,
+    last: Option<(f64, f64, f64, u32)>,
+}
+
+impl DeadReckoner {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds one odometry pose (`x`, `y`, heading in the odometry frame, and
+    /// its connection session) with the compass azimuth at that moment.
+    pub fn update(&mut self, x_m: f64, y_m: f64, heading_rad: f64, session: u32, compass_deg: f64) {
+        if !(x_m.is_finite()
+            && y_m.is_finite()
+            && heading_rad.is_finite()
+            && compass_deg.is_finite())
+        {
+            return;
+        }
+        if let Some((lx, ly, lh, ls)) = self.last {
+            if ls == session {
+                let (dx, dy) = (x_m - lx, y_m - ly);
+                // Signed distance along the robot's heading (reversing counts negative).
+                let mid = lh + wrap_pi(heading_rad - lh) / 2.0;
+                let d = dx * mid.cos() + dy * mid.sin();
+                // Ignore jumps no wheel can make between two readings.
+                if d.abs() < 5.0 {
+                    let az = compass_deg.to_radians();
+                    self.east_m += d * az.sin();
+                    self.north_m += d * az.cos();
+                }
+            }
+        }
+        self.last = Some((x_m, y_m, heading_rad, session));
+    }
+
+    pub fn position(&self) -> Vector2<f64> {
+        Vector2::new(self.east_m, self.north_m)
+    }
 }
 
 #[cfg(test)]
@@ -132,6 +185,23 @@ mod tests {
         assert!((bearing_deg(o, Vector2::new(-1.0, 0.0)) - 270.0).abs() < 1e-12);
         assert!((azimuth_diff_deg(350.0, 10.0) + 20.0).abs() < 1e-12);
         assert!((azimuth_diff_deg(10.0, 350.0) - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn dead_reckoning_follows_the_compass_and_survives_resets() {
+        let mut dr = DeadReckoner::new();
+        // Drive 10 m "forward" in odometry while the compass says north-east.
+        for i in 0..=100 {
+            dr.update(i as f64 * 0.1, 0.0, 0.0, 1, 45.0);
+        }
+        let s = 10.0 / 2f64.sqrt();
+        assert!((dr.east_m - s).abs() < 1e-9 && (dr.north_m - s).abs() < 1e-9);
+        // Odometry resets to zero in a new session: no jump.
+        dr.update(0.0, 0.0, 0.0, 2, 45.0);
+        assert!((dr.east_m - s).abs() < 1e-9);
+        // Reversing south on the compass heading north moves south.
+        dr.update(-1.0, 0.0, 0.0, 2, 0.0);
+        assert!((dr.north_m - (s - 1.0)).abs() < 1e-9);
     }
 
     #[test]
