@@ -142,84 +142,107 @@ fn repeated_seq_returns_the_same_decision() {
     assert_eq!(ex.progress().traversals, 1);
 }
 
+const WORLDS: [&str; 6] = ["minimal", "small", "middle", "large", "rosarium", "default"];
+
+/// Runs `strategy` on every shipped world for seeds 0..10; returns per world
+/// (name, paths, total traversals, failing seeds with the scorer's reasons).
+fn sweep(strategy: StrategyKind, sim: &SimConfig) -> Vec<(&'static str, usize, u64, Vec<String>)> {
+    WORLDS
+        .iter()
+        .map(|&name| {
+            let w = world(name);
+            let t = GroundTruth::from_world(&w);
+            let mut total = 0;
+            let mut fails = Vec::new();
+            for seed in 0..10 {
+                let r = run(&t, start_of(&w), ExplorerConfig::new(strategy), seed, sim);
+                total += r.traversals;
+                if !r.correct {
+                    fails.push(format!("seed {seed}: {:?} {:?}", r.events, r.score.reasons));
+                }
+            }
+            (name, t.paths(), total, fails)
+        })
+        .collect()
+}
+
+/// The bar: on every shipped world x 10 seeds, with odometry drift,
+/// without and with the vision error model, the default strategy ends with
+/// a map the scorer accepts, traverses at most 1.6 m crossings on average per
+/// world, and at least 2.5 times fewer than `paper` on the same runs.
 #[test]
-fn default_is_correct_on_every_shipped_world_without_errors() {
-    for name in ["minimal", "small", "middle", "large", "rosarium", "default"] {
-        let w = world(name);
-        let t = GroundTruth::from_world(&w);
-        let sim = SimConfig::new(VisionErrors::NONE, OdomDrift::TYPICAL);
-        let mut total = 0;
-        for seed in 0..10 {
-            let r = run(
-                &t,
-                start_of(&w),
-                ExplorerConfig::new(StrategyKind::Default),
-                seed,
-                &sim,
+fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
+    for errors in [VisionErrors::NONE, VisionErrors::TYPICAL] {
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        let default = sweep(StrategyKind::Default, &sim);
+        let paper = sweep(StrategyKind::Paper, &sim);
+        let (mut d_total, mut p_total) = (0, 0);
+        for ((name, m, total, fails), (_, _, p, _)) in default.iter().zip(&paper) {
+            assert!(fails.is_empty(), "{name} with {errors:?}: {fails:#?}");
+            let mean = *total as f64 / 10.0;
+            assert!(
+                mean <= 1.6 * *m as f64,
+                "{name} with {errors:?}: mean {mean} traversals for m = {m}"
             );
-            assert!(r.correct, "{name} seed {seed}: {:?}", r.score.reasons);
-            total += r.traversals;
+            d_total += total;
+            p_total += p;
         }
-        let mean = total as f64 / 10.0;
         assert!(
-            mean <= 1.6 * t.paths() as f64,
-            "{name}: mean {mean} traversals for m = {}",
-            t.paths()
+            p_total as f64 >= 2.5 * d_total as f64,
+            "with {errors:?}: paper {p_total} vs default {d_total} traversals"
         );
     }
 }
 
+/// Each error alone at three times the typical rate (missed crossings,
+/// spurious crossings, azimuth noise): still no wrong map.
 #[test]
-fn default_beats_paper_by_2_5_times() {
-    let sim = SimConfig::new(VisionErrors::NONE, OdomDrift::TYPICAL);
-    let (mut p, mut d) = (0, 0);
-    for name in ["minimal", "small", "middle", "large"] {
-        let w = world(name);
-        let t = GroundTruth::from_world(&w);
-        for seed in 0..10 {
-            p += run(
-                &t,
-                start_of(&w),
-                ExplorerConfig::new(StrategyKind::Paper),
-                seed,
-                &sim,
-            )
-            .traversals;
-            d += run(
-                &t,
-                start_of(&w),
-                ExplorerConfig::new(StrategyKind::Default),
-                seed,
-                &sim,
-            )
-            .traversals;
+fn default_is_correct_under_missed_and_spurious_crossings_at_three_times_the_rate() {
+    let t = VisionErrors::TYPICAL;
+    for errors in [
+        VisionErrors {
+            miss_p: 3.0 * t.miss_p,
+            ..VisionErrors::NONE
+        },
+        VisionErrors {
+            spurious_p: 3.0 * t.spurious_p,
+            azimuth_sigma_deg: t.azimuth_sigma_deg,
+            ..VisionErrors::NONE
+        },
+    ] {
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        for (name, _, _, fails) in sweep(StrategyKind::Default, &sim) {
+            assert!(fails.is_empty(), "{name} with {errors:?}: {fails:#?}");
         }
     }
-    assert!(p as f64 >= 2.5 * d as f64, "paper {p} vs default {d}");
 }
 
+/// A dead end that vision reports with one phantom exit straight on looks
+/// like a spurious crossing; when that exit is unavailable the report is
+/// placed as the real crossing it is and the map completes correctly.
 #[test]
-fn default_is_correct_under_azimuth_noise_and_spurious_crossings() {
-    let errors = VisionErrors {
-        azimuth_sigma_deg: 4.0,
-        spurious_p: 0.05,
-        ..VisionErrors::NONE
+fn a_pass_through_without_a_way_on_is_a_real_crossing() {
+    let t = GroundTruth::straight(&[[0.0, 0.0], [-20.0, 0.0]], &[(0, 1)], 0);
+    let mut ex = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 5);
+    let obs = |seq, exits: Vec<f64>, entry: f64, base, x| CrossingObs {
+        seq,
+        exits_deg: exits,
+        entry_deg: Some(entry),
+        base_seen: base,
+        odom_m: [x, 0.0],
+        time_ns: seq * 1_000_000_000,
     };
-    for name in ["minimal", "small", "middle", "large", "rosarium", "default"] {
-        let w = world(name);
-        let t = GroundTruth::from_world(&w);
-        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
-        for seed in 0..10 {
-            let r = run(
-                &t,
-                start_of(&w),
-                ExplorerConfig::new(StrategyKind::Default),
-                seed,
-                &sim,
-            );
-            assert!(r.correct, "{name} seed {seed}: {:?}", r.score.reasons);
-        }
-    }
+    // The base is a dead end whose only exit leads west.
+    let d = ex.on_crossing(&obs(1, vec![], 270.0, true, 0.0));
+    assert!(matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 270.0).abs() < 1e-9));
+    // The west dead end, entered from the east, with a phantom exit straight on.
+    let d = ex.on_crossing(&obs(2, vec![270.0], 90.0, false, -20.0));
+    assert!(matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 270.0).abs() < 1e-9));
+    let d = ex.on_exit_unavailable(2, 270.0);
+    assert_eq!(d, Decision::Complete { seq: 2 });
+    let m = ex.map();
+    let s = vtm_world::score::score_truth(&m, &t);
+    assert!(m.complete && s.correct, "{:?}", s.reasons);
 }
 
 #[test]
