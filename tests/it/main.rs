@@ -6,3 +6,4 @@
 
 mod common;
 mod robot_link;
+mod launcher;
