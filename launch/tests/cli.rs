@@ -1,0 +1,123 @@
+//! `launch/vtm check` and `vtm-launch --check` on good and bad launch files:
+//! a bad file is a clear error naming the file and the line, exit status 2.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn launcher() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_vtm-launch"))
+}
+
+fn script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("vtm")
+}
+
+/// Runs `launch/vtm ARGS` with the binaries cargo just built (no release build).
+fn vtm(args: &[&str]) -> Output {
+    let bin_dir = launcher().parent().unwrap().to_path_buf();
+    Command::new("bash")
+        .arg(script())
+        .args(args)
+        .env("VTM_BIN_DIR", bin_dir)
+        .output()
+        .expect("run launch/vtm")
+}
+
+fn scratch_file(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vtm-launch-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn vtm_check_of_a_bad_launch_file_names_the_line() {
+    // Line 7: the explorer subscribes to vision/crossing, which nobody
+    // publishes (vision is missing). Line 10: a duplicate name.
+    let bad = scratch_file(
+        "bad.toml",
+        "format = \"vtm-launch/1\"\n\n[[service]]\nname = \"sim\"\nbinary = \"vtm-sim\"\n\n[[service]]\nname = \"explorer\"\nbinary = \"vtm-explorer\"\n[[service]]\nname = \"sim\"\nbinary = \"vtm-base\"\n",
+    );
+    let out = vtm(&["check", bad.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let file = bad.display().to_string();
+    assert!(
+        err.contains(&format!("{file}:7: service \"explorer\" subscribes to \"vision/crossing\" but no service publishes it")),
+        "{err}"
+    );
+    assert!(
+        err.contains(&format!(
+            "{file}:10: duplicate service name \"sim\" (first defined on line 3)"
+        )),
+        "{err}"
+    );
+    // The base driver needs steering: also reported, on its own line.
+    assert!(
+        err.contains(&format!(
+            "{file}:10: service \"sim\" subscribes to \"vision/steering\""
+        )),
+        "{err}"
+    );
+
+    // A TOML syntax error is reported with its line too.
+    let broken = scratch_file(
+        "broken.toml",
+        "format = \"vtm-launch/1\"\n[[service]]\nname = \"x\nbinary = 3\n",
+    );
+    let out = vtm(&["check", broken.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("{}:3:", broken.display())), "{err}");
+}
+
+#[test]
+fn vtm_check_accepts_the_shipped_launch_files() {
+    for f in ["sim.toml", "robot.toml"] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
+        let out = vtm(&["check", p.to_str().unwrap()]);
+        let so = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{f}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(so.contains(": ok: "), "{so}");
+    }
+}
+
+#[test]
+fn reserved_and_unknown_subcommands() {
+    for sub in ["experiment", "record", "replay"] {
+        let out = vtm(&[sub]);
+        assert_eq!(out.status.code(), Some(64));
+        assert!(String::from_utf8_lossy(&out.stderr).contains("not yet available"));
+    }
+    let out = vtm(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown command frobnicate"));
+    let out = vtm(&["sim", "--world", "/nonexistent/w.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/w.toml not found"));
+}
+
+#[test]
+fn launcher_usage_errors() {
+    let out = Command::new(launcher()).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let out = Command::new(launcher())
+        .args(["--check", "/nonexistent.toml"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the launch file"));
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("sim.toml");
+    let out = Command::new(launcher())
+        .arg("--check")
+        .arg(&p)
+        .args(["--set", "novalue"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
