@@ -162,15 +162,28 @@ pub struct VisionConfig {
     pub plausible_path_ratio_max: f64,
 }
 
+/// Gravel (sand / grey-brown): low saturation at any warm hue; grass is
+/// saturated green. Measured on `vtm_render` frames (1st-99th percentiles:
+/// path saturation 0.11-0.46, grass 0.50-0.75).
 fn default_path_hsv() -> Vec<HsvRange> {
-    vec![HsvRange {
-        hue_min_deg: 15.0,
-        hue_max_deg: 55.0,
-        sat_min: 0.08,
-        sat_max: 0.55,
-        val_min: 0.25,
-        val_max: 0.95,
-    }]
+    vec![
+        HsvRange {
+            hue_min_deg: 345.0,
+            hue_max_deg: 80.0,
+            sat_min: 0.04,
+            sat_max: 0.49,
+            val_min: 0.18,
+            val_max: 0.98,
+        },
+        HsvRange {
+            hue_min_deg: 80.0,
+            hue_max_deg: 105.0,
+            sat_min: 0.04,
+            sat_max: 0.40,
+            val_min: 0.18,
+            val_max: 0.98,
+        },
+    ]
 }
 
 fn default_base_hsv() -> Vec<HsvRange> {
