@@ -523,7 +523,44 @@ impl Explorer {
         }
         self.connect(u, ku, v, kv);
         self.split_through(v);
+        self.dedupe_slots(v);
+        self.dedupe_slots(u);
         v
+    }
+
+    /// Fuses slots of `v` of one type (azimuth noise can open a second slot
+    /// for an exit before the first one's mean settles) unless they lead
+    /// to different vertices.
+    fn dedupe_slots(&mut self, v: usize) {
+        let tol = self.cfg.precision_deg;
+        loop {
+            let slots = &self.g.v[v].slots;
+            let mut pair = None;
+            'find: for i in 0..slots.len() {
+                for j in i + 1..slots.len() {
+                    let (a, b) = (&slots[i], &slots[j]);
+                    let same_to = match (a.to, b.to) {
+                        (Some(x), Some(y)) => self.g.find(x) == self.g.find(y),
+                        _ => true,
+                    };
+                    if same_to && azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs() < tol {
+                        pair = Some((i, j));
+                        break 'find;
+                    }
+                }
+            }
+            let Some((i, j)) = pair else { return };
+            let b = self.g.v[v].slots.remove(j);
+            let a = &mut self.g.v[v].slots[i];
+            let (na, nb) = (a.seen.max(1) as f64, b.seen.max(1) as f64);
+            a.azimuth_deg = wrap_deg(
+                a.azimuth_deg + azimuth_diff_deg(b.azimuth_deg, a.azimuth_deg) * nb / (na + nb),
+            );
+            a.seen += b.seen;
+            a.to = a.to.or(b.to);
+            a.length_m = a.length_m.or(b.length_m);
+            a.suspect = a.suspect.max(b.suspect);
+        }
     }
 
     /// The slot of `v` of the type of `az`, added when there is none (an
