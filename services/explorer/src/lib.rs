@@ -21,17 +21,45 @@
 //!   (after `heuristic_after_s` without the base, a roulette wheel weighted by
 //!   deviation from the odometric direction to the base); the merging phase
 //!   on a base sighting (Algorithms 2 and 3); the terminal condition.
-//! - `Default`: the same greedy search, plus loop closures proposed from
-//!   odometry and compass: a new vertex is merged with an existing one when the
-//!   whole induced merge (the paper's recursive merge of same-type exits) is
-//!   consistent — every merged pair within a drift gate that grows with the
-//!   map distance between them, matching exit signatures (one wrong exit count
-//!   tolerated), never the base — and no other candidate is nearly as good.
-//!   Ambiguous cases stay unmerged until a base sighting resolves them as in
-//!   the paper. Known edges are checked on arrival (a mismatch means vision
-//!   missed the crossing and drove straight through it), straight-through
-//!   degree-2 reports are treated as spurious crossings, repeated visits vote
-//!   on exits and exits vision cannot find are refuted.
+//! - `Default`: the same greedy search over a metric-topological map.
+//!   Arrivals are placed by odometry and compass: the nearest known vertex
+//!   within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
+//!   match the report up to two (one dropped, one phantom), else a new
+//!   vertex; the base is the base when vision sees it. No merge is ever
+//!   irrevocable-by-cascade (the paper's recursive merge is not used).
+//!   The leg is then linked, checked against the map geometry: a leg that
+//!   passed known crossings unreported (missed crossing) is linked through
+//!   them when their exits point along it; a vertex found later between the
+//!   two ends of an edge splits it (the crossing was missed when the edge
+//!   was recorded); a leg whose exits do not point at each other is left
+//!   unexplored once and driven again. Straight-through degree-2 reports are
+//!   driven on as possible spurious crossings, and placed as real ones if
+//!   the way on is unavailable. Repeated visits vote exits in; exits vision
+//!   cannot find are refuted; slots split by azimuth noise are fused.
+//!   Optional `verify_once_seen` revisits once-seen two-exit crossings.
+//!
+//! Measured by `cargo run --release -p vtm-explorer --example compare`
+//! (graph simulator, 10 seeds per cell, odometry drift on: ±4% scale,
+//! heading random walk 1.5°/sqrt(100 m), 0.05 m/sqrt(m); "errors" = azimuth
+//! σ 4°, 2% missed crossings, 2% spurious crossings per path, 3% wrong exit
+//! counts). Mean traversals / ratio to m / failures:
+//!
+//! | world    | n  | m  | paper          | paper+errors    | default       | default+errors |
+//! |----------|----|----|----------------|-----------------|---------------|----------------|
+//! | minimal  | 4  | 4  | 16.0/4.00/0    | 16.8/4.20/2     | 5.3/1.32/0    | 5.5/1.38/0     |
+//! | small    | 5  | 6  | 17.9/2.98/0    | 21.1/3.52/4     | 8.0/1.33/0    | 8.2/1.37/0     |
+//! | middle   | 8  | 10 | 38.6/3.86/0    | 44.7/4.47/9     | 13.7/1.37/0   | 14.2/1.42/0    |
+//! | large    | 14 | 18 | 89.9/4.99/0    | 119.0/6.61/9    | 25.9/1.44/0   | 26.2/1.46/0    |
+//! | rosarium | 4  | 4  | 7.0/1.75/0     | 7.1/1.77/0      | 5.0/1.25/0    | 5.0/1.25/0     |
+//! | default  | 6  | 7  | 21.6/3.09/0    | 23.5/3.36/7     | 10.0/1.43/0   | 10.1/1.44/0    |
+//!
+//! Mean ratio: paper 3.45 (0 failures), paper+errors 3.99 (31), default
+//! 1.36 (0), default+errors 1.39 (0). Over 100 seeds per world
+//! (`--example diagnose -- 100 typical`) the default strategy fails 8/600
+//! runs with errors, all of one kind: vision dropped an exit at a crossing
+//! it saw only once and that exit leads to a branch reachable only through
+//! it (a dead end); `verify_once_seen` removes these at +0.2-0.7 m.
+//! Missed crossings alone at 3x rate: 0/600 failures.
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
 //! at least once (m); depth-first search with recognisable crossings traverses
