@@ -44,6 +44,18 @@ const SD_PER_M: f64 = 200.0;
 /// Entries of the sensor noise table (a power of two, more than a frame's
 /// pixels, read sequentially from a per-frame random offset).
 const NOISE_LEN: usize = 1 << 19;
+/// Colour distant ground fades to (aerial perspective).
+pub const HAZE_RGB: [i32; 3] = [150, 172, 170];
+/// Ground nearer than this is not hazed at all.
+pub const HAZE_START_M: f64 = 12.0;
+
+/// Haze weight (0..=256) of ground `distance_m` ahead: none up to
+/// [`HAZE_START_M`], rising to 70% near the horizon.
+fn haze_weight(distance_m: f64) -> i32 {
+    let d = (distance_m - HAZE_START_M).max(0.0);
+    (180.0 * (1.0 - (-d / 40.0).exp())).round() as i32
+}
+
 /// Colour of the sky above the horizon.
 pub const SKY_RGB: [u8; 3] = [168, 198, 232];
 
@@ -66,6 +78,10 @@ struct Cell {
 /// `[x_m, y0_m + dy_m * u]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct RowRay {
+    /// Grid level: 0 full resolution, 1 coarse.
+    level: usize,
+    /// Aerial-perspective haze toward [`HAZE_RGB`], 0..=256 (256 = all haze).
+    haze: i32,
     x_m: f64,
     y0_m: f64,
     dy_m: f64,
@@ -110,6 +126,22 @@ const FAR_PACKED: Packed = Packed {
     _pad: 0,
 };
 
+/// One resolution of the tiled render grid.
+#[derive(Debug, Clone)]
+struct Level {
+    tiles: Vec<Packed>,
+    tiles_x: usize,
+    nx: usize,
+    ny: usize,
+    cell_m: f64,
+}
+
+/// Cells of the coarse level per fine cell side: 32 cm cells for distant ground.
+const COARSE: usize = 8;
+/// Rows seeing ground further than this use the coarse level (fewer cache
+/// misses, less aliasing; such ground is hazy and far beyond the vision's range).
+pub const COARSE_FROM_M: f64 = 10.0;
+
 /// Base colours for one value of the medium-scale variation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Albedo {
@@ -149,9 +181,9 @@ pub struct Renderer {
     sky_rows: Vec<[u8; 3]>,
     /// Rasterised world during construction (row-major); emptied by `pack`.
     grid: Vec<Cell>,
-    /// The render grid: `TILE` x `TILE` tiles of [`Packed`] cells.
-    tiles: Vec<Packed>,
-    tiles_x: usize,
+    /// The render grid at full resolution and coarse (`COARSE` x cells);
+    /// always two levels.
+    levels: Vec<Level>,
     nx: usize,
     ny: usize,
     origin: Vector2<f64>,
@@ -182,6 +214,8 @@ impl Renderer {
                 let a = camera.pixel_to_ground(0.0, v as f64)?;
                 let b = camera.pixel_to_ground(last, v as f64)?;
                 Some(RowRay {
+                    level: usize::from(a.x > COARSE_FROM_M),
+                    haze: haze_weight(a.x),
                     x_m: a.x,
                     y0_m: a.y,
                     dy_m: (b.y - a.y) / last,
@@ -222,8 +256,7 @@ impl Renderer {
             vignette,
             sky_rows,
             grid: vec![FAR_GRASS; nx * ny],
-            tiles: Vec::new(),
-            tiles_x: 0,
+            levels: Vec::new(),
             nx,
             ny,
             origin: lo,
@@ -251,43 +284,60 @@ impl Renderer {
         r
     }
 
-    /// Converts the row-major raster into the tiled render grid.
+    /// Converts the row-major raster into the tiled render levels.
     fn pack(&mut self) {
-        let (nx, ny) = (self.nx, self.ny);
-        self.tiles_x = nx.div_ceil(TILE);
+        self.levels = vec![self.pack_level(1), self.pack_level(COARSE)];
+        self.grid = Vec::new();
+    }
+
+    /// A level sampling every `step`-th raster cell.
+    fn pack_level(&self, step: usize) -> Level {
+        let (fnx, fny) = (self.nx, self.ny);
+        let nx = fnx.div_ceil(step);
+        let ny = fny.div_ceil(step);
+        let tiles_x = nx.div_ceil(TILE);
         let tiles_y = ny.div_ceil(TILE);
-        self.tiles = vec![FAR_PACKED; self.tiles_x * tiles_y * TILE * TILE];
+        let mut tiles = vec![FAR_PACKED; tiles_x * tiles_y * TILE * TILE];
         let at = |x: usize, y: usize| {
-            if x < nx && y < ny {
-                self.grid[y * nx + x]
+            let (x, y) = (x * step, y * step);
+            if x < fnx && y < fny {
+                self.grid[y * fnx + x]
             } else {
                 FAR_GRASS
             }
         };
-        let mut tiles = std::mem::take(&mut self.tiles);
         for y in 0..ny {
             for x in 0..nx {
                 let c = at(x, y);
-                tiles[tile_index(self.tiles_x, x, y)] = Packed {
-                    sd: [c.sd, at(x + 1, y).sd, at(x, y + 1).sd, at(x + 1, y + 1).sd],
+                let sd = [c.sd, at(x + 1, y).sd, at(x, y + 1).sd, at(x + 1, y + 1).sd];
+                // Near the base if any raster cell of the block is.
+                let mut f = 0;
+                for by in y * step..((y + 1) * step).min(fny) {
+                    for bx in x * step..((x + 1) * step).min(fnx) {
+                        f |= self.grid[by * fnx + bx].flags & NEAR_BASE;
+                    }
+                }
+                if sd.iter().all(|&v| v <= -4) {
+                    f |= PURE_GRASS;
+                } else if sd.iter().all(|&v| v >= 4) {
+                    f |= PURE_PATH;
+                }
+                tiles[tile_index(tiles_x, x, y)] = Packed {
+                    sd,
                     light: c.light,
                     var: c.var,
-                    flags: {
-                        let sd = [c.sd, at(x + 1, y).sd, at(x, y + 1).sd, at(x + 1, y + 1).sd];
-                        let mut f = c.flags;
-                        if sd.iter().all(|&v| v <= -4) {
-                            f |= PURE_GRASS;
-                        } else if sd.iter().all(|&v| v >= 4) {
-                            f |= PURE_PATH;
-                        }
-                        f
-                    },
+                    flags: f,
                     _pad: 0,
                 };
             }
         }
-        self.tiles = tiles;
-        self.grid = Vec::new();
+        Level {
+            tiles,
+            tiles_x,
+            nx,
+            ny,
+            cell_m: self.cell_m * step as f64,
+        }
     }
 
     /// Frame width in pixels.
@@ -443,19 +493,25 @@ impl Renderer {
         let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
         // Exposure jitter of +-3% per frame.
         let gain = 124 + (frame_key >> 56) as i32 % 9; // 124..=132, 128 = 1.0
-        let inv = 1.0 / self.cell_m;
-        let (s, c) = pose.yaw_rad.sin_cos();
-        let (s, c) = ((s * inv) as f32, (c * inv) as f32);
-        let gx0 = ((pose.east_m - self.origin.x) * inv) as f32;
-        let gy0 = ((pose.north_m - self.origin.y) * inv) as f32;
-        // Grain lattices in cell units: 5.5 mm and 1.8 cm.
-        let k_fine = (self.cell_m / 0.0055) as f32;
-        let k_mid = (self.cell_m / 0.018) as f32;
-        let base_gx = ((self.base_at.x - self.origin.x) * inv) as f32;
-        let base_gy = ((self.base_at.y - self.origin.y) * inv) as f32;
-        let base_r2 = (self.base_r2 * inv * inv) as f32;
-        let (nx, ny) = (self.nx as i32, self.ny as i32);
-        let tiles_x = self.tiles_x;
+        let (sin, cos) = pose.yaw_rad.sin_cos();
+        let params: [LevelFrame; 2] = std::array::from_fn(|i| {
+            let lv = &self.levels[i];
+            let inv = 1.0 / lv.cell_m;
+            LevelFrame {
+                s: (sin * inv) as f32,
+                c: (cos * inv) as f32,
+                gx0: ((pose.east_m - self.origin.x) * inv) as f32,
+                gy0: ((pose.north_m - self.origin.y) * inv) as f32,
+                // Grain lattices in cell units: 5.5 mm and 1.8 cm.
+                k_fine: (lv.cell_m / 0.0055) as f32,
+                k_mid: (lv.cell_m / 0.018) as f32,
+                base_gx: ((self.base_at.x - self.origin.x) * inv) as f32,
+                base_gy: ((self.base_at.y - self.origin.y) * inv) as f32,
+                base_r2: (self.base_r2 * inv * inv) as f32,
+                nx: lv.nx as i32,
+                ny: lv.ny as i32,
+            }
+        });
         let gs = self.grain_seed;
         let mask = NOISE_LEN - 1;
         let stride = 1;
@@ -475,7 +531,23 @@ impl Renderer {
                 continue;
             };
             // Grid position of the row's first pixel and step per column.
+            let lv = &self.levels[ray.level];
+            let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
+            let LevelFrame {
+                s,
+                c,
+                gx0,
+                gy0,
+                k_fine,
+                k_mid,
+                base_gx,
+                base_gy,
+                base_r2,
+                nx,
+                ny,
+            } = params[ray.level];
             let (x, y0, dy) = (ray.x_m as f32, ray.y0_m as f32, ray.dy_m as f32);
+            let haze = ray.haze;
             let fx0 = gx0 + c * x - s * y0;
             let fy0 = gy0 + s * x + c * y0;
             let (dfx, dfy) = (-s * dy, c * dy);
@@ -488,7 +560,7 @@ impl Renderer {
                 let (ix, iy) = (fx as i32, fy as i32);
                 let (ixf, iyf) = (ix as f32, iy as f32);
                 let cell = if fx >= 0.0 && fy >= 0.0 && ix < nx && iy < ny {
-                    self.tiles[tile_index(tiles_x, ix as usize, iy as usize)]
+                    tiles[tile_index(tiles_x, ix as usize, iy as usize)]
                 } else {
                     FAR_PACKED
                 };
@@ -551,15 +623,40 @@ impl Renderer {
                 // Illumination, vignetting, exposure, sensor noise.
                 let l = (cell.light as i32 * vig_row[u] as i32 * gain) >> 14;
                 let nz = self.noise[nidx];
-                r = ((r * l) >> 7) + nz[0] as i32;
-                g = ((g * l) >> 7) + nz[1] as i32;
-                b = ((b * l) >> 7) + nz[2] as i32;
+                r = (r * l) >> 7;
+                g = (g * l) >> 7;
+                b = (b * l) >> 7;
+                if haze > 0 {
+                    r += ((HAZE_RGB[0] - r) * haze) >> 8;
+                    g += ((HAZE_RGB[1] - g) * haze) >> 8;
+                    b += ((HAZE_RGB[2] - b) * haze) >> 8;
+                }
+                r += nz[0] as i32;
+                g += nz[1] as i32;
+                b += nz[2] as i32;
                 px[0] = wrap(r.clamp(0, 255) as u8);
                 px[1] = wrap(g.clamp(0, 255) as u8);
                 px[2] = wrap(b.clamp(0, 255) as u8);
             }
         }
     }
+}
+
+/// Per-frame constants of one level: rotation scaled to cells, the robot's
+/// grid position, texture lattice scales, the base disc in cells.
+#[derive(Debug, Clone, Copy)]
+struct LevelFrame {
+    s: f32,
+    c: f32,
+    gx0: f32,
+    gy0: f32,
+    k_fine: f32,
+    k_mid: f32,
+    base_gx: f32,
+    base_gy: f32,
+    base_r2: f32,
+    nx: i32,
+    ny: i32,
 }
 
 /// Index of cell `(x, y)` in a tiled grid `tiles_x` tiles wide.
