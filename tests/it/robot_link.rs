@@ -213,25 +213,29 @@ fn check_soar_motion(v: &serde_json::Value) {
     // Motors: FLAGS bit 0 off before ENABLE, on after.
     assert_eq!(s["start"]["flags"].as_u64().unwrap() & 1, 0);
     assert_eq!(s["enabled"]["flags"].as_u64().unwrap() & 1, 1);
-    // VEL 300 mm/s for 2 s with the P3AT's 300 mm/s² ramp: 0.15 + 0.3 = 0.45 m, then it
-    // decelerates over another 0.15 m after VEL 0. Timing of a Python client: +-0.15 m.
-    let straight = f("straight", "x_mm") - f("start", "x_mm");
+    // VEL 300 mm/s held for T s (measured by the client) with the P3AT's symmetric 300 mm/s²
+    // ramps covers 300 * T mm once the robot has stopped; the turn likewise 30 * T' degrees
+    // (symmetric 100 deg/s² ramps). A Python client's command latency jitters: +-100 mm, +-10 deg.
+    let t_vel = v["timing"]["vel_s"].as_f64().unwrap();
+    let t_rvel = v["timing"]["rvel_s"].as_f64().unwrap();
     assert!(
-        (300.0..750.0).contains(&straight),
-        "straight leg {straight} mm: {v}"
+        f("straight", "x_mm") - f("start", "x_mm") > 200.0,
+        "not moving under VEL: {v}"
     );
-    let stopped = f("stopped", "x_mm") - f("start", "x_mm");
+    let travelled = f("stopped", "x_mm") - f("start", "x_mm");
     assert!(
-        stopped > straight + 50.0 && stopped < straight + 300.0,
-        "stopping {stopped} mm: {v}"
+        (travelled - 300.0 * t_vel).abs() < 100.0,
+        "travelled {travelled} mm in {t_vel} s: {v}"
     );
     assert!(
         f("stopped", "y_mm").abs() < 30.0 && f("stopped", "th_deg").abs() < 3.0,
         "{v}"
     );
-    // RVEL 30 deg/s for 3 s: 90 deg (ramps of 100 deg/s² cancel), no translation.
     let turned = f("end", "th_deg") - f("stopped", "th_deg");
-    assert!((70.0..110.0).contains(&turned), "turned {turned} deg: {v}");
+    assert!(
+        (turned - 30.0 * t_rvel).abs() < 10.0,
+        "turned {turned} deg in {t_rvel} s: {v}"
+    );
     assert!(
         (f("end", "x_mm") - f("stopped", "x_mm")).abs() < 20.0,
         "{v}"

@@ -9,7 +9,8 @@ update threads). Its `Serial` constructor is pointed at pyserial's serial_for_ur
 same code also reaches a TCP server. The script then commands:
   ENABLE 1; VEL 300 mm/s for 2 s; VEL 0 for 1.5 s; RVEL 30 deg/s for 3 s; RVEL 0 for 1.5 s
 and prints one JSON object with the SIP poses (mm, mm, degrees; 15-bit positions unwrapped)
-sampled at the phase boundaries, plus the identity strings of the SYNC2 echo.
+sampled at the phase boundaries, the measured time between each command and its stop, and the
+identity strings of the SYNC2 echo.
 Exit code 0 on success, 2 when soar/pyserial are missing, 1 on any other failure.
 """
 import json
@@ -102,16 +103,21 @@ def main():
     samples = {"start": pose()}
     client.send_command(arcos.ENABLE, 1)
     samples["enabled"] = hold(0.5)
+    timing = {}
+    t_on = time.monotonic()
     client.send_command(arcos.VEL, 300)
     samples["straight"] = hold(2.0)
     client.send_command(arcos.VEL, 0)
+    timing["vel_s"] = time.monotonic() - t_on
     samples["stopped"] = hold(1.5)
+    t_on = time.monotonic()
     client.send_command(arcos.RVEL, 30)
     samples["turning"] = hold(3.0)
     client.send_command(arcos.RVEL, 0)
+    timing["rvel_s"] = time.monotonic() - t_on
     samples["end"] = hold(1.5)
     client.disconnect()
-    print(json.dumps({"identity": ident, "connect_s": connect_s, "samples": samples}))
+    print(json.dumps({"identity": ident, "connect_s": connect_s, "timing": timing, "samples": samples}))
     return 0
 
 
