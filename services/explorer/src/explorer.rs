@@ -62,7 +62,7 @@ pub struct ExplorerConfig {
     pub geometry_tol_deg: f64,
     /// Default strategy: before completing, revisit every crossing reported
     /// only once with two exits (vision may have dropped a third one that
-    /// leads to a branch reachable only through it). Costs 0.2-0.7 m.
+    /// leads to a branch reachable only through it). Costs up to 0.7 m on the shipped worlds.
     #[serde(default)]
     pub verify_once_seen: bool,
 }

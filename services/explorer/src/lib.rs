@@ -58,7 +58,7 @@
 //! (`--example diagnose -- 100 typical`) the default strategy fails 8/600
 //! runs with errors, all of one kind: vision dropped an exit at a crossing
 //! it saw only once and that exit leads to a branch reachable only through
-//! it (a dead end); `verify_once_seen` removes these at +0.2-0.7 m.
+//! it (a dead end); `verify_once_seen` removes these at +0.0-0.7 m (minimal and rosarium +0.7).
 //! Missed crossings alone at 3x rate: 0/600 failures.
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed

@@ -228,7 +228,7 @@ impl Graph {
 
     /// Merges `a` and `b`, then repeatedly merges vertices reached from one
     /// vertex by exits of the same type (Algorithms 2 and 3 of the paper).
-    /// With `check`, every merged pair must pass [`Graph::compatible`] against
+    /// With `check`, every merged pair must pass `Graph::compatible` against
     /// `snapshot` (the map before this merge); on the first failure the
     /// merge is abandoned and `Err` returned, leaving `self` partly merged —
     /// run it on a clone to test a hypothesis. Returns the position residual
