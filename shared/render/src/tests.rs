@@ -271,3 +271,104 @@ fn base_marker_colour_follows_the_world() {
     let px = &f[k..k + 3];
     assert!(px[2] as u32 > 2 * px[0] as u32 && px[2] > px[1], "{px:?}");
 }
+
+#[test]
+fn row_rays_match_the_calibration_at_every_pixel() {
+    let w = world("minimal");
+    let cam = CameraModel::default();
+    let r = Renderer::new(&w, &cam, 1);
+    let mut worst: f64 = 0.0;
+    for v in 0..r.height() {
+        for u in (0..r.width()).step_by(7) {
+            let truth = cam.pixel_to_ground(u as f64, v as f64);
+            match (r.rows[v], truth) {
+                (None, None) => {}
+                (Some(ray), Some(g)) => {
+                    let p = Vector2::new(ray.x_m, ray.y0_m + ray.dy_m * u as f64);
+                    worst = worst.max((p - g).norm() / g.norm().max(1.0));
+                }
+                (a, b) => panic!("row {v}: renderer {a:?} vs calibration {b:?}"),
+            }
+        }
+    }
+    assert!(worst < 1e-9, "relative error {worst}");
+}
+
+/// Column where the rendered path's left edge lies on row `v` (first
+/// path-looking 5x5 window scanning right from the left image border).
+fn left_edge(frame: &[u8], w: usize, h: usize, v: usize) -> Option<usize> {
+    (2..w - 2).find(|&u| looks(frame, w, h, u, v) == Looks::Path)
+}
+
+#[test]
+fn path_edges_are_irregular_but_close_to_the_geometry() {
+    // Straight 1.6 m path A-B of minimal, robot on its centreline facing B:
+    // the geometric edge is the line 0.8 m to the left.
+    let w = world("minimal");
+    let cam = CameraModel::default();
+    let r = Renderer::new(&w, &cam, 4);
+    let half = 0.5 * w.paths[0].width_m;
+    let mut frame = vec![0u8; r.frame_len()];
+    let mut devs = Vec::new();
+    for k in 0..6 {
+        let pose = Pose2::new(3.0 + 1.1 * k as f64, 0.0, 0.0);
+        r.render_into(&pose, k, &mut frame);
+        for v in (300..r.height() - 2).step_by(6) {
+            let g = cam.pixel_to_ground(0.0, v as f64).unwrap();
+            let (u_edge, _) = cam.ground_to_pixel(Vector2::new(g.x, half)).unwrap();
+            let Some(u) = left_edge(&frame, r.width(), r.height(), v) else {
+                continue;
+            };
+            // Metres per pixel on this row, to express the deviation on the ground.
+            let m_per_px = (cam.pixel_to_ground(1.0, v as f64).unwrap() - g).norm();
+            devs.push((u as f64 - u_edge) * m_per_px);
+        }
+    }
+    assert!(devs.len() > 100);
+    let mean = devs.iter().sum::<f64>() / devs.len() as f64;
+    let sd = (devs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / devs.len() as f64).sqrt();
+    let worst = devs.iter().fold(0.0f64, |a, d| a.max(d.abs()));
+    // Irregular: centimetres of wobble; close: never beyond the noise band.
+    eprintln!(
+        "edge: n {} mean {mean:.4} sd {sd:.4} worst {worst:.4}",
+        devs.len()
+    );
+    assert!(sd > 0.01, "edge too regular: sd {sd:.4} m");
+    assert!(
+        worst < 0.2 && mean.abs() < 0.05,
+        "edge off the geometry: mean {mean:.3} worst {worst:.3} m"
+    );
+}
+
+#[test]
+fn illumination_is_uneven_with_shadows() {
+    // Mean brightness of 32x32 blocks of the path over many frames along the
+    // paths spans a wide range (shadows, low-frequency field) while staying
+    // clear of black and white.
+    let w = world("small");
+    let cam = CameraModel::default();
+    let r = Renderer::new(&w, &cam, 8);
+    let mut frame = vec![0u8; r.frame_len()];
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for (i, p) in w.paths.iter().enumerate() {
+        for k in [0.25, 0.5, 0.75] {
+            let (q, yaw) = w.point_along(i, p.a, k * p.length_m);
+            r.render_into(&Pose2::new(q.x, q.y, yaw), i as u64, &mut frame);
+            // The bottom-centre block is on the path.
+            let (u0, v0) = (304, 440);
+            let mut sum = 0.0;
+            for v in v0..v0 + 32 {
+                for u in u0..u0 + 32 {
+                    let k = 3 * (v * r.width() + u);
+                    sum += frame[k..k + 3].iter().map(|&b| b as f64).sum::<f64>() / 3.0;
+                }
+            }
+            let mean = sum / 1024.0;
+            lo = lo.min(mean);
+            hi = hi.max(mean);
+        }
+    }
+    eprintln!("brightness {lo:.1}..{hi:.1}");
+    assert!(hi / lo > 1.3, "brightness range {lo:.1}..{hi:.1} too even");
+    assert!(lo > 40.0 && hi < 230.0, "brightness range {lo:.1}..{hi:.1}");
+}
