@@ -437,23 +437,33 @@ impl Renderer {
         for iy in 0..ny {
             for ix in 0..nx {
                 let p = self.cell_centre(ix, iy);
-                let mut light = 1.0
+                let light = 1.0
                     + 0.14 * value_noise(p.x, p.y, 9.0, light_a)
                     + 0.06 * value_noise(p.x, p.y, 2.5, light_b);
-                for &(c, r, depth) in &shadows {
-                    let d2 = (p - c).norm_squared();
-                    if d2 < r * r {
-                        // Soft edge over the outer 45% of the radius, slightly
-                        // ragged like foliage.
-                        let d = d2.sqrt() + 0.12 * r * value_noise(p.x, p.y, 0.3, light_b ^ 9);
-                        light *= 1.0 - depth * (1.0 - smoothstep(0.55 * r, r, d));
-                    }
-                }
                 let var = 0.65 * value_noise(p.x, p.y, 0.35, var_a)
                     + 0.35 * value_noise(p.x, p.y, 1.6, var_b);
                 let cell = &mut self.grid[iy * nx + ix];
                 cell.light = (light * 128.0).round().clamp(0.0, 255.0) as u8;
                 cell.var = (128.0 + 100.0 * var).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        for (c, r, depth) in shadows {
+            let (x0, y0) = self.cell_of(c - Vector2::repeat(r));
+            let (x1, y1) = self.cell_of(c + Vector2::repeat(r));
+            for iy in y0..=y1 {
+                for ix in x0..=x1 {
+                    let p = self.cell_centre(ix, iy);
+                    let d2 = (p - c).norm_squared();
+                    if d2 >= r * r {
+                        continue;
+                    }
+                    // Soft edge over the outer 45% of the radius, slightly
+                    // ragged like foliage.
+                    let d = d2.sqrt() + 0.12 * r * value_noise(p.x, p.y, 0.3, light_b ^ 9);
+                    let f = 1.0 - depth * (1.0 - smoothstep(0.55 * r, r, d));
+                    let cell = &mut self.grid[iy * nx + ix];
+                    cell.light = (cell.light as f64 * f).round().clamp(0.0, 255.0) as u8;
+                }
             }
         }
     }
