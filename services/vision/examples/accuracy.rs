@@ -58,7 +58,20 @@ fn main() {
     };
     println!(
         "{:<10} {:>7} {:>6} {:>6} {:>5} {:>7} {:>7} {:>5} {:>5} {:>8} {:>8} {:>7} {:>7} {:>6}",
-        "world", "sim_s", "visits", "recog", "false", "exits", "<=15deg", "miss", "extra", "mean_deg", "max_deg", "deadend", "base", "taken"
+        "world",
+        "sim_s",
+        "visits",
+        "recog",
+        "false",
+        "exits",
+        "<=15deg",
+        "miss",
+        "extra",
+        "mean_deg",
+        "max_deg",
+        "deadend",
+        "base",
+        "taken"
     );
     let mut tot = HarnessReport::default();
     let mut fails = 0;
@@ -97,7 +110,10 @@ fn main() {
             format!("{}/{}", r.exits_taken, r.exits_total),
         );
         if r.base_false(&world) > 0 {
-            println!("  {} reports claimed the base at another crossing", r.base_false(&world));
+            println!(
+                "  {} reports claimed the base at another crossing",
+                r.base_false(&world)
+            );
         }
         if let Some(l) = &r.lost {
             println!("  LOST: {l}");

@@ -77,10 +77,16 @@ impl ColorAdapter {
             let (a, b) = (l + span / 5, rr - span / 5);
             for u in (a..=b).step_by(8) {
                 let i = (r.v as usize * w + u) * 3;
-                let Some(p) = frame.get(i..i + 3) else { continue };
+                let Some(p) = frame.get(i..i + 3) else {
+                    continue;
+                };
                 let (h, s, v) = rgb_to_hsv(p[0] as f64, p[1] as f64, p[2] as f64);
                 // Fast start, then slow adaptation.
-                let k = if self.n < 2000 { 1.0 / (self.n as f64 + 1.0) } else { self.rate / 100.0 };
+                let k = if self.n < 2000 {
+                    1.0 / (self.n as f64 + 1.0)
+                } else {
+                    self.rate / 100.0
+                };
                 let hr = h.to_radians();
                 self.hc += k * (hr.cos() - self.hc);
                 self.hs += k * (hr.sin() - self.hs);
@@ -96,10 +102,18 @@ impl ColorAdapter {
             return None;
         }
         let hm = self.hs.atan2(self.hc).to_degrees().rem_euclid(360.0);
-        let rlen = (self.hc * self.hc + self.hs * self.hs).sqrt().clamp(1e-6, 1.0);
+        let rlen = (self.hc * self.hc + self.hs * self.hs)
+            .sqrt()
+            .clamp(1e-6, 1.0);
         let hsd = (-2.0 * rlen.ln()).sqrt().to_degrees().max(2.0);
-        let ssd = (self.s[1] - self.s[0] * self.s[0]).max(1e-6).sqrt().max(0.02);
-        let vsd = (self.v[1] - self.v[0] * self.v[0]).max(1e-6).sqrt().max(0.03);
+        let ssd = (self.s[1] - self.s[0] * self.s[0])
+            .max(1e-6)
+            .sqrt()
+            .max(0.02);
+        let vsd = (self.v[1] - self.v[0] * self.v[0])
+            .max(1e-6)
+            .sqrt()
+            .max(0.03);
         let k = self.sigmas;
         let lim = self.limit;
         let r = HsvRange {
@@ -110,7 +124,10 @@ impl ColorAdapter {
             val_min: (self.v[0] - k * vsd).clamp(lim.val_min, lim.val_max),
             val_max: (self.v[0] + k * vsd).clamp(lim.val_min, lim.val_max),
         };
-        if r.hue_max_deg - r.hue_min_deg < 4.0 || r.sat_max - r.sat_min < 0.04 || r.val_max - r.val_min < 0.06 {
+        if r.hue_max_deg - r.hue_min_deg < 4.0
+            || r.sat_max - r.sat_min < 0.04
+            || r.val_max - r.val_min < 0.06
+        {
             return None;
         }
         self.learnt = Some(r);

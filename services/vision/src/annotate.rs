@@ -54,7 +54,12 @@ pub fn annotate(frame: &[u8], analysis: &FrameAnalysis, camera: &CameraModel) ->
         dot(&mut img, r.right as f64, r.v as f64, 1, [255, 230, 0]);
     }
     for p in rows.windows(2) {
-        line(&mut img, (p[0].middle(), p[0].v as f64), (p[1].middle(), p[1].v as f64), [0, 90, 255]);
+        line(
+            &mut img,
+            (p[0].middle(), p[0].v as f64),
+            (p[1].middle(), p[1].v as f64),
+            [0, 90, 255],
+        );
     }
     if let Some(m) = analysis.traversal.bottom_mean_px {
         dot(&mut img, m, h as f64 - 3.0, 4, [0, 90, 255]);
@@ -65,7 +70,11 @@ pub fn annotate(frame: &[u8], analysis: &FrameAnalysis, camera: &CameraModel) ->
         .filter(|&(u, v)| camera.in_image(u, v));
     if let Some(cf) = &analysis.crossing {
         for r in &cf.regions {
-            let col = if r.connected { [255, 0, 255] } else { [150, 150, 150] };
+            let col = if r.connected {
+                [255, 0, 255]
+            } else {
+                [150, 150, 150]
+            };
             dot(&mut img, r.u, r.v, 6, col);
             if let (Some(c), true) = (centre_px, r.connected) {
                 line(&mut img, c, (r.u, r.v), [255, 255, 255]);

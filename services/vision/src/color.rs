@@ -135,7 +135,9 @@ mod tests {
         let mut checked = 0;
         let mut seed = 12345u64;
         for _ in 0..200_000 {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let px = [(seed >> 16) as u8, (seed >> 32) as u8, (seed >> 48) as u8];
             let direct = classify_naive(px, &cfg.path_hsv, &cfg.base_hsv);
             // Is the whole table cell on one side of every edge?

@@ -34,15 +34,28 @@ impl HsvRange {
     }
 
     fn check(&self, name: &str) -> Result<(), VisionError> {
-        let bad = |m: String| Err(VisionError::new(VisionErrorKind::Config, format!("{name}: {m}")));
-        for (k, x) in [("hue_min_deg", self.hue_min_deg), ("hue_max_deg", self.hue_max_deg)] {
+        let bad = |m: String| {
+            Err(VisionError::new(
+                VisionErrorKind::Config,
+                format!("{name}: {m}"),
+            ))
+        };
+        for (k, x) in [
+            ("hue_min_deg", self.hue_min_deg),
+            ("hue_max_deg", self.hue_max_deg),
+        ] {
             if !(0.0..=360.0).contains(&x) {
                 return bad(format!("{k} = {x} must be within [0, 360] degrees"));
             }
         }
-        for (k, lo, hi) in [("sat", self.sat_min, self.sat_max), ("val", self.val_min, self.val_max)] {
+        for (k, lo, hi) in [
+            ("sat", self.sat_min, self.sat_max),
+            ("val", self.val_min, self.val_max),
+        ] {
             if !(0.0..=1.0).contains(&lo) || !(0.0..=1.0).contains(&hi) || lo > hi {
-                return bad(format!("{k}_min/{k}_max = {lo}/{hi} must satisfy 0 <= min <= max <= 1"));
+                return bad(format!(
+                    "{k}_min/{k}_max = {lo}/{hi} must satisfy 0 <= min <= max <= 1"
+                ));
             }
         }
         Ok(())
@@ -206,7 +219,7 @@ impl Default for VisionConfig {
             adapt_rate: 0.02,
             adapt_sigmas: 3.0,
             adapt_every_frames: 30,
-            alpha_mps_per_row: 0.45 / 240.0,
+            alpha_mps_per_row: 0.001875,
             max_range_m: 5.5,
             beta_radps_per_px_row: 2.2e-5,
             row_step_px: 4,
@@ -360,7 +373,10 @@ impl VisionConfig {
         if self.boundary_gap_px == 0 || self.boundary_gap_px > 64 {
             return Err(VisionError::new(
                 VisionErrorKind::Config,
-                format!("boundary_gap_px = {} must be within 1..=64", self.boundary_gap_px),
+                format!(
+                    "boundary_gap_px = {} must be within 1..=64",
+                    self.boundary_gap_px
+                ),
             ));
         }
         if self.departure_frames == 0 || self.end_frames == 0 || self.measure_frames == 0 {
@@ -370,5 +386,38 @@ impl VisionConfig {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shipped_file_is_the_default() {
+        let text = include_str!("../../../launch/config/vision.toml");
+        assert_eq!(
+            VisionConfig::from_toml_str(text).unwrap(),
+            VisionConfig::default()
+        );
+    }
+
+    #[test]
+    fn empty_file_is_the_default_and_bad_values_name_the_field() {
+        assert_eq!(
+            VisionConfig::from_toml_str("").unwrap(),
+            VisionConfig::default()
+        );
+        let e = VisionConfig::from_toml_str("row_step_px = 0\n").unwrap_err();
+        assert!(e.message.contains("row_step_px"), "{e}");
+        let e = VisionConfig::from_toml_str("max_forward_mps = -1.0\n").unwrap_err();
+        assert!(e.message.contains("max_forward_mps"), "{e}");
+        let e = VisionConfig::from_toml_str("no_such_field = 1\n").unwrap_err();
+        assert!(
+            e.message.contains("no_such_field") && e.message.contains(":1:"),
+            "{e}"
+        );
+        let e = VisionConfig::from_toml_str("[[path_hsv]]\nhue_min_deg = 10.0\nhue_max_deg = 20.0\nsat_min = 0.5\nsat_max = 0.2\nval_min = 0.0\nval_max = 1.0\n").unwrap_err();
+        assert!(e.message.contains("path_hsv[0]"), "{e}");
     }
 }

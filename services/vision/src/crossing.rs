@@ -47,7 +47,11 @@ pub struct GroundGrid {
 impl GroundGrid {
     pub fn new(camera: &CameraModel, geo: &ViewGeometry) -> Self {
         let x0 = (geo.near_m / CELL_M).floor() * CELL_M;
-        let x1 = if geo.far_m.is_finite() { geo.far_m.min(12.0) } else { 6.0 };
+        let x1 = if geo.far_m.is_finite() {
+            geo.far_m.min(12.0)
+        } else {
+            6.0
+        };
         let x1 = x1.max(x0 + CELL_M);
         let nx = (((x1 - x0) / CELL_M).ceil() as usize).clamp(1, 200);
         let ny = ((2.0 * GRID_HALF_WIDTH_M / CELL_M).round() as usize).max(1);
@@ -257,9 +261,8 @@ fn find_centre(grid: &GroundGrid, mask: &[bool], p: &AnalysisParams) -> Option<V
         if std::env::var_os("VTM_VISION_PROBE").is_some() {
             eprintln!("centre x={x:.2} total={total} vis={vis} path={path}");
         }
-        ok_at[k] = total > 0
-            && vis as f64 >= 0.8 * total as f64
-            && path + (2u32).max(vis / 100) >= vis;
+        ok_at[k] =
+            total > 0 && vis as f64 >= 0.8 * total as f64 && path + (2u32).max(vis / 100) >= vis;
     }
     for k in 0..=ok_at.len() {
         let ok = k < ok_at.len() && ok_at[k];
@@ -298,7 +301,12 @@ fn mask_near(grid: &GroundGrid, mask: &[bool], g: Vector2<f64>) -> bool {
 
 /// The image periphery walked from the bottom of the left border, along the
 /// top (the range-limit row `top`), down the right border: `(u, v, inward du, inward dv)`.
-fn periphery(width: usize, height: usize, top: usize, step: usize) -> Vec<(usize, usize, i32, i32)> {
+fn periphery(
+    width: usize,
+    height: usize,
+    top: usize,
+    step: usize,
+) -> Vec<(usize, usize, i32, i32)> {
     let mut out = Vec::new();
     let mut v = height - 1;
     loop {
@@ -562,7 +570,13 @@ impl CrossingTracker {
     }
 
     /// Adds one frame's measurement taken at `odom` with `compass_deg`.
-    pub fn add(&mut self, f: &CrossingFrame, odom: &OdomPose, compass_deg: f64, base_min_area_m2: f64) {
+    pub fn add(
+        &mut self,
+        f: &CrossingFrame,
+        odom: &OdomPose,
+        compass_deg: f64,
+        base_min_area_m2: f64,
+    ) {
         self.frames += 1;
         let k = (compass_deg + odom.heading_rad.to_degrees()).to_radians();
         self.offset_sum += Vector2::new(k.cos(), k.sin());
@@ -578,7 +592,8 @@ impl CrossingTracker {
             }
         }
         for r in f.regions.iter().filter(|r| r.connected) {
-            self.points.push((odom.to_odom(r.ground), r.size_m, self.frames));
+            self.points
+                .push((odom.to_odom(r.ground), r.size_m, self.frames));
         }
         self.note_position(odom.position());
     }

@@ -147,7 +147,10 @@ mod tests {
                 err_filt += (f.value() - truth).powi(2);
             }
         }
-        assert!(err_filt < err_raw * 0.3, "filtered {err_filt} raw {err_raw}");
+        assert!(
+            err_filt < err_raw * 0.3,
+            "filtered {err_filt} raw {err_raw}"
+        );
     }
 
     #[test]

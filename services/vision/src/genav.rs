@@ -75,6 +75,12 @@ pub struct CrossingReport {
     pub unavailable_azimuth_deg: Option<f64>,
     /// Odometry pose at the crossing centre.
     pub odom: OdomPose,
+    /// Dead-reckoned position of the crossing centre, `[east, north]` m from
+    /// where this Genav started: odometry distance increments along the compass.
+    pub dr_east_m: f64,
+    pub dr_north_m: f64,
+    /// Compass azimuth when the exits were last measured, degrees.
+    pub compass_azimuth_deg: f64,
 }
 
 /// Why a frame could not be used; the output is then a stop.
@@ -103,8 +109,12 @@ impl std::fmt::Display for InputFault {
                 f,
                 "frame has {got} bytes, expected {want} (640x480 RGB8): check the camera format"
             ),
-            InputFault::Dark { mean } => write!(f, "frame is black (mean {mean:.1}): camera covered or off?"),
-            InputFault::Saturated { mean } => write!(f, "frame is white (mean {mean:.1}): overexposed?"),
+            InputFault::Dark { mean } => {
+                write!(f, "frame is black (mean {mean:.1}): camera covered or off?")
+            }
+            InputFault::Saturated { mean } => {
+                write!(f, "frame is white (mean {mean:.1}): overexposed?")
+            }
             InputFault::Noise { neighbour_diff } => write!(
                 f,
                 "frame is noise (neighbour difference {neighbour_diff:.1}): camera signal broken?"
@@ -187,6 +197,10 @@ pub struct Genav {
     adapter: Option<ColorAdapter>,
     frames: u64,
     last_measurement: Option<CrossingMeasurement>,
+    /// Dead reckoning: last odometry pose used and the position so far.
+    dr_last: Option<OdomPose>,
+    dr: Vector2<f64>,
+    measured_compass_deg: f64,
 }
 
 impl Genav {
@@ -218,6 +232,9 @@ impl Genav {
             adapter,
             frames: 0,
             last_measurement: None,
+            dr_last: None,
+            dr: Vector2::zeros(),
+            measured_compass_deg: 0.0,
         }
     }
 
@@ -309,7 +326,11 @@ impl Genav {
                 let i = (v * w + u) * 3;
                 let (a, b) = (&frame[i..i + 3], &frame[i + 3..i + 6]);
                 sum += a.iter().map(|&x| x as u64).sum::<u64>();
-                diff += a.iter().zip(b).map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs() as u64).sum::<u64>();
+                diff += a
+                    .iter()
+                    .zip(b)
+                    .map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs() as u64)
+                    .sum::<u64>();
                 n += 3;
             }
         }
@@ -386,12 +407,18 @@ impl Genav {
         let Some(compass) = inp.compass_deg.filter(|c| c.is_finite()) else {
             return self.fault(InputFault::CompassSilent);
         };
-        let Some(odom) = inp.odom.filter(|o| o.x_m.is_finite() && o.y_m.is_finite() && o.heading_rad.is_finite()) else {
+        let Some(odom) = inp
+            .odom
+            .filter(|o| o.x_m.is_finite() && o.y_m.is_finite() && o.heading_rad.is_finite())
+        else {
             return self.fault(InputFault::OdometryMissing);
         };
         if self.session != Some(odom.session) {
             if self.session.is_some() {
-                tracing::warn!(session = odom.session, "odometry restarted: crossing tracking reset");
+                tracing::warn!(
+                    session = odom.session,
+                    "odometry restarted: crossing tracking reset"
+                );
                 self.trail.clear();
                 if matches!(self.state, State::Approach { .. } | State::Depart { .. }) {
                     self.state = State::Traverse {
@@ -403,6 +430,16 @@ impl Genav {
             }
             self.session = Some(odom.session);
         }
+        // Dead reckoning: the forward odometry increment along the compass.
+        if let Some(last) = self.dr_last.filter(|l| l.session == odom.session) {
+            let d = odom.position() - last.position();
+            let fwd = d.x * last.heading_rad.cos() + d.y * last.heading_rad.sin();
+            if fwd.is_finite() && fwd.abs() < 5.0 {
+                let az = compass.to_radians();
+                self.dr += Vector2::new(az.sin(), az.cos()) * fwd;
+            }
+        }
+        self.dr_last = Some(odom);
         let pos = odom.position();
         if self.trail.back().is_none_or(|q| (q - pos).norm() > 0.05) {
             self.trail.push_back(pos);
@@ -441,7 +478,14 @@ impl Genav {
         out
     }
 
-    fn run_state(&mut self, frame: &[u8], now: u64, compass: f64, odom: &OdomPose, feats: &PathFeatures) -> StepOutput {
+    fn run_state(
+        &mut self,
+        frame: &[u8],
+        now: u64,
+        compass: f64,
+        odom: &OdomPose,
+        feats: &PathFeatures,
+    ) -> StepOutput {
         let pos = odom.position();
         let state = std::mem::replace(&mut self.state, State::Complete);
         let (next, out) = match state {
@@ -467,7 +511,8 @@ impl Genav {
                 // The widest row against the predicted (filtered typical) width.
                 let z = feats.width_m;
                 let pred = self.width_f.predict_value();
-                let gate = (self.cfg.width_departure_ratio * pred).max(self.cfg.width_departure_min_m);
+                let gate =
+                    (self.cfg.width_departure_ratio * pred).max(self.cfg.width_departure_min_m);
                 let departs = armed && z.is_finite() && z - pred > gate;
                 if departs {
                     self.departures += 1;
@@ -495,7 +540,8 @@ impl Genav {
                     && feats.ends_inside
                     && feats.reach_m < self.geo.far_m - self.cfg.end_margin_m;
                 self.ends = if ends { self.ends + 1 } else { 0 };
-                if self.departures >= self.cfg.departure_frames || self.ends >= self.cfg.end_frames {
+                if self.departures >= self.cfg.departure_frames || self.ends >= self.cfg.end_frames
+                {
                     let w = self.path_width(feats);
                     let mut tracker = CrossingTracker::new(self.trail.iter().copied());
                     let fx = if self.ends >= self.cfg.end_frames {
@@ -503,9 +549,17 @@ impl Genav {
                     } else {
                         self.geo.far_m.min(feats.reach_m + 1.0) - 0.5
                     };
-                    let (a, b) = if feats.line_ok { (feats.line_a_m, feats.line_b) } else { (0.0, 0.0) };
+                    let (a, b) = if feats.line_ok {
+                        (feats.line_a_m, feats.line_b)
+                    } else {
+                        (0.0, 0.0)
+                    };
                     tracker.set_fallback_centre(odom.to_odom(Vector2::new(fx, a + b * fx)), w);
-                    tracing::debug!(departures = self.departures, ends = self.ends, "crossing detected");
+                    tracing::debug!(
+                        departures = self.departures,
+                        ends = self.ends,
+                        "crossing detected"
+                    );
                     let st = State::Approach {
                         tracker: Box::new(tracker),
                         start: pos,
@@ -514,7 +568,8 @@ impl Genav {
                     self.state = st;
                     return self.run_state(frame, now, compass, odom, feats);
                 }
-                let steer = self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
+                let steer =
+                    self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
                 (
                     State::Traverse {
                         inhibit_until_ns,
@@ -532,14 +587,25 @@ impl Genav {
                 mut measuring,
             } => {
                 if measuring {
-                    let (a, b) = if feats.line_ok { (feats.line_a_m, feats.line_b) } else { (0.0, 0.0) };
+                    let (a, b) = if feats.line_ok {
+                        (feats.line_a_m, feats.line_b)
+                    } else {
+                        (0.0, 0.0)
+                    };
                     let params = AnalysisParams {
                         line_a_m: a,
                         line_b: b,
                         path_width_m: self.path_width(feats),
                         template_ratio: self.cfg.centre_template_ratio,
                     };
-                    let cf = analyze_frame(frame, &self.lut, &self.geo, &mut self.grid, &params, &mut self.scratch);
+                    let cf = analyze_frame(
+                        frame,
+                        &self.lut,
+                        &self.geo,
+                        &mut self.grid,
+                        &params,
+                        &mut self.scratch,
+                    );
                     tracing::trace!(
                         x = pos.x,
                         y = pos.y,
@@ -551,6 +617,7 @@ impl Genav {
                         "approach analysis"
                     );
                     tracker.add(&cf, odom, compass, self.cfg.base_min_area_m2);
+                    self.measured_compass_deg = compass;
                     self.analysis.crossing = Some(cf);
                 } else {
                     tracker.note_position(pos);
@@ -558,12 +625,18 @@ impl Genav {
                 let centre = tracker.centre().unwrap_or(pos);
                 let c = odom.to_robot(centre);
                 self.analysis.centre_robot = Some(c);
-                if measuring && (c.x < self.cfg.measure_min_ahead_m || tracker.frames() >= self.cfg.measure_frames) {
+                if measuring
+                    && (c.x < self.cfg.measure_min_ahead_m
+                        || tracker.frames() >= self.cfg.measure_frames)
+                {
                     measuring = false;
                 }
                 let dist = c.norm();
                 let travelled = (pos - start).norm();
-                if dist <= self.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > self.cfg.approach_max_m {
+                if dist <= self.cfg.centre_tolerance_m
+                    || c.x <= 0.0
+                    || travelled > self.cfg.approach_max_m
+                {
                     let params = ExitParams {
                         back_exclusion_deg: self.cfg.back_exclusion_deg,
                         merge_deg: self.cfg.exit_merge_deg,
@@ -579,15 +652,25 @@ impl Genav {
                                 seq: self.seq,
                                 time_ns: now,
                                 dead_end: m.exits_azimuth_deg.is_empty(),
-                                exits_azimuth_deg: m.exits_azimuth_deg.iter().copied().take(vtm_shared::payloads::MAX_EXITS).collect(),
+                                exits_azimuth_deg: m
+                                    .exits_azimuth_deg
+                                    .iter()
+                                    .copied()
+                                    .take(vtm_shared::payloads::MAX_EXITS)
+                                    .collect(),
                                 entry_azimuth_deg: Some(m.entry_azimuth_deg),
                                 base_seen: m.base_seen,
                                 unavailable_azimuth_deg: None,
                                 odom: *odom,
+                                dr_east_m: self.dr.x,
+                                dr_north_m: self.dr.y,
+                                compass_azimuth_deg: self.measured_compass_deg,
                             };
                             self.last_measurement = Some(m);
                             (
-                                State::Wait { report: report.clone() },
+                                State::Wait {
+                                    report: report.clone(),
+                                },
                                 StepOutput {
                                     steering: SteeringCmd::stop(behaviour::WAIT_DECISION),
                                     crossing: Some(report),
@@ -672,10 +755,14 @@ impl Genav {
                         let mut r = report.clone();
                         r.seq = self.seq;
                         r.time_ns = now;
-                        r.exits_azimuth_deg
-                            .retain(|a| azimuth_diff_deg(*a, target_deg).abs() > self.cfg.exit_merge_deg);
+                        r.exits_azimuth_deg.retain(|a| {
+                            azimuth_diff_deg(*a, target_deg).abs() > self.cfg.exit_merge_deg
+                        });
                         r.unavailable_azimuth_deg = Some(target_deg);
-                        tracing::info!(azimuth = target_deg, "exit not found after turning: reported unavailable");
+                        tracing::info!(
+                            azimuth = target_deg,
+                            "exit not found after turning: reported unavailable"
+                        );
                         (
                             State::Wait { report: r.clone() },
                             StepOutput {
@@ -689,7 +776,11 @@ impl Genav {
                     // Clockwise (positive azimuth error) is a negative CCW rate.
                     let mag = (self.cfg.turn_gain_radps_per_deg * diff.abs())
                         .clamp(self.cfg.turn_min_radps, self.cfg.turn_max_radps);
-                    let rate = if diff.abs() <= self.cfg.turn_tolerance_deg { 0.0 } else { -diff.signum() * mag };
+                    let rate = if diff.abs() <= self.cfg.turn_tolerance_deg {
+                        0.0
+                    } else {
+                        -diff.signum() * mag
+                    };
                     (
                         State::Turn {
                             target_deg,
@@ -708,14 +799,23 @@ impl Genav {
                     )
                 }
             }
-            State::Depart { start, centre, report } => {
+            State::Depart {
+                start,
+                centre,
+                report,
+            } => {
                 if self.trav.rows.is_empty() {
-                    self.state = State::Depart { start, centre, report };
+                    self.state = State::Depart {
+                        start,
+                        centre,
+                        report,
+                    };
                     return self.fault(InputFault::NoPath);
                 }
                 if (pos - start).norm() >= self.cfg.depart_m {
                     self.reset_detection();
-                    let steer = self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
+                    let steer =
+                        self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
                     (
                         State::Traverse {
                             inhibit_until_ns: now.saturating_add((self.cfg.inhibit_s * 1e9) as u64),
@@ -729,7 +829,11 @@ impl Genav {
                 } else {
                     let steer = self.steer_traverse(feats, self.cfg.depart_mps, behaviour::DEPART);
                     (
-                        State::Depart { start, centre, report },
+                        State::Depart {
+                            start,
+                            centre,
+                            report,
+                        },
                         StepOutput {
                             steering: steer,
                             ..Default::default()

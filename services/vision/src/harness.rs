@@ -26,7 +26,8 @@ pub trait FrameSource {
 
 #[inline]
 fn hash(a: u32, b: u32, c: u32) -> u32 {
-    let mut h = a.wrapping_mul(0x9E37_79B1) ^ b.wrapping_mul(0x85EB_CA77) ^ c.wrapping_mul(0xC2B2_AE3D);
+    let mut h =
+        a.wrapping_mul(0x9E37_79B1) ^ b.wrapping_mul(0x85EB_CA77) ^ c.wrapping_mul(0xC2B2_AE3D);
     h ^= h >> 15;
     h = h.wrapping_mul(0x2C1B_3C6D);
     h ^= h >> 12;
@@ -103,12 +104,17 @@ impl FrameSource for GtRenderer {
                     let wy = n + s * g.x + c * g.y;
                     let i = ((wx - lx) * inv).floor();
                     let j = ((wy - ly) * inv).floor();
-                    let (cls, tex) = if i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny {
-                        let (i, j) = (i as usize, j as usize);
-                        (self.raster[j * self.nx + i], (hash(i as u32, j as u32, 77) % 31) as i32 - 15)
-                    } else {
-                        (0, 0)
-                    };
+                    let (cls, tex) =
+                        if i >= 0.0 && j >= 0.0 && (i as usize) < self.nx && (j as usize) < self.ny
+                        {
+                            let (i, j) = (i as usize, j as usize);
+                            (
+                                self.raster[j * self.nx + i],
+                                (hash(i as u32, j as u32, 77) % 31) as i32 - 15,
+                            )
+                        } else {
+                            (0, 0)
+                        };
                     match cls {
                         1 => [165 + tex, 145 + tex, 115 + tex],
                         2 => [210 + tex / 3, 40, 40],
@@ -196,7 +202,11 @@ impl HarnessReport {
         self.checks.iter().map(|c| c.errors_deg.len()).sum()
     }
     pub fn exits_within(&self, tol_deg: f64) -> usize {
-        self.checks.iter().flat_map(|c| &c.errors_deg).filter(|e| **e <= tol_deg).count()
+        self.checks
+            .iter()
+            .flat_map(|c| &c.errors_deg)
+            .filter(|e| **e <= tol_deg)
+            .count()
     }
     pub fn exits_missing(&self) -> usize {
         self.checks.iter().map(|c| c.missing).sum()
@@ -205,10 +215,17 @@ impl HarnessReport {
         self.checks.iter().map(|c| c.extra).sum()
     }
     pub fn max_error_deg(&self) -> f64 {
-        self.checks.iter().flat_map(|c| &c.errors_deg).fold(0.0, |a, b| a.max(*b))
+        self.checks
+            .iter()
+            .flat_map(|c| &c.errors_deg)
+            .fold(0.0, |a, b| a.max(*b))
     }
     pub fn mean_error_deg(&self) -> f64 {
-        let e: Vec<f64> = self.checks.iter().flat_map(|c| c.errors_deg.iter().copied()).collect();
+        let e: Vec<f64> = self
+            .checks
+            .iter()
+            .flat_map(|c| c.errors_deg.iter().copied())
+            .collect();
         if e.is_empty() {
             0.0
         } else {
@@ -224,7 +241,11 @@ impl HarnessReport {
         (de.iter().filter(|c| c.dead_end_ok).count(), de.len())
     }
     pub fn bases(&self, world: &World) -> (usize, usize) {
-        let b: Vec<&ReportCheck> = self.checks.iter().filter(|c| c.crossing == Some(world.base.crossing)).collect();
+        let b: Vec<&ReportCheck> = self
+            .checks
+            .iter()
+            .filter(|c| c.crossing == Some(world.base.crossing))
+            .collect();
         (b.iter().filter(|c| c.base_ok).count(), b.len())
     }
     /// Reports at non-base crossings that claimed the base.
@@ -238,7 +259,9 @@ impl HarnessReport {
 
 fn gauss(state: &mut u64) -> f64 {
     let mut u = || {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     };
     let (a, b) = (u(), u());
@@ -276,7 +299,9 @@ pub fn run(
     while t < opts.max_time_s && rep.checks.len() < opts.max_reports {
         seq += 1;
         source.render(&pose, seq, &mut frame);
-        let compass = vtm_world::geometry::wrap_deg(pose.azimuth_deg() + opts.compass_noise_deg * gauss(&mut rng));
+        let compass = vtm_world::geometry::wrap_deg(
+            pose.azimuth_deg() + opts.compass_noise_deg * gauss(&mut rng),
+        );
         let inp = StepInput {
             now_ns: (t * 1e9) as u64,
             compass_deg: Some(compass),
@@ -319,14 +344,20 @@ pub fn run(
                 let choice = options
                     .iter()
                     .copied()
-                    .filter(|a| r.unavailable_azimuth_deg.is_none_or(|u| azimuth_diff_deg(*a, u).abs() > 20.0))
+                    .filter(|a| {
+                        r.unavailable_azimuth_deg
+                            .is_none_or(|u| azimuth_diff_deg(*a, u).abs() > 20.0)
+                    })
                     .find(|a| path_of(*a).is_some_and(|p| !taken.contains(&(k, p))))
                     .or_else(|| {
                         let n = options.len().max(1);
                         options.get((rep.checks.len() * 7 + 3) % n).copied()
                     });
                 let d = match choice {
-                    Some(az) => Decision::Exit { seq: r.seq, azimuth_deg: az },
+                    Some(az) => Decision::Exit {
+                        seq: r.seq,
+                        azimuth_deg: az,
+                    },
                     None => Decision::Complete { seq: r.seq },
                 };
                 pending = Some((opts.decision_delay_frames, d));
@@ -397,7 +428,9 @@ pub fn run(
                 current_path = path;
             }
         }
-        if dist > 0.5 * world.paths[path].width_m + 0.6 && near.is_none_or(|n| n.1 > world.crossing_radius_m(n.0) + 0.6) {
+        if dist > 0.5 * world.paths[path].width_m + 0.6
+            && near.is_none_or(|n| n.1 > world.crossing_radius_m(n.0) + 0.6)
+        {
             rep.lost = Some(format!(
                 "left the path at t={t:.1}s at ({:.1}, {:.1}), {dist:.2} m from path {path}",
                 pose.east_m, pose.north_m
@@ -419,7 +452,13 @@ pub fn run(
 }
 
 /// Compares one report with the world at the true pose.
-fn check_report(world: &World, pose: &Pose2, entry_path: usize, r: &crate::genav::CrossingReport, t: f64) -> ReportCheck {
+fn check_report(
+    world: &World,
+    pose: &Pose2,
+    entry_path: usize,
+    r: &crate::genav::CrossingReport,
+    t: f64,
+) -> ReportCheck {
     let p = pose.position();
     let (k, d) = world
         .crossings
@@ -450,11 +489,18 @@ fn check_report(world: &World, pose: &Pose2, entry_path: usize, r: &crate::genav
     c.crossing = Some(k);
     let exits = world.exits(k);
     // The way back is the exit of the path the robot came by.
-    let entry = exits.iter().find(|e| e.path == entry_path).map(|e| e.azimuth_deg);
+    let entry = exits
+        .iter()
+        .find(|e| e.path == entry_path)
+        .map(|e| e.azimuth_deg);
     if let (Some(e), Some(re)) = (entry, r.entry_azimuth_deg) {
         c.entry_error_deg = azimuth_diff_deg(e, re).abs();
     }
-    let mut truth: Vec<f64> = exits.iter().filter(|e| Some(e.path) != Some(entry_path)).map(|e| e.azimuth_deg).collect();
+    let mut truth: Vec<f64> = exits
+        .iter()
+        .filter(|e| Some(e.path) != Some(entry_path))
+        .map(|e| e.azimuth_deg)
+        .collect();
     if let Some(u) = r.unavailable_azimuth_deg {
         truth.retain(|a| azimuth_diff_deg(*a, u).abs() > 20.0);
     }

@@ -392,9 +392,23 @@ mod tests {
         let cam = CameraModel::default();
         let geo = ViewGeometry::new(&cam, 5.5);
         let mut t = Traversal::default();
-        traverse(&straight(0.0, 0.0, 1.5, 99.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        traverse(
+            &straight(0.0, 0.0, 1.5, 99.0),
+            &lut(),
+            &geo,
+            4,
+            40,
+            4,
+            40,
+            &mut t,
+        );
         assert_eq!(t.last_row as usize, geo.top_row);
-        assert!((geo.far_m - 5.5).abs() < 0.05 && geo.near_m < 1.8, "{} {}", geo.near_m, geo.far_m);
+        assert!(
+            (geo.far_m - 5.5).abs() < 0.05 && geo.near_m < 1.8,
+            "{} {}",
+            geo.near_m,
+            geo.far_m
+        );
         let f = features(&t, &geo);
         assert!(f.mean_offset_px.abs() < 2.0, "{f:?}");
         assert!((f.median_width_m - 1.5).abs() < 0.05, "{f:?}");
@@ -409,7 +423,16 @@ mod tests {
         let mut t = Traversal::default();
         // Heading 20 degrees off the path, path drifting left.
         let b = 20f64.to_radians().tan();
-        traverse(&straight(0.1, b, 1.4, 99.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        traverse(
+            &straight(0.1, b, 1.4, 99.0),
+            &lut(),
+            &geo,
+            4,
+            40,
+            4,
+            40,
+            &mut t,
+        );
         let f = features(&t, &geo);
         assert!(f.mean_offset_px > 20.0, "{f:?}");
         assert!((f.median_width_m - 1.4).abs() < 0.1, "{f:?}");
@@ -421,7 +444,16 @@ mod tests {
         let cam = CameraModel::default();
         let geo = ViewGeometry::new(&cam, 5.5);
         let mut t = Traversal::default();
-        traverse(&straight(0.0, 0.0, 1.5, 3.0), &lut(), &geo, 4, 40, 4, 40, &mut t);
+        traverse(
+            &straight(0.0, 0.0, 1.5, 3.0),
+            &lut(),
+            &geo,
+            4,
+            40,
+            4,
+            40,
+            &mut t,
+        );
         let f = features(&t, &geo);
         assert!(f.ends_inside && (f.reach_m - 3.0).abs() < 0.1, "{f:?}");
     }
@@ -431,7 +463,16 @@ mod tests {
         let cam = CameraModel::default();
         let geo = ViewGeometry::new(&cam, 5.5);
         let mut t = Traversal::default();
-        traverse(&vec![0u8; 640 * 480 * 3], &lut(), &geo, 4, 40, 4, 40, &mut t);
+        traverse(
+            &vec![0u8; 640 * 480 * 3],
+            &lut(),
+            &geo,
+            4,
+            40,
+            4,
+            40,
+            &mut t,
+        );
         assert!(t.rows.is_empty() && t.last_row == 480);
         traverse(&[1, 2, 3], &lut(), &geo, 4, 40, 4, 40, &mut t);
         assert!(t.rows.is_empty());
