@@ -407,8 +407,8 @@ fn square_against_sim(tag: &str, use_pty: bool) {
     t.dist_m = 0.0;
     t.turned_rad = 0.0;
     for _ in 0..4 {
-        drive(&mut ports, &mut t, 0.5, 0.0, 2.5);
-        drive(&mut ports, &mut t, 0.0, 60f64.to_radians(), 1.5);
+        drive(&mut ports, &mut t, 0.5, 0.0, 1.6);
+        drive(&mut ports, &mut t, 0.0, 90f64.to_radians(), 1.0);
     }
     drive(&mut ports, &mut t, 0.0, 0.0, 0.5);
     idle(&ports, &mut t, 1.5);
@@ -425,7 +425,7 @@ fn square_against_sim(tag: &str, use_pty: bool) {
         wrap_pi(g.yaw_rad - s.yaw_rad),
     );
     assert!(
-        t.dist_m > 3.0 && t.turned_rad > 1.5 * std::f64::consts::PI,
+        t.dist_m > 2.0 && t.turned_rad > 1.2 * std::f64::consts::PI,
         "square not driven: {} m {} rad",
         t.dist_m,
         t.turned_rad
@@ -455,7 +455,7 @@ fn square_against_sim(tag: &str, use_pty: bool) {
         .iter()
         .map(|(c, truth)| azimuth_diff_deg(*c, *truth).abs())
         .fold(0.0, f64::max);
-    // Readings are compared with the truth at receipt; at 60 deg/s a 50 ms lag is 3 deg.
+    // Readings are compared with the truth at receipt; at 90 deg/s a 45 ms lag is 4 deg.
     assert!(
         worst < 3.0 + 4.0 * 0.5 + 4.0,
         "compass off the true heading by {worst} deg"

@@ -103,15 +103,17 @@ def main():
     samples = {"start": pose()}
     client.send_command(arcos.ENABLE, 1)
     samples["enabled"] = hold(0.5)
+    # soar's send_command waits for its update thread to release the port lock (up to one SIP
+    # period), so each command's time is taken right after the write returns.
     timing = {}
-    t_on = time.monotonic()
     client.send_command(arcos.VEL, 300)
+    t_on = time.monotonic()
     samples["straight"] = hold(2.0)
     client.send_command(arcos.VEL, 0)
     timing["vel_s"] = time.monotonic() - t_on
     samples["stopped"] = hold(1.5)
-    t_on = time.monotonic()
     client.send_command(arcos.RVEL, 30)
+    t_on = time.monotonic()
     samples["turning"] = hold(3.0)
     client.send_command(arcos.RVEL, 0)
     timing["rvel_s"] = time.monotonic() - t_on
