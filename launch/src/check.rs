@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use vtm_shared::topics::{self, TopicSpec};
+use vtm_shared::topics;
 
 use crate::error::{LaunchError, LaunchErrorKind, LaunchErrors};
 use crate::file::{LaunchFile, PortDecl, ServiceSpec};
@@ -95,9 +95,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
             );
         }
     }
-    let ends = f.services.iter().filter(|s| s.ends_run).count();
-    if ends > 1 {
-        let s = f.services.iter().filter(|s| s.ends_run).nth(1).unwrap();
+    if let Some(s) = f.services.iter().filter(|s| s.ends_run).nth(1) {
         err(
             s.line,
             format!("service {:?} is the second with ends_run = true", s.name),
@@ -158,10 +156,9 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
                     }
                 }
                 (None, Some(b)) => {
-                    for t in b {
-                        let spec: &TopicSpec =
-                            topics::by_name(t).expect("topics::SERVICES names declared topics");
-                        out.push((t.to_string(), spec.type_name.to_string(), s.line));
+                    // topics::SERVICES names only declared topics (tested in vtm-shared).
+                    for spec in b.iter().filter_map(|t| topics::by_name(t)) {
+                        out.push((spec.name.to_string(), spec.type_name.to_string(), s.line));
                     }
                 }
                 (None, None) => {}

@@ -158,7 +158,8 @@ fn main() -> ExitCode {
         }
     };
     let report = sup.run();
-    for (name, line) in &report.last_lines {
+    let complete = report.outcome == vtm_launch::policy::Outcome::Complete;
+    for (name, line) in report.last_lines.iter().filter(|_| complete) {
         if !line.is_empty() {
             println!("{line}");
         } else {

@@ -148,6 +148,8 @@ pub struct Supervisor {
     /// Wall-clock start, for `wait_for_file` freshness (a filesystem time);
     /// one second early to allow for coarse file timestamps.
     started_wall: std::time::SystemTime,
+    /// Set by a signal during the stop: SIGKILL without grace.
+    hurry: bool,
 }
 
 /// How a run ended, for the launcher's exit status.
@@ -227,6 +229,7 @@ impl Supervisor {
             _sig_w: sig_w,
             interrupts_seen: INTERRUPTS.load(Ordering::SeqCst),
             started_wall: std::time::SystemTime::now() - Duration::from_secs(1),
+            hurry: false,
         })
     }
 
@@ -566,8 +569,9 @@ impl Supervisor {
         }
     }
 
-    /// Waits up to `timeout` for service `i` to exit; true once reaped.
-    fn wait_exit(&mut self, i: usize, timeout: Duration) -> bool {
+    /// Waits up to `timeout` for service `i` to exit; true once reaped. A
+    /// `graceful` wait ends early when a signal asks to hurry.
+    fn wait_exit(&mut self, i: usize, timeout: Duration, graceful: bool) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
             let Some(p) = self.procs[i].as_mut() else {
@@ -589,8 +593,11 @@ impl Supervisor {
             if left.is_zero() {
                 return false;
             }
-            // A second SIGINT/SIGTERM cuts the grace period short.
-            if self.interrupted() && self.core.outcome().is_some() {
+            // A SIGINT/SIGTERM during the stop cuts the grace periods short.
+            if self.interrupted() {
+                self.hurry = true;
+            }
+            if self.hurry && graceful {
                 return false;
             }
             let step = left.min(Duration::from_millis(if has_pidfd { 1000 } else { 20 }));
@@ -630,7 +637,7 @@ impl Supervisor {
             let (pid, name) = (p.pid, self.file.services[i].name.clone());
             // SAFETY: signalling the process group we created for this child.
             unsafe { libc::kill(-(pid as libc::pid_t), libc::SIGTERM) };
-            if self.wait_exit(i, grace) {
+            if self.wait_exit(i, grace, true) {
                 log(format_args!("{name} (pid {pid}) stopped"));
             } else {
                 log(format_args!(
@@ -639,7 +646,7 @@ impl Supervisor {
                 ));
                 // SAFETY: as above.
                 unsafe { libc::kill(-(pid as libc::pid_t), libc::SIGKILL) };
-                if !self.wait_exit(i, KILL_WAIT) {
+                if !self.wait_exit(i, KILL_WAIT, false) {
                     log(format_args!("{name} (pid {pid}) could not be reaped"));
                 }
             }
