@@ -506,3 +506,39 @@ fn shipped_worlds_load_and_meet_the_design_rules() {
         }
     }
 }
+
+/// Vision sees a few metres to each side: shipped paths keep their distance.
+#[test]
+fn shipped_paths_keep_clear_of_each_other() {
+    for (name, w) in shipped() {
+        for (i, p) in w.paths.iter().enumerate() {
+            for (j, q) in w.paths.iter().enumerate() {
+                if i == j {
+                    continue;
+                }
+                let shared: Vec<usize> = [p.a, p.b]
+                    .into_iter()
+                    .filter(|c| *c == q.a || *c == q.b)
+                    .collect();
+                // Sample path i every 0.25 m.
+                let n = (p.length_m / 0.25) as usize;
+                for k in 0..=n {
+                    let (pt, _) = w.point_along(i, p.a, k as f64 * 0.25);
+                    let near_shared = shared
+                        .iter()
+                        .any(|&c| (pt - w.crossings[c].at).norm() < 7.0);
+                    if near_shared {
+                        continue;
+                    }
+                    let d = polyline_distance(&q.points, pt).0;
+                    assert!(
+                        d >= 4.0,
+                        "{name}: path {} passes {d:.2} m from path {}",
+                        w.path_item(i),
+                        w.path_item(j)
+                    );
+                }
+            }
+        }
+    }
+}
