@@ -38,7 +38,7 @@ pub use map::world_map_rgb;
 /// Edge of one cell of the precomputed world grid.
 pub const CELL_M: f64 = 0.04;
 /// The grid never exceeds this many cells; huge worlds get coarser cells.
-pub const MAX_CELLS: usize = 24_000_000;
+pub const MAX_CELLS: usize = 8_000_000;
 /// Signed distance units per metre stored in the grid (0.5 cm steps).
 const SD_PER_M: f64 = 200.0;
 /// Entries of the sensor noise table (a power of two, more than a frame's
@@ -167,8 +167,9 @@ fn albedo_table() -> Vec<Albedo> {
 }
 
 /// The synthetic camera. Cheap to share (`&self` rendering); building it
-/// rasterises the world (a fraction of a second for the shipped worlds).
-#[derive(Debug, Clone)]
+/// rasterises the world (a fraction of a second and 10-40 MB for the
+/// shipped worlds; at most [`MAX_CELLS`] cells, about 70 MB, for any world).
+#[derive(Clone)]
 pub struct Renderer {
     width: usize,
     height: usize,
@@ -649,6 +650,19 @@ impl Renderer {
                 px[2] = wrap(b.clamp(0, 255) as u8);
             }
         }
+    }
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer")
+            .field("width", &self.width)
+            .field("height", &self.height)
+            .field("seed", &self.seed)
+            .field("cell_m", &self.cell_m)
+            .field("cells", &(self.nx, self.ny))
+            .field("origin", &(self.origin.x, self.origin.y))
+            .finish_non_exhaustive()
     }
 }
 

@@ -103,7 +103,8 @@ pub struct Base {
 }
 
 /// Where the robot starts: on `path`, `fraction` of its length from the end at
-/// crossing `from`, facing crossing `toward`.
+/// crossing `from`, facing crossing `toward`. When several paths join the two
+/// crossings, `path` is the first of them in the file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Start {
     pub path: usize,
