@@ -122,6 +122,13 @@ fn malformed(msg: String) -> ProtoError {
 
 /// Parses one word line (starting with `$`, without CR LF).
 pub fn parse_word(line: &[u8]) -> Result<Tcm2Event, ProtoError> {
+    // ASCII only: the field scanner below slices the text at byte positions.
+    if !line.is_ascii() {
+        return Err(malformed(format!(
+            "TCM2 word {:?} is not ASCII",
+            String::from_utf8_lossy(line)
+        )));
+    }
     let text =
         std::str::from_utf8(line).map_err(|_| malformed("TCM2 word is not ASCII".to_string()))?;
     let body_cs = text

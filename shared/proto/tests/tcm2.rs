@@ -96,6 +96,49 @@ fn bad_checksum_and_truncation_are_faults() {
 }
 
 #[test]
+fn non_ascii_word_with_valid_checksum_is_malformed_not_a_panic() {
+    // 'C', then the two-byte UTF-8 'é' (C3 A9): XOR = 43 ^ C3 ^ A9 = 29.
+    let mut p = Tcm2Parser::new();
+    let evs = p.consume(b"$C\xC3\xA9*29\r\n");
+    assert!(
+        matches!(
+            evs[..],
+            [Tcm2Event::Fault {
+                kind: Tcm2FaultKind::Malformed,
+                ..
+            }]
+        ),
+        "{evs:?}"
+    );
+    let evs = p.consume(b"$\xC3\xA9*6A\r\n");
+    assert!(
+        matches!(
+            evs[..],
+            [Tcm2Event::Fault {
+                kind: Tcm2FaultKind::Malformed,
+                ..
+            }]
+        ),
+        "{evs:?}"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: fuzz_cases(), ..ProptestConfig::default() })]
+
+    /// Words whose checksum is right but whose body is arbitrary bytes.
+    #[test]
+    fn arbitrary_bodies_with_valid_checksums_never_panic(body in proptest::collection::vec(any::<u8>().prop_filter("no framing", |b| !matches!(b, b'$' | b'*' | b'\r' | b'\n')), 0..60)) {
+        let mut w = vec![b'$'];
+        w.extend_from_slice(&body);
+        w.extend_from_slice(format!("*{:02X}\r\n", xor_checksum(&body)).as_bytes());
+        let mut p = Tcm2Parser::new();
+        let evs = p.consume(&w);
+        prop_assert_eq!(evs.len(), 1);
+    }
+}
+
+#[test]
 fn replies_ok_and_error_codes() {
     let mut p = Tcm2Parser::new();
     let evs = p.consume(b":\r\n:E010\r\n::E040");
