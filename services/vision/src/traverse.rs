@@ -135,9 +135,36 @@ fn is_path(c: u8) -> bool {
 /// the next row up (every `row_step_px`) starts at the current middle; the
 /// walk stops at the first row narrower than `min_width_px`, or at the range
 /// limit [`ViewGeometry::top_row`].
+#[allow(clippy::too_many_arguments)]
 pub fn traverse(
     frame: &[u8],
     lut: &ColorLut,
+    geo: &ViewGeometry,
+    row_step_px: u32,
+    min_width_px: u32,
+    boundary_gap_px: u32,
+    min_bottom_path_px: u32,
+    out: &mut Traversal,
+) {
+    traverse_with(
+        frame,
+        |r, g, b| lut.class(r, g, b),
+        geo,
+        row_step_px,
+        min_width_px,
+        boundary_gap_px,
+        min_bottom_path_px,
+        out,
+    )
+}
+
+/// [`traverse`] with any pixel classifier (class bits [`PATH`], [`BASE`]);
+/// the benchmark runs it with the per-pixel HSV conversion for comparison.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn traverse_with(
+    frame: &[u8],
+    classify: impl Fn(u8, u8, u8) -> u8,
     geo: &ViewGeometry,
     row_step_px: u32,
     min_width_px: u32,
@@ -158,7 +185,7 @@ pub fn traverse(
     }
     let class = |u: usize, v: usize| -> u8 {
         let i = (v * w + u) * 3;
-        lut.class(frame[i], frame[i + 1], frame[i + 2])
+        classify(frame[i], frame[i + 1], frame[i + 2])
     };
     // Bottom row: mean of path pixels.
     let vb = h - 1;
@@ -166,7 +193,7 @@ pub fn traverse(
     let mut n = 0u32;
     let row = &frame[vb * w * 3..(vb + 1) * w * 3];
     for (u, p) in row.chunks_exact(3).enumerate() {
-        if is_path(lut.class(p[0], p[1], p[2])) {
+        if is_path(classify(p[0], p[1], p[2])) {
             sum += u;
             n += 1;
         }
