@@ -178,6 +178,41 @@ impl MapCanvas {
         }
     }
 
+    /// Outlines the ground a camera at `pose` sees, up to `max_m` ahead of
+    /// the robot (dotted, in colour `c`).
+    pub fn view(&mut self, pose: &Pose2, camera: &vtm_world::CameraModel, max_m: f64, c: [u8; 3]) {
+        let (w, h) = (camera.width_px() as f64, camera.height_px() as f64);
+        let mut border = Vec::new();
+        let steps = 64;
+        for k in 0..=steps {
+            let t = k as f64 / steps as f64;
+            border.push((t * (w - 1.0), h - 1.0)); // bottom row
+            border.push((0.0, t * (h - 1.0))); // left column
+            border.push((w - 1.0, t * (h - 1.0))); // right column
+        }
+        // The far edge: the row seeing `max_m` ahead, if it is in the image.
+        if let Some((_, v)) = camera.ground_to_pixel(Vector2::new(max_m, 0.0)) {
+            if (0.0..h).contains(&v) {
+                for k in 0..=steps {
+                    border.push((k as f64 / steps as f64 * (w - 1.0), v));
+                }
+            }
+        }
+        for (u, v) in border {
+            let Some(g) = camera.pixel_to_ground(u, v) else {
+                continue;
+            };
+            if g.x > max_m {
+                continue;
+            }
+            let (x, y) = self.to_px(pose.to_world(g));
+            let (x, y) = (x.round() as i64, y.round() as i64);
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                self.put(x + dx, y + dy, c);
+            }
+        }
+    }
+
     /// Draws the whole world: paths, crossings, base, labels, start, scale.
     pub fn draw_world(&mut self, world: &World) {
         let edge = 1.5 / self.ppm; // a thin darker rim

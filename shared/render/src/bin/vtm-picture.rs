@@ -1,5 +1,7 @@
 //! `vtm-picture`: writes `world.png` (top-down map of a world) and
-//! `camera.png` (a rendered camera frame) for people to look at.
+//! `camera.png` (a rendered camera frame) for people to look at. The map
+//! shows the camera pose as a yellow arrow and the ground it sees (up to 8 m
+//! ahead) as a dotted yellow outline.
 //!
 //! ```text
 //! vtm-picture --world worlds/middle.toml --out out/ [--pose EAST,NORTH,AZIMUTH_DEG]
@@ -73,6 +75,7 @@ fn main() -> Result<()> {
 
     let mut map = MapCanvas::new(&world, args.px_per_m);
     map.draw_world(&world);
+    map.view(&pose, &camera, 8.0, [240, 200, 20]);
     map.pose(&pose, [240, 200, 20]);
     let map_path = args.out.join("world.png");
     map.img
