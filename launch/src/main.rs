@@ -144,12 +144,13 @@ fn main() -> ExitCode {
         report(&LaunchErrors(missing));
         return ExitCode::from(5);
     }
+    // Keep this process's own iceoryx2 view in the launch's namespace (set
+    // while the process is still single-threaded).
+    std::env::set_var("VTM_NS", &file.namespace);
     if let Err(e) = install_signal_handler() {
         eprintln!("error: {e}");
         return ExitCode::from(1);
     }
-    // Keep this process's own iceoryx2 view in the launch's namespace.
-    std::env::set_var("VTM_NS", &file.namespace);
     let sup = match Supervisor::new(file, binaries) {
         Ok(s) => s,
         Err(e) => {
