@@ -625,6 +625,7 @@ fn base_survives_mangled_link_cut_and_steering_stop() {
             .map(|_| t_last.elapsed())
     })
     .expect("the robot did not stop after steering stopped");
+    eprintln!("figure: robot at rest {stopped:?} after the last steering (real processes)");
     assert!(
         stopped <= Duration::from_millis(600),
         "stopped after {stopped:?}"
@@ -642,6 +643,7 @@ fn base_survives_mangled_link_cut_and_steering_stop() {
             .map(|_| t_cut.elapsed())
     })
     .expect("link loss not reported");
+    eprintln!("figure: link loss reported after {lost:?} (real processes)");
     // Detection itself is 0.8 s of missing SIPs; allow 0.2 s for process scheduling.
     assert!(
         lost <= Duration::from_millis(1200),
@@ -656,6 +658,7 @@ fn base_survives_mangled_link_cut_and_steering_stop() {
                 sim.dir.display()
             )
         });
+    eprintln!("figure: reconnected {back:?} after the link returned (real processes)");
     assert!(back <= Duration::from_secs(2), "reconnected after {back:?}");
     assert!(proxy.accepted.load(Ordering::SeqCst) >= 2);
 

@@ -269,6 +269,10 @@ fn steering_stops_robot_stops_within_0_6_s() {
         v.abs() < 1e-6 && w.abs() < 1e-6
     });
     let t = t.expect("robot never stopped");
+    eprintln!(
+        "figure: robot at rest {} ms after the last steering",
+        t / MS
+    );
     assert!(t <= 600 * MS, "robot stopped after {} ms", t / MS);
     assert!(h
         .events
@@ -327,6 +331,7 @@ fn link_drop_and_return_reconnects_within_2_s() {
             .any(|(t, e)| *t >= t_cut && matches!(e, ClientEvent::LinkLost { session: 1 }))
     });
     let lost = lost.expect("link loss not noticed");
+    eprintln!("figure: link loss noticed after {} ms", lost / MS);
     assert!(
         lost <= 1_000 * MS,
         "link loss noticed after {} ms",
@@ -342,6 +347,10 @@ fn link_drop_and_return_reconnects_within_2_s() {
         h.client.session() == 2 && h.client.is_connected()
     });
     let back = back.expect("no reconnect");
+    eprintln!(
+        "figure: reconnected {} ms after the link returned",
+        back / MS
+    );
     assert!(back <= 2_000 * MS, "reconnected after {} ms", back / MS);
     assert!(
         h.client.stats().stale_session_closes >= 1,
