@@ -115,7 +115,9 @@ pub fn yuyv_to_rgb8_uninit(
 /// Decodes one MJPEG frame (a baseline or progressive JPEG) into a 640x480
 /// RGB8 buffer of exactly [`FRAME_LEN`] bytes. Corrupt data, a size other
 /// than 640x480 or a non-RGB JPEG (greyscale, CMYK) is an error; nothing
-/// panics. Grey JPEGs are rejected rather than guessed at.
+/// panics. Grey JPEGs are rejected rather than guessed at. Frames without
+/// Huffman tables (usual for UVC cameras) get the JPEG standard's tables,
+/// which costs one copy of the compressed frame.
 pub fn mjpeg_to_rgb8(src: &[u8], dst: &mut [u8]) -> Result<(), CameraError> {
     if dst.len() != FRAME_LEN {
         return Err(bad_size("RGB8 destination", dst.len(), FRAME_LEN));
@@ -127,6 +129,9 @@ pub fn mjpeg_to_rgb8(src: &[u8], dst: &mut [u8]) -> Result<(), CameraError> {
             src.len()
         )));
     }
+    // Many webcams omit the Huffman tables (they use the JPEG standard's).
+    let src = crate::mjpeg_dht::with_default_tables(src);
+    let src = &src[..];
     // The decoder is fuzzed upstream; the unwind guard makes sure a decoder
     // bug on hostile data becomes an error here, not a dead grabber.
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
@@ -319,6 +324,10 @@ mod tests {
     fn mjpeg_truncated_or_garbage_is_an_error_not_a_panic() {
         let (jpeg, _) = test_jpeg();
         let mut dst = vec![0u8; FRAME_LEN];
+        let no_dht = crate::mjpeg_dht::tests::strip_dht(&jpeg);
+        for cut in (0..no_dht.len()).step_by(997) {
+            let _ = mjpeg_to_rgb8(&no_dht[..cut], &mut dst);
+        }
         for cut in [
             0,
             1,

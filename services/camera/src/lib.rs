@@ -31,6 +31,7 @@
 
 pub mod convert;
 pub mod error;
+mod mjpeg_dht;
 pub mod negotiate;
 pub mod v4l_device;
 

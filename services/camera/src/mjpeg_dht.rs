@@ -1,0 +1,169 @@
+//! MJPEG frames from many USB cameras carry no Huffman tables (DHT
+//! segments): the UVC/AVI1 convention is that the JPEG standard's example
+//! tables (ITU T.81 Annex K.3) apply. Decoders for still JPEGs reject such
+//! frames, so the tables are inserted before the scan when missing.
+
+use std::borrow::Cow;
+
+// ITU T.81 Annex K, tables K.3 to K.6 (the same the `image` crate's encoder
+// writes).
+const LUMA_DC_BITS: [u8; 16] = [0, 1, 5, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0];
+const CHROMA_DC_BITS: [u8; 16] = [0, 3, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0];
+const DC_VALUES: [u8; 12] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11];
+const LUMA_AC_BITS: [u8; 16] = [0, 2, 1, 3, 3, 2, 4, 3, 5, 5, 4, 4, 0, 0, 1, 0x7D];
+const LUMA_AC_VALUES: [u8; 162] = [
+    0x01, 0x02, 0x03, 0x00, 0x04, 0x11, 0x05, 0x12, 0x21, 0x31, 0x41, 0x06, 0x13, 0x51, 0x61, 0x07,
+    0x22, 0x71, 0x14, 0x32, 0x81, 0x91, 0xA1, 0x08, 0x23, 0x42, 0xB1, 0xC1, 0x15, 0x52, 0xD1, 0xF0,
+    0x24, 0x33, 0x62, 0x72, 0x82, 0x09, 0x0A, 0x16, 0x17, 0x18, 0x19, 0x1A, 0x25, 0x26, 0x27, 0x28,
+    0x29, 0x2A, 0x34, 0x35, 0x36, 0x37, 0x38, 0x39, 0x3A, 0x43, 0x44, 0x45, 0x46, 0x47, 0x48, 0x49,
+    0x4A, 0x53, 0x54, 0x55, 0x56, 0x57, 0x58, 0x59, 0x5A, 0x63, 0x64, 0x65, 0x66, 0x67, 0x68, 0x69,
+    0x6A, 0x73, 0x74, 0x75, 0x76, 0x77, 0x78, 0x79, 0x7A, 0x83, 0x84, 0x85, 0x86, 0x87, 0x88, 0x89,
+    0x8A, 0x92, 0x93, 0x94, 0x95, 0x96, 0x97, 0x98, 0x99, 0x9A, 0xA2, 0xA3, 0xA4, 0xA5, 0xA6, 0xA7,
+    0xA8, 0xA9, 0xAA, 0xB2, 0xB3, 0xB4, 0xB5, 0xB6, 0xB7, 0xB8, 0xB9, 0xBA, 0xC2, 0xC3, 0xC4, 0xC5,
+    0xC6, 0xC7, 0xC8, 0xC9, 0xCA, 0xD2, 0xD3, 0xD4, 0xD5, 0xD6, 0xD7, 0xD8, 0xD9, 0xDA, 0xE1, 0xE2,
+    0xE3, 0xE4, 0xE5, 0xE6, 0xE7, 0xE8, 0xE9, 0xEA, 0xF1, 0xF2, 0xF3, 0xF4, 0xF5, 0xF6, 0xF7, 0xF8,
+    0xF9, 0xFA,
+];
+const CHROMA_AC_BITS: [u8; 16] = [0, 2, 1, 2, 4, 4, 3, 4, 7, 5, 4, 4, 0, 1, 2, 0x77];
+const CHROMA_AC_VALUES: [u8; 162] = [
+    0x00, 0x01, 0x02, 0x03, 0x11, 0x04, 0x05, 0x21, 0x31, 0x06, 0x12, 0x41, 0x51, 0x07, 0x61, 0x71,
+    0x13, 0x22, 0x32, 0x81, 0x08, 0x14, 0x42, 0x91, 0xA1, 0xB1, 0xC1, 0x09, 0x23, 0x33, 0x52, 0xF0,
+    0x15, 0x62, 0x72, 0xD1, 0x0A, 0x16, 0x24, 0x34, 0xE1, 0x25, 0xF1, 0x17, 0x18, 0x19, 0x1A, 0x26,
+    0x27, 0x28, 0x29, 0x2A, 0x35, 0x36, 0x37, 0x38, 0x39, 0x3A, 0x43, 0x44, 0x45, 0x46, 0x47, 0x48,
+    0x49, 0x4A, 0x53, 0x54, 0x55, 0x56, 0x57, 0x58, 0x59, 0x5A, 0x63, 0x64, 0x65, 0x66, 0x67, 0x68,
+    0x69, 0x6A, 0x73, 0x74, 0x75, 0x76, 0x77, 0x78, 0x79, 0x7A, 0x82, 0x83, 0x84, 0x85, 0x86, 0x87,
+    0x88, 0x89, 0x8A, 0x92, 0x93, 0x94, 0x95, 0x96, 0x97, 0x98, 0x99, 0x9A, 0xA2, 0xA3, 0xA4, 0xA5,
+    0xA6, 0xA7, 0xA8, 0xA9, 0xAA, 0xB2, 0xB3, 0xB4, 0xB5, 0xB6, 0xB7, 0xB8, 0xB9, 0xBA, 0xC2, 0xC3,
+    0xC4, 0xC5, 0xC6, 0xC7, 0xC8, 0xC9, 0xCA, 0xD2, 0xD3, 0xD4, 0xD5, 0xD6, 0xD7, 0xD8, 0xD9, 0xDA,
+    0xE2, 0xE3, 0xE4, 0xE5, 0xE6, 0xE7, 0xE8, 0xE9, 0xEA, 0xF2, 0xF3, 0xF4, 0xF5, 0xF6, 0xF7, 0xF8,
+    0xF9, 0xFA,
+];
+
+/// The DHT segment with the four standard tables.
+fn default_dht() -> Vec<u8> {
+    let tables: [(u8, &[u8; 16], &[u8]); 4] = [
+        (0x00, &LUMA_DC_BITS, &DC_VALUES),
+        (0x10, &LUMA_AC_BITS, &LUMA_AC_VALUES),
+        (0x01, &CHROMA_DC_BITS, &DC_VALUES),
+        (0x11, &CHROMA_AC_BITS, &CHROMA_AC_VALUES),
+    ];
+    let len: usize = 2 + tables.iter().map(|t| 17 + t.2.len()).sum::<usize>();
+    let mut seg = Vec::with_capacity(len + 2);
+    seg.extend_from_slice(&[0xFF, 0xC4, (len >> 8) as u8, len as u8]);
+    for (class_id, bits, values) in tables {
+        seg.push(class_id);
+        seg.extend_from_slice(bits);
+        seg.extend_from_slice(values);
+    }
+    seg
+}
+
+/// Offset of the start-of-scan marker if no DHT segment precedes it; `None`
+/// when the frame has its tables or its header cannot be walked (then the
+/// decoder reports the problem).
+fn sos_without_dht(jpeg: &[u8]) -> Option<usize> {
+    let mut k = 2; // after SOI
+                   // Every step advances by at least one byte: bounded by the frame length.
+    while k + 4 <= jpeg.len() {
+        if jpeg[k] != 0xFF {
+            return None;
+        }
+        let marker = jpeg[k + 1];
+        match marker {
+            0xC4 => return None,
+            0xDA => return Some(k),
+            0xFF => {
+                k += 1; // fill byte
+                continue;
+            }
+            _ => {}
+        }
+        let len = u16::from_be_bytes([jpeg[k + 2], jpeg[k + 3]]) as usize;
+        if len < 2 {
+            return None;
+        }
+        k += 2 + len;
+    }
+    None
+}
+
+/// The frame itself when it has Huffman tables, else a copy with the
+/// standard tables inserted before the scan.
+pub fn with_default_tables(jpeg: &[u8]) -> Cow<'_, [u8]> {
+    if jpeg.len() < 4 || jpeg[0] != 0xFF || jpeg[1] != 0xD8 {
+        return Cow::Borrowed(jpeg);
+    }
+    match sos_without_dht(jpeg) {
+        None => Cow::Borrowed(jpeg),
+        Some(sos) => {
+            let dht = default_dht();
+            let mut out = Vec::with_capacity(jpeg.len() + dht.len());
+            out.extend_from_slice(&jpeg[..sos]);
+            out.extend_from_slice(&dht);
+            out.extend_from_slice(&jpeg[sos..]);
+            Cow::Owned(out)
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::convert::mjpeg_to_rgb8;
+    use crate::FRAME_LEN;
+    use image::codecs::jpeg::JpegEncoder;
+    use image::{ExtendedColorType, ImageEncoder};
+
+    /// Removes every DHT segment, as a UVC camera's MJPEG frame lacks them.
+    pub(crate) fn strip_dht(j: &[u8]) -> Vec<u8> {
+        let mut out = vec![0xFF, 0xD8];
+        let mut k = 2;
+        while k + 4 <= j.len() && j[k] == 0xFF {
+            let marker = j[k + 1];
+            let len = u16::from_be_bytes([j[k + 2], j[k + 3]]) as usize;
+            if marker == 0xDA {
+                out.extend_from_slice(&j[k..]);
+                return out;
+            }
+            if marker != 0xC4 {
+                out.extend_from_slice(&j[k..k + 2 + len]);
+            }
+            k += 2 + len;
+        }
+        out
+    }
+
+    #[test]
+    fn frames_without_tables_decode_like_the_original() {
+        // The image crate's encoder writes the standard tables, so stripping
+        // them yields exactly what such a camera sends.
+        let rgb: Vec<u8> = (0..FRAME_LEN)
+            .map(|i| ((i / 3) % 640 / 3 + i % 3 * 40) as u8)
+            .collect();
+        let mut jpeg = Vec::new();
+        JpegEncoder::new_with_quality(&mut jpeg, 85)
+            .write_image(&rgb, 640, 480, ExtendedColorType::Rgb8)
+            .unwrap();
+        let bare = strip_dht(&jpeg);
+        assert!(bare.len() < jpeg.len() && !bare.windows(2).any(|w| w == [0xFF, 0xC4]));
+        let (mut a, mut b) = (vec![0u8; FRAME_LEN], vec![0u8; FRAME_LEN]);
+        mjpeg_to_rgb8(&jpeg, &mut a).unwrap();
+        mjpeg_to_rgb8(&bare, &mut b).unwrap();
+        assert!(a == b);
+        // A frame with tables is passed through untouched.
+        assert!(matches!(with_default_tables(&jpeg), Cow::Borrowed(_)));
+    }
+
+    #[test]
+    fn walking_garbage_headers_is_bounded_and_safe() {
+        for junk in [
+            &[0xFF, 0xD8][..],
+            &[0xFF, 0xD8, 0xFF, 0xE0, 0x00, 0x00],
+            &[0xFF, 0xD8, 0xFF, 0xE0, 0xFF, 0xFF, 0x01],
+            &[0xFF, 0xD8, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF],
+            &[0xFF, 0xD8, 0xFF, 0xDA, 0x00, 0x02],
+        ] {
+            let _ = with_default_tables(junk);
+        }
+    }
+}
