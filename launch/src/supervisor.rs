@@ -676,6 +676,36 @@ fn exit_kind(status: std::process::ExitStatus) -> ExitKind {
     }
 }
 
+/// Reads one line (without its `\n`) into `line`, at most `max` bytes: a
+/// longer line comes out in pieces. Returns false once the stream ended (or
+/// failed); `line` then holds what came before the end, possibly nothing.
+pub fn read_line_bounded(r: &mut impl BufRead, line: &mut Vec<u8>, max: usize) -> bool {
+    line.clear();
+    while line.len() < max {
+        let buf = match r.fill_buf() {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(_) => return false,
+        };
+        if buf.is_empty() {
+            return false;
+        }
+        let take = buf.len().min(max - line.len());
+        match buf[..take].iter().position(|&b| b == b'\n') {
+            Some(nl) => {
+                line.extend_from_slice(&buf[..nl]);
+                r.consume(nl + 1);
+                return true;
+            }
+            None => {
+                line.extend_from_slice(&buf[..take]);
+                r.consume(take);
+            }
+        }
+    }
+    true
+}
+
 /// Forwards a child's output stream line by line, each prefixed `[name] `.
 fn pump(
     stream: impl Read + Send + 'static,
@@ -689,37 +719,8 @@ fn pump(
             let mut r = BufReader::with_capacity(MAX_LINE, stream);
             let mut line = Vec::with_capacity(256);
             loop {
-                line.clear();
-                // Read one line, at most MAX_LINE bytes.
-                let mut done = false;
-                while line.len() < MAX_LINE {
-                    let buf = match r.fill_buf() {
-                        Ok(b) => b,
-                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                        Err(_) => {
-                            done = true;
-                            break;
-                        }
-                    };
-                    if buf.is_empty() {
-                        done = true;
-                        break;
-                    }
-                    let room = MAX_LINE - line.len();
-                    let take = buf.len().min(room);
-                    match buf[..take].iter().position(|&b| b == b'\n') {
-                        Some(nl) => {
-                            line.extend_from_slice(&buf[..nl]);
-                            r.consume(nl + 1);
-                            break;
-                        }
-                        None => {
-                            line.extend_from_slice(&buf[..take]);
-                            r.consume(take);
-                        }
-                    }
-                }
-                if line.is_empty() && done {
+                let more = read_line_bounded(&mut r, &mut line, MAX_LINE);
+                if line.is_empty() && !more {
                     return;
                 }
                 let text = String::from_utf8_lossy(&line);
@@ -734,7 +735,7 @@ fn pump(
                 } else {
                     writeln!(std::io::stdout().lock(), "[{name}] {text}")
                 };
-                if done {
+                if !more {
                     return;
                 }
             }

@@ -470,3 +470,66 @@ mod restart {
         assert_eq!(backoff(&p, 1000), Duration::from_millis(1000));
     }
 }
+
+mod lines {
+    use crate::supervisor::read_line_bounded;
+    use std::io::{BufReader, Read};
+
+    fn all(input: &[u8], max: usize, cap: usize) -> Vec<(Vec<u8>, bool)> {
+        let mut r = BufReader::with_capacity(cap, input);
+        let mut line = Vec::new();
+        let mut out = Vec::new();
+        loop {
+            let more = read_line_bounded(&mut r, &mut line, max);
+            out.push((line.clone(), more));
+            if !more {
+                return out;
+            }
+        }
+    }
+
+    #[test]
+    fn splits_lines_and_keeps_a_last_partial_one() {
+        let got = all(b"one\n\ntwo\nrest", 100, 3);
+        let want: Vec<(Vec<u8>, bool)> = vec![
+            (b"one".to_vec(), true),
+            (b"".to_vec(), true),
+            (b"two".to_vec(), true),
+            (b"rest".to_vec(), false),
+        ];
+        assert_eq!(got, want);
+        assert_eq!(all(b"", 100, 8), vec![(vec![], false)]);
+    }
+
+    #[test]
+    fn long_lines_come_in_bounded_pieces() {
+        let mut input = vec![b'x'; 40_000];
+        input.extend_from_slice(b"\nend\n");
+        let got = all(&input, 16_384, 4096);
+        let lens: Vec<usize> = got.iter().map(|(l, _)| l.len()).collect();
+        assert_eq!(lens, [16_384, 16_384, 7_232, 3, 0]);
+        assert!(got.iter().all(|(l, _)| l.len() <= 16_384));
+    }
+
+    /// A reader that fails after some bytes: the line so far is kept, then it ends.
+    struct Failing(usize);
+    impl Read for Failing {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.0 == 0 {
+                return Err(std::io::Error::other("gone"));
+            }
+            let n = self.0.min(buf.len());
+            buf[..n].fill(b'a');
+            self.0 -= n;
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn read_errors_end_the_stream() {
+        let mut r = BufReader::new(Failing(5));
+        let mut line = Vec::new();
+        assert!(!read_line_bounded(&mut r, &mut line, 100));
+        assert_eq!(line, b"aaaaa");
+    }
+}

@@ -24,7 +24,12 @@ fn vtm(args: &[&str]) -> Output {
 }
 
 fn scratch_file(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("vtm-launch-cli-{}", std::process::id()));
+    // Under the target directory, next to the binaries, so nothing leaks into /tmp.
+    let dir = launcher()
+        .parent()
+        .unwrap()
+        .join("launch-cli-scratch")
+        .join(std::process::id().to_string());
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -120,4 +125,17 @@ fn launcher_usage_errors() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn cleanup_reports_what_it_found() {
+    let out = Command::new(launcher()).arg("--cleanup").output().unwrap();
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(so.starts_with("iceoryx2 cleanup: "), "{so}");
+    assert!(so.contains("dead nodes removed"), "{so}");
 }

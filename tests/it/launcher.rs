@@ -500,3 +500,105 @@ fn launcher_exit_status_says_how_the_run_ended() {
     assert!(log.contains("exceeded its restart budget"), "{log}");
     assert_eq!(st.unwrap()["services"][1]["restarts"], 2);
 }
+
+/// The launch environment reaches every service (one clock epoch for the
+/// launch), stdout and stderr lines are prefixed, a service with
+/// `wait_for_file` starts only once the file appears and the services after
+/// it wait for it, and the `ends_run` service's last line is the summary.
+#[test]
+fn launcher_environment_order_and_wait_for_file() {
+    let ns = unique_ns("env");
+    let dir = scratch(&ns);
+    let run_dir = dir.join("run");
+    let flag = dir.join("ready.flag");
+    let file = dir.join("l.toml");
+    let text = format!(
+        r#"format = "vtm-launch/1"
+time_scale = 2.5
+
+[vars]
+greeting = "hi"
+flag = "{flag}"
+
+[[service]]
+name = "env"
+binary = "/bin/sh"
+args = ["-c", "echo ns=$VTM_NS scale=$VTM_TIME_SCALE epoch=$VTM_CLOCK_EPOCH_NS run=$VTM_RUN_DIR svc=$VTM_SERVICE extra=$EXTRA; echo oops >&2; exec sleep 30"]
+env = {{ EXTRA = "${{greeting}}-${{ns}}" }}
+restart = "never"
+publishes = []
+subscribes = []
+
+[[service]]
+name = "late"
+binary = "/bin/sh"
+args = ["-c", "echo late up; exec sleep 30"]
+wait_for_file = "${{flag}}"
+publishes = []
+subscribes = []
+
+[[service]]
+name = "ender"
+binary = "/bin/sh"
+args = ["-c", "echo working; echo all done"]
+ends_run = true
+report_last_line = true
+publishes = []
+subscribes = []
+"#,
+        flag = flag.display()
+    );
+    std::fs::write(&file, text).unwrap();
+    let before = vtm_shared::clock::monotonic_ns();
+    let mut l = Launcher::start(&file, &ns, &run_dir, &[]);
+    let log_path = l.log.clone();
+    let log = || std::fs::read_to_string(&log_path).unwrap_or_default();
+    wait_for(Duration::from_secs(10), || {
+        log().contains("late waits for").then_some(())
+    })
+    .unwrap_or_else(|| panic!("late does not wait; log:\n{}", log()));
+    // Waiting: neither it nor the service after it runs.
+    let st = l.pids().unwrap();
+    assert!(
+        st[0].1.is_some() && st[1].1.is_none() && st[2].1.is_none(),
+        "{st:?}"
+    );
+    assert!(!log().contains("[late] late up"));
+    std::fs::write(&flag, "").unwrap();
+    let code = l.wait_exit(Duration::from_secs(10));
+    let after = vtm_shared::clock::monotonic_ns();
+    let log = log();
+    assert_eq!(code, Some(0), "{log}");
+    assert!(log.contains("[late] late up"), "{log}");
+
+    let env_line = log
+        .lines()
+        .find_map(|l| l.strip_prefix("[env] ns="))
+        .unwrap_or_else(|| panic!("no env line:\n{log}"));
+    let want = format!(
+        "{ns} scale=2.5 epoch=EPOCH run={} svc=env extra=hi-{ns}",
+        run_dir.display()
+    );
+    let epoch: u64 = env_line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("epoch="))
+        .and_then(|e| e.parse().ok())
+        .unwrap_or_else(|| panic!("bad epoch in {env_line}"));
+    assert!(
+        (before..=after).contains(&epoch),
+        "{before} <= {epoch} <= {after}"
+    );
+    assert_eq!(
+        env_line.replace(&format!("epoch={epoch}"), "epoch=EPOCH"),
+        want
+    );
+    assert!(
+        log.lines().any(|l| l == "[env] oops"),
+        "stderr is prefixed too:\n{log}"
+    );
+    assert_eq!(log.lines().last(), Some("all done"), "{log}");
+    // Stopped in reverse order: late (started after env) first.
+    let late = log.find("[vtm-launch] late (pid").unwrap_or(usize::MAX);
+    let env = log.find("[vtm-launch] env (pid").unwrap_or(0);
+    assert!(late < env, "stop order:\n{log}");
+}
