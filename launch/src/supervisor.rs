@@ -479,7 +479,8 @@ impl Supervisor {
         } else {
             timeout.min(Duration::from_millis(20))
         };
-        let ms = timeout.as_millis().clamp(0, 1000) as libc::c_int;
+        // Round up, so a deadline 0.4 ms away is not polled for in a spin.
+        let ms = timeout.as_nanos().div_ceil(1_000_000).min(1000) as libc::c_int;
         // SAFETY: fds is a valid array of pollfd of the given length.
         unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, ms) };
         self.drain_signal_pipe();
