@@ -499,6 +499,19 @@ fn launcher_exit_status_says_how_the_run_ended() {
     assert_eq!(code, Some(4), "{log}");
     assert!(log.contains("exceeded its restart budget"), "{log}");
     assert_eq!(st.unwrap()["services"][1]["restarts"], 2);
+
+    // A service that ignores SIGTERM is SIGKILLed after the grace period.
+    let stubborn = "stop_grace_ms = 300\n\n[[service]]\nname = \"stubborn\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"trap '' TERM; echo armed; while :; do sleep 0.05; done\"]\npublishes = []\nsubscribes = []\n";
+    let t0 = Instant::now();
+    let (code, log, _) = run(
+        "stubborn",
+        format!("{stubborn}{steady}{}", ender.replace("300", "500")),
+        &[],
+    );
+    assert_eq!(code, Some(0), "{log}");
+    assert!(log.contains("[stubborn] armed"), "{log}");
+    assert!(log.contains("still running after 300 ms: SIGKILL"), "{log}");
+    assert!(t0.elapsed() < Duration::from_secs(10));
 }
 
 /// The launch environment reaches every service (one clock epoch for the
