@@ -139,18 +139,24 @@ fn soar_required() -> bool {
         || std::env::var("CI").as_deref() == Ok("true")
 }
 
-/// `Ok(())` if python3 with soar and pyserial is there; otherwise skip or fail as configured.
+/// True if python3 can load soar's ARCOS client and pyserial (`soar_drive.py --check`);
+/// otherwise skips (false) or fails, as configured.
 fn soar_ready() -> bool {
     let out = Command::new("python3")
-        .args(["-c", "import soar.robot.arcos, serial"])
+        .arg(root().join("tests/python/soar_drive.py"))
+        .arg("--check")
         .output();
     let why = match out {
         Ok(o) if o.status.success() => return true,
-        Ok(o) => String::from_utf8_lossy(&o.stderr).trim().to_string(),
+        Ok(o) => format!(
+            "{} {}",
+            String::from_utf8_lossy(&o.stdout).trim(),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
         Err(e) => format!("python3 not runnable: {e}"),
     };
     let msg = format!(
-        "soar ARCOS client unavailable ({why}); install with `pip install soar==1.5.2 pyserial==3.5`"
+        "soar ARCOS client unavailable ({why}); install with `pip install soar==1.5.2 pyserial==3.5` (`--no-deps` is enough)"
     );
     if soar_required() {
         panic!("{msg} (VTM_REQUIRE_SOAR=1 or CI=true makes this a failure)");

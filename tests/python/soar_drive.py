@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Drive an ARCOS server with the independent `soar` client (PyPI `soar`, soar/robot/arcos.py).
 
-Usage: soar_drive.py URL
-  URL is a serial device / pty path, or socket://HOST:PORT for TCP.
+Usage: soar_drive.py URL | --check
+  URL is a serial device / pty path, or socket://HOST:PORT for TCP; --check only imports.
 
 soar's own connect() is used unchanged (CLOSE, reopen, SYNC0/1/2, OPEN, SONAR, its pulse and
 update threads). Its `Serial` constructor is pointed at pyserial's serial_for_url so that the
@@ -19,10 +19,27 @@ import time
 
 try:
     import serial
-    import soar.robot.arcos as arcos
+    import soar  # noqa: F401
 except ImportError as e:  # pragma: no cover - reported to the Rust test
     print(json.dumps({"error": "missing python package: %s" % e}))
     sys.exit(2)
+
+try:
+    import soar.robot.arcos as arcos
+except ImportError:
+    # soar/robot/arcos.py takes only `printerr` from soar.client, which also loads soar's
+    # GUI (tkinter, matplotlib). Where those are missing (Debian's python3 has no tkinter),
+    # stand in for soar.client with that one function; the ARCOS client itself is unchanged.
+    import types
+
+    shim = types.ModuleType("soar.client")
+
+    def printerr(*args, **kwargs):
+        print(*args, file=sys.stderr, **kwargs)
+
+    shim.printerr = printerr
+    sys.modules["soar.client"] = shim
+    import soar.robot.arcos as arcos
 
 
 def _serial_for_url(port=None, **kw):
@@ -55,6 +72,9 @@ class Unwrapper:
 
 
 def main():
+    if sys.argv[1:] == ["--check"]:
+        print(json.dumps({"soar": soar.__version__, "pyserial": serial.VERSION}))
+        return 0
     if len(sys.argv) != 2:
         print(json.dumps({"error": "usage: soar_drive.py URL"}))
         return 1
