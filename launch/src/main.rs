@@ -30,6 +30,10 @@ struct Cli {
     /// Remove stale iceoryx2 resources of dead nodes, report, and exit.
     #[arg(long)]
     cleanup: bool,
+    /// Print the status of a running (or finished) launch from its
+    /// launch-status.json (in --run-dir, default /tmp/vtm-<namespace>) and exit.
+    #[arg(long)]
+    status: bool,
     /// Set a launch-file variable (overrides [vars]), e.g. --set world=worlds/small.toml.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
@@ -52,6 +56,48 @@ struct Cli {
 
 fn report(e: &LaunchErrors) {
     eprintln!("{e}");
+}
+
+fn print_status(cli: &Cli) -> ExitCode {
+    let ns = cli
+        .namespace
+        .clone()
+        .unwrap_or_else(vtm_shared::topics::namespace);
+    let run_dir = cli
+        .run_dir
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join(format!("vtm-{ns}")));
+    let path = vtm_launch::status::status_path(&run_dir);
+    let st = match vtm_launch::status::read_status(&path) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e} (is a launch running? give --run-dir or --namespace)");
+            return ExitCode::from(1);
+        }
+    };
+    println!(
+        "{} (namespace {}, launcher pid {}): {}{}",
+        st.launch_file,
+        st.namespace,
+        st.launcher_pid,
+        st.state,
+        st.outcome.map(|o| format!(", {o}")).unwrap_or_default()
+    );
+    println!(
+        "{:<12} {:<9} {:>8} {:>8}  last exit",
+        "service", "state", "pid", "restarts"
+    );
+    for s in &st.services {
+        println!(
+            "{:<12} {:<9} {:>8} {:>8}  {}",
+            s.name,
+            s.state,
+            s.pid.map(|p| p.to_string()).unwrap_or_else(|| "-".into()),
+            s.restarts,
+            s.last_exit.as_deref().unwrap_or("-")
+        );
+    }
+    ExitCode::SUCCESS
 }
 
 fn main() -> ExitCode {
@@ -78,6 +124,9 @@ fn main() -> ExitCode {
                 ExitCode::from(1)
             }
         };
+    }
+    if cli.status {
+        return print_status(&cli);
     }
     let Some(path) = cli.file.clone() else {
         eprintln!("error: no launch file given (usage: vtm-launch [--check] FILE, or vtm-launch --cleanup)");

@@ -139,3 +139,43 @@ fn cleanup_reports_what_it_found() {
     assert!(so.starts_with("iceoryx2 cleanup: "), "{so}");
     assert!(so.contains("dead nodes removed"), "{so}");
 }
+
+#[test]
+fn status_prints_the_status_file() {
+    let file = scratch_file(
+        "launch-status.json",
+        r#"{"format":"vtm-launch-status/1","namespace":"nsq","launch_file":"launch/sim.toml","launcher_pid":42,"state":"running","outcome":null,"exit_code":null,
+           "services":[{"name":"sim","binary":"/b/vtm-sim","pid":100,"restarts":0,"state":"running","last_exit":null},
+                       {"name":"vision","binary":"/b/vtm-vision","pid":null,"restarts":3,"state":"backoff","last_exit":"signal 9"}]}"#,
+    );
+    let out = vtm(&[
+        "status",
+        "--run-dir",
+        file.parent().unwrap().to_str().unwrap(),
+    ]);
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines: Vec<&str> = so.lines().collect();
+    assert_eq!(
+        lines[0],
+        "launch/sim.toml (namespace nsq, launcher pid 42): running"
+    );
+    assert!(
+        lines[2]
+            .split_whitespace()
+            .eq(["sim", "running", "100", "0", "-"]),
+        "{so}"
+    );
+    assert!(
+        lines[3]
+            .split_whitespace()
+            .eq(["vision", "backoff", "-", "3", "signal", "9"]),
+        "{so}"
+    );
+    let out = vtm(&["status", "--run-dir", "/nonexistent"]);
+    assert_eq!(out.status.code(), Some(1));
+}
