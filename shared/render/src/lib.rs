@@ -20,9 +20,12 @@
 //! without roll a row sees a straight, evenly sampled line across the robot's
 //! path: constant forward distance, lateral offset linear in the column); the world
 //! surface (signed distance to the noisy path edge, illumination, colour
-//! variation) is rasterised once into a grid of [`CELL_M`] cells. Per pixel a
-//! frame costs one rigid transform, a bilinear lookup and three integer
-//! hashes.
+//! variation) is rasterised once into tiled grids of [`CELL_M`] cells (and
+//! 8x coarser cells for ground beyond [`COARSE_FROM_M`]). Per pixel a frame
+//! costs a fixed-point step along the row, one 8-byte cell load (a bilinear
+//! edge blend only in edge cells), two texture hashes and a noise-table read:
+//! about 2.7-4 ms per 640x480 frame on one core of the build machine
+//! (`cargo bench -p vtm-render --bench render`).
 
 pub mod map;
 pub mod noise;
@@ -44,6 +47,8 @@ const SD_PER_M: f64 = 200.0;
 /// Entries of the sensor noise table (a power of two, more than a frame's
 /// pixels, read sequentially from a per-frame random offset).
 const NOISE_LEN: usize = 1 << 19;
+/// Ground further ahead than this is drawn as if at this distance.
+pub const MAX_VIEW_M: f64 = 2000.0;
 /// Colour distant ground fades to (aerial perspective).
 pub const HAZE_RGB: [i32; 3] = [150, 172, 170];
 /// Ground nearer than this is not hazed at all.
@@ -214,12 +219,16 @@ impl Renderer {
             .map(|v| {
                 let a = camera.pixel_to_ground(0.0, v as f64)?;
                 let b = camera.pixel_to_ground(last, v as f64)?;
+                // Rows just below the horizon see ground kilometres away:
+                // pull them in along their rays to MAX_VIEW_M (all hazy grass
+                // there) so that grid coordinates stay small.
+                let k = (MAX_VIEW_M / a.x).min(1.0);
                 Some(RowRay {
                     level: usize::from(a.x > COARSE_FROM_M),
                     haze: haze_weight(a.x),
-                    x_m: a.x,
-                    y0_m: a.y,
-                    dy_m: (b.y - a.y) / last,
+                    x_m: a.x * k,
+                    y0_m: a.y * k,
+                    dy_m: (b.y - a.y) / last * k,
                 })
             })
             .collect();
@@ -508,19 +517,22 @@ impl Renderer {
         let params: [LevelFrame; 2] = std::array::from_fn(|i| {
             let lv = &self.levels[i];
             let inv = 1.0 / lv.cell_m;
+            let bits =
+                |lattice_m: f64| (lv.cell_m / lattice_m).log2().round().clamp(0.0, 24.0) as u32;
+            let one = 4_294_967_296.0;
+            let r_cells = self.base_r2.sqrt() * inv * 65536.0;
             LevelFrame {
-                s: (sin * inv) as f32,
-                c: (cos * inv) as f32,
-                gx0: ((pose.east_m - self.origin.x) * inv) as f32,
-                gy0: ((pose.north_m - self.origin.y) * inv) as f32,
-                // Grain lattices in cell units: 5.5 mm and 1.8 cm.
-                k_fine: (lv.cell_m / 0.0055) as f32,
-                k_mid: (lv.cell_m / 0.018) as f32,
-                base_gx: ((self.base_at.x - self.origin.x) * inv) as f32,
-                base_gy: ((self.base_at.y - self.origin.y) * inv) as f32,
-                base_r2: (self.base_r2 * inv * inv) as f32,
-                nx: lv.nx as i32,
-                ny: lv.ny as i32,
+                s: sin * inv,
+                c: cos * inv,
+                gx0: (pose.east_m - self.origin.x) * inv,
+                gy0: (pose.north_m - self.origin.y) * inv,
+                fine_shift: 32 - bits(0.005),
+                mid_shift: 32 - bits(0.02),
+                base_fx: ((self.base_at.x - self.origin.x) * inv * one) as i64,
+                base_fy: ((self.base_at.y - self.origin.y) * inv * one) as i64,
+                base_r2: (r_cells * r_cells) as i64,
+                nx: lv.nx as u64,
+                ny: lv.ny as u64,
             }
         });
         let gs = self.grain_seed;
@@ -541,7 +553,9 @@ impl Renderer {
                 nidx = (nidx + stride * w) & mask;
                 continue;
             };
-            // Grid position of the row's first pixel and step per column.
+            // Grid position of the row's first pixel and step per column, in
+            // 32.32 fixed-point cells (exact stepping, no float conversions
+            // per pixel).
             let lv = &self.levels[ray.level];
             let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
             let LevelFrame {
@@ -549,28 +563,25 @@ impl Renderer {
                 c,
                 gx0,
                 gy0,
-                k_fine,
-                k_mid,
-                base_gx,
-                base_gy,
+                fine_shift,
+                mid_shift,
+                base_fx,
+                base_fy,
                 base_r2,
                 nx,
                 ny,
             } = params[ray.level];
-            let (x, y0, dy) = (ray.x_m as f32, ray.y0_m as f32, ray.dy_m as f32);
+            let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
             let haze = ray.haze;
-            let fx0 = gx0 + c * x - s * y0;
-            let fy0 = gy0 + s * x + c * y0;
-            let (dfx, dfy) = (-s * dy, c * dy);
+            let one = 4_294_967_296.0; // 2^32
+            let mut fx = ((gx0 + c * x - s * y0) * one) as i64;
+            let mut fy = ((gy0 + s * x + c * y0) * one) as i64;
+            let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
             let vig_row = &self.vignette[v * w..(v + 1) * w];
             for (u, px) in row.chunks_exact_mut(3).enumerate() {
                 nidx = (nidx + stride) & mask;
-                let fx = fx0 + dfx * u as f32;
-                let fy = fy0 + dfy * u as f32;
-                // Truncation is the floor for the non-negative positions used.
-                let (ix, iy) = (fx as i32, fy as i32);
-                let (ixf, iyf) = (ix as f32, iy as f32);
-                let cell = if fx >= 0.0 && fy >= 0.0 && ix < nx && iy < ny {
+                let (ix, iy) = (fx >> 32, fy >> 32);
+                let cell = if (ix as u64) < nx && (iy as u64) < ny {
                     tiles[tile_index(tiles_x, ix as usize, iy as usize)]
                 } else {
                     FAR_PACKED
@@ -581,19 +592,30 @@ impl Renderer {
                 } else if cell.flags & PURE_PATH != 0 {
                     256
                 } else {
-                    let [s00, s10, s01, s11] = cell.sd.map(|v| v as f32);
-                    let tx = fx - ixf;
-                    let ty = fy - iyf;
-                    let top = s00 + (s10 - s00) * tx;
-                    let bot = s01 + (s11 - s01) * tx;
-                    let sd = top + (bot - top) * ty;
-                    ((sd * 32.0) as i32 + 128).clamp(0, 256)
+                    let [s00, s10, s01, s11] = cell.sd.map(|v| v as i32);
+                    let tx = ((fx >> 24) & 255) as i32;
+                    let ty = ((fy >> 24) & 255) as i32;
+                    let top = s00 * 256 + (s10 - s00) * tx;
+                    let bot = s01 * 256 + (s11 - s01) * tx;
+                    // sd in 1/65536 units; t = 128 + 32 * sd.
+                    let sd = top * 256 + (bot - top) * ty;
+                    ((sd >> 11) + 128).clamp(0, 256)
                 };
 
-                // One fine (5-6 mm) and one mid (1.6-2 cm) lattice hash feed both
+                // One fine (5 mm) and one mid (2 cm) lattice hash feed both
                 // textures: grass blades / tufts and gravel grains / pebbles.
-                let hf = hash2_fast((fx * k_fine) as i32, (fy * k_fine) as i32, gs);
-                let hm = hash2_fast((fx * k_mid) as i32, (fy * k_mid) as i32, gs ^ 0x5555);
+                let hf = hash2_fast((fx >> fine_shift) as i32, (fy >> fine_shift) as i32, gs);
+                let hm = hash2_fast(
+                    (fx >> mid_shift) as i32,
+                    (fy >> mid_shift) as i32,
+                    gs ^ 0x5555,
+                );
+                let (bx, by) = (
+                    fx.wrapping_sub(base_fx) >> 16,
+                    fy.wrapping_sub(base_fy) >> 16,
+                );
+                fx = fx.wrapping_add(dfx);
+                fy = fy.wrapping_add(dfy);
 
                 let alb = &self.albedo[cell.var as usize];
                 let (mut r, mut g, mut b) = (0, 0, 0);
@@ -621,9 +643,7 @@ impl Renderer {
                     }
                 }
                 if cell.flags & NEAR_BASE != 0 {
-                    let dx = fx - base_gx;
-                    let dy = fy - base_gy;
-                    if dx * dx + dy * dy <= base_r2 {
+                    if bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2 {
                         let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
                         r = self.base_rgb[0] as i32 + spot;
                         g = self.base_rgb[1] as i32 + spot;
@@ -670,17 +690,22 @@ impl std::fmt::Debug for Renderer {
 /// grid position, texture lattice scales, the base disc in cells.
 #[derive(Debug, Clone, Copy)]
 struct LevelFrame {
-    s: f32,
-    c: f32,
-    gx0: f32,
-    gy0: f32,
-    k_fine: f32,
-    k_mid: f32,
-    base_gx: f32,
-    base_gy: f32,
-    base_r2: f32,
-    nx: i32,
-    ny: i32,
+    /// Sine and cosine of the yaw, divided by the cell size.
+    s: f64,
+    c: f64,
+    /// The robot's position in cells.
+    gx0: f64,
+    gy0: f64,
+    /// Right shifts of 32.32 cell coordinates giving the 5 mm and 2 cm
+    /// texture lattices.
+    fine_shift: u32,
+    mid_shift: u32,
+    /// Base centre in 32.32 cells, radius squared in 16.16 cells squared.
+    base_fx: i64,
+    base_fy: i64,
+    base_r2: i64,
+    nx: u64,
+    ny: u64,
 }
 
 /// Index of cell `(x, y)` in a tiled grid `tiles_x` tiles wide.

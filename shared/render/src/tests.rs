@@ -283,6 +283,7 @@ fn row_rays_match_the_calibration_at_every_pixel() {
             let truth = cam.pixel_to_ground(u as f64, v as f64);
             match (r.rows[v], truth) {
                 (None, None) => {}
+                (Some(_), Some(g)) if g.x > MAX_VIEW_M => {}
                 (Some(ray), Some(g)) => {
                     let p = Vector2::new(ray.x_m, ray.y0_m + ray.dy_m * u as f64);
                     worst = worst.max((p - g).norm() / g.norm().max(1.0));
