@@ -642,13 +642,13 @@ impl Renderer {
                         b += ((pb - b) * t) >> 8;
                     }
                 }
-                if cell.flags & NEAR_BASE != 0 {
-                    if bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2 {
-                        let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
-                        r = self.base_rgb[0] as i32 + spot;
-                        g = self.base_rgb[1] as i32 + spot;
-                        b = self.base_rgb[2] as i32 + spot;
-                    }
+                if cell.flags & NEAR_BASE != 0
+                    && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2
+                {
+                    let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
+                    r = self.base_rgb[0] as i32 + spot;
+                    g = self.base_rgb[1] as i32 + spot;
+                    b = self.base_rgb[2] as i32 + spot;
                 }
 
                 // Illumination, vignetting, exposure, sensor noise.
