@@ -402,26 +402,50 @@ impl Supervisor {
         }
     }
 
+    /// If service `i`'s process exited, kills what is left of its process
+    /// group (while the exited leader still holds the group id, so the id
+    /// cannot have been reused), reaps it and returns how it ended.
+    fn reap_one(&mut self, i: usize) -> Option<ExitKind> {
+        let p = self.procs[i].as_mut()?;
+        // SAFETY: siginfo_t is plain data; waitid fills it in.
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        // SAFETY: WNOWAIT only looks: the child stays a zombie until try_wait.
+        let r = unsafe {
+            libc::waitid(
+                libc::P_PID,
+                p.pid as libc::id_t,
+                &mut info,
+                libc::WEXITED | libc::WNOHANG | libc::WNOWAIT,
+            )
+        };
+        // SAFETY: si_pid is valid for a filled-in SIGCHLD siginfo.
+        let exited = r != 0 || unsafe { info.si_pid() } != 0;
+        if !exited {
+            return None;
+        }
+        // SAFETY: signalling the process group we created for this child.
+        unsafe { libc::kill(-(p.pid as libc::pid_t), libc::SIGKILL) };
+        let kind = match p.child.try_wait() {
+            Ok(Some(st)) => exit_kind(st),
+            Ok(None) => return None,
+            Err(e) => {
+                log(format_args!("waitpid({}) failed: {e}", p.pid));
+                ExitKind::Code(-1)
+            }
+        };
+        self.procs[i] = None;
+        Some(kind)
+    }
+
     /// Reaps every child that exited; returns the actions its exit causes.
     fn reap(&mut self, queue: &mut VecDeque<Action>) {
         for i in 0..self.procs.len() {
-            let Some(p) = self.procs[i].as_mut() else {
+            let Some(pid) = self.procs[i].as_ref().map(|p| p.pid) else {
                 continue;
             };
-            let status = match p.child.try_wait() {
-                Ok(Some(st)) => st,
-                Ok(None) => continue,
-                Err(e) => {
-                    log(format_args!("waitpid({}) failed: {e}", p.pid));
-                    continue;
-                }
+            let Some(kind) = self.reap_one(i) else {
+                continue;
             };
-            let pid = p.pid;
-            // Leftovers of its process group go with it.
-            // SAFETY: signalling a process group we created.
-            unsafe { libc::kill(-(pid as libc::pid_t), libc::SIGKILL) };
-            self.procs[i] = None;
-            let kind = exit_kind(status);
             let now = self.now();
             let acts = self.core.exited(i, now, kind);
             let next = match self.core.phase(i) {
@@ -584,21 +608,14 @@ impl Supervisor {
     fn wait_exit(&mut self, i: usize, timeout: Duration, graceful: bool) -> bool {
         let deadline = Instant::now() + timeout;
         loop {
-            let Some(p) = self.procs[i].as_mut() else {
+            let Some(has_pidfd) = self.procs[i].as_ref().map(|p| p.pidfd.is_some()) else {
                 return true;
             };
-            let reaped = match p.child.try_wait() {
-                Ok(Some(st)) => Some(exit_kind(st)),
-                Ok(None) => None,
-                Err(_) => Some(ExitKind::Code(-1)),
-            };
-            if let Some(kind) = reaped {
-                self.procs[i] = None;
+            if let Some(kind) = self.reap_one(i) {
                 let now = self.now();
                 self.core.exited(i, now, kind);
                 return true;
             }
-            let has_pidfd = p.pidfd.is_some();
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() {
                 return false;
@@ -660,8 +677,6 @@ impl Supervisor {
                     log(format_args!("{name} (pid {pid}) could not be reaped"));
                 }
             }
-            // SAFETY: leftovers of its process group.
-            unsafe { libc::kill(-(pid as libc::pid_t), libc::SIGKILL) };
             self.procs[i] = None;
             self.write_status("stopping");
         }
