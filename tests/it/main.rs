@@ -7,3 +7,4 @@
 mod common;
 mod robot_link;
 mod launcher;
+mod vision;

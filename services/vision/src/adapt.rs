@@ -1,12 +1,16 @@
 //! [`ColorAdapter`]: adaptive path colour (the paper's future work). It learns
 //! the HSV statistics of the path in front of the robot (the middle of the
 //! traversed rows) and, every few frames, recompiles the lookup table from a
-//! box of `mean ± k·sd`, kept inside the configured box widened by a margin so
-//! that it cannot drift onto the grass.
+//! box of `mean ± k·sd`, its saturation and value kept inside the configured
+//! boxes widened by a margin and its hue half-width capped, so that it cannot
+//! drift onto the grass.
 
 use crate::color::{rgb_to_hsv, ColorLut};
 use crate::config::{HsvRange, VisionConfig};
 use crate::traverse::{Traversal, ViewGeometry};
+
+/// Largest half-width of the learnt hue box, degrees.
+pub const MAX_HUE_HALF_DEG: f64 = 45.0;
 
 /// Running colour statistics of the path.
 #[derive(Debug, Clone)]
@@ -28,18 +32,15 @@ pub struct ColorAdapter {
 
 impl ColorAdapter {
     pub fn new(cfg: &VisionConfig) -> Self {
-        // The hull of the configured boxes, widened: the learnt box stays inside.
+        // The hull of the configured boxes' saturation and value, widened:
+        // the learnt box stays inside (hue is bounded by MAX_HUE_HALF_DEG).
         let mut lim = cfg.path_hsv[0];
         for r in &cfg.path_hsv[1..] {
-            lim.hue_min_deg = lim.hue_min_deg.min(r.hue_min_deg);
-            lim.hue_max_deg = lim.hue_max_deg.max(r.hue_max_deg);
             lim.sat_min = lim.sat_min.min(r.sat_min);
             lim.sat_max = lim.sat_max.max(r.sat_max);
             lim.val_min = lim.val_min.min(r.val_min);
             lim.val_max = lim.val_max.max(r.val_max);
         }
-        lim.hue_min_deg = (lim.hue_min_deg - 10.0).max(0.0);
-        lim.hue_max_deg = (lim.hue_max_deg + 10.0).min(360.0);
         lim.sat_min = (lim.sat_min - 0.05).max(0.0);
         lim.sat_max = (lim.sat_max + 0.1).min(1.0);
         lim.val_min = (lim.val_min - 0.1).max(0.0);
@@ -117,8 +118,9 @@ impl ColorAdapter {
         let k = self.sigmas;
         let lim = self.limit;
         let r = HsvRange {
-            hue_min_deg: (hm - k * hsd).clamp(lim.hue_min_deg, lim.hue_max_deg),
-            hue_max_deg: (hm + k * hsd).clamp(lim.hue_min_deg, lim.hue_max_deg),
+            // The hue box may wrap through 0 (min > max); its half-width is capped.
+            hue_min_deg: (hm - (k * hsd).min(MAX_HUE_HALF_DEG)).rem_euclid(360.0),
+            hue_max_deg: (hm + (k * hsd).min(MAX_HUE_HALF_DEG)).rem_euclid(360.0),
             sat_min: (self.s[0] - k * ssd).clamp(lim.sat_min, lim.sat_max),
             sat_max: (self.s[0] + k * ssd).clamp(lim.sat_min, lim.sat_max),
             val_min: (self.v[0] - k * vsd).clamp(lim.val_min, lim.val_max),

@@ -129,6 +129,11 @@ pub struct VisionConfig {
     pub back_exclusion_deg: f64,
     /// Region centres count for exits only this far beyond the crossing disc, m.
     pub beyond_disc_m: f64,
+    /// An exit's direction is the line through its region centres (over the
+    /// frames) when they spread at least this much along it (sd), m...
+    pub line_min_spread_m: f64,
+    /// ...and that line agrees with the bearing from the centre within this, degrees.
+    pub line_max_disagreement_deg: f64,
     /// Bearings of region points closer than this are one exit, degrees.
     pub exit_merge_deg: f64,
     /// An exit needs region points from at least this many frames.
@@ -196,6 +201,15 @@ fn default_path_hsv() -> Vec<HsvRange> {
             val_min: 0.18,
             val_max: 0.98,
         },
+        // Gravel in tree shadows: dark, and sensor noise lifts its saturation.
+        HsvRange {
+            hue_min_deg: 345.0,
+            hue_max_deg: 75.0,
+            sat_min: 0.0,
+            sat_max: 0.66,
+            val_min: 0.05,
+            val_max: 0.30,
+        },
     ]
 }
 
@@ -243,6 +257,8 @@ impl Default for VisionConfig {
             back_exclusion_deg: 40.0,
             exit_merge_deg: 22.0,
             beyond_disc_m: 0.7,
+            line_min_spread_m: 0.25,
+            line_max_disagreement_deg: 20.0,
             exit_min_frames: 3,
             base_min_area_m2: 0.12,
             base_min_frame_ratio: 0.3,
@@ -348,6 +364,8 @@ impl VisionConfig {
             ("end_margin_m", self.end_margin_m),
             ("back_exclusion_deg", self.back_exclusion_deg),
             ("beyond_disc_m", self.beyond_disc_m),
+            ("line_min_spread_m", self.line_min_spread_m),
+            ("line_max_disagreement_deg", self.line_max_disagreement_deg),
             ("base_min_area_m2", self.base_min_area_m2),
             ("turn_min_radps", self.turn_min_radps),
             ("depart_m", self.depart_m),

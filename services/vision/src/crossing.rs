@@ -522,6 +522,39 @@ pub struct ExitParams {
     pub base_min_frame_ratio: f64,
     /// Region centres count only this far beyond the crossing disc, m.
     pub beyond_disc_m: f64,
+    /// An exit's direction comes from the line through its region centres
+    /// when they spread at least this much along it (standard deviation), m...
+    pub line_min_spread_m: f64,
+    /// ...and the line agrees with the bearing from the centre within this, degrees.
+    pub line_max_disagreement_deg: f64,
+}
+
+/// Principal axis of a point set: (unit axis, sd along, sd across, mean).
+fn principal_axis(pts: &[Vector2<f64>]) -> Option<(Vector2<f64>, f64, f64, Vector2<f64>)> {
+    if pts.len() < 3 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mean = pts.iter().fold(Vector2::zeros(), |a, b| a + b) / n;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let d = p - mean;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let (sxx, sxy, syy) = (sxx / n, sxy / n, syy / n);
+    let tr = sxx + syy;
+    let det = sxx * syy - sxy * sxy;
+    let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
+    let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(0.0));
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some((
+        Vector2::new(angle.cos(), angle.sin()),
+        l1.sqrt(),
+        l2.sqrt(),
+        mean,
+    ))
 }
 
 /// Per-frame crossing measurements accumulated in the odometry frame.
@@ -660,7 +693,7 @@ impl CrossingTracker {
         // Regions near the disc are cuts of the disc itself or neighbouring
         // exits merged where they leave it: only those clearly beyond count.
         let min_dist = self.disc_radius_m() + p.beyond_disc_m;
-        let mut b: Vec<(f64, f64, u32)> = Vec::new();
+        let mut b: Vec<(f64, f64, u32, Vector2<f64>)> = Vec::new();
         for &(q, size, frame) in &self.points {
             let d = q - c;
             let dist = d.norm();
@@ -671,7 +704,7 @@ impl CrossingTracker {
             if azimuth_diff_deg(az, back_az).abs() < p.back_exclusion_deg {
                 continue;
             }
-            b.push((az, dist * size.clamp(0.2, 3.0), frame));
+            b.push((az, dist * size.clamp(0.2, 3.0), frame, q));
         }
         b.sort_by(|x, y| x.0.total_cmp(&y.0));
         let mut exits = Vec::new();
@@ -689,8 +722,9 @@ impl CrossingTracker {
                 }
             }
             let s = split.unwrap_or(0);
-            let order: Vec<(f64, f64, u32)> = (0..n).map(|k| b[(s + k) % n]).collect();
-            let mut cluster: Vec<(f64, f64, u32)> = vec![order[0]];
+            let order: Vec<(f64, f64, u32, Vector2<f64>)> =
+                (0..n).map(|k| b[(s + k) % n]).collect();
+            let mut cluster: Vec<(f64, f64, u32, Vector2<f64>)> = vec![order[0]];
             let mut clusters = Vec::new();
             for w in order.windows(2) {
                 if wrap_deg(w[1].0 - w[0].0) > p.merge_deg {
@@ -707,11 +741,34 @@ impl CrossingTracker {
                     continue;
                 }
                 let mut s = Vector2::zeros();
-                for &(az, w, _) in &cl {
+                for &(az, w, _, _) in &cl {
                     let r = az.to_radians();
                     s += Vector2::new(r.cos(), r.sin()) * w;
                 }
-                exits.push(wrap_deg(s.y.atan2(s.x).to_degrees()));
+                let from_centre = wrap_deg(s.y.atan2(s.x).to_degrees());
+                // The region centres of one exit, seen from successive
+                // positions, lie along its centreline: their principal axis
+                // gives the exit direction without relying on the centre.
+                let pts: Vec<Vector2<f64>> = cl.iter().map(|x| x.3).collect();
+                let dir = match principal_axis(&pts) {
+                    Some((axis, along_sd, across_sd, mean))
+                        if along_sd >= p.line_min_spread_m && across_sd <= 0.5 * along_sd =>
+                    {
+                        let axis = if axis.dot(&(mean - c)) < 0.0 {
+                            -axis
+                        } else {
+                            axis
+                        };
+                        let az = self.azimuth_of(axis.y.atan2(axis.x));
+                        if azimuth_diff_deg(az, from_centre).abs() <= p.line_max_disagreement_deg {
+                            az
+                        } else {
+                            from_centre
+                        }
+                    }
+                    _ => from_centre,
+                };
+                exits.push(dir);
             }
         }
         exits.sort_by(f64::total_cmp);

@@ -644,6 +644,8 @@ impl Genav {
                         base_min_area_m2: self.cfg.base_min_area_m2,
                         base_min_frame_ratio: self.cfg.base_min_frame_ratio,
                         beyond_disc_m: self.cfg.beyond_disc_m,
+                        line_min_spread_m: self.cfg.line_min_spread_m,
+                        line_max_disagreement_deg: self.cfg.line_max_disagreement_deg,
                     };
                     match tracker.finish(&params) {
                         Some(m) => {

@@ -341,17 +341,27 @@ pub fn run(
                         })
                         .map(|x| x.path)
                 };
-                let choice = options
+                let usable: Vec<f64> = options
                     .iter()
                     .copied()
                     .filter(|a| {
                         r.unavailable_azimuth_deg
                             .is_none_or(|u| azimuth_diff_deg(*a, u).abs() > 20.0)
                     })
+                    .collect();
+                // An exit not taken yet from here; else the first step toward
+                // the nearest crossing that still has one (breadth-first on the world).
+                let choice = usable
+                    .iter()
+                    .copied()
                     .find(|a| path_of(*a).is_some_and(|p| !taken.contains(&(k, p))))
                     .or_else(|| {
-                        let n = options.len().max(1);
-                        options.get((rep.checks.len() * 7 + 3) % n).copied()
+                        let step = first_step_to_untaken(world, k, &taken)?;
+                        usable.iter().copied().find(|a| path_of(*a) == Some(step))
+                    })
+                    .or_else(|| {
+                        let n = usable.len().max(1);
+                        usable.get((rep.checks.len() * 7 + 3) % n).copied()
                     });
                 let d = match choice {
                     Some(az) => Decision::Exit {
@@ -449,6 +459,34 @@ pub fn run(
     rep.sim_time_s = t;
     rep.exits_taken = taken.len();
     rep
+}
+
+/// The path to leave `from` by to reach, in the fewest crossings, one that
+/// still has an exit not taken.
+fn first_step_to_untaken(
+    world: &World,
+    from: usize,
+    taken: &HashSet<(usize, usize)>,
+) -> Option<usize> {
+    let n = world.crossings.len();
+    let mut first: Vec<Option<usize>> = vec![None; n];
+    let mut seen = vec![false; n];
+    let mut queue = std::collections::VecDeque::new();
+    seen[from] = true;
+    queue.push_back(from);
+    while let Some(c) = queue.pop_front() {
+        if c != from && world.exits(c).iter().any(|e| !taken.contains(&(c, e.path))) {
+            return first[c];
+        }
+        for e in world.exits(c) {
+            if !seen[e.to] {
+                seen[e.to] = true;
+                first[e.to] = if c == from { Some(e.path) } else { first[c] };
+                queue.push_back(e.to);
+            }
+        }
+    }
+    None
 }
 
 /// Compares one report with the world at the true pose.
