@@ -615,3 +615,34 @@ subscribes = []
     let env = log.find("[vtm-launch] env (pid").unwrap_or(0);
     assert!(late < env, "stop order:\n{log}");
 }
+
+/// When a service dies, what it left running in its process group dies too.
+#[test]
+fn launcher_kills_the_leftovers_of_a_dead_service() {
+    let ns = unique_ns("group");
+    let dir = scratch(&ns);
+    let file = dir.join("l.toml");
+    std::fs::write(
+        &file,
+        "format = \"vtm-launch/1\"\n\n[[service]]\nname = \"parent\"\nbinary = \"/bin/sh\"\nargs = [\"-c\", \"sleep 60 & echo child=$!; exec sleep 61\"]\nrestart = \"never\"\npublishes = []\nsubscribes = []\n",
+    )
+    .unwrap();
+    let mut l = Launcher::start(&file, &ns, &dir.join("run"), &[]);
+    let log_path = l.log.clone();
+    let child: u32 = wait_for(Duration::from_secs(10), || {
+        let log = std::fs::read_to_string(&log_path).ok()?;
+        log.lines()
+            .find_map(|l| l.strip_prefix("[parent] child="))
+            .and_then(|p| p.trim().parse().ok())
+    })
+    .unwrap_or_else(|| panic!("no child pid; log:\n{}", l.log()));
+    let leader = l.pids().and_then(|p| p[0].1).expect("leader pid");
+    assert!(process_alive(child) && process_alive(leader));
+    kill(leader, SIGKILL);
+    // restart = "never": the run fails (4), and the orphan went with its leader.
+    assert_eq!(l.wait_exit(Duration::from_secs(10)), Some(4), "{}", l.log());
+    wait_for(Duration::from_secs(5), || {
+        (!process_alive(child)).then_some(())
+    })
+    .unwrap_or_else(|| panic!("pid {child} of the dead service's group survived"));
+}
