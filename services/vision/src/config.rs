@@ -258,7 +258,7 @@ impl Default for VisionConfig {
             exit_merge_deg: 22.0,
             beyond_disc_m: 0.7,
             line_min_spread_m: 0.25,
-            line_max_disagreement_deg: 20.0,
+            line_max_disagreement_deg: 35.0,
             exit_min_frames: 3,
             base_min_area_m2: 0.12,
             base_min_frame_ratio: 0.3,

@@ -557,6 +557,13 @@ fn principal_axis(pts: &[Vector2<f64>]) -> Option<(Vector2<f64>, f64, f64, Vecto
     ))
 }
 
+/// What [`CrossingTracker`] measures from one centre.
+struct Measured {
+    exits: Vec<f64>,
+    back_az: f64,
+    lines: Vec<(Vector2<f64>, Vector2<f64>)>,
+}
+
 /// Per-frame crossing measurements accumulated in the odometry frame.
 #[derive(Debug, Clone, Default)]
 pub struct CrossingTracker {
@@ -667,12 +674,13 @@ impl CrossingTracker {
         wrap_deg(self.offset_deg() - angle_rad.to_degrees())
     }
 
-    /// Turns the accumulated measurements into exits. `None` when nothing was measured.
-    pub fn finish(&self, p: &ExitParams) -> Option<CrossingMeasurement> {
-        let c = self.centre()?;
+    /// Exits (azimuths), the way back (azimuth) and the exit centrelines
+    /// (mean point, unit axis, odometry frame) seen from centre `c`.
+    fn measure(&self, c: Vector2<f64>, p: &ExitParams) -> Option<Measured> {
         if self.frames == 0 {
             return None;
         }
+        let mut lines = Vec::new();
         // The way back: toward where the robot was ~3 m before the centre.
         let back = self
             .trail
@@ -761,6 +769,7 @@ impl CrossingTracker {
                         };
                         let az = self.azimuth_of(axis.y.atan2(axis.x));
                         if azimuth_diff_deg(az, from_centre).abs() <= p.line_max_disagreement_deg {
+                            lines.push((mean, axis));
                             az
                         } else {
                             from_centre
@@ -772,11 +781,70 @@ impl CrossingTracker {
             }
         }
         exits.sort_by(f64::total_cmp);
+        Some(Measured {
+            exits,
+            back_az,
+            lines,
+        })
+    }
+
+    /// The approach centreline from the robot's trail near the crossing.
+    fn approach_line(&self, c: Vector2<f64>) -> Option<(Vector2<f64>, Vector2<f64>)> {
+        let pts: Vec<Vector2<f64>> = self
+            .trail
+            .iter()
+            .copied()
+            .filter(|q| (1.0..=4.5).contains(&(q - c).norm()))
+            .collect();
+        match principal_axis(&pts) {
+            Some((axis, along, across, mean)) if along >= 0.4 && across <= 0.25 * along => {
+                Some((mean, axis))
+            }
+            _ => None,
+        }
+    }
+
+    /// The crossing centre: where the exit centrelines and the approach
+    /// centreline meet (least squares), when at least two well-crossing lines
+    /// are known; otherwise the mean of the per-frame disc centres.
+    pub fn refined_centre(&self, p: &ExitParams) -> Option<Vector2<f64>> {
+        let c0 = self.centre()?;
+        let Some(m) = self.measure(c0, p) else {
+            return Some(c0);
+        };
+        let mut lines = m.lines;
+        lines.extend(self.approach_line(c0));
+        if lines.len() < 2 {
+            return Some(c0);
+        }
+        let mut a = nalgebra::Matrix2::<f64>::zeros();
+        let mut bv = Vector2::zeros();
+        for (q, u) in &lines {
+            let proj = nalgebra::Matrix2::identity() - u * u.transpose();
+            a += proj;
+            bv += proj * q;
+        }
+        let eig = a.symmetric_eigen();
+        let min_eig = eig.eigenvalues.min();
+        if min_eig < 0.3 * (lines.len() as f64 - 1.0).max(1.0) * 0.5 {
+            return Some(c0);
+        }
+        let c1 = a.try_inverse()? * bv;
+        if (c1 - c0).norm() > 1.5 || !c1.x.is_finite() {
+            return Some(c0);
+        }
+        Some(c1)
+    }
+
+    /// Turns the accumulated measurements into exits. `None` when nothing was measured.
+    pub fn finish(&self, p: &ExitParams) -> Option<CrossingMeasurement> {
+        let c = self.refined_centre(p)?;
+        let m = self.measure(c, p)?;
         let base_seen = self.centre_frames > 0
             && self.base_frames as f64 >= p.base_min_frame_ratio * self.centre_frames as f64;
         Some(CrossingMeasurement {
-            exits_azimuth_deg: exits,
-            entry_azimuth_deg: back_az,
+            exits_azimuth_deg: m.exits,
+            entry_azimuth_deg: m.back_az,
             base_seen,
             centre_odom: c,
             frames: self.frames,

@@ -622,7 +622,8 @@ impl Genav {
                 } else {
                     tracker.note_position(pos);
                 }
-                let centre = tracker.centre().unwrap_or(pos);
+                let params = self.exit_params();
+                let centre = tracker.refined_centre(&params).unwrap_or(pos);
                 let c = odom.to_robot(centre);
                 self.analysis.centre_robot = Some(c);
                 if measuring
@@ -637,16 +638,6 @@ impl Genav {
                     || c.x <= 0.0
                     || travelled > self.cfg.approach_max_m
                 {
-                    let params = ExitParams {
-                        back_exclusion_deg: self.cfg.back_exclusion_deg,
-                        merge_deg: self.cfg.exit_merge_deg,
-                        min_frames: self.cfg.exit_min_frames,
-                        base_min_area_m2: self.cfg.base_min_area_m2,
-                        base_min_frame_ratio: self.cfg.base_min_frame_ratio,
-                        beyond_disc_m: self.cfg.beyond_disc_m,
-                        line_min_spread_m: self.cfg.line_min_spread_m,
-                        line_max_disagreement_deg: self.cfg.line_max_disagreement_deg,
-                    };
                     match tracker.finish(&params) {
                         Some(m) => {
                             self.seq += 1;
@@ -853,6 +844,19 @@ impl Genav {
         };
         self.state = next;
         out
+    }
+
+    fn exit_params(&self) -> ExitParams {
+        ExitParams {
+            back_exclusion_deg: self.cfg.back_exclusion_deg,
+            merge_deg: self.cfg.exit_merge_deg,
+            min_frames: self.cfg.exit_min_frames,
+            base_min_area_m2: self.cfg.base_min_area_m2,
+            base_min_frame_ratio: self.cfg.base_min_frame_ratio,
+            beyond_disc_m: self.cfg.beyond_disc_m,
+            line_min_spread_m: self.cfg.line_min_spread_m,
+            line_max_disagreement_deg: self.cfg.line_max_disagreement_deg,
+        }
     }
 
     /// After turning at a crossing centre: is there a path leading away in front?
