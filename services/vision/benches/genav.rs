@@ -46,7 +46,7 @@ fn main() {
     let geo = ViewGeometry::new(&camera, cfg.max_range_m);
     let mut grid = GroundGrid::new(&camera, &geo);
 
-    // A path stretch and a crossing 3.5 m ahead (crossing B of the large world, from A).
+    // A path stretch and a crossing 4 m ahead (crossing B of the large world, from A).
     let a = world.crossing_index("A").expect("A");
     let b = world.crossing_index("B").expect("B");
     let path = world
@@ -62,7 +62,7 @@ fn main() {
     let mut stretch = vec![0u8; 640 * 480 * 3];
     renderer.render_into(&pose_at(len / 2.0), 1, &mut stretch);
     let mut crossing = vec![0u8; 640 * 480 * 3];
-    renderer.render_into(&pose_at(len - 3.5), 2, &mut crossing);
+    renderer.render_into(&pose_at(len - 4.0), 2, &mut crossing);
 
     let mut t = Traversal::default();
     let run =

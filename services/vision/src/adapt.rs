@@ -99,7 +99,7 @@ impl ColorAdapter {
             }
         }
         self.frames += 1;
-        if self.n < 500 || self.frames % self.every != 0 {
+        if self.n < 500 || !self.frames.is_multiple_of(self.every) {
             return None;
         }
         let hm = self.hs.atan2(self.hc).to_degrees().rem_euclid(360.0);

@@ -256,7 +256,7 @@ fn main() -> Result<()> {
                 )?;
                 let mut snap = args.debug_png.is_some()
                     && args.debug_every > 0
-                    && frame_count % args.debug_every == 0;
+                    && frame_count.is_multiple_of(args.debug_every);
                 if let Some(r) = &out.crossing {
                     info!(
                         seq = r.seq,
