@@ -136,3 +136,53 @@ impl ColorAdapter {
         Some(ColorLut::compile(&[r], &self.base))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::color::{rgb_to_hsv, PATH};
+    use crate::traverse::traverse;
+    use vtm_world::CameraModel;
+
+    #[test]
+    fn learns_the_path_colour_in_front_and_keeps_grass_out() {
+        let cam = CameraModel::default();
+        let cfg = VisionConfig {
+            adapt_every_frames: 5,
+            ..VisionConfig::default()
+        };
+        let geo = ViewGeometry::new(&cam, cfg.max_range_m);
+        let lut0 = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+        // A straight 1.6 m path of one gravel colour with noise, on grass.
+        let mut frame = vec![0u8; 640 * 480 * 3];
+        let mut seed = 5u32;
+        for v in 0..480 {
+            for u in 0..640 {
+                seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+                let n = (seed >> 28) as i32 - 8;
+                let on = cam.pixel_to_ground(u as f64, v as f64).is_some_and(|g| g.y.abs() <= 0.8);
+                let c = if on { [150, 135, 110] } else { [70, 120, 50] };
+                for k in 0..3 {
+                    frame[(v * 640 + u) * 3 + k] = (c[k] + n).clamp(0, 255) as u8;
+                }
+            }
+        }
+        let mut t = Traversal::default();
+        traverse(&frame, &lut0, &geo, 4, 40, 4, 40, &mut t);
+        let mut a = ColorAdapter::new(&cfg);
+        let mut lut = None;
+        for _ in 0..20 {
+            if let Some(l) = a.observe(&frame, &t, &geo) {
+                lut = Some(l);
+            }
+        }
+        let lut = lut.expect("a table was rebuilt");
+        let r = a.learnt().expect("a box was learnt");
+        let (h, s, v) = rgb_to_hsv(150.0, 135.0, 110.0);
+        assert!(r.contains(h, s, v), "{r:?} misses the path colour {h} {s} {v}");
+        // Tighter than the configured boxes, and grass stays out.
+        assert!(r.sat_max - r.sat_min < 0.4, "{r:?}");
+        assert_eq!(lut.class(150, 135, 110) & PATH, PATH);
+        assert_eq!(lut.class(70, 120, 50), 0);
+    }
+}
