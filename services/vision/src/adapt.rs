@@ -1,7 +1,7 @@
 //! [`ColorAdapter`]: adaptive path colour (the paper's future work). It learns
 //! the HSV statistics of the path in front of the robot (the middle of the
-//! traversed rows) and, every few frames, recompiles the lookup table from a
-//! box of `mean ± k·sd`, its saturation and value kept inside the configured
+//! traversed rows) and, every few frames, recompiles the lookup table from the
+//! configured boxes plus a learnt box of `mean ± k·sd`, its saturation and value kept inside the configured
 //! boxes widened by a margin and its hue half-width capped, so that it cannot
 //! drift onto the grass.
 
@@ -27,6 +27,7 @@ pub struct ColorAdapter {
     v: [f64; 2],
     limit: HsvRange,
     base: Vec<HsvRange>,
+    spec: Vec<HsvRange>,
     learnt: Option<HsvRange>,
 }
 
@@ -57,6 +58,7 @@ impl ColorAdapter {
             v: [0.0; 2],
             limit: lim,
             base: cfg.base_hsv.clone(),
+            spec: cfg.path_hsv.clone(),
             learnt: None,
         }
     }
@@ -133,7 +135,11 @@ impl ColorAdapter {
             return None;
         }
         self.learnt = Some(r);
-        Some(ColorLut::compile(&[r], &self.base))
+        // The learnt box extends the specification (shadowed gravel, for one,
+        // is rarely in front of the robot at start), it does not replace it.
+        let mut boxes = self.spec.clone();
+        boxes.push(r);
+        Some(ColorLut::compile(&boxes, &self.base))
     }
 }
 
@@ -180,7 +186,7 @@ mod tests {
         let r = a.learnt().expect("a box was learnt");
         let (h, s, v) = rgb_to_hsv(150.0, 135.0, 110.0);
         assert!(r.contains(h, s, v), "{r:?} misses the path colour {h} {s} {v}");
-        // Tighter than the configured boxes, and grass stays out.
+        // A tight box, and grass stays out.
         assert!(r.sat_max - r.sat_min < 0.4, "{r:?}");
         assert_eq!(lut.class(150, 135, 110) & PATH, PATH);
         assert_eq!(lut.class(70, 120, 50), 0);
