@@ -112,3 +112,42 @@ pub fn annotate(frame: &[u8], analysis: &FrameAnalysis, camera: &CameraModel) ->
     }
     img
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::traverse::{PathRow, Traversal};
+
+    #[test]
+    fn draws_rows_middle_and_mode_band() {
+        let cam = CameraModel::default();
+        let frame = vec![100u8; 640 * 480 * 3];
+        let rows = (0..10)
+            .map(|k| PathRow {
+                v: 479 - 4 * k,
+                left: 200,
+                right: 440,
+                clipped_left: false,
+                clipped_right: false,
+            })
+            .collect();
+        let a = FrameAnalysis {
+            traversal: Traversal {
+                rows,
+                last_row: 440,
+                bottom_mean_px: Some(320.0),
+                ..Default::default()
+            },
+            mode: 1,
+            ..Default::default()
+        };
+        let img = annotate(&frame, &a, &cam);
+        assert_eq!(img.dimensions(), (640, 480));
+        assert_eq!(img.get_pixel(200, 475).0, [255, 230, 0]); // boundary
+        assert_eq!(img.get_pixel(320, 470).0, [0, 90, 255]); // middle line
+        assert_eq!(img.get_pixel(10, 2).0, [0, 160, 0]); // traverse band
+        assert_eq!(img.get_pixel(10, 300).0, [100, 100, 100]); // untouched
+        // A frame of the wrong size still gives a picture.
+        assert_eq!(annotate(&[1, 2, 3], &a, &cam).dimensions(), (640, 480));
+    }
+}
