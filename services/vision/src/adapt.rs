@@ -166,7 +166,9 @@ mod tests {
             for u in 0..640 {
                 seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
                 let n = (seed >> 28) as i32 - 8;
-                let on = cam.pixel_to_ground(u as f64, v as f64).is_some_and(|g| g.y.abs() <= 0.8);
+                let on = cam
+                    .pixel_to_ground(u as f64, v as f64)
+                    .is_some_and(|g| g.y.abs() <= 0.8);
                 let c = if on { [150, 135, 110] } else { [70, 120, 50] };
                 for k in 0..3 {
                     frame[(v * 640 + u) * 3 + k] = (c[k] + n).clamp(0, 255) as u8;
@@ -185,7 +187,10 @@ mod tests {
         let lut = lut.expect("a table was rebuilt");
         let r = a.learnt().expect("a box was learnt");
         let (h, s, v) = rgb_to_hsv(150.0, 135.0, 110.0);
-        assert!(r.contains(h, s, v), "{r:?} misses the path colour {h} {s} {v}");
+        assert!(
+            r.contains(h, s, v),
+            "{r:?} misses the path colour {h} {s} {v}"
+        );
         // A tight box, and grass stays out.
         assert!(r.sat_max - r.sat_min < 0.4, "{r:?}");
         assert_eq!(lut.class(150, 135, 110) & PATH, PATH);

@@ -147,7 +147,7 @@ mod tests {
         assert_eq!(img.get_pixel(320, 470).0, [0, 90, 255]); // middle line
         assert_eq!(img.get_pixel(10, 2).0, [0, 160, 0]); // traverse band
         assert_eq!(img.get_pixel(10, 300).0, [100, 100, 100]); // untouched
-        // A frame of the wrong size still gives a picture.
+                                                               // A frame of the wrong size still gives a picture.
         assert_eq!(annotate(&[1, 2, 3], &a, &cam).dimensions(), (640, 480));
     }
 }

@@ -132,6 +132,8 @@ pub struct VisionConfig {
     /// An exit's direction is the line through its region centres (over the
     /// frames) when they spread at least this much along it (sd), m...
     pub line_min_spread_m: f64,
+    /// ...scatter at most this much across it (sd), m...
+    pub line_max_scatter_m: f64,
     /// ...and that line agrees with the bearing from the centre within this, degrees.
     pub line_max_disagreement_deg: f64,
     /// Bearings of region points closer than this are one exit, degrees.
@@ -258,7 +260,8 @@ impl Default for VisionConfig {
             exit_merge_deg: 22.0,
             beyond_disc_m: 0.7,
             line_min_spread_m: 0.25,
-            line_max_disagreement_deg: 35.0,
+            line_max_scatter_m: 0.12,
+            line_max_disagreement_deg: 30.0,
             exit_min_frames: 3,
             base_min_area_m2: 0.12,
             base_min_frame_ratio: 0.3,
@@ -365,6 +368,7 @@ impl VisionConfig {
             ("back_exclusion_deg", self.back_exclusion_deg),
             ("beyond_disc_m", self.beyond_disc_m),
             ("line_min_spread_m", self.line_min_spread_m),
+            ("line_max_scatter_m", self.line_max_scatter_m),
             ("line_max_disagreement_deg", self.line_max_disagreement_deg),
             ("base_min_area_m2", self.base_min_area_m2),
             ("turn_min_radps", self.turn_min_radps),

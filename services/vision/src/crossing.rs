@@ -525,6 +525,8 @@ pub struct ExitParams {
     /// An exit's direction comes from the line through its region centres
     /// when they spread at least this much along it (standard deviation), m...
     pub line_min_spread_m: f64,
+    /// ...scatter at most this much across it (sd), m...
+    pub line_max_scatter_m: f64,
     /// ...and the line agrees with the bearing from the centre within this, degrees.
     pub line_max_disagreement_deg: f64,
 }
@@ -760,7 +762,8 @@ impl CrossingTracker {
                 let pts: Vec<Vector2<f64>> = cl.iter().map(|x| x.3).collect();
                 let dir = match principal_axis(&pts) {
                     Some((axis, along_sd, across_sd, mean))
-                        if along_sd >= p.line_min_spread_m && across_sd <= 0.5 * along_sd =>
+                        if along_sd >= p.line_min_spread_m
+                            && across_sd <= p.line_max_scatter_m.min(0.5 * along_sd) =>
                     {
                         let axis = if axis.dot(&(mean - c)) < 0.0 {
                             -axis

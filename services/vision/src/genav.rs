@@ -855,6 +855,7 @@ impl Genav {
             base_min_frame_ratio: self.cfg.base_min_frame_ratio,
             beyond_disc_m: self.cfg.beyond_disc_m,
             line_min_spread_m: self.cfg.line_min_spread_m,
+            line_max_scatter_m: self.cfg.line_max_scatter_m,
             line_max_disagreement_deg: self.cfg.line_max_disagreement_deg,
         }
     }
