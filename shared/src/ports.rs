@@ -284,11 +284,14 @@ impl FrameSubscriber {
     /// The newest waiting frame (older ones are released unread), borrowed
     /// from shared memory: `sample.payload()` is the publisher's buffer.
     pub fn latest(&self) -> Result<Option<FrameSample>, IpcError> {
-        let mut last = None;
+        let mut last: Option<FrameSample> = None;
         loop {
             match self.subscriber.receive() {
                 Ok(Some(s)) => last = Some(s),
                 Ok(None) => return Ok(last),
+                // Holding `last` uses up the borrow budget: return it and
+                // let the next call drain the rest.
+                Err(_) if last.is_some() => return Ok(last),
                 Err(e) => return Err(IpcError::io(&self.topic.service_name(), "receive", e)),
             }
         }
@@ -349,7 +352,19 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(sent, 1);
+        // A second frame queued behind the first: `latest` returns the newer one.
+        let h2 = FrameHeader::rgb8(4, 100, source_kind::SIM);
+        fpub.publish_with::<()>(h2, |buf| {
+            for (i, b) in buf.iter_mut().enumerate() {
+                b.write((i % 251) as u8);
+            }
+            Ok(())
+        })
+        .unwrap()
+        .unwrap();
         let frame = fsub.latest().unwrap().expect("frame arrives");
+        assert_eq!(frame.user_header().seq, 4, "the newest frame wins");
+        let header = h2;
         assert_eq!(*frame.user_header(), header);
         assert_eq!(frame.payload().len(), FRAME_BYTES);
         assert!(frame

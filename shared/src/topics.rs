@@ -105,7 +105,8 @@ pub const CAMERA_FRAME: Topic<[u8]> = Topic::new(TopicSpec {
     qos: Qos {
         history_size: 0,
         subscriber_max_buffer_size: 2,
-        subscriber_max_borrowed_samples: 1,
+        // `FrameSubscriber::latest` holds one frame while taking the next.
+        subscriber_max_borrowed_samples: 2,
         max_publishers: 2,
         max_subscribers: 3,
         max_nodes: 16,
