@@ -275,7 +275,7 @@ impl Default for VisionConfig {
             turn_settle_frames: 2,
             turn_timeout_s: 30.0,
             exit_check_reach_m: 2.6,
-            depart_m: 1.0,
+            depart_m: 1.5,
             depart_mps: 0.3,
             inhibit_s: 3.0,
             inhibit_m: 3.0,

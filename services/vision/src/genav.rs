@@ -172,6 +172,7 @@ enum State {
     Depart {
         start: Vector2<f64>,
         centre: Vector2<f64>,
+        target_deg: f64,
         report: CrossingReport,
     },
     Complete,
@@ -735,6 +736,7 @@ impl Genav {
                             State::Depart {
                                 start: pos,
                                 centre,
+                                target_deg,
                                 report,
                             },
                             StepOutput {
@@ -795,17 +797,19 @@ impl Genav {
             State::Depart {
                 start,
                 centre,
+                target_deg,
                 report,
             } => {
-                if self.trav.rows.is_empty() {
-                    self.state = State::Depart {
-                        start,
-                        centre,
-                        report,
-                    };
-                    return self.fault(InputFault::NoPath);
-                }
                 if (pos - start).norm() >= self.cfg.depart_m {
+                    if self.trav.rows.is_empty() {
+                        self.state = State::Depart {
+                            start,
+                            centre,
+                            target_deg,
+                            report,
+                        };
+                        return self.fault(InputFault::NoPath);
+                    }
                     self.reset_detection();
                     let steer =
                         self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
@@ -820,15 +824,25 @@ impl Genav {
                         },
                     )
                 } else {
-                    let steer = self.steer_traverse(feats, self.cfg.depart_mps, behaviour::DEPART);
+                    // Leave the crossing straight along the chosen azimuth (the
+                    // crossing disc and the other exits would pull the
+                    // traversing aside), holding the heading on the compass.
+                    let diff = azimuth_diff_deg(target_deg, compass);
+                    let turn = (-self.cfg.turn_gain_radps_per_deg * diff)
+                        .clamp(-self.cfg.turn_max_radps, self.cfg.turn_max_radps);
                     (
                         State::Depart {
                             start,
                             centre,
+                            target_deg,
                             report,
                         },
                         StepOutput {
-                            steering: steer,
+                            steering: SteeringCmd {
+                                forward_mps: self.cfg.depart_mps,
+                                turn_rate_radps: turn,
+                                mode: behaviour::DEPART,
+                            },
                             ..Default::default()
                         },
                     )

@@ -296,6 +296,8 @@ pub fn run(
     let mut current_path = world.start.path;
     let mut t = 0.0;
     let mut seq = 0u64;
+    // Stall watch: where the robot was a while ago.
+    let mut anchor = (pose.position(), pose.yaw_rad, 0.0f64);
     while t < opts.max_time_s && rep.checks.len() < opts.max_reports {
         seq += 1;
         source.render(&pose, seq, &mut frame);
@@ -395,6 +397,19 @@ pub fn run(
                 pending = Some((n - 1, d));
             }
         }
+        if seq.is_multiple_of(5) {
+            tracing::debug!(
+                t,
+                e = pose.east_m,
+                n = pose.north_m,
+                az = pose.azimuth_deg(),
+                mode = out.steering.mode,
+                v = out.steering.forward_mps,
+                w = out.steering.turn_rate_radps,
+                fault = ?out.fault,
+                "harness"
+            );
+        }
         // Kinematics with acceleration limits.
         let a_max = 0.6 * dt;
         let al_max = 2.0 * dt;
@@ -449,6 +464,18 @@ pub fn run(
         }
         rep.exits_taken = taken.len();
         if taken.len() >= rep.exits_total {
+            break;
+        }
+        if (pose.position() - anchor.0).norm() > 0.5
+            || (pose.yaw_rad - anchor.1).abs() > 0.5
+            || pending.is_some()
+        {
+            anchor = (pose.position(), pose.yaw_rad, t);
+        } else if t - anchor.2 > 60.0 {
+            rep.lost = Some(format!(
+                "stuck for 60 s at t={t:.1}s at ({:.1}, {:.1}), mode {}, fault {:?}",
+                pose.east_m, pose.north_m, out.steering.mode, out.fault
+            ));
             break;
         }
     }
