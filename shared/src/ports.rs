@@ -25,30 +25,25 @@ pub type VtmNode = Node<Svc>;
 /// A received camera frame, borrowed in place from shared memory.
 pub type FrameSample = Sample<Svc, [u8], FrameHeader>;
 
-fn service_name(spec: &TopicSpec, event: bool) -> Result<ServiceName, IpcError> {
-    let name = if event {
-        spec.event_name()
-    } else {
-        spec.service_name()
-    };
-    ServiceName::new(&name).map_err(|e| {
+fn make_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| {
         IpcError::new(
             IpcErrorKind::Open,
-            &name,
+            name,
             format!("invalid service name: {e:?}"),
         )
     })
 }
 
-fn open_event(node: &VtmNode, spec: &TopicSpec) -> Result<PortFactoryEvent, IpcError> {
-    let name = service_name(spec, true)?;
+fn open_event(node: &VtmNode, spec: &TopicSpec, ename: &str) -> Result<PortFactoryEvent, IpcError> {
+    let name = make_name(ename)?;
     node.service_builder(&name)
         .event()
         .max_notifiers(spec.qos.max_publishers + 2)
         .max_listeners(spec.qos.max_subscribers + 2)
         .max_nodes(spec.qos.max_nodes)
         .open_or_create()
-        .map_err(|e| IpcError::open(&spec.event_name(), e))
+        .map_err(|e| IpcError::open(ename, e))
 }
 
 type PortFactoryEvent = iceoryx2::service::port_factory::event::PortFactory<Svc>;
@@ -68,31 +63,39 @@ macro_rules! apply_qos {
 
 /// Publisher of a fixed-size payload, with its wake-up notifier.
 pub struct Publisher<T: Debug + ZeroCopySend + Copy + 'static> {
-    topic: TopicSpec,
+    name: String,
     publisher: IoxPublisher<Svc, T, ()>,
     notifier: Notifier<Svc>,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
     /// Opens (or creates, with the contract's QoS) the topic and a publisher on it.
+    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
+        Self::new_in(node, topic, &crate::topics::namespace())
+    }
+
+    /// Opens the port in namespace `ns`.
+    pub fn new_in(node: &VtmNode, topic: &Topic<T>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
+        let sname = spec.service_name_in(ns);
+        let ename = spec.event_name_in(ns);
         let q = spec.qos;
-        let name = service_name(&spec, false)?;
+        let name = make_name(&sname)?;
         let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
             .open_or_create()
-            .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+            .map_err(|e| IpcError::open(&sname, e))?;
         let publisher = service
             .publisher_builder()
             .max_loaned_samples(q.publisher_max_loaned_samples)
             .create()
-            .map_err(|e| IpcError::port(&spec.service_name(), "publisher", e))?;
-        let notifier = open_event(node, &spec)?
+            .map_err(|e| IpcError::port(&sname, "publisher", e))?;
+        let notifier = open_event(node, &spec, &ename)?
             .notifier_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.event_name(), "notifier", e))?;
+            .map_err(|e| IpcError::port(&ename, "notifier", e))?;
         Ok(Publisher {
-            topic: spec,
+            name: sname,
             publisher,
             notifier,
         })
@@ -104,7 +107,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
         let n = self
             .publisher
             .send_copy(*value)
-            .map_err(|e| IpcError::io(&self.topic.service_name(), "send", e))?;
+            .map_err(|e| IpcError::io(&self.name, "send", e))?;
         self.notify();
         Ok(n)
     }
@@ -117,30 +120,38 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
 
 /// Subscriber of a fixed-size payload, with its wake-up listener.
 pub struct Subscriber<T: Debug + ZeroCopySend + Copy + 'static> {
-    topic: TopicSpec,
+    name: String,
     subscriber: IoxSubscriber<Svc, T, ()>,
     listener: Listener<Svc>,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
     /// Opens (or creates, with the contract's QoS) the topic and a subscriber on it.
+    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
+        Self::new_in(node, topic, &crate::topics::namespace())
+    }
+
+    /// Opens the port in namespace `ns`.
+    pub fn new_in(node: &VtmNode, topic: &Topic<T>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
+        let sname = spec.service_name_in(ns);
+        let ename = spec.event_name_in(ns);
         let q = spec.qos;
-        let name = service_name(&spec, false)?;
+        let name = make_name(&sname)?;
         let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
             .open_or_create()
-            .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+            .map_err(|e| IpcError::open(&sname, e))?;
         let subscriber = service
             .subscriber_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.service_name(), "subscriber", e))?;
-        let listener = open_event(node, &spec)?
+            .map_err(|e| IpcError::port(&sname, "subscriber", e))?;
+        let listener = open_event(node, &spec, &ename)?
             .listener_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.event_name(), "listener", e))?;
+            .map_err(|e| IpcError::port(&ename, "listener", e))?;
         Ok(Subscriber {
-            topic: spec,
+            name: sname,
             subscriber,
             listener,
         })
@@ -161,7 +172,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
                     f(sample.payload());
                 }
                 Ok(None) => return Ok(n),
-                Err(e) => return Err(IpcError::io(&self.topic.service_name(), "receive", e)),
+                Err(e) => return Err(IpcError::io(&self.name, "receive", e)),
             }
         }
     }
@@ -176,18 +187,26 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
 
 /// Publisher of camera frames: writes straight into the loaned shared memory.
 pub struct FramePublisher {
-    topic: TopicSpec,
+    name: String,
     publisher: IoxPublisher<Svc, [u8], FrameHeader>,
     notifier: Notifier<Svc>,
     len: usize,
 }
 
 impl FramePublisher {
+    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
+        Self::new_in(node, topic, &crate::topics::namespace())
+    }
+
+    /// Opens the port in namespace `ns`.
+    pub fn new_in(node: &VtmNode, topic: &Topic<[u8]>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
+        let sname = spec.service_name_in(ns);
+        let ename = spec.event_name_in(ns);
         let q = spec.qos;
         let len = spec.slice_len.unwrap_or(crate::payloads::FRAME_BYTES);
-        let name = service_name(&spec, false)?;
+        let name = make_name(&sname)?;
         let service = apply_qos!(
             node.service_builder(&name)
                 .publish_subscribe::<[u8]>()
@@ -195,19 +214,19 @@ impl FramePublisher {
             q
         )
         .open_or_create()
-        .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        .map_err(|e| IpcError::open(&sname, e))?;
         let publisher = service
             .publisher_builder()
             .initial_max_slice_len(len)
             .max_loaned_samples(q.publisher_max_loaned_samples)
             .create()
-            .map_err(|e| IpcError::port(&spec.service_name(), "publisher", e))?;
-        let notifier = open_event(node, &spec)?
+            .map_err(|e| IpcError::port(&sname, "publisher", e))?;
+        let notifier = open_event(node, &spec, &ename)?
             .notifier_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.event_name(), "notifier", e))?;
+            .map_err(|e| IpcError::port(&ename, "notifier", e))?;
         Ok(FramePublisher {
-            topic: spec,
+            name: sname,
             publisher,
             notifier,
             len,
@@ -226,7 +245,7 @@ impl FramePublisher {
         let mut sample = self
             .publisher
             .loan_slice_uninit(self.len)
-            .map_err(|e| IpcError::io(&self.topic.service_name(), "loan", e))?;
+            .map_err(|e| IpcError::io(&self.name, "loan", e))?;
         *sample.user_header_mut() = header;
         if let Err(e) = fill(sample.payload_mut()) {
             return Ok(Err(e));
@@ -236,7 +255,7 @@ impl FramePublisher {
         let sample = unsafe { sample.assume_init() };
         let n = sample
             .send()
-            .map_err(|e| IpcError::io(&self.topic.service_name(), "send", e))?;
+            .map_err(|e| IpcError::io(&self.name, "send", e))?;
         let _ = self.notifier.notify();
         Ok(Ok(n))
     }
@@ -244,16 +263,24 @@ impl FramePublisher {
 
 /// Subscriber of camera frames: samples are read in place, never copied.
 pub struct FrameSubscriber {
-    topic: TopicSpec,
+    name: String,
     subscriber: IoxSubscriber<Svc, [u8], FrameHeader>,
     listener: Listener<Svc>,
 }
 
 impl FrameSubscriber {
+    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
+        Self::new_in(node, topic, &crate::topics::namespace())
+    }
+
+    /// Opens the port in namespace `ns`.
+    pub fn new_in(node: &VtmNode, topic: &Topic<[u8]>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
+        let sname = spec.service_name_in(ns);
+        let ename = spec.event_name_in(ns);
         let q = spec.qos;
-        let name = service_name(&spec, false)?;
+        let name = make_name(&sname)?;
         let service = apply_qos!(
             node.service_builder(&name)
                 .publish_subscribe::<[u8]>()
@@ -261,17 +288,17 @@ impl FrameSubscriber {
             q
         )
         .open_or_create()
-        .map_err(|e| IpcError::open(&spec.service_name(), e))?;
+        .map_err(|e| IpcError::open(&sname, e))?;
         let subscriber = service
             .subscriber_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.service_name(), "subscriber", e))?;
-        let listener = open_event(node, &spec)?
+            .map_err(|e| IpcError::port(&sname, "subscriber", e))?;
+        let listener = open_event(node, &spec, &ename)?
             .listener_builder()
             .create()
-            .map_err(|e| IpcError::port(&spec.event_name(), "listener", e))?;
+            .map_err(|e| IpcError::port(&ename, "listener", e))?;
         Ok(FrameSubscriber {
-            topic: spec,
+            name: sname,
             subscriber,
             listener,
         })
@@ -292,7 +319,7 @@ impl FrameSubscriber {
                 // Holding `last` uses up the borrow budget: return it and
                 // let the next call drain the rest.
                 Err(_) if last.is_some() => return Ok(last),
-                Err(e) => return Err(IpcError::io(&self.topic.service_name(), "receive", e)),
+                Err(e) => return Err(IpcError::io(&self.name, "receive", e)),
             }
         }
     }
@@ -301,7 +328,7 @@ impl FrameSubscriber {
     pub fn next(&self) -> Result<Option<FrameSample>, IpcError> {
         self.subscriber
             .receive()
-            .map_err(|e| IpcError::io(&self.topic.service_name(), "receive", e))
+            .map_err(|e| IpcError::io(&self.name, "receive", e))
     }
 }
 
@@ -311,17 +338,17 @@ mod tests {
     use crate::payloads::{source_kind, Steering, FRAME_BYTES};
     use crate::topics::{CAMERA_FRAME, STEERING};
 
-    fn unique_ns() {
+    fn unique_ns() -> String {
         // Each test process gets its own namespace so parallel runs never meet.
-        std::env::set_var("VTM_NS", format!("vtmtest{}", std::process::id()));
+        format!("vtmtest{}", std::process::id())
     }
 
     #[test]
     fn struct_and_frame_round_trip_in_shared_memory() {
-        unique_ns();
+        let ns = unique_ns();
         let node = crate::runtime::create_node("ports-test").unwrap();
-        let sub = Subscriber::new(&node, &STEERING).unwrap();
-        let publ = Publisher::new(&node, &STEERING).unwrap();
+        let sub = Subscriber::new_in(&node, &STEERING, &ns).unwrap();
+        let publ = Publisher::new_in(&node, &STEERING, &ns).unwrap();
         let cmd = Steering {
             seq: 7,
             forward_mps: 0.4,
@@ -338,8 +365,8 @@ mod tests {
         assert_eq!(sub.latest().unwrap(), Some(cmd));
         assert_eq!(sub.latest().unwrap(), None);
 
-        let fsub = FrameSubscriber::new(&node, &CAMERA_FRAME).unwrap();
-        let fpub = FramePublisher::new(&node, &CAMERA_FRAME).unwrap();
+        let fsub = FrameSubscriber::new_in(&node, &CAMERA_FRAME, &ns).unwrap();
+        let fpub = FramePublisher::new_in(&node, &CAMERA_FRAME, &ns).unwrap();
         let header = FrameHeader::rgb8(3, 99, source_kind::SIM);
         let sent = fpub
             .publish_with::<()>(header, |buf| {

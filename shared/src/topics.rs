@@ -46,12 +46,22 @@ pub struct TopicSpec {
 impl TopicSpec {
     /// The full iceoryx2 service name for the namespace in `VTM_NS`.
     pub fn service_name(&self) -> String {
-        format!("{}/{}", namespace(), self.name)
+        self.service_name_in(&namespace())
+    }
+
+    /// The full service name in namespace `ns`.
+    pub fn service_name_in(&self, ns: &str) -> String {
+        format!("{ns}/{}", self.name)
     }
 
     /// The name of the event service that wakes this topic's subscribers.
     pub fn event_name(&self) -> String {
-        format!("{}/{}/event", namespace(), self.name)
+        self.event_name_in(&namespace())
+    }
+
+    /// The event service name in namespace `ns`.
+    pub fn event_name_in(&self, ns: &str) -> String {
+        format!("{ns}/{}/event", self.name)
     }
 }
 
