@@ -356,7 +356,12 @@ fn run() -> Result<()> {
         if now.saturating_sub(last_stats_ns) >= 5_000_000_000 {
             last_stats_ns = now;
             let s = client.stats();
-            if s.decoder != last_logged.decoder || s.link_losses != last_logged.link_losses {
+            let faults = |d: &vtm_proto::arcos::DecoderStats| {
+                (d.garbage_bytes, d.bad_checksums, d.truncated)
+            };
+            if faults(&s.decoder) != faults(&last_logged.decoder)
+                || s.link_losses != last_logged.link_losses
+            {
                 warn!(
                     garbage_bytes = s.decoder.garbage_bytes,
                     bad_checksums = s.decoder.bad_checksums,
