@@ -8,3 +8,4 @@ mod common;
 mod robot_link;
 mod launcher;
 mod vision;
+mod explorer_restart;
