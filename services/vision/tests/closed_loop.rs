@@ -89,3 +89,97 @@ fn minimal_world_first_crossing_with_the_simulator_renderer() {
     assert_accurate(&r, &w, 1);
     assert_eq!(r.checks[0].crossing, w.crossing_index("A"));
 }
+
+/// Drives `genav` on the true pose until it reports (or `max_s` passes).
+fn drive_until_report(
+    genav: &mut vtm_vision::Genav,
+    src: &mut GtRenderer,
+    pose: &mut Pose2,
+    t: &mut f64,
+    max_s: f64,
+) -> Option<vtm_vision::CrossingReport> {
+    let dt = 1.0 / 15.0;
+    let mut frame = vec![0u8; 640 * 480 * 3];
+    let end = *t + max_s;
+    while *t < end {
+        src.render(pose, (*t * 15.0) as u64, &mut frame);
+        let out = genav.step(
+            &frame,
+            &vtm_vision::StepInput {
+                now_ns: (*t * 1e9) as u64,
+                compass_deg: Some(pose.azimuth_deg()),
+                odom: Some(vtm_vision::OdomPose {
+                    x_m: pose.east_m,
+                    y_m: pose.north_m,
+                    heading_rad: pose.yaw_rad,
+                    session: 1,
+                }),
+            },
+        );
+        pose.yaw_rad =
+            vtm_world::geometry::wrap_pi(pose.yaw_rad + out.steering.turn_rate_radps * dt);
+        pose.east_m += out.steering.forward_mps * dt * pose.yaw_rad.cos();
+        pose.north_m += out.steering.forward_mps * dt * pose.yaw_rad.sin();
+        *t += dt;
+        if out.crossing.is_some() {
+            return out.crossing;
+        }
+    }
+    None
+}
+
+#[test]
+fn an_exit_that_is_not_there_is_reported_unavailable_not_guessed() {
+    use vtm_world::geometry::azimuth_diff_deg;
+    let w = world("minimal");
+    let cam = camera();
+    let mut src = GtRenderer::new(&w, &cam, 9);
+    let mut genav = vtm_vision::Genav::new(VisionConfig::default(), cam);
+    let mut pose = w.start_pose();
+    let mut t = 0.0;
+    let r = drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 40.0)
+        .expect("crossing A reported");
+    assert_eq!(genav.pending_report().map(|p| p.seq), Some(r.seq));
+    // Ask for a direction 90 degrees away from every exit and the way back.
+    let exits = w.exits(w.crossing_index("A").unwrap());
+    let bogus = (0..36)
+        .map(|k| k as f64 * 10.0)
+        .max_by(|a, b| {
+            let d = |x: f64| {
+                exits
+                    .iter()
+                    .map(|e| azimuth_diff_deg(e.azimuth_deg, x).abs())
+                    .fold(f64::INFINITY, f64::min)
+            };
+            d(*a).total_cmp(&d(*b))
+        })
+        .unwrap();
+    // A decision for another report is ignored.
+    genav.on_decision(&vtm_vision::Decision::Exit {
+        seq: r.seq + 7,
+        azimuth_deg: bogus,
+    });
+    assert!(genav.pending_report().is_some());
+    genav.on_decision(&vtm_vision::Decision::Exit {
+        seq: r.seq,
+        azimuth_deg: bogus,
+    });
+    assert!(genav.pending_report().is_none());
+    let u =
+        drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 40.0).expect("a second report");
+    assert_eq!(u.seq, r.seq + 1);
+    assert_eq!(u.unavailable_azimuth_deg, Some(bogus));
+    assert!(
+        azimuth_diff_deg(pose.azimuth_deg(), bogus).abs() < 5.0,
+        "it did turn there"
+    );
+    assert_eq!(
+        u.exits_azimuth_deg, r.exits_azimuth_deg,
+        "the real exits are kept"
+    );
+    // Robot did not leave the crossing.
+    assert!((pose.position() - w.crossings[w.crossing_index("A").unwrap()].at).norm() < 0.8);
+    // Complete: the robot stops for good.
+    genav.on_decision(&vtm_vision::Decision::Complete { seq: u.seq });
+    assert_eq!(genav.mode(), vtm_shared::payloads::behaviour::COMPLETE);
+}
