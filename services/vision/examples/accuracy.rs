@@ -1,6 +1,6 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-vision --example accuracy -- [--gt] [--max-time S] [--png DIR] worlds/*.toml`
+//! `cargo run --release -p vtm-vision --example accuracy -- [--gt] [--seed N] [--max-time S] [--config FILE] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
 //! ground-truth renderer of the harness). Prints one table row per world and
@@ -26,12 +26,14 @@ fn main() {
     let mut config: Option<PathBuf> = None;
     let mut args = std::env::args().skip(1);
     let mut verbose = false;
+    let mut seed = 7u64;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--gt" => gt = true,
             "-v" => verbose = true,
             "--max-time" => max_time = args.next().and_then(|s| s.parse().ok()).unwrap_or(max_time),
             "--config" => config = args.next().map(PathBuf::from),
+            "--seed" => seed = args.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
             _ => worlds.push(PathBuf::from(a)),
         }
     }
@@ -81,12 +83,13 @@ fn main() {
             std::process::exit(2)
         });
         let mut src: Box<dyn FrameSource> = if gt {
-            Box::new(GtRenderer::new(&world, &camera, 7))
+            Box::new(GtRenderer::new(&world, &camera, seed as u32))
         } else {
-            Box::new(Sim(vtm_render::Renderer::new(&world, &camera, 7)))
+            Box::new(Sim(vtm_render::Renderer::new(&world, &camera, seed)))
         };
         let opts = HarnessOptions {
             max_time_s: max_time,
+            seed,
             ..Default::default()
         };
         let r = run(&world, &camera, &cfg, src.as_mut(), &opts);
