@@ -99,7 +99,11 @@ fn vision_process_traverses_reports_a_crossing_and_obeys_the_decision() {
                 "launch/config/vision.toml",
                 "--camera-config",
                 "launch/config/camera.toml",
+                "--debug-every",
+                "50",
             ])
+            .arg("--debug-png")
+            .arg(dir.join("png"))
             .current_dir(root())
             .env("VTM_NS", &ns)
             .env("VTM_TIME_SCALE", "2")
@@ -239,6 +243,9 @@ fn vision_process_traverses_reports_a_crossing_and_obeys_the_decision() {
         .expect("vision exits on SIGTERM");
     assert!(status.success(), "{status:?}");
     let last = rig.steering.latest().unwrap().expect("a final steering");
+    // Debug pictures: every 50th frame and one at the crossing report.
+    let pngs = std::fs::read_dir(dir.join("png")).unwrap().count();
+    assert!(pngs >= 2, "{pngs} debug pictures");
     assert_eq!(
         (last.mode, last.forward_mps, last.turn_rate_radps),
         (behaviour::STOP, 0.0, 0.0)
