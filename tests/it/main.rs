@@ -9,3 +9,4 @@ mod robot_link;
 mod launcher;
 mod vision;
 mod explorer_restart;
+mod pipeline;
