@@ -5,8 +5,8 @@
 //! parallel without seeing each other's topics.
 
 mod common;
-mod robot_link;
-mod launcher;
-mod vision;
 mod explorer_restart;
+mod launcher;
 mod pipeline;
+mod robot_link;
+mod vision;

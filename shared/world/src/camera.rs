@@ -225,7 +225,11 @@ mod tests {
         let (_, v5) = m.ground_to_pixel(Vector2::new(5.0, 0.0)).unwrap();
         assert!(m.in_image(320.0, v5), "5 m ahead at row {v5}");
         let side = m.pixel_to_ground(0.0, v5).unwrap();
-        assert!((2.5..5.0).contains(&side.y), "5 m ahead sees {} m to the left", side.y);
+        assert!(
+            (2.5..5.0).contains(&side.y),
+            "5 m ahead sees {} m to the left",
+            side.y
+        );
         // The bottom row is wider than the widest path (2 m).
         let l = m.pixel_to_ground(0.0, 479.0).unwrap();
         let r = m.pixel_to_ground(639.0, 479.0).unwrap();
@@ -265,10 +269,13 @@ mod tests {
 
     #[test]
     fn rejects_bad_calibration() {
-        let err = CameraModel::from_toml_str("format = \"vtm-camera/1\"\nwidth_px = 0\n").unwrap_err();
+        let err =
+            CameraModel::from_toml_str("format = \"vtm-camera/1\"\nwidth_px = 0\n").unwrap_err();
         assert!(err.to_string().contains("line") || err.to_string().contains("missing"));
-        let mut cal = CameraCalibration::default();
-        cal.tilt_deg = -3.0;
+        let cal = CameraCalibration {
+            tilt_deg: -3.0,
+            ..CameraCalibration::default()
+        };
         assert!(CameraModel::new(cal).is_err());
     }
 }

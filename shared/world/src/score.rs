@@ -10,9 +10,9 @@
 //! that the induced vertex correspondence is a bijection.
 
 use crate::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
-use nalgebra::Vector2;
 use crate::map::TopoMap;
 use crate::world::World;
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
 
