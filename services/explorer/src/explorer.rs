@@ -356,7 +356,15 @@ impl Explorer {
                     .g
                     .slot_near(v, a, self.cfg.precision_deg)
                     .is_some_and(|k| self.g.v[v].slots[k].to.is_some());
-                let d = if explored {
+                let only_way = self.g.v[v].slots.len() <= 1;
+                let d = if explored && only_way {
+                    // The only way out (e.g. back from a dead end) cannot be
+                    // missing: it was just driven. Vision lost the path; try again.
+                    Decision::Exit {
+                        seq,
+                        azimuth_deg: a,
+                    }
+                } else if explored {
                     // A known exit is not there: the robot is not where the map
                     // says. Keep the map, go another way this once.
                     let saved = self.g.clone();
@@ -848,10 +856,21 @@ impl Explorer {
                     azimuth_deg: self.g.v[at].slots[k].azimuth_deg,
                 }
             }
-            None => {
+            None if self.g.total_unexplored() == 0 => {
                 // Terminal condition: no vertex has an unexplored exit.
-                self.complete = self.g.total_unexplored() == 0;
+                self.complete = true;
                 Decision::Complete { seq }
+            }
+            None => {
+                // Unexplored exits remain but none can be reached from here
+                // (this vertex has no usable exit left): never claim
+                // completion; repeat the last way out, or stop if none.
+                match self.last {
+                    Some((_, Decision::Exit { azimuth_deg, .. })) => {
+                        Decision::Exit { seq, azimuth_deg }
+                    }
+                    _ => Decision::Complete { seq },
+                }
             }
         }
     }
@@ -898,4 +917,61 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 fn vec2(p: [f64; 2]) -> nalgebra::Vector2<f64> {
     nalgebra::Vector2::new(p[0], p[1])
+}
+
+#[cfg(test)]
+mod dead_end_tests {
+    use super::*;
+
+    fn obs(seq: u64, exits: &[f64], entry: f64, odom: [f64; 2]) -> CrossingObs {
+        CrossingObs {
+            seq,
+            exits_deg: exits.to_vec(),
+            entry_deg: Some(entry),
+            base_seen: false,
+            odom_m: odom,
+            time_ns: seq * 1_000_000_000,
+        }
+    }
+
+    /// Vision failing to find the way back out of a dead end must never end
+    /// the exploration while exits remain unexplored (seen in the real
+    /// pipeline: the explorer answered COMPLETE with a half-built map).
+    #[test]
+    fn lost_way_back_from_a_dead_end_is_retried_not_completed() {
+        for strategy in [StrategyKind::Default, StrategyKind::Paper] {
+            let mut e = Explorer::new(ExplorerConfig::new(strategy), 3);
+            let d1 = e.on_crossing(&obs(1, &[0.0, 90.0], 180.0, [0.0, 0.0]));
+            let Decision::Exit {
+                azimuth_deg: a1, ..
+            } = d1
+            else {
+                panic!("{strategy:?}: first decision {d1:?}");
+            };
+            // Arrive at a dead end 20 m along that exit.
+            let back = wrap_deg(a1 + 180.0);
+            let far = [20.0 * a1.to_radians().sin(), 20.0 * a1.to_radians().cos()];
+            let d2 = e.on_crossing(&obs(2, &[], back, far));
+            let Decision::Exit {
+                azimuth_deg: a2, ..
+            } = d2
+            else {
+                panic!("{strategy:?}: at the dead end {d2:?}");
+            };
+            assert!(azimuth_diff_deg(a2, back).abs() < 1.0);
+            let d3 = e.on_exit_unavailable(2, a2);
+            match d3 {
+                Decision::Exit { azimuth_deg, .. } => {
+                    assert!(
+                        azimuth_diff_deg(azimuth_deg, back).abs() < 1.0,
+                        "{strategy:?}: {d3:?}"
+                    )
+                }
+                Decision::Complete { .. } => {
+                    panic!("{strategy:?}: completed with unexplored exits")
+                }
+            }
+            assert!(!e.progress().complete);
+        }
+    }
 }
