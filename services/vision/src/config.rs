@@ -173,6 +173,29 @@ pub struct VisionConfig {
     pub inhibit_s: f64,
     /// ...and until the robot is this far from the crossing centre, m.
     pub inhibit_m: f64,
+    /// The turn is settled only while the compass turns slower than this, degrees/s.
+    pub turn_settle_rate_degps: f64,
+
+    // --- recovery when the path is lost ---
+    /// Consecutive frames without a path in front (while traversing or
+    /// departing) before the search starts; until then the robot stands, frames.
+    pub lost_frames: u32,
+    /// Search rotation speed on the spot, rad/s.
+    pub search_radps: f64,
+    /// The first sweep turns this far to each side of the reference azimuth
+    /// (the side the path was last seen first), degrees.
+    pub search_sweep_deg: f64,
+    /// Frames in a row with a path leading away in front that end the search.
+    pub search_found_frames: u32,
+    /// ...that path must reach this far, m.
+    pub search_found_reach_m: f64,
+    /// Lost within this distance of the crossing just left: the search looks
+    /// for the chosen exit only (within `search_exit_window_deg` of it) and,
+    /// when the sweep fails, drives back to the centre and reports the exit
+    /// unavailable, m.
+    pub search_near_crossing_m: f64,
+    /// Near the crossing just left, a path counts only this close to the chosen exit, degrees.
+    pub search_exit_window_deg: f64,
 
     // --- input supervision ---
     /// Compass readings older than this are stale: stop, s.
@@ -272,13 +295,21 @@ impl Default for VisionConfig {
             turn_max_radps: 0.7,
             turn_min_radps: 0.08,
             turn_tolerance_deg: 3.0,
-            turn_settle_frames: 2,
+            turn_settle_frames: 3,
             turn_timeout_s: 30.0,
             exit_check_reach_m: 2.6,
             depart_m: 1.5,
             depart_mps: 0.3,
             inhibit_s: 3.0,
             inhibit_m: 3.0,
+            turn_settle_rate_degps: 4.0,
+            lost_frames: 8,
+            search_radps: 0.3,
+            search_sweep_deg: 60.0,
+            search_found_frames: 3,
+            search_found_reach_m: 1.5,
+            search_near_crossing_m: 3.0,
+            search_exit_window_deg: 40.0,
             compass_timeout_s: 1.0,
             plausible_path_ratio_min: 0.02,
             plausible_path_ratio_max: 0.97,
@@ -338,6 +369,10 @@ impl VisionConfig {
             ("depart_mps", self.depart_mps),
             ("compass_timeout_s", self.compass_timeout_s),
             ("adapt_sigmas", self.adapt_sigmas),
+            ("turn_settle_rate_degps", self.turn_settle_rate_degps),
+            ("search_radps", self.search_radps),
+            ("search_sweep_deg", self.search_sweep_deg),
+            ("search_exit_window_deg", self.search_exit_window_deg),
         ];
         for (k, x) in pos {
             if !(x.is_finite() && x > 0.0) {
@@ -377,6 +412,8 @@ impl VisionConfig {
             ("exit_check_reach_m", self.exit_check_reach_m),
             ("inhibit_s", self.inhibit_s),
             ("inhibit_m", self.inhibit_m),
+            ("search_found_reach_m", self.search_found_reach_m),
+            ("search_near_crossing_m", self.search_near_crossing_m),
         ];
         for (k, x) in nonneg {
             if !(x.is_finite() && x >= 0.0) {
@@ -399,6 +436,21 @@ impl VisionConfig {
                     "boundary_gap_px = {} must be within 1..=64",
                     self.boundary_gap_px
                 ),
+            ));
+        }
+        if self.search_sweep_deg > 180.0 {
+            return Err(VisionError::new(
+                VisionErrorKind::Config,
+                format!(
+                    "search_sweep_deg = {} must be within (0, 180]",
+                    self.search_sweep_deg
+                ),
+            ));
+        }
+        if self.lost_frames == 0 || self.search_found_frames == 0 {
+            return Err(VisionError::new(
+                VisionErrorKind::Config,
+                "lost_frames and search_found_frames must be at least 1",
             ));
         }
         if self.departure_frames == 0 || self.end_frames == 0 || self.measure_frames == 0 {

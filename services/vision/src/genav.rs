@@ -175,7 +175,51 @@ enum State {
         target_deg: f64,
         report: CrossingReport,
     },
+    /// The path was lost: rotate on the spot to find it again.
+    Search(Box<Search>),
+    /// The chosen exit was not found after leaving the centre: drive back to
+    /// the centre, then report it unavailable.
+    Return {
+        report: CrossingReport,
+        target_deg: f64,
+        start: Vector2<f64>,
+    },
     Complete,
+}
+
+/// The crossing the robot is leaving, for the recovery.
+#[derive(Debug, Clone)]
+struct Leaving {
+    report: CrossingReport,
+    target_deg: f64,
+    /// Crossing centre, odometry frame.
+    centre: Vector2<f64>,
+}
+
+/// The search for a lost path: sweeps on the compass, counted as the
+/// accumulated counter-clockwise rotation since the search began.
+#[derive(Debug, Clone)]
+struct Search {
+    /// +1: the path was last seen to the left (counter-clockwise first).
+    side: f64,
+    leg: usize,
+    cycle: u32,
+    found: u32,
+    swept_deg: f64,
+    prev_compass_deg: f64,
+    /// Set when lost near the crossing just left with its exit pending.
+    leaving: Option<Leaving>,
+}
+
+impl Search {
+    /// The rotation (CCW, degrees from the start) the current cycle's legs turn to.
+    fn legs(&self, sweep_deg: f64) -> Vec<f64> {
+        match self.cycle {
+            0 => vec![self.side * sweep_deg, -self.side * sweep_deg, 0.0],
+            c if c % 2 == 1 => vec![self.side * 360.0],
+            _ => vec![0.0],
+        }
+    }
 }
 
 /// The GeNav behaviour. See the crate documentation.
@@ -202,6 +246,17 @@ pub struct Genav {
     dr_last: Option<OdomPose>,
     dr: Vector2<f64>,
     measured_compass_deg: f64,
+    /// Consecutive frames without a path while traversing or departing.
+    lost: u32,
+    /// Side the path was last seen on (+1 left, -1 right).
+    last_side: f64,
+    /// The crossing left last (cleared when a new one is approached).
+    last_departure: Option<Leaving>,
+    /// Recent odometry headings (time ns, rad) for the turn-rate estimate.
+    heading_hist: VecDeque<(u64, f64)>,
+    /// Odometry turn rate over the last ~0.3 s, degrees/s (infinite: unknown).
+    turn_rate_degps: f64,
+    searches: u64,
 }
 
 impl Genav {
@@ -236,6 +291,12 @@ impl Genav {
             dr_last: None,
             dr: Vector2::zeros(),
             measured_compass_deg: 0.0,
+            lost: 0,
+            last_side: 1.0,
+            last_departure: None,
+            heading_hist: VecDeque::new(),
+            turn_rate_degps: f64::INFINITY,
+            searches: 0,
         }
     }
 
@@ -278,8 +339,20 @@ impl Genav {
             State::Wait { .. } => behaviour::WAIT_DECISION,
             State::Turn { .. } => behaviour::TURN,
             State::Depart { .. } => behaviour::DEPART,
+            State::Search(_) => behaviour::TURN,
+            State::Return { .. } => behaviour::APPROACH,
             State::Complete => behaviour::COMPLETE,
         }
+    }
+
+    /// Whether the robot is searching for a lost path.
+    pub fn searching(&self) -> bool {
+        matches!(self.state, State::Search(_))
+    }
+
+    /// How many searches for a lost path have started.
+    pub fn searches(&self) -> u64 {
+        self.searches
     }
 
     /// Takes the explorer's decision. Decisions for another report than the
@@ -421,7 +494,12 @@ impl Genav {
                     "odometry restarted: crossing tracking reset"
                 );
                 self.trail.clear();
-                if matches!(self.state, State::Approach { .. } | State::Depart { .. }) {
+                self.last_departure = None;
+                self.heading_hist.clear();
+                if matches!(
+                    self.state,
+                    State::Approach { .. } | State::Depart { .. } | State::Return { .. }
+                ) {
                     self.state = State::Traverse {
                         inhibit_until_ns: 0,
                         inhibit_centre: None,
@@ -441,6 +519,28 @@ impl Genav {
             }
         }
         self.dr_last = Some(odom);
+        // Turn rate on odometry over the last 0.3 s or more (the compass is too
+        // noisy frame to frame): the turn is settled only when it is small.
+        let now = inp.now_ns;
+        if self.heading_hist.back().is_some_and(|b| b.0 > now) {
+            self.heading_hist.clear();
+        }
+        self.heading_hist.push_back((now, odom.heading_rad));
+        while self.heading_hist.len() > 2 && self.heading_hist.len() > 64
+            || self
+                .heading_hist
+                .get(1)
+                .is_some_and(|e| now - e.0 >= 300_000_000)
+        {
+            self.heading_hist.pop_front();
+        }
+        self.turn_rate_degps = match self.heading_hist.front() {
+            Some(&(t0, h0)) if now - t0 >= 200_000_000 => {
+                vtm_world::geometry::wrap_pi(odom.heading_rad - h0).to_degrees()
+                    / ((now - t0) as f64 * 1e-9)
+            }
+            _ => f64::INFINITY,
+        };
         let pos = odom.position();
         if self.trail.back().is_none_or(|q| (q - pos).norm() > 0.05) {
             self.trail.push_back(pos);
@@ -495,11 +595,20 @@ impl Genav {
                 inhibit_centre,
             } => {
                 if self.trav.rows.is_empty() {
-                    self.state = State::Traverse {
-                        inhibit_until_ns,
-                        inhibit_centre,
-                    };
-                    return self.fault(InputFault::NoPath);
+                    let leaving = self.last_departure.clone();
+                    return self.path_lost(
+                        State::Traverse {
+                            inhibit_until_ns,
+                            inhibit_centre,
+                        },
+                        compass,
+                        pos,
+                        leaving,
+                    );
+                }
+                self.lost = 0;
+                if feats.mean_offset_px.abs() > 20.0 {
+                    self.last_side = feats.mean_offset_px.signum();
                 }
                 if let Some(a) = self.adapter.as_mut() {
                     if let Some(lut) = a.observe(frame, &self.trav, &self.geo) {
@@ -561,6 +670,7 @@ impl Genav {
                         ends = self.ends,
                         "crossing detected"
                     );
+                    self.last_departure = None;
                     let st = State::Approach {
                         tracker: Box::new(tracker),
                         start: pos,
@@ -723,7 +833,11 @@ impl Genav {
             } => {
                 let started = started_ns.unwrap_or(now);
                 let diff = azimuth_diff_deg(target_deg, compass);
-                if diff.abs() <= self.cfg.turn_tolerance_deg {
+                // Settled: on the azimuth and no longer turning (the base
+                // decelerates with a lag; passing through is not arriving).
+                if diff.abs() <= self.cfg.turn_tolerance_deg
+                    && self.turn_rate_degps.abs() <= self.cfg.turn_settle_rate_degps
+                {
                     settle += 1;
                 } else {
                     settle = 0;
@@ -802,14 +916,29 @@ impl Genav {
             } => {
                 if (pos - start).norm() >= self.cfg.depart_m {
                     if self.trav.rows.is_empty() {
-                        self.state = State::Depart {
-                            start,
-                            centre,
+                        let leaving = Leaving {
+                            report: report.clone(),
                             target_deg,
-                            report,
+                            centre,
                         };
-                        return self.fault(InputFault::NoPath);
+                        return self.path_lost(
+                            State::Depart {
+                                start,
+                                centre,
+                                target_deg,
+                                report,
+                            },
+                            compass,
+                            pos,
+                            Some(leaving),
+                        );
                     }
+                    self.lost = 0;
+                    self.last_departure = Some(Leaving {
+                        report,
+                        target_deg,
+                        centre,
+                    });
                     self.reset_detection();
                     let steer =
                         self.steer_traverse(feats, self.cfg.max_forward_mps, behaviour::TRAVERSE);
@@ -848,6 +977,58 @@ impl Genav {
                     )
                 }
             }
+            State::Search(search) => return self.run_search(*search, now, compass, odom, feats),
+            State::Return {
+                report,
+                target_deg,
+                start,
+            } => {
+                let centre = report.odom.position();
+                let c = odom.to_robot(centre);
+                let dist = c.norm();
+                if dist <= 2.0 * self.cfg.centre_tolerance_m
+                    || (c.x <= 0.0 && dist <= 0.4)
+                    || (pos - start).norm() > self.cfg.approach_max_m
+                {
+                    let r = self.unavailable_report(&report, target_deg, now, odom);
+                    tracing::info!(
+                        azimuth = target_deg,
+                        "back at the crossing centre: exit reported unavailable"
+                    );
+                    (
+                        State::Wait { report: r.clone() },
+                        StepOutput {
+                            steering: SteeringCmd::stop(behaviour::WAIT_DECISION),
+                            crossing: Some(r),
+                            fault: None,
+                        },
+                    )
+                } else {
+                    let ang = c.y.atan2(c.x);
+                    // Turn on the spot toward the centre first, then drive.
+                    let v = if ang.abs() < 0.5 {
+                        self.cfg.approach_mps.min(0.8 * dist + 0.03) * ang.cos()
+                    } else {
+                        0.0
+                    };
+                    let turn = (1.5 * ang).clamp(-self.cfg.turn_max_radps, self.cfg.turn_max_radps);
+                    (
+                        State::Return {
+                            report,
+                            target_deg,
+                            start,
+                        },
+                        StepOutput {
+                            steering: SteeringCmd {
+                                forward_mps: v,
+                                turn_rate_radps: turn,
+                                mode: behaviour::APPROACH,
+                            },
+                            ..Default::default()
+                        },
+                    )
+                }
+            }
             State::Complete => (
                 State::Complete,
                 StepOutput {
@@ -858,6 +1039,177 @@ impl Genav {
         };
         self.state = next;
         out
+    }
+
+    /// A new report of `report`'s crossing without the exit at `target_deg`,
+    /// which is flagged unavailable.
+    fn unavailable_report(
+        &mut self,
+        report: &CrossingReport,
+        target_deg: f64,
+        now: u64,
+        odom: &OdomPose,
+    ) -> CrossingReport {
+        self.seq += 1;
+        let mut r = report.clone();
+        r.seq = self.seq;
+        r.time_ns = now;
+        r.odom = *odom;
+        r.dr_east_m = self.dr.x;
+        r.dr_north_m = self.dr.y;
+        r.exits_azimuth_deg
+            .retain(|a| azimuth_diff_deg(*a, target_deg).abs() > self.cfg.exit_merge_deg);
+        r.unavailable_azimuth_deg = Some(target_deg);
+        r
+    }
+
+    /// No path in front while traversing or departing: stand still (`resume`
+    /// stays the state) for `lost_frames`, then start a search.
+    fn path_lost(
+        &mut self,
+        resume: State,
+        compass: f64,
+        pos: Vector2<f64>,
+        leaving: Option<Leaving>,
+    ) -> StepOutput {
+        self.lost += 1;
+        if self.lost < self.cfg.lost_frames {
+            self.state = resume;
+            return self.fault(InputFault::NoPath);
+        }
+        self.lost = 0;
+        self.searches += 1;
+        let leaving =
+            leaving.filter(|l| (pos - l.centre).norm() <= self.cfg.search_near_crossing_m);
+        // Near the crossing just left, sweep around the chosen exit.
+        let start_off = leaving
+            .as_ref()
+            .map(|l| -azimuth_diff_deg(l.target_deg, compass))
+            .unwrap_or(0.0);
+        let side = if start_off.abs() > 5.0 {
+            start_off.signum()
+        } else {
+            self.last_side
+        };
+        tracing::warn!(
+            side = if side > 0.0 { "left" } else { "right" },
+            near_crossing = leaving.is_some(),
+            target = leaving.as_ref().map(|l| l.target_deg),
+            "no path in front: searching on the spot"
+        );
+        self.state = State::Search(Box::new(Search {
+            side,
+            leg: 0,
+            cycle: 0,
+            found: 0,
+            // The sweep is around the chosen exit when leaving a crossing,
+            // else around the heading where the path was lost.
+            swept_deg: -start_off,
+            prev_compass_deg: compass,
+            leaving,
+        }));
+        StepOutput {
+            steering: SteeringCmd::stop(behaviour::TURN),
+            ..Default::default()
+        }
+    }
+
+    fn run_search(
+        &mut self,
+        mut s: Search,
+        now: u64,
+        compass: f64,
+        odom: &OdomPose,
+        feats: &PathFeatures,
+    ) -> StepOutput {
+        s.swept_deg -= azimuth_diff_deg(compass, s.prev_compass_deg);
+        s.prev_compass_deg = compass;
+        let ahead = !self.trav.rows.is_empty()
+            && feats.reach_m >= self.cfg.search_found_reach_m
+            && self.path_leads_ahead()
+            && s.leaving.as_ref().is_none_or(|l| {
+                azimuth_diff_deg(l.target_deg, compass).abs() <= self.cfg.search_exit_window_deg
+            });
+        s.found = if ahead { s.found + 1 } else { 0 };
+        if s.found >= self.cfg.search_found_frames {
+            tracing::info!(
+                azimuth = compass,
+                swept = s.swept_deg,
+                "path found again: traversing"
+            );
+            self.reset_detection();
+            self.state = match &s.leaving {
+                Some(l) => State::Traverse {
+                    inhibit_until_ns: now.saturating_add((self.cfg.inhibit_s * 1e9) as u64),
+                    inhibit_centre: Some(l.centre),
+                },
+                None => State::Traverse {
+                    inhibit_until_ns: 0,
+                    inhibit_centre: None,
+                },
+            };
+            let steering = self.steer_traverse(feats, self.cfg.search_radps, behaviour::TRAVERSE);
+            return StepOutput {
+                steering,
+                ..Default::default()
+            };
+        }
+        let legs = s.legs(self.cfg.search_sweep_deg);
+        let mut err = legs.get(s.leg).copied().unwrap_or(0.0) - s.swept_deg;
+        if err.abs() <= self.cfg.turn_tolerance_deg + 1.0 {
+            s.leg += 1;
+            if s.leg >= legs.len() {
+                if let Some(l) = s.leaving.take() {
+                    tracing::info!(
+                        azimuth = l.target_deg,
+                        "exit not found by the search: back to the centre to report it unavailable"
+                    );
+                    self.state = State::Return {
+                        report: l.report,
+                        target_deg: l.target_deg,
+                        start: odom.position(),
+                    };
+                    return StepOutput {
+                        steering: SteeringCmd::stop(behaviour::APPROACH),
+                        ..Default::default()
+                    };
+                }
+                s.cycle += 1;
+                s.leg = 0;
+                tracing::warn!(
+                    cycle = s.cycle,
+                    azimuth = compass,
+                    "path not found by the search: turning on, slowly, a full circle"
+                );
+            }
+            let legs = s.legs(self.cfg.search_sweep_deg);
+            err = legs[s.leg.min(legs.len() - 1)] - s.swept_deg;
+        }
+        let mag = (self.cfg.turn_gain_radps_per_deg * err.abs()).clamp(
+            self.cfg.turn_min_radps,
+            self.cfg.search_radps.max(self.cfg.turn_min_radps),
+        );
+        let rate = err.signum() * mag;
+        self.state = State::Search(Box::new(s));
+        StepOutput {
+            steering: SteeringCmd {
+                forward_mps: 0.0,
+                turn_rate_radps: rate,
+                mode: behaviour::TURN,
+            },
+            ..Default::default()
+        }
+    }
+
+    /// The far end of the traversed path lies in a cone ahead.
+    fn path_leads_ahead(&self) -> bool {
+        let Some(last) = self.trav.rows.last() else {
+            return false;
+        };
+        let Some(g) = self.geo.ground(last.middle(), last.v as usize) else {
+            return false;
+        };
+        g.y.abs() <= 0.35 * g.x + 0.3
     }
 
     fn exit_params(&self) -> ExitParams {
