@@ -141,6 +141,17 @@ pub struct HarnessOptions {
     pub seed: u64,
     /// Frames between a report and the harness's decision.
     pub decision_delay_frames: u32,
+    /// Actuator lag: a steering command takes effect this many frames later.
+    pub command_delay_frames: u32,
+    /// Sensor latency: GeNav gets the compass and odometry of this many frames ago.
+    pub sensor_delay_frames: u32,
+    /// Acceleration limits of the simulated base, m/s^2 and rad/s^2.
+    pub accel_mps2: f64,
+    pub rot_accel_radps2: f64,
+    /// The robot starts turned by this much from the world's start pose
+    /// (counter-clockwise, degrees) and shifted this much to its left (m).
+    pub start_yaw_offset_deg: f64,
+    pub start_left_offset_m: f64,
 }
 
 impl Default for HarnessOptions {
@@ -151,6 +162,12 @@ impl Default for HarnessOptions {
             compass_noise_deg: 1.0,
             seed: 1,
             decision_delay_frames: 3,
+            command_delay_frames: 0,
+            sensor_delay_frames: 0,
+            accel_mps2: 0.6,
+            rot_accel_radps2: 2.0,
+            start_yaw_offset_deg: 0.0,
+            start_left_offset_m: 0.0,
         }
     }
 }
@@ -195,6 +212,13 @@ pub struct HarnessReport {
     pub exits_total: usize,
     /// The robot left the paths (run aborted).
     pub lost: Option<String>,
+    /// For every turn at a crossing: the true heading's distance from the
+    /// chosen azimuth when GeNav ended the turn (started departing), degrees.
+    pub turn_errors_deg: Vec<f64>,
+    /// The most reversals of the commanded turn direction within one turn.
+    pub max_turn_reversals: u32,
+    /// Searches for a lost path GeNav started.
+    pub searches: u64,
 }
 
 impl HarnessReport {
@@ -280,7 +304,17 @@ pub fn run(
     let dt = 1.0 / 15.0;
     let mut genav = Genav::new(cfg.clone(), *camera);
     let mut pose = world.start_pose();
+    pose.yaw_rad =
+        vtm_world::geometry::wrap_pi(pose.yaw_rad + opts.start_yaw_offset_deg.to_radians());
+    pose.east_m -= opts.start_left_offset_m * pose.yaw_rad.sin();
+    pose.north_m += opts.start_left_offset_m * pose.yaw_rad.cos();
     let (mut v_act, mut w_act) = (0.0f64, 0.0f64);
+    let mut commands: std::collections::VecDeque<(f64, f64)> = std::collections::VecDeque::new();
+    let mut sensors: std::collections::VecDeque<(f64, OdomPose)> =
+        std::collections::VecDeque::new();
+    let mut chosen_az: Option<f64> = None;
+    let mut last_mode = 0u32;
+    let (mut reversals, mut last_turn_sign) = (0u32, 0.0f64);
     let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
     let mut rng = opts.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
     let mut rep = HarnessReport {
@@ -304,17 +338,48 @@ pub fn run(
         let compass = vtm_world::geometry::wrap_deg(
             pose.azimuth_deg() + opts.compass_noise_deg * gauss(&mut rng),
         );
-        let inp = StepInput {
-            now_ns: (t * 1e9) as u64,
-            compass_deg: Some(compass),
-            odom: Some(OdomPose {
+        sensors.push_back((
+            compass,
+            OdomPose {
                 x_m: pose.east_m,
                 y_m: pose.north_m,
                 heading_rad: pose.yaw_rad,
                 session: 1,
-            }),
+            },
+        ));
+        while sensors.len() > opts.sensor_delay_frames as usize + 1 {
+            sensors.pop_front();
+        }
+        let (compass, odom) = sensors[0];
+        let inp = StepInput {
+            now_ns: (t * 1e9) as u64,
+            compass_deg: Some(compass),
+            odom: Some(odom),
         };
         let out = genav.step(&frame, &inp);
+        let mode = out.steering.mode;
+        if mode == vtm_shared::payloads::behaviour::TURN && !genav.searching() {
+            let sign = out.steering.turn_rate_radps.signum();
+            if out.steering.turn_rate_radps != 0.0 {
+                if last_turn_sign != 0.0 && sign != last_turn_sign {
+                    reversals += 1;
+                    rep.max_turn_reversals = rep.max_turn_reversals.max(reversals);
+                }
+                last_turn_sign = sign;
+            }
+        } else if mode != vtm_shared::payloads::behaviour::FAULT {
+            reversals = 0;
+            last_turn_sign = 0.0;
+        }
+        if last_mode == vtm_shared::payloads::behaviour::TURN
+            && mode == vtm_shared::payloads::behaviour::DEPART
+        {
+            if let Some(az) = chosen_az {
+                rep.turn_errors_deg
+                    .push(azimuth_diff_deg(pose.azimuth_deg(), az).abs());
+            }
+        }
+        last_mode = mode;
         if let Some(r) = &out.crossing {
             let mut check = check_report(world, &pose, current_path, r, t);
             if let Some(m) = genav.last_measurement() {
@@ -389,6 +454,9 @@ pub fn run(
         if let Some((n, d)) = pending {
             if n == 0 {
                 genav.on_decision(&d);
+                if let Decision::Exit { azimuth_deg, .. } = d {
+                    chosen_az = Some(azimuth_deg);
+                }
                 if matches!(d, Decision::Complete { .. }) {
                     break;
                 }
@@ -411,10 +479,15 @@ pub fn run(
             );
         }
         // Kinematics with acceleration limits.
-        let a_max = 0.6 * dt;
-        let al_max = 2.0 * dt;
-        v_act += (out.steering.forward_mps - v_act).clamp(-a_max, a_max);
-        w_act += (out.steering.turn_rate_radps - w_act).clamp(-al_max, al_max);
+        commands.push_back((out.steering.forward_mps, out.steering.turn_rate_radps));
+        while commands.len() > opts.command_delay_frames as usize + 1 {
+            commands.pop_front();
+        }
+        let (v_cmd, w_cmd) = commands[0];
+        let a_max = opts.accel_mps2 * dt;
+        let al_max = opts.rot_accel_radps2 * dt;
+        v_act += (v_cmd - v_act).clamp(-a_max, a_max);
+        w_act += (w_cmd - w_act).clamp(-al_max, al_max);
         pose.yaw_rad = vtm_world::geometry::wrap_pi(pose.yaw_rad + w_act * dt);
         pose.east_m += v_act * dt * pose.yaw_rad.cos();
         pose.north_m += v_act * dt * pose.yaw_rad.sin();
@@ -485,6 +558,7 @@ pub fn run(
     }
     rep.sim_time_s = t;
     rep.exits_taken = taken.len();
+    rep.searches = genav.searches();
     rep
 }
 
