@@ -94,7 +94,7 @@ fn vtm_check_accepts_the_shipped_launch_files() {
 
 #[test]
 fn reserved_and_unknown_subcommands() {
-    for sub in ["experiment", "record", "replay"] {
+    for sub in ["record", "replay"] {
         let out = vtm(&[sub]);
         assert_eq!(out.status.code(), Some(64));
         assert!(String::from_utf8_lossy(&out.stderr).contains("not yet available"));
