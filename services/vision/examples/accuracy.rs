@@ -1,6 +1,6 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-vision --example accuracy -- [--gt] [--seed N] [--max-time S] [--config FILE] [-v] [worlds/*.toml]`
+//! `cargo run --release -p vtm-vision --example accuracy -- [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
 //! ground-truth renderer of the harness). Prints one table row per world and
@@ -27,10 +27,14 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let mut verbose = false;
     let mut seed = 7u64;
+    // --lag: the real pipeline's conditions, roughly: 0.2 s actuator lag,
+    // 0.13 s sensor latency, the P3AT's 0.3 m/s^2 and a slow rotation.
+    let mut lag = false;
     while let Some(a) = args.next() {
         match a.as_str() {
             "--gt" => gt = true,
             "-v" => verbose = true,
+            "--lag" => lag = true,
             "--max-time" => max_time = args.next().and_then(|s| s.parse().ok()).unwrap_or(max_time),
             "--config" => config = args.next().map(PathBuf::from),
             "--seed" => seed = args.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
@@ -87,11 +91,17 @@ fn main() {
         } else {
             Box::new(Sim(vtm_render::Renderer::new(&world, &camera, seed)))
         };
-        let opts = HarnessOptions {
+        let mut opts = HarnessOptions {
             max_time_s: max_time,
             seed,
             ..Default::default()
         };
+        if lag {
+            opts.command_delay_frames = 3;
+            opts.sensor_delay_frames = 2;
+            opts.accel_mps2 = 0.3;
+            opts.rot_accel_radps2 = 0.5;
+        }
         let r = run(&world, &camera, &cfg, src.as_mut(), &opts);
         let (de_ok, de_n) = r.dead_ends(&world);
         let (b_ok, b_n) = r.bases(&world);
