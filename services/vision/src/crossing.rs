@@ -683,16 +683,10 @@ impl CrossingTracker {
             return None;
         }
         let mut lines = Vec::new();
-        // The way back: toward where the robot was ~3 m before the centre.
-        let back = self
-            .trail
-            .iter()
-            .min_by(|a, b| {
-                ((**a - c).norm() - 3.0)
-                    .abs()
-                    .total_cmp(&((**b - c).norm() - 3.0).abs())
-            })
-            .copied()?;
+        // The way back: toward where the robot was ~3 m before the centre, on
+        // this approach (walking the trail back from the newest point: older
+        // points may be on another exit of the same crossing, passed before).
+        let back = self.recent_trail(c, 3.0).last()?;
         let back_dir = back - c;
         if back_dir.norm() < 0.5 {
             return None;
@@ -791,13 +785,28 @@ impl CrossingTracker {
         })
     }
 
+    /// The trail of this approach, newest first, up to and including the
+    /// first point at least `reach_m` from `c`.
+    fn recent_trail(
+        &self,
+        c: Vector2<f64>,
+        reach_m: f64,
+    ) -> impl Iterator<Item = Vector2<f64>> + '_ {
+        let mut done = false;
+        self.trail.iter().rev().copied().take_while(move |q| {
+            if done {
+                return false;
+            }
+            done = (q - c).norm() >= reach_m;
+            true
+        })
+    }
+
     /// The approach centreline from the robot's trail near the crossing.
     fn approach_line(&self, c: Vector2<f64>) -> Option<(Vector2<f64>, Vector2<f64>)> {
         let pts: Vec<Vector2<f64>> = self
-            .trail
-            .iter()
-            .copied()
-            .filter(|q| (1.0..=4.5).contains(&(q - c).norm()))
+            .recent_trail(c, 4.5)
+            .filter(|q| (q - c).norm() >= 1.0)
             .collect();
         match principal_axis(&pts) {
             Some((axis, along, across, mean)) if along >= 0.4 && across <= 0.25 * along => {
@@ -853,5 +862,45 @@ impl CrossingTracker {
             frames: self.frames,
             centre_frames: self.centre_frames,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The trail of an earlier pass through the same crossing (in from the
+    /// east, out to the south to a dead end) and the return from the south:
+    /// the way back and the approach line must come from the return only.
+    #[test]
+    fn the_way_back_is_taken_from_this_approach_not_an_earlier_pass() {
+        let mut trail = Vec::new();
+        // Earlier: from (6, 0) west to the centre (0, 0)...
+        for k in 0..=120 {
+            trail.push(Vector2::new(6.0 - k as f64 * 0.05, 0.0));
+        }
+        // ...south to (0, -7)...
+        for k in 1..=140 {
+            trail.push(Vector2::new(0.0, -(k as f64) * 0.05));
+        }
+        // ...and back north, up to 0.1 m before the centre.
+        for k in 1..=138 {
+            trail.push(Vector2::new(0.0, -7.0 + k as f64 * 0.05));
+        }
+        let t = CrossingTracker::new(trail);
+        let c = Vector2::new(0.0, 0.0);
+        let back = t.recent_trail(c, 3.0).last().expect("a point 3 m back");
+        assert!(
+            back.x.abs() < 1e-9 && (back.y + 3.0).abs() < 0.06,
+            "way back toward the south branch, got {back:?}"
+        );
+        assert!(t
+            .recent_trail(c, 4.5)
+            .all(|q| q.x.abs() < 1e-9 && q.y < 0.0));
+        let (_, axis) = t.approach_line(c).expect("a straight approach");
+        assert!(
+            axis.x.abs() < 1e-6,
+            "north-south approach line, got {axis:?}"
+        );
     }
 }
