@@ -526,7 +526,7 @@ impl Genav {
             self.heading_hist.clear();
         }
         self.heading_hist.push_back((now, odom.heading_rad));
-        while self.heading_hist.len() > 2 && self.heading_hist.len() > 64
+        while self.heading_hist.len() > 64
             || self
                 .heading_hist
                 .get(1)
