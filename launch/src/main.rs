@@ -193,6 +193,16 @@ fn main() -> ExitCode {
         report(&LaunchErrors(missing));
         return ExitCode::from(5);
     }
+    // Two launches in one namespace would share topics and run directory and
+    // disturb each other: refuse while another launcher of it is alive.
+    if let Some(pid) = live_launch(&file.run_dir) {
+        eprintln!(
+            "error: namespace {:?} is in use by vtm-launch pid {pid} (run dir {}): stop it, or give this run another --namespace",
+            file.namespace,
+            file.run_dir.display()
+        );
+        return ExitCode::from(2);
+    }
     // Keep this process's own iceoryx2 view in the launch's namespace (set
     // while the process is still single-threaded).
     std::env::set_var("VTM_NS", &file.namespace);
@@ -217,4 +227,18 @@ fn main() -> ExitCode {
         }
     }
     ExitCode::from(report.outcome.exit_code() as u8)
+}
+
+/// The pid of another live launcher whose status file is in `run_dir`.
+fn live_launch(run_dir: &std::path::Path) -> Option<u32> {
+    let st = vtm_launch::status::read_status(&vtm_launch::status::status_path(run_dir)).ok()?;
+    let pid = st.launcher_pid;
+    if st.state == "done" || pid == std::process::id() || pid == 0 {
+        return None;
+    }
+    // A zombie or a reused pid of another program does not count.
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let (name, rest) = stat.split_once(") ")?;
+    let alive = !rest.starts_with('Z') && !rest.starts_with('X');
+    (alive && name.ends_with("(vtm-launch")).then_some(pid)
 }

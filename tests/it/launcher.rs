@@ -646,3 +646,49 @@ fn launcher_kills_the_leftovers_of_a_dead_service() {
     })
     .unwrap_or_else(|| panic!("pid {child} of the dead service's group survived"));
 }
+
+/// A second launch in a namespace whose launcher is alive is refused (two
+/// launches in one namespace share topics and run directory and disturb each
+/// other); once the first is gone the namespace is free again.
+#[test]
+fn launcher_refuses_a_namespace_in_use() {
+    let ns = unique_ns("busy");
+    let dir = scratch(&ns);
+    let file = dir.join("l.toml");
+    let steady = heartbeat_service(
+        "steady",
+        &["vision/steering"],
+        &[],
+        &[],
+        "restart = \"always\"",
+    );
+    std::fs::write(&file, format!("format = \"vtm-launch/1\"\n\n{steady}")).unwrap();
+    let run_dir = dir.join("run");
+    let mut first = Launcher::start(&file, &ns, &run_dir, &[]);
+    wait_for(Duration::from_secs(20), || {
+        first
+            .pids()?
+            .iter()
+            .all(|(_, pid, _)| pid.is_some())
+            .then_some(())
+    })
+    .unwrap_or_else(|| panic!("first launch did not start:\n{}", first.log()));
+    let second = Command::new(bin("vtm-launch"))
+        .arg(&file)
+        .args(["--namespace", &ns, "--run-dir"])
+        .arg(&run_dir)
+        .output()
+        .unwrap();
+    assert_eq!(second.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&second.stderr);
+    assert!(err.contains("is in use by vtm-launch pid"), "{err}");
+    kill(first.pid(), SIGTERM);
+    assert_eq!(first.wait_exit(Duration::from_secs(20)), Some(130));
+    let mut again = Launcher::start(&file, &ns, &run_dir, &["--time-limit", "1"]);
+    assert_eq!(
+        again.wait_exit(Duration::from_secs(20)),
+        Some(3),
+        "{}",
+        again.log()
+    );
+}
