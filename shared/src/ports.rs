@@ -47,7 +47,6 @@ fn open_event(node: &VtmNode, spec: &TopicSpec, ename: &str) -> Result<PortFacto
 }
 
 type PortFactoryEvent = iceoryx2::service::port_factory::event::PortFactory<Svc>;
-
 macro_rules! apply_qos {
     ($builder:expr, $q:expr) => {
         $builder
@@ -61,6 +60,57 @@ macro_rules! apply_qos {
     };
 }
 
+type PubSubFactory<T, U> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, U>;
+
+/// The names of a topic's pub-sub and event services in namespace `ns`.
+fn names(spec: &TopicSpec, ns: &str) -> (String, String) {
+    (spec.service_name_in(ns), spec.event_name_in(ns))
+}
+
+fn open_struct<T: Debug + ZeroCopySend + Copy + 'static>(
+    node: &VtmNode,
+    spec: &TopicSpec,
+    sname: &str,
+) -> Result<PubSubFactory<T, ()>, IpcError> {
+    apply_qos!(
+        node.service_builder(&make_name(sname)?)
+            .publish_subscribe::<T>(),
+        spec.qos
+    )
+    .open_or_create()
+    .map_err(|e| IpcError::open(sname, e))
+}
+
+fn open_frames(
+    node: &VtmNode,
+    spec: &TopicSpec,
+    sname: &str,
+) -> Result<PubSubFactory<[u8], FrameHeader>, IpcError> {
+    apply_qos!(
+        node.service_builder(&make_name(sname)?)
+            .publish_subscribe::<[u8]>()
+            .user_header::<FrameHeader>(),
+        spec.qos
+    )
+    .open_or_create()
+    .map_err(|e| IpcError::open(sname, e))
+}
+
+fn notifier(node: &VtmNode, spec: &TopicSpec, ename: &str) -> Result<Notifier<Svc>, IpcError> {
+    open_event(node, spec, ename)?
+        .notifier_builder()
+        .create()
+        .map_err(|e| IpcError::port(ename, "notifier", e))
+}
+
+fn listener(node: &VtmNode, spec: &TopicSpec, ename: &str) -> Result<Listener<Svc>, IpcError> {
+    open_event(node, spec, ename)?
+        .listener_builder()
+        .create()
+        .map_err(|e| IpcError::port(ename, "listener", e))
+}
+
 /// Publisher of a fixed-size payload, with its wake-up notifier.
 pub struct Publisher<T: Debug + ZeroCopySend + Copy + 'static> {
     name: String,
@@ -69,8 +119,8 @@ pub struct Publisher<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
-    /// Opens (or creates, with the contract's QoS) the topic and a publisher on it.
-    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// Opens (or creates, with the contract's QoS) the topic and a publisher
+    /// on it, in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
         Self::new_in(node, topic, &crate::topics::namespace())
     }
@@ -78,26 +128,16 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
     /// Opens the port in namespace `ns`.
     pub fn new_in(node: &VtmNode, topic: &Topic<T>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
-        let sname = spec.service_name_in(ns);
-        let ename = spec.event_name_in(ns);
-        let q = spec.qos;
-        let name = make_name(&sname)?;
-        let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
-            .open_or_create()
-            .map_err(|e| IpcError::open(&sname, e))?;
-        let publisher = service
+        let (sname, ename) = names(&spec, ns);
+        let publisher = open_struct::<T>(node, &spec, &sname)?
             .publisher_builder()
-            .max_loaned_samples(q.publisher_max_loaned_samples)
+            .max_loaned_samples(spec.qos.publisher_max_loaned_samples)
             .create()
             .map_err(|e| IpcError::port(&sname, "publisher", e))?;
-        let notifier = open_event(node, &spec, &ename)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| IpcError::port(&ename, "notifier", e))?;
         Ok(Publisher {
+            notifier: notifier(node, &spec, &ename)?,
             name: sname,
             publisher,
-            notifier,
         })
     }
 
@@ -126,8 +166,8 @@ pub struct Subscriber<T: Debug + ZeroCopySend + Copy + 'static> {
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
-    /// Opens (or creates, with the contract's QoS) the topic and a subscriber on it.
-    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// Opens (or creates, with the contract's QoS) the topic and a subscriber
+    /// on it, in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
         Self::new_in(node, topic, &crate::topics::namespace())
     }
@@ -135,25 +175,15 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
     /// Opens the port in namespace `ns`.
     pub fn new_in(node: &VtmNode, topic: &Topic<T>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
-        let sname = spec.service_name_in(ns);
-        let ename = spec.event_name_in(ns);
-        let q = spec.qos;
-        let name = make_name(&sname)?;
-        let service = apply_qos!(node.service_builder(&name).publish_subscribe::<T>(), q)
-            .open_or_create()
-            .map_err(|e| IpcError::open(&sname, e))?;
-        let subscriber = service
+        let (sname, ename) = names(&spec, ns);
+        let subscriber = open_struct::<T>(node, &spec, &sname)?
             .subscriber_builder()
             .create()
             .map_err(|e| IpcError::port(&sname, "subscriber", e))?;
-        let listener = open_event(node, &spec, &ename)?
-            .listener_builder()
-            .create()
-            .map_err(|e| IpcError::port(&ename, "listener", e))?;
         Ok(Subscriber {
+            listener: listener(node, &spec, &ename)?,
             name: sname,
             subscriber,
-            listener,
         })
     }
 
@@ -202,33 +232,18 @@ impl FramePublisher {
     /// Opens the port in namespace `ns`.
     pub fn new_in(node: &VtmNode, topic: &Topic<[u8]>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
-        let sname = spec.service_name_in(ns);
-        let ename = spec.event_name_in(ns);
-        let q = spec.qos;
+        let (sname, ename) = names(&spec, ns);
         let len = spec.slice_len.unwrap_or(crate::payloads::FRAME_BYTES);
-        let name = make_name(&sname)?;
-        let service = apply_qos!(
-            node.service_builder(&name)
-                .publish_subscribe::<[u8]>()
-                .user_header::<FrameHeader>(),
-            q
-        )
-        .open_or_create()
-        .map_err(|e| IpcError::open(&sname, e))?;
-        let publisher = service
+        let publisher = open_frames(node, &spec, &sname)?
             .publisher_builder()
             .initial_max_slice_len(len)
-            .max_loaned_samples(q.publisher_max_loaned_samples)
+            .max_loaned_samples(spec.qos.publisher_max_loaned_samples)
             .create()
             .map_err(|e| IpcError::port(&sname, "publisher", e))?;
-        let notifier = open_event(node, &spec, &ename)?
-            .notifier_builder()
-            .create()
-            .map_err(|e| IpcError::port(&ename, "notifier", e))?;
         Ok(FramePublisher {
+            notifier: notifier(node, &spec, &ename)?,
             name: sname,
             publisher,
-            notifier,
             len,
         })
     }
@@ -277,30 +292,15 @@ impl FrameSubscriber {
     /// Opens the port in namespace `ns`.
     pub fn new_in(node: &VtmNode, topic: &Topic<[u8]>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
-        let sname = spec.service_name_in(ns);
-        let ename = spec.event_name_in(ns);
-        let q = spec.qos;
-        let name = make_name(&sname)?;
-        let service = apply_qos!(
-            node.service_builder(&name)
-                .publish_subscribe::<[u8]>()
-                .user_header::<FrameHeader>(),
-            q
-        )
-        .open_or_create()
-        .map_err(|e| IpcError::open(&sname, e))?;
-        let subscriber = service
+        let (sname, ename) = names(&spec, ns);
+        let subscriber = open_frames(node, &spec, &sname)?
             .subscriber_builder()
             .create()
             .map_err(|e| IpcError::port(&sname, "subscriber", e))?;
-        let listener = open_event(node, &spec, &ename)?
-            .listener_builder()
-            .create()
-            .map_err(|e| IpcError::port(&ename, "listener", e))?;
         Ok(FrameSubscriber {
+            listener: listener(node, &spec, &ename)?,
             name: sname,
             subscriber,
-            listener,
         })
     }
 
