@@ -10,3 +10,5 @@ mod launcher;
 mod pipeline;
 mod robot_link;
 mod vision;
+mod base_against_sim;
+mod base_compass;
