@@ -4,11 +4,11 @@
 //! Each module uses its own iceoryx2 namespace (`VTM_NS`) so tests can run in
 //! parallel without seeing each other's topics.
 
+mod base_against_sim;
+mod base_compass;
 mod common;
 mod explorer_restart;
 mod launcher;
 mod pipeline;
 mod robot_link;
 mod vision;
-mod base_against_sim;
-mod base_compass;
