@@ -20,7 +20,9 @@ fn camera() -> CameraModel {
     CameraModel::load(std::path::Path::new(&p)).expect("shipped camera loads")
 }
 
-fn assert_accurate(r: &HarnessReport, w: &World, min_reports: usize) {
+/// Every report true to the world: recall, no false reports, exits present
+/// and within 15 degrees, dead ends and the base, stopped near the centre.
+fn assert_reports_true(r: &HarnessReport, min_reports: usize) {
     assert!(r.lost.is_none(), "{:?}", r.lost);
     assert!(
         r.checks.len() >= min_reports,
@@ -44,13 +46,19 @@ fn assert_accurate(r: &HarnessReport, w: &World, min_reports: usize) {
             "stopped {} m from the centre",
             c.centre_error_m
         );
+    }
+}
+
+/// [`assert_reports_true`], and the entry azimuth within 15 degrees too.
+fn assert_accurate(r: &HarnessReport, min_reports: usize) {
+    assert_reports_true(r, min_reports);
+    for c in &r.checks {
         assert!(
             c.entry_error_deg <= 15.0,
             "entry off by {}",
             c.entry_error_deg
         );
     }
-    let _ = w;
 }
 
 #[test]
@@ -64,7 +72,7 @@ fn minimal_world_first_crossings_with_ground_truth_frames() {
     };
     let r = run(&w, &cam, &VisionConfig::default(), &mut src, &opts);
     // A (two exits besides the way back) at ~24 s, then the bend C at ~68 s.
-    assert_accurate(&r, &w, 2);
+    assert_accurate(&r, 2);
     assert_eq!(r.checks[0].crossing, w.crossing_index("A"));
     assert_eq!(r.checks[0].truth.len(), 2);
 }
@@ -86,7 +94,7 @@ fn minimal_world_first_crossing_with_the_simulator_renderer() {
         ..Default::default()
     };
     let r = run(&w, &cam, &VisionConfig::default(), &mut src, &opts);
-    assert_accurate(&r, &w, 1);
+    assert_accurate(&r, 1);
     assert_eq!(r.checks[0].crossing, w.crossing_index("A"));
 }
 
@@ -191,23 +199,6 @@ fn an_exit_that_is_not_there_is_reported_unavailable_not_guessed() {
 /// chosen azimuth (true heading) without oscillating.
 mod recovery {
     use super::*;
-    fn assert_reports_true(r: &HarnessReport, min_reports: usize) {
-        assert!(r.lost.is_none(), "{:?}", r.lost);
-        assert!(r.checks.len() >= min_reports, "{:?}", r.checks);
-        assert_eq!(r.false_reports, 0, "{:?}", r.checks);
-        assert_eq!(
-            r.recognised, r.visits,
-            "recall {}/{}",
-            r.recognised, r.visits
-        );
-        assert_eq!(r.exits_missing(), 0, "{:?}", r.checks);
-        assert_eq!(r.exits_extra(), 0, "{:?}", r.checks);
-        assert!(r.max_error_deg() <= 15.0, "max error {}", r.max_error_deg());
-        for c in &r.checks {
-            assert!(c.dead_end_ok && c.base_ok, "{c:?}");
-            assert!(c.centre_error_m < 0.8, "{c:?}");
-        }
-    }
 
     #[test]
     fn a_robot_started_facing_the_grass_searches_finds_the_path_and_reaches_the_crossing() {
