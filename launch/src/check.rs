@@ -3,6 +3,7 @@
 //! QoS port limits hold.
 
 use std::collections::BTreeMap;
+use std::path::Path;
 
 use vtm_shared::topics;
 
@@ -63,20 +64,47 @@ fn binary_ports(s: &ServiceSpec) -> Option<&'static topics::ServicePorts> {
     topics::ports_of(prog)
 }
 
-/// Checks a parsed launch file. Every error names the file and line.
-pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
-    let mut errors = Vec::new();
-    let mut err = |line: usize, msg: String, hint: &str| {
-        errors.push(LaunchError::new(
+/// The errors of one check, each naming the launch file.
+struct Errors<'a> {
+    path: &'a Path,
+    list: Vec<LaunchError>,
+}
+
+impl Errors<'_> {
+    fn err(&mut self, line: usize, msg: String, hint: &str) {
+        self.list.push(LaunchError::new(
             LaunchErrorKind::Check,
-            &f.path,
+            self.path,
             Some(line),
             msg,
             hint,
         ))
+    }
+}
+
+/// Checks a parsed launch file. Every error names the file and line.
+pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
+    let mut e = Errors {
+        path: &f.path,
+        list: Vec::new(),
     };
+    check_names(f, &mut e);
+    let ports: Vec<ResolvedPorts> = f.services.iter().map(|s| resolve(s, &mut e)).collect();
+    check_wiring(&ports, &mut e);
+    check_qos(&ports, &mut e);
+    let mut errors = e.list;
+    if errors.is_empty() {
+        Ok(CheckReport { ports })
+    } else {
+        errors.sort_by_key(|e| e.line);
+        Err(LaunchErrors(errors))
+    }
+}
+
+/// At least one service, unique names, at most one `ends_run`.
+fn check_names(f: &LaunchFile, e: &mut Errors) {
     if f.services.is_empty() {
-        err(
+        e.err(
             1,
             "the launch file has no [[service]] entries".into(),
             "add at least one [[service]] table",
@@ -85,7 +113,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
     let mut seen: BTreeMap<&str, usize> = BTreeMap::new();
     for s in &f.services {
         if let Some(first) = seen.insert(&s.name, s.line) {
-            err(
+            e.err(
                 s.line,
                 format!(
                     "duplicate service name {:?} (first defined on line {first})",
@@ -96,85 +124,101 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
         }
     }
     if let Some(s) = f.services.iter().filter(|s| s.ends_run).nth(1) {
-        err(
+        e.err(
             s.line,
             format!("service {:?} is the second with ends_run = true", s.name),
             "let exactly one service end the run",
         );
     }
+}
 
-    let mut ports = Vec::with_capacity(f.services.len());
-    for s in &f.services {
-        let mut rp = ResolvedPorts {
-            service: s.name.clone(),
-            publishes: vec![],
-            subscribes: vec![],
-        };
-        let known = binary_ports(s);
-        if known.is_none() && (s.publishes.is_none() || s.subscribes.is_none()) {
-            err(
-                s.binary_line,
-                format!(
-                    "service {:?}: binary {:?} is not a vtm service binary and does not declare its ports",
-                    s.name, s.binary
-                ),
-                "declare publishes = [...] and subscribes = [...] (both, [] for none), or fix the binary name (known: vtm-sim, vtm-camera, vtm-base, vtm-vision, vtm-explorer)",
-            );
-        }
-        let mut resolve = |decls: &Option<Vec<PortDecl>>,
-                           builtin: Option<&'static [&'static str]>,
-                           out: &mut Vec<(String, String, usize)>| {
-            match (decls, builtin) {
-                (Some(d), _) => {
-                    for p in d {
-                        match topics::by_name(&p.topic) {
-                            None => err(
-                                p.line,
-                                format!("service {:?}: unknown topic {:?}", s.name, p.topic),
-                                &format!("known topics: {}", known_topics()),
-                            ),
-                            Some(t) => {
-                                if let Some(ty) = &p.type_name {
-                                    if ty != t.type_name {
-                                        err(
-                                            p.line,
-                                            format!(
-                                                "service {:?}: topic {:?} declared with payload type {ty:?}, but the contract's type is {:?}",
-                                                s.name, p.topic, t.type_name
-                                            ),
-                                            "rebuild the binary against the current vtm-shared and update the declared type",
-                                        );
-                                    }
-                                }
-                                out.push((
-                                    p.topic.clone(),
-                                    p.type_name.clone().unwrap_or(t.type_name.to_string()),
+/// The ports of service `s`: declared, else those of its binary.
+fn resolve(s: &ServiceSpec, e: &mut Errors) -> ResolvedPorts {
+    let mut rp = ResolvedPorts {
+        service: s.name.clone(),
+        publishes: vec![],
+        subscribes: vec![],
+    };
+    let known = binary_ports(s);
+    if known.is_none() && (s.publishes.is_none() || s.subscribes.is_none()) {
+        e.err(
+            s.binary_line,
+            format!(
+                "service {:?}: binary {:?} is not a vtm service binary and does not declare its ports",
+                s.name, s.binary
+            ),
+            "declare publishes = [...] and subscribes = [...] (both, [] for none), or fix the binary name (known: vtm-sim, vtm-camera, vtm-base, vtm-vision, vtm-explorer)",
+        );
+    }
+    resolve_side(
+        s,
+        &s.publishes,
+        known.map(|k| k.publishes),
+        &mut rp.publishes,
+        e,
+    );
+    resolve_side(
+        s,
+        &s.subscribes,
+        known.map(|k| k.subscribes),
+        &mut rp.subscribes,
+        e,
+    );
+    rp
+}
+
+/// One side (publishes or subscribes) of [`resolve`].
+fn resolve_side(
+    s: &ServiceSpec,
+    decls: &Option<Vec<PortDecl>>,
+    builtin: Option<&'static [&'static str]>,
+    out: &mut Vec<(String, String, usize)>,
+    e: &mut Errors,
+) {
+    match (decls, builtin) {
+        (Some(d), _) => {
+            for p in d {
+                match topics::by_name(&p.topic) {
+                    None => e.err(
+                        p.line,
+                        format!("service {:?}: unknown topic {:?}", s.name, p.topic),
+                        &format!("known topics: {}", known_topics()),
+                    ),
+                    Some(t) => {
+                        if let Some(ty) = &p.type_name {
+                            if ty != t.type_name {
+                                e.err(
                                     p.line,
-                                ));
+                                    format!(
+                                        "service {:?}: topic {:?} declared with payload type {ty:?}, but the contract's type is {:?}",
+                                        s.name, p.topic, t.type_name
+                                    ),
+                                    "rebuild the binary against the current vtm-shared and update the declared type",
+                                );
                             }
                         }
+                        out.push((
+                            p.topic.clone(),
+                            p.type_name.clone().unwrap_or(t.type_name.to_string()),
+                            p.line,
+                        ));
                     }
                 }
-                (None, Some(b)) => {
-                    // topics::SERVICES names only declared topics (tested in vtm-shared).
-                    for spec in b.iter().filter_map(|t| topics::by_name(t)) {
-                        out.push((spec.name.to_string(), spec.type_name.to_string(), s.line));
-                    }
-                }
-                (None, None) => {}
             }
-        };
-        resolve(&s.publishes, known.map(|k| k.publishes), &mut rp.publishes);
-        resolve(
-            &s.subscribes,
-            known.map(|k| k.subscribes),
-            &mut rp.subscribes,
-        );
-        ports.push(rp);
+        }
+        (None, Some(b)) => {
+            // topics::SERVICES names only declared topics (tested in vtm-shared).
+            for spec in b.iter().filter_map(|t| topics::by_name(t)) {
+                out.push((spec.name.to_string(), spec.type_name.to_string(), s.line));
+            }
+        }
+        (None, None) => {}
     }
+}
 
-    // Every subscription needs a publisher of the same payload type.
-    for p in &ports {
+/// Every subscription needs a publisher of the same payload type.
+fn check_wiring(ports: &[ResolvedPorts], e: &mut Errors) {
+    for p in ports {
         for (topic, ty, line) in &p.subscribes {
             let pubs: Vec<(&str, &str)> = ports
                 .iter()
@@ -186,7 +230,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
                 })
                 .collect();
             if pubs.is_empty() {
-                err(
+                e.err(
                     *line,
                     format!(
                         "service {:?} subscribes to {topic:?} but no service publishes it",
@@ -195,7 +239,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
                     "add the service that publishes it, or remove the subscriber",
                 );
             } else if let Some((who, other)) = pubs.iter().find(|(_, t)| t != ty) {
-                err(
+                e.err(
                     *line,
                     format!(
                         "service {:?} subscribes to {topic:?} as {ty:?} but {who:?} publishes it as {other:?}",
@@ -206,7 +250,10 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
             }
         }
     }
-    // QoS port limits.
+}
+
+/// QoS port limits.
+fn check_qos(ports: &[ResolvedPorts], e: &mut Errors) {
     for spec in topics::ALL {
         let count = |f: fn(&ResolvedPorts) -> &Vec<(String, String, usize)>| {
             ports
@@ -218,7 +265,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
         let pubs = count(|p| &p.publishes);
         let subs = count(|p| &p.subscribes);
         if pubs.len() > spec.qos.max_publishers {
-            err(
+            e.err(
                 pubs[spec.qos.max_publishers].2,
                 format!(
                     "{} publishers of {:?}, its QoS allows {}",
@@ -230,7 +277,7 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
             );
         }
         if subs.len() > spec.qos.max_subscribers {
-            err(
+            e.err(
                 subs[spec.qos.max_subscribers].2,
                 format!(
                     "{} subscribers of {:?}, its QoS allows {}",
@@ -241,12 +288,6 @@ pub fn check(f: &LaunchFile) -> Result<CheckReport, LaunchErrors> {
                 "remove a subscriber (QoS is defined in shared/src/topics.rs)",
             );
         }
-    }
-    if errors.is_empty() {
-        Ok(CheckReport { ports })
-    } else {
-        errors.sort_by_key(|e| e.line);
-        Err(LaunchErrors(errors))
     }
 }
 

@@ -6,10 +6,13 @@
 //! format = "vtm-launch/1"
 //! namespace = "vtm"            # VTM_NS of every service (default: $VTM_NS or "vtm")
 //! time_scale = 1.0             # VTM_TIME_SCALE (number, or a string such as "${k}")
-//! run_dir = "/tmp/vtm-${ns}"   # VTM_RUN_DIR
+//! run_dir = "${run_dir}"      # VTM_RUN_DIR; default: the per-user private
+//!                              # $XDG_RUNTIME_DIR/vtm-${ns}, else <tmp>/vtm-<uid>-${ns}
 //! time_limit_s = 0             # 0: none
 //! stop_grace_ms = 3000         # SIGTERM, then SIGKILL after this
 //! remove_at_start = ["${run_dir}/explorer-state.json"]  # stale state of an earlier run
+//! log_file = "${out}/run.log"  # every output line of every service and of the
+//!                              # launcher, prefixed [name]; default: none
 //!
 //! [vars]                       # defaults for ${VAR}; `--set KEY=VALUE` overrides
 //! world = "worlds/default.toml"
@@ -32,12 +35,23 @@
 //! wait_for_file = "${run_dir}/sim.pty"  # start only once this file exists
 //! wait_timeout_s = 10
 //! fatal_exit_codes = [3]       # these exit codes fail the run, no restart
+//! watchdog_ms = 1000           # hung = no heartbeat for this long: SIGKILL, then
+//!                              # restart by the policy above (default 0: off).
+//!                              # The service gets NOTIFY_SOCKET and WATCHDOG_USEC
+//!                              # and sends READY=1 / WATCHDOG=1 (sd_notify, see
+//!                              # vtm_shared::runtime::heartbeat); until its first
+//!                              # heartbeat it has policy::WATCHDOG_START (30 s)
+//! chaos = true                 # `vtm-launch --chaos SEED` may fault it (SIGKILL;
+//!                              # SIGSTOP too with a watchdog); false: never
 //! publishes = ["camera/frame"] # only for binaries not in topics::SERVICES;
 //! subscribes = [{ topic = "sim/ground_truth", type = "vtm.GroundTruthPose.v1" }]
 //! ```
 //!
 //! Built-in variables: `ns`, `run_dir`, `time_scale`, `time_limit_s`,
-//! `launch_dir` (the directory holding the launch file).
+//! `launch_dir` (the directory holding the launch file), `state_dir` (state
+//! that outlives a reboot: `$STATE_DIRECTORY`, `$XDG_STATE_HOME/vtm` or
+//! `~/.local/state/vtm`; see `vtm_shared::files::default_state_dir`).
+//! The supervisor creates the run directory private (0700, owner checked).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -64,6 +78,8 @@ pub struct LaunchFile {
     pub stop_grace: Duration,
     /// Files removed before anything starts (state of a previous run).
     pub remove_at_start: Vec<PathBuf>,
+    /// Where every output line goes as well (`log_file`).
+    pub log_file: Option<PathBuf>,
     /// Environment of every service (before the `VTM_*` the launcher sets).
     pub env: Vec<(String, String)>,
     pub services: Vec<ServiceSpec>,
@@ -90,6 +106,10 @@ pub struct ServiceSpec {
     pub wait_timeout: Duration,
     /// Exit codes that fail the run at once (no restart).
     pub fatal_exit_codes: Vec<i32>,
+    /// Heartbeat timeout (`watchdog_ms`), if the watchdog is on.
+    pub watchdog: Option<Duration>,
+    /// May `--chaos` fault this service (`chaos`, default true)?
+    pub chaos: bool,
 }
 
 /// A topic a service declares it publishes or subscribes to.
@@ -143,6 +163,7 @@ struct RawFile {
     stop_grace_ms: Option<Spanned<u64>>,
     #[serde(default)]
     remove_at_start: Vec<Spanned<String>>,
+    log_file: Option<Spanned<String>>,
     #[serde(default)]
     vars: BTreeMap<String, Spanned<String>>,
     #[serde(default)]
@@ -175,6 +196,8 @@ struct RawService {
     wait_timeout_s: Option<Spanned<u64>>,
     #[serde(default)]
     fatal_exit_codes: Vec<i32>,
+    watchdog_ms: Option<Spanned<u64>>,
+    chaos: Option<bool>,
 }
 
 /// Reads and parses a launch file.
@@ -296,17 +319,6 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
             "see the format described in launch/README.md",
         )
     })?;
-    let launch_dir = path
-        .parent()
-        .map(|p| {
-            if p.as_os_str().is_empty() {
-                Path::new(".")
-            } else {
-                p
-            }
-        })
-        .and_then(|p| std::fs::canonicalize(p).ok())
-        .unwrap_or_else(|| PathBuf::from("."));
     let mut cx = Ctx {
         path,
         text,
@@ -326,90 +338,26 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
         );
     }
     cx.vars
-        .insert("launch_dir".into(), launch_dir.display().to_string());
-    for (k, v) in &raw.vars {
-        cx.vars.insert(k.clone(), v.get_ref().clone());
-    }
-    for (k, v) in &overrides.vars {
-        cx.vars.insert(k.clone(), v.clone());
-    }
-    // [vars] may refer to each other only through built-ins; substitute them once.
-    for (k, v) in &raw.vars {
-        if overrides.vars.contains_key(k) {
-            continue;
-        }
-        let s = cx.subst(v);
-        cx.vars.insert(k.clone(), s);
-    }
+        .insert("launch_dir".into(), launch_dir(path).display().to_string());
+    cx.vars.insert(
+        "state_dir".into(),
+        vtm_shared::files::default_state_dir().display().to_string(),
+    );
+    cx.user_vars(&raw, overrides);
 
     // Globals, each available to the ones after it.
-    let namespace = match (&overrides.namespace, &raw.namespace) {
-        (Some(ns), _) => ns.clone(),
-        (None, Some(ns)) => cx.subst(ns),
-        (None, None) => vtm_shared::topics::namespace(),
-    };
-    if !valid_name(&namespace) {
-        let line = raw
-            .namespace
-            .as_ref()
-            .map(|n| cx.line(n.span()))
-            .unwrap_or(1);
-        cx.err(
-            LaunchErrorKind::Value,
-            line,
-            format!("namespace {namespace:?} is not a valid name"),
-            "use 1-64 letters, digits, '-' or '_'",
-        );
-    }
+    let namespace = cx.namespace(&raw, overrides);
     cx.vars.insert("ns".into(), namespace.clone());
-
-    let mut time_scale = 1.0;
-    let mut ts_line = 1;
-    if let Some(k) = overrides.time_scale {
-        time_scale = k;
-    } else if let Some(v) = &raw.time_scale {
-        ts_line = cx.line(v.span());
-        if let Some(k) = cx.number(v, "time_scale") {
-            time_scale = k;
-        }
-    }
-    if let Err(e) = vtm_shared::clock::LaunchClock::new(time_scale, 0) {
-        cx.err(
-            LaunchErrorKind::Value,
-            ts_line,
-            e,
-            "pick a time scale such as 1, 5 or 20",
-        );
-    }
+    let time_scale = cx.time_scale(&raw, overrides);
     cx.vars.insert("time_scale".into(), format!("{time_scale}"));
-
     let run_dir = match (&overrides.run_dir, &raw.run_dir) {
         (Some(d), _) => d.clone(),
         (None, Some(d)) => PathBuf::from(cx.subst(d)),
-        (None, None) => std::env::temp_dir().join(format!("vtm-{namespace}")),
+        (None, None) => vtm_shared::files::default_run_dir(&namespace),
     };
     cx.vars
         .insert("run_dir".into(), run_dir.display().to_string());
-
-    let mut limit_s = 0.0;
-    let mut tl_line = 1;
-    if let Some(s) = overrides.time_limit_s {
-        limit_s = s;
-    } else if let Some(v) = &raw.time_limit_s {
-        tl_line = cx.line(v.span());
-        if let Some(s) = cx.number(v, "time_limit_s") {
-            limit_s = s;
-        }
-    }
-    if !(limit_s.is_finite() && (0.0..1e7).contains(&limit_s)) {
-        cx.err(
-            LaunchErrorKind::Value,
-            tl_line,
-            format!("time limit {limit_s} s is out of range"),
-            "give seconds >= 0 (0: no limit)",
-        );
-        limit_s = 0.0;
-    }
+    let limit_s = cx.time_limit_s(&raw, overrides);
     let time_limit = (limit_s > 0.0).then(|| Duration::from_secs_f64(limit_s));
     cx.vars.insert("time_limit_s".into(), format!("{limit_s}"));
     let stop_grace = Duration::from_millis(raw.stop_grace_ms.map(|g| *g.get_ref()).unwrap_or(3000));
@@ -419,51 +367,213 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
         .iter()
         .map(|p| PathBuf::from(cx.subst(p)))
         .collect();
+    let log_file = raw.log_file.as_ref().map(|p| PathBuf::from(cx.subst(p)));
     let env: Vec<(String, String)> = raw
         .env
         .iter()
         .map(|(k, v)| (k.clone(), cx.subst(v)))
         .collect();
+    let services = raw.service.iter().map(|s| cx.service(s)).collect();
+    if !cx.errors.is_empty() {
+        return Err(LaunchErrors(cx.errors));
+    }
+    Ok(LaunchFile {
+        path: path.to_path_buf(),
+        namespace,
+        time_scale,
+        run_dir,
+        time_limit,
+        stop_grace,
+        remove_at_start,
+        log_file,
+        env,
+        services,
+    })
+}
 
-    let mut services = Vec::with_capacity(raw.service.len());
-    for s in &raw.service {
-        let line = cx.line(s.span());
+/// The directory holding the launch file, canonical (`.` if that fails).
+fn launch_dir(path: &Path) -> PathBuf {
+    path.parent()
+        .map(|p| {
+            if p.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                p
+            }
+        })
+        .and_then(|p| std::fs::canonicalize(p).ok())
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// The globals of [`parse`], each an error recorded rather than a failure.
+impl Ctx<'_> {
+    /// `[vars]`, then `--set` over them; `[vars]` may refer to each other
+    /// only through built-ins, so they are substituted once.
+    fn user_vars(&mut self, raw: &RawFile, overrides: &Overrides) {
+        for (k, v) in &raw.vars {
+            self.vars.insert(k.clone(), v.get_ref().clone());
+        }
+        for (k, v) in &overrides.vars {
+            self.vars.insert(k.clone(), v.clone());
+        }
+        for (k, v) in &raw.vars {
+            if overrides.vars.contains_key(k) {
+                continue;
+            }
+            let s = self.subst(v);
+            self.vars.insert(k.clone(), s);
+        }
+    }
+
+    fn namespace(&mut self, raw: &RawFile, overrides: &Overrides) -> String {
+        let namespace = match (&overrides.namespace, &raw.namespace) {
+            (Some(ns), _) => ns.clone(),
+            (None, Some(ns)) => self.subst(ns),
+            (None, None) => vtm_shared::topics::namespace(),
+        };
+        if !valid_name(&namespace) {
+            let line = raw
+                .namespace
+                .as_ref()
+                .map(|n| self.line(n.span()))
+                .unwrap_or(1);
+            self.err(
+                LaunchErrorKind::Value,
+                line,
+                format!("namespace {namespace:?} is not a valid name"),
+                "use 1-64 letters, digits, '-' or '_'",
+            );
+        }
+        namespace
+    }
+
+    /// A numeric setting: the command line's override, else the file's value
+    /// (an error recorded if it is no number), else `default`; with the line
+    /// to name in an error (1 when it does not come from the file).
+    fn setting(
+        &mut self,
+        over: Option<f64>,
+        raw: &Option<Spanned<NumOrStr>>,
+        what: &str,
+        default: f64,
+    ) -> (f64, usize) {
+        match (over, raw) {
+            (Some(k), _) => (k, 1),
+            (None, Some(v)) => (self.number(v, what).unwrap_or(default), self.line(v.span())),
+            (None, None) => (default, 1),
+        }
+    }
+
+    fn time_scale(&mut self, raw: &RawFile, overrides: &Overrides) -> f64 {
+        let (time_scale, ts_line) =
+            self.setting(overrides.time_scale, &raw.time_scale, "time_scale", 1.0);
+        if let Err(e) = vtm_shared::clock::LaunchClock::new(time_scale, 0) {
+            self.err(
+                LaunchErrorKind::Value,
+                ts_line,
+                e,
+                "pick a time scale such as 1, 5 or 20",
+            );
+        }
+        time_scale
+    }
+
+    /// The time limit in seconds, 0 for none (also after an error).
+    fn time_limit_s(&mut self, raw: &RawFile, overrides: &Overrides) -> f64 {
+        let (mut limit_s, tl_line) = self.setting(
+            overrides.time_limit_s,
+            &raw.time_limit_s,
+            "time_limit_s",
+            0.0,
+        );
+        if !(limit_s.is_finite() && (0.0..1e7).contains(&limit_s)) {
+            self.err(
+                LaunchErrorKind::Value,
+                tl_line,
+                format!("time limit {limit_s} s is out of range"),
+                "give seconds >= 0 (0: no limit)",
+            );
+            limit_s = 0.0;
+        }
+        limit_s
+    }
+}
+
+/// One `[[service]]` of [`parse`].
+impl Ctx<'_> {
+    fn service(&mut self, s: &Spanned<RawService>) -> ServiceSpec {
+        let line = self.line(s.span());
         let r = s.get_ref();
         let name = r.name.get_ref().clone();
         if !valid_name(&name) {
-            let l = cx.line(r.name.span());
-            cx.err(
+            let l = self.line(r.name.span());
+            self.err(
                 LaunchErrorKind::Value,
                 l,
                 format!("service name {name:?} is not a valid name"),
                 "use 1-64 letters, digits, '-' or '_'",
             );
         }
-        let binary = cx.subst(&r.binary);
-        let binary_line = cx.line(r.binary.span());
+        let binary = self.subst(&r.binary);
+        let binary_line = self.line(r.binary.span());
         if binary.trim().is_empty() {
-            cx.err(
+            self.err(
                 LaunchErrorKind::Value,
                 binary_line,
                 format!("service {name:?} has an empty binary"),
                 "name a binary such as \"vtm-sim\" or a path",
             );
         }
-        let args = r.args.iter().map(|a| cx.subst(a)).collect();
+        let args = r.args.iter().map(|a| self.subst(a)).collect();
         let env = r
             .env
             .iter()
-            .map(|(k, v)| (k.clone(), cx.subst(v)))
+            .map(|(k, v)| (k.clone(), self.subst(v)))
             .collect();
-        let mode = match &r.restart {
+        let policy = self.restart_policy(r, &name, line);
+        let publishes = self.ports(&r.publishes);
+        let subscribes = self.ports(&r.subscribes);
+        let wait_for_file = r
+            .wait_for_file
+            .as_ref()
+            .map(|f| PathBuf::from(self.subst(f)));
+        let wait_timeout = Duration::from_secs(
+            r.wait_timeout_s
+                .as_ref()
+                .map(|v| *v.get_ref())
+                .unwrap_or(10),
+        );
+        let watchdog = self.watchdog(r, &name);
+        ServiceSpec {
+            name,
+            line,
+            binary,
+            binary_line,
+            args,
+            env,
+            policy,
+            ends_run: r.ends_run,
+            report_last_line: r.report_last_line,
+            publishes,
+            subscribes,
+            wait_for_file,
+            wait_timeout,
+            fatal_exit_codes: r.fatal_exit_codes.clone(),
+            watchdog,
+            chaos: r.chaos.unwrap_or(true),
+        }
+    }
+
+    fn restart_mode(&mut self, r: &RawService) -> RestartMode {
+        match &r.restart {
             None => RestartMode::OnFailure,
             Some(m) => match m.get_ref().as_str() {
                 "always" => RestartMode::Always,
                 "on-failure" => RestartMode::OnFailure,
                 "never" => RestartMode::Never,
                 other => {
-                    let l = cx.line(m.span());
-                    cx.err(
+                    let l = self.line(m.span());
+                    self.err(
                         LaunchErrorKind::Value,
                         l,
                         format!("restart = {other:?} is not a restart policy"),
@@ -472,7 +582,13 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
                     RestartMode::OnFailure
                 }
             },
-        };
+        }
+    }
+
+    /// The restart policy of service `name` (header on `line`), defaults
+    /// from [`RestartPolicy::default`].
+    fn restart_policy(&mut self, r: &RawService, name: &str, line: usize) -> RestartPolicy {
+        let mode = self.restart_mode(r);
         let d = RestartPolicy::default();
         let ms = |v: &Option<Spanned<u64>>, def: Duration| {
             v.as_ref()
@@ -495,9 +611,9 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
                 .backoff_ms
                 .as_ref()
                 .or(r.backoff_max_ms.as_ref())
-                .map(|v| cx.line(v.span()))
+                .map(|v| self.line(v.span()))
                 .unwrap_or(line);
-            cx.err(
+            self.err(
                 LaunchErrorKind::Value,
                 l,
                 format!(
@@ -512,74 +628,57 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
             let l = r
                 .restart_window_s
                 .as_ref()
-                .map(|v| cx.line(v.span()))
+                .map(|v| self.line(v.span()))
                 .unwrap_or(line);
-            cx.err(
+            self.err(
                 LaunchErrorKind::Value,
                 l,
                 format!("service {name:?}: restart_window_s must be > 0"),
                 "e.g. restart_window_s = 60",
             );
         }
-        let ports = |cx: &mut Ctx, v: &Option<Vec<Spanned<RawPort>>>| {
-            v.as_ref().map(|v| {
-                v.iter()
-                    .map(|p| {
-                        let line = cx.line(p.span());
-                        match p.get_ref() {
-                            RawPort::Name(t) => PortDecl {
-                                topic: t.clone(),
-                                type_name: None,
-                                line,
-                            },
-                            RawPort::Typed { topic, type_name } => PortDecl {
-                                topic: topic.clone(),
-                                type_name: type_name.clone(),
-                                line,
-                            },
-                        }
-                    })
-                    .collect()
-            })
-        };
-        let publishes = ports(&mut cx, &r.publishes);
-        let subscribes = ports(&mut cx, &r.subscribes);
-        let wait_for_file = r.wait_for_file.as_ref().map(|f| PathBuf::from(cx.subst(f)));
-        let wait_timeout = Duration::from_secs(
-            r.wait_timeout_s
-                .as_ref()
-                .map(|v| *v.get_ref())
-                .unwrap_or(10),
-        );
-        services.push(ServiceSpec {
-            name,
-            line,
-            binary,
-            binary_line,
-            args,
-            env,
-            policy,
-            ends_run: r.ends_run,
-            report_last_line: r.report_last_line,
-            publishes,
-            subscribes,
-            wait_for_file,
-            wait_timeout,
-            fatal_exit_codes: r.fatal_exit_codes.clone(),
-        });
+        policy
     }
-    if !cx.errors.is_empty() {
-        return Err(LaunchErrors(cx.errors));
+
+    fn ports(&mut self, v: &Option<Vec<Spanned<RawPort>>>) -> Option<Vec<PortDecl>> {
+        v.as_ref().map(|v| {
+            v.iter()
+                .map(|p| {
+                    let line = self.line(p.span());
+                    match p.get_ref() {
+                        RawPort::Name(t) => PortDecl {
+                            topic: t.clone(),
+                            type_name: None,
+                            line,
+                        },
+                        RawPort::Typed { topic, type_name } => PortDecl {
+                            topic: topic.clone(),
+                            type_name: type_name.clone(),
+                            line,
+                        },
+                    }
+                })
+                .collect()
+        })
     }
-    Ok(LaunchFile {
-        path: path.to_path_buf(),
-        namespace,
-        time_scale,
-        run_dir,
-        time_limit,
-        stop_grace,
-        remove_at_start,
-        env,
-        services,
-    })
+
+    fn watchdog(&mut self, r: &RawService, name: &str) -> Option<Duration> {
+        match &r.watchdog_ms {
+            Some(v) if *v.get_ref() > 0 && *v.get_ref() < 20 => {
+                let l = self.line(v.span());
+                self.err(
+                    LaunchErrorKind::Value,
+                    l,
+                    format!(
+                        "service {name:?}: watchdog_ms = {} is too short to be kept",
+                        v.get_ref()
+                    ),
+                    "use 0 (off) or at least 20, e.g. watchdog_ms = 1000",
+                );
+                None
+            }
+            Some(v) if *v.get_ref() > 0 => Some(Duration::from_millis(*v.get_ref())),
+            _ => None,
+        }
+    }
 }

@@ -9,15 +9,20 @@
 //!   unique names, QoS port limits; errors name the file and line;
 //! - [`policy`]: the pure restart-policy state machine ([`policy::Core`]):
 //!   exit events and times in, [`policy::Action`]s out;
-//! - [`supervisor`]: the process shell around the core;
+//! - [`chaos`]: the pure, seeded fault schedule of `--chaos` and its report;
+//! - [`supervisor`]: the process shell around the core (notify sockets and
+//!   watchdog, fault injection);
+//! - [`output`]: prefixed lines, or a progress display on a terminal, and the log file;
 //! - [`status`]: the status file `$VTM_RUN_DIR/launch-status.json`.
 //!
 //! The launcher itself reads and writes no topic; it only lists and cleans up
 //! iceoryx2 nodes (`vtm_shared::runtime::cleanup_dead_nodes`).
 
+pub mod chaos;
 pub mod check;
 pub mod error;
 pub mod file;
+pub mod output;
 pub mod policy;
 pub mod status;
 pub mod supervisor;

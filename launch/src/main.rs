@@ -6,14 +6,17 @@
 //! 130 interrupted by SIGINT/SIGTERM.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use std::io::IsTerminal;
 
 use clap::Parser;
 use vtm_launch::check::check;
 use vtm_launch::file::{load, Overrides};
+use vtm_launch::output;
 use vtm_launch::supervisor::{install_signal_handler, resolve_binary};
-use vtm_launch::{LaunchErrors, Supervisor};
+use vtm_launch::{LaunchErrors, LaunchFile, Supervisor};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -27,11 +30,15 @@ struct Cli {
     /// Only check the launch file, start nothing.
     #[arg(long)]
     check: bool,
+    /// With --check: do not look for the services' binaries (they are about
+    /// to be built).
+    #[arg(long, requires = "check")]
+    skip_binaries: bool,
     /// Remove stale iceoryx2 resources of dead nodes, report, and exit.
     #[arg(long)]
     cleanup: bool,
     /// Print the status of a running (or finished) launch from its
-    /// launch-status.json (in --run-dir, default /tmp/vtm-<namespace>) and exit.
+    /// launch-status.json (in --run-dir, default $XDG_RUNTIME_DIR/vtm-<namespace> or <tmp>/vtm-<uid>-<namespace>) and exit.
     #[arg(long)]
     status: bool,
     /// Set a launch-file variable (overrides [vars]), e.g. --set world=worlds/small.toml.
@@ -52,6 +59,18 @@ struct Cli {
     /// Directory of the service binaries (default: next to vtm-launch, then $PATH).
     #[arg(long)]
     bin_dir: Vec<PathBuf>,
+    /// Fault injection: SIGKILL or SIGSTOP single services (those with
+    /// `chaos = true`, never the simulator) at moments drawn from this seed,
+    /// and report at the end what became of each fault.
+    #[arg(long, value_name = "SEED")]
+    chaos: Option<u64>,
+    /// With --chaos: how many faults.
+    #[arg(long, value_name = "N", default_value_t = 4, requires = "chaos")]
+    faults: usize,
+    /// How to show the run: `auto` (a progress display when stderr is a
+    /// terminal, else prefixed lines), `lines`, or `bar`.
+    #[arg(long, value_name = "MODE", default_value = "auto")]
+    progress: String,
 }
 
 fn report(e: &LaunchErrors) {
@@ -66,7 +85,7 @@ fn print_status(cli: &Cli) -> ExitCode {
     let run_dir = cli
         .run_dir
         .clone()
-        .unwrap_or_else(|| std::env::temp_dir().join(format!("vtm-{ns}")));
+        .unwrap_or_else(|| vtm_shared::files::default_run_dir(&ns));
     let path = vtm_launch::status::status_path(&run_dir);
     let st = match vtm_launch::status::read_status(&path) {
         Ok(s) => s,
@@ -104,26 +123,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     vtm_shared::runtime::init_logging();
     if cli.cleanup {
-        return match vtm_shared::runtime::cleanup_dead_nodes() {
-            Ok(r) => {
-                println!(
-                    "iceoryx2 cleanup: {} alive nodes, {} dead nodes removed, {} could not be removed, {} inaccessible",
-                    r.alive, r.dead_removed, r.dead_failed, r.inaccessible
-                );
-                if r.dead_failed > 0 {
-                    eprintln!(
-                        "some dead nodes could not be removed: run as the user that started them"
-                    );
-                    ExitCode::from(1)
-                } else {
-                    ExitCode::SUCCESS
-                }
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::from(1)
-            }
-        };
+        return cleanup();
     }
     if cli.status {
         return print_status(&cli);
@@ -132,6 +132,37 @@ fn main() -> ExitCode {
         eprintln!("error: no launch file given (usage: vtm-launch [--check] FILE, or vtm-launch --cleanup)");
         return ExitCode::from(2);
     };
+    match load_and_run(&cli, &path) {
+        Ok(code) | Err(code) => code,
+    }
+}
+
+/// `--cleanup`: removes dead nodes' iceoryx2 resources and reports.
+fn cleanup() -> ExitCode {
+    match vtm_shared::runtime::cleanup_dead_nodes() {
+        Ok(r) => {
+            println!(
+                "iceoryx2 cleanup: {} alive nodes, {} dead nodes removed, {} could not be removed, {} inaccessible",
+                r.alive, r.dead_removed, r.dead_failed, r.inaccessible
+            );
+            if r.dead_failed > 0 {
+                eprintln!(
+                    "some dead nodes could not be removed: run as the user that started them"
+                );
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// The overrides of the launch file's globals and variables from the command line.
+fn overrides(cli: &Cli) -> Result<Overrides, ExitCode> {
     let mut vars = BTreeMap::new();
     for kv in &cli.set {
         match kv.split_once('=') {
@@ -140,31 +171,30 @@ fn main() -> ExitCode {
             }
             _ => {
                 eprintln!("error: --set {kv:?} is not KEY=VALUE");
-                return ExitCode::from(2);
+                return Err(ExitCode::from(2));
             }
         }
     }
-    let overrides = Overrides {
+    Ok(Overrides {
         vars,
         namespace: cli.namespace.clone(),
         run_dir: cli.run_dir.clone(),
         time_scale: cli.time_scale,
         time_limit_s: cli.time_limit,
-    };
-    let file = match load(&path, &overrides) {
-        Ok(f) => f,
-        Err(e) => {
-            report(&e);
-            return ExitCode::from(2);
-        }
-    };
-    let checked = match check(&file) {
-        Ok(r) => r,
-        Err(e) => {
-            report(&e);
-            return ExitCode::from(2);
-        }
-    };
+    })
+}
+
+/// Loads and checks `path`, then either reports (`--check`) or runs it.
+fn load_and_run(cli: &Cli, path: &Path) -> Result<ExitCode, ExitCode> {
+    let overrides = overrides(cli)?;
+    let file = load(path, &overrides).map_err(|e| {
+        report(&e);
+        ExitCode::from(2)
+    })?;
+    let checked = check(&file).map_err(|e| {
+        report(&e);
+        ExitCode::from(2)
+    })?;
     let mut bin_dirs = cli.bin_dir.clone();
     if let Some(dir) = std::env::current_exe()
         .ok()
@@ -181,18 +211,30 @@ fn main() -> ExitCode {
         }
     }
     if cli.check {
-        if !missing.is_empty() {
-            for e in &missing {
-                eprintln!("warning: {e}");
-            }
+        if !missing.is_empty() && !cli.skip_binaries {
+            let names: Vec<_> = file
+                .services
+                .iter()
+                .filter(|s| resolve_binary(&file.path, s, &bin_dirs).is_err())
+                .map(|s| s.binary.as_str())
+                .collect();
+            eprintln!(
+                "note: not built yet: {} (cargo build --release, or pass --bin-dir; launch/vtm builds them itself)",
+                names.join(", ")
+            );
         }
         println!("{}: ok: {}", path.display(), checked.summary());
-        return ExitCode::SUCCESS;
+        return Ok(ExitCode::SUCCESS);
     }
     if !missing.is_empty() {
         report(&LaunchErrors(missing));
-        return ExitCode::from(5);
+        return Err(ExitCode::from(5));
     }
+    run(cli, file, binaries)
+}
+
+/// Runs a checked launch file whose binaries were all found.
+fn run(cli: &Cli, file: LaunchFile, binaries: Vec<PathBuf>) -> Result<ExitCode, ExitCode> {
     // Two launches in one namespace would share topics and run directory and
     // disturb each other: refuse while another launcher of it is alive.
     if let Some(pid) = live_launch(&file.run_dir) {
@@ -201,22 +243,36 @@ fn main() -> ExitCode {
             file.namespace,
             file.run_dir.display()
         );
-        return ExitCode::from(2);
+        return Err(ExitCode::from(2));
     }
     // Keep this process's own iceoryx2 view in the launch's namespace (set
     // while the process is still single-threaded).
     std::env::set_var("VTM_NS", &file.namespace);
     if let Err(e) = install_signal_handler() {
         eprintln!("error: {e}");
-        return ExitCode::from(1);
+        return Err(ExitCode::from(1));
     }
-    let sup = match Supervisor::new(file, binaries) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(1);
+    let mode = match cli.progress.as_str() {
+        "auto" if std::io::stderr().is_terminal() => output::Mode::Progress,
+        "auto" | "lines" => output::Mode::Lines,
+        "bar" => output::Mode::Progress,
+        other => {
+            eprintln!("error: --progress {other:?} is not auto, lines or bar");
+            return Err(ExitCode::from(2));
         }
     };
+    let log_file = file.log_file.clone();
+    if let Err(e) = output::init(mode, log_file.as_deref()) {
+        eprintln!("error: {e} (set log_file in the launch file to a writable path)");
+        return Err(ExitCode::from(1));
+    }
+    let mut sup = Supervisor::new(file, binaries).map_err(|e| {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    })?;
+    if let Some(seed) = cli.chaos {
+        sup.set_chaos(vtm_launch::chaos::ChaosConfig::new(seed, cli.faults));
+    }
     let report = sup.run();
     let complete = report.outcome == vtm_launch::policy::Outcome::Complete;
     for (name, line) in report.last_lines.iter().filter(|_| complete) {
@@ -226,11 +282,14 @@ fn main() -> ExitCode {
             eprintln!("[vtm-launch] {name} printed no summary line");
         }
     }
-    ExitCode::from(report.outcome.exit_code() as u8)
+    if let Some(l) = &log_file {
+        eprintln!("[vtm-launch] full log: {}", l.display());
+    }
+    Ok(ExitCode::from(report.outcome.exit_code() as u8))
 }
 
 /// The pid of another live launcher whose status file is in `run_dir`.
-fn live_launch(run_dir: &std::path::Path) -> Option<u32> {
+fn live_launch(run_dir: &Path) -> Option<u32> {
     let st = vtm_launch::status::read_status(&vtm_launch::status::status_path(run_dir)).ok()?;
     let pid = st.launcher_pid;
     if st.state == "done" || pid == std::process::id() || pid == 0 {

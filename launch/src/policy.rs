@@ -1,6 +1,14 @@
 //! The pure restart-policy core of the supervisor: a state machine that takes
-//! exit events and times in and gives actions out. No processes, no clock:
-//! the shell ([`crate::supervisor`]) feeds it `now_ns` readings.
+//! exit events, heartbeats and times in and gives actions out. No processes,
+//! no clock: the shell ([`crate::supervisor`]) feeds it `now_ns` readings.
+//!
+//! The watchdog works like systemd's `WatchdogSec=`: a service with a
+//! [`ServicePlan::watchdog`] must send a heartbeat ([`Core::heartbeat`], from
+//! `WATCHDOG=1` or `READY=1` on its notify socket) at least once per watchdog
+//! period once it is running; until its first one it has
+//! [`ServicePlan::watchdog_start`]. A silent service is killed
+//! ([`Action::Kill`]) and, once reaped, restarted through its restart policy
+//! like any other failure; its exit reads [`ExitKind::WatchdogTimeout`].
 
 use std::collections::VecDeque;
 use std::time::Duration;
@@ -48,7 +56,14 @@ pub struct ServicePlan {
     /// Exit codes that fail the run at once, whatever the restart mode
     /// (e.g. the explorer's "the map is wrong").
     pub fatal_codes: Vec<i32>,
+    /// Longest silence between heartbeats before the service counts as hung.
+    pub watchdog: Option<Duration>,
+    /// With a watchdog: how long a started service may take to its first heartbeat.
+    pub watchdog_start: Duration,
 }
+
+/// How long a started service with a watchdog may take to its first heartbeat.
+pub const WATCHDOG_START: Duration = Duration::from_secs(30);
 
 /// How a service's process ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,6 +76,8 @@ pub enum ExitKind {
     Signal(i32),
     /// It could not be started (binary missing, waited file never appeared).
     StartFailed,
+    /// Killed by the supervisor because its heartbeat stopped.
+    WatchdogTimeout,
 }
 
 impl ExitKind {
@@ -76,6 +93,7 @@ impl std::fmt::Display for ExitKind {
             ExitKind::Code(c) => write!(f, "exit {c}"),
             ExitKind::Signal(s) => write!(f, "signal {s}"),
             ExitKind::StartFailed => write!(f, "start failed"),
+            ExitKind::WatchdogTimeout => write!(f, "watchdog timeout (SIGKILL)"),
         }
     }
 }
@@ -117,6 +135,9 @@ pub enum Action {
     Cleanup,
     /// Stop every service in reverse order, then exit with the outcome.
     StopAll(Outcome),
+    /// Service `service` sent no heartbeat for `silent_ns`: SIGKILL its
+    /// process group; its exit is then reported with [`Core::exited`] as usual.
+    Kill { service: usize, silent_ns: u64 },
 }
 
 /// Where a service stands.
@@ -148,6 +169,11 @@ pub struct Core {
     last_exit: Vec<Option<ExitKind>>,
     deadline_ns: Option<u64>,
     outcome: Option<Outcome>,
+    /// Per service: when its watchdog fires, and the last heartbeat (or start).
+    beat_deadline: Vec<Option<u64>>,
+    last_beat: Vec<u64>,
+    /// Per service: killed by the watchdog, exit not reported yet.
+    watchdog_killed: Vec<bool>,
 }
 
 fn ns(d: Duration) -> u64 {
@@ -167,6 +193,9 @@ impl Core {
             last_exit: vec![None; n],
             deadline_ns: time_limit.map(|l| now_ns.saturating_add(ns(l))),
             outcome: None,
+            beat_deadline: vec![None; n],
+            last_beat: vec![0; n],
+            watchdog_killed: vec![false; n],
         }
     }
 
@@ -207,6 +236,16 @@ impl Core {
         }
         let mut out = Vec::new();
         for i in 0..self.phases.len() {
+            if let (Phase::Running { .. }, Some(d)) = (self.phases[i], self.beat_deadline[i]) {
+                if now_ns >= d {
+                    self.beat_deadline[i] = None;
+                    self.watchdog_killed[i] = true;
+                    out.push(Action::Kill {
+                        service: i,
+                        silent_ns: now_ns.saturating_sub(self.last_beat[i]),
+                    });
+                }
+            }
             match self.phases[i] {
                 Phase::Backoff { until_ns } if now_ns >= until_ns => {
                     self.phases[i] = Phase::Starting;
@@ -236,11 +275,52 @@ impl Core {
     pub fn started(&mut self, i: usize, now_ns: u64) {
         if self.phases[i] == Phase::Starting {
             self.phases[i] = Phase::Running { since_ns: now_ns };
+            self.watchdog_killed[i] = false;
+            self.last_beat[i] = now_ns;
+            let plan = &self.plans[i];
+            self.beat_deadline[i] = plan
+                .watchdog
+                .map(|_| now_ns.saturating_add(ns(plan.watchdog_start)));
         }
+    }
+
+    /// Service `i` sent a heartbeat (`WATCHDOG=1` or `READY=1`) at `now_ns`.
+    /// Ignored unless it is running with a watchdog that has not fired.
+    pub fn heartbeat(&mut self, i: usize, now_ns: u64) {
+        if !matches!(self.phases[i], Phase::Running { .. }) || self.watchdog_killed[i] {
+            return;
+        }
+        if let Some(w) = self.plans[i].watchdog {
+            self.last_beat[i] = now_ns;
+            self.beat_deadline[i] = Some(now_ns.saturating_add(ns(w)));
+        }
+    }
+
+    /// Service `i` asked to be treated as hung (`WATCHDOG=trigger`): its
+    /// watchdog fires at the next [`Core::poll`].
+    pub fn watchdog_trigger(&mut self, i: usize, now_ns: u64) {
+        if matches!(self.phases[i], Phase::Running { .. })
+            && !self.watchdog_killed[i]
+            && self.plans[i].watchdog.is_some()
+        {
+            self.beat_deadline[i] = Some(now_ns);
+        }
+    }
+
+    /// When service `i`'s watchdog fires, if it is armed.
+    pub fn watchdog_deadline(&self, i: usize) -> Option<u64> {
+        self.beat_deadline[i]
     }
 
     /// Service `i`'s process ended (or could not start) at `now_ns`.
     pub fn exited(&mut self, i: usize, now_ns: u64, kind: ExitKind) -> Vec<Action> {
+        self.beat_deadline[i] = None;
+        // The SIGKILL the watchdog asked for is reported as what it was.
+        let kind = if std::mem::take(&mut self.watchdog_killed[i]) && kind != ExitKind::Success {
+            ExitKind::WatchdogTimeout
+        } else {
+            kind
+        };
         self.last_exit[i] = Some(kind);
         if self.outcome.is_some() {
             self.phases[i] = Phase::Finished(kind);
@@ -320,6 +400,7 @@ impl Core {
                 Phase::Backoff { until_ns } => Some(*until_ns),
                 _ => None,
             })
+            .chain(self.beat_deadline.iter().flatten().copied())
             .chain(self.deadline_ns)
             .min()
     }

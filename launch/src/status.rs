@@ -46,10 +46,8 @@ pub fn status_path(run_dir: &Path) -> PathBuf {
 
 /// Writes `status` to `path` atomically.
 pub fn write_status(path: &Path, status: &LaunchStatus) -> std::io::Result<()> {
-    let tmp = path.with_extension(format!("json.tmp{}", std::process::id()));
     let text = serde_json::to_string_pretty(status).map_err(std::io::Error::other)?;
-    std::fs::write(&tmp, text + "\n")?;
-    std::fs::rename(&tmp, path)
+    vtm_shared::files::write_atomic(path, (text + "\n").as_bytes()).map_err(std::io::Error::other)
 }
 
 /// Reads a status file.

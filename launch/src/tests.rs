@@ -45,20 +45,31 @@ mod file {
             let f = crate::file::load(&path, &ov).unwrap_or_else(|e| panic!("{e}"));
             let r = check(&f).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(f.namespace, "nsx");
-            assert_eq!(f.run_dir, Path::new("/tmp/vtm-nsx"));
+            let rd = vtm_shared::files::default_run_dir("nsx");
+            assert_eq!(f.run_dir, rd);
             if name == "sim.toml" {
                 assert_eq!(r.ports.len(), 5);
                 let sim = &f.services[0];
                 assert_eq!(sim.args[..2], ["--world", "/w/small.toml"]);
                 let base = &f.services[1];
-                assert_eq!(base.args[1], "@/tmp/vtm-nsx/sim-arcos.pty");
+                assert_eq!(base.args[1], format!("@{}/sim-arcos.pty", rd.display()));
                 assert_eq!(
                     base.wait_for_file.as_deref(),
-                    Some(Path::new("/tmp/vtm-nsx/sim-tcm2.pty"))
+                    Some(rd.join("sim-tcm2.pty").as_path())
                 );
                 assert_eq!(f.services.iter().filter(|s| s.ends_run).count(), 1);
                 let cam = dir.join("config/camera.toml");
                 assert!(f.services[2].args.contains(&cam.display().to_string()));
+            } else {
+                // The robot's map outlives a reboot and is never a simulation's:
+                // it lives in the state directory under its own run tag.
+                let ex = f.services.iter().find(|s| s.name == "explorer").unwrap();
+                let state = vtm_shared::files::default_state_dir().join("explorer-state.json");
+                let at = ex.args.iter().position(|a| a == "--state").unwrap();
+                assert_eq!(ex.args[at + 1], state.display().to_string());
+                assert!(!state.starts_with(&rd));
+                let at = ex.args.iter().position(|a| a == "--run").unwrap();
+                assert_eq!(ex.args[at + 1], "robot");
             }
         }
     }
@@ -81,7 +92,10 @@ args = ["${ns}", "${time_scale}", "${run_dir}", "$HOME"]
         assert_eq!(f.namespace, "a1");
         assert_eq!(f.time_scale, 2.5);
         assert_eq!(f.time_limit, Some(Duration::from_secs(30)));
-        assert_eq!(f.services[0].args, ["a1", "2.5", "/tmp/vtm-a1", "$HOME"]);
+        let rd = vtm_shared::files::default_run_dir("a1")
+            .display()
+            .to_string();
+        assert_eq!(f.services[0].args, ["a1", "2.5", rd.as_str(), "$HOME"]);
         let s = &f.services[0];
         assert_eq!(s.policy, RestartPolicy::default());
         assert_eq!(s.line, 8);
@@ -270,6 +284,8 @@ mod restart {
             },
             ends_run: false,
             fatal_codes: vec![],
+            watchdog: None,
+            watchdog_start: WATCHDOG_START,
         }
     }
 
@@ -468,6 +484,279 @@ mod restart {
         assert_eq!(backoff(&p, 3), Duration::from_millis(800));
         assert_eq!(backoff(&p, 4), Duration::from_millis(1000));
         assert_eq!(backoff(&p, 1000), Duration::from_millis(1000));
+    }
+}
+
+mod watchdog {
+    use super::*;
+
+    fn watched(ms: u64) -> ServicePlan {
+        ServicePlan {
+            policy: RestartPolicy {
+                mode: RestartMode::Always,
+                ..RestartPolicy::default()
+            },
+            ends_run: false,
+            fatal_codes: vec![],
+            watchdog: Some(Duration::from_millis(ms)),
+            watchdog_start: Duration::from_secs(5),
+        }
+    }
+
+    fn start(c: &mut Core, t: u64) {
+        assert_eq!(c.poll(t), vec![Action::Start(0)]);
+        c.started(0, t);
+    }
+
+    #[test]
+    fn silent_after_start_is_killed_after_the_start_grace() {
+        let mut c = Core::new(vec![watched(1000)], 0, None);
+        start(&mut c, 0);
+        assert_eq!(c.next_deadline(), Some(5_000 * MS));
+        assert_eq!(c.poll(5_000 * MS - 1), vec![]);
+        assert_eq!(
+            c.poll(5_000 * MS),
+            vec![Action::Kill {
+                service: 0,
+                silent_ns: 5_000 * MS
+            }]
+        );
+        // Asked once, not again while the kill is under way.
+        assert_eq!(c.poll(6_000 * MS), vec![]);
+        assert_eq!(c.next_deadline(), None);
+    }
+
+    #[test]
+    fn heartbeats_keep_it_alive_and_silence_kills_then_restarts() {
+        let mut c = Core::new(vec![watched(1000)], 0, None);
+        start(&mut c, 0);
+        for k in 1..=20 {
+            c.heartbeat(0, k * 250 * MS);
+            assert_eq!(c.poll(k * 250 * MS + 999 * MS), vec![]);
+        }
+        let last = 20 * 250 * MS;
+        assert_eq!(c.watchdog_deadline(0), Some(last + 1_000 * MS));
+        // SIGSTOP: no more heartbeats.
+        assert_eq!(
+            c.poll(last + 1_000 * MS),
+            vec![Action::Kill {
+                service: 0,
+                silent_ns: 1_000 * MS
+            }]
+        );
+        // A late heartbeat (queued before the stop) does not call it off.
+        c.heartbeat(0, last + 1_001 * MS);
+        assert_eq!(c.watchdog_deadline(0), None);
+        // The SIGKILL's exit is a watchdog timeout, restarted by the policy.
+        let t = last + 1_010 * MS;
+        assert_eq!(c.exited(0, t, ExitKind::Signal(9)), vec![Action::Cleanup]);
+        assert_eq!(c.last_exit(0), Some(ExitKind::WatchdogTimeout));
+        assert_eq!(
+            c.phase(0),
+            Phase::Backoff {
+                until_ns: t + 100 * MS
+            }
+        );
+        assert_eq!(c.poll(t + 100 * MS), vec![Action::Start(0)]);
+        c.started(0, t + 100 * MS);
+        assert_eq!(c.restarts(0), 1);
+        // Re-armed with the start grace.
+        assert_eq!(c.watchdog_deadline(0), Some(t + 100 * MS + 5_000 * MS));
+        // A crash of its own is still a crash.
+        assert_eq!(
+            c.exited(0, t + 200 * MS, ExitKind::Signal(11)),
+            vec![Action::Cleanup]
+        );
+        assert_eq!(c.last_exit(0), Some(ExitKind::Signal(11)));
+    }
+
+    #[test]
+    fn trigger_fires_at_once_and_no_watchdog_means_no_kill() {
+        let mut c = Core::new(vec![watched(1000)], 0, None);
+        start(&mut c, 0);
+        c.heartbeat(0, 10);
+        c.watchdog_trigger(0, 20);
+        assert!(matches!(c.poll(20)[..], [Action::Kill { service: 0, .. }]));
+        let mut plan = watched(1000);
+        plan.watchdog = None;
+        let mut c = Core::new(vec![plan], 0, None);
+        start(&mut c, 0);
+        c.heartbeat(0, 10);
+        c.watchdog_trigger(0, 20);
+        assert_eq!(c.poll(3_600_000 * MS), vec![]);
+        assert_eq!(c.next_deadline(), None);
+    }
+
+    #[test]
+    fn budget_still_applies_to_watchdog_restarts() {
+        let mut p = watched(100);
+        p.policy.max_restarts = 1;
+        let mut c = Core::new(vec![p], 0, None);
+        start(&mut c, 0);
+        c.heartbeat(0, 0);
+        assert!(matches!(c.poll(100 * MS)[..], [Action::Kill { .. }]));
+        c.exited(0, 101 * MS, ExitKind::Signal(9));
+        assert_eq!(c.poll(201 * MS), vec![Action::Start(0)]);
+        c.started(0, 201 * MS);
+        c.heartbeat(0, 201 * MS);
+        assert!(matches!(c.poll(301 * MS)[..], [Action::Kill { .. }]));
+        assert_eq!(
+            c.exited(0, 302 * MS, ExitKind::Signal(9)),
+            vec![
+                Action::Cleanup,
+                Action::StopAll(Outcome::RestartBudget { service: 0 })
+            ]
+        );
+    }
+
+    #[test]
+    fn notifications_parse() {
+        use crate::supervisor::parse_notification;
+        let n = parse_notification(b"READY=1\nWATCHDOG=1\nSTATUS=vertices 3\n");
+        assert!(n.alive && !n.trigger);
+        assert_eq!(n.status.as_deref(), Some("vertices 3"));
+        assert!(parse_notification(b"WATCHDOG=1").alive);
+        assert!(parse_notification(b"WATCHDOG=trigger").trigger);
+        let n = parse_notification(b"READY=0\nMAINPID=4\n\xff");
+        assert_eq!(n, Default::default());
+    }
+
+    #[test]
+    fn launch_file_setting() {
+        let f = p(r#"format = "vtm-launch/1"
+log_file = "${run_dir}/run.log"
+[[service]]
+name = "v"
+binary = "vtm-explorer"
+watchdog_ms = 1500
+chaos = false
+[[service]]
+name = "w"
+binary = "vtm-explorer"
+"#)
+        .unwrap();
+        assert_eq!(f.services[0].watchdog, Some(Duration::from_millis(1500)));
+        assert!(!f.services[0].chaos);
+        assert_eq!(f.services[1].watchdog, None);
+        assert!(f.services[1].chaos);
+        assert_eq!(f.log_file, Some(f.run_dir.join("run.log")));
+        let (line, msg) = first_err(p(r#"format = "vtm-launch/1"
+[[service]]
+name = "v"
+binary = "vtm-explorer"
+watchdog_ms = 5
+"#));
+        assert_eq!(line, Some(5));
+        assert!(msg.contains("watchdog_ms = 5 is too short"), "{msg}");
+    }
+}
+
+mod chaos {
+    use crate::chaos::*;
+    use std::time::Duration;
+
+    fn cands() -> Vec<Candidate> {
+        [(1, true), (2, true), (3, false), (4, true)]
+            .iter()
+            .map(|&(service, can_stop)| Candidate { service, can_stop })
+            .collect()
+    }
+
+    #[test]
+    fn same_seed_same_schedule_other_seed_other() {
+        let a = schedule(&ChaosConfig::new(7, 6), &cands());
+        assert_eq!(a, schedule(&ChaosConfig::new(7, 6), &cands()));
+        assert_ne!(a, schedule(&ChaosConfig::new(8, 6), &cands()));
+        assert_eq!(a.len(), 6);
+    }
+
+    #[test]
+    fn every_candidate_before_repeats_spaced_and_stop_only_with_a_watchdog() {
+        for seed in 0..200 {
+            let cfg = ChaosConfig::new(seed, 9);
+            let f = schedule(&cfg, &cands());
+            let mut first4: Vec<usize> = f[..4].iter().map(|f| f.service).collect();
+            first4.sort();
+            assert_eq!(first4, [1, 2, 3, 4], "seed {seed}: {f:?}");
+            assert!(f[0].at >= cfg.first_after);
+            for w in f.windows(2) {
+                let gap = w[1].at - w[0].at;
+                assert!(
+                    gap >= cfg.gap_min && gap <= cfg.gap_max,
+                    "seed {seed}: {f:?}"
+                );
+                assert_ne!(w[0].service, w[1].service, "seed {seed}: {f:?}");
+            }
+            assert!(f
+                .iter()
+                .all(|f| f.service != 3 || f.kind == FaultKind::Kill));
+        }
+        // Both kinds occur over the seeds.
+        let all: Vec<Fault> = (0..20)
+            .flat_map(|s| schedule(&ChaosConfig::new(s, 4), &cands()))
+            .collect();
+        assert!(all.iter().any(|f| f.kind == FaultKind::Stop));
+        assert!(all.iter().any(|f| f.kind == FaultKind::Kill));
+    }
+
+    #[test]
+    fn no_candidates_no_faults_and_one_candidate_repeats() {
+        assert!(schedule(&ChaosConfig::new(1, 5), &[]).is_empty());
+        let one = [Candidate {
+            service: 2,
+            can_stop: false,
+        }];
+        let f = schedule(&ChaosConfig::new(1, 3), &one);
+        assert!(f
+            .iter()
+            .all(|f| f.service == 2 && f.kind == FaultKind::Kill));
+    }
+
+    #[test]
+    fn report_lists_each_fault_and_the_verdict() {
+        let f = schedule(&ChaosConfig::new(3, 3), &cands());
+        let mut r: Vec<FaultRecord> = f
+            .iter()
+            .map(|f| FaultRecord::new(*f, format!("s{}", f.service)))
+            .collect();
+        r[0].injected_ns = Some(10_000_000_000);
+        r[0].pid = Some(42);
+        r[0].restarted_ns = Some(10_250_000_000);
+        r[1].injected_ns = Some(20_000_000_000);
+        r[1].pid = Some(43);
+        r[1].watchdog_ns = Some(21_000_000_000);
+        let text = report(
+            3,
+            &r,
+            &Verdict::Wrong("explorer ended with exit 4".into()),
+            21_500_000_000,
+        );
+        assert!(
+            text.starts_with(
+                "chaos report (seed 3): 2 of 3 faults injected, 1 of 2 faulted services restarted"
+            ),
+            "{text}"
+        );
+        assert!(text.contains("(pid 42), restarted after 0.25 s"), "{text}");
+        assert!(
+            text.contains(
+                "watchdog kill after 1.00 s, not restarted before the run ended 1.50 s later"
+            ),
+            "{text}"
+        );
+        assert!(
+            text.contains("not injected (the run ended first)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("restart times: mean 0.25 s, worst 0.25 s"),
+            "{text}"
+        );
+        assert!(
+            text.ends_with("map: WRONG (explorer ended with exit 4)"),
+            "{text}"
+        );
+        assert_eq!(r[0].restart_time(), Some(Duration::from_millis(250)));
     }
 }
 

@@ -179,3 +179,65 @@ fn status_prints_the_status_file() {
     let out = vtm(&["status", "--run-dir", "/nonexistent"]);
     assert_eq!(out.status.code(), Some(1));
 }
+
+/// `install-deps --find-libclang` on faked library layouts: the C library
+/// bindgen loads counts, the C++ library `libclang-cpp` alone does not (the
+/// fresh-machine image ships only `libclang-cpp.so.14`).
+#[test]
+fn libclang_detection_accepts_what_bindgen_loads_and_nothing_else() {
+    let install = Path::new(env!("CARGO_MANIFEST_DIR")).join("install-deps");
+    let root = launcher()
+        .parent()
+        .unwrap()
+        .join("libclang-layouts")
+        .join(std::process::id().to_string());
+    let find = |layout: &str, files: &[&str]| -> Output {
+        let d = root.join(layout);
+        std::fs::create_dir_all(&d).unwrap();
+        for f in files {
+            std::fs::write(d.join(f), b"").unwrap();
+        }
+        Command::new("bash")
+            .arg(&install)
+            .arg("--find-libclang")
+            .env(
+                "VTM_LIBCLANG_DIRS",
+                format!("{} {}", root.join("none").display(), d.display()),
+            )
+            .output()
+            .expect("run install-deps")
+    };
+    // The fresh machine: Debian's libclang-cpp14 alone.
+    let out = find("cpp-only", &["libclang-cpp.so.14", "libclang-cpp.so"]);
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    assert!(out.stdout.is_empty(), "{out:?}");
+    // Debian's libclang1-14 and libclang-14-dev, in the system and the LLVM layouts.
+    for (layout, files, want) in [
+        (
+            "libclang1",
+            &["libclang-cpp.so.14", "libclang-14.so.1"][..],
+            "libclang-14.so.1",
+        ),
+        (
+            "llvm-dev",
+            &["libclang.so", "libclang-cpp.so"][..],
+            "libclang.so",
+        ),
+        ("llvm-runtime", &["libclang.so.1"][..], "libclang.so.1"),
+        (
+            "versioned",
+            &["libclang-14.0.6.so"][..],
+            "libclang-14.0.6.so",
+        ),
+    ] {
+        let out = find(layout, files);
+        assert_eq!(out.status.code(), Some(0), "{layout}: {out:?}");
+        let got = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(
+            got.trim(),
+            root.join(layout).join(want).display().to_string(),
+            "{layout}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -18,7 +18,7 @@ use std::time::{Duration, Instant};
 
 use vtm_shared::clock::monotonic_ns;
 use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
-use vtm_shared::ports::{FramePublisher, FrameSubscriber};
+use vtm_shared::ports::{CopyFrame, FramePublisher, FrameSubscriber};
 use vtm_shared::runtime::{create_node, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::CAMERA_FRAME;
 
@@ -144,12 +144,7 @@ fn run_iox(exe: &str, frames: usize, period: Duration) -> Result {
     while sent < frames {
         let h = FrameHeader::rgb8(seq, monotonic_ns(), source_kind::SIM);
         let n = publ
-            .publish_with::<()>(h, |buf| {
-                for (d, s) in buf.iter_mut().zip(&src) {
-                    d.write(*s);
-                }
-                Ok(())
-            })
+            .publish_filled(h, CopyFrame(&src))
             .expect("publish")
             .unwrap();
         seq += 1;

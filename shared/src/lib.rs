@@ -15,12 +15,15 @@
 //! - [`clock`]: the [`clock::LaunchClock`], real or scaled simulation time
 //!   common to all processes of a launch.
 //! - [`config`]: TOML loading with file:line errors.
+//! - [`files`]: the private run directory, the state directory, and state
+//!   files written atomically and never through a symlink.
 //!
 //! This crate reads and writes no topic itself.
 
 pub mod clock;
 pub mod config;
 pub mod error;
+pub mod files;
 pub mod payloads;
 pub mod ports;
 pub mod runtime;

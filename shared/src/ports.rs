@@ -248,31 +248,115 @@ impl FramePublisher {
         })
     }
 
-    /// Loans a frame, lets `fill` write every byte of it in place, sends it
-    /// with `header` and wakes the subscribers. `fill` must initialise the
-    /// whole slice (the renderer and the converters do). Returns the number of
-    /// subscribers reached.
+    /// The frame length in bytes every loaned sample has.
+    pub fn frame_len(&self) -> usize {
+        self.len
+    }
+
+    /// Loans a frame (zeroed), lets `fill` write it in place, sends it with
+    /// `header` and wakes the subscribers. When `fill` fails nothing is sent.
+    /// Returns the number of subscribers reached.
     pub fn publish_with<E>(
         &self,
         header: FrameHeader,
-        fill: impl FnOnce(&mut [MaybeUninit<u8>]) -> Result<(), E>,
+        fill: impl FnOnce(&mut [u8]) -> Result<(), E>,
     ) -> Result<Result<usize, E>, IpcError> {
         let mut sample = self
             .publisher
-            .loan_slice_uninit(self.len)
+            .loan_slice(self.len)
             .map_err(|e| IpcError::io(&self.name, "loan", e))?;
         *sample.user_header_mut() = header;
         if let Err(e) = fill(sample.payload_mut()) {
             return Ok(Err(e));
         }
-        // SAFETY: `fill` returned Ok, which by this function's contract means it
-        // wrote every byte of the slice.
+        self.send(sample).map(Ok)
+    }
+
+    /// [`FramePublisher::publish_with`] without zeroing the loaned frame
+    /// first: `fill` writes straight into uninitialised shared memory, which
+    /// only a [`FillFrame`] implementor (an `unsafe impl`) may do.
+    pub fn publish_filled<F: FillFrame>(
+        &self,
+        header: FrameHeader,
+        fill: F,
+    ) -> Result<Result<usize, F::Error>, IpcError> {
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(self.len)
+            .map_err(|e| IpcError::io(&self.name, "loan", e))?;
+        *sample.user_header_mut() = header;
+        if let Err(e) = fill.fill(sample.payload_mut()) {
+            return Ok(Err(e));
+        }
+        // SAFETY: `FillFrame::fill` returned Ok, which its (unsafe) trait
+        // contract defines as every byte of the slice written.
         let sample = unsafe { sample.assume_init() };
+        self.send(sample).map(Ok)
+    }
+
+    fn send(
+        &self,
+        sample: iceoryx2::sample_mut::SampleMut<Svc, [u8], FrameHeader>,
+    ) -> Result<usize, IpcError> {
         let n = sample
             .send()
             .map_err(|e| IpcError::io(&self.name, "send", e))?;
         let _ = self.notifier.notify();
-        Ok(Ok(n))
+        Ok(n)
+    }
+}
+
+/// Something that writes a whole frame into uninitialised memory, for
+/// [`FramePublisher::publish_filled`].
+///
+/// # Safety
+///
+/// When [`FillFrame::fill`] returns `Ok`, it must have written every byte of
+/// `buf`, whatever its length. Returning `Err` (for instance because `buf`
+/// is not the size it renders) is always allowed.
+pub unsafe trait FillFrame {
+    type Error;
+    fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), Self::Error>;
+}
+
+/// A frame that is ready in the producer's memory, copied into the loan
+/// (a recording being replayed, a benchmark's pattern). A source of another
+/// length is refused.
+pub struct CopyFrame<'a>(pub &'a [u8]);
+
+/// A [`CopyFrame`] of the wrong length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrameLenMismatch {
+    pub source_bytes: usize,
+    pub frame_bytes: usize,
+}
+
+impl std::fmt::Display for FrameLenMismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "a frame of {} bytes cannot fill a {}-byte camera frame",
+            self.source_bytes, self.frame_bytes
+        )
+    }
+}
+
+impl std::error::Error for FrameLenMismatch {}
+
+// SAFETY: returns Ok only when the lengths match, after writing every byte.
+unsafe impl FillFrame for CopyFrame<'_> {
+    type Error = FrameLenMismatch;
+    fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), FrameLenMismatch> {
+        if self.0.len() != buf.len() {
+            return Err(FrameLenMismatch {
+                source_bytes: self.0.len(),
+                frame_bytes: buf.len(),
+            });
+        }
+        for (d, s) in buf.iter_mut().zip(self.0) {
+            d.write(*s);
+        }
+        Ok(())
     }
 }
 
@@ -371,24 +455,45 @@ mod tests {
         let sent = fpub
             .publish_with::<()>(header, |buf| {
                 assert_eq!(buf.len(), FRAME_BYTES);
+                assert!(buf.iter().all(|&b| b == 0), "loaned zeroed");
                 for (i, b) in buf.iter_mut().enumerate() {
-                    b.write((i % 251) as u8);
+                    *b = (i % 251) as u8;
                 }
                 Ok(())
             })
             .unwrap()
             .unwrap();
         assert_eq!(sent, 1);
+        // A filler that refuses a frame of the wrong size sends nothing.
+        struct Pattern(usize);
+        // SAFETY: returns Ok only after writing every byte of `buf`.
+        unsafe impl FillFrame for Pattern {
+            type Error = String;
+            fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), String> {
+                if buf.len() != self.0 {
+                    return Err(format!("buffer {} bytes, frame {}", buf.len(), self.0));
+                }
+                for (i, b) in buf.iter_mut().enumerate() {
+                    b.write((i % 251) as u8);
+                }
+                Ok(())
+            }
+        }
+        let refused = fpub
+            .publish_filled(
+                FrameHeader::rgb8(9, 99, source_kind::SIM),
+                Pattern(320 * 240 * 3),
+            )
+            .unwrap();
+        assert_eq!(
+            refused,
+            Err(format!("buffer {FRAME_BYTES} bytes, frame 230400"))
+        );
         // A second frame queued behind the first: `latest` returns the newer one.
         let h2 = FrameHeader::rgb8(4, 100, source_kind::SIM);
-        fpub.publish_with::<()>(h2, |buf| {
-            for (i, b) in buf.iter_mut().enumerate() {
-                b.write((i % 251) as u8);
-            }
-            Ok(())
-        })
-        .unwrap()
-        .unwrap();
+        fpub.publish_filled(h2, Pattern(FRAME_BYTES))
+            .unwrap()
+            .unwrap();
         let frame = fsub.latest().unwrap().expect("frame arrives");
         assert_eq!(frame.user_header().seq, 4, "the newest frame wins");
         let header = h2;

@@ -1,5 +1,6 @@
 //! Process plumbing shared by every service binary: the node, clean shutdown
-//! on SIGINT/SIGTERM, dead-node cleanup, logging and the event loop.
+//! on SIGINT/SIGTERM, dead-node cleanup, logging, the event loop and the
+//! liveness heartbeat to the service manager ([`heartbeat`], [`status`]).
 //!
 //! iceoryx2's own signal handling is disabled on nodes and WaitSets (it
 //! swallows SIGINT/SIGTERM); `ctrlc` with its `termination` feature sets a
@@ -7,8 +8,8 @@
 //! within one tick and drops its ports cleanly.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
@@ -120,13 +121,101 @@ pub fn count_nodes() -> Result<(usize, usize), IpcError> {
     Ok((alive, dead))
 }
 
-/// The run directory of this launch: `$VTM_RUN_DIR`, or `/tmp/vtm-<namespace>`.
-/// Holds pseudo-terminal path files, state files and the like.
+/// The run directory of this launch: `$VTM_RUN_DIR`, or the per-user
+/// [`crate::files::default_run_dir`] of the namespace. Holds pseudo-terminal
+/// path files, state files and the like; create it with
+/// [`crate::files::private_dir`] before writing into it.
 pub fn run_dir() -> PathBuf {
     match std::env::var_os("VTM_RUN_DIR") {
         Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => std::env::temp_dir().join(format!("vtm-{}", crate::topics::namespace())),
+        _ => crate::files::default_run_dir(&crate::topics::namespace()),
     }
+}
+
+/// The service manager this process reports to: `NOTIFY_SOCKET` (set by
+/// `vtm-launch` or by systemd for `Type=notify`) and, with a watchdog,
+/// `WATCHDOG_USEC`.
+struct Notifier {
+    /// Heartbeats are sent at most this often: a quarter of the watchdog
+    /// period (none without a watchdog).
+    every_ns: Option<u64>,
+    last_ns: AtomicU64,
+    ready_sent: AtomicBool,
+    failed_logged: AtomicBool,
+}
+
+fn notifier() -> Option<&'static Notifier> {
+    static N: OnceLock<Option<Notifier>> = OnceLock::new();
+    N.get_or_init(|| {
+        std::env::var_os("NOTIFY_SOCKET").filter(|s| !s.is_empty())?;
+        let every_ns = sd_notify::watchdog_enabled()
+            .map(|w| u64::try_from(w.as_nanos() / 4).unwrap_or(u64::MAX).max(1));
+        Some(Notifier {
+            every_ns,
+            last_ns: AtomicU64::new(0),
+            ready_sent: AtomicBool::new(false),
+            failed_logged: AtomicBool::new(false),
+        })
+    })
+    .as_ref()
+}
+
+fn send_notify(n: &Notifier, states: &[sd_notify::NotifyState]) {
+    if let Err(e) = sd_notify::notify(states) {
+        if !n.failed_logged.swap(true, Ordering::Relaxed) {
+            tracing::warn!(
+                "cannot notify the service manager on NOTIFY_SOCKET: {e} (is the supervisor gone?)"
+            );
+        }
+    }
+}
+
+/// Tells the service manager this service is alive: the first call sends
+/// `READY=1` (call it once the ports are open, from the loop that does the
+/// work), later calls `WATCHDOG=1`, at most every quarter of the watchdog
+/// period, so calling it on every iteration costs one clock read. Call it
+/// from the thread that does the work, so that a deadlock or a SIGSTOP
+/// stops the heartbeats and the supervisor (`watchdog_ms` in a launch file,
+/// `WatchdogSec=` under systemd) kills and restarts the service. Nothing
+/// happens when no service manager listens. [`EventLoop::run`] calls it on
+/// every iteration.
+pub fn heartbeat() {
+    let Some(n) = notifier() else {
+        return;
+    };
+    let now = crate::clock::monotonic_ns();
+    if !n.ready_sent.swap(true, Ordering::Relaxed) {
+        n.last_ns.store(now, Ordering::Relaxed);
+        let mut states = vec![sd_notify::NotifyState::Ready];
+        if n.every_ns.is_some() {
+            states.push(sd_notify::NotifyState::Watchdog);
+        }
+        send_notify(n, &states);
+        return;
+    }
+    let Some(every) = n.every_ns else {
+        return;
+    };
+    let last = n.last_ns.load(Ordering::Relaxed);
+    if now.saturating_sub(last) < every {
+        return;
+    }
+    n.last_ns.store(now, Ordering::Relaxed);
+    send_notify(n, &[sd_notify::NotifyState::Watchdog]);
+}
+
+/// Sends a one-line status text to the service manager (`STATUS=`; shown by
+/// `systemctl status` and by `vtm-launch`'s progress display). Newlines
+/// become spaces. Nothing happens when no service manager listens.
+pub fn status(text: &str) {
+    let Some(n) = notifier() else {
+        return;
+    };
+    let one_line: String = text
+        .chars()
+        .map(|c| if c.is_control() { ' ' } else { c })
+        .collect();
+    send_notify(n, &[sd_notify::NotifyState::Status(&one_line)]);
 }
 
 /// Why the event loop's callback was called.
@@ -165,6 +254,8 @@ impl<'a> EventLoop<'a> {
 
     /// Runs the loop. Every `cleanup_every` (5 s) it also removes the
     /// resources of dead nodes, so restarted peers find their ports free.
+    /// Each iteration sends a [`heartbeat`] before it waits, so a callback
+    /// that hangs stops the heartbeats.
     pub fn run<E: From<IpcError>>(
         &self,
         shutdown: &Shutdown,
@@ -182,6 +273,7 @@ impl<'a> EventLoop<'a> {
         }
         let mut last_cleanup = Instant::now();
         while !shutdown.requested() {
+            heartbeat();
             let mut woke = false;
             if guards.is_empty() {
                 std::thread::sleep(self.tick);

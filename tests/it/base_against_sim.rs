@@ -68,6 +68,12 @@ impl Harness {
         self.deliver_to_client(sip);
         // Answers to what the client just queued (sync steps) go out on the next tick.
         while let Some(e) = self.client.poll_event() {
+            if let ClientEvent::ReopenLink { .. } = &e {
+                // The I/O layer's part: close and reopen the link (the server sees a new
+                // peer), then tell the client.
+                self.server.link_reset();
+                self.client.link_up(self.now);
+            }
             if let ClientEvent::Odometry(o) = &e {
                 if o.session == 1 && o.seq == 1 {
                     // Odometry frame starts where the robot was at OPEN.

@@ -69,3 +69,99 @@ pub fn scratch(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// A `vtm-launch launch/sim.toml` run of a world in its own namespace and
+/// scratch directory, as the pipeline, recovery and chaos tests start it.
+pub struct SimRun {
+    pub ns: String,
+    pub dir: PathBuf,
+    pub out: PathBuf,
+    pub run_dir: PathBuf,
+    pub world: PathBuf,
+}
+
+impl SimRun {
+    /// Checks the service binaries are built and returns the run with the
+    /// launcher command: namespace, run directory, world, output, seed 1,
+    /// services logging warnings. The caller adds time scale, limits and
+    /// stdio, and spawns it.
+    pub fn new(tag: &str, world: &str) -> (SimRun, std::process::Command) {
+        for b in [
+            "vtm-sim",
+            "vtm-base",
+            "vtm-camera",
+            "vtm-vision",
+            "vtm-explorer",
+        ] {
+            bin(b);
+        }
+        let ns = unique_ns(tag);
+        let dir = scratch(&ns);
+        let out = dir.join("out");
+        let run_dir = dir.join("run");
+        let world = root().join(world);
+        let mut cmd = std::process::Command::new(bin("vtm-launch"));
+        cmd.arg(root().join("launch/sim.toml"))
+            .args(["--bin-dir", bin_dir().to_str().unwrap()])
+            .args(["--namespace", &ns])
+            .args(["--run-dir", run_dir.to_str().unwrap()])
+            .args(["--set", &format!("world={}", world.display())])
+            .args(["--set", &format!("out={}", out.display())])
+            .args(["--set", "seed=1"])
+            .env("VTM_LOG", "warn")
+            .current_dir(root());
+        (
+            SimRun {
+                ns,
+                dir,
+                out,
+                run_dir,
+                world,
+            },
+            cmd,
+        )
+    }
+}
+
+impl SimRun {
+    /// The explorer's final `map.json`, scored against the world: complete
+    /// and correct; and `vtm-score`, whose verdict `launch/vtm sim` prints
+    /// (the explorer never sees the world), agrees.
+    pub fn assert_map_correct(&self) {
+        let path = self.out.join("map.json");
+        let map = std::fs::read_to_string(&path).expect("map.json written");
+        let map = vtm_world::map::TopoMap::from_json_str(&map).unwrap();
+        let w = vtm_world::World::load(&self.world).unwrap();
+        let s = vtm_world::score::score(&map, &w);
+        assert!(s.correct && map.complete, "map wrong: {:?}", s.reasons);
+        let out = std::process::Command::new(bin("vtm-score"))
+            .arg("--world")
+            .arg(&self.world)
+            .arg("--map")
+            .arg(&path)
+            .output()
+            .expect("run vtm-score");
+        let verdict = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && verdict.starts_with("map correct for world"),
+            "vtm-score disagrees ({}): {verdict}{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+/// Sends `sig` to `pid` (a negative pid: its process group); an error (the
+/// process already gone) is ignored, as the callers only clean up or provoke.
+pub fn signal(pid: i32, sig: nix::sys::signal::Signal) {
+    let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid), sig);
+}
+
+/// Reads a child's stream to the end on a thread of its own.
+pub fn collect(stream: impl std::io::Read + Send + 'static) -> std::thread::JoinHandle<String> {
+    std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut std::io::BufReader::new(stream), &mut s);
+        s
+    })
+}

@@ -6,9 +6,12 @@
 
 mod base_against_sim;
 mod base_compass;
+mod chaos;
 mod common;
 mod explorer_restart;
 mod launcher;
+mod peers;
 mod pipeline;
+mod recovery;
 mod robot_link;
 mod vision;

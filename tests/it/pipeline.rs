@@ -4,15 +4,20 @@
 //! against the world, and while it runs the test measures what the pipeline
 //! costs: the shared memory the services map (`/proc/PID/maps` entries under
 //! `/dev/shm`, each file counted once) and each process's resident memory.
+//!
+//! Timing is a recorded figure, not a check: the wall and simulated times
+//! are printed. The only clock bound is the launch's own generous time limit
+//! (a run that cannot finish fails with exit status 3 instead of hanging),
+//! and the test's wait is that limit plus the launcher's stop.
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::common::{bin, bin_dir, root, scratch, unique_ns};
+use crate::common::{collect, SimRun};
 
 /// Shared-memory files mapped by `pid`, with their sizes.
 fn shm_maps(pid: u32, files: &mut BTreeMap<String, u64>) {
@@ -66,57 +71,42 @@ fn services(status: &Path) -> Vec<(String, u32)> {
         .unwrap_or_default()
 }
 
+/// The launch's time limit (real seconds): ~10x what the run takes on an
+/// idle machine, so a loaded one does not fail it.
+const TIME_LIMIT_S: u64 = 1200;
+
 #[test]
 fn simulated_exploration_ends_with_a_correct_map_within_the_memory_budget() {
-    for b in [
-        "vtm-sim",
-        "vtm-base",
-        "vtm-camera",
-        "vtm-vision",
-        "vtm-explorer",
-    ] {
-        bin(b);
-    }
-    let ns = unique_ns("pipe");
-    let dir = scratch(&ns);
-    let out = dir.join("out");
-    let run_dir = dir.join("run");
-    let world = root().join("worlds/minimal.toml");
-    let mut child = Command::new(bin("vtm-launch"))
-        .arg(root().join("launch/sim.toml"))
-        .args(["--bin-dir", bin_dir().to_str().unwrap()])
-        .args(["--namespace", &ns])
-        .args(["--run-dir", run_dir.to_str().unwrap()])
-        .args(["--time-scale", "2", "--time-limit", "1500"])
-        .args(["--set", &format!("world={}", world.display())])
-        .args(["--set", &format!("out={}", out.display())])
-        .args(["--set", "seed=1"])
-        .env("VTM_LOG", "warn")
-        .current_dir(root())
+    let (run, mut cmd) = SimRun::new("pipe", "worlds/minimal.toml");
+    let (out, run_dir) = (&run.out, &run.run_dir);
+    let mut child = cmd
+        .args([
+            "--time-scale",
+            "2",
+            "--time-limit",
+            &TIME_LIMIT_S.to_string(),
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
         .expect("start vtm-launch");
-    let stderr = child.stderr.take().unwrap();
-    let log = std::thread::spawn(move || {
-        use std::io::Read;
-        let mut s = String::new();
-        let _ = std::io::BufReader::new(stderr).read_to_string(&mut s);
-        s
-    });
+    let log = collect(child.stderr.take().unwrap());
     let status_file = run_dir.join("launch-status.json");
     let mut peak_shm = 0u64;
     let mut peak_rss: BTreeMap<String, u64> = BTreeMap::new();
-    // Bounded: the launch's own time limit ends it first.
-    let deadline = Instant::now() + Duration::from_secs(900);
+    // Bounded: the launch's own time limit ends it first; then the launcher
+    // stops the services (a few seconds each at most).
+    let t0 = Instant::now();
+    let deadline = t0 + Duration::from_secs(TIME_LIMIT_S + 120);
     let status = loop {
         if let Some(st) = child.try_wait().unwrap() {
             break st;
         }
-        assert!(
-            Instant::now() < deadline,
-            "the pipeline did not finish in 900 s"
-        );
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("vtm-launch did not end within its time limit of {TIME_LIMIT_S} s plus 120 s: the launcher hangs");
+        }
         let mut files = BTreeMap::new();
         for (name, pid) in services(&status_file) {
             shm_maps(pid, &mut files);
@@ -132,6 +122,10 @@ fn simulated_exploration_ends_with_a_correct_map_within_the_memory_budget() {
     let summary = std::fs::read_to_string(out.join("summary.txt")).unwrap_or_default();
     eprintln!("summary: {summary}");
     eprintln!(
+        "launch to exit: {:.0} s wall (time scale 2)",
+        t0.elapsed().as_secs_f64()
+    );
+    eprintln!(
         "peak shared memory mapped by the pipeline: {:.1} MiB",
         peak_shm as f64 / (1024.0 * 1024.0)
     );
@@ -146,11 +140,7 @@ fn simulated_exploration_ends_with_a_correct_map_within_the_memory_budget() {
         "vtm-launch exited with {status}; summary: {summary}\nlog tail:\n{}",
         log.lines().rev().take(40).collect::<Vec<_>>().join("\n")
     );
-    let map = std::fs::read_to_string(out.join("map.json")).expect("map.json written");
-    let map = vtm_world::map::TopoMap::from_json_str(&map).unwrap();
-    let w = vtm_world::World::load(&world).unwrap();
-    let s = vtm_world::score::score(&map, &w);
-    assert!(s.correct && map.complete, "map wrong: {:?}", s.reasons);
+    run.assert_map_correct();
     assert!(out.join("map.dot").exists() && out.join("map.svg").exists());
     assert!(
         peak_shm > 0,

@@ -1,12 +1,22 @@
 //! `vtm-tests`: the cross-process integration tests (target `it`, in
-//! `tests/it/`) and the tools that combine several services' libraries,
-//! which no service crate may do itself:
+//! `tests/it/`) and the tools that combine several services' libraries with
+//! the ground truth, which no service crate may do itself:
 //! - [`stepped`]: the whole pipeline stepped in one process (simulated robot,
 //!   renderer, GeNav, explorer) for experiments and fast end-to-end checks;
+//! - [`harness`]: GeNav alone in closed loop against a world, every report
+//!   compared with the ground truth (accuracy figures; test `closed_loop`,
+//!   example `accuracy`);
+//! - [`graphsim`]: the explorer alone on an abstract graph with a seeded
+//!   vision error model (test `explore`, examples `compare`, `diagnose`);
+//! - [`launch_state`]: a running launch's status and vision phase, read
+//!   from its run directory (recovery test, fault measurements);
 //! - `vtm-experiment` (`src/bin/vtm-experiment.rs`): the paper's Table 1 with
 //!   real vision, both strategies.
 //!
 //! This crate reads and writes no topic itself; its test helpers start the
 //! service binaries, which do.
 
+pub mod graphsim;
+pub mod harness;
+pub mod launch_state;
 pub mod stepped;

@@ -1,22 +1,27 @@
 //! The whole pipeline stepped in one process, without iceoryx2: the
-//! simulated P3AT ([`vtm_sim::SimRobot`]), the renderer, GeNav
-//! ([`vtm_vision::Genav`]) and the explorer, wired exactly as the processes
-//! wire them but driven by a simulated clock. Same libraries, same
-//! decisions; only the transport is missing. Used by the experiments
+//! simulated P3AT ([`SimRobot`], the one robot model, with its odometry and
+//! compass error models), the renderer, GeNav ([`vtm_vision::Genav`]) and
+//! the explorer, wired exactly as the processes wire them but driven by a
+//! simulated clock: a report goes through the payloads the processes
+//! exchange, converted by the services' own library functions
+//! (`vtm_vision::service::description`, `vtm_explorer::service::handle`,
+//! `DecisionRecord::to_payload`, `vtm_vision::service::decision`), so the
+//! explorer is placed by vision's dead reckoning exactly as the process
+//! is. Same libraries, same decisions; only the transport is missing. Used by the experiments
 //! (`vtm-experiment`) and by end-to-end tests that need many runs.
 
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use vtm_explorer::{CrossingObs, Decision, Explorer, ExplorerConfig, StrategyKind};
+use vtm_explorer::service::{handle, ServiceState};
+use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind};
 use vtm_render::Renderer;
-use vtm_sim::{OdometryErrorModel, RobotLimits, SimRobot};
-use vtm_vision::crossing::OdomPose;
-use vtm_vision::genav::{Decision as VisionDecision, StepInput};
-use vtm_vision::{Genav, VisionConfig};
-use vtm_world::geometry::{azimuth_diff_deg, DeadReckoner};
+use vtm_shared::payloads::decision_kind;
+use vtm_vision::{Genav, OdomPose, StepInput, VisionConfig};
+use vtm_world::geometry::azimuth_diff_deg;
 use vtm_world::map::TopoMap;
+use vtm_world::robot::{CompassErrorModel, OdometryErrorModel, RobotLimits, SimRobot};
 use vtm_world::score::{score, Score};
 use vtm_world::{CameraModel, World};
 
@@ -81,12 +86,8 @@ pub struct RunOutcome {
     pub reports: Vec<ReportCheck>,
 }
 
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    // Box-Muller.
-    let u1: f64 = rng.gen::<f64>().max(1e-12);
-    let u2: f64 = rng.gen();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
+/// The vision session stamped on the stepped pipeline's reports.
+const VISION_SESSION: u64 = 1;
 
 /// Compares a report with the world at the true robot position.
 fn check_report(
@@ -142,8 +143,11 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     robot.enable_motors(true);
     let mut genav = Genav::new(cfg.vision.clone(), *camera);
     let mut explorer = Explorer::new(ExplorerConfig::new(cfg.strategy), cfg.seed);
+    let mut shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed);
-    let mut dr = DeadReckoner::new();
+    let compass_err = CompassErrorModel {
+        noise_deg: cfg.compass_noise_deg,
+    };
     let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
     let dt = 1.0 / cfg.fps;
     let sub_dt = dt / cfg.substeps.max(1) as f64;
@@ -151,15 +155,12 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let mut reports = Vec::new();
     let mut complete = false;
     let mut t_s = 0.0;
-    let mut seq_map: Vec<u64> = Vec::new(); // explorer seq per vision report
     while t_s < cfg.max_sim_s && !complete {
         let now_ns = (t_s * 1e9) as u64;
         let truth = robot.true_pose();
         renderer.render_into(&truth, frames, &mut frame);
         frames += 1;
-        let compass = vtm_world::geometry::wrap_deg(
-            truth.azimuth_deg() + cfg.compass_noise_deg * gaussian(&mut rng),
-        );
+        let compass = compass_err.read_deg(truth.azimuth_deg(), &mut rng);
         let odom = robot.odometry_pose();
         let odom = OdomPose {
             x_m: odom.east_m,
@@ -167,7 +168,6 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             heading_rad: odom.yaw_rad,
             session: 1,
         };
-        dr.update(odom.x_m, odom.y_m, odom.heading_rad, 1, compass);
         let out = genav.step(
             &frame,
             &StepInput {
@@ -177,10 +177,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             },
         );
         if let Some(rep) = out.crossing {
-            let decision = if let Some(az) = rep.unavailable_azimuth_deg {
-                let last = seq_map.last().copied().unwrap_or(0);
-                explorer.on_exit_unavailable(last, az)
-            } else {
+            if rep.unavailable_azimuth_deg.is_none() {
                 reports.push(check_report(
                     world,
                     &robot,
@@ -188,28 +185,18 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                     rep.entry_azimuth_deg,
                     rep.base_seen,
                 ));
-                let seq = seq_map.len() as u64 + 1;
-                seq_map.push(seq);
-                explorer.on_crossing(&CrossingObs {
-                    seq,
-                    exits_deg: rep.exits_azimuth_deg.clone(),
-                    entry_deg: rep.entry_azimuth_deg,
-                    base_seen: rep.base_seen,
-                    odom_m: [dr.east_m, dr.north_m],
-                    time_ns: now_ns,
-                })
-            };
-            let vd = match decision {
-                Decision::Exit { azimuth_deg, .. } => VisionDecision::Exit {
-                    seq: rep.seq,
-                    azimuth_deg,
-                },
-                Decision::Complete { .. } => {
-                    complete = true;
-                    VisionDecision::Complete { seq: rep.seq }
+            }
+            // What the processes exchange: vision's payload in, the
+            // explorer's payload out.
+            let description = vtm_vision::service::description(&rep, VISION_SESSION);
+            if let Some(record) = handle(&mut explorer, &mut shell, &description) {
+                let payload = record.to_payload(now_ns);
+                complete |= payload.kind == decision_kind::COMPLETE;
+                // Both kinds the explorer sends are ones vision knows.
+                if let Ok(vd) = vtm_vision::service::decision(&payload) {
+                    genav.on_decision(&vd);
                 }
-            };
-            genav.on_decision(&vd);
+            }
         }
         robot.set_vel(out.steering.forward_mps);
         robot.set_rot_vel(out.steering.turn_rate_radps);
@@ -229,5 +216,28 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         wall_s: wall.elapsed().as_secs_f64(),
         frames,
         reports,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The whole stepped pipeline maps the smallest shipped world correctly
+    /// (checked by the scorer against the world's ground truth).
+    #[test]
+    fn the_stepped_pipeline_maps_the_minimal_world() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/minimal.toml");
+        let world = World::load(std::path::Path::new(path)).unwrap();
+        let mut cfg = RunConfig::new(StrategyKind::Default, 1);
+        cfg.max_sim_s = 900.0;
+        let out = run(&world, &CameraModel::default(), &cfg);
+        assert!(out.complete, "not complete after {} s", out.sim_s);
+        assert!(out.score.correct, "{:?}", out.score.reasons);
+        assert!(
+            out.reports.iter().all(|r| r.distance_m < 1.5),
+            "{:?}",
+            out.reports
+        );
     }
 }

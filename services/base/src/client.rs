@@ -15,12 +15,17 @@ const MS: u64 = 1_000_000;
 /// Timing and limits of the client.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClientConfig {
-    /// How long CLOSE is given to clear a stale session before SYNC0.
+    /// How long CLOSE is given to clear a stale session before SYNC0. CLOSE is sent only when
+    /// SIPs arrive while syncing (the robot is already open), as ARIA does: its bytes
+    /// `FA FB 03 02 00 02` are also SYNC2, which a robot outside a session answers.
     pub close_settle_ns: u64,
     /// Wait for each SYNC echo before giving up on this attempt.
     pub sync_timeout_ns: u64,
     /// Wait for the first SIP after OPEN.
     pub open_timeout_ns: u64,
+    /// After this many failed handshakes in a row on one open link, ask the I/O layer to
+    /// reopen it ([`ClientEvent::ReopenLink`]): a peer may have stopped reading the socket.
+    pub reopen_after_failures: u32,
     /// No SIP for this long while connected: the link is lost (reference: notice within 1 s).
     pub link_timeout_ns: u64,
     /// VEL/RVEL are re-sent at least this often while steering (reference: 500 ms).
@@ -51,6 +56,7 @@ impl Default for ClientConfig {
             close_settle_ns: 100 * MS,
             sync_timeout_ns: 400 * MS,
             open_timeout_ns: 1000 * MS,
+            reopen_after_failures: 3,
             link_timeout_ns: 800 * MS,
             resend_ns: 200 * MS,
             pulse_ns: 500 * MS,
@@ -97,6 +103,35 @@ pub enum LinkPhase {
     Closed,
 }
 
+impl LinkPhase {
+    /// A short name for logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LinkPhase::Closing => "closing a stale session",
+            LinkPhase::Syncing(0) => "waiting for the SYNC0 echo",
+            LinkPhase::Syncing(1) => "waiting for the SYNC1 echo",
+            LinkPhase::Syncing(_) => "waiting for the SYNC2 echo",
+            LinkPhase::Opening => "waiting for the first SIP after OPEN",
+            LinkPhase::Connected => "connected",
+            LinkPhase::SwitchingBaud => "switching baud",
+            LinkPhase::Backoff => "backing off",
+            LinkPhase::Closed => "closed",
+        }
+    }
+}
+
+/// Most bytes of one handshake attempt kept for the failure report.
+pub const HANDSHAKE_LOG_BYTES: usize = 96;
+
+/// Why a handshake attempt failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HandshakeFailure {
+    /// No answer in time.
+    Timeout,
+    /// An echo out of sequence (the attempt restarts at SYNC0).
+    OutOfSequence,
+}
+
 /// Odometry accumulated from SIPs (odometry frame: x forward at connection, y left).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct OdometryState {
@@ -141,6 +176,17 @@ pub enum ClientEvent {
     SetBaud(u32),
     /// The steering timeout stopped the robot.
     SteeringTimeout,
+    /// A handshake attempt failed in `phase`; `received` holds the bytes received during the
+    /// attempt (the last [`HANDSHAKE_LOG_BYTES`] of them), `failures` the count in a row.
+    HandshakeFailed {
+        phase: LinkPhase,
+        why: HandshakeFailure,
+        received: Vec<u8>,
+        failures: u32,
+    },
+    /// `failures` handshakes failed in a row: the I/O layer must close the link and open it
+    /// again (TCP reconnect, serial port reopened), then call [`ArcosClient::link_up`].
+    ReopenLink { failures: u32 },
     /// Shutdown finished: ENABLE 0 and CLOSE were queued.
     Closed,
 }
@@ -157,6 +203,8 @@ pub struct ClientStats {
     pub stale_session_closes: u64,
     pub steering_timeouts: u64,
     pub baud_fallbacks: u64,
+    pub handshake_failures: u64,
+    pub link_reopens: u64,
 }
 
 /// The ARCOS client state machine.
@@ -184,6 +232,12 @@ pub struct ArcosClient {
     last_pulse_ns: u64,
     last_enable_ns: u64,
     baud_tried: bool,
+    /// Bytes received during the current handshake attempt (bounded).
+    attempt_rx: Vec<u8>,
+    /// Failed handshakes in a row on this link.
+    failures: u32,
+    /// Waiting for the I/O layer to reopen the link.
+    awaiting_reopen: bool,
     stats: ClientStats,
 }
 
@@ -212,6 +266,9 @@ impl ArcosClient {
             last_pulse_ns: 0,
             last_enable_ns: 0,
             baud_tried: false,
+            attempt_rx: Vec::new(),
+            failures: 0,
+            awaiting_reopen: false,
             stats: ClientStats::default(),
         }
     }
@@ -227,6 +284,11 @@ impl ArcosClient {
     }
     pub fn session(&self) -> u32 {
         self.session
+    }
+    /// Sets the last session number (e.g. persisted by a previous run of the process): the
+    /// next connection is `last + 1`, so a consumer sees every session change.
+    pub fn set_last_session(&mut self, last: u32) {
+        self.session = last;
     }
     pub fn identity(&self) -> Option<&RobotIdentity> {
         self.identity.as_ref()
@@ -258,11 +320,41 @@ impl ArcosClient {
         self.phase_since_ns = now_ns;
     }
 
-    fn start_attempt(&mut self, now_ns: u64) {
-        // Clear any stale session first (ARIA sends CLOSE before syncing).
-        self.send(&Command::Close);
+    /// Starts a handshake: SYNC0 at once, or first CLOSE when SIPs showed the robot is
+    /// already open (`close_first`). Never a bare CLOSE otherwise: its bytes are SYNC2's.
+    fn start_attempt(&mut self, now_ns: u64, close_first: bool) {
         self.dec.reset();
-        self.enter(LinkPhase::Closing, now_ns);
+        self.attempt_rx.clear();
+        if close_first {
+            self.send(&Command::Close);
+            self.enter(LinkPhase::Closing, now_ns);
+        } else {
+            self.send(&Command::Sync0);
+            self.enter(LinkPhase::Syncing(0), now_ns);
+        }
+    }
+
+    /// Records a failed attempt; returns true when the link must be reopened.
+    fn handshake_failed(&mut self, why: HandshakeFailure) -> bool {
+        self.failures += 1;
+        self.stats.handshake_failures += 1;
+        self.events.push_back(ClientEvent::HandshakeFailed {
+            phase: self.phase,
+            why,
+            received: std::mem::take(&mut self.attempt_rx),
+            failures: self.failures,
+        });
+        if self.failures >= self.cfg.reopen_after_failures.max(1) {
+            self.stats.link_reopens += 1;
+            self.events.push_back(ClientEvent::ReopenLink {
+                failures: self.failures,
+            });
+            self.awaiting_reopen = true;
+            self.enter(LinkPhase::Backoff, self.phase_since_ns);
+            true
+        } else {
+            false
+        }
     }
 
     fn go_backoff(&mut self, now_ns: u64) {
@@ -290,9 +382,11 @@ impl ArcosClient {
 
     /// The I/O layer (re)opened the link: start a handshake now.
     pub fn link_up(&mut self, now_ns: u64) {
+        self.failures = 0;
+        self.awaiting_reopen = false;
         if self.phase != LinkPhase::Closed && !self.is_connected() {
             self.started = true;
-            self.start_attempt(now_ns);
+            self.start_attempt(now_ns, false);
         }
     }
 
@@ -357,6 +451,13 @@ impl ArcosClient {
 
     /// Bytes received from the robot at `now_ns`.
     pub fn handle_bytes(&mut self, bytes: &[u8], now_ns: u64) {
+        if !self.is_connected() && self.phase != LinkPhase::Closed {
+            self.attempt_rx.extend_from_slice(bytes);
+            let n = self.attempt_rx.len();
+            if n > HANDSHAKE_LOG_BYTES {
+                self.attempt_rx.drain(..n - HANDSHAKE_LOG_BYTES);
+            }
+        }
         let mut pkts = Vec::new();
         for ev in self.dec.consume(bytes) {
             if let ArcosEvent::Packet(p) = ev {
@@ -393,18 +494,21 @@ impl ArcosClient {
                 self.enter(LinkPhase::Opening, now_ns);
             }
             (LinkPhase::Syncing(_), ServerPacket::Sip(_)) => {
-                // The robot is already open: close it and retry.
+                // The robot is already open: close it and retry (as ARIA does).
                 self.stats.stale_session_closes += 1;
-                self.start_attempt(now_ns);
+                self.start_attempt(now_ns, true);
             }
             (LinkPhase::Syncing(_), ServerPacket::SyncEcho(_) | ServerPacket::Sync2(_)) => {
                 // Out of sequence: restart at SYNC0.
                 self.stats.sync_restarts += 1;
-                self.send(&Command::Sync0);
-                self.enter(LinkPhase::Syncing(0), now_ns);
+                if !self.handshake_failed(HandshakeFailure::OutOfSequence) {
+                    self.start_attempt(now_ns, false);
+                }
             }
             (LinkPhase::Opening, ServerPacket::Sip(s)) => {
-                self.session += 1;
+                self.session = self.session.wrapping_add(1).max(1);
+                self.failures = 0;
+                self.attempt_rx.clear();
                 self.backoff_ns = self.cfg.backoff_initial_ns;
                 self.last_raw = None;
                 self.odo = OdometryState {
@@ -478,8 +582,10 @@ impl ArcosClient {
             Some(rv) => (f64::from(rv) / 10.0).to_radians(),
             None => (r - l) * 1000.0 / 2.0 * p.diff_conv_factor,
         };
+        // Both are tenths of a volt (ARIA: getRealBatteryVoltage() = BATTERYX10 × 0.1,
+        // getBatteryVoltage() = byte 10 × 0.1); the 16-bit one has more range.
         self.odo.battery_v = match s.tail.battery_x10 {
-            Some(b) if b > 0 => f64::from(b) / 100.0,
+            Some(b) if b > 0 => f64::from(b) / 10.0,
             _ => f64::from(s.battery) / 10.0,
         };
         self.odo.stall_bumpers = s.stall_bumpers;
@@ -497,15 +603,15 @@ impl ArcosClient {
     pub fn tick(&mut self, now_ns: u64) -> Vec<u8> {
         if !self.started {
             self.started = true;
-            self.start_attempt(now_ns);
+            self.start_attempt(now_ns, false);
         }
         let in_phase = now_ns.saturating_sub(self.phase_since_ns);
         match self.phase {
             LinkPhase::Closed => {}
             LinkPhase::Backoff => {
-                if in_phase >= self.backoff_ns {
+                if !self.awaiting_reopen && in_phase >= self.backoff_ns {
                     self.backoff_ns = (self.backoff_ns * 2).min(self.cfg.backoff_max_ns);
-                    self.start_attempt(now_ns);
+                    self.start_attempt(now_ns, false);
                 }
             }
             LinkPhase::Closing => {
@@ -518,11 +624,15 @@ impl ArcosClient {
             LinkPhase::Syncing(_) => {
                 if in_phase >= self.cfg.sync_timeout_ns {
                     self.stats.sync_timeouts += 1;
-                    self.go_backoff(now_ns);
+                    if !self.handshake_failed(HandshakeFailure::Timeout) {
+                        self.go_backoff(now_ns);
+                    }
                 }
             }
             LinkPhase::Opening => {
-                if in_phase >= self.cfg.open_timeout_ns {
+                if in_phase >= self.cfg.open_timeout_ns
+                    && !self.handshake_failed(HandshakeFailure::Timeout)
+                {
                     self.go_backoff(now_ns);
                 }
             }

@@ -8,12 +8,16 @@
 //!   session counter; optional HOSTBAUD switch with fallback.
 //! - [`Tcm2Client`] (module [`tcm2_client`]): compass init (`h`, `sdo=t`, `go`), word parsing,
 //!   silence detection.
-//! - [`link`]: the I/O layer — serial device or pty (`serialport`), or TCP `host:port`.
+//! - [`driver`]: the binary loop's decisions — link reopen timing and log levels, when decoder
+//!   faults are logged, the session file's text, the published messages.
+//! - [`link`]: the shell module, the only one that does I/O — serial device or pty
+//!   (`serialport`), or TCP `host:port`. Everything else is sans-io.
 //!
 //! The binary `vtm-base` reads topic `vision/steering` (`Steering`) and writes
 //! `base/odometry` (`Odometry`) and `base/compass` (`CompassHeading`).
 
 pub mod client;
+pub mod driver;
 pub mod error;
 pub mod link;
 pub mod params;

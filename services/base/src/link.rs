@@ -1,10 +1,17 @@
-//! The I/O layer: a serial device or pseudo-terminal (`serialport`), or a TCP socket
-//! (MobileSim/AMRISim and `vtm-sim` serve ARCOS on TCP 8101).
+//! Shell module (does I/O), used by the binary only: a serial device or pseudo-terminal
+//! (`serialport`), or a TCP socket (MobileSim/AMRISim and `vtm-sim` serve ARCOS on TCP 8101);
+//! [`LinkSource`] (a spec, or `@FILE` re-read at every open) and [`Reopening`], a link that
+//! opens itself again on the timing of a [`ReopenPolicy`].
 
 use crate::error::{BaseError, BaseErrorKind};
 use std::io::{ErrorKind, Read, Write};
 use std::net::TcpStream;
+use std::path::PathBuf;
 use std::time::Duration;
+
+use anyhow::{Context, Result};
+
+use crate::driver::ReopenPolicy;
 
 /// Where the robot (or compass) is.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -183,5 +190,130 @@ impl Link {
                 .map(|a| format!("tcp:{a}"))
                 .unwrap_or_else(|_| "tcp".into()),
         }
+    }
+}
+
+/// A link given as a spec or as `@FILE`.
+#[derive(Debug, Clone)]
+pub enum LinkSource {
+    /// A device path or `tcp:HOST:PORT`.
+    Spec(LinkSpec),
+    /// `@FILE`: the file holds the spec, re-read at every open.
+    File(PathBuf),
+}
+
+impl LinkSource {
+    pub fn parse(s: &str) -> Result<LinkSource> {
+        match s.strip_prefix('@') {
+            Some(f) => Ok(LinkSource::File(PathBuf::from(f))),
+            None => Ok(LinkSource::Spec(LinkSpec::parse(s)?)),
+        }
+    }
+
+    pub fn resolve(&self) -> Result<LinkSpec> {
+        match self {
+            LinkSource::Spec(s) => Ok(s.clone()),
+            LinkSource::File(f) => {
+                // Never through a symlink: the file names the device we open.
+                let bytes = vtm_shared::files::read_state(f)
+                    .with_context(|| format!("reading link path file {}", f.display()))?
+                    .with_context(|| {
+                        format!("link path file {} does not exist yet", f.display())
+                    })?;
+                Ok(LinkSpec::parse(String::from_utf8_lossy(&bytes).trim())?)
+            }
+        }
+    }
+
+    pub fn describe(&self) -> String {
+        match self {
+            LinkSource::Spec(s) => s.describe(),
+            LinkSource::File(f) => format!("@{}", f.display()),
+        }
+    }
+}
+
+/// A link that reopens itself, on the timing and log levels of a [`ReopenPolicy`].
+pub struct Reopening {
+    pub source: LinkSource,
+    pub link: Option<Link>,
+    /// Baud rate of the next open (9600 for a fresh connection).
+    pub baud: u32,
+    pub policy: ReopenPolicy,
+}
+
+impl Reopening {
+    pub fn new(source: LinkSource) -> Self {
+        Reopening {
+            source,
+            link: None,
+            baud: 9600,
+            policy: ReopenPolicy::default(),
+        }
+    }
+
+    /// Tries to open when closed; returns true when a link was just opened.
+    pub fn ensure_open(&mut self, now_ns: u64, what: &str) -> bool {
+        if self.link.is_some() || !self.policy.try_now(now_ns) {
+            return false;
+        }
+        let r = self
+            .source
+            .resolve()
+            .and_then(|spec| Ok(Link::open(&spec, self.baud, Duration::from_millis(5))?));
+        match r {
+            Ok(l) => {
+                if self.policy.opened() {
+                    tracing::debug!(link = %l.name(), "{what} link open");
+                } else {
+                    tracing::info!(link = %l.name(), "{what} link open");
+                }
+                self.link = Some(l);
+                true
+            }
+            Err(e) => {
+                let msg = format!("{e:#}");
+                if self.policy.open_failed(&msg) {
+                    tracing::warn!(
+                        "{what} link {} not available: {msg}; retrying every 0.5 s",
+                        self.source.describe()
+                    );
+                }
+                false
+            }
+        }
+    }
+
+    /// Logs a link failure: once per outage at warn level, then at debug level.
+    pub fn report_failure(&mut self, what: &str, e: &str) {
+        if self.policy.failed() {
+            tracing::warn!("{what} link failed: {e}; reopening every 0.5 s");
+        } else {
+            tracing::debug!("{what} link failed: {e}");
+        }
+    }
+
+    /// Reads; on error closes the link and returns Err.
+    pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, String> {
+        let Some(l) = self.link.as_mut() else {
+            return Ok(0);
+        };
+        match l.read(buf) {
+            Ok(n) => Ok(n),
+            Err(e) => {
+                self.link = None;
+                Err(e.to_string())
+            }
+        }
+    }
+
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), String> {
+        let Some(l) = self.link.as_mut() else {
+            return Ok(());
+        };
+        l.write_all(bytes).map_err(|e| {
+            self.link = None;
+            e.to_string()
+        })
     }
 }

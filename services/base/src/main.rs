@@ -4,16 +4,19 @@
 //! `--robot` and `--compass` take a device path, `tcp:HOST:PORT`, or `@FILE` (a file holding
 //! the path, re-read at every reconnect, as `vtm-sim` writes for its pseudo-terminals).
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Parser;
 use std::path::PathBuf;
 use std::time::Duration;
 use tracing::{info, warn};
-use vtm_base::client::{ClientConfig, ClientEvent, OdometryState};
-use vtm_base::link::{Link, LinkSpec};
+use vtm_base::client::{ClientConfig, ClientEvent, HandshakeFailure};
+use vtm_base::driver::{
+    hex, odometry_msg, parse_session, robot_compass_msg, session_text, tcm2_compass_msg, FaultLog,
+};
+use vtm_base::link::{LinkSource, Reopening};
 use vtm_base::{ArcosClient, CompassEvent, Tcm2Client, Tcm2ClientConfig};
 use vtm_shared::clock::LaunchClock;
-use vtm_shared::payloads::{compass_flags, odometry_flags, CompassHeading, Odometry};
+use vtm_shared::payloads::{CompassHeading, Odometry};
 use vtm_shared::ports::{Publisher, Subscriber};
 use vtm_shared::runtime::{self, Shutdown};
 use vtm_shared::topics;
@@ -39,156 +42,57 @@ struct Args {
     max_turn_degps: f64,
 }
 
-/// A link given as a spec or as `@FILE`.
-#[derive(Debug, Clone)]
-enum LinkSource {
-    Spec(LinkSpec),
-    File(PathBuf),
+/// The last session number, kept in the run directory so that a restarted vtm-base goes on
+/// counting (a consumer of `base/odometry` sees every session change): `{"session": N}`.
+struct SessionFile {
+    path: PathBuf,
 }
 
-impl LinkSource {
-    fn parse(s: &str) -> Result<LinkSource> {
-        match s.strip_prefix('@') {
-            Some(f) => Ok(LinkSource::File(PathBuf::from(f))),
-            None => Ok(LinkSource::Spec(LinkSpec::parse(s)?)),
+impl SessionFile {
+    fn new() -> Self {
+        SessionFile {
+            path: runtime::run_dir().join("base-session.json"),
         }
     }
 
-    fn resolve(&self) -> Result<LinkSpec> {
-        match self {
-            LinkSource::Spec(s) => Ok(s.clone()),
-            LinkSource::File(f) => {
-                let text = std::fs::read_to_string(f)
-                    .with_context(|| format!("reading link path file {}", f.display()))?;
-                Ok(LinkSpec::parse(text.trim())?)
+    /// The persisted number, 0 when there is none; a damaged file is reported and ignored.
+    fn load(&self) -> u32 {
+        match vtm_shared::files::read_state(&self.path) {
+            Ok(Some(b)) => {
+                let text = String::from_utf8_lossy(&b);
+                let n = parse_session(&text);
+                match n {
+                    Some(n) => n,
+                    None => {
+                        warn!(
+                            "session file {} is not {{\"session\": N}} ({:?}); counting from 0",
+                            self.path.display(),
+                            text.trim()
+                        );
+                        0
+                    }
+                }
+            }
+            Ok(None) => 0,
+            Err(e) => {
+                warn!("cannot read the session file: {e}; counting sessions from 0");
+                0
             }
         }
     }
 
-    fn describe(&self) -> String {
-        match self {
-            LinkSource::Spec(s) => s.describe(),
-            LinkSource::File(f) => format!("@{}", f.display()),
-        }
-    }
-}
-
-/// A link that reopens itself with a bounded retry period.
-struct Reopening {
-    source: LinkSource,
-    link: Option<Link>,
-    baud: u32,
-    next_try_ns: u64,
-    last_error: Option<String>,
-    /// Set after the first failure of an outage: further opens and failures log at debug level
-    /// until the link works again (bounded log rate).
-    in_outage: bool,
-}
-
-impl Reopening {
-    fn new(source: LinkSource) -> Self {
-        Reopening {
-            source,
-            link: None,
-            baud: 9600,
-            next_try_ns: 0,
-            last_error: None,
-            in_outage: false,
-        }
-    }
-
-    /// Tries to open when closed; returns true when a link was just opened.
-    fn ensure_open(&mut self, now_ns: u64, what: &str) -> bool {
-        if self.link.is_some() || now_ns < self.next_try_ns {
-            return false;
-        }
-        self.next_try_ns = now_ns + 500_000_000;
+    fn store(&self, session: u32) {
         let r = self
-            .source
-            .resolve()
-            .and_then(|spec| Ok(Link::open(&spec, self.baud, Duration::from_millis(5))?));
-        match r {
-            Ok(l) => {
-                if self.in_outage {
-                    tracing::debug!(link = %l.name(), "{what} link open");
-                } else {
-                    info!(link = %l.name(), "{what} link open");
-                }
-                self.link = Some(l);
-                self.last_error = None;
-                true
-            }
-            Err(e) => {
-                let msg = format!("{e:#}");
-                if self.last_error.as_deref() != Some(&msg) {
-                    warn!(
-                        "{what} link {} not available: {msg}; retrying every 0.5 s",
-                        self.source.describe()
-                    );
-                    self.last_error = Some(msg);
-                }
-                false
-            }
+            .path
+            .parent()
+            .map(vtm_shared::files::private_dir)
+            .unwrap_or(Ok(()))
+            .and_then(|_| {
+                vtm_shared::files::write_atomic(&self.path, session_text(session).as_bytes())
+            });
+        if let Err(e) = r {
+            warn!("cannot save session {session}: {e}; a restarted vtm-base may repeat it");
         }
-    }
-
-    /// Logs a link failure: once per outage at warn level, then at debug level.
-    fn report_failure(&mut self, what: &str, e: &str) {
-        if self.in_outage {
-            tracing::debug!("{what} link failed: {e}");
-        } else {
-            warn!("{what} link failed: {e}; reopening every 0.5 s");
-            self.in_outage = true;
-        }
-    }
-
-    /// Reads; on error closes the link and returns Err.
-    fn read(&mut self, buf: &mut [u8]) -> Result<usize, String> {
-        let Some(l) = self.link.as_mut() else {
-            return Ok(0);
-        };
-        match l.read(buf) {
-            Ok(n) => Ok(n),
-            Err(e) => {
-                self.link = None;
-                Err(e.to_string())
-            }
-        }
-    }
-
-    fn write(&mut self, bytes: &[u8]) -> Result<(), String> {
-        let Some(l) = self.link.as_mut() else {
-            return Ok(());
-        };
-        l.write_all(bytes).map_err(|e| {
-            self.link = None;
-            e.to_string()
-        })
-    }
-}
-
-fn odometry_msg(o: &OdometryState, connected: bool) -> Odometry {
-    let mut flags = 0;
-    if o.motors_on {
-        flags |= odometry_flags::MOTORS_ON;
-    }
-    if connected {
-        flags |= odometry_flags::CONNECTED;
-    }
-    Odometry {
-        seq: o.seq,
-        time_ns: o.time_ns,
-        x_m: o.x_m,
-        y_m: o.y_m,
-        heading_rad: o.heading_rad,
-        forward_mps: o.forward_mps,
-        turn_rate_radps: o.turn_rate_radps,
-        left_wheel_mps: o.left_wheel_mps,
-        right_wheel_mps: o.right_wheel_mps,
-        battery_v: o.battery_v,
-        stall_bumpers: o.stall_bumpers,
-        flags,
-        session: o.session,
     }
 }
 
@@ -224,21 +128,31 @@ fn run() -> Result<()> {
         ..ClientConfig::default()
     };
     let mut client = ArcosClient::new(cfg);
-    let mut robot = Reopening::new(robot_src);
+    let session_file = SessionFile::new();
+    let last_session = session_file.load();
+    client.set_last_session(last_session);
+    let mut d = Driver {
+        clock: &clock,
+        robot: Reopening::new(robot_src),
+        session_file,
+        odo_pub,
+        compass_pub,
+        compass_seq: 0,
+    };
     let mut compass = compass_src.map(|s| {
         (
             Reopening::new(s),
             Tcm2Client::new(Tcm2ClientConfig::default()),
         )
     });
-    let mut compass_seq = 0u64;
     let mut buf = [0u8; 1024];
-    let mut last_stats_ns = 0u64;
-    let mut last_logged = client.stats();
-    info!(robot = %robot.source.describe(), "vtm-base starting");
+    let mut faults = FaultLog::new(client.stats());
+    info!(robot = %d.robot.source.describe(), last_session, "vtm-base starting");
 
     while !shutdown.requested() {
+        runtime::heartbeat();
         let now = clock.now_ns();
+        let robot = &mut d.robot;
         if robot.ensure_open(now, "robot") {
             robot.baud = 9600;
             client.link_up(now);
@@ -258,122 +172,23 @@ fn run() -> Result<()> {
             client.link_down(clock.now_ns());
         }
         while let Some(ev) = client.poll_event() {
-            match ev {
-                ClientEvent::Connected {
-                    session,
-                    identity,
-                    params,
-                } => info!(
-                    session,
-                    name = %identity.name,
-                    class = %identity.class,
-                    subclass = %identity.subclass,
-                    dist_conv = params.dist_conv_factor,
-                    known = vtm_base::RobotParams::known(&identity.subclass),
-                    "robot connected"
-                ),
-                ClientEvent::Odometry(o) => {
-                    odo_pub.send(&odometry_msg(&o, true))?;
-                }
-                ClientEvent::LinkLost { session } => {
-                    warn!(session, "robot link lost (no SIP); reconnecting");
-                    odo_pub.send(&odometry_msg(client.odometry(), false))?;
-                }
-                ClientEvent::SetBaud(b) => {
-                    if let Some(l) = robot.link.as_mut() {
-                        match l.set_baud(b) {
-                            Ok(()) => info!(baud = b, "robot link baud changed"),
-                            Err(e) => warn!("cannot change baud: {e}"),
-                        }
-                    }
-                    robot.baud = b;
-                }
-                ClientEvent::SteeringTimeout => warn!("no steering for 0.3 s: robot stopped"),
-                ClientEvent::RobotCompass { heading_deg, error } => {
-                    compass_seq += 1;
-                    compass_pub.send(&CompassHeading {
-                        seq: compass_seq,
-                        time_ns: clock.now_ns(),
-                        azimuth_deg: heading_deg.rem_euclid(360.0),
-                        error_bits: u32::from(error as u16),
-                        flags: if error == 0 { compass_flags::VALID } else { 0 },
-                        ..Default::default()
-                    })?;
-                }
-                ClientEvent::Closed => {}
-            }
+            d.robot_event(ev, &client)?;
         }
         if let Some((link, tcm)) = compass.as_mut() {
-            let now = clock.now_ns();
-            link.ensure_open(now, "compass");
-            match link.read(&mut buf) {
-                Ok(n) if n > 0 => {
-                    link.in_outage = false;
-                    tcm.handle_bytes(&buf[..n], clock.now_ns())
-                }
-                Ok(_) => {}
-                Err(e) => link.report_failure("compass", &e),
-            }
-            if link.link.is_some() {
-                let out = tcm.tick(clock.now_ns());
-                if let Err(e) = link.write(&out) {
-                    link.report_failure("compass", &e);
-                }
-            }
-            while let Some(ev) = tcm.poll_event() {
-                match ev {
-                    CompassEvent::Reading(r) => {
-                        compass_seq += 1;
-                        compass_pub.send(&CompassHeading {
-                            seq: compass_seq,
-                            time_ns: r.time_ns,
-                            azimuth_deg: r.heading_deg,
-                            pitch_deg: r.pitch_deg,
-                            roll_deg: r.roll_deg,
-                            error_bits: u32::from(r.error_bits),
-                            flags: if r.error_bits == 0 {
-                                compass_flags::VALID
-                            } else {
-                                0
-                            },
-                        })?;
-                    }
-                    CompassEvent::Silent => {
-                        warn!("compass silent for 1 s; re-sending its init sequence");
-                        compass_seq += 1;
-                        compass_pub.send(&CompassHeading {
-                            seq: compass_seq,
-                            time_ns: clock.now_ns(),
-                            ..Default::default()
-                        })?;
-                    }
-                    CompassEvent::CommandError(code) => warn!("compass answered :E{code:03X}"),
-                }
-            }
+            d.serve_compass(link, tcm, &mut buf)?;
         }
-        // Faults are counted by the decoder; log them at most every 5 s.
-        let now = clock.now_ns();
-        if now.saturating_sub(last_stats_ns) >= 5_000_000_000 {
-            last_stats_ns = now;
-            let s = client.stats();
-            let faults = |d: &vtm_proto::arcos::DecoderStats| {
-                (d.garbage_bytes, d.bad_checksums, d.truncated)
-            };
-            if faults(&s.decoder) != faults(&last_logged.decoder)
-                || s.link_losses != last_logged.link_losses
-            {
-                warn!(
-                    garbage_bytes = s.decoder.garbage_bytes,
-                    bad_checksums = s.decoder.bad_checksums,
-                    truncated = s.decoder.truncated,
-                    link_losses = s.link_losses,
-                    sessions = s.sessions,
-                    "robot link faults so far (skipped and resynchronised)"
-                );
-            }
-            last_logged = s;
+        if let Some(s) = faults.check(clock.now_ns(), client.stats()) {
+            // Faults are counted by the decoder; logged at most every 5 s.
+            warn!(
+                garbage_bytes = s.decoder.garbage_bytes,
+                bad_checksums = s.decoder.bad_checksums,
+                truncated = s.decoder.truncated,
+                link_losses = s.link_losses,
+                sessions = s.sessions,
+                "robot link faults so far (skipped and resynchronised)"
+            );
         }
-        if robot.link.is_none() {
+        if d.robot.link.is_none() {
             // Nothing to read: do not spin while the link is closed.
             std::thread::sleep(Duration::from_millis(10));
         }
@@ -382,6 +197,144 @@ fn run() -> Result<()> {
     let now = clock.now_ns();
     client.shutdown(now);
     let out = client.tick(now);
-    let _ = robot.write(&out);
+    let _ = d.robot.write(&out);
     Ok(())
+}
+
+/// The driver's ports and links, apart from the client state machine.
+struct Driver<'a> {
+    clock: &'a LaunchClock,
+    robot: Reopening,
+    session_file: SessionFile,
+    odo_pub: Publisher<Odometry>,
+    compass_pub: Publisher<CompassHeading>,
+    compass_seq: u64,
+}
+
+impl Driver<'_> {
+    /// Acts on one event of the ARCOS client: logs, publishes, reopens or re-bauds the link.
+    fn robot_event(&mut self, ev: ClientEvent, client: &ArcosClient) -> Result<()> {
+        let robot = &mut self.robot;
+        match ev {
+            ClientEvent::Connected {
+                session,
+                identity,
+                params,
+            } => {
+                robot.policy.working();
+                self.session_file.store(session);
+                info!(
+                    session,
+                    name = %identity.name,
+                    class = %identity.class,
+                    subclass = %identity.subclass,
+                    dist_conv = params.dist_conv_factor,
+                    known = vtm_base::RobotParams::known(&identity.subclass),
+                    "robot connected"
+                )
+            }
+            ClientEvent::HandshakeFailed {
+                phase,
+                why,
+                received,
+                failures,
+            } => {
+                let why = match why {
+                    HandshakeFailure::Timeout => "no answer in time",
+                    HandshakeFailure::OutOfSequence => "answer out of sequence",
+                };
+                warn!(
+                    link = %robot.source.describe(),
+                    failures,
+                    "robot handshake failed {}: {why}; received {} byte(s): [{}]{}",
+                    phase.name(),
+                    received.len(),
+                    hex(&received),
+                    if received.is_empty() {
+                        " (is it an ARCOS robot or simulator, at 9600 baud?)"
+                    } else {
+                        ""
+                    }
+                );
+            }
+            ClientEvent::ReopenLink { failures } => {
+                warn!(
+                    link = %robot.source.describe(),
+                    "{failures} handshakes failed in a row: closing the robot link and opening it again"
+                );
+                robot.link = None;
+                robot.policy.reopen_soon(self.clock.now_ns());
+            }
+            ClientEvent::Odometry(o) => {
+                self.odo_pub.send(&odometry_msg(&o, true))?;
+            }
+            ClientEvent::LinkLost { session } => {
+                warn!(session, "robot link lost (no SIP); reconnecting");
+                self.odo_pub.send(&odometry_msg(client.odometry(), false))?;
+            }
+            ClientEvent::SetBaud(b) => {
+                if let Some(l) = robot.link.as_mut() {
+                    match l.set_baud(b) {
+                        Ok(()) => info!(baud = b, "robot link baud changed"),
+                        Err(e) => warn!("cannot change baud: {e}"),
+                    }
+                }
+                robot.baud = b;
+            }
+            ClientEvent::SteeringTimeout => warn!("no steering for 0.3 s: robot stopped"),
+            ClientEvent::RobotCompass { heading_deg, error } => {
+                self.compass_seq += 1;
+                let msg =
+                    robot_compass_msg(self.compass_seq, self.clock.now_ns(), heading_deg, error);
+                self.compass_pub.send(&msg)?;
+            }
+            ClientEvent::Closed => {}
+        }
+        Ok(())
+    }
+
+    /// One turn of the TCM2 on its own port: open, read, write, publish what it reported.
+    fn serve_compass(
+        &mut self,
+        link: &mut Reopening,
+        tcm: &mut Tcm2Client,
+        buf: &mut [u8],
+    ) -> Result<()> {
+        let clock = self.clock;
+        link.ensure_open(clock.now_ns(), "compass");
+        match link.read(buf) {
+            Ok(n) if n > 0 => {
+                link.policy.working();
+                tcm.handle_bytes(&buf[..n], clock.now_ns())
+            }
+            Ok(_) => {}
+            Err(e) => link.report_failure("compass", &e),
+        }
+        if link.link.is_some() {
+            let out = tcm.tick(clock.now_ns());
+            if let Err(e) = link.write(&out) {
+                link.report_failure("compass", &e);
+            }
+        }
+        while let Some(ev) = tcm.poll_event() {
+            match ev {
+                CompassEvent::Reading(r) => {
+                    self.compass_seq += 1;
+                    self.compass_pub
+                        .send(&tcm2_compass_msg(self.compass_seq, &r))?;
+                }
+                CompassEvent::Silent => {
+                    warn!("compass silent for 1 s; re-sending its init sequence");
+                    self.compass_seq += 1;
+                    self.compass_pub.send(&CompassHeading {
+                        seq: self.compass_seq,
+                        time_ns: clock.now_ns(),
+                        ..Default::default()
+                    })?;
+                }
+                CompassEvent::CommandError(code) => warn!("compass answered :E{code:03X}"),
+            }
+        }
+        Ok(())
+    }
 }

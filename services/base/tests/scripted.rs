@@ -39,9 +39,12 @@ fn sip(x: u16, y: u16, th: i16) -> Vec<u8> {
 /// Runs the handshake up to the SYNC2 echo `echo2`; returns the client at t = 200 ms.
 fn handshake(echo2: &[u8]) -> ArcosClient {
     let mut c = ArcosClient::new(ClientConfig::default());
-    assert_eq!(c.tick(0), CLOSE, "a stale session is closed first");
+    assert_eq!(
+        c.tick(0),
+        SYNC0,
+        "SYNC0 first: never a bare CLOSE, whose bytes are SYNC2's"
+    );
     assert!(c.tick(50 * MS).is_empty());
-    assert_eq!(c.tick(100 * MS), SYNC0);
     c.handle_bytes(SYNC0, 110 * MS);
     assert_eq!(c.tick(110 * MS), SYNC1);
     c.handle_bytes(SYNC1, 120 * MS);
@@ -119,7 +122,6 @@ fn steering_becomes_reference_vel_rvel_bytes_and_timeout_estops() {
 #[test]
 fn out_of_sequence_echo_restarts_and_sip_while_syncing_closes() {
     let mut c = ArcosClient::new(ClientConfig::default());
-    c.tick(0);
     assert_eq!(c.tick(100 * MS), SYNC0);
     c.handle_bytes(SYNC0, 110 * MS);
     assert_eq!(c.tick(110 * MS), SYNC1);
@@ -132,15 +134,225 @@ fn out_of_sequence_echo_restarts_and_sip_while_syncing_closes() {
     assert_eq!(c.tick(130 * MS), CLOSE);
     assert_eq!(c.tick(230 * MS), SYNC0);
     assert_eq!(c.stats().stale_session_closes, 1);
-    // Silence: the attempt times out and is retried after a backoff.
+    // Silence: the attempt times out and is retried with SYNC0 (no CLOSE: no SIPs came).
     let mut t = 230 * MS;
     let mut retried = false;
     while t < 2_000 * MS {
         t += 10 * MS;
-        if c.tick(t) == CLOSE {
+        let out = c.tick(t);
+        assert_ne!(out, CLOSE, "CLOSE without SIPs arriving at {t} ns");
+        if out == SYNC0 {
             retried = true;
             break;
         }
     }
     assert!(retried && c.stats().sync_timeouts == 1);
+}
+
+/// A model of AMRISim's port (its README, "How AMRISim behaves"): outside a session the bytes
+/// `FA FB 03 02 00 02` are an out-of-sequence SYNC2, answered with its SYNC2 and a session;
+/// CLOSE inside a session makes it stop reading the socket, which stays open. A new
+/// connection gets a fresh robot.
+struct AmrisimLikePeer {
+    in_session: bool,
+    open: bool,
+    deaf: bool,
+    rx: vtm_proto::arcos::ArcosDecoder,
+}
+
+impl AmrisimLikePeer {
+    fn new() -> Self {
+        AmrisimLikePeer {
+            in_session: false,
+            open: false,
+            deaf: false,
+            rx: vtm_proto::arcos::ArcosDecoder::new(),
+        }
+    }
+    fn handle(&mut self, bytes: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        if self.deaf {
+            return out;
+        }
+        let pkts: Vec<Vec<u8>> = self
+            .rx
+            .consume(bytes)
+            .filter_map(|e| match e {
+                vtm_proto::arcos::ArcosEvent::Packet(p) => Some(p.payload().to_vec()),
+                _ => None,
+            })
+            .collect();
+        for p in pkts {
+            match (self.in_session, p.as_slice()) {
+                (false, [0]) => out.extend_from_slice(SYNC0),
+                (false, [1]) => out.extend_from_slice(SYNC1),
+                // SYNC2 (or a bare CLOSE: the same bytes) outside a session.
+                (false, [2]) => {
+                    out.extend_from_slice(&amrisim_sync2());
+                    self.in_session = true;
+                }
+                (true, [2]) => {
+                    self.deaf = true;
+                    return out;
+                }
+                (true, [1]) => self.open = true,
+                _ => {}
+            }
+        }
+        out
+    }
+    fn sip(&self) -> Vec<u8> {
+        if self.open && !self.deaf {
+            sip(0, 0, 0)
+        } else {
+            Vec::new()
+        }
+    }
+}
+
+/// Runs `c` against a fresh AMRISim-like peer per (re)opened link for up to `limit_ms` of
+/// simulated time; returns the time of the first Connected event, the events seen and the
+/// number of connections made.
+fn run_against_peer(c: &mut ArcosClient, limit_ms: u64) -> (Option<u64>, Vec<ClientEvent>, u32) {
+    let mut peer = AmrisimLikePeer::new();
+    let mut links = 1;
+    let mut events = Vec::new();
+    let mut connected = None;
+    c.link_up(0);
+    let mut reopen_at = None;
+    for ms in 0..limit_ms {
+        let t = ms * MS;
+        if reopen_at == Some(ms) {
+            peer = AmrisimLikePeer::new();
+            links += 1;
+            reopen_at = None;
+            c.link_up(t);
+        }
+        let out = c.tick(t);
+        let back = peer.handle(&out);
+        if !back.is_empty() {
+            c.handle_bytes(&back, t);
+        }
+        if ms % 100 == 0 {
+            let s = peer.sip();
+            if !s.is_empty() {
+                c.handle_bytes(&s, t);
+            }
+        }
+        while let Some(e) = c.poll_event() {
+            if matches!(e, ClientEvent::Connected { .. }) && connected.is_none() {
+                connected = Some(ms);
+            }
+            if matches!(e, ClientEvent::ReopenLink { .. }) {
+                reopen_at = Some(ms + 200);
+            }
+            events.push(e);
+        }
+        if connected.is_some() {
+            break;
+        }
+    }
+    (connected, events, links)
+}
+
+#[test]
+fn peer_that_takes_close_bytes_for_sync2_still_gets_a_session() {
+    let mut c = ArcosClient::new(ClientConfig::default());
+    let (connected, events, links) = run_against_peer(&mut c, 5_000);
+    let at = connected.unwrap_or_else(|| panic!("no session in 5 s; events: {events:?}"));
+    assert_eq!(links, 1, "connected on the first link, no reopen needed");
+    assert_eq!(c.session(), 1);
+    println!("connected to the AMRISim-like peer after {at} ms (simulated)");
+}
+
+#[test]
+fn a_peer_that_stopped_reading_is_reopened_after_n_failures_and_each_failure_says_what_came() {
+    // The peer already took a CLOSE in its session and went deaf (the issue-11 state):
+    // every handshake on that link times out; after N of them the client asks for a reopen,
+    // and the fresh connection gives a session.
+    let cfg = ClientConfig::default();
+    let n = cfg.reopen_after_failures;
+    let mut c = ArcosClient::new(cfg);
+    let mut peer = AmrisimLikePeer::new();
+    peer.deaf = true;
+    c.link_up(0);
+    let mut failures = Vec::new();
+    let mut reopen = None;
+    for ms in 0..20_000u64 {
+        let out = c.tick(ms * MS);
+        let _ = peer.handle(&out);
+        if ms == 5 {
+            // Some noise while waiting for the SYNC0 echo: reported with the failure.
+            c.handle_bytes(&[0x55, 0xAA], ms * MS);
+        }
+        while let Some(e) = c.poll_event() {
+            match e {
+                ClientEvent::HandshakeFailed {
+                    received,
+                    failures: k,
+                    ..
+                } => failures.push((k, received)),
+                ClientEvent::ReopenLink { failures: k } => reopen = Some((ms, k)),
+                _ => {}
+            }
+        }
+        if reopen.is_some() {
+            break;
+        }
+    }
+    let (at, k) = reopen.expect("no ReopenLink in 20 s of silence");
+    assert_eq!(k, n);
+    assert_eq!(failures.len() as u32, n, "{failures:?}");
+    assert_eq!(
+        failures[0].1,
+        vec![0x55, 0xAA],
+        "the bytes received are reported"
+    );
+    // Nothing is sent while waiting for the reopen.
+    assert!(c.tick(at * MS + MS).is_empty());
+    let (connected, events, _) = run_against_peer(&mut c, 5_000);
+    assert!(
+        connected.is_some(),
+        "no session after the reopen: {events:?}"
+    );
+    assert_eq!(c.session(), 1);
+}
+
+#[test]
+fn battery_is_tenths_of_a_volt_in_both_fields() {
+    // AMRISim's SIP: byte 10 = 130 and BATTERYX10 = 130, both meaning 13.0 V (ARIA reads
+    // both × 0.1).
+    let mut c = handshake(&amrisim_sync2());
+    let s = Sip {
+        flags: 1,
+        battery: 130,
+        tail: vtm_proto::arcos::SipTail {
+            grip_state: Some(0),
+            anport: Some(0),
+            analog: Some(0),
+            digin: Some(0xFF),
+            digout: Some(0xFF),
+            battery_x10: Some(130),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut b = Vec::new();
+    s.encode(&mut b);
+    c.handle_bytes(&b, 200 * MS);
+    assert!(
+        (c.odometry().battery_v - 13.0).abs() < 1e-9,
+        "{}",
+        c.odometry().battery_v
+    );
+}
+
+#[test]
+fn session_numbers_go_on_from_the_last_persisted_one() {
+    let mut c = ArcosClient::new(ClientConfig::default());
+    c.set_last_session(41);
+    let (connected, _, _) = run_against_peer(&mut c, 5_000);
+    assert!(connected.is_some());
+    assert_eq!(c.session(), 42);
+    assert_eq!(c.odometry().session, 42);
 }

@@ -66,6 +66,8 @@ fn main() -> Result<()> {
     let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
     let camera = CameraModel::load(&args.camera_config)
         .with_context(|| "loading the camera calibration (--camera-config)".to_string())?;
+    vtm_camera::check_calibration_size(&camera)
+        .with_context(|| format!("camera calibration {}", args.camera_config.display()))?;
     match args.source {
         Source::Sim => run_sim(&args, &camera, &clock, &shutdown),
         Source::V4l => run_v4l(&args, &clock, &shutdown),
@@ -102,6 +104,7 @@ fn run_sim(
     let mut next = Instant::now();
     let mut waiting_logged = Instant::now() - Duration::from_secs(60);
     while !shutdown.requested() {
+        vtm_shared::runtime::heartbeat();
         next += period;
         sleep_until(next);
         if Instant::now() > next + period * 4 {
@@ -126,12 +129,13 @@ fn run_sim(
         let p = pose.unwrap();
         let pose2 = Pose2::new(p.east_m, p.north_m, p.yaw_rad);
         let header = FrameHeader::rgb8(seq, now, source_kind::SIM);
-        publisher
-            .publish_with::<()>(header, |buf| {
-                renderer.render_into_uninit(&pose2, seq, buf);
-                Ok(())
-            })?
-            .ok();
+        let frame = vtm_camera::RenderedFrame {
+            renderer: &renderer,
+            pose: pose2,
+            seq,
+        };
+        // The size was checked at start: an error here is a bug, so stop.
+        publisher.publish_filled(header, frame)??;
         seq += 1;
     }
     info!(frames = seq, "camera stopped");
@@ -149,17 +153,12 @@ fn run_v4l(args: &Args, clock: &LaunchClock, shutdown: &Shutdown) -> Result<()> 
     let mut last_bad_log = Instant::now() - Duration::from_secs(60);
     let mut failure: Option<anyhow::Error> = None;
     cam.stream(4, Duration::from_secs(2), |frame| {
+        vtm_shared::runtime::heartbeat();
         if shutdown.requested() {
             return ControlFlow::Break(());
         }
         let header = FrameHeader::rgb8(seq, clock.now_ns(), source_kind::V4L);
-        let sent = publisher.publish_with(header, |buf| {
-            // The converters write every byte; start from a defined slice.
-            buf.fill(std::mem::MaybeUninit::new(0));
-            // SAFETY: every byte was just initialised.
-            let bytes = unsafe { &mut *(buf as *mut [std::mem::MaybeUninit<u8>] as *mut [u8]) };
-            frame.convert_into(bytes)
-        });
+        let sent = publisher.publish_with(header, |buf| frame.convert_into(buf));
         match sent {
             Ok(Ok(_)) => seq += 1,
             Ok(Err(e)) => {

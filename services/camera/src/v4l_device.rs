@@ -1,4 +1,4 @@
-//! A V4L2 capture device at 640x480: open, enumerate, negotiate (YUYV
+//! Shell module (does I/O), the only one of this library: a V4L2 capture device at 640x480: open, enumerate, negotiate (YUYV
 //! preferred, else MJPEG), stream through mmap buffers, and convert each
 //! frame into a buffer the caller supplies (a loaned shared-memory sample).
 //!

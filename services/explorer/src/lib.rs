@@ -5,40 +5,35 @@
 //! (from the `vision/crossing` topic, `vtm.CrossingDescription.v1`) and
 //! answers with a [`Decision`] (published on `explorer/decision`,
 //! `vtm.ExitDecision.v1`); [`Explorer::on_exit_unavailable`] handles vision
-//! reporting that an exit it was sent to is not there. The library is pure:
-//! no I/O, time comes in the observations, randomness is a seeded
-//! `ChaCha8Rng` that is part of the serialisable state. The binary wires the
-//! topics, persists [`Explorer::to_state_json`] with [`write_atomic`] after
-//! every update and writes the outputs ([`Explorer::map`] as `vtm-map/1`,
-//! [`to_dot`], [`to_svg`], the [`Progress`] line).
+//! reporting that an exit it was sent to is not there. The library is pure
+//! but for the shell module [`store`] (the only one that touches files):
+//! time comes in the observations, randomness is a seeded `ChaCha8Rng` that
+//! is part of the serialisable state. The binary wires the topics to a
+//! [`service::Service`], persists its state ([`store::save`], atomically
+//! through `vtm_shared::files::write_atomic`) after every update and writes
+//! the outputs ([`store::write_outputs`]: [`Explorer::map`] as `vtm-map/1`,
+//! [`to_dot`], [`to_svg`], the [`Progress`] line). The explorer never sees
+//! ground truth; whether a simulated run's map is correct is decided after
+//! the run by `vtm-score` (crate `vtm-tests`).
 //!
-//! Strategies ([`StrategyKind`]):
-//! - `Paper`: Košnar, Krajník, Přeučil, "Visual Topological Mapping", section
-//!   2, exactly as published — a new vertex at every crossing reached by an
-//!   unexplored exit, the complementary edge from the entry azimuth, greedy
-//!   nearest vertex with an unexplored exit (shortest path in the map), a
-//!   uniform random choice among unexplored exits; the metric heuristic
-//!   (after `heuristic_after_s` without the base, a roulette wheel weighted by
-//!   deviation from the odometric direction to the base); the merging phase
-//!   on a base sighting (Algorithms 2 and 3); the terminal condition.
-//! - `Default`: the same greedy search over a metric-topological map.
-//!   Arrivals are placed by odometry and compass: the nearest known vertex
-//!   within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
-//!   match the report up to two (one dropped, one phantom), else a new
-//!   vertex; the base is the base when vision sees it. No merge is ever
-//!   irrevocable-by-cascade (the paper's recursive merge is not used).
-//!   The leg is then linked, checked against the map geometry: a leg that
-//!   passed known crossings unreported (missed crossing) is linked through
-//!   them when their exits point along it; a vertex found later between the
-//!   two ends of an edge splits it (the crossing was missed when the edge
-//!   was recorded); a leg whose exits do not point at each other is left
-//!   unexplored once and driven again. Straight-through degree-2 reports are
-//!   driven on as possible spurious crossings, and placed as real ones if
-//!   the way on is unavailable. Repeated visits vote exits in; exits vision
-//!   cannot find are refuted; slots split by azimuth noise are fused.
-//!   Optional `verify_once_seen` revisits once-seen two-exit crossings.
+//! Strategies ([`StrategyKind`], module [`strategy`]), each a type behind
+//! the [`strategy::Strategy`] trait over the shared graph model
+//! ([`model::Graph`]), with its own configuration ([`ExplorerConfig`]):
+//! - `paper` ([`strategy::Paper`]): Košnar, Krajník, Přeučil, "Visual
+//!   Topological Mapping", section 2, as published (its documentation says
+//!   where the explorer still differs from the paper).
+//! - `default` ([`strategy::Metric`]): the same greedy search over a
+//!   metric-topological map: arrivals placed by odometry and compass within
+//!   a drift gate, legs linked checked against the map geometry, spurious
+//!   and missed crossings tolerated.
 //!
-//! Measured by `cargo run --release -p vtm-explorer --example compare`
+//! The walk both share (the robot's place, the owed decision, exits
+//! reported unavailable, the bounds on repeated reports, the terminal
+//! condition) is [`Explorer`]'s. The service's pure parts are in
+//! [`service`] (deduplication of reports, the persisted [`service::ServiceState`],
+//! the resend and completion policy); its file I/O is the shell module [`store`].
+//!
+//! Measured by `cargo run --release -p vtm-tests --example compare`
 //! (graph simulator, 10 seeds per cell, odometry drift on: ±4% scale,
 //! heading random walk 1.5°/sqrt(100 m), 0.05 m/sqrt(m); "errors" = azimuth
 //! σ 4°, 2% missed crossings, 2% spurious crossings per path, 3% wrong exit
@@ -48,12 +43,12 @@
 //! |----------|----|----|----------------|-----------------|---------------|----------------|
 //! | minimal  | 4  | 4  | 16.0/4.00/0    | 16.8/4.20/2     | 5.3/1.32/0    | 5.5/1.38/0     |
 //! | small    | 5  | 6  | 17.9/2.98/0    | 21.1/3.52/4     | 8.0/1.33/0    | 8.2/1.37/0     |
-//! | middle   | 8  | 10 | 38.6/3.86/0    | 44.7/4.47/9     | 13.7/1.37/0   | 14.2/1.42/0    |
-//! | large    | 14 | 18 | 89.9/4.99/0    | 119.0/6.61/9    | 25.9/1.44/0   | 26.2/1.46/0    |
+//! | middle   | 8  | 10 | 38.6/3.86/0    | 48.1/4.81/9     | 13.7/1.37/0   | 14.2/1.42/0    |
+//! | large    | 14 | 18 | 89.9/4.99/0    | 119.8/6.66/9    | 25.9/1.44/0   | 26.2/1.46/0    |
 //! | rosarium | 4  | 4  | 7.0/1.75/0     | 7.1/1.77/0      | 5.0/1.25/0    | 5.0/1.25/0     |
 //! | default  | 6  | 7  | 21.6/3.09/0    | 23.5/3.36/7     | 10.0/1.43/0   | 10.1/1.44/0    |
 //!
-//! Mean ratio: paper 3.45 (0 failures), paper+errors 3.99 (31), default
+//! Mean ratio: paper 3.45 (0 failures), paper+errors 4.05 (31), default
 //! 1.36 (0), default+errors 1.39 (0). Over 100 seeds per world
 //! (`--example diagnose -- 100 typical`) the default strategy fails 8/600
 //! runs with errors, all of one kind: vision dropped an exit at a crossing
@@ -67,21 +62,22 @@
 //! movable marker, Dudek, Jenkin, Milios and Wilkes ("Robotic exploration as
 //! graph construction", IEEE T-RA 1991) need O(m n^2) (O(n^3)) moves; with a
 //! fixed base as here, the paper's method has no polynomial bound and needs
-//! 3-5 m in its Table 1. `examples/compare.rs` measures both strategies with
-//! the [`graphsim`] simulator.
+//! 3-5 m in its Table 1. `tests/examples/compare.rs` measures both strategies with
+//! the `vtm_tests::graphsim` simulator.
 
 pub mod explorer;
-pub mod graphsim;
 pub mod model;
 pub mod output;
+pub mod service;
+pub mod store;
+pub mod strategy;
 
-pub use explorer::{Explorer, ExplorerConfig, StrategyKind, STATE_FORMAT};
+pub use explorer::{Explorer, STATE_FORMAT};
 pub use output::{to_dot, to_svg};
+pub use strategy::{ExplorerConfig, StrategyKind};
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
-use std::io::Write;
-use std::path::Path;
 
 /// One crossing arrival, as vision reports it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -170,71 +166,9 @@ impl ExplorerError {
     }
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same
-/// directory is written, fsynced and renamed over `path`, then the directory
-/// is fsynced. A crash leaves either the old or the new file, never a torn one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ExplorerError> {
-    let io = |what: &str, p: &Path, e: std::io::Error| {
-        ExplorerError::new(
-            ExplorerErrorKind::Io,
-            format!(
-                "{what} {}: {e}; check the directory exists and is writable",
-                p.display()
-            ),
-        )
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        ExplorerError::new(
-            ExplorerErrorKind::Io,
-            format!("{} has no file name", path.display()),
-        )
-    })?;
-    let mut tmp_name = name.to_os_string();
-    tmp_name.push(format!(".tmp.{}", std::process::id()));
-    let tmp = dir.join(tmp_name);
-    {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| io("cannot create", &tmp, e))?;
-        f.write_all(bytes)
-            .map_err(|e| io("cannot write", &tmp, e))?;
-        f.sync_all().map_err(|e| io("cannot fsync", &tmp, e))?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io("cannot rename onto", path, e)
-    })?;
-    if let Ok(d) = std::fs::File::open(&dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn write_atomic_replaces_whole_files() {
-        let dir = std::env::temp_dir().join(format!("vtm-explorer-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("state.json");
-        write_atomic(&p, b"first version, rather long").unwrap();
-        write_atomic(&p, b"second").unwrap();
-        assert_eq!(std::fs::read(&p).unwrap(), b"second");
-        // No temporary file is left behind.
-        let names: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
-        assert_eq!(names.len(), 1, "{names:?}");
-        // A missing directory is a typed I/O error, not a panic.
-        let e = write_atomic(&dir.join("no/such/dir/x.json"), b"x").unwrap_err();
-        assert_eq!(e.kind, ExplorerErrorKind::Io);
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 
     #[test]
     fn progress_is_one_line() {
@@ -257,6 +191,3 @@ mod tests {
         assert!(s.contains("12.5 s"), "{s}");
     }
 }
-
-#[cfg(test)]
-mod explore_tests;

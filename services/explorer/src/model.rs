@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 use std::collections::{BinaryHeap, VecDeque};
-use vtm_world::geometry::{azimuth_diff_deg, wrap_deg};
-use vtm_world::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
+use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
+use vtm_geom::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
 
 /// One exit of a vertex.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

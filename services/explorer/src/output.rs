@@ -1,7 +1,9 @@
-//! Map pictures: GraphViz DOT and SVG at the estimated positions.
+//! The explorer's outputs as text: map pictures (GraphViz DOT and SVG at
+//! the estimated positions) and the summary line.
 
+use crate::Explorer;
 use std::fmt::Write;
-use vtm_world::map::TopoMap;
+use vtm_geom::map::TopoMap;
 
 /// GraphViz DOT of a map: one node per vertex (the base doubled and filled),
 /// one arc per directed edge labelled by its azimuth; unexplored exits point
@@ -105,5 +107,32 @@ pub fn to_svg(map: &TopoMap) -> String {
         );
     }
     s.push_str("</svg>\n");
+    s
+}
+
+/// Time since the launch began: simulated and real seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Elapsed {
+    pub sim_s: f64,
+    pub wall_s: f64,
+}
+
+/// The one-line summary of a run (`summary.txt`, the last line the
+/// explorer prints).
+pub fn summary(explorer: &Explorer, map: &TopoMap, t: Elapsed) -> String {
+    let p = explorer.progress();
+    let mut s = format!(
+        "{}: {} vertices, {} paths explored, {} unexplored exits, {} crossings traversed, simulated time {:.0} s, wall time {:.0} s",
+        if explorer.failure().is_some() { "exploration GIVEN UP" } else if p.complete { "exploration complete" } else { "exploration in progress" },
+        p.vertices,
+        map.edges.iter().filter(|e| e.to.is_some()).count() / 2,
+        p.unexplored_exits,
+        p.traversals,
+        t.sim_s,
+        t.wall_s,
+    );
+    if let Some(why) = explorer.failure() {
+        s.push_str(&format!(" ({why})"));
+    }
     s
 }

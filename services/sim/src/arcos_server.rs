@@ -4,8 +4,8 @@
 use crate::robot::SimRobot;
 use std::f64::consts::TAU;
 use vtm_proto::arcos::{
-    self, decode_command, ArcosDecoder, ArcosEvent, Command, DecoderStats, RobotIdentity, Sip,
-    SipTail, Tcm2Packet,
+    self, decode_command, ArcosDecoder, ArcosEvent, Command, ConfigPacket, DecoderStats,
+    RobotIdentity, Sip, SipTail, Tcm2Packet,
 };
 
 /// SIP period, ns (ARCOS default SIPCycle 100 ms).
@@ -16,7 +16,7 @@ pub const WATCHDOG_NS: u64 = 2_000_000_000;
 /// Connection state of the server.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ServerState {
-    /// Waiting for SYNC0.
+    /// Waiting for SYNC0 (or a stray SYNC2, which AMRISim and the firmware answer).
     Idle,
     /// SYNC0 echoed, waiting for SYNC1.
     GotSync0,
@@ -37,6 +37,9 @@ pub struct ServerStats {
     pub sips: u64,
     pub watchdog_stops: u64,
     pub sessions_opened: u64,
+    pub config_packets: u64,
+    /// SYNC2 answered out of sequence (outside a session).
+    pub stray_sync2: u64,
 }
 
 /// Sans-io ARCOS server.
@@ -71,7 +74,7 @@ impl ArcosServer {
             next_sip_ns: None,
             last_packet_ns: 0,
             watchdog_tripped: false,
-            sonar_on: false,
+            sonar_on: true,
             tcm2_in_sip: false,
             tcm2_continuous: false,
             tcm2_one: false,
@@ -129,7 +132,7 @@ impl ArcosServer {
         self.next_sip_ns = None;
         self.robot.stop();
         self.robot.enable_motors(false);
-        self.sonar_on = false;
+        self.sonar_on = true;
         self.tcm2_in_sip = false;
         self.tcm2_continuous = false;
         self.tcm2_one = false;
@@ -174,8 +177,22 @@ impl ArcosServer {
         use ServerState::*;
         self.last_command = Some(cmd.clone());
         if self.state != Open {
-            // Before OPEN only the sync sequence, OPEN and CLOSE mean anything.
+            // Before OPEN only the sync sequence and OPEN mean anything. `FA FB 03 02 00 02`
+            // is both SYNC2 and a bare CLOSE: outside a session it is SYNC2, answered with the
+            // identity even out of sequence (as AMRISim does), which starts a session.
             match (self.state, cmd.sync_index()) {
+                (Synced, Some(1)) => {
+                    // OPEN: SIPs start; motors on, odometry at zero (as AMRISim).
+                    self.state = Open;
+                    self.stats.sessions_opened += 1;
+                    self.robot.reset_odometry();
+                    self.robot.enable_motors(true);
+                    self.sonar_on = true;
+                    self.next_sip_ns = Some(now_ns);
+                }
+                // SYNC0 always starts the handshake again, also after a stray SYNC2 (a client
+                // such as soar sends a bare CLOSE before syncing, as it does to a real robot;
+                // AMRISim ignores SYNC0 there).
                 (_, Some(0)) => {
                     self.echo(0, out);
                     self.state = GotSync0;
@@ -184,27 +201,32 @@ impl ArcosServer {
                     self.echo(1, out);
                     self.state = GotSync1;
                 }
-                (GotSync1, Some(2)) => {
+                (st, Some(2)) => {
+                    if st != GotSync1 {
+                        self.stats.stray_sync2 += 1;
+                    }
                     self.echo(2, out);
                     self.state = Synced;
                 }
-                (Synced, Some(1)) => {
-                    self.state = Open;
-                    self.stats.sessions_opened += 1;
-                    self.robot.reset_odometry();
-                    self.robot.enable_motors(false);
-                    self.next_sip_ns = Some(now_ns);
-                }
-                (Synced, Some(2)) | (Idle, Some(2)) => self.close(),
                 _ => self.state = Idle,
             }
             return;
         }
         let mm = |v: i16| f64::from(v) / 1000.0;
+        if let Command::Config = cmd {
+            self.stats.config_packets += 1;
+            let _ = arcos::frame(&self.config_packet().payload(), out);
+            return;
+        }
         let r = &mut self.robot;
         match cmd {
             Command::Pulse | Command::Open | Command::Sync0 | Command::Sync1 => {}
+            // Inside a session these bytes are CLOSE: the session ends (AMRISim then also
+            // stops reading the socket; the firmware, and vtm-sim, wait for SYNC0 again).
             Command::Close | Command::Sync2 => self.close(),
+            Command::Move(d) => r.move_by(mm(d)),
+            Command::Head(h) => r.head_to(f64::from(h).to_radians()),
+            Command::DHead(h) => r.head_by(f64::from(h).to_radians()),
             Command::Enable(on) => r.enable_motors(on),
             Command::SetA(a) => r.set_accel(mm(a)),
             Command::SetV(v) => r.set_max_vel(f64::from(v) / 1000.0),
@@ -230,7 +252,7 @@ impl ArcosServer {
                 // Calibration and reset: accepted, nothing to simulate.
                 _ => {}
             },
-            // Accepted, not simulated: MOVE/HEAD/DHEAD/ROTATE, CONFIG, SAY, HOSTBAUD, ...
+            // Accepted, not simulated: ROTATE, SAY, HOSTBAUD, ...
             _ => {}
         }
     }
@@ -289,6 +311,45 @@ impl ArcosServer {
         }
     }
 
+    /// The CONFIG packet (type 0x20) for the robot's current settings, in AMRISim's layout.
+    pub fn config_packet(&self) -> ConfigPacket {
+        let r = &self.robot;
+        let lim = r.limits();
+        let (v, w) = r.speed_caps();
+        let (a, d, ra, rd) = r.ramps();
+        let u = |x: f64| x.round().clamp(0.0, 65535.0) as u16;
+        ConfigPacket {
+            robot_type: self.identity.class.clone(),
+            subtype: self.identity.subclass.clone(),
+            serial: "VTMSIM".into(),
+            four_mots: 0,
+            rot_vel_top: u(lim.max_rot_vel_rad_s.to_degrees()),
+            trans_vel_top: u(lim.max_vel_mps * 1000.0),
+            rot_accel_top: u(lim.estop_rot_decel_rad_s2.to_degrees()),
+            trans_accel_top: u(lim.estop_decel_mps2 * 1000.0),
+            pwm_max: 400,
+            name: self.identity.name.clone(),
+            sip_cycle: (SIP_PERIOD_NS / 1_000_000) as u8,
+            front_sonar: 1,
+            rear_sonar: 1,
+            watchdog: (WATCHDOG_NS / 1_000_000) as u16,
+            rot_vel_max: u(w.to_degrees()),
+            trans_vel_max: u(v * 1000.0),
+            rot_accel: u(ra.to_degrees()),
+            rot_decel: u(rd.to_degrees()),
+            trans_accel: u(a * 1000.0),
+            trans_decel: u(d * 1000.0),
+            reset_baud: 2,
+            firmware_version: "vtm-sim".into(),
+            // What AMRISim sends after the firmware version (gyro, lateral-motion tops of
+            // 9999, power settings); ARIA warns about a lateral top <= 0 without it.
+            trailer: vec![
+                0, 0, 0, 0, 0, 0, 0x0f, 0x27, 0x0f, 0x27, 0, 0, 0, 0, 0, 0, 0, 0,
+            ],
+            ..Default::default()
+        }
+    }
+
     /// The SIP for the current robot state (p3at-sh units: mm, DistConvFactor 1.0).
     pub fn sip(&self) -> Sip {
         let odo = self.robot.odometry_pose();
@@ -299,8 +360,16 @@ impl ArcosServer {
         let (_, w) = self.robot.velocity();
         let mut flags = u16::from(self.robot.motors_enabled());
         if self.sonar_on {
-            flags |= 0x2;
+            // Four sonar arrays present and on (AMRISim: 0x1E); no readings are sent.
+            flags |= 0x1E;
         }
+        let control = match self.robot.heading_setpoint() {
+            Some(h) => {
+                let c = ((h / TAU) * 4096.0).round() as i64;
+                ((c + 2048).rem_euclid(4096) - 2048) as i16
+            }
+            None => th,
+        };
         let compass = if self.tcm2_in_sip {
             (self.compass_deg.rem_euclid(360.0) / 2.0).round() as u8
         } else {
@@ -315,7 +384,7 @@ impl ArcosServer {
             right_vel: (rgt * 1000.0).round().clamp(-32768.0, 32767.0) as i16,
             battery: self.battery_dv,
             stall_bumpers: 0,
-            control: th,
+            control,
             flags,
             compass,
             sonars: Vec::new(),
@@ -325,7 +394,8 @@ impl ArcosServer {
                 analog: Some(0),
                 digin: Some(0),
                 digout: Some(0),
-                battery_x10: Some(u16::from(self.battery_dv) * 10),
+                // Tenths of a volt, like byte 10 (ARIA: getRealBatteryVoltage() = × 0.1).
+                battery_x10: Some(u16::from(self.battery_dv)),
                 charge_state: Some(0),
                 rot_vel: Some((w.to_degrees() * 10.0).round().clamp(-32768.0, 32767.0) as i16),
                 fault_flags: Some(0),

@@ -11,10 +11,10 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tracing::{info, warn};
 use vtm_shared::clock::LaunchClock;
-use vtm_shared::payloads::GroundTruthPose;
 use vtm_shared::ports::Publisher;
 use vtm_shared::runtime::{self, Shutdown};
 use vtm_shared::topics;
+use vtm_sim::cycle::{Active, Simulation};
 use vtm_sim::pty::Pty;
 use vtm_sim::{ArcosServer, OdometryErrorModel, RobotLimits, SimRobot, Tcm2Config, Tcm2Emulator};
 use vtm_world::World;
@@ -75,20 +75,11 @@ struct TcpSide {
     stream: Option<TcpStream>,
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, Debug)]
-enum Active {
-    Pty,
-    Tcp,
-}
-
 fn write_path_file(file: &Path, content: &str) -> Result<()> {
-    if let Some(d) = file.parent() {
-        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    if let Some(d) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
+        vtm_shared::files::private_dir(d)?;
     }
-    let tmp = file.with_extension("tmp");
-    std::fs::write(&tmp, format!("{content}\n"))
-        .with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, file).with_context(|| format!("renaming to {}", file.display()))?;
+    vtm_shared::files::write_atomic(file, format!("{content}\n").as_bytes())?;
     Ok(())
 }
 
@@ -111,16 +102,8 @@ fn main() {
     }
 }
 
-fn run() -> Result<()> {
-    let args = Args::parse();
-    if !(args.step_ms > 0.0 && args.step_ms <= 100.0) {
-        bail!("--step-ms {} is out of range (0, 100]", args.step_ms);
-    }
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let world = World::load(&args.world)
-        .with_context(|| format!("loading world {}", args.world.display()))?;
-    let start = world.start_pose();
+/// The server on the world's start pose and the compass emulator, as the arguments say.
+fn simulation(args: &Args, world: &World, now_ns: u64) -> Simulation {
     let err = if args.odo_exact {
         OdometryErrorModel::exact()
     } else {
@@ -130,16 +113,20 @@ fn run() -> Result<()> {
             ..OdometryErrorModel::default()
         }
     };
-    let robot = SimRobot::new(start, RobotLimits::default(), err, args.seed);
-    let mut server = ArcosServer::new(robot, ArcosServer::default_identity());
-    let mut emu = Tcm2Emulator::new(Tcm2Config {
+    let robot = SimRobot::new(world.start_pose(), RobotLimits::default(), err, args.seed);
+    let server = ArcosServer::new(robot, ArcosServer::default_identity());
+    let emu = Tcm2Emulator::new(Tcm2Config {
         rate_hz: args.compass_rate_hz,
         noise_deg: args.compass_noise_deg,
         distortion_amplitude_deg: args.compass_distortion_deg,
         seed: args.seed ^ 0x7c32,
         ..Tcm2Config::default()
     });
+    Simulation::new(server, emu, (args.step_ms * 1e6) as u64, now_ns)
+}
 
+/// The ARCOS and TCM2 pseudo-terminals, their paths written where clients look.
+fn open_ptys(args: &Args) -> Result<(Pty, Pty)> {
     let run_dir = runtime::run_dir();
     let arcos_pty = Pty::open().context("opening the ARCOS pseudo-terminal")?;
     let tcm2_pty = Pty::open().context("opening the TCM2 pseudo-terminal")?;
@@ -159,22 +146,43 @@ fn run() -> Result<()> {
         pty_file = %pty_file.display(),
         "vtm-sim: ARCOS and TCM2 pseudo-terminals ready"
     );
-    let mut tcp = if args.tcp == "off" {
-        None
-    } else {
-        let listener = TcpListener::bind(&args.tcp)
-            .with_context(|| format!("binding ARCOS TCP {} (is another simulator running? use --tcp off or another port)", args.tcp))?;
-        listener.set_nonblocking(true)?;
-        let addr = listener.local_addr()?;
-        info!(%addr, "vtm-sim: ARCOS TCP server listening");
-        if let Some(f) = &args.tcp_file {
-            write_path_file(f, &addr.to_string())?;
-        }
-        Some(TcpSide {
-            listener,
-            stream: None,
-        })
-    };
+    Ok((arcos_pty, tcm2_pty))
+}
+
+/// The ARCOS TCP listener, unless `--tcp off`.
+fn open_tcp(args: &Args) -> Result<Option<TcpSide>> {
+    if args.tcp == "off" {
+        return Ok(None);
+    }
+    let listener = TcpListener::bind(&args.tcp).with_context(|| {
+        format!(
+            "binding ARCOS TCP {} (is another simulator running? use --tcp off or another port)",
+            args.tcp
+        )
+    })?;
+    listener.set_nonblocking(true)?;
+    let addr = listener.local_addr()?;
+    info!(%addr, "vtm-sim: ARCOS TCP server listening");
+    if let Some(f) = &args.tcp_file {
+        write_path_file(f, &addr.to_string())?;
+    }
+    Ok(Some(TcpSide {
+        listener,
+        stream: None,
+    }))
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    if !(args.step_ms > 0.0 && args.step_ms <= 100.0) {
+        bail!("--step-ms {} is out of range (0, 100]", args.step_ms);
+    }
+    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
+    let world = World::load(&args.world)
+        .with_context(|| format!("loading world {}", args.world.display()))?;
+    let (arcos_pty, tcm2_pty) = open_ptys(&args)?;
+    let mut tcp = open_tcp(&args)?;
 
     let node;
     let gt_pub = if args.no_ipc {
@@ -184,185 +192,139 @@ fn run() -> Result<()> {
         Some(Publisher::new(&node, &topics::GROUND_TRUTH).map_err(anyhow::Error::from)?)
     };
 
-    info!(world = %world.name, start = ?start, "vtm-sim running");
-    let dt_ns = (args.step_ms * 1e6) as u64;
-    let mut next_step = clock.now_ns();
-    let mut active = Active::Pty;
+    info!(world = %world.name, start = ?world.start_pose(), "vtm-sim running");
+    let mut sim = simulation(&args, &world, clock.now_ns());
     let mut buf = [0u8; 4096];
-    let mut gt_seq = 0u64;
-    let mut last_log = clock.now_ns();
     while !shutdown.requested() {
+        runtime::heartbeat();
         // Wait for input or the next step (bounded).
-        let now = clock.now_ns();
-        let wait_launch_ns = next_step.saturating_sub(now);
+        let wait_ns = sim.wait_ns(clock.now_ns());
         let wait_real_ms = (clock
-            .real_duration(Duration::from_nanos(wait_launch_ns))
+            .real_duration(Duration::from_nanos(wait_ns))
             .as_millis() as i32)
             .clamp(0, 20);
-        let mut fds = vec![
-            libc::pollfd {
-                fd: arcos_pty.fd(),
-                events: libc::POLLIN,
-                revents: 0,
-            },
-            libc::pollfd {
-                fd: tcm2_pty.fd(),
-                events: libc::POLLIN,
-                revents: 0,
-            },
-        ];
-        if let Some(t) = &tcp {
-            fds.push(libc::pollfd {
-                fd: t.listener.as_raw_fd(),
-                events: libc::POLLIN,
-                revents: 0,
-            });
-            if let Some(s) = &t.stream {
-                fds.push(libc::pollfd {
-                    fd: s.as_raw_fd(),
-                    events: libc::POLLIN,
-                    revents: 0,
-                });
-            }
-        }
-        // SAFETY: fds is a valid array of pollfd for its length.
-        unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, wait_real_ms) };
-        let now = clock.now_ns();
-        let yaw = server.robot().true_pose().yaw_rad;
-
-        // ARCOS over the pty.
+        poll_inputs(&arcos_pty, &tcm2_pty, tcp.as_ref(), wait_real_ms);
+        sim.begin(clock.now_ns());
         loop {
             let n = arcos_pty.read(&mut buf).context("reading the ARCOS pty")?;
             if n == 0 {
                 break;
             }
-            active = Active::Pty;
-            let reply = server.handle_bytes(&buf[..n], now);
-            arcos_pty.write(&reply);
+            arcos_pty.write(&sim.arcos_bytes(Active::Pty, &buf[..n]));
         }
-        // ARCOS over TCP.
         if let Some(t) = tcp.as_mut() {
-            match t.listener.accept() {
-                Ok((s, peer)) => {
-                    s.set_nonblocking(true)?;
-                    s.set_nodelay(true).ok();
-                    info!(%peer, "vtm-sim: TCP client connected");
-                    t.stream = Some(s);
-                    server.link_reset();
-                }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => {}
-                Err(e) => warn!("vtm-sim: accept failed: {e}"),
-            }
-            let mut drop_stream = false;
-            if let Some(s) = t.stream.as_mut() {
-                loop {
-                    match s.read(&mut buf) {
-                        Ok(0) => {
-                            drop_stream = true;
-                            break;
-                        }
-                        Ok(n) => {
-                            active = Active::Tcp;
-                            let reply = server.handle_bytes(&buf[..n], now);
-                            if !tcp_write(s, &reply) {
-                                drop_stream = true;
-                                break;
-                            }
-                        }
-                        Err(e) if e.kind() == ErrorKind::WouldBlock => break,
-                        Err(_) => {
-                            drop_stream = true;
-                            break;
-                        }
-                    }
-                }
-            }
-            if drop_stream {
-                info!("vtm-sim: TCP client disconnected");
-                t.stream = None;
-                server.link_reset();
-                if active == Active::Tcp {
-                    active = Active::Pty;
-                }
-            }
+            serve_tcp(t, &mut sim, &mut buf)?;
         }
-        // TCM2 commands.
         loop {
             let n = tcm2_pty.read(&mut buf).context("reading the TCM2 pty")?;
             if n == 0 {
                 break;
             }
-            let reply = emu.handle_bytes(&buf[..n], now, yaw);
-            tcm2_pty.write(&reply);
+            tcm2_pty.write(&sim.tcm2_bytes(&buf[..n]));
         }
-
-        // Physics on the fixed step; never more than 1 s of catch-up.
-        if now.saturating_sub(next_step) > 1_000_000_000 {
-            warn!(
-                "vtm-sim: fell behind by {} ms; skipping ahead",
-                (now - next_step) / 1_000_000
-            );
-            next_step = now;
+        let out = sim.end();
+        if let Some(ms) = out.skipped_ms {
+            warn!("vtm-sim: fell behind by {ms} ms; skipping ahead");
         }
-        let mut stepped = false;
-        while next_step <= now {
-            server.robot_mut().step(dt_ns as f64 * 1e-9);
-            next_step += dt_ns;
-            stepped = true;
-        }
-        if stepped {
-            if let Some(p) = &gt_pub {
-                let pose = server.robot().true_pose();
-                let (v, w) = server.robot().velocity();
-                gt_seq += 1;
-                let msg = GroundTruthPose {
-                    seq: gt_seq,
-                    time_ns: now,
-                    east_m: pose.east_m,
-                    north_m: pose.north_m,
-                    yaw_rad: pose.yaw_rad,
-                    forward_mps: v,
-                    turn_rate_radps: w,
-                };
-                if let Err(e) = p.send(&msg) {
-                    warn!("vtm-sim: publishing ground truth failed: {e}");
-                }
+        if let (Some(p), Some(msg)) = (&gt_pub, &out.ground_truth) {
+            if let Err(e) = p.send(msg) {
+                warn!("vtm-sim: publishing ground truth failed: {e}");
             }
         }
-        let yaw = server.robot().true_pose().yaw_rad;
-        server.set_compass_deg(emu.expected_heading_deg(yaw));
-        let sip = server.poll(now);
-        if !sip.is_empty() {
-            match (active, tcp.as_mut().and_then(|t| t.stream.as_mut())) {
+        if !out.sip.is_empty() {
+            match (out.sip_to, tcp.as_mut().and_then(|t| t.stream.as_mut())) {
                 (Active::Tcp, Some(s)) => {
-                    tcp_write(s, &sip);
+                    tcp_write(s, &out.sip);
                 }
                 _ => {
-                    arcos_pty.write(&sip);
+                    arcos_pty.write(&out.sip);
                 }
             }
         }
-        let word = emu.poll(now, yaw);
-        tcm2_pty.write(&word);
-
-        if now.saturating_sub(last_log) >= 10_000_000_000 {
-            last_log = now;
-            let st = server.stats();
-            let p = server.robot().true_pose();
-            info!(
-                state = ?server.state(),
-                sips = st.sips,
-                commands = st.commands,
-                bad_commands = st.bad_commands,
-                garbage_bytes = st.decoder.garbage_bytes,
-                bad_checksums = st.decoder.bad_checksums,
-                watchdog_stops = st.watchdog_stops,
-                east_m = p.east_m,
-                north_m = p.north_m,
-                "vtm-sim status"
-            );
+        tcm2_pty.write(&out.compass);
+        if out.log_status {
+            log_status(&sim.server);
         }
     }
     info!("vtm-sim: shutting down");
     Ok(())
+}
+
+/// Sleeps in `poll(2)` until a port has input or `wait_ms` passed.
+fn poll_inputs(arcos: &Pty, tcm2: &Pty, tcp: Option<&TcpSide>, wait_ms: i32) {
+    let pollin = |fd| libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let mut fds = vec![pollin(arcos.fd()), pollin(tcm2.fd())];
+    if let Some(t) = tcp {
+        fds.push(pollin(t.listener.as_raw_fd()));
+        if let Some(s) = &t.stream {
+            fds.push(pollin(s.as_raw_fd()));
+        }
+    }
+    // SAFETY: fds is a valid array of pollfd for its length.
+    unsafe { libc::poll(fds.as_mut_ptr(), fds.len() as libc::nfds_t, wait_ms) };
+}
+
+/// Accepts a new TCP client (replacing the old one) and serves what the current one sent.
+fn serve_tcp(t: &mut TcpSide, sim: &mut Simulation, buf: &mut [u8]) -> Result<()> {
+    match t.listener.accept() {
+        Ok((s, peer)) => {
+            s.set_nonblocking(true)?;
+            s.set_nodelay(true).ok();
+            info!(%peer, "vtm-sim: TCP client connected");
+            t.stream = Some(s);
+            sim.tcp_connected();
+        }
+        Err(e) if e.kind() == ErrorKind::WouldBlock => {}
+        Err(e) => warn!("vtm-sim: accept failed: {e}"),
+    }
+    let mut drop_stream = false;
+    if let Some(s) = t.stream.as_mut() {
+        loop {
+            match s.read(buf) {
+                Ok(0) => {
+                    drop_stream = true;
+                    break;
+                }
+                Ok(n) => {
+                    let reply = sim.arcos_bytes(Active::Tcp, &buf[..n]);
+                    if !tcp_write(s, &reply) {
+                        drop_stream = true;
+                        break;
+                    }
+                }
+                Err(e) if e.kind() == ErrorKind::WouldBlock => break,
+                Err(_) => {
+                    drop_stream = true;
+                    break;
+                }
+            }
+        }
+    }
+    if drop_stream {
+        info!("vtm-sim: TCP client disconnected");
+        t.stream = None;
+        sim.tcp_disconnected();
+    }
+    Ok(())
+}
+
+fn log_status(server: &ArcosServer) {
+    let st = server.stats();
+    let p = server.robot().true_pose();
+    info!(
+        state = ?server.state(),
+        sips = st.sips,
+        commands = st.commands,
+        bad_commands = st.bad_commands,
+        garbage_bytes = st.decoder.garbage_bytes,
+        bad_checksums = st.decoder.bad_checksums,
+        watchdog_stops = st.watchdog_stops,
+        east_m = p.east_m,
+        north_m = p.north_m,
+        "vtm-sim status"
+    );
 }

@@ -1,4 +1,5 @@
-//! A pseudo-terminal whose slave side stands in for a serial device.
+//! Shell module (does I/O): a pseudo-terminal whose slave side stands in for a serial
+//! device. Used only by the binary; the protocol logic it carries is in the sans-io modules.
 
 use std::ffi::CStr;
 use std::io;

@@ -155,15 +155,22 @@ fn cmd(c: Command) -> Vec<u8> {
     v
 }
 
-fn open_server(now: u64) -> (ArcosServer, ArcosDecoder) {
+/// A server on an exact robot at the origin, with a decoder for its replies.
+fn new_server() -> (ArcosServer, ArcosDecoder) {
     let r = SimRobot::new(
         Pose2::default(),
         RobotLimits::default(),
         OdometryErrorModel::exact(),
         1,
     );
-    let mut s = ArcosServer::new(r, ArcosServer::default_identity());
-    let mut dec = ArcosDecoder::new();
+    (
+        ArcosServer::new(r, ArcosServer::default_identity()),
+        ArcosDecoder::new(),
+    )
+}
+
+fn open_server(now: u64) -> (ArcosServer, ArcosDecoder) {
+    let (mut s, mut dec) = new_server();
     // Reference bytes: SYNC0, SYNC1, SYNC2 echo exactly.
     assert_eq!(
         s.handle_bytes(&[0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00], now),
@@ -192,19 +199,96 @@ fn open_server(now: u64) -> (ArcosServer, ArcosDecoder) {
 }
 
 #[test]
-fn sync_out_of_sequence_restarts() {
-    let r = SimRobot::new(
-        Pose2::default(),
-        RobotLimits::default(),
-        OdometryErrorModel::exact(),
-        1,
+fn stray_sync2_outside_a_session_is_answered_as_amrisim_does() {
+    // AMRISim (peers README): outside a session `FA FB 03 02 00 02` is an out-of-sequence
+    // SYNC2, answered with its SYNC2, and a session starts; OPEN then starts the SIPs.
+    for before in [vec![], vec![Command::Sync0]] {
+        let (mut s, mut dec) = new_server();
+        for c in &before {
+            s.handle_bytes(&cmd(c.clone()), 0);
+        }
+        let e = s.handle_bytes(&[0xFA, 0xFB, 0x03, 0x02, 0x00, 0x02], 0);
+        assert!(
+            matches!(&packets(&mut dec, &e)[..], [ServerPacket::Sync2(_)]),
+            "after {before:?}: {e:?}"
+        );
+        assert_eq!(s.state(), ServerState::Synced);
+        assert!(s.poll(1_000 * MS).is_empty(), "SIPs before OPEN");
+        s.handle_bytes(&cmd(Command::Open), 1_000 * MS);
+        assert!(matches!(
+            &packets(&mut dec, &s.poll(1_000 * MS))[..],
+            [ServerPacket::Sip(_)]
+        ));
+        // Inside the session the same bytes are CLOSE.
+        s.handle_bytes(&[0xFA, 0xFB, 0x03, 0x02, 0x00, 0x02], 1_000 * MS);
+        assert_eq!(s.state(), ServerState::Idle);
+        assert!(s.poll(1_200 * MS).is_empty(), "SIPs after CLOSE");
+    }
+}
+
+#[test]
+fn config_packet_battery_sonar_and_motors_as_amrisim() {
+    let (mut s, mut dec) = open_server(0);
+    let sip = s.sip();
+    // Motors on after OPEN, four sonar arrays flagged (AMRISim: FLAGS 0x1F).
+    assert_eq!(sip.flags & 0x1F, 0x1F);
+    // 13.0 V in tenths of a volt in both fields (AMRISim: 130 and 130).
+    assert_eq!((sip.battery, sip.tail.battery_x10), (130, Some(130)));
+    let out = s.handle_bytes(&cmd(Command::Config), 0);
+    match &packets(&mut dec, &out)[..] {
+        [ServerPacket::Config(c)] => {
+            assert_eq!(
+                (c.robot_type.as_str(), c.subtype.as_str()),
+                ("Pioneer", "p3at-sh")
+            );
+            assert_eq!(c.name, "vtm-sim");
+            let (v, w) = s.robot().speed_caps();
+            assert_eq!(c.trans_vel_max, (v * 1000.0).round() as u16);
+            assert_eq!(c.rot_vel_max, w.to_degrees().round() as u16);
+            assert_eq!((c.sip_cycle, c.watchdog), (100, 2000));
+            assert!(c.trans_vel_top >= c.trans_vel_max && c.rot_vel_top >= c.rot_vel_max);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// MOVE, HEAD and DHEAD against the robot's own odometry (exact model): within 5 mm / 1 deg.
+#[test]
+fn move_head_and_dhead_are_carried_out() {
+    let (mut s, _) = open_server(0);
+    let mut t = 0;
+    fn run(s: &mut ArcosServer, t: &mut u64, secs: f64) {
+        for _ in 0..(secs * 100.0) as usize {
+            *t += 10 * MS;
+            s.handle_bytes(&cmd(Command::Pulse), *t);
+            s.robot_mut().step(0.01);
+            s.poll(*t);
+        }
+    }
+    s.handle_bytes(&cmd(Command::Move(500)), 0);
+    run(&mut s, &mut t, 4.0);
+    let p = s.robot().odometry_pose();
+    assert!(
+        (p.east_m - 0.5).abs() < 0.005 && p.north_m.abs() < 1e-6,
+        "{p:?}"
     );
-    let mut s = ArcosServer::new(r, ArcosServer::default_identity());
-    s.handle_bytes(&cmd(Command::Sync0), 0);
-    // SYNC2 instead of SYNC1: no echo, back to waiting for SYNC0.
-    assert!(s.handle_bytes(&cmd(Command::Sync2), 0).is_empty());
-    assert_eq!(s.state(), ServerState::Idle);
-    assert!(s.poll(1_000 * MS).is_empty(), "SIPs before OPEN");
+    assert!(!s.robot().is_moving());
+    s.handle_bytes(&cmd(Command::Move(-200)), t);
+    run(&mut s, &mut t, 3.0);
+    assert!((s.robot().odometry_pose().east_m - 0.3).abs() < 0.005);
+    s.handle_bytes(&cmd(Command::Head(90)), t);
+    run(&mut s, &mut t, 3.0);
+    let yaw = s.robot().odometry_pose().yaw_rad.to_degrees();
+    assert!((yaw - 90.0).abs() < 1.0, "{yaw}");
+    s.handle_bytes(&cmd(Command::DHead(-135)), t);
+    run(&mut s, &mut t, 4.0);
+    let yaw = s.robot().odometry_pose().yaw_rad.to_degrees();
+    assert!((yaw + 45.0).abs() < 1.0, "{yaw}");
+    assert_eq!(s.sip().control, (-45.0f64 / 360.0 * 4096.0).round() as i16);
+    // RVEL takes over from HEAD.
+    s.handle_bytes(&cmd(Command::RVel(20)), t);
+    run(&mut s, &mut t, 2.0);
+    assert!(s.robot().velocity().1 > 0.3);
 }
 
 #[test]
@@ -218,7 +302,8 @@ fn sips_every_100_ms_with_motion_and_15_bit_positions() {
         }
     }
     assert_eq!(sips, 11); // t = 0, 100, ..., 1000 ms
-                          // Motors start disabled.
+                          // Motors disabled: no motion.
+    s.handle_bytes(&cmd(Command::Enable(false)), 1_000 * MS);
     s.handle_bytes(&cmd(Command::Vel(300)), 1_000 * MS);
     s.robot_mut().step(1.0);
     assert_eq!(s.robot().velocity().0, 0.0);
@@ -379,4 +464,24 @@ fn tcm2_commands() {
     words(&mut emu, b"ec=e\rgo\r", 0.0);
     assert!(emu.continuous());
     assert!(!emu.poll(2_000 * MS, 0.0).is_empty());
+}
+
+#[test]
+fn sync0_after_a_stray_sync2_starts_the_handshake_again() {
+    // soar sends a bare CLOSE (= SYNC2 outside a session) before SYNC0/1/2, as to a robot.
+    let r = SimRobot::new(
+        Pose2::default(),
+        RobotLimits::default(),
+        OdometryErrorModel::exact(),
+        1,
+    );
+    let mut s = ArcosServer::new(r, ArcosServer::default_identity());
+    s.handle_bytes(&cmd(Command::Close), 0);
+    assert_eq!(s.state(), ServerState::Synced);
+    assert_eq!(
+        s.handle_bytes(&cmd(Command::Sync0), 0),
+        vec![0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00]
+    );
+    assert_eq!(s.state(), ServerState::GotSync0);
+    assert_eq!(s.stats().stray_sync2, 1);
 }

@@ -32,21 +32,9 @@ fn time_us(batches: usize, iters: usize, mut f: impl FnMut()) -> (f64, f64) {
     (per[per.len() / 2], per[per.len() * 9 / 10])
 }
 
-fn main() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let world =
-        World::load(std::path::Path::new(&format!("{root}/worlds/large.toml"))).expect("world");
-    let camera = CameraModel::load(std::path::Path::new(&format!(
-        "{root}/launch/config/camera.toml"
-    )))
-    .expect("camera");
-    let cfg = VisionConfig::default();
-    let renderer = vtm_render::Renderer::new(&world, &camera, 7);
-    let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
-    let geo = ViewGeometry::new(&camera, cfg.max_range_m);
-    let mut grid = GroundGrid::new(&camera, &geo);
-
-    // A path stretch and a crossing 4 m ahead (crossing B of the large world, from A).
+/// A path stretch and a crossing 4 m ahead (crossing B of the large world,
+/// from A), rendered.
+fn frames(world: &World, renderer: &vtm_render::Renderer) -> (Vec<u8>, Vec<u8>) {
     let a = world.crossing_index("A").expect("A");
     let b = world.crossing_index("B").expect("B");
     let path = world
@@ -63,6 +51,62 @@ fn main() {
     renderer.render_into(&pose_at(len / 2.0), 1, &mut stretch);
     let mut crossing = vec![0u8; 640 * 480 * 3];
     renderer.render_into(&pose_at(len - 4.0), 2, &mut crossing);
+
+    (stretch, crossing)
+}
+
+/// Whole-frame classification through the table and per pixel, and the
+/// cost of touching every byte: median microseconds.
+fn whole_frame(lut: &ColorLut, cfg: &VisionConfig, stretch: &[u8]) -> (f64, f64, f64) {
+    let mut classes = vec![0u8; 640 * 480];
+    let (full_lut, _) = time_us(20, 20, || {
+        for (c, p) in classes.iter_mut().zip(stretch.chunks_exact(3)) {
+            *c = lut.class(p[0], p[1], p[2]);
+        }
+        black_box(&classes);
+    });
+    let (full_naive, _) = time_us(10, 3, || {
+        for (c, p) in classes.iter_mut().zip(stretch.chunks_exact(3)) {
+            *c = classify_naive([p[0], p[1], p[2]], &cfg.path_hsv, &cfg.base_hsv);
+        }
+        black_box(&classes);
+    });
+    let (touch, _) = time_us(20, 50, || {
+        black_box(stretch.iter().fold(0u32, |a, &b| a.wrapping_add(b as u32)));
+    });
+
+    (full_lut, full_naive, touch)
+}
+
+/// Prints the per-frame table: rows with p50 and p90, then rows with p50.
+fn print_table(with_p90: &[(&str, f64, f64)], p50_only: &[(&str, f64)]) {
+    println!(
+        "{:<46} {:>10} {:>10}",
+        "per 640x480 frame", "p50 us", "p90 us"
+    );
+    for (what, p50, p90) in with_p90 {
+        println!("{what:<46} {p50:>10.1} {p90:>10.1}");
+    }
+    for (what, p50) in p50_only {
+        println!("{what:<46} {p50:>10.1}");
+    }
+}
+
+fn main() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let world =
+        World::load(std::path::Path::new(&format!("{root}/worlds/large.toml"))).expect("world");
+    let camera = CameraModel::load(std::path::Path::new(&format!(
+        "{root}/launch/config/camera.toml"
+    )))
+    .expect("camera");
+    let cfg = VisionConfig::default();
+    let renderer = vtm_render::Renderer::new(&world, &camera, 7);
+    let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+    let geo = ViewGeometry::new(&camera, cfg.max_range_m);
+    let mut grid = GroundGrid::new(&camera, &geo);
+
+    let (stretch, crossing) = frames(&world, &renderer);
 
     let mut t = Traversal::default();
     let run =
@@ -121,52 +165,29 @@ fn main() {
         black_box(genav.step(black_box(&stretch), &inp));
     });
 
-    let mut classes = vec![0u8; 640 * 480];
-    let (full_lut, _) = time_us(20, 20, || {
-        for (c, p) in classes.iter_mut().zip(stretch.chunks_exact(3)) {
-            *c = lut.class(p[0], p[1], p[2]);
-        }
-        black_box(&classes);
-    });
-    let (full_naive, _) = time_us(10, 3, || {
-        for (c, p) in classes.iter_mut().zip(stretch.chunks_exact(3)) {
-            *c = classify_naive([p[0], p[1], p[2]], &cfg.path_hsv, &cfg.base_hsv);
-        }
-        black_box(&classes);
-    });
-    let (touch, _) = time_us(20, 50, || {
-        black_box(stretch.iter().fold(0u32, |a, &b| a.wrapping_add(b as u32)));
-    });
+    let (full_lut, full_naive, touch) = whole_frame(&lut, &cfg, &stretch);
 
-    println!(
-        "{:<46} {:>10} {:>10}",
-        "per 640x480 frame", "p50 us", "p90 us"
+    print_table(
+        &[
+            ("path traversing (RGB lookup table)", trav_p50, trav_p90),
+            (
+                "path traversing (naive per-pixel HSV)",
+                naive_p50,
+                naive_p90,
+            ),
+            (
+                "full crossing analysis (traverse + analysis)",
+                cross_p50,
+                cross_p90,
+            ),
+            ("Genav::step on a path stretch", step_p50, step_p90),
+        ],
+        &[
+            ("classify whole frame, lookup table", full_lut),
+            ("classify whole frame, naive HSV", full_naive),
+            ("touch whole frame (sum of bytes)", touch),
+        ],
     );
-    println!(
-        "{:<46} {:>10.1} {:>10.1}",
-        "path traversing (RGB lookup table)", trav_p50, trav_p90
-    );
-    println!(
-        "{:<46} {:>10.1} {:>10.1}",
-        "path traversing (naive per-pixel HSV)", naive_p50, naive_p90
-    );
-    println!(
-        "{:<46} {:>10.1} {:>10.1}",
-        "full crossing analysis (traverse + analysis)", cross_p50, cross_p90
-    );
-    println!(
-        "{:<46} {:>10.1} {:>10.1}",
-        "Genav::step on a path stretch", step_p50, step_p90
-    );
-    println!(
-        "{:<46} {:>10.1}",
-        "classify whole frame, lookup table", full_lut
-    );
-    println!(
-        "{:<46} {:>10.1}",
-        "classify whole frame, naive HSV", full_naive
-    );
-    println!("{:<46} {:>10.1}", "touch whole frame (sum of bytes)", touch);
     println!(
         "ratio naive/LUT: traversing {:.1}x, whole frame {:.1}x",
         naive_p50 / trav_p50,

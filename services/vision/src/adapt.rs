@@ -148,7 +148,7 @@ mod tests {
     use super::*;
     use crate::color::{rgb_to_hsv, PATH};
     use crate::traverse::traverse;
-    use vtm_world::CameraModel;
+    use vtm_geom::CameraModel;
 
     #[test]
     fn learns_the_path_colour_in_front_and_keeps_grass_out() {

@@ -5,7 +5,7 @@
 
 use image::{Rgb, RgbImage};
 use nalgebra::Vector2;
-use vtm_world::CameraModel;
+use vtm_geom::CameraModel;
 
 use crate::genav::FrameAnalysis;
 

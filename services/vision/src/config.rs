@@ -374,14 +374,7 @@ impl VisionConfig {
             ("search_sweep_deg", self.search_sweep_deg),
             ("search_exit_window_deg", self.search_exit_window_deg),
         ];
-        for (k, x) in pos {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(VisionError::new(
-                    VisionErrorKind::Config,
-                    format!("{k} = {x} must be a positive number"),
-                ));
-            }
-        }
+        check_each(&pos, |x| x.is_finite() && x > 0.0, "a positive number")?;
         let unit = [
             ("adapt_rate", self.adapt_rate),
             ("filter_adapt_rate", self.filter_adapt_rate),
@@ -389,14 +382,7 @@ impl VisionConfig {
             ("plausible_path_ratio_min", self.plausible_path_ratio_min),
             ("plausible_path_ratio_max", self.plausible_path_ratio_max),
         ];
-        for (k, x) in unit {
-            if !(0.0..=1.0).contains(&x) {
-                return Err(VisionError::new(
-                    VisionErrorKind::Config,
-                    format!("{k} = {x} must be within [0, 1]"),
-                ));
-            }
-        }
+        check_each(&unit, |x| (0.0..=1.0).contains(&x), "within [0, 1]")?;
         let nonneg = [
             ("width_departure_min_m", self.width_departure_min_m),
             ("end_margin_m", self.end_margin_m),
@@ -415,14 +401,11 @@ impl VisionConfig {
             ("search_found_reach_m", self.search_found_reach_m),
             ("search_near_crossing_m", self.search_near_crossing_m),
         ];
-        for (k, x) in nonneg {
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(VisionError::new(
-                    VisionErrorKind::Config,
-                    format!("{k} = {x} must be a non-negative number"),
-                ));
-            }
-        }
+        check_each(
+            &nonneg,
+            |x| x.is_finite() && x >= 0.0,
+            "a non-negative number",
+        )?;
         if self.row_step_px == 0 || self.row_step_px > 32 {
             return Err(VisionError::new(
                 VisionErrorKind::Config,
@@ -460,6 +443,21 @@ impl VisionConfig {
             ));
         }
         Ok(())
+    }
+}
+
+/// Checks that every `(name, value)` is `ok`: the error says it must be `what`.
+fn check_each(
+    fields: &[(&str, f64)],
+    ok: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<(), VisionError> {
+    match fields.iter().find(|(_, x)| !ok(*x)) {
+        Some((k, x)) => Err(VisionError::new(
+            VisionErrorKind::Config,
+            format!("{k} = {x} must be {what}"),
+        )),
+        None => Ok(()),
     }
 }
 

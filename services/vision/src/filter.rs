@@ -5,7 +5,7 @@
 //! outside the innovation gate are reported as departures and not absorbed.
 
 /// A two-state (level, slope) Kalman filter with adaptive measurement noise.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdaptiveFilter2 {
     x: [f64; 2],
     p: [[f64; 2]; 2],

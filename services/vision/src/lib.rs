@@ -13,13 +13,19 @@
 //!   [`adapt`]: optional adaptive path colour.
 //! - [`traverse`]: path traversing from the bottom row up and equation (2) inputs.
 //! - [`filter`]: the second-order adaptive filter for middle and width.
-//! - [`crossing`]: crossing recognition (centre, periphery regions, base blob)
-//!   and exit azimuths over several frames.
-//! - [`genav`]: the behaviours and the crossing passage state machine.
+//! - [`crossing`]: crossing recognition: the ground grid, the per-frame
+//!   analysis (centre, periphery regions, base blob) and the multi-frame
+//!   tracker (exit azimuths).
+//! - [`anchor`]: one continuous odometry frame across odometry restarts.
+//! - [`genav`]: the behaviours and the crossing passage state machine, one
+//!   module and type per phase ([`genav::phase`]); dead reckoning is
+//!   [`vtm_geom::geometry::DeadReckoner`].
 //! - [`annotate`]: debug pictures.
-//! - [`harness`]: a stepped closed loop against a simulated world for accuracy figures.
+//! - [`service`]: the `vtm-vision` process's policies (state file, payloads,
+//!   re-send and save schedules), pure; `main.rs` wires them.
 
 pub mod adapt;
+pub mod anchor;
 pub mod annotate;
 pub mod color;
 pub mod config;
@@ -27,7 +33,7 @@ pub mod crossing;
 pub mod error;
 pub mod filter;
 pub mod genav;
-pub mod harness;
+pub mod service;
 pub mod traverse;
 
 pub use annotate::annotate;
@@ -35,5 +41,6 @@ pub use config::{HsvRange, VisionConfig};
 pub use crossing::OdomPose;
 pub use error::{VisionError, VisionErrorKind};
 pub use genav::{
-    CrossingReport, Decision, FrameAnalysis, Genav, InputFault, SteeringCmd, StepInput, StepOutput,
+    CrossingReport, Decision, FrameAnalysis, Genav, GenavState, InputFault, SteeringCmd, StepInput,
+    StepOutput,
 };

@@ -4,25 +4,36 @@
 //! to `Genav::step`), `base/compass`, `base/odometry`, `explorer/decision`;
 //! writes `vision/steering` on every frame (and a stop whenever frames stop
 //! for 0.5 s, and at shutdown) and `vision/crossing` (re-sent every 200 ms
-//! until the decision for it arrives).
+//! until the decision for it arrives, backing off to once a second after
+//! 50 re-sends).
+//!
+//! The behaviour's state ([`vtm_vision::GenavState`]) is persisted to
+//! `$VTM_RUN_DIR/vision-state.json` at every phase change and at most once a
+//! second otherwise; a restarted vision of the same launch resumes it with the
+//! same `vision_session`, so the explorer's owed decision still matches.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Parser;
 use tracing::{info, warn};
 
+use vtm_geom::CameraModel;
 use vtm_shared::clock::{monotonic_ns, LaunchClock};
+use vtm_shared::files::{private_dir, read_state, write_atomic};
 use vtm_shared::payloads::{
-    behaviour, compass_flags, crossing_flags, decision_kind, CrossingDescription, Steering,
-    MAX_EXITS,
+    behaviour, compass_flags, CompassHeading, CrossingDescription, ExitDecision, Odometry,
+    Steering, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
 use vtm_shared::ports::{FrameSubscriber, Publisher, Subscriber};
-use vtm_shared::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
+use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
-use vtm_vision::{annotate, CrossingReport, Decision, Genav, OdomPose, StepInput, VisionConfig};
-use vtm_world::CameraModel;
+use vtm_vision::service::{
+    decision, description, odom_pose, parse_state, session_id, state_file, Resend, SaveSchedule,
+    SavedState,
+};
+use vtm_vision::{annotate, Genav, OdomPose, StepInput, VisionConfig};
 
 /// GeNav: path traversing, crossing recognition and crossing passage.
 #[derive(Debug, Parser)]
@@ -47,6 +58,14 @@ struct Args {
     /// Re-send the pending crossing this often (real ms).
     #[arg(long, default_value_t = 200)]
     resend_ms: u64,
+    /// State file; default `$VTM_RUN_DIR/vision-state.json`. One of the same
+    /// `--run` is resumed at start; one of another run is ignored.
+    #[arg(long)]
+    state: Option<PathBuf>,
+    /// The run the state belongs to; default `launch:<launch epoch>` under
+    /// `vtm-launch`. Without a launcher and without `--run` nothing is resumed.
+    #[arg(long)]
+    run: Option<String>,
 }
 
 /// One log line per `every` for a recurring condition, with the count suppressed meanwhile.
@@ -79,43 +98,8 @@ impl RateLimit {
     }
 }
 
-fn description(r: &CrossingReport, session: u64) -> CrossingDescription {
-    let mut d = CrossingDescription {
-        seq: r.seq,
-        time_ns: r.time_ns,
-        vision_session: session,
-        exit_count: r.exits_azimuth_deg.len().min(MAX_EXITS) as u32,
-        entry_azimuth_deg: r.entry_azimuth_deg.unwrap_or(0.0),
-        unavailable_azimuth_deg: r.unavailable_azimuth_deg.unwrap_or(0.0),
-        dr_east_m: r.dr_east_m,
-        dr_north_m: r.dr_north_m,
-        compass_azimuth_deg: r.compass_azimuth_deg,
-        odom_session: r.odom.session,
-        ..Default::default()
-    };
-    for (slot, a) in d.exits_azimuth_deg.iter_mut().zip(&r.exits_azimuth_deg) {
-        *slot = *a;
-    }
-    if r.base_seen {
-        d.flags |= crossing_flags::BASE_SEEN;
-    }
-    if r.dead_end {
-        d.flags |= crossing_flags::DEAD_END;
-    }
-    if r.unavailable_azimuth_deg.is_some() {
-        d.flags |= crossing_flags::EXIT_UNAVAILABLE;
-    }
-    if r.entry_azimuth_deg.is_some() {
-        d.flags |= crossing_flags::HAS_ENTRY;
-    }
-    d
-}
-
-fn main() -> Result<()> {
-    init_logging();
-    let args = Args::parse();
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+/// The configuration and the camera calibration (which must be 640x480).
+fn load_configs(args: &Args) -> Result<(VisionConfig, CameraModel)> {
     let cfg = if args.config.exists() {
         VisionConfig::load(&args.config)?
     } else {
@@ -128,33 +112,132 @@ fn main() -> Result<()> {
             args.camera_config.display()
         )
     })?;
-    if let Some(d) = &args.debug_png {
-        std::fs::create_dir_all(d)
-            .with_context(|| format!("creating --debug-png directory {}", d.display()))?;
+    let (w, h) = (camera.width_px(), camera.height_px());
+    if (w, h) != (FRAME_WIDTH_PX, FRAME_HEIGHT_PX) {
+        bail!(
+            "camera calibration {}: {w}x{h}, but camera/frame carries {FRAME_WIDTH_PX}x{FRAME_HEIGHT_PX} frames; \
+             calibrate the camera at {FRAME_WIDTH_PX}x{FRAME_HEIGHT_PX}",
+            args.camera_config.display()
+        );
     }
-    // Random per process start (time and pid mixed), never 0.
-    let session = {
-        let mut z = monotonic_ns() ^ ((std::process::id() as u64) << 32) ^ 0x9E37_79B9_7F4A_7C15;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        (z ^ (z >> 31)).max(1)
-    };
-    let mut genav = Genav::new(cfg.clone(), camera);
+    Ok((cfg, camera))
+}
 
-    let node = create_node("vtm-vision")?;
-    let frames = FrameSubscriber::new(&node, &CAMERA_FRAME)?;
-    let compass = Subscriber::new(&node, &COMPASS)?;
-    let odometry = Subscriber::new(&node, &ODOMETRY)?;
-    let decisions = Subscriber::new(&node, &DECISION)?;
-    let steering = Publisher::new(&node, &STEERING)?;
-    let crossings = Publisher::new(&node, &CROSSING)?;
-    info!(session, "vision ready");
+/// The state file: where it is and the run it belongs to (`None`: no
+/// launcher and no `--run`, nothing resumed or saved).
+struct StateStore {
+    path: PathBuf,
+    run: Option<String>,
+    log: RateLimit,
+}
 
-    let mut steer_seq = 0u64;
-    let publish_steer = |seq: &mut u64, fwd: f64, turn: f64, mode: u32, now: u64| -> Result<()> {
-        *seq += 1;
-        steering.send(&Steering {
-            seq: *seq,
+impl StateStore {
+    fn open(args: &Args, clock: &LaunchClock) -> Result<StateStore> {
+        let path = args
+            .state
+            .clone()
+            .unwrap_or_else(|| run_dir().join("vision-state.json"));
+        if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            private_dir(d).context("the vision state directory")?;
+        }
+        let run = args
+            .run
+            .clone()
+            .or_else(|| (clock.epoch_ns() > 0).then(|| format!("launch:{}", clock.epoch_ns())));
+        Ok(StateStore {
+            path,
+            run,
+            log: RateLimit::new(Duration::from_secs(5)),
+        })
+    }
+
+    /// Resumes `genav` from the saved state of this run, if any: the session
+    /// to report under (the saved one, or a fresh one).
+    fn resume(&self, genav: &mut Genav) -> Result<u64> {
+        let fresh = || session_id(monotonic_ns() ^ ((std::process::id() as u64) << 32));
+        let Some(run) = &self.run else {
+            return Ok(fresh());
+        };
+        let Some(bytes) = read_state(&self.path)? else {
+            return Ok(fresh());
+        };
+        let path = self.path.display();
+        match parse_state(&bytes, run) {
+            SavedState::Resume(st) => {
+                info!(
+                    state = %path,
+                    mode = st.genav.mode(),
+                    seq = st.genav.seq(),
+                    dr = ?st.genav.dead_reckoning_m(),
+                    "resuming the saved vision state"
+                );
+                genav.restore(st.genav);
+                Ok(st.vision_session)
+            }
+            SavedState::Foreign { format, run } => {
+                warn!(
+                    state = %path,
+                    format,
+                    run,
+                    "vision state of another run or format: not resumed, starting afresh"
+                );
+                Ok(fresh())
+            }
+            SavedState::Unreadable(e) => {
+                warn!(state = %path, "vision state unreadable ({e}): starting afresh");
+                Ok(fresh())
+            }
+        }
+    }
+
+    fn save(&mut self, genav: &Genav, session: u64) {
+        let Some(run) = &self.run else { return };
+        let res = serde_json::to_vec(&state_file(genav, run, session))
+            .map_err(anyhow::Error::from)
+            .and_then(|b| write_atomic(&self.path, &b).map_err(anyhow::Error::from));
+        if let Err(e) = res {
+            self.log
+                .warn(&format!("cannot save the vision state: {e:#}"));
+        }
+    }
+}
+
+/// The ports of `vtm-vision`.
+struct Ports {
+    frames: FrameSubscriber,
+    compass: Subscriber<CompassHeading>,
+    odometry: Subscriber<Odometry>,
+    decisions: Subscriber<ExitDecision>,
+    steering: Publisher<Steering>,
+    crossings: Publisher<CrossingDescription>,
+}
+
+/// The running process: the behaviour, the latest inputs, the schedules.
+struct Shell<'a> {
+    args: &'a Args,
+    camera: CameraModel,
+    ports: &'a Ports,
+    genav: Genav,
+    session: u64,
+    store: StateStore,
+    saves: SaveSchedule,
+    resend: Resend,
+    compass_timeout_ns: u64,
+    steer_seq: u64,
+    last_compass: Option<(f64, u64)>,
+    last_odom: Option<OdomPose>,
+    last_frame_ns: Option<u64>,
+    frame_count: u64,
+    log_fault: RateLimit,
+    log_stale: RateLimit,
+    log_header: RateLimit,
+}
+
+impl Shell<'_> {
+    fn steer(&mut self, fwd: f64, turn: f64, mode: u32, now: u64) -> Result<()> {
+        self.steer_seq += 1;
+        self.ports.steering.send(&Steering {
+            seq: self.steer_seq,
             time_ns: now,
             forward_mps: fwd,
             turn_rate_radps: turn,
@@ -162,142 +245,193 @@ fn main() -> Result<()> {
             _reserved: 0,
         })?;
         Ok(())
+    }
+
+    /// One wake-up of the event loop at launch time `now`.
+    fn wake(&mut self, now: u64) -> Result<Flow> {
+        let ports = self.ports;
+        ports.compass.drain(|c| {
+            if c.flags & compass_flags::VALID != 0 && c.azimuth_deg.is_finite() {
+                self.last_compass = Some((c.azimuth_deg, now));
+            }
+        })?;
+        ports
+            .odometry
+            .drain(|o| self.last_odom = Some(odom_pose(o)))?;
+        let mut ds = Vec::new();
+        ports.decisions.drain(|d| ds.push(*d))?;
+        for d in ds {
+            self.take_decision(&d);
+        }
+        self.take_frame(now)?;
+        // Inputs gone stale: stop.
+        let timeout_ns = self.args.frame_timeout_ms * 1_000_000;
+        if self
+            .last_frame_ns
+            .is_none_or(|t| now.saturating_sub(t) > timeout_ns)
+        {
+            self.log_stale.warn("no camera frame for 0.5 s: stopped");
+            self.steer(0.0, 0.0, behaviour::STOP, now)?;
+        }
+        if let Some(r) = self.genav.pending_report() {
+            if self.resend.due(Instant::now()) {
+                ports.crossings.send(&description(r, self.session))?;
+                if self.resend.worth_a_warning() {
+                    warn!(
+                        seq = r.seq,
+                        resends = self.resend.count(),
+                        "no decision for the crossing yet: still re-sending"
+                    );
+                }
+            }
+        }
+        if self.saves.due(&self.genav, Instant::now()) {
+            self.store.save(&self.genav, self.session);
+        }
+        Ok(Flow::Continue)
+    }
+
+    fn take_decision(&mut self, d: &ExitDecision) {
+        if d.vision_session != self.session {
+            return;
+        }
+        let dec = match decision(d) {
+            Ok(dec) => dec,
+            Err(k) => {
+                self.log_header
+                    .warn(&format!("decision of unknown kind {k} ignored"));
+                return;
+            }
+        };
+        let before = self.genav.pending_report().map(|r| r.seq);
+        self.genav.on_decision(&dec);
+        if before.is_some() && self.genav.pending_report().is_none() {
+            info!(seq = d.crossing_seq, ?dec, "decision taken");
+        }
+    }
+
+    /// The latest frame, if a new one came: a step of the behaviour.
+    fn take_frame(&mut self, now: u64) -> Result<()> {
+        let Some(sample) = self.ports.frames.latest()? else {
+            return Ok(());
+        };
+        self.last_frame_ns = Some(now);
+        self.frame_count += 1;
+        let header = *sample.user_header();
+        if let Err(e) = header.check(sample.payload().len()) {
+            self.log_header
+                .warn(&format!("frame {} rejected: {e}; stopped", header.seq));
+            return self.steer(0.0, 0.0, behaviour::FAULT, now);
+        }
+        let inp = StepInput {
+            now_ns: now,
+            compass_deg: self
+                .last_compass
+                .filter(|(_, t)| now.saturating_sub(*t) <= self.compass_timeout_ns)
+                .map(|(a, _)| a),
+            odom: self.last_odom,
+        };
+        // In place: the payload is the shared-memory frame.
+        let out = self.genav.step(sample.payload(), &inp);
+        if let Some(f) = out.fault {
+            self.log_fault.warn(&format!("frame {}: {f}", header.seq));
+        }
+        let s = out.steering;
+        self.steer(s.forward_mps, s.turn_rate_radps, s.mode, now)?;
+        let debug = self.args.debug_png.as_deref();
+        let mut snap = debug.is_some()
+            && self.args.debug_every > 0
+            && self.frame_count.is_multiple_of(self.args.debug_every);
+        if let Some(r) = &out.crossing {
+            info!(
+                seq = r.seq,
+                exits = ?r.exits_azimuth_deg.iter().map(|a| a.round()).collect::<Vec<_>>(),
+                entry = ?r.entry_azimuth_deg.map(|a| a.round()),
+                base = r.base_seen,
+                dead_end = r.dead_end,
+                unavailable = ?r.unavailable_azimuth_deg,
+                "crossing"
+            );
+            self.ports.crossings.send(&description(r, self.session))?;
+            self.resend.sent_new(Instant::now());
+            snap |= debug.is_some();
+        }
+        if let (true, Some(dir)) = (snap, debug) {
+            self.debug_picture(dir, sample.payload(), header.seq);
+        }
+        Ok(())
+    }
+
+    fn debug_picture(&mut self, dir: &Path, frame: &[u8], seq: u64) {
+        let img = annotate(frame, self.genav.analysis(), &self.camera);
+        let path = dir.join(format!("frame-{seq:07}.png"));
+        if let Err(e) = img.save(&path) {
+            self.log_fault.warn(&format!(
+                "cannot write debug picture {}: {e}",
+                path.display()
+            ));
+        }
+    }
+}
+
+fn main() -> Result<()> {
+    init_logging();
+    let args = Args::parse();
+    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
+    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let (cfg, camera) = load_configs(&args)?;
+    if let Some(d) = &args.debug_png {
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("creating --debug-png directory {}", d.display()))?;
+    }
+    let mut store = StateStore::open(&args, &clock)?;
+    let mut genav = Genav::new(cfg.clone(), camera);
+    let session = store.resume(&mut genav)?;
+    store.save(&genav, session);
+
+    let node = create_node("vtm-vision")?;
+    let ports = Ports {
+        frames: FrameSubscriber::new(&node, &CAMERA_FRAME)?,
+        compass: Subscriber::new(&node, &COMPASS)?,
+        odometry: Subscriber::new(&node, &ODOMETRY)?,
+        decisions: Subscriber::new(&node, &DECISION)?,
+        steering: Publisher::new(&node, &STEERING)?,
+        crossings: Publisher::new(&node, &CROSSING)?,
     };
-
-    let mut last_compass: Option<(f64, u64)> = None;
-    let mut last_odom: Option<OdomPose> = None;
-    let mut last_frame_ns: Option<u64> = None;
-    let mut last_resend = Instant::now();
-    let resend = Duration::from_millis(args.resend_ms.max(20));
-    let compass_timeout_ns = (cfg.compass_timeout_s * 1e9) as u64;
-    let frame_timeout_ns = args.frame_timeout_ms * 1_000_000;
-    let mut log_fault = RateLimit::new(Duration::from_secs(2));
-    let mut log_stale = RateLimit::new(Duration::from_secs(2));
-    let mut log_header = RateLimit::new(Duration::from_secs(2));
-    let mut frame_count = 0u64;
-
+    info!(session, "vision ready");
+    let mut shell = Shell {
+        args: &args,
+        camera,
+        ports: &ports,
+        saves: SaveSchedule::new(&genav, Instant::now()),
+        genav,
+        session,
+        store,
+        resend: Resend::new(
+            Duration::from_millis(args.resend_ms.max(20)),
+            Instant::now(),
+        ),
+        compass_timeout_ns: (cfg.compass_timeout_s * 1e9) as u64,
+        steer_seq: 0,
+        last_compass: None,
+        last_odom: None,
+        last_frame_ns: None,
+        frame_count: 0,
+        log_fault: RateLimit::new(Duration::from_secs(2)),
+        log_stale: RateLimit::new(Duration::from_secs(2)),
+        log_header: RateLimit::new(Duration::from_secs(2)),
+    };
     let ev = EventLoop::new(
         vec![
-            frames.listener(),
-            decisions.listener(),
-            compass.listener(),
-            odometry.listener(),
+            ports.frames.listener(),
+            ports.decisions.listener(),
+            ports.compass.listener(),
+            ports.odometry.listener(),
         ],
         Duration::from_millis(50),
     );
-    ev.run::<anyhow::Error>(&shutdown, |_wake| {
-        let now = clock.now_ns();
-        compass.drain(|c| {
-            if c.flags & compass_flags::VALID != 0 && c.azimuth_deg.is_finite() {
-                last_compass = Some((c.azimuth_deg, now));
-            }
-        })?;
-        odometry.drain(|o| {
-            last_odom = Some(OdomPose {
-                x_m: o.x_m,
-                y_m: o.y_m,
-                heading_rad: o.heading_rad,
-                session: o.session,
-            });
-        })?;
-        let mut ds = Vec::new();
-        decisions.drain(|d| ds.push(*d))?;
-        for d in ds {
-            if d.vision_session != session {
-                continue;
-            }
-            let dec = match d.kind {
-                decision_kind::EXIT => Decision::Exit {
-                    seq: d.crossing_seq,
-                    azimuth_deg: d.azimuth_deg,
-                },
-                decision_kind::COMPLETE => Decision::Complete {
-                    seq: d.crossing_seq,
-                },
-                k => {
-                    log_header.warn(&format!("decision of unknown kind {k} ignored"));
-                    continue;
-                }
-            };
-            let before = genav.pending_report().map(|r| r.seq);
-            genav.on_decision(&dec);
-            if before.is_some() && genav.pending_report().is_none() {
-                info!(seq = d.crossing_seq, ?dec, "decision taken");
-            }
-        }
-
-        if let Some(sample) = frames.latest()? {
-            last_frame_ns = Some(now);
-            frame_count += 1;
-            let header = *sample.user_header();
-            let compass_deg = last_compass
-                .filter(|(_, t)| now.saturating_sub(*t) <= compass_timeout_ns)
-                .map(|(a, _)| a);
-            if let Err(e) = header.check(sample.payload().len()) {
-                log_header.warn(&format!("frame {} rejected: {e}; stopped", header.seq));
-                publish_steer(&mut steer_seq, 0.0, 0.0, behaviour::FAULT, now)?;
-            } else {
-                let inp = StepInput {
-                    now_ns: now,
-                    compass_deg,
-                    odom: last_odom,
-                };
-                // In place: the payload is the shared-memory frame.
-                let out = genav.step(sample.payload(), &inp);
-                if let Some(f) = out.fault {
-                    log_fault.warn(&format!("frame {}: {f}", header.seq));
-                }
-                publish_steer(
-                    &mut steer_seq,
-                    out.steering.forward_mps,
-                    out.steering.turn_rate_radps,
-                    out.steering.mode,
-                    now,
-                )?;
-                let mut snap = args.debug_png.is_some()
-                    && args.debug_every > 0
-                    && frame_count.is_multiple_of(args.debug_every);
-                if let Some(r) = &out.crossing {
-                    info!(
-                        seq = r.seq,
-                        exits = ?r.exits_azimuth_deg.iter().map(|a| a.round()).collect::<Vec<_>>(),
-                        entry = ?r.entry_azimuth_deg.map(|a| a.round()),
-                        base = r.base_seen,
-                        dead_end = r.dead_end,
-                        unavailable = ?r.unavailable_azimuth_deg,
-                        "crossing"
-                    );
-                    crossings.send(&description(r, session))?;
-                    last_resend = Instant::now();
-                    snap |= args.debug_png.is_some();
-                }
-                if let (true, Some(dir)) = (snap, &args.debug_png) {
-                    let img = annotate(sample.payload(), genav.analysis(), &camera);
-                    let path = dir.join(format!("frame-{:07}.png", header.seq));
-                    if let Err(e) = img.save(&path) {
-                        log_fault.warn(&format!(
-                            "cannot write debug picture {}: {e}",
-                            path.display()
-                        ));
-                    }
-                }
-            }
-        }
-
-        // Inputs gone stale: stop.
-        if last_frame_ns.is_none_or(|t| now.saturating_sub(t) > frame_timeout_ns) {
-            log_stale.warn("no camera frame for 0.5 s: stopped");
-            publish_steer(&mut steer_seq, 0.0, 0.0, behaviour::STOP, now)?;
-        }
-        if let Some(r) = genav.pending_report() {
-            if last_resend.elapsed() >= resend {
-                crossings.send(&description(r, session))?;
-                last_resend = Instant::now();
-            }
-        }
-        Ok(Flow::Continue)
-    })?;
-    let _ = publish_steer(&mut steer_seq, 0.0, 0.0, behaviour::STOP, clock.now_ns());
+    ev.run::<anyhow::Error>(&shutdown, |_wake| shell.wake(clock.now_ns()))?;
+    let _ = shell.steer(0.0, 0.0, behaviour::STOP, clock.now_ns());
     info!("vision stopped");
     Ok(())
 }

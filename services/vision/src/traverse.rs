@@ -4,7 +4,7 @@
 
 use crate::color::{ColorLut, BASE, PATH};
 use nalgebra::Vector2;
-use vtm_world::CameraModel;
+use vtm_geom::CameraModel;
 
 /// Per-row ground geometry of the calibrated camera: row `v` sees the ground
 /// line `x = row_x_m[v]` (robot frame, metres ahead), and column `u` on it lies
@@ -229,40 +229,8 @@ pub fn traverse_with(
             break;
         };
         // Outward boundary search.
-        let mut left = s;
-        let mut miss = 0;
-        let mut u = s;
-        while u > 0 {
-            u -= 1;
-            out.scanned_px += 1;
-            if is_path(class(u, v)) {
-                out.scanned_path_px += 1;
-                left = u;
-                miss = 0;
-            } else {
-                miss += 1;
-                if miss >= gap {
-                    break;
-                }
-            }
-        }
-        let mut right = s;
-        miss = 0;
-        u = s;
-        while u + 1 < w {
-            u += 1;
-            out.scanned_px += 1;
-            if is_path(class(u, v)) {
-                out.scanned_path_px += 1;
-                right = u;
-                miss = 0;
-            } else {
-                miss += 1;
-                if miss >= gap {
-                    break;
-                }
-            }
-        }
+        let left = boundary(&class, v, s, w, gap, true, out);
+        let right = boundary(&class, v, s, w, gap, false, out);
         let r = PathRow {
             v: v as u16,
             left: left as u16,
@@ -282,6 +250,49 @@ pub fn traverse_with(
         }
         v -= step;
     }
+}
+
+/// Walks row `v` outward from path column `s` (to the left, or to the right)
+/// until `gap` pixels in a row are not path: the outermost path column.
+/// Counts the pixels it scans in `out`.
+#[inline(always)]
+fn boundary(
+    class: &impl Fn(usize, usize) -> u8,
+    v: usize,
+    s: usize,
+    w: usize,
+    gap: usize,
+    leftward: bool,
+    out: &mut Traversal,
+) -> usize {
+    let mut edge = s;
+    let mut miss = 0;
+    let mut u = s;
+    loop {
+        if leftward {
+            if u == 0 {
+                break;
+            }
+            u -= 1;
+        } else {
+            if u + 1 >= w {
+                break;
+            }
+            u += 1;
+        }
+        out.scanned_px += 1;
+        if is_path(class(u, v)) {
+            out.scanned_path_px += 1;
+            edge = u;
+            miss = 0;
+        } else {
+            miss += 1;
+            if miss >= gap {
+                break;
+            }
+        }
+    }
+    edge
 }
 
 /// Frame-level features of a traversal used by steering and crossing detection.

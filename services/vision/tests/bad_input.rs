@@ -2,7 +2,6 @@
 
 use proptest::prelude::*;
 use vtm_shared::payloads::behaviour;
-use vtm_vision::harness::{FrameSource, GtRenderer};
 use vtm_vision::{Genav, InputFault, OdomPose, StepInput, VisionConfig};
 use vtm_world::{CameraModel, World};
 
@@ -36,9 +35,9 @@ fn world_frame() -> Vec<u8> {
     .unwrap();
     let world = World::from_toml_str(&text).unwrap();
     let cam = CameraModel::default();
-    let mut r = GtRenderer::new(&world, &cam, 3);
+    let r = vtm_render::Renderer::new(&world, &cam, 3);
     let mut f = vec![0u8; N];
-    r.render(&world.start_pose(), 1, &mut f);
+    r.render_into(&world.start_pose(), 1, &mut f);
     f
 }
 

@@ -450,3 +450,72 @@ proptest! {
         }
     }
 }
+
+/// AMRISim's CONFIG packet as captured on the wire (ariaprobe through a logging proxy).
+const AMRISIM_CONFIG: &str = "fa fb 7c 20 50 69 6f 6e 65 65 72 00 70 33 61 74 2d 73 68 00 53 49 4d 00 00 0f 27 0f 27 0f 27 0f 27 90 01 41 4d 52 49 53 69 6d 00 64 00 00 00 00 01 00 01 00 00 00 00 d0 07 00 00 00 00 00 00 00 00 00 96 00 b8 0b 64 00 64 00 00 00 00 00 00 00 2c 01 2c 01 00 00 00 00 00 00 00 00 00 00 02 00 00 00 00 00 00 00 00 00 53 2e 30 00 00 00 00 00 00 0f 27 0f 27 00 00 00 00 00 00 00 00 73 82";
+
+fn unhex(s: &str) -> Vec<u8> {
+    s.split_whitespace()
+        .map(|b| u8::from_str_radix(b, 16).unwrap())
+        .collect()
+}
+
+/// The values ARIA's `ArRobotConfigPacketReader::log()` printed for that packet are what the
+/// parser reads, and encoding the parse gives the same bytes back.
+#[test]
+fn config_packet_reads_amrisim_as_aria_does() {
+    use vtm_proto::arcos::ConfigPacket;
+    let wire = unhex(AMRISIM_CONFIG);
+    let mut dec = ArcosDecoder::new();
+    let pkts: Vec<RawPacket> = dec
+        .consume(&wire)
+        .filter_map(|e| match e {
+            ArcosEvent::Packet(p) => Some(p),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(pkts.len(), 1, "one valid packet");
+    let c = match ServerPacket::parse(&pkts[0]) {
+        ServerPacket::Config(c) => c,
+        other => panic!("not a CONFIG packet: {other:?}"),
+    };
+    // ARIA's log of it: type 'Pioneer' subtype 'p3at-sh' serial 'SIM' name 'AMRISim',
+    // firmware 'S.0', TransVelTop 9999 ... PWMMax 400, TransVelMax 3000 TransAccel 300
+    // TransDecel 300, RotVelMax 150 RotAccel 100 RotDecel 100, FrontSonar/RearSonar true,
+    // SipCycle 100, Watchdog 2000, ResetBaud true.
+    assert_eq!(
+        (
+            c.robot_type.as_str(),
+            c.subtype.as_str(),
+            c.serial.as_str(),
+            c.name.as_str()
+        ),
+        ("Pioneer", "p3at-sh", "SIM", "AMRISim")
+    );
+    assert_eq!(c.firmware_version, "S.0");
+    assert_eq!(
+        (
+            c.trans_vel_top,
+            c.trans_accel_top,
+            c.rot_vel_top,
+            c.rot_accel_top,
+            c.pwm_max
+        ),
+        (9999, 9999, 9999, 9999, 400)
+    );
+    assert_eq!(
+        (c.trans_vel_max, c.trans_accel, c.trans_decel),
+        (3000, 300, 300)
+    );
+    assert_eq!((c.rot_vel_max, c.rot_accel, c.rot_decel), (150, 100, 100));
+    assert_eq!((c.front_sonar, c.rear_sonar, c.has_gripper), (1, 1, 0));
+    assert_eq!((c.sip_cycle, c.watchdog, c.reset_baud), (100, 2000, 2));
+    let mut out = Vec::new();
+    frame(&c.payload(), &mut out).unwrap();
+    assert_eq!(out, wire);
+    // Truncated anywhere: an error, never a panic.
+    let payload = pkts[0].payload();
+    for n in 0..payload.len() - c.trailer.len() {
+        assert!(ConfigPacket::parse(&payload[..n]).is_err(), "cut at {n}");
+    }
+}

@@ -204,10 +204,35 @@ fn uninit_variant_writes_the_same_frame() {
     let mut a = vec![0u8; r.frame_len()];
     r.render_into(&pose, 4, &mut a);
     let mut u = vec![MaybeUninit::<u8>::uninit(); r.frame_len()];
-    r.render_into_uninit(&pose, 4, &mut u);
-    // SAFETY: render_into_uninit initialises every byte of a frame-sized buffer.
+    r.render_into_uninit(&pose, 4, &mut u).unwrap();
+    // SAFETY: render_into_uninit returned Ok: it wrote every byte.
     let b: Vec<u8> = u.iter().map(|x| unsafe { x.assume_init() }).collect();
     assert!(a == b);
+}
+
+#[test]
+fn uninit_variant_refuses_a_buffer_of_another_size() {
+    // A camera calibrated at 320x240 renders 230400-byte frames; the frame
+    // transport loans 640x480x3. That must be an error, never a half-written loan.
+    let w = world("minimal");
+    let cal = CameraCalibration {
+        width_px: 320,
+        height_px: 240,
+        ..*CameraModel::default().calibration()
+    };
+    let r = Renderer::new(&w, &CameraModel::new(cal).unwrap(), 1);
+    let pose = Pose2::new(3.0, 0.3, 0.2);
+    for len in [640 * 480 * 3, 320 * 240 * 3 - 1, 320 * 240 * 3 + 3, 0] {
+        let mut u = vec![MaybeUninit::<u8>::new(7); len];
+        let e = r.render_into_uninit(&pose, 4, &mut u).unwrap_err();
+        assert_eq!(e.buffer_bytes, len);
+        assert!(e.to_string().contains("320x240"), "{e}");
+        // SAFETY: every element was initialised to 7 above.
+        assert!(
+            u.iter().all(|x| unsafe { x.assume_init() } == 7),
+            "nothing written"
+        );
+    }
 }
 
 #[test]

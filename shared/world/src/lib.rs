@@ -1,26 +1,29 @@
-//! `vtm-world`: the world model shared by the simulator, the renderer, the
-//! vision tests, the scorer and the experiments. It is a plain library: no
-//! iceoryx2, no topics.
+//! `vtm-world`: the world model and its ground truth, shared by the
+//! simulator, the renderer, the scorer, the experiments and the tests. It is
+//! a plain library: no iceoryx2, no topics. Perception (vision, explorer)
+//! must not depend on it except in dev-dependencies; what perception may
+//! know is in `vtm-geom`, whose modules this crate re-exports.
 //!
 //! Main types:
 //! - [`World`] (module [`world`]): a `vtm-world/1` path network loaded from TOML, with
 //!   validation, exit azimuths, ground truth surface queries and the abstract graph;
-//! - [`CameraModel`] (module [`camera`]): the calibrated pinhole camera over the ground;
-//! - [`map::TopoMap`] (module [`map`]): the explorer's `vtm-map/1` output format, and
-//!   [`score`] which checks such a map against a world.
+//! - [`robot`]: [`robot::SimRobot`], the one simulated robot (kinematics, odometry and compass
+//!   error models), driven by the ARCOS simulator, the vision closed loop and the stepped pipeline;
+//! - [`score`]: [`score::GroundTruth`], the exact map of a world, and the check of an
+//!   explorer's [`map::TopoMap`] against it;
+//! - re-exported from `vtm-geom`: [`geometry`], [`camera`] ([`CameraModel`]), [`map`], [`error`].
 //!
 //! Conventions: positions are `[east, north]` metres (`Vector2<f64>`); yaw is
 //! counter-clockwise from east in radians; azimuths are degrees clockwise from
 //! north in `[0, 360)`. [`geometry`] converts between them.
 
-pub mod camera;
-pub mod error;
-pub mod geometry;
-pub mod map;
+pub mod robot;
 pub mod score;
 pub mod world;
 
-pub use camera::{CameraCalibration, CameraModel};
-pub use error::{WorldError, WorldErrorKind};
-pub use geometry::{azimuth_to_yaw, yaw_to_azimuth, Pose2};
+pub use vtm_geom::{
+    azimuth_to_yaw, yaw_to_azimuth, CameraCalibration, CameraModel, Pose2, WorldError,
+    WorldErrorKind,
+};
+pub use vtm_geom::{camera, error, geometry, map};
 pub use world::{Base, Crossing, Exit, PathSeg, Start, Surface, World};

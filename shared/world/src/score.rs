@@ -10,7 +10,7 @@
 //! that the induced vertex correspondence is a bijection.
 
 use crate::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
-use crate::map::TopoMap;
+use crate::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
 use crate::world::World;
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -104,6 +104,40 @@ impl GroundTruth {
     pub fn paths(&self) -> usize {
         self.exits.iter().map(Vec::len).sum::<usize>() / 2
     }
+
+    /// The exact, complete map of this graph (vertex `i` is crossing `i`).
+    pub fn exact_map(&self) -> TopoMap {
+        let vertices = (0..self.exits.len())
+            .map(|i| MapVertex {
+                id: i as u32,
+                base: i == self.base,
+                position_m: self.positions.get(i).copied(),
+            })
+            .collect();
+        let mut edges = Vec::new();
+        for (i, exits) in self.exits.iter().enumerate() {
+            for x in exits {
+                edges.push(MapEdge {
+                    from: i as u32,
+                    to: Some(x.to as u32),
+                    azimuth_deg: x.azimuth_deg,
+                    length_m: Some(x.length_m),
+                });
+            }
+        }
+        TopoMap {
+            format: MAP_FORMAT.to_string(),
+            complete: true,
+            base: Some(self.base as u32),
+            vertices,
+            edges,
+        }
+    }
+}
+
+/// The exact, complete map of a world (ground truth for tests and experiments).
+pub fn exact_map(world: &World) -> TopoMap {
+    GroundTruth::from_world(world).exact_map()
 }
 
 /// The verdict on one map.
@@ -127,6 +161,38 @@ pub struct Score {
 /// Scores a map against a world.
 pub fn score(map: &TopoMap, world: &World) -> Score {
     score_truth(map, &GroundTruth::from_world(world))
+}
+
+/// Matches the edges of one map vertex to the exits of its crossing, in
+/// order of their best available fit within [`AZIMUTH_TOLERANCE_DEG`], so a
+/// tolerance conflict is reported rather than hidden by the order of the
+/// file: the exit of every edge (if any), which exits are used, the largest
+/// azimuth error matched.
+fn match_edges(
+    edges: &[(f64, Option<u32>)],
+    exits: &[GroundExit],
+) -> (Vec<Option<usize>>, Vec<bool>, f64) {
+    let mut cands: Vec<(f64, usize, usize)> = Vec::new();
+    for (ei, (az, _)) in edges.iter().enumerate() {
+        for (xi, x) in exits.iter().enumerate() {
+            let d = azimuth_diff_deg(*az, x.azimuth_deg).abs();
+            if d <= AZIMUTH_TOLERANCE_DEG {
+                cands.push((d, ei, xi));
+            }
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut used = vec![false; exits.len()];
+    let mut edge_match: Vec<Option<usize>> = vec![None; edges.len()];
+    let mut max_err: f64 = 0.0;
+    for (d, ei, xi) in cands {
+        if edge_match[ei].is_none() && !used[xi] {
+            edge_match[ei] = Some(xi);
+            used[xi] = true;
+            max_err = max_err.max(d);
+        }
+    }
+    (edge_match, used, max_err)
 }
 
 /// Scores a map against an abstract ground-truth graph.
@@ -189,27 +255,8 @@ pub fn score_truth(map: &TopoMap, truth: &GroundTruth) -> Score {
                 exits.len()
             ));
         }
-        let mut used = vec![false; exits.len()];
-        // Match edges in order of their best available fit, so a tolerance
-        // conflict is reported rather than hidden by the order of the file.
-        let mut cands: Vec<(f64, usize, usize)> = Vec::new();
-        for (ei, (az, _)) in edges.iter().enumerate() {
-            for (xi, x) in exits.iter().enumerate() {
-                let d = azimuth_diff_deg(*az, x.azimuth_deg).abs();
-                if d <= AZIMUTH_TOLERANCE_DEG {
-                    cands.push((d, ei, xi));
-                }
-            }
-        }
-        cands.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut edge_match: Vec<Option<usize>> = vec![None; edges.len()];
-        for (d, ei, xi) in cands {
-            if edge_match[ei].is_none() && !used[xi] {
-                edge_match[ei] = Some(xi);
-                used[xi] = true;
-                s.max_azimuth_error_deg = s.max_azimuth_error_deg.max(d);
-            }
-        }
+        let (edge_match, used, max_err) = match_edges(&edges, exits);
+        s.max_azimuth_error_deg = s.max_azimuth_error_deg.max(max_err);
         for (ei, (az, to)) in edges.iter().enumerate() {
             let Some(xi) = edge_match[ei] else {
                 reasons.push(format!(
@@ -293,7 +340,7 @@ mod tests {
     #[test]
     fn exact_map_is_correct() {
         for t in [sample(), sym(4), sym(7)] {
-            let s = score_truth(&TopoMap::from_truth(&t), &t);
+            let s = score_truth(&t.exact_map(), &t);
             assert!(s.correct, "{:?}", s.reasons);
             assert_eq!(s.matched_vertices, t.exits.len());
         }
@@ -302,7 +349,7 @@ mod tests {
     #[test]
     fn renumbered_and_noisy_map_is_correct() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         // Renumber vertices (id -> 10 + (4 - id)) and add 15 deg of azimuth error.
         let f = |id: u32| 10 + (4 - id);
         for v in &mut m.vertices {
@@ -324,7 +371,7 @@ mod tests {
     #[test]
     fn missing_edge_is_incorrect() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         m.edges.remove(3);
         assert!(!score_truth(&m, &t).correct);
     }
@@ -332,7 +379,7 @@ mod tests {
     #[test]
     fn unexplored_edge_is_incorrect() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         m.edges[2].to = None;
         let s = score_truth(&m, &t);
         assert!(!s.correct);
@@ -346,7 +393,7 @@ mod tests {
     #[test]
     fn extra_vertex_is_incorrect() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         m.vertices.push(MapVertex {
             id: 99,
             base: false,
@@ -360,7 +407,7 @@ mod tests {
         // Merge crossings 2 and 3 of the loop of 7 (all degree 2): vertex 3
         // disappears and its edges are redirected to 2.
         let t = sym(7);
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         m.vertices.retain(|v| v.id != 3);
         for e in &mut m.edges {
             if e.from == 3 {
@@ -379,7 +426,7 @@ mod tests {
         // In a symmetric cycle, swapping the targets of the two exits of one
         // vertex keeps every count and azimuth but breaks the correspondence.
         let t = sym(6);
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         let idx: Vec<usize> = (0..m.edges.len())
             .filter(|&i| m.edges[i].from == 2)
             .collect();
@@ -391,7 +438,7 @@ mod tests {
         assert!(!s.correct);
         // Swapping targets across two different vertices in the sample too.
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         let a = m
             .edges
             .iter()
@@ -410,7 +457,7 @@ mod tests {
     #[test]
     fn azimuths_off_by_25_degrees_are_incorrect() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         for e in m.edges.iter_mut().filter(|e| e.from == 1) {
             e.azimuth_deg = wrap_deg(e.azimuth_deg + 25.0);
         }
@@ -426,7 +473,7 @@ mod tests {
     #[test]
     fn no_base_is_incorrect() {
         let t = sample();
-        let mut m = TopoMap::from_truth(&t);
+        let mut m = t.exact_map();
         m.base = None;
         m.vertices[0].base = false;
         assert!(!score_truth(&m, &t).correct);

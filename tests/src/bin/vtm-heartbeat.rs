@@ -4,10 +4,12 @@
 //! publishers and subscribers on the named topics (via `vtm_shared::ports`),
 //! and runs an `EventLoop`: every tick it publishes a default payload on each
 //! published topic and drains its subscriptions. It stops cleanly on
-//! SIGINT/SIGTERM, or after `--exit-after-ms` with `--exit-code`.
+//! SIGINT/SIGTERM, or after `--exit-after-ms` with `--exit-code`. With
+//! `--hang-after-ms` its loop blocks for good (a stand-in for a deadlock, for
+//! watchdog tests) while a helper thread it started keeps running.
 //!
 //! `vtm-heartbeat --name NAME [--publish TOPIC]... [--subscribe TOPIC]...
-//!  [--tick-ms N] [--exit-after-ms N] [--exit-code C]`
+//!  [--tick-ms N] [--exit-after-ms N] [--exit-code C] [--hang-after-ms N]`
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -25,6 +27,7 @@ struct Args {
     tick: Duration,
     exit_after: Option<Duration>,
     exit_code: u8,
+    hang_after: Option<Duration>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -35,6 +38,7 @@ fn parse_args() -> Result<Args, String> {
         tick: Duration::from_millis(100),
         exit_after: None,
         exit_code: 0,
+        hang_after: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -52,6 +56,7 @@ fn parse_args() -> Result<Args, String> {
             "--subscribe" => a.subscribe.push(value()?),
             "--tick-ms" => a.tick = Duration::from_millis(num(value()?)?),
             "--exit-after-ms" => a.exit_after = Some(Duration::from_millis(num(value()?)?)),
+            "--hang-after-ms" => a.hang_after = Some(Duration::from_millis(num(value()?)?)),
             "--exit-code" => {
                 a.exit_code = u8::try_from(num(value()?)?)
                     .map_err(|_| "--exit-code must be 0..=255".to_string())?
@@ -190,6 +195,17 @@ fn run(a: Args) -> Result<u8, String> {
                 if start.elapsed() >= after {
                     exit = a.exit_code;
                     return Ok(Flow::Stop);
+                }
+            }
+            if a.hang_after.is_some_and(|h| start.elapsed() >= h) {
+                println!("heartbeat {} deadlocks", a.name);
+                // Another thread stays busy: liveness must come from this one.
+                std::thread::spawn(|| loop {
+                    std::thread::sleep(Duration::from_millis(10));
+                });
+                // Blocked for good, as in a deadlock.
+                loop {
+                    std::thread::park();
                 }
             }
             Ok(Flow::Continue)

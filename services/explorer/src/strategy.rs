@@ -1,0 +1,211 @@
+//! The exploration strategies: the [`Strategy`] trait over the shared graph
+//! model ([`Graph`]), its two implementations ([`Paper`], the published
+//! method, and [`Metric`], the `default` strategy), each with its own
+//! configuration, and [`ExplorerConfig`], which picks one.
+//!
+//! The [`Explorer`](crate::Explorer) owns the walk every strategy shares
+//! (where the robot is, the decision it owes, exits reported unavailable,
+//! the bounds on repeated reports, the terminal condition) and asks its
+//! strategy where an arrival is in the map and which exit to take.
+
+pub mod metric;
+pub mod paper;
+
+pub use metric::{Metric, MetricConfig};
+pub use paper::{Paper, PaperConfig};
+
+use crate::model::Graph;
+use crate::{ExplorerError, ExplorerErrorKind};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Which exploration strategy to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StrategyKind {
+    /// Košnar, Krajník, Přeučil: exactly as published ([`Paper`]).
+    Paper,
+    /// Odometry-checked placement plus the paper's greedy search ([`Metric`]).
+    Default,
+}
+
+impl std::str::FromStr for StrategyKind {
+    type Err = ExplorerError;
+    fn from_str(s: &str) -> Result<Self, ExplorerError> {
+        match s {
+            "paper" => Ok(StrategyKind::Paper),
+            "default" => Ok(StrategyKind::Default),
+            _ => Err(ExplorerError::new(
+                ExplorerErrorKind::Config,
+                format!("unknown strategy {s:?}: use \"paper\" or \"default\""),
+            )),
+        }
+    }
+}
+
+/// The strategy to run and its tunables.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum ExplorerConfig {
+    Paper(PaperConfig),
+    Default(MetricConfig),
+}
+
+impl ExplorerConfig {
+    /// The strategy `kind` with its default tunables.
+    pub fn new(kind: StrategyKind) -> Self {
+        match kind {
+            StrategyKind::Paper => ExplorerConfig::Paper(PaperConfig::default()),
+            StrategyKind::Default => ExplorerConfig::Default(MetricConfig::default()),
+        }
+    }
+
+    pub fn strategy(&self) -> StrategyKind {
+        match self {
+            ExplorerConfig::Paper(_) => StrategyKind::Paper,
+            ExplorerConfig::Default(_) => StrategyKind::Default,
+        }
+    }
+}
+
+/// Where the robot is going: the exit it left by.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Leg {
+    pub from: usize,
+    pub azimuth_deg: f64,
+    /// Odometry when leaving `from`.
+    pub odom_m: [f64; 2],
+    /// Metres accumulated over pass-through reports on this leg.
+    pub length_m: f64,
+}
+
+/// A crossing report as the strategies see it: azimuths finite and wrapped,
+/// odometry finite.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Report<'a> {
+    pub seq: u64,
+    /// Exits seen, not including the way in.
+    pub exits: &'a [f64],
+    /// The way in, seen from the crossing.
+    pub entry: Option<f64>,
+    pub odom_m: [f64; 2],
+    pub base_seen: bool,
+    pub time_ns: u64,
+}
+
+/// A report driven through as a possible spurious crossing, kept until the
+/// next report (see [`Strategy::pass_through`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PassThrough {
+    pub seq: u64,
+    pub entry_deg: f64,
+    pub odom_m: [f64; 2],
+    pub time_ns: u64,
+}
+
+/// Where [`Strategy::arrive`] put an arrival.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Placed {
+    /// The vertex the robot is at.
+    pub vertex: usize,
+    /// Whether the arrival merged vertices into the base (the paper's merging phase).
+    pub base_merge: bool,
+}
+
+/// One exploration strategy over the shared [`Graph`]. The explorer places
+/// the first crossing itself (a new vertex with the exits seen) and asks the
+/// strategy for everything else.
+pub trait Strategy {
+    /// The strategy and its tunables.
+    fn config(&self) -> ExplorerConfig;
+    /// Azimuth precision: two exits are of the same type within it (degrees).
+    fn precision_deg(&self) -> f64;
+
+    /// A report to drive through without changing the map: the exit to
+    /// take, with `leg` extended by the metres since `at_odom`. `None` (the
+    /// default): the report is placed.
+    fn pass_through(&mut self, _leg: &mut Leg, _at_odom: [f64; 2], _r: &Report) -> Option<f64> {
+        None
+    }
+
+    /// Vision reported the exit of a pass-through unavailable: the report
+    /// to place instead, if report `seq` was one. Forgets any other.
+    fn take_pass_through(&mut self, _seq: u64) -> Option<PassThrough> {
+        None
+    }
+
+    /// A report is being placed: any pass-through before it was not one.
+    fn forget_pass_through(&mut self) {}
+
+    /// Places an arrival at the end of `leg` (`travelled_m` metres long)
+    /// in `g`; returns the vertex the robot is at.
+    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed;
+
+    /// Which of the unexplored slots `open` of `at` to take; the base was
+    /// last seen `since_base_s` seconds ago. The default: a uniform random
+    /// choice.
+    fn choose(
+        &self,
+        _g: &Graph,
+        rng: &mut ChaCha8Rng,
+        _at: usize,
+        open: &[usize],
+        _since_base_s: f64,
+    ) -> usize {
+        uniform(rng, open)
+    }
+
+    /// No vertex with an unexplored exit is reachable from `at`: another
+    /// goal to drive to before completing (first slot, goal), if any.
+    fn verify_route(&self, _g: &Graph, _at: usize) -> Option<(usize, usize)> {
+        None
+    }
+
+    /// Unexplored exits remain but none is reachable from `at`: the slot to
+    /// take instead. `None` (the default): the last exit is repeated.
+    fn unreachable_exit(&self, _g: &Graph, _rng: &mut ChaCha8Rng, _at: usize) -> Option<usize> {
+        None
+    }
+}
+
+/// The strategy an [`Explorer`](crate::Explorer) runs, serialised with its state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub enum AnyStrategy {
+    Paper(Paper),
+    Default(Metric),
+}
+
+impl AnyStrategy {
+    pub fn new(cfg: ExplorerConfig) -> Self {
+        match cfg {
+            ExplorerConfig::Paper(c) => AnyStrategy::Paper(Paper::new(c)),
+            ExplorerConfig::Default(c) => AnyStrategy::Default(Metric::new(c)),
+        }
+    }
+
+    pub fn get(&self) -> &dyn Strategy {
+        match self {
+            AnyStrategy::Paper(s) => s,
+            AnyStrategy::Default(s) => s,
+        }
+    }
+
+    pub fn get_mut(&mut self) -> &mut dyn Strategy {
+        match self {
+            AnyStrategy::Paper(s) => s,
+            AnyStrategy::Default(s) => s,
+        }
+    }
+}
+
+/// A uniform random choice among `open`.
+pub(crate) fn uniform(rng: &mut ChaCha8Rng, open: &[usize]) -> usize {
+    open[rng.gen_range(0..open.len())]
+}
+
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}
+
+pub(crate) fn vec2(p: [f64; 2]) -> nalgebra::Vector2<f64> {
+    nalgebra::Vector2::new(p[0], p[1])
+}

@@ -1,0 +1,475 @@
+//! The `default` strategy ([`Metric`]): the paper's greedy search over a
+//! metric-topological map.
+//!
+//! Arrivals are placed by odometry and compass: the nearest known vertex
+//! within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
+//! match the report up to two (one dropped, one phantom), else a new vertex;
+//! the base is the base when vision sees it. No merge is ever
+//! irrevocable-by-cascade (the paper's recursive merge is not used).
+//!
+//! The leg is then linked, checked against the map geometry: a leg that
+//! passed known crossings unreported (missed crossing) is linked through
+//! them when their exits point along it; a vertex found later between the
+//! two ends of an edge splits it (the crossing was missed when the edge was
+//! recorded); a leg whose exits do not point at each other is left
+//! unexplored once and driven again. Straight-through degree-2 reports are
+//! driven on as possible spurious crossings ([`Strategy::pass_through`]),
+//! and placed as real ones if the way on is unavailable. Repeated visits
+//! vote exits in; exits vision cannot find are refuted; slots split by
+//! azimuth noise are fused. Unexplored exits the map cannot reach (a leg
+//! left unlinked) are looked for by driving on at random. Optional
+//! `verify_once_seen` revisits once-seen two-exit crossings before
+//! completing.
+
+use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
+use crate::model::{Graph, Slot};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
+
+/// Tunables of the [`Metric`] (`default`) strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetricConfig {
+    /// Azimuth precision: two exits are of the same type within it (degrees).
+    pub precision_deg: f64,
+    /// An arrival is a known vertex when its odometric estimate is within
+    /// `r_min_m + drift_frac * (metres of the leg)`.
+    pub r_min_m: f64,
+    pub drift_frac: f64,
+    /// A degree-2 report whose exits are within this of straight on is
+    /// treated as a spurious crossing.
+    pub straight_tol_deg: f64,
+    /// An exit leads straight to a vertex when its azimuth is within this
+    /// of the bearing between their estimated positions.
+    pub geometry_tol_deg: f64,
+    /// Before completing, revisit every crossing reported only once with
+    /// two exits (vision may have dropped a third one that leads to a
+    /// branch reachable only through it). Costs up to 0.7 m on the shipped worlds.
+    pub verify_once_seen: bool,
+}
+
+impl Default for MetricConfig {
+    fn default() -> Self {
+        MetricConfig {
+            precision_deg: 20.0,
+            r_min_m: 5.0,
+            drift_frac: 0.10,
+            straight_tol_deg: 30.0,
+            geometry_tol_deg: 40.0,
+            verify_once_seen: false,
+        }
+    }
+}
+
+/// The `default` strategy (see the module documentation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    cfg: MetricConfig,
+    /// The straight-through report driven on, until the next report.
+    passed: Option<PassThrough>,
+}
+
+impl Metric {
+    pub fn new(cfg: MetricConfig) -> Self {
+        Metric { cfg, passed: None }
+    }
+}
+
+impl Strategy for Metric {
+    fn config(&self) -> ExplorerConfig {
+        ExplorerConfig::Default(self.cfg)
+    }
+
+    fn precision_deg(&self) -> f64 {
+        self.cfg.precision_deg
+    }
+
+    /// A straight-through degree-2 report is a possible spurious crossing:
+    /// drive on without changing the map.
+    fn pass_through(&mut self, leg: &mut Leg, at_odom: [f64; 2], r: &Report) -> Option<f64> {
+        if r.base_seen {
+            return None;
+        }
+        let (Some(en), [only]) = (r.entry, r.exits) else {
+            return None;
+        };
+        if azimuth_diff_deg(*only, en + 180.0).abs() >= self.cfg.straight_tol_deg {
+            return None;
+        }
+        leg.length_m += dist(r.odom_m, at_odom);
+        self.passed = Some(PassThrough {
+            seq: r.seq,
+            entry_deg: en,
+            odom_m: r.odom_m,
+            time_ns: r.time_ns,
+        });
+        Some(*only)
+    }
+
+    fn take_pass_through(&mut self, seq: u64) -> Option<PassThrough> {
+        self.passed.take().filter(|p| p.seq == seq)
+    }
+
+    fn forget_pass_through(&mut self) {
+        self.passed = None;
+    }
+
+    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
+        let vertex = MetricMap { g, cfg: &self.cfg }.arrive(leg, r, travelled_m);
+        Placed {
+            vertex,
+            base_merge: false,
+        }
+    }
+
+    /// Verification before completion: a vertex reported only once with at
+    /// most two exits may hide an exit vision dropped.
+    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)> {
+        if !self.cfg.verify_once_seen {
+            return None;
+        }
+        g.route_to(at, |x| {
+            g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+        })
+    }
+
+    /// Unexplored exits the map cannot reach (a leg left unlinked): drive
+    /// on at random until the map connects them.
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize> {
+        let n = g.v[at].slots.len();
+        (n > 0).then(|| rng.gen_range(0..n))
+    }
+}
+
+/// The map as the `default` strategy reads and links it.
+struct MetricMap<'a> {
+    g: &'a mut Graph,
+    cfg: &'a MetricConfig,
+}
+
+impl MetricMap<'_> {
+    /// Places an arrival by odometry and compass (the nearest vertex within
+    /// the drift gate whose exits fit, else a new vertex) and links the leg
+    /// it ended, checked against the map geometry.
+    fn arrive(&mut self, leg: Leg, r: &Report, travelled: f64) -> usize {
+        let (exits, entry, odom, base_seen) = (r.exits, r.entry, r.odom_m, r.base_seen);
+        let tol = self.cfg.precision_deg;
+        let u = self.g.find(leg.from);
+        let up = self.g.v[u].pos;
+        let est = [
+            up[0] + odom[0] - leg.odom_m[0],
+            up[1] + odom[1] - leg.odom_m[1],
+        ];
+        let ku = self.slot_or_add(u, leg.azimuth_deg);
+        let base = self.g.base.map(|b| self.g.find(b));
+        let v = match (base_seen, base) {
+            (true, Some(b)) => b,
+            (true, None) => self.g.add_vertex(est, true),
+            (false, _) => match self.associate(u, est, exits, entry, travelled) {
+                Some(w) => w,
+                None => self.g.add_vertex(est, false),
+            },
+        };
+        let fresh = self.g.v[v].reports == 0;
+        for &a in exits {
+            self.g.observe_slot(v, a, tol);
+        }
+        let kv = entry.map(|en| match self.g.observe_slot(v, en, tol) {
+            Some(k) => k,
+            None => self.slot_or_add(v, en),
+        });
+        let vx = &mut self.g.v[v];
+        vx.reports += 1;
+        if !fresh && !vx.base {
+            let w = vx.weight.min(4.0);
+            for (p, e) in vx.pos.iter_mut().zip(est) {
+                *p = (*p * w + e) / (w + 1.0);
+            }
+            vx.weight += 1.0;
+        }
+        self.connect(u, ku, v, kv);
+        self.split_through(v);
+        self.dedupe_slots(v);
+        self.dedupe_slots(u);
+        v
+    }
+
+    /// Fuses slots of `v` of one type (azimuth noise can open a second slot
+    /// for an exit before the first one's mean settles) unless they lead
+    /// to different vertices.
+    fn dedupe_slots(&mut self, v: usize) {
+        let tol = self.cfg.precision_deg;
+        loop {
+            let slots = &self.g.v[v].slots;
+            let mut pair = None;
+            'find: for i in 0..slots.len() {
+                for j in i + 1..slots.len() {
+                    let (a, b) = (&slots[i], &slots[j]);
+                    let same_to = match (a.to, b.to) {
+                        (Some(x), Some(y)) => self.g.find(x) == self.g.find(y),
+                        _ => true,
+                    };
+                    if same_to && azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs() < tol {
+                        pair = Some((i, j));
+                        break 'find;
+                    }
+                }
+            }
+            let Some((i, j)) = pair else { return };
+            let b = self.g.v[v].slots.remove(j);
+            let a = &mut self.g.v[v].slots[i];
+            let (na, nb) = (a.seen.max(1) as f64, b.seen.max(1) as f64);
+            a.azimuth_deg = wrap_deg(
+                a.azimuth_deg + azimuth_diff_deg(b.azimuth_deg, a.azimuth_deg) * nb / (na + nb),
+            );
+            a.seen += b.seen;
+            a.to = a.to.or(b.to);
+            a.length_m = a.length_m.or(b.length_m);
+            a.suspect = a.suspect.max(b.suspect);
+        }
+    }
+
+    /// The slot of `v` of the type of `az`, added when there is none (an
+    /// exit the robot drove through is real even if it was refuted before).
+    fn slot_or_add(&mut self, v: usize, az: f64) -> usize {
+        let tol = self.cfg.precision_deg;
+        if let Some(k) = self.g.slot_near(v, az, tol) {
+            return k;
+        }
+        self.g.v[v]
+            .refuted
+            .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        self.g.v[v].slots.push(Slot {
+            azimuth_deg: wrap_deg(az),
+            to: None,
+            length_m: None,
+            seen: 1,
+            suspect: 0,
+        });
+        self.g.v[v].slots.len() - 1
+    }
+
+    /// The known vertex an arrival at `est` is, if any: within the drift
+    /// gate, exits matching up to two (a dropped and a phantom exit), the
+    /// nearest in gate units with a penalty per mismatched exit.
+    fn associate(
+        &self,
+        u: usize,
+        est: [f64; 2],
+        exits: &[f64],
+        entry: Option<f64>,
+        travelled: f64,
+    ) -> Option<usize> {
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let mut best: Option<(f64, usize)> = None;
+        for w in self.g.alive() {
+            if w == u || self.g.v[w].base {
+                continue;
+            }
+            let d = dist(self.g.v[w].pos, est);
+            if d >= gate {
+                continue;
+            }
+            let mism = self.mismatch(w, exits, entry);
+            if mism > 2 {
+                continue;
+            }
+            let score = d / gate + 0.25 * mism as f64;
+            if best.is_none_or(|(b, _)| score < b) {
+                best = Some((score, w));
+            }
+        }
+        best.map(|(_, w)| w)
+    }
+
+    /// Exits of a report not at `w` plus exits of `w` not in the report.
+    fn mismatch(&self, w: usize, exits: &[f64], entry: Option<f64>) -> usize {
+        let tol = self.cfg.precision_deg;
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+        let extra = seen
+            .iter()
+            .filter(|a| self.g.slot_near(w, **a, tol).is_none())
+            .count();
+        let missing = self.g.v[w]
+            .slots
+            .iter()
+            .filter(|s| {
+                !seen
+                    .iter()
+                    .any(|a| azimuth_diff_deg(*a, s.azimuth_deg).abs() < tol)
+            })
+            .count();
+        extra + missing
+    }
+
+    /// How far `x` is off the straight way from `a` to `b` (metres of detour).
+    fn detour(&self, a: usize, x: usize, b: usize) -> f64 {
+        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+        dist(pa, px) + dist(px, pb) - dist(pa, pb)
+    }
+
+    /// Whether `x` lies between `a` and `b` (a crossing driven through).
+    fn between(&self, a: usize, x: usize, b: usize) -> bool {
+        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+        let dab = dist(pa, pb);
+        let near = 0.2 * dab;
+        dist(pa, px) > near
+            && dist(px, pb) > near
+            && self.detour(a, x, b) < self.cfg.r_min_m * 0.4 + 0.12 * dab
+    }
+
+    /// The slot of `x` pointing toward `y`: the one already leading there,
+    /// else the free one nearest the bearing within the geometry tolerance.
+    fn slot_toward(&self, x: usize, y: usize) -> Option<usize> {
+        let slots = &self.g.v[x].slots;
+        if let Some(k) = slots
+            .iter()
+            .position(|s| s.to.map(|t| self.g.find(t)) == Some(y))
+        {
+            return Some(k);
+        }
+        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
+        let mut best: Option<(f64, usize)> = None;
+        for (k, s) in slots.iter().enumerate() {
+            let d = azimuth_diff_deg(s.azimuth_deg, b).abs();
+            if s.to.is_none() && d < self.cfg.geometry_tol_deg && best.is_none_or(|(bd, _)| d < bd)
+            {
+                best = Some((d, k));
+            }
+        }
+        best.map(|(_, k)| k)
+    }
+
+    /// Whether slot `k` of `x` may lead straight to `y`.
+    fn points_at(&self, x: usize, k: usize, y: usize) -> bool {
+        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
+        azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
+    }
+
+    /// Links the leg that left `u` by slot `ku` and entered `v` by slot
+    /// `kv`, through the known vertices it must have passed unreported.
+    /// A leg whose geometry does not fit a direct path is left unlinked
+    /// the first time (the exit stays unexplored and is driven again).
+    fn connect(&mut self, u: usize, ku: usize, v: usize, kv: Option<usize>) {
+        if u == v {
+            return;
+        }
+        let mut via: Vec<usize> = self
+            .g
+            .alive()
+            .filter(|&x| x != u && x != v && self.between(u, x, v))
+            .filter(|&x| {
+                let (a, b) = (self.slot_toward(x, u), self.slot_toward(x, v));
+                a.is_some()
+                    && b.is_some()
+                    && a != b
+                    && self.points_at(u, ku, x)
+                    && kv.is_none_or(|k| self.points_at(v, k, x))
+            })
+            .collect();
+        via.sort_by(|&a, &b| {
+            let pu = self.g.v[u].pos;
+            dist(pu, self.g.v[a].pos).total_cmp(&dist(pu, self.g.v[b].pos))
+        });
+        let mut nodes = vec![u];
+        nodes.extend(via);
+        nodes.push(v);
+        let last = nodes.len() - 1;
+        for i in 0..last {
+            let (p, q) = (nodes[i], nodes[i + 1]);
+            let kp = if i == 0 {
+                Some(ku)
+            } else {
+                self.slot_toward(p, q)
+            };
+            let kq = if i + 1 == last {
+                kv
+            } else {
+                self.slot_toward(q, p)
+            };
+            let Some(kp) = kp else { continue };
+            let fits = self.points_at(p, kp, q) && kq.is_none_or(|k| self.points_at(q, k, p));
+            if last == 1 && !fits && self.g.v[p].slots[kp].to.is_none() {
+                let s = &mut self.g.v[p].slots[kp];
+                s.suspect += 1;
+                if s.suspect < 2 {
+                    continue;
+                }
+            }
+            self.link(p, kp, q, kq);
+        }
+    }
+
+    /// Sets `p.kp -> q` and `q.kq -> p` unless either already leads elsewhere.
+    fn link(&mut self, p: usize, kp: usize, q: usize, kq: Option<usize>) {
+        let free = |x: usize, k: usize, y: usize| {
+            self.g.v[x].slots[k].to.is_none_or(|t| self.g.find(t) == y)
+        };
+        if !free(p, kp, q) || kq.is_some_and(|k| !free(q, k, p)) {
+            return;
+        }
+        let len = dist(self.g.v[p].pos, self.g.v[q].pos);
+        let s = &mut self.g.v[p].slots[kp];
+        s.to = Some(q);
+        s.length_m.get_or_insert(len);
+        if let Some(k) = kq {
+            let s = &mut self.g.v[q].slots[k];
+            s.to = Some(p);
+            s.length_m.get_or_insert(len);
+        }
+    }
+
+    /// A vertex `x` found between the two ends of a known edge splits it:
+    /// vision drove through `x` unreported when that edge was recorded.
+    fn split_through(&mut self, x: usize) {
+        for _ in 0..4 {
+            let mut found = None;
+            'search: for a in self.g.alive() {
+                if a == x {
+                    continue;
+                }
+                for (ka, s) in self.g.v[a].slots.iter().enumerate() {
+                    let Some(b) = s.to.map(|t| self.g.find(t)) else {
+                        continue;
+                    };
+                    if b == x || b == a || !self.between(a, x, b) || !self.points_at(a, ka, x) {
+                        continue;
+                    }
+                    let (Some(ka2), Some(kb2)) = (self.slot_toward(x, a), self.slot_toward(x, b))
+                    else {
+                        continue;
+                    };
+                    if ka2 == kb2
+                        || self.g.v[x].slots[ka2].to.is_some()
+                        || self.g.v[x].slots[kb2].to.is_some()
+                    {
+                        continue;
+                    }
+                    let Some(kb) = self.g.v[b]
+                        .slots
+                        .iter()
+                        .position(|s| s.to.map(|t| self.g.find(t)) == Some(a))
+                    else {
+                        continue;
+                    };
+                    if !self.points_at(b, kb, x) {
+                        continue;
+                    }
+                    found = Some((a, ka, b, kb, ka2, kb2));
+                    break 'search;
+                }
+            }
+            let Some((a, ka, b, kb, xa, xb)) = found else {
+                return;
+            };
+            self.g.v[a].slots[ka].to = None;
+            self.g.v[a].slots[ka].length_m = None;
+            self.g.v[b].slots[kb].to = None;
+            self.g.v[b].slots[kb].length_m = None;
+            self.link(a, ka, x, Some(xa));
+            self.link(x, xb, b, Some(kb));
+        }
+    }
+}

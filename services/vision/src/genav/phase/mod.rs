@@ -1,0 +1,121 @@
+//! The phases of GeNav's behaviour, one module and one type each:
+//! [`Traverse`] (path traversing, with crossing [`detect`]ion),
+//! [`Approach`] (to the crossing centre, measuring it), [`Wait`] (for the
+//! explorer's decision), [`Turn`] (to the chosen exit), [`Depart`] (along
+//! it), [`Search`] (for a lost path) and [`Return`] (to the centre, when the
+//! chosen exit was not found). [`Phase`] is the state between frames: an
+//! explicit, serialisable value (part of [`super::GenavState`]); a
+//! [`super::Genav`] can be started in any phase ([`super::Genav::set_phase`]).
+//!
+//! Each phase type has a `step` that takes one frame ([`Tick`]) with the
+//! shared [`Core`] and returns the next phase and the step's output.
+//! Positions are in the continuous odometry frame of
+//! [`crate::anchor::OdomAnchor`]; times are launch-clock ns.
+
+mod approach;
+mod depart;
+pub(crate) mod detect;
+mod return_to_centre;
+mod search;
+mod traverse;
+mod turn;
+mod wait;
+
+use serde::{Deserialize, Serialize};
+use vtm_shared::payloads::behaviour;
+
+use super::core::{Core, Tick};
+use super::io::{SteeringCmd, StepOutput};
+
+pub use approach::Approach;
+pub use depart::Depart;
+pub(crate) use detect::Detection;
+pub use return_to_centre::Return;
+pub use search::{Leaving, Search};
+pub use traverse::Traverse;
+pub use turn::Turn;
+pub use wait::Wait;
+
+/// The phase of the behaviour with what it carries. The serialised form (an
+/// externally tagged enum: `{"Traverse": {...}}`, `"Complete"`) is that of
+/// the vision state file; the variant name is the phase's name.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Phase {
+    Traverse(Traverse),
+    Approach(Approach),
+    Wait(Wait),
+    Turn(Turn),
+    Depart(Depart),
+    /// The path was lost: rotate on the spot to find it again.
+    Search(Box<Search>),
+    /// The chosen exit was not found after leaving the centre: drive back to
+    /// the centre, then report it unavailable.
+    Return(Return),
+    /// Exploration is complete: stopped for good.
+    Complete,
+}
+
+impl Default for Phase {
+    fn default() -> Self {
+        Phase::Traverse(Traverse::default())
+    }
+}
+
+impl Phase {
+    /// The behaviour mode of this phase (one of `behaviour`).
+    pub fn mode(&self) -> u32 {
+        match self {
+            Phase::Traverse(_) => behaviour::TRAVERSE,
+            Phase::Approach(_) => behaviour::APPROACH,
+            Phase::Wait(_) => behaviour::WAIT_DECISION,
+            Phase::Turn(_) => behaviour::TURN,
+            Phase::Depart(_) => behaviour::DEPART,
+            Phase::Search(_) => behaviour::TURN,
+            Phase::Return(_) => behaviour::APPROACH,
+            Phase::Complete => behaviour::COMPLETE,
+        }
+    }
+
+    /// The mode of the stop sent for an unusable input in this phase.
+    pub(crate) fn fault_mode(&self) -> u32 {
+        match self {
+            Phase::Wait(_) => behaviour::WAIT_DECISION,
+            Phase::Complete => behaviour::COMPLETE,
+            _ => behaviour::FAULT,
+        }
+    }
+
+    /// One frame in this phase: the next phase and the output.
+    pub(crate) fn step(self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
+        match self {
+            Phase::Traverse(p) => p.step(core, t),
+            Phase::Approach(p) => p.step(core, t),
+            Phase::Wait(p) => p.step(),
+            Phase::Turn(p) => p.step(core, t),
+            Phase::Depart(p) => p.step(core, t),
+            Phase::Search(p) => p.step(core, t),
+            Phase::Return(p) => p.step(core, t),
+            Phase::Complete => (Phase::Complete, stop(behaviour::COMPLETE)),
+        }
+    }
+}
+
+/// A step output that stops the robot in `mode`.
+fn stop(mode: u32) -> StepOutput {
+    StepOutput {
+        steering: SteeringCmd::stop(mode),
+        ..Default::default()
+    }
+}
+
+/// A step output that drives.
+fn drive(forward_mps: f64, turn_rate_radps: f64, mode: u32) -> StepOutput {
+    StepOutput {
+        steering: SteeringCmd {
+            forward_mps,
+            turn_rate_radps,
+            mode,
+        },
+        ..Default::default()
+    }
+}

@@ -1,0 +1,229 @@
+//! Drawing one frame from the precomputed rows and levels: per-frame constants
+//! ([`LevelFrame`]), the row loop and the shading of one ground pixel.
+
+use vtm_world::Pose2;
+
+use crate::grid::{tile_index, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
+use crate::noise::{hash2_fast, mix64};
+use crate::{Renderer, HAZE_RGB, NOISE_LEN};
+
+/// Per-frame constants of one level: rotation scaled to cells, the robot's
+/// grid position, texture lattice scales, the base disc in cells.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LevelFrame {
+    /// Sine and cosine of the yaw, divided by the cell size.
+    pub(crate) s: f64,
+    pub(crate) c: f64,
+    /// The robot's position in cells.
+    pub(crate) gx0: f64,
+    pub(crate) gy0: f64,
+    /// Right shifts of 32.32 cell coordinates giving the 5 mm and 2 cm
+    /// texture lattices.
+    pub(crate) fine_shift: u32,
+    pub(crate) mid_shift: u32,
+    /// Base centre in 32.32 cells, radius squared in 16.16 cells squared.
+    pub(crate) base_fx: i64,
+    pub(crate) base_fy: i64,
+    pub(crate) base_r2: i64,
+    pub(crate) nx: u64,
+    pub(crate) ny: u64,
+}
+
+impl Renderer {
+    #[inline(always)]
+    pub(crate) fn render_generic<T: Copy>(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        out: &mut [T],
+        wrap: impl Fn(u8) -> T,
+    ) {
+        let n = self.width * self.height;
+        let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
+        // Exposure jitter of +-3% per frame.
+        let gain = 124 + (frame_key >> 56) as i32 % 9; // 124..=132, 128 = 1.0
+        let params = self.level_frames(pose);
+        let gs = self.grain_seed;
+        let mask = NOISE_LEN - 1;
+        let stride = 1;
+        let mut nidx = (frame_key >> 40) as usize & mask;
+
+        let n = n.min(out.len() / 3);
+        let w = self.width;
+        for (v, row) in out[..n * 3].chunks_mut(w * 3).enumerate() {
+            let Some(ray) = self.rows[v] else {
+                let sky = self.sky_rows[v];
+                for px in row.chunks_exact_mut(3) {
+                    px[0] = wrap(sky[0]);
+                    px[1] = wrap(sky[1]);
+                    px[2] = wrap(sky[2]);
+                }
+                nidx = (nidx + stride * w) & mask;
+                continue;
+            };
+            // Grid position of the row's first pixel and step per column, in
+            // 32.32 fixed-point cells (exact stepping, no float conversions
+            // per pixel).
+            let lv = &self.levels[ray.level];
+            let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
+            let LevelFrame {
+                s,
+                c,
+                gx0,
+                gy0,
+                fine_shift,
+                mid_shift,
+                base_fx,
+                base_fy,
+                base_r2,
+                nx,
+                ny,
+            } = params[ray.level];
+            let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
+            let haze = ray.haze;
+            let one = 4_294_967_296.0; // 2^32
+            let mut fx = ((gx0 + c * x - s * y0) * one) as i64;
+            let mut fy = ((gy0 + s * x + c * y0) * one) as i64;
+            let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
+            let vig_row = &self.vignette[v * w..(v + 1) * w];
+            for (u, px) in row.chunks_exact_mut(3).enumerate() {
+                nidx = (nidx + stride) & mask;
+                let (ix, iy) = (fx >> 32, fy >> 32);
+                let cell = if (ix as u64) < nx && (iy as u64) < ny {
+                    tiles[tile_index(tiles_x, ix as usize, iy as usize)]
+                } else {
+                    FAR_PACKED
+                };
+                let t = path_weight(&cell, fx, fy);
+
+                // One fine (5 mm) and one mid (2 cm) lattice hash feed both
+                // textures: grass blades / tufts and gravel grains / pebbles.
+                let hf = hash2_fast((fx >> fine_shift) as i32, (fy >> fine_shift) as i32, gs);
+                let hm = hash2_fast(
+                    (fx >> mid_shift) as i32,
+                    (fy >> mid_shift) as i32,
+                    gs ^ 0x5555,
+                );
+                let (bx, by) = (
+                    fx.wrapping_sub(base_fx) >> 16,
+                    fy.wrapping_sub(base_fy) >> 16,
+                );
+                fx = fx.wrapping_add(dfx);
+                fy = fy.wrapping_add(dfy);
+
+                let on_base = cell.flags & NEAR_BASE != 0
+                    && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2;
+                let (mut r, mut g, mut b) = self.ground_rgb(&cell, t, hf, hm, on_base);
+
+                // Illumination, vignetting, exposure, sensor noise.
+                let l = (cell.light as i32 * vig_row[u] as i32 * gain) >> 14;
+                let nz = self.noise[nidx];
+                r = (r * l) >> 7;
+                g = (g * l) >> 7;
+                b = (b * l) >> 7;
+                if haze > 0 {
+                    r += ((HAZE_RGB[0] - r) * haze) >> 8;
+                    g += ((HAZE_RGB[1] - g) * haze) >> 8;
+                    b += ((HAZE_RGB[2] - b) * haze) >> 8;
+                }
+                r += nz[0] as i32;
+                g += nz[1] as i32;
+                b += nz[2] as i32;
+                px[0] = wrap(r.clamp(0, 255) as u8);
+                px[1] = wrap(g.clamp(0, 255) as u8);
+                px[2] = wrap(b.clamp(0, 255) as u8);
+            }
+        }
+    }
+
+    /// The per-frame constants of both levels for `pose`.
+    fn level_frames(&self, pose: &Pose2) -> [LevelFrame; 2] {
+        let (sin, cos) = pose.yaw_rad.sin_cos();
+        std::array::from_fn(|i| {
+            let lv = &self.levels[i];
+            let inv = 1.0 / lv.cell_m;
+            let bits =
+                |lattice_m: f64| (lv.cell_m / lattice_m).log2().round().clamp(0.0, 24.0) as u32;
+            let one = 4_294_967_296.0;
+            let r_cells = self.base_r2.sqrt() * inv * 65536.0;
+            LevelFrame {
+                s: sin * inv,
+                c: cos * inv,
+                gx0: (pose.east_m - self.origin.x) * inv,
+                gy0: (pose.north_m - self.origin.y) * inv,
+                fine_shift: 32 - bits(0.005),
+                mid_shift: 32 - bits(0.02),
+                base_fx: ((self.base_at.x - self.origin.x) * inv * one) as i64,
+                base_fy: ((self.base_at.y - self.origin.y) * inv * one) as i64,
+                base_r2: (r_cells * r_cells) as i64,
+                nx: lv.nx as u64,
+                ny: lv.ny as u64,
+            }
+        })
+    }
+
+    /// Colour of a ground pixel before light and noise: grass, gravel, their blend by the path
+    /// weight `t`, or the base marker; `hf`/`hm` are the fine and mid lattice hashes.
+    #[inline(always)]
+    fn ground_rgb(
+        &self,
+        cell: &Packed,
+        t: i32,
+        hf: u32,
+        hm: u32,
+        on_base: bool,
+    ) -> (i32, i32, i32) {
+        let alb = &self.albedo[cell.var as usize];
+        let (mut r, mut g, mut b) = (0, 0, 0);
+        if t < 256 {
+            let blade = ((hf >> 24) & 63) as i32 - 32 + (((hm >> 24) & 31) as i32 - 16);
+            r = alb.grass[0] + ((blade * 5) >> 3);
+            g = alb.grass[1] + blade;
+            b = alb.grass[2] + ((blade * 3) >> 3);
+        }
+        if t > 0 {
+            let mut grain = ((hf >> 16) & 63) as i32 - 32 + (((hm >> 16) & 15) as i32 - 8);
+            if (hf >> 8) & 15 == 0 {
+                grain += 40; // a pale pebble
+            }
+            let grey = ((hf >> 12) & 15) as i32 - 8; // grey-brown mix per grain
+            let pr = alb.gravel[0] + grain - grey;
+            let pg = alb.gravel[1] + grain - (grain >> 4);
+            let pb = alb.gravel[2] + grain - (grain >> 3) + grey * 2;
+            if t == 256 {
+                (r, g, b) = (pr, pg, pb);
+            } else {
+                r += ((pr - r) * t) >> 8;
+                g += ((pg - g) * t) >> 8;
+                b += ((pb - b) * t) >> 8;
+            }
+        }
+        if on_base {
+            let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
+            r = self.base_rgb[0] as i32 + spot;
+            g = self.base_rgb[1] as i32 + spot;
+            b = self.base_rgb[2] as i32 + spot;
+        }
+        (r, g, b)
+    }
+}
+
+/// Path weight of a pixel in 1/256 (0 grass, 256 path): the edge blends over 2 cm (4 sd
+/// units), bilinear in the cell's corner distances at the 32.32 position `(fx, fy)`.
+#[inline(always)]
+fn path_weight(cell: &Packed, fx: i64, fy: i64) -> i32 {
+    if cell.flags & PURE_GRASS != 0 {
+        0
+    } else if cell.flags & PURE_PATH != 0 {
+        256
+    } else {
+        let [s00, s10, s01, s11] = cell.sd.map(|v| v as i32);
+        let tx = ((fx >> 24) & 255) as i32;
+        let ty = ((fy >> 24) & 255) as i32;
+        let top = s00 * 256 + (s10 - s00) * tx;
+        let bot = s01 * 256 + (s11 - s01) * tx;
+        // sd in 1/65536 units; t = 128 + 32 * sd.
+        let sd = top * 256 + (bot - top) * ty;
+        ((sd >> 11) + 128).clamp(0, 256)
+    }
+}

@@ -1,0 +1,655 @@
+//! The `vtm-world/1` loader: the on-disk form (raw TOML tables), the line
+//! lookup for error messages, and every validation rule of the format, from
+//! one table at a time to the whole network (exits, intersections,
+//! connectivity). [`World::from_toml_str`] is its entry point.
+
+use nalgebra::Vector2;
+use serde::Deserialize;
+use std::collections::HashMap;
+
+use super::*;
+
+// ---------------------------------------------------------------------------
+// On-disk form
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWorld {
+    format: String,
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    crossing: Vec<RawCrossing>,
+    #[serde(default)]
+    path: Vec<RawPath>,
+    base: Option<RawBase>,
+    start: Option<RawStart>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCrossing {
+    id: String,
+    at: [f64; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPath {
+    between: Vec<String>,
+    width_m: Option<f64>,
+    #[serde(default)]
+    via: Vec<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBase {
+    crossing: String,
+    color: Option<String>,
+    radius_m: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawStart {
+    from: String,
+    toward: String,
+    fraction: Option<f64>,
+}
+
+/// Line numbers (1-based) of the table headers in the text, for semantic errors.
+struct Lines<'a> {
+    text: &'a str,
+}
+
+impl Lines<'_> {
+    /// Line of the `n`-th (0-based) header `header` (e.g. `[[path]]`).
+    fn nth_header(&self, header: &str, n: usize) -> Option<usize> {
+        self.text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| {
+                let t = l.trim_start();
+                t.starts_with(header)
+                    && t[header.len()..]
+                        .trim_start()
+                        .chars()
+                        .next()
+                        .is_none_or(|c| c == '#')
+            })
+            .nth(n)
+            .map(|(i, _)| i + 1)
+    }
+
+    fn crossing(&self, n: usize) -> Option<usize> {
+        self.nth_header("[[crossing]]", n)
+    }
+
+    fn path(&self, n: usize) -> Option<usize> {
+        self.nth_header("[[path]]", n)
+    }
+
+    fn table(&self, name: &str) -> Option<usize> {
+        self.nth_header(&format!("[{name}]"), 0)
+    }
+
+    /// Line of the first top-level `key = ...`.
+    fn key(&self, key: &str) -> Option<usize> {
+        self.text
+            .lines()
+            .enumerate()
+            .find(|(_, l)| {
+                let t = l.trim_start();
+                t.starts_with(key) && t[key.len()..].trim_start().starts_with('=')
+            })
+            .map(|(i, _)| i + 1)
+    }
+}
+
+fn invalid(msg: impl Into<String>, line: Option<usize>, item: impl Into<String>) -> WorldError {
+    let mut e = WorldError::new(WorldErrorKind::Invalid, msg).for_item(item);
+    e.line = line;
+    e
+}
+
+fn valid_id(id: &str) -> bool {
+    !id.is_empty()
+        && id
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+}
+
+fn parse_color(s: &str) -> Option<[u8; 3]> {
+    let h = s.strip_prefix('#')?;
+    if h.len() != 6 || !h.chars().all(|c| c.is_ascii_hexdigit()) {
+        return None;
+    }
+    let b = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).ok();
+    Some([b(0)?, b(2)?, b(4)?])
+}
+
+fn polyline_length(points: &[Vector2<f64>]) -> f64 {
+    points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+fn cross2(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
+    a.x * b.y - a.y * b.x
+}
+
+/// Whether closed segments `p1-p2` and `q1-q2` share at least one point.
+fn segments_touch(p1: Vector2<f64>, p2: Vector2<f64>, q1: Vector2<f64>, q2: Vector2<f64>) -> bool {
+    let eps = 1e-9;
+    let d1 = cross2(q2 - q1, p1 - q1);
+    let d2 = cross2(q2 - q1, p2 - q1);
+    let d3 = cross2(p2 - p1, q1 - p1);
+    let d4 = cross2(p2 - p1, q2 - p1);
+    if ((d1 > eps && d2 < -eps) || (d1 < -eps && d2 > eps))
+        && ((d3 > eps && d4 < -eps) || (d3 < -eps && d4 > eps))
+    {
+        return true;
+    }
+    let on = |a: Vector2<f64>, b: Vector2<f64>, p: Vector2<f64>| {
+        (closest_on_segment(p, a, b).0 - p).norm() < 1e-6
+    };
+    on(q1, q2, p1) || on(q1, q2, p2) || on(p1, p2, q1) || on(p1, p2, q2)
+}
+
+/// Parses and checks a `vtm-world/1` TOML document.
+pub(super) fn parse(text: &str) -> Result<World, WorldError> {
+    let raw: RawWorld = toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| 1 + text[..s.start.min(text.len())].matches('\n').count());
+        let mut err = WorldError::new(
+            WorldErrorKind::Syntax,
+            format!(
+                "{} (see the vtm-world/1 format in issue 3)",
+                e.message().trim()
+            ),
+        );
+        err.line = line;
+        err
+    })?;
+    World::from_raw(raw, &Lines { text })
+}
+
+impl World {
+    fn from_raw(raw: RawWorld, lines: &Lines<'_>) -> Result<World, WorldError> {
+        if raw.format != FORMAT {
+            return Err(invalid(
+                format!("format is {:?}, expected {FORMAT:?}", raw.format),
+                lines.key("format"),
+                "format",
+            ));
+        }
+
+        let (crossings, index) = crossings_of(&raw.crossing, lines)?;
+        let paths = (raw.path.iter().enumerate())
+            .map(|(i, p)| path_of(i, p, &crossings, &index, lines))
+            .collect::<Result<Vec<_>, _>>()?;
+        check_degrees(&crossings, &paths, lines)?;
+        let base = base_of(raw.base, &index, lines)?;
+        let start = start_of(raw.start, &index, &paths, lines)?;
+
+        let world = World {
+            name: raw.name,
+            description: raw.description,
+            crossings,
+            paths,
+            base,
+            start,
+        };
+        world.check_exits(lines)?;
+        world.check_intersections(lines)?;
+        world.check_connected(lines)?;
+        Ok(world)
+    }
+
+    pub(super) fn path_item(&self, i: usize) -> String {
+        let p = &self.paths[i];
+        format!(
+            "path #{} ({}-{})",
+            i + 1,
+            self.crossings[p.a].id,
+            self.crossings[p.b].id
+        )
+    }
+
+    fn check_exits(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
+        for c in 0..self.crossings.len() {
+            let ex = self.exits(c);
+            if ex.len() < 2 {
+                continue;
+            }
+            for (k, e) in ex.iter().enumerate() {
+                let next = &ex[(k + 1) % ex.len()];
+                let gap = wrap_deg(next.azimuth_deg - e.azimuth_deg);
+                if gap < MIN_EXIT_SEPARATION_DEG {
+                    return Err(invalid(
+                        format!(
+                            "exits along {} (azimuth {:.1}) and {} (azimuth {:.1}) are only \
+                             {gap:.1} degrees apart, at least {MIN_EXIT_SEPARATION_DEG} needed; \
+                             move a via point",
+                            self.path_item(e.path),
+                            e.azimuth_deg,
+                            self.path_item(next.path),
+                            next.azimuth_deg
+                        ),
+                        lines.crossing(c),
+                        format!("crossing {:?}", self.crossings[c].id),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_intersections(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
+        // Segment list: (path, segment index, p, q, crossing at p, crossing at q).
+        struct Seg {
+            path: usize,
+            k: usize,
+            p: Vector2<f64>,
+            q: Vector2<f64>,
+            cp: Option<usize>,
+            cq: Option<usize>,
+        }
+        let mut segs = Vec::new();
+        for (i, path) in self.paths.iter().enumerate() {
+            let n = path.points.len() - 1;
+            for k in 0..n {
+                segs.push(Seg {
+                    path: i,
+                    k,
+                    p: path.points[k],
+                    q: path.points[k + 1],
+                    cp: (k == 0).then_some(path.a),
+                    cq: (k + 1 == n).then_some(path.b),
+                });
+            }
+        }
+        for (x, s) in segs.iter().enumerate() {
+            for t in &segs[x + 1..] {
+                if s.path == t.path && t.k == s.k + 1 {
+                    // Consecutive segments share their via point; they overlap
+                    // only if the path folds back on itself.
+                    let d1 = s.q - s.p;
+                    let d2 = t.q - t.p;
+                    if cross2(d1, d2).abs() < 1e-9 * d1.norm() * d2.norm() && d1.dot(&d2) < 0.0 {
+                        return Err(invalid(
+                            "path folds back on itself at a via point",
+                            lines.path(s.path),
+                            self.path_item(s.path),
+                        ));
+                    }
+                    continue;
+                }
+                // A shared crossing endpoint is where paths may meet.
+                let shared = [(s.cp, s.p), (s.cq, s.q)].into_iter().find_map(|(c, pt)| {
+                    c.filter(|c| t.cp == Some(*c) || t.cq == Some(*c))
+                        .map(|_| pt)
+                });
+                let touching = match shared {
+                    Some(at) => {
+                        // Both end at the same crossing: they overlap only when
+                        // collinear and leaving in the same direction (the exit
+                        // separation rule normally reports that first).
+                        let ds = if (s.p - at).norm() < 1e-9 {
+                            s.q - at
+                        } else {
+                            s.p - at
+                        };
+                        let dt = if (t.p - at).norm() < 1e-9 {
+                            t.q - at
+                        } else {
+                            t.p - at
+                        };
+                        let other_end_s = if (s.p - at).norm() < 1e-9 { s.q } else { s.p };
+                        let other_end_t = if (t.p - at).norm() < 1e-9 { t.q } else { t.p };
+                        let collinear = cross2(ds, dt).abs() < 1e-9 * ds.norm() * dt.norm()
+                            && ds.dot(&dt) > 0.0;
+                        // Or when both of their far ends touch too (two straight
+                        // paths between the same pair).
+                        collinear
+                            || segments_touch(other_end_s, other_end_s, t.p, t.q)
+                            || segments_touch(other_end_t, other_end_t, s.p, s.q)
+                    }
+                    None => segments_touch(s.p, s.q, t.p, t.q),
+                };
+                if touching {
+                    return Err(invalid(
+                        format!(
+                            "crosses or touches {} away from a crossing; paths may only meet \
+                             at crossings (add a crossing there or move a via point)",
+                            self.path_item(t.path)
+                        ),
+                        lines.path(s.path),
+                        self.path_item(s.path),
+                    ));
+                }
+            }
+        }
+        // A path must not run through a crossing it does not join.
+        for (i, path) in self.paths.iter().enumerate() {
+            for (c, cr) in self.crossings.iter().enumerate() {
+                if c == path.a || c == path.b {
+                    continue;
+                }
+                let clearance = self.crossing_radius_m(c).max(0.0) + 0.5 * path.width_m;
+                let d = polyline_distance(&path.points, cr.at).0;
+                if d < clearance {
+                    return Err(invalid(
+                        format!(
+                            "passes {d:.2} m from crossing {:?} which it does not join \
+                             (needs {clearance:.2} m clearance); join it there or move a via point",
+                            cr.id
+                        ),
+                        lines.path(i),
+                        self.path_item(i),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_connected(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
+        let n = self.crossings.len();
+        let mut adj = vec![Vec::new(); n];
+        for p in &self.paths {
+            adj[p.a].push(p.b);
+            adj[p.b].push(p.a);
+        }
+        let mut seen = vec![false; n];
+        let mut stack = vec![self.base.crossing];
+        seen[self.base.crossing] = true;
+        while let Some(c) = stack.pop() {
+            for &d in &adj[c] {
+                if !seen[d] {
+                    seen[d] = true;
+                    stack.push(d);
+                }
+            }
+        }
+        if let Some(c) = seen.iter().position(|s| !s) {
+            return Err(invalid(
+                format!(
+                    "cannot be reached from the base crossing {:?}: the network is not connected",
+                    self.crossings[self.base.crossing].id
+                ),
+                lines.crossing(c),
+                format!("crossing {:?}", self.crossings[c].id),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The crossings, checked, and the index of their ids.
+fn crossings_of(
+    raw: &[RawCrossing],
+    lines: &Lines<'_>,
+) -> Result<(Vec<Crossing>, HashMap<String, usize>), WorldError> {
+    let mut index: HashMap<String, usize> = HashMap::new();
+    let mut crossings = Vec::with_capacity(raw.len());
+    for (i, c) in raw.iter().enumerate() {
+        let item = format!("crossing {:?}", c.id);
+        if !valid_id(&c.id) {
+            return Err(invalid(
+                "id must be non-empty and use only letters, digits, '_' and '-'",
+                lines.crossing(i),
+                item,
+            ));
+        }
+        if !(c.at[0].is_finite() && c.at[1].is_finite()) {
+            return Err(invalid("`at` must be finite", lines.crossing(i), item));
+        }
+        if let Some(&j) = index.get(&c.id) {
+            return Err(invalid(
+                format!(
+                    "duplicate id: already used by crossing #{} (line {})",
+                    j + 1,
+                    lines.crossing(j).map_or("?".into(), |l| l.to_string())
+                ),
+                lines.crossing(i),
+                item,
+            ));
+        }
+        index.insert(c.id.clone(), i);
+        crossings.push(Crossing {
+            id: c.id.clone(),
+            at: Vector2::new(c.at[0], c.at[1]),
+        });
+    }
+    if crossings.len() < 2 {
+        return Err(invalid(
+            "a world needs at least two crossings joined by a path",
+            None,
+            "world",
+        ));
+    }
+    for (i, a) in crossings.iter().enumerate() {
+        for (j, b) in crossings.iter().enumerate().skip(i + 1) {
+            if (a.at - b.at).norm() < 1.0 {
+                return Err(invalid(
+                    format!("lies within 1 m of crossing {:?}", a.id),
+                    lines.crossing(j),
+                    format!("crossing {:?}", b.id),
+                ));
+            }
+        }
+    }
+    Ok((crossings, index))
+}
+
+/// Path `i` of the file, checked.
+fn path_of(
+    i: usize,
+    p: &RawPath,
+    crossings: &[Crossing],
+    index: &HashMap<String, usize>,
+    lines: &Lines<'_>,
+) -> Result<PathSeg, WorldError> {
+    let line = lines.path(i);
+    let item = format!("path #{} ({})", i + 1, p.between.join("-"));
+    if p.between.len() != 2 {
+        return Err(invalid(
+            format!(
+                "`between` must name exactly two crossings, it names {}",
+                p.between.len()
+            ),
+            line,
+            item,
+        ));
+    }
+    let lookup = |id: &String| {
+        index.get(id).copied().ok_or_else(|| {
+            invalid(
+                format!("unknown crossing id {id:?}; declare it in a [[crossing]] table"),
+                line,
+                item.clone(),
+            )
+        })
+    };
+    let a = lookup(&p.between[0])?;
+    let b = lookup(&p.between[1])?;
+    if a == b {
+        return Err(invalid(
+            "a path must join two different crossings",
+            line,
+            item,
+        ));
+    }
+    let width_m = p.width_m.unwrap_or(DEFAULT_WIDTH_M);
+    if !(WIDTH_RANGE_M.0..=WIDTH_RANGE_M.1).contains(&width_m) {
+        return Err(invalid(
+            format!(
+                "width_m {width_m} is outside {}..{} m",
+                WIDTH_RANGE_M.0, WIDTH_RANGE_M.1
+            ),
+            line,
+            item,
+        ));
+    }
+    let mut points = Vec::with_capacity(p.via.len() + 2);
+    points.push(crossings[a].at);
+    for v in &p.via {
+        if !(v[0].is_finite() && v[1].is_finite()) {
+            return Err(invalid("via points must be finite", line, item));
+        }
+        points.push(Vector2::new(v[0], v[1]));
+    }
+    points.push(crossings[b].at);
+    if let Some(k) = points.windows(2).position(|w| (w[1] - w[0]).norm() < 0.1) {
+        return Err(invalid(
+            format!(
+                "points {} and {} of the polyline coincide; remove the repeated via point",
+                k + 1,
+                k + 2
+            ),
+            line,
+            item,
+        ));
+    }
+    let length_m = polyline_length(&points);
+    if length_m < MIN_PATH_LENGTH_M {
+        return Err(invalid(
+            format!(
+                "path is {length_m:.2} m long, shorter than {MIN_PATH_LENGTH_M} m; \
+                 move its crossings apart or merge them"
+            ),
+            line,
+            item,
+        ));
+    }
+    Ok(PathSeg {
+        a,
+        b,
+        width_m,
+        points,
+        length_m,
+    })
+}
+
+/// Every crossing has a path.
+fn check_degrees(
+    crossings: &[Crossing],
+    paths: &[PathSeg],
+    lines: &Lines<'_>,
+) -> Result<(), WorldError> {
+    let mut degree = vec![0usize; crossings.len()];
+    for p in paths {
+        degree[p.a] += 1;
+        degree[p.b] += 1;
+    }
+    if let Some(c) = degree.iter().position(|&d| d == 0) {
+        return Err(invalid(
+            "no path leads to this crossing; add a [[path]] or remove it",
+            lines.crossing(c),
+            format!("crossing {:?}", crossings[c].id),
+        ));
+    }
+    Ok(())
+}
+
+/// The `[base]` table, checked.
+fn base_of(
+    raw: Option<RawBase>,
+    index: &HashMap<String, usize>,
+    lines: &Lines<'_>,
+) -> Result<Base, WorldError> {
+    let Some(rb) = raw else {
+        return Err(invalid(
+            "missing [base] table naming the marked crossing",
+            None,
+            "base",
+        ));
+    };
+    let base_crossing = index.get(&rb.crossing).copied().ok_or_else(|| {
+        invalid(
+            format!("base crossing {:?} does not exist", rb.crossing),
+            lines.table("base"),
+            "base",
+        )
+    })?;
+    let color_rgb = match &rb.color {
+        None => DEFAULT_BASE_COLOR,
+        Some(s) => parse_color(s).ok_or_else(|| {
+            invalid(
+                format!("color {s:?} is not of the form \"#rrggbb\""),
+                lines.table("base"),
+                "base",
+            )
+        })?,
+    };
+    let radius_m = rb.radius_m.unwrap_or(DEFAULT_BASE_RADIUS_M);
+    if !(BASE_RADIUS_RANGE_M.0..=BASE_RADIUS_RANGE_M.1).contains(&radius_m) {
+        return Err(invalid(
+            format!(
+                "radius_m {radius_m} is outside {}..{} m",
+                BASE_RADIUS_RANGE_M.0, BASE_RADIUS_RANGE_M.1
+            ),
+            lines.table("base"),
+            "base",
+        ));
+    }
+    Ok(Base {
+        crossing: base_crossing,
+        color_rgb,
+        radius_m,
+    })
+}
+
+/// The `[start]` table, checked against the paths.
+fn start_of(
+    raw: Option<RawStart>,
+    index: &HashMap<String, usize>,
+    paths: &[PathSeg],
+    lines: &Lines<'_>,
+) -> Result<Start, WorldError> {
+    let Some(rs) = raw else {
+        return Err(invalid(
+            "missing [start] table (from, toward, fraction)",
+            None,
+            "start",
+        ));
+    };
+    let sline = lines.table("start");
+    let find = |id: &String, key: &str| {
+        index.get(id).copied().ok_or_else(|| {
+            invalid(
+                format!("start {key} crossing {id:?} does not exist"),
+                sline,
+                "start",
+            )
+        })
+    };
+    let from = find(&rs.from, "from")?;
+    let toward = find(&rs.toward, "toward")?;
+    let start_path = paths
+        .iter()
+        .position(|p| (p.a == from && p.b == toward) || (p.a == toward && p.b == from))
+        .ok_or_else(|| {
+            invalid(
+                format!("no path joins {:?} and {:?}", rs.from, rs.toward),
+                sline,
+                "start",
+            )
+        })?;
+    let fraction = rs.fraction.unwrap_or(0.5);
+    if !(fraction > 0.0 && fraction < 1.0) {
+        return Err(invalid(
+            format!("fraction {fraction} must lie strictly between 0 and 1"),
+            sline,
+            "start",
+        ));
+    }
+    Ok(Start {
+        path: start_path,
+        from,
+        toward,
+        fraction,
+    })
+}

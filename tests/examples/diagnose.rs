@@ -1,0 +1,91 @@
+//! Failure diagnosis for the default strategy: runs many seeds per world
+//! and prints, for every failing run, the vision errors that happened and
+//! the scorer's reasons.
+//!
+//! `cargo run --release -p vtm-tests --example diagnose -- [SEEDS] [MODE] [WORLD]`
+//! MODE: `typical` (default), `none`, `miss`, `count`, `spurious`, `noise`, `heavy`.
+
+use std::path::PathBuf;
+use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_world::score::GroundTruth;
+use vtm_world::World;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let seeds: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(100);
+    let mode = args.next().unwrap_or_else(|| "typical".into());
+    let only = args.next();
+    let t = VisionErrors::TYPICAL;
+    let errors = match mode.as_str() {
+        "none" => VisionErrors::NONE,
+        "miss" => VisionErrors {
+            miss_p: 3.0 * t.miss_p,
+            ..VisionErrors::NONE
+        },
+        "count" => VisionErrors {
+            wrong_count_p: 3.0 * t.wrong_count_p,
+            ..VisionErrors::NONE
+        },
+        "spurious" => VisionErrors {
+            spurious_p: 3.0 * t.spurious_p,
+            ..VisionErrors::NONE
+        },
+        "noise" => VisionErrors {
+            azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
+            ..VisionErrors::NONE
+        },
+        "heavy" => VisionErrors {
+            azimuth_sigma_deg: 6.0,
+            miss_p: 0.05,
+            spurious_p: 0.05,
+            wrong_count_p: 0.08,
+        },
+        _ => t,
+    };
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
+    let names = ["minimal", "small", "middle", "large", "rosarium", "default"];
+    let verbose = std::env::var_os("VERBOSE").is_some();
+    let mut all_fail = 0;
+    for name in names {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
+        let world = World::load(&dir.join(format!("{name}.toml")))?;
+        let truth = GroundTruth::from_world(&world);
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        let (mut fails, mut total, mut max) = (0, 0u64, 0u64);
+        for seed in 0..seeds {
+            let r = run(
+                &truth,
+                start_of(&world),
+                ExplorerConfig::new(StrategyKind::Default),
+                seed,
+                &sim,
+            );
+            total += r.traversals;
+            max = max.max(r.traversals);
+            if !r.correct {
+                fails += 1;
+                println!(
+                    "{name} seed {seed}: complete {} traversals {} events {:?} reasons {:?}",
+                    r.complete, r.traversals, r.events, r.score.reasons
+                );
+                if verbose {
+                    println!("  visited {:?}", r.visited);
+                    println!("  decisions {:?}", r.decisions);
+                    println!("  map {}", serde_json::to_string(&r.map)?);
+                }
+            }
+        }
+        all_fail += fails;
+        println!(
+            "== {name}: m {} mean {:.2} ratio {:.2} max {max} fails {fails}/{seeds}",
+            truth.paths(),
+            total as f64 / seeds as f64,
+            total as f64 / seeds as f64 / truth.paths() as f64
+        );
+    }
+    println!("total failures {all_fail}");
+    Ok(())
+}

@@ -1,0 +1,342 @@
+//! Behaviour of both strategies against ground truth (the simulated world
+//! and the scorer), on abstract graphs and the shipped worlds.
+
+use vtm_explorer::{to_dot, to_svg, CrossingObs, Decision, Explorer, ExplorerConfig, StrategyKind};
+use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, SimStart, VisionErrors};
+use vtm_world::score::GroundTruth;
+use vtm_world::World;
+
+fn exact() -> SimConfig {
+    SimConfig::new(VisionErrors::NONE, OdomDrift::NONE)
+}
+
+fn world(name: &str) -> World {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../worlds")
+        .join(format!("{name}.toml"));
+    World::load(&p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// A tree of 7 crossings: a hub with three branches, two of them forking.
+fn tree() -> GroundTruth {
+    GroundTruth::straight(
+        &[
+            [0.0, 0.0],
+            [20.0, 0.0],
+            [0.0, 20.0],
+            [-20.0, 0.0],
+            [35.0, 10.0],
+            [35.0, -10.0],
+            [-5.0, 38.0],
+        ],
+        &[(0, 1), (0, 2), (0, 3), (1, 4), (1, 5), (2, 6)],
+        3,
+    )
+}
+
+/// A loop of four (away from the base) with a tail to the base and a chord.
+fn loopy() -> GroundTruth {
+    GroundTruth::straight(
+        &[
+            [0.0, 0.0],
+            [20.0, 0.0],
+            [20.0, 20.0],
+            [0.0, 20.0],
+            [-15.0, -5.0],
+        ],
+        &[(0, 1), (1, 2), (2, 3), (3, 0), (0, 4), (1, 3)],
+        4,
+    )
+}
+
+fn start(from: usize, toward: usize, path: usize) -> SimStart {
+    SimStart {
+        from,
+        toward,
+        path,
+        fraction: 0.5,
+    }
+}
+
+#[test]
+fn paper_explores_a_tree_in_at_most_2n_steps() {
+    let t = tree();
+    let n = t.exits.len() as u64;
+    for seed in 0..20 {
+        let r = run(
+            &t,
+            start(3, 0, 2),
+            ExplorerConfig::new(StrategyKind::Paper),
+            seed,
+            &exact(),
+        );
+        assert!(r.correct, "seed {seed}: {:?}", r.score.reasons);
+        assert!(
+            r.traversals <= 2 * n,
+            "seed {seed}: {} steps for n = {n}",
+            r.traversals
+        );
+    }
+}
+
+#[test]
+fn paper_merging_on_base_sighting_recovers_loops() {
+    // Crossings look alike, so the paper strategy gives every crossing reached
+    // by an unexplored exit a new vertex; the loop away from the base is closed
+    // only by merging when the base is seen. A correct map therefore needs base
+    // merges that folded the duplicates: at least one per run.
+    let t = loopy();
+    for seed in 0..10 {
+        let ex = Explorer::new(ExplorerConfig::new(StrategyKind::Paper), seed);
+        let r = vtm_tests::graphsim::run_with(&t, start(4, 0, 4), ex, seed, &exact());
+        assert!(r.correct, "seed {seed}: {:?}", r.score.reasons);
+        assert!(r.traversals > t.paths() as u64);
+        assert!(
+            r.progress.base_merges >= 1,
+            "seed {seed}: no base merge: {}",
+            r.progress
+        );
+        assert_eq!(
+            r.progress.closures, 0,
+            "seed {seed}: the paper closes no loop otherwise"
+        );
+        assert_eq!(
+            r.map.vertices.len(),
+            t.positions.len(),
+            "seed {seed}: duplicates left"
+        );
+    }
+}
+
+#[test]
+fn terminal_condition_no_unexplored_exit() {
+    // A single path between two dead ends, the base at one of them.
+    let t = GroundTruth::straight(&[[0.0, 0.0], [0.0, 30.0]], &[(0, 1)], 0);
+    let mut ex = Explorer::new(ExplorerConfig::new(StrategyKind::Paper), 1);
+    let obs = |seq, entry: f64, base, y| CrossingObs {
+        seq,
+        exits_deg: vec![],
+        entry_deg: Some(entry),
+        base_seen: base,
+        odom_m: [0.0, y],
+        time_ns: seq * 1_000_000_000,
+    };
+    // Arrive at the north dead end (coming from the south): one unexplored exit.
+    let d = ex.on_crossing(&obs(1, 180.0, false, 30.0));
+    assert!(matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 180.0).abs() < 1e-9));
+    assert!(!ex.map().complete);
+    assert_eq!(ex.progress().unexplored_exits, 1);
+    // Arrive at the base: nothing unexplored anywhere, so exploration is complete.
+    let d = ex.on_crossing(&obs(2, 0.0, true, 0.0));
+    assert_eq!(d, Decision::Complete { seq: 2 });
+    let m = ex.map();
+    assert!(m.complete && m.unexplored() == 0);
+    assert!(vtm_world::score::score_truth(&m, &t).correct);
+    // Repeated and later reports keep saying complete.
+    assert_eq!(
+        ex.on_crossing(&obs(2, 0.0, true, 0.0)),
+        Decision::Complete { seq: 2 }
+    );
+}
+
+#[test]
+fn repeated_seq_returns_the_same_decision() {
+    let mut ex = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 3);
+    let o = CrossingObs {
+        seq: 7,
+        exits_deg: vec![10.0, 100.0, 200.0],
+        entry_deg: Some(280.0),
+        base_seen: false,
+        odom_m: [1.0, 2.0],
+        time_ns: 5,
+    };
+    let d = ex.on_crossing(&o);
+    for _ in 0..5 {
+        assert_eq!(ex.on_crossing(&o), d);
+    }
+    assert_eq!(ex.progress().traversals, 1);
+}
+
+const WORLDS: [&str; 6] = ["minimal", "small", "middle", "large", "rosarium", "default"];
+
+/// Runs `strategy` on every shipped world for seeds 0..10; returns per world
+/// (name, paths, total traversals, failing seeds with the scorer's reasons).
+fn sweep(strategy: StrategyKind, sim: &SimConfig) -> Vec<(&'static str, usize, u64, Vec<String>)> {
+    WORLDS
+        .iter()
+        .map(|&name| {
+            let w = world(name);
+            let t = GroundTruth::from_world(&w);
+            let mut total = 0;
+            let mut fails = Vec::new();
+            for seed in 0..10 {
+                let r = run(&t, start_of(&w), ExplorerConfig::new(strategy), seed, sim);
+                total += r.traversals;
+                if !r.correct {
+                    fails.push(format!("seed {seed}: {:?} {:?}", r.events, r.score.reasons));
+                }
+            }
+            (name, t.paths(), total, fails)
+        })
+        .collect()
+}
+
+/// The bar: on every shipped world x 10 seeds, with odometry drift,
+/// without and with the vision error model, the default strategy ends with
+/// a map the scorer accepts, traverses at most 1.6 m crossings on average per
+/// world, and at least 2.5 times fewer than `paper` on the same runs.
+#[test]
+fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
+    for errors in [VisionErrors::NONE, VisionErrors::TYPICAL] {
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        let default = sweep(StrategyKind::Default, &sim);
+        let paper = sweep(StrategyKind::Paper, &sim);
+        let (mut d_total, mut p_total) = (0, 0);
+        for ((name, m, total, fails), (_, _, p, _)) in default.iter().zip(&paper) {
+            assert!(fails.is_empty(), "{name} with {errors:?}: {fails:#?}");
+            let mean = *total as f64 / 10.0;
+            assert!(
+                mean <= 1.6 * *m as f64,
+                "{name} with {errors:?}: mean {mean} traversals for m = {m}"
+            );
+            d_total += total;
+            p_total += p;
+        }
+        assert!(
+            p_total as f64 >= 2.5 * d_total as f64,
+            "with {errors:?}: paper {p_total} vs default {d_total} traversals"
+        );
+    }
+}
+
+/// Each error alone at three times the typical rate (missed crossings,
+/// spurious crossings, azimuth noise): still no wrong map.
+#[test]
+fn default_is_correct_under_missed_and_spurious_crossings_at_three_times_the_rate() {
+    let t = VisionErrors::TYPICAL;
+    for errors in [
+        VisionErrors {
+            miss_p: 3.0 * t.miss_p,
+            ..VisionErrors::NONE
+        },
+        VisionErrors {
+            spurious_p: 3.0 * t.spurious_p,
+            azimuth_sigma_deg: t.azimuth_sigma_deg,
+            ..VisionErrors::NONE
+        },
+    ] {
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        for (name, _, _, fails) in sweep(StrategyKind::Default, &sim) {
+            assert!(fails.is_empty(), "{name} with {errors:?}: {fails:#?}");
+        }
+    }
+}
+
+/// A dead end that vision reports with one phantom exit straight on looks
+/// like a spurious crossing; when that exit is unavailable the report is
+/// placed as the real crossing it is and the map completes correctly.
+#[test]
+fn a_pass_through_without_a_way_on_is_a_real_crossing() {
+    let t = GroundTruth::straight(&[[0.0, 0.0], [-20.0, 0.0]], &[(0, 1)], 0);
+    let mut ex = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 5);
+    let obs = |seq, exits: Vec<f64>, entry: f64, base, x| CrossingObs {
+        seq,
+        exits_deg: exits,
+        entry_deg: Some(entry),
+        base_seen: base,
+        odom_m: [x, 0.0],
+        time_ns: seq * 1_000_000_000,
+    };
+    // The base is a dead end whose only exit leads west.
+    let d = ex.on_crossing(&obs(1, vec![], 270.0, true, 0.0));
+    assert!(matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 270.0).abs() < 1e-9));
+    // The west dead end, entered from the east, with a phantom exit straight on.
+    let d = ex.on_crossing(&obs(2, vec![270.0], 90.0, false, -20.0));
+    assert!(matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 270.0).abs() < 1e-9));
+    let d = ex.on_exit_unavailable(2, 270.0);
+    assert_eq!(d, Decision::Complete { seq: 2 });
+    let m = ex.map();
+    let s = vtm_world::score::score_truth(&m, &t);
+    assert!(m.complete && s.correct, "{:?}", s.reasons);
+}
+
+#[test]
+fn a_restored_explorer_makes_the_same_decisions() {
+    for (name, strategy) in [
+        ("middle", StrategyKind::Default),
+        ("small", StrategyKind::Paper),
+    ] {
+        let w = world(name);
+        let t = GroundTruth::from_world(&w);
+        for seed in 0..3 {
+            let base = SimConfig::new(VisionErrors::TYPICAL, OdomDrift::TYPICAL);
+            let plain = run(&t, start_of(&w), ExplorerConfig::new(strategy), seed, &base);
+            for k in [1, 3, 6] {
+                let sim = SimConfig {
+                    restart_at: Some(k),
+                    ..base
+                };
+                let resumed = run(&t, start_of(&w), ExplorerConfig::new(strategy), seed, &sim);
+                assert_eq!(
+                    resumed.decisions, plain.decisions,
+                    "{name} seed {seed} restart at {k}"
+                );
+                assert_eq!(resumed.map, plain.map);
+            }
+        }
+    }
+}
+
+#[test]
+fn state_json_round_trips_and_rejects_garbage() {
+    let w = world("small");
+    let t = GroundTruth::from_world(&w);
+    let mut sim = SimConfig::new(VisionErrors::NONE, OdomDrift::TYPICAL);
+    sim.max_steps = 4;
+    let r = run(
+        &t,
+        start_of(&w),
+        ExplorerConfig::new(StrategyKind::Default),
+        1,
+        &sim,
+    );
+    assert!(!r.complete);
+    let mut ex = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 1);
+    ex.on_crossing(&CrossingObs {
+        seq: 1,
+        exits_deg: vec![90.0, 200.0],
+        entry_deg: Some(0.0),
+        base_seen: true,
+        odom_m: [0.0, 0.0],
+        time_ns: 0,
+    });
+    let json = ex.to_state_json().unwrap();
+    let back = Explorer::from_state_json(&json).unwrap();
+    assert_eq!(back.to_state_json().unwrap(), json);
+    assert_eq!(back.map(), ex.map());
+    for bad in [
+        "",
+        "{}",
+        "[1,2]",
+        &json[..json.len() / 2],
+        &json.replace(vtm_explorer::STATE_FORMAT, "other/9"),
+    ] {
+        let e = Explorer::from_state_json(bad).unwrap_err();
+        assert_eq!(e.kind, vtm_explorer::ExplorerErrorKind::State);
+    }
+}
+
+#[test]
+fn outputs_name_every_vertex_and_edge() {
+    let w = world("minimal");
+    let m = vtm_world::score::exact_map(&w);
+    let dot = to_dot(&m);
+    assert!(dot.starts_with("digraph"));
+    assert_eq!(dot.matches(" -> ").count(), m.edges.len());
+    assert!(dot.contains("(base)"));
+    let svg = to_svg(&m);
+    assert!(svg.starts_with("<svg"));
+    assert_eq!(svg.matches("<circle").count(), m.vertices.len());
+    assert_eq!(svg.matches("<line").count(), m.edges.len());
+    assert!(svg.contains("#d22828"));
+}

@@ -1,0 +1,113 @@
+//! `vtm-score --world W --map M`: is the explorer's map correct for the
+//! world it explored? The explorer never sees the world, so a simulated
+//! run's verdict comes from here (`launch/vtm sim` runs it at the end).
+//!
+//! Prints one line, `map correct for world "NAME" (N paths)` or `map WRONG
+//! for world "NAME" (N paths): REASONS`. Exit status: 0 correct; 3 wrong
+//! (the scorer's reasons, or the map is not complete); 2 a file is
+//! missing or unreadable.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use vtm_world::map::TopoMap;
+use vtm_world::World;
+
+/// Scores an explorer's map (`vtm-map/1`) against a world (`vtm-world/1`).
+#[derive(Debug, Parser)]
+#[command(name = "vtm-score", version, about)]
+struct Args {
+    /// The world file the map was explored in.
+    #[arg(long)]
+    world: PathBuf,
+    /// The explorer's map (`out/map.json`).
+    #[arg(long)]
+    map: PathBuf,
+}
+
+/// Whether `map` is complete and correct for `world`, and the verdict line.
+fn verdict(map: &TopoMap, world: &World) -> (bool, String) {
+    let s = vtm_world::score::score(map, world);
+    let mut reasons = s.reasons;
+    if !map.complete {
+        reasons.push("the map is not complete".to_string());
+    }
+    let correct = s.correct && map.complete;
+    let mut line = format!(
+        "map {} for world {:?} ({} paths)",
+        if correct { "correct" } else { "WRONG" },
+        world.name,
+        world.paths.len()
+    );
+    if !correct {
+        line.push_str(&format!(": {}", reasons.join("; ")));
+    }
+    (correct, line)
+}
+
+fn load(args: &Args) -> Result<(TopoMap, World)> {
+    let text = std::fs::read_to_string(&args.map)
+        .with_context(|| format!("reading the map {}", args.map.display()))?;
+    let map =
+        TopoMap::from_json_str(&text).with_context(|| format!("the map {}", args.map.display()))?;
+    let world =
+        World::load(&args.world).with_context(|| format!("the world {}", args.world.display()))?;
+    Ok((map, world))
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match load(&args) {
+        Ok((map, world)) => {
+            let (correct, line) = verdict(&map, &world);
+            println!("{line}");
+            if correct {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(3)
+            }
+        }
+        Err(e) => {
+            eprintln!("vtm-score: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn world() -> World {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/minimal.toml");
+        World::load(&p).unwrap()
+    }
+
+    #[test]
+    fn the_true_map_is_correct_and_a_broken_or_unfinished_one_is_not() {
+        let w = world();
+        let good = vtm_world::score::exact_map(&w);
+        let (ok, line) = verdict(&good, &w);
+        assert!(ok, "{line}");
+        assert_eq!(
+            line,
+            format!(
+                "map correct for world {:?} ({} paths)",
+                w.name,
+                w.paths.len()
+            )
+        );
+
+        let mut broken = good.clone();
+        broken.edges[0].to = None;
+        let (ok, line) = verdict(&broken, &w);
+        assert!(!ok && line.starts_with("map WRONG for world"), "{line}");
+
+        let mut unfinished = good;
+        unfinished.complete = false;
+        let (ok, line) = verdict(&unfinished, &w);
+        assert!(!ok && line.ends_with("the map is not complete"), "{line}");
+    }
+}
