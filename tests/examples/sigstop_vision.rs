@@ -1,0 +1,162 @@
+//! SIGSTOP of vision in a real-process exploration (issue 10, "must show"):
+//! how soon the robot is at rest, how soon the supervisor has a new vision
+//! running, and whether the map is still correct.
+//!
+//! `cargo run --release -p vtm-tests --example sigstop_vision -- [WORLD] [SEED] [TIME_SCALE] [STOP_S]`
+//! (defaults `worlds/default.toml`, 1, 4, 10). It needs the service binaries
+//! next to it (`cargo build --release --workspace --bins`).
+//!
+//! The launch runs `launch/sim.toml` in a namespace of its own. Once vision
+//! is traversing a path (its state file says `Traverse`) with the robot
+//! moving at least 0.15 m/s (the simulator's ground truth), vision is
+//! SIGSTOPped and, `STOP_S` seconds of wall time later, SIGCONTed (by then
+//! the watchdog has killed it). Printed: simulated time from the stop to the
+//! robot at rest (|v| < 0.01 m/s and |w| < 0.01 rad/s in the simulator's
+//! ground truth), wall time from SIGSTOP to the new vision process, and the
+//! run's summary and the scorer's verdict. A measurement, not a test: the
+//! figures go into the README.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+use vtm_shared::ports::Subscriber;
+use vtm_shared::runtime::create_node;
+use vtm_shared::topics::GROUND_TRUTH;
+use vtm_tests::launch_state::{pid_of, vision_phase};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let world = root.join(args.first().map_or("worlds/default.toml", |s| s.as_str()));
+    let seed = args.get(1).map_or("1", |s| s.as_str()).to_string();
+    let scale: f64 = args.get(2).map_or(Ok(4.0), |s| s.parse())?;
+    let stop_s: f64 = args.get(3).map_or(Ok(10.0), |s| s.parse())?;
+    let bin_dir = std::env::current_exe()?
+        .parent()
+        .and_then(|p| p.parent())
+        .map(Path::to_path_buf)
+        .ok_or_else(|| anyhow::anyhow!("no binary directory beside the example"))?;
+    for b in [
+        "vtm-launch",
+        "vtm-sim",
+        "vtm-base",
+        "vtm-camera",
+        "vtm-vision",
+        "vtm-explorer",
+        "vtm-score",
+    ] {
+        anyhow::ensure!(
+            bin_dir.join(b).exists(),
+            "{} not found: build the binaries first (cargo build --release --workspace --bins)",
+            bin_dir.join(b).display()
+        );
+    }
+    let ns = format!("sigstop{}", std::process::id());
+    let dir = std::env::temp_dir().join(format!("vtm-sigstop-{}", std::process::id()));
+    let (out, run_dir) = (dir.join("out"), dir.join("run"));
+    std::fs::create_dir_all(&out)?;
+    std::env::set_var("VTM_NS", &ns);
+    let mut child = Command::new(bin_dir.join("vtm-launch"))
+        .arg(root.join("launch/sim.toml"))
+        .args(["--bin-dir", bin_dir.to_str().unwrap()])
+        .args(["--namespace", &ns, "--run-dir", run_dir.to_str().unwrap()])
+        .args(["--set", &format!("world={}", world.display())])
+        .args(["--set", &format!("out={}", out.display())])
+        .args(["--set", &format!("seed={seed}")])
+        .args(["--time-scale", &scale.to_string(), "--time-limit", "3000"])
+        .args(["--progress", "lines"])
+        .env("VTM_LOG", "warn")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()?;
+    let status = run_dir.join("launch-status.json");
+    let node = create_node("vtm-sigstop-probe")?;
+    let truth = Subscriber::new(&node, &GROUND_TRUTH)?;
+    // Wait (bounded) for vision traversing with the robot under way.
+    let deadline = Instant::now() + Duration::from_secs(300);
+    let (victim, before) = loop {
+        anyhow::ensure!(
+            Instant::now() < deadline,
+            "vision never traversed within 300 s"
+        );
+        anyhow::ensure!(child.try_wait()?.is_none(), "the launch ended early");
+        std::thread::sleep(Duration::from_millis(20));
+        let Some(t) = truth.latest()? else { continue };
+        if vision_phase(&run_dir).is_some_and(|(p, _)| p == "Traverse") && t.forward_mps > 0.15 {
+            if let Some(p) = pid_of(&status, "vision") {
+                break (p as i32, t);
+            }
+        }
+    };
+    let t0 = Instant::now();
+    kill(Pid::from_raw(victim), Signal::SIGSTOP)?;
+    let mut at_rest_s = None;
+    let mut restarted = None;
+    while t0.elapsed() < Duration::from_secs_f64(stop_s) {
+        std::thread::sleep(Duration::from_millis(5));
+        if at_rest_s.is_none() {
+            let mut last = None;
+            truth.drain(|t| {
+                if last.is_none() && t.forward_mps.abs() < 0.01 && t.turn_rate_radps.abs() < 0.01 {
+                    last = Some(t.time_ns);
+                }
+            })?;
+            if let Some(ns) = last {
+                at_rest_s = Some((ns.saturating_sub(before.time_ns)) as f64 * 1e-9);
+            }
+        }
+        if restarted.is_none() && pid_of(&status, "vision").is_some_and(|p| p as i32 != victim) {
+            restarted = Some(t0.elapsed());
+        }
+    }
+    let _ = kill(Pid::from_raw(victim), Signal::SIGCONT);
+    let end = Instant::now() + Duration::from_secs(1800);
+    let exit = loop {
+        if let Some(e) = child.try_wait()? {
+            break Some(e);
+        }
+        if Instant::now() > end {
+            let _ = child.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let verdict = Command::new(bin_dir.join("vtm-score"))
+        .arg("--world")
+        .arg(&world)
+        .arg("--map")
+        .arg(out.join("map.json"))
+        .output()?;
+    println!(
+        "world {}, seed {seed}, time scale {scale}: vision SIGSTOPped at {:.1} m/s",
+        world.display(),
+        before.forward_mps
+    );
+    println!(
+        "robot at rest {} after the stop (simulated time, from the last ground-truth sample before it)",
+        at_rest_s.map_or("NEVER".into(), |s| format!("{s:.2} s"))
+    );
+    println!(
+        "new vision process {} after SIGSTOP (wall time)",
+        restarted.map_or("NOT within the stop".into(), |d| format!(
+            "{:.2} s",
+            d.as_secs_f64()
+        ))
+    );
+    println!(
+        "launch exit: {}",
+        exit.map_or("time out".into(), |e| e.to_string())
+    );
+    println!(
+        "summary: {}",
+        std::fs::read_to_string(out.join("summary.txt"))
+            .unwrap_or_default()
+            .trim()
+    );
+    print!("{}", String::from_utf8_lossy(&verdict.stdout));
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}
