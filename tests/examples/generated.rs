@@ -1,0 +1,121 @@
+//! The explorer alone (`graphsim`) on generated worlds, the ones the
+//! repository does not contain: every kind of `vtm-worldgen`, several sizes
+//! and world seeds, several run seeds each. Prints per kind and size the
+//! crossings traversed (as a multiple of the paths m) and the failed runs,
+//! and every failure with the vision errors that happened and the scorer's
+//! reasons. The place to tune the default strategy (never the shipped six).
+//!
+//! `cargo run --release -p vtm-tests --example generated -- [MODE] [SIZES] [WORLD_SEEDS] [RUN_SEEDS] [KINDS]`
+//! MODE as `diagnose` (`typical`, `none`, `miss`, `count`, `spurious`,
+//! `noise`, `heavy`); SIZES a comma list of crossings (default `10,20,40,60`);
+//! WORLD_SEEDS and RUN_SEEDS counts (default 3 and 3); KINDS a comma list
+//! (default all). `VERBOSE=1` adds each failure's decisions and map.
+
+use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_world::score::GroundTruth;
+use vtm_worldgen::{generate, Kind};
+
+fn errors(mode: &str) -> VisionErrors {
+    let t = VisionErrors::TYPICAL;
+    match mode {
+        "none" => VisionErrors::NONE,
+        "miss" => VisionErrors {
+            miss_p: 3.0 * t.miss_p,
+            ..VisionErrors::NONE
+        },
+        "count" => VisionErrors {
+            wrong_count_p: 3.0 * t.wrong_count_p,
+            ..VisionErrors::NONE
+        },
+        "spurious" => VisionErrors {
+            spurious_p: 3.0 * t.spurious_p,
+            ..VisionErrors::NONE
+        },
+        "noise" => VisionErrors {
+            azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
+            ..VisionErrors::NONE
+        },
+        "heavy" => VisionErrors {
+            azimuth_sigma_deg: 6.0,
+            miss_p: 0.05,
+            spurious_p: 0.05,
+            wrong_count_p: 0.08,
+        },
+        _ => t,
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mode = args.first().map_or("typical", |s| s.as_str());
+    let sizes: Vec<usize> = args
+        .get(1)
+        .map_or("10,20,40,60", |s| s.as_str())
+        .split(',')
+        .map(str::parse)
+        .collect::<Result<_, _>>()?;
+    let world_seeds: u64 = args.get(2).map_or(Ok(3), |s| s.parse())?;
+    let run_seeds: u64 = args.get(3).map_or(Ok(3), |s| s.parse())?;
+    let kinds: Vec<Kind> = match args.get(4) {
+        Some(k) => k.split(',').map(str::parse).collect::<Result<_, _>>()?,
+        None => Kind::ALL.to_vec(),
+    };
+    let verbose = std::env::var_os("VERBOSE").is_some();
+    let sim = SimConfig::new(errors(mode), OdomDrift::TYPICAL);
+    let (mut runs, mut fails, mut sum_ratio) = (0u64, 0u64, 0.0);
+    println!("mode {mode}: kind crossings | runs, mean traversals / m, worst / m, failed");
+    for kind in kinds {
+        for &n in &sizes {
+            let (mut k_runs, mut k_fails, mut k_ratio, mut k_worst) = (0u64, 0u64, 0.0, 0.0f64);
+            for ws in 1..=world_seeds {
+                let g = generate(kind, n, ws)?;
+                let truth = GroundTruth::from_world(&g.world);
+                let m = g.world.paths.len() as f64;
+                for seed in 0..run_seeds {
+                    let r = run(
+                        &truth,
+                        start_of(&g.world),
+                        ExplorerConfig::new(StrategyKind::Default),
+                        seed,
+                        &sim,
+                    );
+                    let ratio = r.traversals as f64 / m;
+                    k_runs += 1;
+                    k_ratio += ratio;
+                    k_worst = k_worst.max(ratio);
+                    if !r.correct {
+                        k_fails += 1;
+                        println!(
+                            "  FAIL {}-{n}-s{ws} run seed {seed}: complete {} traversals {} events {:?} reasons {:?}",
+                            kind.name(),
+                            r.complete,
+                            r.traversals,
+                            r.events,
+                            r.score.reasons
+                        );
+                        if verbose {
+                            println!("    decisions {:?}", r.decisions);
+                            println!("    map {}", serde_json::to_string(&r.map)?);
+                        }
+                    }
+                }
+            }
+            println!(
+                "{:>8} {n:>3} | {k_runs:>3} runs, {:.2} m, worst {:.2} m, {k_fails} failed",
+                kind.name(),
+                k_ratio / k_runs as f64,
+                k_worst
+            );
+            runs += k_runs;
+            fails += k_fails;
+            sum_ratio += k_ratio;
+        }
+    }
+    println!(
+        "all: {runs} runs, mean {:.2} m, {fails} failed ({:.1}%)",
+        sum_ratio / runs as f64,
+        100.0 * fails as f64 / runs as f64
+    );
+    Ok(())
+}
