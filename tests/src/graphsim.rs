@@ -157,18 +157,10 @@ pub fn start_of(world: &vtm_world::World) -> SimStart {
     }
 }
 
-/// N(0, `sigma`²) by Box-Muller, two uniform draws per sample whatever `sigma`.
-///
-/// Kept, not `vtm_world::robot::gaussian` (`rand_distr`), on purpose: the
-/// explorer's fixed-seed sweeps (`tests/lab/explore.rs`) pass on this
-/// sequence; on `rand_distr`'s they fail 2 of their runs (the failure rates
-/// over 100 seeds stay those documented for `typical`, 7/600, but missed
-/// crossings alone at 3x go from 0/600 to 4/600, three of them never ending
-/// on `large`). Re-baselining that belongs to the explorer's owner.
+/// N(0, `sigma`²): the one Gaussian of the simulators,
+/// [`vtm_world::robot::gaussian`] (`rand_distr`).
 pub fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
-    let u1: f64 = rng.gen::<f64>().max(1e-12);
-    let u2: f64 = rng.gen();
-    sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    vtm_world::robot::gaussian(rng, sigma)
 }
 
 struct Odom {

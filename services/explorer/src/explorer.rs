@@ -1,7 +1,7 @@
 //! The explorer: the walk every strategy shares over the [`Graph`] — where
 //! the robot is, the decision it owes, the exits vision reported
 //! unavailable, the bounds on repeated reports, the terminal condition —
-//! driving one [`Strategy`](crate::strategy::Strategy).
+//! driving one [`Strategy`].
 
 use crate::model::Graph;
 use crate::strategy::{dist, AnyStrategy, ExplorerConfig, Leg, Report, Strategy};
@@ -20,6 +20,13 @@ pub const STATE_FORMAT: &str = "vtm-explorer-state/2";
 pub const MAX_REPEATS: u32 = 6;
 /// The only way out of a crossing reported unavailable is tried again at most this often.
 pub const MAX_ONLY_WAY_RETRIES: usize = 2;
+/// Decisions in a row that head for an unexplored exit elsewhere (a route,
+/// or a random drive when none is reachable) without ever arriving at one:
+/// after `ROUTE_LEGS_PER_VERTEX` per known vertex plus `ROUTE_LEGS_MIN` the
+/// map no longer matches the paths driven and the run ends with a failure
+/// (before: runs that routed for ever, 2000 reports in the graph simulator).
+pub const ROUTE_LEGS_PER_VERTEX: u32 = 4;
+pub const ROUTE_LEGS_MIN: u32 = 20;
 /// Arrivals closer than this to the previous one (dead-reckoned, m) are "the same place".
 pub const SAME_PLACE_M: f64 = 0.5;
 
@@ -60,6 +67,10 @@ struct Walk {
     repeats: u32,
     /// Why the exploration was given up (see [`Explorer::failure`]).
     failed: Option<String>,
+    /// Decisions in a row that head elsewhere for an unexplored exit (see
+    /// [`ROUTE_LEGS_PER_VERTEX`]).
+    #[serde(default)]
+    routing: u32,
 }
 
 impl Explorer {
@@ -84,6 +95,7 @@ impl Explorer {
                 unavailable: Vec::new(),
                 repeats: 0,
                 failed: None,
+                routing: 0,
             },
         }
     }
@@ -474,19 +486,33 @@ impl Walk {
         };
         let open = self.g.unexplored(at);
         if !open.is_empty() {
+            self.routing = 0;
             let since = self.since_base_s(time_ns);
             let k = s.choose(&self.g, &mut self.rng, at, &open, since);
             return exit(&self.g, k);
         }
         let g = &self.g;
         let open_at = |x: usize| g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none());
-        if let Some((k, _)) = g.route_to(at, open_at).or_else(|| s.verify_route(g, at)) {
-            return exit(g, k);
-        }
-        if self.g.total_unexplored() == 0 {
+        let route = g.route_to(at, open_at).or_else(|| s.verify_route(g, at));
+        if route.is_none() && self.g.total_unexplored() == 0 {
             // Terminal condition: no vertex has an unexplored exit.
             self.complete = true;
             return Decision::Complete { seq };
+        }
+        // Heading elsewhere for an unexplored exit: bounded.
+        self.routing += 1;
+        let bound = ROUTE_LEGS_MIN + ROUTE_LEGS_PER_VERTEX * self.g.alive().count() as u32;
+        if self.routing > bound {
+            let why = format!(
+                "{} decisions in a row headed for one of the {} unexplored exits without reaching \
+                 one (bound {bound}): the map no longer matches the paths driven",
+                self.routing - 1,
+                self.g.total_unexplored()
+            );
+            return self.give_up(seq, why);
+        }
+        if let Some((k, _)) = route {
+            return exit(&self.g, k);
         }
         if let Some(k) = s.unreachable_exit(&self.g, &mut self.rng, at) {
             return exit(&self.g, k);

@@ -33,28 +33,24 @@
 //! [`service`] (deduplication of reports, the persisted [`service::ServiceState`],
 //! the resend and completion policy); its file I/O is the shell module [`store`].
 //!
-//! Measured by `cargo run --release -p vtm-tests --example compare`
-//! (graph simulator, 10 seeds per cell, odometry drift on: ±4% scale,
-//! heading random walk 1.5°/sqrt(100 m), 0.05 m/sqrt(m); "errors" = azimuth
-//! σ 4°, 2% missed crossings, 2% spurious crossings per path, 3% wrong exit
-//! counts). Mean traversals / ratio to m / failures:
+//! Every retry loop of the walk has a bound and a counter: an arrival
+//! repeated at one place ([`explorer::MAX_REPEATS`]), the only way out
+//! reported unavailable ([`explorer::MAX_ONLY_WAY_RETRIES`]), decisions in a
+//! row that route for an unexplored exit without reaching one
+//! ([`explorer::ROUTE_LEGS_PER_VERTEX`]); past it the run ends with
+//! [`Explorer::failure`] set, never in an endless loop.
 //!
-//! | world    | n  | m  | paper          | paper+errors    | default       | default+errors |
-//! |----------|----|----|----------------|-----------------|---------------|----------------|
-//! | minimal  | 4  | 4  | 16.0/4.00/0    | 16.8/4.20/2     | 5.3/1.32/0    | 5.5/1.38/0     |
-//! | small    | 5  | 6  | 17.9/2.98/0    | 21.1/3.52/4     | 8.0/1.33/0    | 8.2/1.37/0     |
-//! | middle   | 8  | 10 | 38.6/3.86/0    | 48.1/4.81/9     | 13.7/1.37/0   | 14.2/1.42/0    |
-//! | large    | 14 | 18 | 89.9/4.99/0    | 119.8/6.66/9    | 25.9/1.44/0   | 26.2/1.46/0    |
-//! | rosarium | 4  | 4  | 7.0/1.75/0     | 7.1/1.77/0      | 5.0/1.25/0    | 5.0/1.25/0     |
-//! | default  | 6  | 7  | 21.6/3.09/0    | 23.5/3.36/7     | 10.0/1.43/0   | 10.1/1.44/0    |
-//!
-//! Mean ratio: paper 3.45 (0 failures), paper+errors 4.05 (31), default
-//! 1.36 (0), default+errors 1.39 (0). Over 100 seeds per world
-//! (`--example diagnose -- 100 typical`) the default strategy fails 8/600
-//! runs with errors, all of one kind: vision dropped an exit at a crossing
-//! it saw only once and that exit leads to a branch reachable only through
-//! it (a dead end); `verify_once_seen` removes these at +0.0-0.7 m (minimal and rosarium +0.7).
-//! Missed crossings alone at 3x rate: 0/600 failures.
+//! Measured with the graph simulator (`vtm_tests::graphsim`; tables and
+//! commands in the top README, "Exploration"): on the shipped worlds, 10
+//! seeds, odometry drift on, mean traversals per path `paper` 3.51 (3.60
+//! and 31 failures of 60 with vision errors), `default` 1.36 (1.41, 2
+//! failures). Over 100 seeds per world (`--example diagnose -- 100 MODE`)
+//! `default` fails 7/600 runs with errors, mostly one kind: vision dropped
+//! an exit at a crossing it saw only once and that exit leads to a branch
+//! reachable only through it (`verify_once_seen` removes these at up to
+//! +0.7 m); 4/600 with missed crossings alone at 3x. On generated worlds
+//! (`--example generated`) it fails 15% of runs with errors, most of them
+//! at 40-60 crossings where drift breaks the association (issue 13).
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
 //! at least once (m); depth-first search with recognisable crossings traverses

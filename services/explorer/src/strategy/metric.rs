@@ -402,15 +402,28 @@ impl MetricMap<'_> {
         }
     }
 
-    /// Sets `p.kp -> q` and `q.kq -> p` unless either already leads elsewhere.
+    /// Sets `p.kp -> q` and `q.kq -> p` unless either already leads
+    /// elsewhere. When only `q.kq` does (the leg contradicts the map: one
+    /// of its ends was placed wrongly), `p.kp` stays unexplored and is
+    /// driven again once; the second contradiction records it one way, so
+    /// that no exit is driven for ever (before: runs that never ended).
     fn link(&mut self, p: usize, kp: usize, q: usize, kq: Option<usize>) {
         let free = |x: usize, k: usize, y: usize| {
             self.g.v[x].slots[k].to.is_none_or(|t| self.g.find(t) == y)
         };
-        if !free(p, kp, q) || kq.is_some_and(|k| !free(q, k, p)) {
+        if !free(p, kp, q) {
             return;
         }
         let len = dist(self.g.v[p].pos, self.g.v[q].pos);
+        if kq.is_some_and(|k| !free(q, k, p)) {
+            let s = &mut self.g.v[p].slots[kp];
+            s.suspect += 1;
+            if s.suspect >= 2 {
+                s.to = Some(q);
+                s.length_m.get_or_insert(len);
+            }
+            return;
+        }
         let s = &mut self.g.v[p].slots[kp];
         s.to = Some(q);
         s.length_m.get_or_insert(len);
