@@ -3,7 +3,8 @@
 //! the scorer's reasons.
 //!
 //! `cargo run --release -p vtm-tests --example diagnose -- [SEEDS] [MODE] [WORLD]`
-//! MODE: `typical` (default), `none`, `miss`, `count`, `spurious`, `noise`, `heavy`.
+//! MODE: `typical` (default), `none`, `miss`, `count`, `spurious`, `noise`, `heavy`
+//! ([`VisionErrors::by_name`](vtm_tests::graphsim::VisionErrors::by_name)).
 
 use std::path::PathBuf;
 use vtm_explorer::{ExplorerConfig, StrategyKind};
@@ -16,33 +17,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(100);
     let mode = args.next().unwrap_or_else(|| "typical".into());
     let only = args.next();
-    let t = VisionErrors::TYPICAL;
-    let errors = match mode.as_str() {
-        "none" => VisionErrors::NONE,
-        "miss" => VisionErrors {
-            miss_p: 3.0 * t.miss_p,
-            ..VisionErrors::NONE
-        },
-        "count" => VisionErrors {
-            wrong_count_p: 3.0 * t.wrong_count_p,
-            ..VisionErrors::NONE
-        },
-        "spurious" => VisionErrors {
-            spurious_p: 3.0 * t.spurious_p,
-            ..VisionErrors::NONE
-        },
-        "noise" => VisionErrors {
-            azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
-            ..VisionErrors::NONE
-        },
-        "heavy" => VisionErrors {
-            azimuth_sigma_deg: 6.0,
-            miss_p: 0.05,
-            spurious_p: 0.05,
-            wrong_count_p: 0.08,
-        },
-        _ => t,
-    };
+    let errors = VisionErrors::by_name(&mode).ok_or_else(|| {
+        format!("unknown mode {mode:?}: none, typical, miss, count, spurious, noise or heavy")
+    })?;
     let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
     let names = ["minimal", "small", "middle", "large", "rosarium", "default"];
     let verbose = std::env::var_os("VERBOSE").is_some();

@@ -16,36 +16,6 @@ use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
 
-fn errors(mode: &str) -> VisionErrors {
-    let t = VisionErrors::TYPICAL;
-    match mode {
-        "none" => VisionErrors::NONE,
-        "miss" => VisionErrors {
-            miss_p: 3.0 * t.miss_p,
-            ..VisionErrors::NONE
-        },
-        "count" => VisionErrors {
-            wrong_count_p: 3.0 * t.wrong_count_p,
-            ..VisionErrors::NONE
-        },
-        "spurious" => VisionErrors {
-            spurious_p: 3.0 * t.spurious_p,
-            ..VisionErrors::NONE
-        },
-        "noise" => VisionErrors {
-            azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
-            ..VisionErrors::NONE
-        },
-        "heavy" => VisionErrors {
-            azimuth_sigma_deg: 6.0,
-            miss_p: 0.05,
-            spurious_p: 0.05,
-            wrong_count_p: 0.08,
-        },
-        _ => t,
-    }
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mode = args.first().map_or("typical", |s| s.as_str());
@@ -62,7 +32,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => Kind::ALL.to_vec(),
     };
     let verbose = std::env::var_os("VERBOSE").is_some();
-    let sim = SimConfig::new(errors(mode), OdomDrift::TYPICAL);
+    let errors = VisionErrors::by_name(mode).ok_or_else(|| {
+        format!("unknown mode {mode:?}: none, typical, miss, count, spurious, noise or heavy")
+    })?;
+    let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
     let (mut runs, mut fails, mut sum_ratio) = (0u64, 0u64, 0.0);
     println!("mode {mode}: kind crossings | runs, mean traversals / m, worst / m, failed");
     for kind in kinds {

@@ -50,6 +50,43 @@ impl VisionErrors {
     };
 }
 
+impl VisionErrors {
+    /// The error conditions of the examples by name: `none`, `typical`, one
+    /// error alone at three times the typical rate (`miss`, `count`,
+    /// `spurious`, `noise`), or `heavy`; `None` for another name.
+    pub fn by_name(name: &str) -> Option<VisionErrors> {
+        let t = VisionErrors::TYPICAL;
+        let alone = VisionErrors::NONE;
+        Some(match name {
+            "none" => alone,
+            "typical" => t,
+            "miss" => VisionErrors {
+                miss_p: 3.0 * t.miss_p,
+                ..alone
+            },
+            "count" => VisionErrors {
+                wrong_count_p: 3.0 * t.wrong_count_p,
+                ..alone
+            },
+            "spurious" => VisionErrors {
+                spurious_p: 3.0 * t.spurious_p,
+                ..alone
+            },
+            "noise" => VisionErrors {
+                azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
+                ..alone
+            },
+            "heavy" => VisionErrors {
+                azimuth_sigma_deg: 6.0,
+                miss_p: 0.05,
+                spurious_p: 0.05,
+                wrong_count_p: 0.08,
+            },
+            _ => return None,
+        })
+    }
+}
+
 /// Odometry error model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OdomDrift {
