@@ -8,7 +8,8 @@
 //! time_scale = 1.0             # VTM_TIME_SCALE (number, or a string such as "${k}")
 //! run_dir = "${run_dir}"      # VTM_RUN_DIR; default: the per-user private
 //!                              # $XDG_RUNTIME_DIR/vtm-${ns}, else <tmp>/vtm-<uid>-${ns}
-//! time_limit_s = 0             # 0: none
+//! time_limit_s = 0             # wall-clock seconds of the launch, not scaled
+//!                              # by time_scale (exit status 3); 0: none
 //! stop_grace_ms = 3000         # SIGTERM, then SIGKILL after this
 //! remove_at_start = ["${run_dir}/explorer-state.json"]  # stale state of an earlier run
 //! log_file = "${out}/run.log"  # every output line of every service and of the

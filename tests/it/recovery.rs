@@ -32,7 +32,8 @@ fn exploration_survives_sigkill_of_vision_base_and_camera_with_a_correct_map() {
     let (run, mut cmd) = SimRun::new("recov", "worlds/minimal.toml");
     let (out, run_dir) = (&run.out, &run.run_dir);
     let mut child = cmd
-        .args(["--time-scale", "3", "--time-limit", "900"])
+        // The time limit is wall-clock seconds (300 s, 900 s simulated at 3x).
+        .args(["--time-scale", "3", "--time-limit", "300"])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -78,7 +79,7 @@ fn exploration_survives_sigkill_of_vision_base_and_camera_with_a_correct_map() {
         );
         kills.push(service);
     }
-    // Bounded by the launch's time limit (900 s simulated, 300 s at 3x).
+    // Bounded by the launch's time limit (300 s of wall time).
     let end = wait_for(Duration::from_secs(400), || child.try_wait().ok().flatten());
     let Some(exit) = end else {
         let _ = child.kill();

@@ -9,8 +9,8 @@ other), seed S for the world and the fault schedule (`--chaos S --faults N`).
 Prints one line per run (verdict from vtm-score, crossings traversed, faults
 injected and by which signal, restart times) and writes OUT/results.json.
 A measurement aid for issue 10 (the "must show"), not a test: it asserts nothing.
-A run is a livelock when it hits its time limit (`--time-limit`, 6x the
-world's fault-free simulated time)."""
+A run is a livelock when it hits its time limit (`--time-limit`, wall-clock
+seconds: 6x the world's fault-free simulated time over the time scale)."""
 import json, os, re, subprocess, sys, time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
@@ -28,7 +28,7 @@ def seeds(spec):
 def run(out, world, seed, faults, scale):
     d = os.path.join(out, "%s-s%d" % (world, seed))
     os.makedirs(d, exist_ok=True)
-    limit = 6 * FAULT_FREE_S.get(world, 1500)
+    limit = int(6 * FAULT_FREE_S.get(world, 1500) / float(scale))
     env = dict(os.environ, VTM_NS="chaosb%d%s%d" % (os.getpid(), world[:3], seed), VTM_LOG="warn")
     cmd = [os.path.join(ROOT, "launch", "vtm"), "sim", "--world", os.path.join(ROOT, "worlds", world + ".toml"),
            "--seed", str(seed), "--chaos", str(seed), "--faults", str(faults), "--time-scale", str(scale),
