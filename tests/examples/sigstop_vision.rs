@@ -2,13 +2,13 @@
 //! how soon the robot is at rest, how soon the supervisor has a new vision
 //! running, and whether the map is still correct.
 //!
-//! `cargo run --release -p vtm-tests --example sigstop_vision -- [WORLD] [SEED] [TIME_SCALE] [STOP_S]`
-//! (defaults `worlds/default.toml`, 1, 4, 10). It needs the service binaries
+//! `cargo run --release -p vtm-tests --example sigstop_vision -- [WORLD] [SEED] [TIME_SCALE] [STOP_S] [MIN_MPS]`
+//! (defaults `worlds/default.toml`, 1, 4, 10, 0.15). It needs the service binaries
 //! next to it (`cargo build --release --workspace --bins`).
 //!
 //! The launch runs `launch/sim.toml` in a namespace of its own. Once vision
 //! is traversing a path (its state file says `Traverse`) with the robot
-//! moving at least 0.15 m/s (the simulator's ground truth), vision is
+//! moving at least `MIN_MPS` (the simulator's ground truth), vision is
 //! SIGSTOPped and, `STOP_S` seconds of wall time later, SIGCONTed (by then
 //! the watchdog has killed it). Printed: simulated time from the stop to the
 //! robot at rest (|v| < 0.01 m/s and |w| < 0.01 rad/s in the simulator's
@@ -34,6 +34,7 @@ fn main() -> anyhow::Result<()> {
     let seed = args.get(1).map_or("1", |s| s.as_str()).to_string();
     let scale: f64 = args.get(2).map_or(Ok(4.0), |s| s.parse())?;
     let stop_s: f64 = args.get(3).map_or(Ok(10.0), |s| s.parse())?;
+    let min_mps: f64 = args.get(4).map_or(Ok(0.15), |s| s.parse())?;
     let bin_dir = std::env::current_exe()?
         .parent()
         .and_then(|p| p.parent())
@@ -85,7 +86,8 @@ fn main() -> anyhow::Result<()> {
         anyhow::ensure!(child.try_wait()?.is_none(), "the launch ended early");
         std::thread::sleep(Duration::from_millis(20));
         let Some(t) = truth.latest()? else { continue };
-        if vision_phase(&run_dir).is_some_and(|(p, _)| p == "Traverse") && t.forward_mps > 0.15 {
+        if vision_phase(&run_dir).is_some_and(|(p, _)| p == "Traverse") && t.forward_mps >= min_mps
+        {
             if let Some(p) = pid_of(&status, "vision") {
                 break (p as i32, t);
             }
