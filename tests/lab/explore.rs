@@ -445,3 +445,82 @@ fn outputs_name_every_vertex_and_edge() {
     assert_eq!(svg.matches("<line").count(), m.edges.len());
     assert!(svg.contains("#d22828"));
 }
+
+/// A crossing first reported with two of its exits fused into one (seen in
+/// the real pipeline right after a vision restart: 10 deg for 346 and 41
+/// deg) became a vertex of its own; later visits of the same crossing, with
+/// all its exits, made a second vertex at the same place, and the map
+/// routed between the base and that second vertex for ever toward the
+/// phantom exit of the first. The known edge driven along now says where
+/// the robot is: the run completes with one vertex per crossing.
+///
+/// World: base B with exits 91 (to C) and 227 (to dead end D); C 16.5 m
+/// east of B with exits 272 (to B), 346 and 41 (to dead ends E and F). The
+/// robot starts on the way from B to C.
+#[test]
+fn a_crossing_first_seen_with_fused_exits_is_not_mapped_twice() {
+    use nalgebra::Vector2;
+    use vtm_world::geometry::{azimuth_diff_deg, bearing_deg};
+    let pos = [
+        Vector2::new(-5.4, -1.0),                     // B, the base
+        Vector2::new(11.1, -0.9),                     // C
+        Vector2::new(-5.4, -1.0) + 15.0 * dir(227.0), // D
+        Vector2::new(11.1, -0.9) + 15.0 * dir(346.0), // E
+        Vector2::new(11.1, -0.9) + 15.0 * dir(41.0),  // F
+    ];
+    fn dir(az: f64) -> Vector2<f64> {
+        Vector2::new(az.to_radians().sin(), az.to_radians().cos())
+    }
+    let edges = [(0, 1), (0, 2), (1, 3), (1, 4)];
+    let exits = |c: usize| -> Vec<(f64, usize)> {
+        edges
+            .iter()
+            .filter_map(|&(a, b)| match c {
+                _ if a == c => Some((bearing_deg(pos[a], pos[b]), b)),
+                _ if b == c => Some((bearing_deg(pos[b], pos[a]), a)),
+                _ => None,
+            })
+            .collect()
+    };
+    let report = |seq: u64, at: usize, from: usize| {
+        let all = exits(at);
+        let entry = all.iter().find(|e| e.1 == from).map(|e| e.0);
+        CrossingObs {
+            seq,
+            exits_deg: all.iter().filter(|e| e.1 != from).map(|e| e.0).collect(),
+            entry_deg: entry,
+            base_seen: at == 0,
+            odom_m: [pos[at].x, pos[at].y],
+            time_ns: seq * 20_000_000_000,
+        }
+    };
+    let mut e = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 1);
+    // The first report at C: 346 and 41 fused into one exit at 10 degrees.
+    let mut first = report(1, 1, 0);
+    first.exits_deg = vec![10.0];
+    let (mut at, mut d) = (1, e.on_crossing(&first));
+    let mut seq = 1;
+    while let Decision::Exit { azimuth_deg, .. } = d {
+        assert!(seq < 60, "no end after {seq} reports: {:?}", e.progress());
+        seq += 1;
+        let (az, next) = exits(at)
+            .into_iter()
+            .min_by(|a, b| {
+                azimuth_diff_deg(a.0, azimuth_deg)
+                    .abs()
+                    .total_cmp(&azimuth_diff_deg(b.0, azimuth_deg).abs())
+            })
+            .unwrap();
+        d = if azimuth_diff_deg(az, azimuth_deg).abs() > 35.0 {
+            e.on_exit_unavailable(seq - 1, azimuth_deg)
+        } else {
+            let r = report(seq, next, at);
+            at = next;
+            e.on_crossing(&r)
+        };
+    }
+    assert!(e.failure().is_none(), "{:?}", e.failure());
+    let map = e.map();
+    assert_eq!(map.vertices.len(), 5, "one vertex per crossing: {map:?}");
+    assert!(seq <= 16, "{seq} reports");
+}

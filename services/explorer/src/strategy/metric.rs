@@ -167,7 +167,10 @@ impl MetricMap<'_> {
         let v = match (base_seen, base) {
             (true, Some(b)) => b,
             (true, None) => self.g.add_vertex(est, true),
-            (false, _) => match self.associate(u, est, exits, entry, travelled) {
+            (false, _) => match self
+                .expected(u, ku, est, travelled)
+                .or_else(|| self.associate(u, est, exits, entry, travelled))
+            {
                 Some(w) => w,
                 None => self.g.add_vertex(est, false),
             },
@@ -249,6 +252,18 @@ impl MetricMap<'_> {
             suspect: 0,
         });
         self.g.v[v].slots.len() - 1
+    }
+
+    /// The vertex a known edge leads to, when the leg drove along it and
+    /// the arrival is where that vertex is (within the drift gate): it is
+    /// that vertex, whatever exits vision reported this time. Without this,
+    /// one bad report made a duplicate that the map then routed to for
+    /// ever (seen in the real pipeline after a vision restart: a crossing
+    /// reported once with two of its three exits fused into one).
+    fn expected(&self, u: usize, ku: usize, est: [f64; 2], travelled: f64) -> Option<usize> {
+        let t = self.g.find(self.g.v[u].slots[ku].to?);
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        (t != u && !self.g.v[t].base && dist(self.g.v[t].pos, est) < gate).then_some(t)
     }
 
     /// The known vertex an arrival at `est` is, if any: within the drift
