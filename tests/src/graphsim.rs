@@ -7,7 +7,8 @@
 //! unavailable when none is within [`UNAVAILABLE_DEG`]). The position vision
 //! reports (its compass-aided dead reckoning) is the true displacement with a
 //! per-run scale error, a heading bias random walk and per-metre noise
-//! ([`OdomDrift`]). Noise comes from one seeded generator through [`gaussian`].
+//! ([`OdomDrift`]). Noise comes from one seeded generator through
+//! [`vtm_world::robot::gaussian`] (`rand_distr`), as in every simulator.
 
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
@@ -16,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use vtm_explorer::{CrossingObs, Decision, Explorer, ExplorerConfig};
 use vtm_world::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
 use vtm_world::map::TopoMap;
+use vtm_world::robot::gaussian;
 use vtm_world::score::{score_truth, GroundTruth, Score};
 
 /// A decided azimuth farther than this from every exit is "unavailable".
@@ -192,12 +194,6 @@ pub fn start_of(world: &vtm_world::World) -> SimStart {
         path: world.start.path,
         fraction: world.start.fraction,
     }
-}
-
-/// N(0, `sigma`²): the one Gaussian of the simulators,
-/// [`vtm_world::robot::gaussian`] (`rand_distr`).
-pub fn gaussian(rng: &mut ChaCha8Rng, sigma: f64) -> f64 {
-    vtm_world::robot::gaussian(rng, sigma)
 }
 
 struct Odom {

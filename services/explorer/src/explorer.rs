@@ -427,8 +427,9 @@ impl Walk {
         let d = self.decide(s, seq, self.last_time_ns);
         if skipped {
             self.g = saved;
-            if matches!(d, Decision::Complete { .. }) {
-                // Complete only because known exits were skipped.
+            // Complete only because known exits were skipped (a run given
+            // up inside `decide` keeps its own reason).
+            if matches!(d, Decision::Complete { .. }) && self.failed.is_none() {
                 self.complete = false;
                 return Err(self.give_up(
                     seq,
