@@ -1,14 +1,21 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-tests --example accuracy -- [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
+//! `cargo run --release -p vtm-tests --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
-//! ground-truth renderer of the harness). Prints one table row per world and
-//! the totals.
+//! ground-truth renderer of the harness). `--sensors` says what GeNav's
+//! odometry and compass are: `true` the true pose (exact odometry, 1 degree
+//! of compass noise), `sim` the simulated robot's (the odometry error model
+//! of `vtm_world::robot`, the TCM2 emulator's compass model: 3 degrees of
+//! local distortion, 0.5 degrees of noise, and 2 frames, 0.13 s, of sensor
+//! latency), `both` (default) each in turn and the two side by side. Prints
+//! one table row per world and the totals.
 
 use std::path::PathBuf;
+use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_tests::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
 use vtm_vision::VisionConfig;
+use vtm_world::robot::OdometryErrorModel;
 use vtm_world::{CameraModel, Pose2, World};
 
 struct Sim(vtm_render::Renderer);
@@ -27,6 +34,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let mut verbose = false;
     let mut seed = 7u64;
+    let mut sensors = "both".to_string();
     // --lag: the real pipeline's conditions, roughly: 0.2 s actuator lag,
     // 0.13 s sensor latency, the P3AT's 0.3 m/s^2 and a slow rotation.
     let mut lag = false;
@@ -38,6 +46,7 @@ fn main() {
             "--max-time" => max_time = args.next().and_then(|s| s.parse().ok()).unwrap_or(max_time),
             "--config" => config = args.next().map(PathBuf::from),
             "--seed" => seed = args.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
+            "--sensors" => sensors = args.next().unwrap_or_default(),
             _ => worlds.push(PathBuf::from(a)),
         }
     }
@@ -62,6 +71,97 @@ fn main() {
         }),
         None => VisionConfig::default(),
     };
+    let modes: &[Sensors] = match sensors.as_str() {
+        "true" => &[Sensors::True],
+        "sim" => &[Sensors::Simulated],
+        "both" => &[Sensors::True, Sensors::Simulated],
+        m => {
+            eprintln!("--sensors {m:?}: one of true, sim, both");
+            std::process::exit(2)
+        }
+    };
+    let mut summaries = Vec::new();
+    for &mode in modes {
+        println!("sensors: {}", mode.describe());
+        summaries.push(table(
+            &worlds, &camera, &cfg, mode, gt, lag, seed, max_time, verbose,
+        ));
+    }
+    if let [t, s] = &summaries[..] {
+        println!("\nside by side: true pose | simulated odometry and compass");
+        println!(
+            "{:<10} {:>15} {:>15} {:>17} {:>15} {:>15}",
+            "world", "recall", "false", "exits <=15deg", "mean_deg", "max_deg"
+        );
+        for (a, b) in t.iter().zip(s) {
+            println!(
+                "{:<10} {:>7}|{:<7} {:>7}|{:<7} {:>8}|{:<8} {:>7.1}|{:<7.1} {:>7.1}|{:<7.1}",
+                a.0,
+                format!("{}/{}", a.1.recognised, a.1.visits),
+                format!("{}/{}", b.1.recognised, b.1.visits),
+                a.1.false_reports,
+                b.1.false_reports,
+                format!(
+                    "{}/{}",
+                    a.1.exits_within(15.0),
+                    a.1.exits_matched() + a.1.exits_missing()
+                ),
+                format!(
+                    "{}/{}",
+                    b.1.exits_within(15.0),
+                    b.1.exits_matched() + b.1.exits_missing()
+                ),
+                a.1.mean_error_deg(),
+                b.1.mean_error_deg(),
+                a.1.max_error_deg(),
+                b.1.max_error_deg(),
+            );
+        }
+    }
+}
+
+/// What GeNav's odometry and compass are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Sensors {
+    /// Exact odometry, 1 degree of compass noise.
+    True,
+    /// The simulated robot's odometry errors and the TCM2 emulator's compass
+    /// (distortion, noise), with 2 frames of sensor latency.
+    Simulated,
+}
+
+impl Sensors {
+    fn describe(self) -> &'static str {
+        match self {
+            Sensors::True => "true pose (exact odometry, compass noise 1 deg)",
+            Sensors::Simulated => {
+                "simulated (odometry error model, TCM2 compass: distortion 3 deg, noise 0.5 deg; 2 frames latency)"
+            }
+        }
+    }
+
+    fn apply(self, opts: &mut HarnessOptions) {
+        if self == Sensors::Simulated {
+            opts.odometry = OdometryErrorModel::default();
+            opts.compass = Tcm2Emulator::new(Tcm2Config::default()).model();
+            opts.sensor_delay_frames = opts.sensor_delay_frames.max(2);
+        }
+    }
+}
+
+/// One table over the worlds; the per-world reports and the total.
+#[allow(clippy::too_many_arguments)]
+fn table(
+    worlds: &[PathBuf],
+    camera: &CameraModel,
+    cfg: &VisionConfig,
+    mode: Sensors,
+    gt: bool,
+    lag: bool,
+    seed: u64,
+    max_time: f64,
+    verbose: bool,
+) -> Vec<(String, HarnessReport)> {
     println!(
         "{:<10} {:>7} {:>6} {:>6} {:>5} {:>7} {:>7} {:>5} {:>5} {:>8} {:>8} {:>7} {:>7} {:>6}",
         "world",
@@ -79,17 +179,18 @@ fn main() {
         "base",
         "taken"
     );
+    let mut rows = Vec::new();
     let mut tot = HarnessReport::default();
     let mut fails = 0;
-    for path in &worlds {
+    for path in worlds {
         let world = World::load(path).unwrap_or_else(|e| {
             eprintln!("{e}");
             std::process::exit(2)
         });
         let mut src: Box<dyn FrameSource> = if gt {
-            Box::new(GtRenderer::new(&world, &camera, seed as u32))
+            Box::new(GtRenderer::new(&world, camera, seed as u32))
         } else {
-            Box::new(Sim(vtm_render::Renderer::new(&world, &camera, seed)))
+            Box::new(Sim(vtm_render::Renderer::new(&world, camera, seed)))
         };
         let mut opts = HarnessOptions {
             max_time_s: max_time,
@@ -102,7 +203,8 @@ fn main() {
             opts.accel_mps2 = 0.3;
             opts.rot_accel_radps2 = 0.5;
         }
-        let r = run(&world, &camera, &cfg, src.as_mut(), &opts);
+        mode.apply(&mut opts);
+        let r = run(&world, camera, cfg, src.as_mut(), &opts);
         let (de_ok, de_n) = r.dead_ends(&world);
         let (b_ok, b_n) = r.bases(&world);
         println!(
@@ -154,7 +256,8 @@ fn main() {
         tot.visits += r.visits;
         tot.recognised += r.recognised;
         tot.false_reports += r.false_reports;
-        tot.checks.extend(r.checks);
+        tot.checks.extend(r.checks.iter().cloned());
+        rows.push((world.name.clone(), r));
     }
     println!(
         "TOTAL recall {}/{} = {:.1}%, false {}, exits within 15 deg {}/{} (missing {}, extra {}), max error {:.1} deg, lost runs {}",
@@ -169,4 +272,6 @@ fn main() {
         tot.max_error_deg(),
         fails
     );
+    rows.push(("TOTAL".to_string(), tot));
+    rows
 }

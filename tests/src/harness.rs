@@ -37,8 +37,8 @@ pub struct HarnessOptions {
     pub max_time_s: f64,
     /// Stop after this many crossing reports.
     pub max_reports: usize,
-    /// Compass noise, standard deviation in degrees.
-    pub compass_noise_deg: f64,
+    /// The compass's errors (default: 1 degree of noise, no systematic error).
+    pub compass: CompassErrorModel,
     pub seed: u64,
     /// Frames between a report and the harness's decision.
     pub decision_delay_frames: u32,
@@ -74,7 +74,7 @@ impl Default for HarnessOptions {
         HarnessOptions {
             max_time_s: 3600.0,
             max_reports: 200,
-            compass_noise_deg: 1.0,
+            compass: CompassErrorModel::noise(1.0),
             seed: 1,
             decision_delay_frames: 3,
             command_delay_frames: 0,
@@ -194,9 +194,7 @@ impl<'a> Loop<'a> {
             opts,
             genav: Genav::new(cfg.clone(), *camera),
             robot,
-            compass: CompassErrorModel {
-                noise_deg: opts.compass_noise_deg,
-            },
+            compass: opts.compass,
             rng: ChaCha8Rng::seed_from_u64(opts.seed),
             commands: VecDeque::new(),
             sensors: VecDeque::new(),

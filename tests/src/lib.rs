@@ -16,7 +16,9 @@
 //! This crate reads and writes no topic itself; its test helpers start the
 //! service binaries, which do.
 
+pub mod experiment;
 pub mod graphsim;
 pub mod harness;
+pub mod inject;
 pub mod launch_state;
 pub mod stepped;

@@ -18,12 +18,16 @@ use vtm_explorer::service::{handle, ServiceState};
 use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind};
 use vtm_render::Renderer;
 use vtm_shared::payloads::decision_kind;
-use vtm_vision::{Genav, OdomPose, StepInput, VisionConfig};
+use vtm_vision::genav::Phase;
+use vtm_vision::{CrossingReport, Decision, Genav, OdomPose, StepInput, VisionConfig};
 use vtm_world::geometry::azimuth_diff_deg;
 use vtm_world::map::TopoMap;
 use vtm_world::robot::{CompassErrorModel, OdometryErrorModel, RobotLimits, SimRobot};
 use vtm_world::score::{score, Score};
 use vtm_world::{CameraModel, World};
+
+use crate::graphsim::VisionErrors;
+use crate::inject::{InjectedCounts, Injector, Route};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -40,6 +44,9 @@ pub struct RunConfig {
     pub compass_noise_deg: f64,
     pub odometry: OdometryErrorModel,
     pub vision: VisionConfig,
+    /// Vision errors injected between GeNav and the explorer
+    /// ([`crate::inject`]); none by default.
+    pub errors: VisionErrors,
 }
 
 impl RunConfig {
@@ -53,6 +60,7 @@ impl RunConfig {
             compass_noise_deg: 1.0,
             odometry: OdometryErrorModel::default(),
             vision: VisionConfig::default(),
+            errors: VisionErrors::NONE,
         }
     }
 }
@@ -84,6 +92,8 @@ pub struct RunOutcome {
     pub wall_s: f64,
     pub frames: u64,
     pub reports: Vec<ReportCheck>,
+    /// The vision errors injected.
+    pub injected: InjectedCounts,
 }
 
 /// The vision session stamped on the stepped pipeline's reports.
@@ -145,9 +155,8 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let mut explorer = Explorer::new(ExplorerConfig::new(cfg.strategy), cfg.seed);
     let mut shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed);
-    let compass_err = CompassErrorModel {
-        noise_deg: cfg.compass_noise_deg,
-    };
+    let compass_err = CompassErrorModel::noise(cfg.compass_noise_deg);
+    let mut inject = Injector::new(cfg.errors, cfg.seed);
     let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
     let dt = 1.0 / cfg.fps;
     let sub_dt = dt / cfg.substeps.max(1) as f64;
@@ -186,16 +195,21 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                     rep.base_seen,
                 ));
             }
-            // What the processes exchange: vision's payload in, the
-            // explorer's payload out.
-            let description = vtm_vision::service::description(&rep, VISION_SESSION);
-            if let Some(record) = handle(&mut explorer, &mut shell, &description) {
-                let payload = record.to_payload(now_ns);
-                complete |= payload.kind == decision_kind::COMPLETE;
-                // Both kinds the explorer sends are ones vision knows.
-                if let Ok(vd) = vtm_vision::service::decision(&payload) {
-                    genav.on_decision(&vd);
+            match inject.on_report(&rep) {
+                Route::Vision(d) => genav.on_decision(&d),
+                Route::Explorer(rep) => {
+                    let (d, done) = exchange(&mut explorer, &mut shell, &rep, now_ns);
+                    complete |= done;
+                    if let Some(d) = d.and_then(|d| inject.to_vision(d)) {
+                        genav.on_decision(&d);
+                    }
                 }
+            }
+        } else {
+            let traversing = matches!(genav.phase(), Phase::Traverse(_));
+            let dr = genav.dead_reckoning_m();
+            if let Some(rep) = inject.poll(traversing, dr, odom, compass, now_ns) {
+                complete |= exchange(&mut explorer, &mut shell, &rep, now_ns).1;
             }
         }
         robot.set_vel(out.steering.forward_mps);
@@ -216,7 +230,27 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         wall_s: wall.elapsed().as_secs_f64(),
         frames,
         reports,
+        injected: inject.counts,
     }
+}
+
+/// What the processes exchange: vision's payload in, the explorer's payload
+/// out, converted by the services' own functions. The decision for vision
+/// (both kinds the explorer sends are ones vision knows), and whether it
+/// says the exploration is complete.
+fn exchange(
+    explorer: &mut Explorer,
+    shell: &mut ServiceState,
+    rep: &CrossingReport,
+    now_ns: u64,
+) -> (Option<Decision>, bool) {
+    let description = vtm_vision::service::description(rep, VISION_SESSION);
+    let Some(record) = handle(explorer, shell, &description) else {
+        return (None, false);
+    };
+    let payload = record.to_payload(now_ns);
+    let complete = payload.kind == decision_kind::COMPLETE;
+    (vtm_vision::service::decision(&payload).ok(), complete)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use vtm_proto::tcm2::{
 };
 use vtm_proto::ProtoErrorKind;
 use vtm_world::geometry::{wrap_deg, yaw_to_azimuth};
+use vtm_world::robot::CompassErrorModel;
 
 /// Emulator settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,18 +87,25 @@ impl Tcm2Emulator {
         self.words
     }
 
+    /// The compass model of this emulator: declination as a bias, the local
+    /// distortion, the noise.
+    pub fn model(&self) -> CompassErrorModel {
+        CompassErrorModel {
+            noise_deg: self.cfg.noise_deg,
+            bias_deg: -self.cfg.declination_deg,
+            distortion_amplitude_deg: self.cfg.distortion_amplitude_deg,
+            distortion_phase_deg: self.cfg.distortion_phase_deg,
+        }
+    }
+
     /// The systematic error the emulator adds at true magnetic heading `h` (degrees).
     pub fn distortion_deg(&self, heading_deg: f64) -> f64 {
-        self.cfg.distortion_amplitude_deg
-            * (heading_deg + self.cfg.distortion_phase_deg)
-                .to_radians()
-                .sin()
+        self.model().distortion_deg(heading_deg)
     }
 
     /// The noiseless reading for a true yaw (rad, CCW from east): magnetic azimuth plus distortion.
     pub fn expected_heading_deg(&self, true_yaw_rad: f64) -> f64 {
-        let mag = wrap_deg(yaw_to_azimuth(true_yaw_rad) - self.cfg.declination_deg);
-        wrap_deg(mag + self.distortion_deg(mag))
+        self.model().expected_deg(yaw_to_azimuth(true_yaw_rad))
     }
 
     fn word(&mut self, true_yaw_rad: f64) -> String {

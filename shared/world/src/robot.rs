@@ -113,18 +113,49 @@ pub fn gaussian<R: Rng + ?Sized>(rng: &mut R, sigma: f64) -> f64 {
     sigma * rng.sample::<f64, _>(StandardNormal)
 }
 
-/// How a compass reading departs from the true azimuth: white Gaussian noise. (The TCM2
-/// emulator adds declination and a local magnetic distortion on top, `vtm_sim::Tcm2Config`.)
+/// How a compass reading departs from the true azimuth: a constant bias (an
+/// uncorrected magnetic declination), a local magnetic distortion that
+/// varies with the heading (one cycle per turn, as a hard iron gives) and
+/// white Gaussian noise. The one compass model: the TCM2 emulator
+/// (`vtm_sim::Tcm2Config`) builds its readings from it, and so do the vision
+/// harness and the stepped pipeline.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompassErrorModel {
     /// Standard deviation of the heading noise, degrees.
     pub noise_deg: f64,
+    /// Added to the true azimuth before the distortion, degrees.
+    pub bias_deg: f64,
+    /// The reading is off by `amplitude * sin(h + phase)`, `h` the biased
+    /// heading, degrees.
+    pub distortion_amplitude_deg: f64,
+    pub distortion_phase_deg: f64,
 }
 
 impl CompassErrorModel {
+    /// White noise alone, no systematic error.
+    pub const fn noise(noise_deg: f64) -> CompassErrorModel {
+        CompassErrorModel {
+            noise_deg,
+            bias_deg: 0.0,
+            distortion_amplitude_deg: 0.0,
+            distortion_phase_deg: 0.0,
+        }
+    }
+
+    /// The distortion at biased heading `h`, degrees.
+    pub fn distortion_deg(&self, h_deg: f64) -> f64 {
+        self.distortion_amplitude_deg * (h_deg + self.distortion_phase_deg).to_radians().sin()
+    }
+
+    /// The noiseless reading for a true azimuth, degrees in `[0, 360)`.
+    pub fn expected_deg(&self, true_azimuth_deg: f64) -> f64 {
+        let h = wrap_deg(true_azimuth_deg + self.bias_deg);
+        wrap_deg(h + self.distortion_deg(h))
+    }
+
     /// The compass azimuth read for a true azimuth, degrees in `[0, 360)`.
     pub fn read_deg<R: Rng + ?Sized>(&self, true_azimuth_deg: f64, rng: &mut R) -> f64 {
-        wrap_deg(true_azimuth_deg + gaussian(rng, self.noise_deg))
+        wrap_deg(self.expected_deg(true_azimuth_deg) + gaussian(rng, self.noise_deg))
     }
 }
 

@@ -1,113 +1,363 @@
-//! `vtm-experiment`: the paper's Table 1 with the real vision in the loop.
+//! `vtm-experiment` (`launch/vtm experiment`): the paper's Table 1 with the
+//! real vision in the loop, and the same on any set of worlds.
 //!
-//! For each world and strategy, runs the stepped pipeline (simulated P3AT,
-//! rendered camera, GeNav, explorer; see `vtm_tests::stepped`) for a number
-//! of seeds and prints crossings traversed, failures (incomplete or wrong
-//! maps, scored against the world) and exploration time, beside the number
-//! of paths m.
+//! Runs the stepped pipeline (simulated P3AT, rendered camera, GeNav,
+//! explorer; `vtm_tests::stepped`) for every world, strategy and seed, in
+//! parallel over the machine's cores, optionally with vision errors injected
+//! on top of the real vision (`vtm_tests::inject`). Writes `DIR/results.json`
+//! (every run), `DIR/results.md` (the table laid out like the paper's, the
+//! paper's row beside ours), `DIR/maps/*.json` and the plots
+//! `DIR/{traversals,failures,time}.svg`; `--update-readme README.md`
+//! regenerates the README's table from the same results.
 //!
-//! `cargo run --release -p vtm-tests --bin vtm-experiment -- --seeds 10 worlds/minimal.toml worlds/small.toml`
+//! `launch/vtm experiment --out docs/experiments/table1 table1` (the paper's
+//! four maps, 10 seeds, both strategies).
 
-use std::path::PathBuf;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
 use vtm_explorer::StrategyKind;
+use vtm_tests::experiment::{
+    expand_world, plot_svg, readme_block, replace_readme_block, results_markdown, summarise,
+    table_markdown, Plot, Provenance, Results, RunResult, WorldEntry, RESULTS_FORMAT,
+};
+use vtm_tests::graphsim::VisionErrors;
 use vtm_tests::stepped::{run, RunConfig};
-use vtm_world::{CameraModel, World};
+use vtm_world::CameraModel;
 
 #[derive(Debug, Parser)]
 #[command(
     name = "vtm-experiment",
-    about = "Table 1 of the paper, with real vision in the loop"
+    about = "The paper's Table 1 with real vision in the loop, on shipped or generated worlds"
 )]
 struct Args {
-    /// World files (default: the four of Table 1 and the rosarium).
-    worlds: Vec<PathBuf>,
+    /// Worlds: shipped names (minimal small middle large rosarium default),
+    /// `table1` (the paper's four), `shipped` (all six), world files, or
+    /// generated worlds `gen:KINDS:SIZES:SEEDS` (e.g. `gen:all:10,20,40:1-3`,
+    /// kinds grid lattice ring garden tree random). Default: `table1`.
+    worlds: Vec<String>,
     /// Seeds per world and strategy.
     #[arg(long, default_value_t = 10)]
     seeds: u64,
     /// First seed.
     #[arg(long, default_value_t = 1)]
     first_seed: u64,
-    /// Strategies to compare.
+    /// Strategies to compare (`paper`, `default`).
     #[arg(long, value_delimiter = ',', default_value = "paper,default")]
     strategies: Vec<String>,
+    /// Vision errors injected on top of the real vision, by name: none,
+    /// typical (4 deg azimuth noise, 2% missed, 2% spurious, 3% wrong
+    /// counts), miss, spurious, count, noise (one error at 3x), heavy.
+    #[arg(long, default_value = "none")]
+    errors: String,
+    /// Probability that a crossing is driven through unreported (overrides --errors).
+    #[arg(long)]
+    miss: Option<f64>,
+    /// Probability per path of a spurious crossing report (overrides --errors).
+    #[arg(long = "false")]
+    spurious: Option<f64>,
+    /// Gaussian noise on reported azimuths, degrees (overrides --errors).
+    #[arg(long)]
+    azimuth_sigma: Option<f64>,
+    /// Probability that a report drops or adds an exit (overrides --errors).
+    #[arg(long)]
+    wrong_count: Option<f64>,
+    /// Parallel runs (default: the machine's cores).
+    #[arg(long, short)]
+    jobs: Option<usize>,
+    /// Results directory.
+    #[arg(long, default_value = "out/experiment")]
+    out: PathBuf,
     /// Camera calibration.
     #[arg(long, default_value = "launch/config/camera.toml")]
     camera_config: PathBuf,
     /// Simulated time limit per run, seconds.
     #[arg(long, default_value_t = 7200.0)]
     max_sim_s: f64,
-    /// Print one line per run.
+    /// Regenerate the experiment block of this README from the results.
+    #[arg(long)]
+    update_readme: Option<PathBuf>,
+    /// Print one line per run also on a terminal.
     #[arg(long)]
     verbose: bool,
 }
 
+fn errors_of(a: &Args) -> Result<VisionErrors> {
+    let Some(mut e) = VisionErrors::by_name(&a.errors) else {
+        bail!(
+            "--errors {:?}: one of none, typical, miss, spurious, count, noise, heavy",
+            a.errors
+        );
+    };
+    let prob = |name: &str, v: Option<f64>, into: &mut f64| -> Result<()> {
+        if let Some(v) = v {
+            if !(0.0..=1.0).contains(&v) {
+                bail!("--{name} {v}: a probability, 0 to 1");
+            }
+            *into = v;
+        }
+        Ok(())
+    };
+    prob("miss", a.miss, &mut e.miss_p)?;
+    prob("false", a.spurious, &mut e.spurious_p)?;
+    prob("wrong-count", a.wrong_count, &mut e.wrong_count_p)?;
+    if let Some(s) = a.azimuth_sigma {
+        if !(0.0..=90.0).contains(&s) {
+            bail!("--azimuth-sigma {s}: degrees, 0 to 90");
+        }
+        e.azimuth_sigma_deg = s;
+    }
+    Ok(e)
+}
+
+/// One run to do.
+struct Job<'a> {
+    world: &'a WorldEntry,
+    strategy: StrategyKind,
+    strategy_name: String,
+    seed: u64,
+}
+
+fn run_one(
+    job: &Job,
+    camera: &CameraModel,
+    args: &Args,
+    errors: VisionErrors,
+) -> Result<RunResult> {
+    let mut cfg = RunConfig::new(job.strategy, job.seed);
+    cfg.max_sim_s = args.max_sim_s;
+    cfg.errors = errors;
+    let out = run(&job.world.world, camera, &cfg);
+    let map_file = format!(
+        "maps/{}-{}-{}.json",
+        job.world.name, job.strategy_name, job.seed
+    );
+    let text = serde_json::to_string_pretty(&out.map).context("serialising a map")?;
+    let path = args.out.join(&map_file);
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    let w = &job.world.world;
+    Ok(RunResult {
+        world: job.world.name.clone(),
+        group: job.world.group.clone(),
+        source: job.world.source.clone(),
+        crossings: w.crossings.len(),
+        paths: w.paths.len(),
+        strategy: job.strategy_name.clone(),
+        seed: job.seed,
+        errors,
+        complete: out.complete,
+        map_correct: out.score.correct,
+        crossings_traversed: out.traversals,
+        exploration_time_s: out.sim_s,
+        wall_time_s: out.wall_s,
+        frames: out.frames,
+        map_file,
+        reasons: out.score.reasons.clone(),
+        injected: out.injected,
+        reports_off: out
+            .reports
+            .iter()
+            .filter(|r| r.exits_reported != r.exits_true || r.distance_m > 3.0)
+            .count(),
+        reports: out.reports.len(),
+    })
+}
+
+fn line(r: &RunResult) -> String {
+    format!(
+        "{} {} seed {}: {} traversals, {:.0} s simulated in {:.1} s, {}{}",
+        r.world,
+        r.strategy,
+        r.seed,
+        r.crossings_traversed,
+        r.exploration_time_s,
+        r.wall_time_s,
+        if r.failed() { "FAILED" } else { "correct" },
+        if r.failed() {
+            format!(" ({})", r.reasons.join("; "))
+        } else {
+            String::new()
+        }
+    )
+}
+
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git").args(args).output().ok()?;
+    out.status
+        .success()
+        .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
+}
+
+fn commit() -> String {
+    let Some(head) = git(&["rev-parse", "--short", "HEAD"]) else {
+        return "unknown (not a git checkout)".into();
+    };
+    let dirty =
+        git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
+    if dirty {
+        format!("{head}-dirty")
+    } else {
+        head
+    }
+}
+
+fn now_utc() -> String {
+    Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(
+            || "unknown".into(),
+            |o| String::from_utf8_lossy(&o.stdout).trim().to_string(),
+        )
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
+    let errors = errors_of(&args)?;
     let camera = CameraModel::load(&args.camera_config)?;
-    let worlds = if args.worlds.is_empty() {
-        ["minimal", "small", "middle", "large", "rosarium"]
-            .iter()
-            .map(|n| PathBuf::from(format!("worlds/{n}.toml")))
-            .collect()
+    let root = std::env::current_dir()?;
+    let specs = if args.worlds.is_empty() {
+        vec!["table1".to_string()]
     } else {
         args.worlds.clone()
     };
-    println!(
-        "{:<10} {:>3} {:>3} {:<8} {:>6} {:>10} {:>7} {:>9} {:>9}",
-        "world", "n", "m", "strategy", "runs", "traversed", "ratio", "failures", "time (s)"
-    );
-    for path in &worlds {
-        let world = World::load(path).with_context(|| format!("loading {}", path.display()))?;
-        for s in &args.strategies {
-            let strategy: StrategyKind = s.parse()?;
-            let (mut trav, mut fails, mut time) = (0.0, 0, 0.0);
+    let mut worlds = Vec::new();
+    for s in &specs {
+        worlds.extend(expand_world(s, &root)?);
+    }
+    let strategies: Vec<(String, StrategyKind)> = args
+        .strategies
+        .iter()
+        .map(|s| Ok((s.clone(), s.parse()?)))
+        .collect::<Result<_>>()?;
+    let mut jobs: Vec<Job> = Vec::new();
+    for w in &worlds {
+        for (name, kind) in &strategies {
             for seed in args.first_seed..args.first_seed + args.seeds {
-                let mut cfg = RunConfig::new(strategy, seed);
-                cfg.max_sim_s = args.max_sim_s;
-                let out = run(&world, &camera, &cfg);
-                let ok = out.complete && out.score.correct;
-                if !ok {
-                    fails += 1;
-                }
-                trav += out.traversals as f64;
-                time += out.sim_s;
-                if args.verbose {
-                    let bad = out
-                        .reports
-                        .iter()
-                        .filter(|r| r.exits_reported != r.exits_true || r.distance_m > 3.0)
-                        .count();
-                    println!(
-                        "  {} {s} seed {seed}: {} traversals, {:.0} s simulated in {:.1} s, {}, {} of {} reports off; {}",
-                        world.name,
-                        out.traversals,
-                        out.sim_s,
-                        out.wall_s,
-                        if ok { "correct" } else { "FAILED" },
-                        bad,
-                        out.reports.len(),
-                        out.score.reasons.join("; ")
-                    );
-                }
+                jobs.push(Job {
+                    world: w,
+                    strategy: *kind,
+                    strategy_name: name.clone(),
+                    seed,
+                });
             }
-            let n = args.seeds as f64;
-            let m = world.paths.len() as f64;
-            println!(
-                "{:<10} {:>3} {:>3} {:<8} {:>6} {:>10.1} {:>7.2} {:>9} {:>9.0}",
-                world.name,
-                world.crossings.len(),
-                world.paths.len(),
-                s,
-                args.seeds,
-                trav / n,
-                trav / n / m,
-                fails,
-                time / n
-            );
         }
+    }
+    // Longest first, so the last runs to finish are short ones.
+    jobs.sort_by_key(|j| {
+        let cost = j.world.world.paths.len() * if j.strategy_name == "paper" { 4 } else { 1 };
+        std::cmp::Reverse(cost)
+    });
+    let maps = args.out.join("maps");
+    std::fs::create_dir_all(&maps).with_context(|| format!("creating {}", maps.display()))?;
+    let threads = args
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("starting the worker threads")?;
+    let command = std::iter::once("launch/vtm experiment".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let provenance_start = (commit(), now_utc());
+    let tty = std::io::stderr().is_terminal();
+    let bar = if tty {
+        ProgressBar::new(jobs.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} {pos}/{len} runs [{bar:30}] {elapsed} elapsed, about {eta} to go | {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let failed = Mutex::new(0usize);
+    eprintln!(
+        "vtm-experiment: {} runs ({} worlds x {} strategies x {} seeds) on {threads} threads, results in {}",
+        jobs.len(),
+        worlds.len(),
+        strategies.len(),
+        args.seeds,
+        args.out.display()
+    );
+    let wall = Instant::now();
+    let mut runs: Vec<RunResult> = pool.install(|| {
+        jobs.par_iter()
+            .map(|j| {
+                let r = run_one(j, &camera, &args, errors)?;
+                let mut f = failed.lock().expect("no thread panicked holding it");
+                *f += r.failed() as usize;
+                bar.set_message(format!("{} failed", *f));
+                if tty && args.verbose {
+                    bar.println(line(&r));
+                } else if !tty {
+                    eprintln!("{}", line(&r));
+                }
+                bar.inc(1);
+                Ok(r)
+            })
+            .collect::<Result<Vec<_>>>()
+    })?;
+    bar.finish_and_clear();
+    runs.sort_by(|a, b| {
+        (a.crossings, &a.world, &a.strategy, a.seed).cmp(&(
+            b.crossings,
+            &b.world,
+            &b.strategy,
+            b.seed,
+        ))
+    });
+    let results = Results {
+        format: RESULTS_FORMAT.into(),
+        provenance: Provenance {
+            commit: provenance_start.0,
+            started: provenance_start.1,
+            command,
+            jobs: threads,
+            wall_time_s: wall.elapsed().as_secs_f64(),
+        },
+        runs,
+    };
+    write(
+        &args.out.join("results.json"),
+        &serde_json::to_string_pretty(&results)?,
+    )?;
+    write(&args.out.join("results.md"), &results_markdown(&results))?;
+    let rows = summarise(&results.runs);
+    for p in Plot::ALL {
+        write(&args.out.join(p.file()), &plot_svg(&rows, p)?)?;
+    }
+    print!("{}", table_markdown(&rows));
+    let failures = results.runs.iter().filter(|r| r.failed()).count();
+    println!(
+        "{} runs, {failures} failed, {:.0} s wall time; {}/results.md, results.json, maps/, traversals.svg, failures.svg, time.svg",
+        results.runs.len(),
+        results.provenance.wall_time_s,
+        args.out.display()
+    );
+    if let Some(readme) = &args.update_readme {
+        let text = std::fs::read_to_string(readme)
+            .with_context(|| format!("reading {}", readme.display()))?;
+        let block = readme_block(&results, &args.out.display().to_string());
+        write(readme, &replace_readme_block(&text, &block, readme)?)?;
+        println!("regenerated the experiment table in {}", readme.display());
     }
     Ok(())
 }

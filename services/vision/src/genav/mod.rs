@@ -170,6 +170,13 @@ impl Genav {
         self.core.seq
     }
 
+    /// The dead-reckoned position, `[east, north]` m from where this Genav
+    /// started (the frame of its reports' `dr_east_m`, `dr_north_m`).
+    pub fn dead_reckoning_m(&self) -> [f64; 2] {
+        let v = self.core.dr_m();
+        [v.x, v.y]
+    }
+
     /// How many odometry restarts were bridged by re-anchoring.
     pub fn odometry_restarts(&self) -> u64 {
         self.core.anchor.restarts()
