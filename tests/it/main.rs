@@ -8,6 +8,7 @@ mod base_against_sim;
 mod base_compass;
 mod chaos;
 mod common;
+mod experiment;
 mod explorer_restart;
 mod launcher;
 mod peers;
