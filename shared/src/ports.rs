@@ -353,9 +353,8 @@ unsafe impl FillFrame for CopyFrame<'_> {
                 frame_bytes: buf.len(),
             });
         }
-        for (d, s) in buf.iter_mut().zip(self.0) {
-            d.write(*s);
-        }
+        // One memcpy, as `copy_from_slice` into an initialised buffer.
+        buf.write_copy_of_slice(self.0);
         Ok(())
     }
 }

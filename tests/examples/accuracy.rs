@@ -18,10 +18,14 @@ use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
 use vtm_world::{CameraModel, Pose2, World};
 
-struct Sim(vtm_render::Renderer);
+/// The real renderer, drawing only the pixels GeNav reads (the same values
+/// as whole frames: `vtm_render::Renderer::render_pixels_into`).
+struct Sim(vtm_render::Renderer, vtm_render::PixelRuns);
 impl FrameSource for Sim {
     fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
-        self.0.render_into(pose, seq, out);
+        if self.0.render_pixels_into(pose, seq, &self.1, out).is_err() {
+            self.0.render_into(pose, seq, out);
+        }
     }
 }
 
@@ -190,7 +194,9 @@ fn table(
         let mut src: Box<dyn FrameSource> = if gt {
             Box::new(GtRenderer::new(&world, camera, seed as u32))
         } else {
-            Box::new(Sim(vtm_render::Renderer::new(&world, camera, seed)))
+            let r = vtm_render::Renderer::new(&world, camera, seed);
+            let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
+            Box::new(Sim(r, runs))
         };
         let mut opts = HarnessOptions {
             max_time_s: max_time,

@@ -47,6 +47,10 @@ pub struct RunConfig {
     /// Vision errors injected between GeNav and the explorer
     /// ([`crate::inject`]); none by default.
     pub errors: VisionErrors,
+    /// Render whole frames, as `vtm-camera` does (the reference). Off by
+    /// default: only the pixels vision reads ([`Genav::pixels_read`]) are
+    /// rendered, the same values, about 5x cheaper.
+    pub full_frames: bool,
 }
 
 impl RunConfig {
@@ -61,6 +65,7 @@ impl RunConfig {
             odometry: OdometryErrorModel::default(),
             vision: VisionConfig::default(),
             errors: VisionErrors::NONE,
+            full_frames: false,
         }
     }
 }
@@ -91,6 +96,12 @@ pub struct RunOutcome {
     pub sim_s: f64,
     pub wall_s: f64,
     pub frames: u64,
+    /// A hash of everything vision output, frame by frame (steering and
+    /// reports): two runs with the same digest made the same decisions.
+    pub vision_digest: u64,
+    /// Wall time spent rendering frames and in GeNav (`Genav::step`).
+    pub render_s: f64,
+    pub vision_s: f64,
     pub reports: Vec<ReportCheck>,
     /// The vision errors injected.
     pub injected: InjectedCounts,
@@ -140,6 +151,40 @@ fn check_report(
     }
 }
 
+/// FNV-1a over vision's outputs.
+struct Digest(u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Digest(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Digest {
+    fn word(&mut self, x: u64) {
+        for b in x.to_le_bytes() {
+            self.0 = (self.0 ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+
+    fn step(&mut self, out: &vtm_vision::genav::StepOutput) {
+        let s = &out.steering;
+        self.word(s.forward_mps.to_bits());
+        self.word(s.turn_rate_radps.to_bits());
+        self.word(s.mode as u64);
+        if let Some(r) = &out.crossing {
+            for a in r.exits_azimuth_deg.iter().chain(&r.entry_azimuth_deg) {
+                self.word(a.to_bits());
+            }
+            self.word(r.base_seen as u64 | (r.dead_end as u64) << 1);
+            self.word(r.dr_east_m.to_bits());
+            self.word(r.dr_north_m.to_bits());
+            self.word(r.unavailable_azimuth_deg.map_or(u64::MAX, f64::to_bits));
+        }
+        self.word(out.fault.is_some() as u64);
+    }
+}
+
 /// Runs one exploration of `world` to completion (or the time limit).
 pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let wall = Instant::now();
@@ -158,16 +203,27 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let compass_err = CompassErrorModel::noise(cfg.compass_noise_deg);
     let mut inject = Injector::new(cfg.errors, cfg.seed);
     let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
+    let runs = renderer.pixel_runs(&genav.pixels_read());
+    let mut digest = Digest::default();
     let dt = 1.0 / cfg.fps;
     let sub_dt = dt / cfg.substeps.max(1) as f64;
     let mut frames = 0u64;
     let mut reports = Vec::new();
     let mut complete = false;
     let mut t_s = 0.0;
+    let (mut render_s, mut vision_s) = (0.0, 0.0);
     while t_s < cfg.max_sim_s && !complete {
         let now_ns = (t_s * 1e9) as u64;
         let truth = robot.true_pose();
-        renderer.render_into(&truth, frames, &mut frame);
+        let t0 = Instant::now();
+        if cfg.full_frames {
+            renderer.render_into(&truth, frames, &mut frame);
+        } else {
+            renderer
+                .render_pixels_into(&truth, frames, &runs, &mut frame)
+                .expect("the renderer and vision share the camera");
+        }
+        render_s += t0.elapsed().as_secs_f64();
         frames += 1;
         let compass = compass_err.read_deg(truth.azimuth_deg(), &mut rng);
         let odom = robot.odometry_pose();
@@ -177,6 +233,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             heading_rad: odom.yaw_rad,
             session: 1,
         };
+        let t0 = Instant::now();
         let out = genav.step(
             &frame,
             &StepInput {
@@ -185,6 +242,8 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                 odom: Some(odom),
             },
         );
+        vision_s += t0.elapsed().as_secs_f64();
+        digest.step(&out);
         if let Some(rep) = out.crossing {
             if rep.unavailable_azimuth_deg.is_none() {
                 reports.push(check_report(
@@ -229,6 +288,9 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         sim_s: t_s,
         wall_s: wall.elapsed().as_secs_f64(),
         frames,
+        vision_digest: digest.0,
+        render_s,
+        vision_s,
         reports,
         injected: inject.counts,
     }
@@ -272,6 +334,29 @@ mod tests {
             out.reports.iter().all(|r| r.distance_m < 1.5),
             "{:?}",
             out.reports
+        );
+    }
+
+    /// Rendering only the pixels vision reads changes nothing vision does:
+    /// the same steering and reports, frame by frame, as with whole frames
+    /// (the reference, what `vtm-camera` publishes), through the first
+    /// crossings of `minimal`.
+    #[test]
+    fn partial_frames_drive_vision_exactly_as_whole_frames() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/minimal.toml");
+        let world = World::load(std::path::Path::new(path)).unwrap();
+        let mut cfg = RunConfig::new(StrategyKind::Default, 2);
+        cfg.max_sim_s = 150.0;
+        let part = run(&world, &CameraModel::default(), &cfg);
+        cfg.full_frames = true;
+        let full = run(&world, &CameraModel::default(), &cfg);
+        assert!(part.reports.len() >= 2, "{} reports", part.reports.len());
+        assert_eq!(part.frames, full.frames);
+        assert_eq!(part.traversals, full.traversals);
+        assert_eq!(part.reports.len(), full.reports.len());
+        assert_eq!(
+            part.vision_digest, full.vision_digest,
+            "vision read a pixel that Genav::pixels_read does not list"
         );
     }
 }

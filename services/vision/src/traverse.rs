@@ -127,6 +127,15 @@ fn is_path(c: u8) -> bool {
     c & (PATH | BASE) != 0
 }
 
+/// The rows [`traverse`] may visit (any column of them): from the bottom
+/// up every `row_step_px`, down to [`ViewGeometry::top_row`].
+pub fn traversed_rows(geo: &ViewGeometry, row_step_px: u32) -> impl Iterator<Item = usize> {
+    let step = row_step_px.max(1) as usize;
+    let vb = geo.height.saturating_sub(1);
+    let top = geo.top_row.min(vb);
+    (top..=vb).rev().step_by(step)
+}
+
 /// Traverses one RGB8 frame of `geo.width x geo.height` (the caller checks the size).
 ///
 /// As the paper describes: the bottom row's path pixels give a mean column;

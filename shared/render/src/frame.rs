@@ -29,110 +29,144 @@ pub(crate) struct LevelFrame {
     pub(crate) ny: u64,
 }
 
+/// Per-frame constants shared by every row: exposure, the noise table
+/// offset, both levels' [`LevelFrame`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct FrameConsts {
+    gain: i32,
+    /// Noise table index before the first pixel: pixel `(u, v)` reads entry
+    /// `nidx0 + v * width + u + 1`.
+    nidx0: usize,
+    params: [LevelFrame; 2],
+}
+
 impl Renderer {
+    /// The constants of frame `frame_seq` seen from `pose`.
+    pub(crate) fn frame_consts(&self, pose: &Pose2, frame_seq: u64) -> FrameConsts {
+        let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
+        FrameConsts {
+            // Exposure jitter of +-3% per frame.
+            gain: 124 + (frame_key >> 56) as i32 % 9, // 124..=132, 128 = 1.0
+            nidx0: (frame_key >> 40) as usize & (NOISE_LEN - 1),
+            params: self.level_frames(pose),
+        }
+    }
+
     #[inline(always)]
     pub(crate) fn render_generic<T: Copy>(
         &self,
         pose: &Pose2,
         frame_seq: u64,
         out: &mut [T],
-        wrap: impl Fn(u8) -> T,
+        wrap: impl Fn(u8) -> T + Copy,
     ) {
-        let n = self.width * self.height;
-        let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
-        // Exposure jitter of +-3% per frame.
-        let gain = 124 + (frame_key >> 56) as i32 % 9; // 124..=132, 128 = 1.0
-        let params = self.level_frames(pose);
-        let gs = self.grain_seed;
-        let mask = NOISE_LEN - 1;
-        let stride = 1;
-        let mut nidx = (frame_key >> 40) as usize & mask;
-
-        let n = n.min(out.len() / 3);
+        let fc = self.frame_consts(pose, frame_seq);
+        let n = (self.width * self.height).min(out.len() / 3);
         let w = self.width;
         for (v, row) in out[..n * 3].chunks_mut(w * 3).enumerate() {
-            let Some(ray) = self.rows[v] else {
-                let sky = self.sky_rows[v];
-                for px in row.chunks_exact_mut(3) {
-                    px[0] = wrap(sky[0]);
-                    px[1] = wrap(sky[1]);
-                    px[2] = wrap(sky[2]);
-                }
-                nidx = (nidx + stride * w) & mask;
-                continue;
-            };
-            // Grid position of the row's first pixel and step per column, in
-            // 32.32 fixed-point cells (exact stepping, no float conversions
-            // per pixel).
-            let lv = &self.levels[ray.level];
-            let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
-            let LevelFrame {
-                s,
-                c,
-                gx0,
-                gy0,
-                fine_shift,
-                mid_shift,
-                base_fx,
-                base_fy,
-                base_r2,
-                nx,
-                ny,
-            } = params[ray.level];
-            let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
-            let haze = ray.haze;
-            let one = 4_294_967_296.0; // 2^32
-            let mut fx = ((gx0 + c * x - s * y0) * one) as i64;
-            let mut fy = ((gy0 + s * x + c * y0) * one) as i64;
-            let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
-            let vig_row = &self.vignette[v * w..(v + 1) * w];
-            for (u, px) in row.chunks_exact_mut(3).enumerate() {
-                nidx = (nidx + stride) & mask;
-                let (ix, iy) = (fx >> 32, fy >> 32);
-                let cell = if (ix as u64) < nx && (iy as u64) < ny {
-                    tiles[tile_index(tiles_x, ix as usize, iy as usize)]
-                } else {
-                    FAR_PACKED
-                };
-                let t = path_weight(&cell, fx, fy);
+            self.render_span(&fc, v, 0, row, wrap);
+        }
+    }
 
-                // One fine (5 mm) and one mid (2 cm) lattice hash feed both
-                // textures: grass blades / tufts and gravel grains / pebbles.
-                let hf = hash2_fast((fx >> fine_shift) as i32, (fy >> fine_shift) as i32, gs);
-                let hm = hash2_fast(
-                    (fx >> mid_shift) as i32,
-                    (fy >> mid_shift) as i32,
-                    gs ^ 0x5555,
-                );
-                let (bx, by) = (
-                    fx.wrapping_sub(base_fx) >> 16,
-                    fy.wrapping_sub(base_fy) >> 16,
-                );
-                fx = fx.wrapping_add(dfx);
-                fy = fy.wrapping_add(dfy);
-
-                let on_base = cell.flags & NEAR_BASE != 0
-                    && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2;
-                let (mut r, mut g, mut b) = self.ground_rgb(&cell, t, hf, hm, on_base);
-
-                // Illumination, vignetting, exposure, sensor noise.
-                let l = (cell.light as i32 * vig_row[u] as i32 * gain) >> 14;
-                let nz = self.noise[nidx];
-                r = (r * l) >> 7;
-                g = (g * l) >> 7;
-                b = (b * l) >> 7;
-                if haze > 0 {
-                    r += ((HAZE_RGB[0] - r) * haze) >> 8;
-                    g += ((HAZE_RGB[1] - g) * haze) >> 8;
-                    b += ((HAZE_RGB[2] - b) * haze) >> 8;
-                }
-                r += nz[0] as i32;
-                g += nz[1] as i32;
-                b += nz[2] as i32;
-                px[0] = wrap(r.clamp(0, 255) as u8);
-                px[1] = wrap(g.clamp(0, 255) as u8);
-                px[2] = wrap(b.clamp(0, 255) as u8);
+    /// Draws pixels `u0..` of row `v` into `out` (3 values per pixel, as
+    /// many pixels as fit), exactly as the whole-frame loop draws them.
+    #[inline(always)]
+    pub(crate) fn render_span<T: Copy>(
+        &self,
+        fc: &FrameConsts,
+        v: usize,
+        u0: usize,
+        out: &mut [T],
+        wrap: impl Fn(u8) -> T,
+    ) {
+        let w = self.width;
+        let mask = NOISE_LEN - 1;
+        let mut nidx = fc.nidx0.wrapping_add(v * w + u0) & mask;
+        let Some(ray) = self.rows[v] else {
+            let sky = self.sky_rows[v];
+            for px in out.chunks_exact_mut(3) {
+                px[0] = wrap(sky[0]);
+                px[1] = wrap(sky[1]);
+                px[2] = wrap(sky[2]);
             }
+            return;
+        };
+        let gain = fc.gain;
+        let gs = self.grain_seed;
+        // Grid position of the row's first pixel and step per column, in
+        // 32.32 fixed-point cells (exact stepping, no float conversions
+        // per pixel).
+        let lv = &self.levels[ray.level];
+        let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
+        let LevelFrame {
+            s,
+            c,
+            gx0,
+            gy0,
+            fine_shift,
+            mid_shift,
+            base_fx,
+            base_fy,
+            base_r2,
+            nx,
+            ny,
+        } = fc.params[ray.level];
+        let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
+        let haze = ray.haze;
+        let one = 4_294_967_296.0; // 2^32
+        let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
+        // Column 0's position stepped on to `u0` (wrapping, as stepping does).
+        let mut fx =
+            (((gx0 + c * x - s * y0) * one) as i64).wrapping_add(dfx.wrapping_mul(u0 as i64));
+        let mut fy =
+            (((gy0 + s * x + c * y0) * one) as i64).wrapping_add(dfy.wrapping_mul(u0 as i64));
+        let vig_row = &self.vignette[v * w + u0..(v + 1) * w];
+        for (px, &vig) in out.chunks_exact_mut(3).zip(vig_row) {
+            nidx = (nidx + 1) & mask;
+            let (ix, iy) = (fx >> 32, fy >> 32);
+            let cell = if (ix as u64) < nx && (iy as u64) < ny {
+                tiles[tile_index(tiles_x, ix as usize, iy as usize)]
+            } else {
+                FAR_PACKED
+            };
+            let t = path_weight(&cell, fx, fy);
+
+            // One fine (5 mm) and one mid (2 cm) lattice hash feed both
+            // textures: grass blades / tufts and gravel grains / pebbles.
+            let hf = hash2_fast((fx >> fine_shift) as i32, (fy >> fine_shift) as i32, gs);
+            let hm = hash2_fast(
+                (fx >> mid_shift) as i32,
+                (fy >> mid_shift) as i32,
+                gs ^ 0x5555,
+            );
+            let (bx, by) = (
+                fx.wrapping_sub(base_fx) >> 16,
+                fy.wrapping_sub(base_fy) >> 16,
+            );
+            fx = fx.wrapping_add(dfx);
+            fy = fy.wrapping_add(dfy);
+
+            let on_base = cell.flags & NEAR_BASE != 0
+                && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2;
+            let (mut r, mut g, mut b) = self.ground_rgb(&cell, t, hf, hm, on_base);
+
+            // Illumination, vignetting, exposure, sensor noise.
+            let l = (cell.light as i32 * vig as i32 * gain) >> 14;
+            let nz = self.noise[nidx];
+            r = (r * l) >> 7;
+            g = (g * l) >> 7;
+            b = (b * l) >> 7;
+            if haze > 0 {
+                r += ((HAZE_RGB[0] - r) * haze) >> 8;
+                g += ((HAZE_RGB[1] - g) * haze) >> 8;
+                b += ((HAZE_RGB[2] - b) * haze) >> 8;
+            }
+            r += nz[0] as i32;
+            g += nz[1] as i32;
+            b += nz[2] as i32;
+            px[0] = wrap(r.clamp(0, 255) as u8);
+            px[1] = wrap(g.clamp(0, 255) as u8);
+            px[2] = wrap(b.clamp(0, 255) as u8);
         }
     }
 

@@ -305,6 +305,83 @@ impl Renderer {
     }
 }
 
+/// A set of pixels of a frame as runs within rows, for
+/// [`Renderer::render_pixels_into`]; built by [`Renderer::pixel_runs`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PixelRuns {
+    width: usize,
+    height: usize,
+    /// `(v, u0, u1)`: pixels `u0..u1` of row `v`, sorted, not overlapping.
+    runs: Vec<(u32, u32, u32)>,
+}
+
+impl PixelRuns {
+    /// Pixels in the set.
+    pub fn pixels(&self) -> usize {
+        self.runs.iter().map(|&(_, a, b)| (b - a) as usize).sum()
+    }
+
+    /// Runs `(v, u0, u1)` in the set.
+    pub fn runs(&self) -> &[(u32, u32, u32)] {
+        &self.runs
+    }
+}
+
+impl Renderer {
+    /// The pixels `v * width + u` of `pixels` (any order, repeats allowed,
+    /// indices beyond the frame ignored) as runs within rows.
+    pub fn pixel_runs(&self, pixels: &[u32]) -> PixelRuns {
+        let n = (self.width * self.height) as u32;
+        let mut px: Vec<u32> = pixels.iter().copied().filter(|&i| i < n).collect();
+        px.sort_unstable();
+        px.dedup();
+        let w = self.width as u32;
+        let mut runs: Vec<(u32, u32, u32)> = Vec::new();
+        for i in px {
+            let (v, u) = (i / w, i % w);
+            match runs.last_mut() {
+                Some((rv, _, u1)) if *rv == v && *u1 == u => *u1 += 1,
+                _ => runs.push((v, u, u + 1)),
+            }
+        }
+        PixelRuns {
+            width: self.width,
+            height: self.height,
+            runs,
+        }
+    }
+
+    /// Renders only the pixels of `runs` into `out`, a whole-frame buffer
+    /// ([`Renderer::frame_len`] bytes): each gets exactly the value
+    /// [`Renderer::render_into`] gives it; every other byte is left alone.
+    /// For a consumer known to read only those pixels (vision in the
+    /// stepped pipeline: `vtm_vision::Genav::pixels_read`). A buffer of
+    /// another size, or runs made for another frame size, are an error and
+    /// nothing is written.
+    pub fn render_pixels_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        runs: &PixelRuns,
+        out: &mut [u8],
+    ) -> Result<(), FrameSizeError> {
+        if out.len() != self.frame_len() || (runs.width, runs.height) != (self.width, self.height) {
+            return Err(FrameSizeError {
+                width_px: self.width,
+                height_px: self.height,
+                buffer_bytes: out.len(),
+            });
+        }
+        let fc = self.frame_consts(pose, frame_seq);
+        for &(v, u0, u1) in &runs.runs {
+            let (v, u0, u1) = (v as usize, u0 as usize, u1 as usize);
+            let at = (v * self.width + u0) * 3;
+            self.render_span(&fc, v, u0, &mut out[at..at + (u1 - u0) * 3], |b| b);
+        }
+        Ok(())
+    }
+}
+
 impl std::fmt::Debug for Renderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Renderer")

@@ -398,3 +398,68 @@ fn illumination_is_uneven_with_shadows() {
     assert!(hi / lo > 1.3, "brightness range {lo:.1}..{hi:.1} too even");
     assert!(lo > 40.0 && hi < 230.0, "brightness range {lo:.1}..{hi:.1}");
 }
+
+/// A small deterministic generator for the pixel sets below.
+fn lcg(state: &mut u64) -> u64 {
+    *state = state
+        .wrapping_mul(6_364_136_223_846_793_005)
+        .wrapping_add(1_442_695_040_888_963_407);
+    *state >> 33
+}
+
+#[test]
+fn pixels_rendered_alone_equal_the_whole_frame() {
+    // The stepped pipeline renders only the pixels vision reads. Every one
+    // of them must be the byte the whole-frame reference gives, wherever
+    // the run starts in a row (noise index, fixed-point stepping), in sky
+    // rows and ground rows, on every level of detail; the rest is untouched.
+    let cam = CameraModel::default();
+    let mut st = 5u64;
+    for name in ["minimal", "large", "rosarium"] {
+        let w = world(name);
+        let r = Renderer::new(&w, &cam, 3);
+        let n = r.frame_len() / 3;
+        let mut full = vec![0u8; r.frame_len()];
+        for (i, c) in w.crossings.iter().enumerate().take(4) {
+            let pose = Pose2::new(c.at.x + 0.7, c.at.y - 0.3, i as f64 * 1.3);
+            let seq = 100 + i as u64;
+            r.render_into(&pose, seq, &mut full);
+            // Random pixels, whole rows and single pixels at row ends.
+            let mut px: Vec<u32> = (0..5000)
+                .map(|_| (lcg(&mut st) % n as u64) as u32)
+                .collect();
+            let w_px = cam.width_px();
+            px.extend((0..w_px).map(|u| 240 * w_px + u));
+            px.extend([0, w_px - 1, n as u32 - 1, n as u32 + 5]);
+            let runs = r.pixel_runs(&px);
+            let mut part = vec![0xA5u8; r.frame_len()];
+            r.render_pixels_into(&pose, seq, &runs, &mut part).unwrap();
+            let mut drawn = vec![false; n];
+            for &(v, u0, u1) in runs.runs() {
+                for u in u0..u1 {
+                    drawn[(v * w_px + u) as usize] = true;
+                }
+            }
+            assert_eq!(drawn.iter().filter(|&&d| d).count(), runs.pixels());
+            for (k, d) in drawn.iter().enumerate() {
+                let (a, b) = (&full[3 * k..3 * k + 3], &part[3 * k..3 * k + 3]);
+                if *d {
+                    assert_eq!(a, b, "{name}: pixel {k} differs from the whole frame");
+                } else {
+                    assert_eq!(b, [0xA5; 3], "{name}: pixel {k} was not asked for");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn pixels_rendered_alone_refuse_another_frame_size() {
+    let w = world("minimal");
+    let r = Renderer::new(&w, &CameraModel::default(), 1);
+    let runs = r.pixel_runs(&[0, 1, 2]);
+    let pose = Pose2::new(3.0, 0.3, 0.2);
+    let mut short = vec![7u8; r.frame_len() - 3];
+    assert!(r.render_pixels_into(&pose, 1, &runs, &mut short).is_err());
+    assert!(short.iter().all(|&b| b == 7), "nothing written");
+}

@@ -194,6 +194,36 @@ fn periphery(
     out
 }
 
+/// The three pixels read for periphery sample `(u, v, du, dv)`: it and two
+/// more, 2 and 4 pixels inward.
+#[inline]
+fn border_taps(
+    &(u, v, du, dv): &(usize, usize, i32, i32),
+    w: usize,
+    h: usize,
+) -> [(usize, usize); 3] {
+    std::array::from_fn(|k| {
+        let k = k as i32;
+        (
+            (u as i32 + du * 2 * k).clamp(0, w as i32 - 1) as usize,
+            (v as i32 + dv * 2 * k).clamp(0, h as i32 - 1) as usize,
+        )
+    })
+}
+
+/// Every pixel `(u, v)` [`analyze_frame`] reads on the periphery of a
+/// `w` x `h` frame analysed up to row `top` (its ground-grid samples are
+/// [`GroundGrid::sample_pixels`]).
+pub fn periphery_pixels(w: usize, h: usize, top: usize) -> Vec<(usize, usize)> {
+    if w < 8 || h < 8 {
+        return Vec::new();
+    }
+    periphery(w, h, top.min(h - 1), 4)
+        .iter()
+        .flat_map(|b| border_taps(b, w, h))
+        .collect()
+}
+
 /// Work buffers of the per-frame analysis, reused between frames.
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
@@ -248,13 +278,11 @@ fn periphery_regions(
     let flags: Vec<bool> = scratch
         .border
         .iter()
-        .map(|&(u, v, du, dv)| {
-            let mut n = 0;
-            for k in 0..3 {
-                let uu = (u as i32 + du * 2 * k).clamp(0, w as i32 - 1) as usize;
-                let vv = (v as i32 + dv * 2 * k).clamp(0, h as i32 - 1) as usize;
-                n += class(uu, vv) as u32;
-            }
+        .map(|b| {
+            let n: u32 = border_taps(b, w, h)
+                .iter()
+                .map(|&(u, v)| class(u, v) as u32)
+                .sum();
             n >= 2
         })
         .collect();

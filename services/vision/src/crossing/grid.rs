@@ -105,6 +105,15 @@ impl GroundGrid {
         )
     }
 
+    /// The pixels [`GroundGrid::classify`] reads, as indices `v * width + u`
+    /// (with repeats).
+    pub fn sample_pixels(&self) -> impl Iterator<Item = usize> + '_ {
+        self.samples
+            .iter()
+            .filter(|s| s[0] != u32::MAX)
+            .flat_map(|s| s.iter().map(|&o| o as usize / 3))
+    }
+
     /// Classifies every cell of `frame` by majority of its samples.
     pub fn classify(&mut self, frame: &[u8], lut: &ColorLut) {
         for (c, s) in self.cells.iter_mut().zip(&self.samples) {

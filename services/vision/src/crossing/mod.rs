@@ -19,7 +19,7 @@ pub mod grid;
 pub mod pose;
 pub mod tracker;
 
-pub use frame::{analyze_frame, AnalysisParams, CrossingFrame, Region, Scratch};
+pub use frame::{analyze_frame, periphery_pixels, AnalysisParams, CrossingFrame, Region, Scratch};
 pub use grid::{GroundGrid, BASEC, CELL_M, GRASS, GRID_HALF_WIDTH_M, PATHC, UNSEEN};
 pub use pose::OdomPose;
 pub use tracker::{CrossingMeasurement, CrossingTracker, ExitParams};

@@ -16,9 +16,11 @@ use crate::adapt::ColorAdapter;
 use crate::anchor::OdomAnchor;
 use crate::color::ColorLut;
 use crate::config::VisionConfig;
-use crate::crossing::{CrossingMeasurement, ExitParams, GroundGrid, OdomPose, Scratch};
+use crate::crossing::{
+    periphery_pixels, CrossingMeasurement, ExitParams, GroundGrid, OdomPose, Scratch,
+};
 use crate::filter::AdaptiveFilter2;
-use crate::traverse::{PathFeatures, Traversal, ViewGeometry};
+use crate::traverse::{traversed_rows, PathFeatures, Traversal, ViewGeometry};
 
 /// One frame as the phases see it: the frame, its time and the sensor values
 /// (the odometry already in the continuous frame), and the path features.
@@ -75,6 +77,14 @@ impl TurnRate {
             _ => f64::INFINITY,
         };
     }
+}
+
+/// The pixels `(u, v)` of the plausibility sample: each is read with its
+/// right neighbour.
+fn plausibility_samples(w: usize, h: usize) -> impl Iterator<Item = (usize, usize)> {
+    (8..h)
+        .step_by(24)
+        .flat_map(move |v| (8..w.saturating_sub(1)).step_by(24).map(move |u| (u, v)))
 }
 
 /// The state every phase shares. See the module documentation.
@@ -189,24 +199,45 @@ impl Core {
         }
     }
 
+    /// Every pixel a step may read, as indices `v * width + u`, sorted and
+    /// deduplicated: the plausibility sample, the rows traversal may visit,
+    /// the ground grid's samples and the crossing periphery.
+    pub fn pixels_read(&self) -> Vec<u32> {
+        let (w, h) = (self.geo.width, self.geo.height);
+        let mut px: Vec<usize> = plausibility_samples(w, h)
+            .flat_map(|(u, v)| [v * w + u, v * w + u + 1])
+            .collect();
+        for v in traversed_rows(&self.geo, self.cfg.row_step_px) {
+            px.extend(v * w..(v + 1) * w);
+        }
+        px.extend(self.grid.sample_pixels());
+        px.extend(
+            periphery_pixels(w, h, self.geo.top_row)
+                .into_iter()
+                .map(|(u, v)| v * w + u),
+        );
+        px.retain(|&i| i < w * h);
+        px.sort_unstable();
+        px.dedup();
+        px.into_iter().map(|i| i as u32).collect()
+    }
+
     /// Cheap whole-frame plausibility on a sparse sample.
     pub fn plausibility(&self, frame: &[u8]) -> Option<InputFault> {
         let (w, h) = (self.geo.width, self.geo.height);
         let mut sum = 0u64;
         let mut diff = 0u64;
         let mut n = 0u64;
-        for v in (8..h).step_by(24) {
-            for u in (8..w - 1).step_by(24) {
-                let i = (v * w + u) * 3;
-                let (a, b) = (&frame[i..i + 3], &frame[i + 3..i + 6]);
-                sum += a.iter().map(|&x| x as u64).sum::<u64>();
-                diff += a
-                    .iter()
-                    .zip(b)
-                    .map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs() as u64)
-                    .sum::<u64>();
-                n += 3;
-            }
+        for (u, v) in plausibility_samples(w, h) {
+            let i = (v * w + u) * 3;
+            let (a, b) = (&frame[i..i + 3], &frame[i + 3..i + 6]);
+            sum += a.iter().map(|&x| x as u64).sum::<u64>();
+            diff += a
+                .iter()
+                .zip(b)
+                .map(|(&x, &y)| (x as i32 - y as i32).unsigned_abs() as u64)
+                .sum::<u64>();
+            n += 3;
         }
         if n == 0 {
             return None;

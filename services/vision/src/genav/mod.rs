@@ -238,6 +238,15 @@ impl Genav {
         }
     }
 
+    /// Every pixel [`Genav::step`] may read, whatever the phase and the
+    /// frame, as indices `v * width + u`, sorted and deduplicated: fixed
+    /// for a configuration and camera. A frame source that only needs to
+    /// satisfy vision (the stepped pipeline) can produce just these; the
+    /// rest of the frame never changes what vision does.
+    pub fn pixels_read(&self) -> Vec<u32> {
+        self.core.pixels_read()
+    }
+
     /// One camera frame with the latest sensor values.
     pub fn step(&mut self, frame: &[u8], inp: &StepInput) -> StepOutput {
         let core = &mut self.core;
