@@ -35,7 +35,7 @@ use std::time::{Duration, Instant};
 
 use vtm_shared::clock::monotonic_ns;
 use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
-use vtm_shared::ports::{FillFrame, FrameLenMismatch, FramePublisher, FrameSubscriber};
+use vtm_shared::ports::{CopyFrame, FillFrame, FrameLenMismatch, FramePublisher, FrameSubscriber};
 use vtm_shared::runtime::{create_node, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::CAMERA_FRAME;
 
@@ -190,17 +190,11 @@ struct Produce<'a> {
     ready_after: Option<&'a Cell<u64>>,
 }
 
-// SAFETY: returns Ok only when the lengths match, after writing every byte.
+// SAFETY: returns Ok only when `CopyFrame` did, which wrote every byte.
 unsafe impl FillFrame for Produce<'_> {
     type Error = FrameLenMismatch;
     fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), FrameLenMismatch> {
-        if self.src.len() != buf.len() {
-            return Err(FrameLenMismatch {
-                source_bytes: self.src.len(),
-                frame_bytes: buf.len(),
-            });
-        }
-        buf.write_copy_of_slice(self.src);
+        CopyFrame(self.src).fill(buf)?;
         if let Some(c) = self.ready_after {
             c.set(monotonic_ns());
         }

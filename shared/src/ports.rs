@@ -353,8 +353,14 @@ unsafe impl FillFrame for CopyFrame<'_> {
                 frame_bytes: buf.len(),
             });
         }
-        // One memcpy, as `copy_from_slice` into an initialised buffer.
-        buf.write_copy_of_slice(self.0);
+        // SAFETY: both slices are `len` bytes (checked above), `buf` is
+        // exclusively borrowed so they cannot overlap, and `MaybeUninit<u8>`
+        // has the layout of `u8`. One memcpy, as `copy_from_slice` would be
+        // (`<[MaybeUninit<u8>]>::write_copy_of_slice` needs Rust 1.93, above
+        // the workspace's MSRV).
+        unsafe {
+            std::ptr::copy_nonoverlapping(self.0.as_ptr(), buf.as_mut_ptr().cast::<u8>(), buf.len())
+        };
         Ok(())
     }
 }
