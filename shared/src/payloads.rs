@@ -1,9 +1,12 @@
 //! Payload types of every topic: `#[repr(C)]`, fixed-size, self-contained,
 //! units in field names. Type names carry a version (`vtm.<Name>.v1`), so a
 //! process built against another layout fails to open the service instead of
-//! misreading bytes.
+//! misreading bytes. Every payload is also `serde` (JSON in recordings) and
+//! has a JSON schema (`schemars`), which recordings carry for Foxglove.
 
 use iceoryx2::prelude::*;
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
 
 /// Width of every camera frame, pixels.
 pub const FRAME_WIDTH_PX: u32 = 640;
@@ -28,7 +31,9 @@ pub mod source_kind {
 }
 
 /// The user header of a camera frame; the pixels are the `[u8]` payload.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.FrameHeader.v1")]
 #[repr(C)]
 pub struct FrameHeader {
@@ -104,7 +109,9 @@ pub mod behaviour {
 }
 
 /// A velocity command from vision to the base driver.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.Steering.v1")]
 #[repr(C)]
 pub struct Steering {
@@ -133,7 +140,9 @@ pub mod crossing_flags {
 
 /// A crossing as vision saw it, sent to the explorer. Re-sent until an
 /// [`ExitDecision`] with the same `seq` arrives; the explorer deduplicates by `seq`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.CrossingDescription.v1")]
 #[repr(C)]
 pub struct CrossingDescription {
@@ -182,7 +191,9 @@ pub mod decision_kind {
 
 /// The explorer's answer to a [`CrossingDescription`]. Re-published
 /// periodically, so a restarted vision still receives the decision it waits for.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.ExitDecision.v1")]
 #[repr(C)]
 pub struct ExitDecision {
@@ -202,7 +213,9 @@ pub mod odometry_flags {
 }
 
 /// Wheel odometry from the base driver, at the SIP rate (10 Hz).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.Odometry.v1")]
 #[repr(C)]
 pub struct Odometry {
@@ -232,7 +245,9 @@ pub mod compass_flags {
 }
 
 /// Compass reading from the TCM2.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.CompassHeading.v1")]
 #[repr(C)]
 pub struct CompassHeading {
@@ -249,7 +264,9 @@ pub struct CompassHeading {
 }
 
 /// The simulator's true robot pose (simulation only: renderer and scoring).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
 #[type_name("vtm.GroundTruthPose.v1")]
 #[repr(C)]
 pub struct GroundTruthPose {

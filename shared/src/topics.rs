@@ -239,7 +239,44 @@ pub const SERVICES: &[ServicePorts] = &[
         publishes: &["explorer/decision"],
         subscribes: &["vision/crossing"],
     },
+    // The recorder and the live view tap every topic that is there and need
+    // none (a robot has no `sim/ground_truth`): nothing to wire.
+    ServicePorts {
+        binary: "vtm-record",
+        publishes: &[],
+        subscribes: &[],
+    },
+    ServicePorts {
+        binary: "vtm-view",
+        publishes: &[],
+        subscribes: &[],
+    },
 ];
+
+/// The ports of the recorded-data feeder `vtm-replay --replace camera`: it
+/// stands in for `vtm-camera`. With `--step` it also reads vision's steering
+/// (one per processed frame), crossings and the explorer's decisions, to
+/// publish the next frame only once vision is done with the last one.
+pub const REPLAY_CAMERA: ServicePorts = ServicePorts {
+    binary: "vtm-replay",
+    publishes: &["camera/frame"],
+    subscribes: &[],
+};
+
+/// `vtm-replay --replace camera,base`: it stands in for `vtm-camera` and
+/// `vtm-base` (frames, odometry, compass); no robot, no simulator.
+pub const REPLAY_CAMERA_BASE: ServicePorts = ServicePorts {
+    binary: "vtm-replay",
+    publishes: &["camera/frame", "base/odometry", "base/compass"],
+    subscribes: &[],
+};
+
+/// `vtm-replay --replace base`: odometry and compass only.
+pub const REPLAY_BASE: ServicePorts = ServicePorts {
+    binary: "vtm-replay",
+    publishes: &["base/odometry", "base/compass"],
+    subscribes: &[],
+};
 
 /// The ports of `vtm-camera --source sim`, which renders from the true pose.
 pub const SIM_CAMERA: ServicePorts = ServicePorts {
@@ -264,7 +301,13 @@ mod tests {
                 assert_ne!(a.name, b.name);
             }
         }
-        for s in SERVICES.iter().chain([&SIM_CAMERA]) {
+        let extra = [
+            &SIM_CAMERA,
+            &REPLAY_CAMERA,
+            &REPLAY_CAMERA_BASE,
+            &REPLAY_BASE,
+        ];
+        for s in SERVICES.iter().chain(extra) {
             for t in s.publishes.iter().chain(s.subscribes) {
                 assert!(by_name(t).is_some(), "{} names unknown topic {t}", s.binary);
             }
