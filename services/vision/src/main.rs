@@ -1,7 +1,7 @@
 //! `vtm-vision`: wires [`vtm_vision::Genav`] to iceoryx2.
 //!
 //! Reads `camera/frame` (in place: the shared-memory payload goes straight
-//! to `Genav::step`), `base/compass`, `base/odometry`, `explorer/decision`;
+//! to `Genav::step`, timed by the frame's capture time, not its receipt), `base/compass`, `base/odometry`, `explorer/decision`;
 //! writes `vision/steering` on every frame (and a stop whenever frames stop
 //! for 0.5 s, and at shutdown) and `vision/crossing` (re-sent every 200 ms
 //! until the decision for it arrives, backing off to once a second after
@@ -251,8 +251,10 @@ impl Shell<'_> {
     fn wake(&mut self, now: u64) -> Result<Flow> {
         let ports = self.ports;
         ports.compass.drain(|c| {
+            // Stamped with its own time (the launch clock the frames' capture
+            // time is on), so a replay at another rate sees the same ages.
             if c.flags & compass_flags::VALID != 0 && c.azimuth_deg.is_finite() {
-                self.last_compass = Some((c.azimuth_deg, now));
+                self.last_compass = Some((c.azimuth_deg, c.time_ns));
             }
         })?;
         ports
@@ -323,11 +325,14 @@ impl Shell<'_> {
                 .warn(&format!("frame {} rejected: {e}; stopped", header.seq));
             return self.steer(0.0, 0.0, behaviour::FAULT, now);
         }
+        // Vision's own timing is the frame's capture time, never the time of
+        // receipt: a replay at another rate (or a late frame) changes nothing.
+        let captured = header.capture_time_ns;
         let inp = StepInput {
-            now_ns: now,
+            now_ns: captured,
             compass_deg: self
                 .last_compass
-                .filter(|(_, t)| now.saturating_sub(*t) <= self.compass_timeout_ns)
+                .filter(|(_, t)| captured.abs_diff(*t) <= self.compass_timeout_ns)
                 .map(|(a, _)| a),
             odom: self.last_odom,
         };
@@ -336,8 +341,6 @@ impl Shell<'_> {
         if let Some(f) = out.fault {
             self.log_fault.warn(&format!("frame {}: {f}", header.seq));
         }
-        let s = out.steering;
-        self.steer(s.forward_mps, s.turn_rate_radps, s.mode, now)?;
         let debug = self.args.debug_png.as_deref();
         let mut snap = debug.is_some()
             && self.args.debug_every > 0
@@ -356,6 +359,11 @@ impl Shell<'_> {
             self.resend.sent_new(Instant::now());
             snap |= debug.is_some();
         }
+        // After the crossing, stamped with the frame's capture time: the
+        // steering of a frame says vision is done with it (and with any
+        // crossing it reported), which `vtm-replay --step` waits for.
+        let s = out.steering;
+        self.steer(s.forward_mps, s.turn_rate_radps, s.mode, captured)?;
         if let (true, Some(dir)) = (snap, debug) {
             self.debug_picture(dir, sample.payload(), header.seq);
         }
