@@ -1,0 +1,532 @@
+//! The channel table of a recording and the conversion of every payload into
+//! MCAP records (pure: payload in, encoded bytes out).
+//!
+//! | MCAP topic | schema | from |
+//! |---|---|---|
+//! | `camera/frame` | `foxglove.RawImage` (rgb8) or `foxglove.CompressedImage` (jpeg) | frames |
+//! | `base/odometry` | `vtm.Odometry.v1` (JSON) | odometry, every field |
+//! | `base/odometry/pose` | `foxglove.PoseInFrame` (frame `odom`) | odometry |
+//! | `base/compass` | `vtm.CompassHeading.v1` (JSON) | compass |
+//! | `vision/steering` | `vtm.Steering.v1` (JSON) | steering |
+//! | `vision/crossing` | `vtm.CrossingDescription.v1` (JSON) | crossings |
+//! | `explorer/decision` | `vtm.ExitDecision.v1` (JSON) | decisions |
+//! | `sim/ground_truth` | `vtm.GroundTruthPose.v1` (JSON) | true pose |
+//! | `sim/ground_truth/pose` | `foxglove.PoseInFrame` (frame `world`) | true pose |
+//! | `/tf` | `foxglove.FrameTransform` | `odom`→`base_link`, `world`→`robot_true` |
+//! | `explorer/map` | `vtm-map/1` (JSON) | the explorer's `map.json` at every update |
+//!
+//! The JSON channels carry every field of the payload (the feeder reads
+//! them back losslessly); their JSON schemas come from the payload types
+//! (`schemars`). Log time is the recorder's launch clock at receipt; publish
+//! time is the payload's own time (a frame's capture time).
+
+use std::io::Cursor;
+
+use foxglove::schemas::{
+    CompressedImage, FrameTransform, Pose, PoseInFrame, Quaternion, RawImage, Timestamp, Vector3,
+};
+use foxglove::Encode;
+use serde::Serialize;
+use vtm_shared::payloads::{
+    CompassHeading, CrossingDescription, ExitDecision, FrameHeader, GroundTruthPose, Odometry,
+    Steering,
+};
+
+/// How frames are recorded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageMode {
+    /// `foxglove.RawImage`, rgb8, every byte of the frame.
+    Raw,
+    /// `foxglove.CompressedImage`, JPEG of this quality (1-100).
+    Jpeg { quality: u8 },
+}
+
+/// A channel of a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Chan {
+    Frame,
+    Odometry,
+    OdometryPose,
+    Compass,
+    Steering,
+    Crossing,
+    Decision,
+    GroundTruth,
+    GroundTruthPose,
+    Tf,
+    Map,
+}
+
+impl Chan {
+    /// Every channel, in the order they are declared in a recording.
+    pub const ALL: [Chan; 11] = [
+        Chan::Frame,
+        Chan::Odometry,
+        Chan::OdometryPose,
+        Chan::Compass,
+        Chan::Steering,
+        Chan::Crossing,
+        Chan::Decision,
+        Chan::GroundTruth,
+        Chan::GroundTruthPose,
+        Chan::Tf,
+        Chan::Map,
+    ];
+
+    /// The MCAP topic name.
+    pub fn topic(self) -> &'static str {
+        match self {
+            Chan::Frame => "camera/frame",
+            Chan::Odometry => "base/odometry",
+            Chan::OdometryPose => "base/odometry/pose",
+            Chan::Compass => "base/compass",
+            Chan::Steering => "vision/steering",
+            Chan::Crossing => "vision/crossing",
+            Chan::Decision => "explorer/decision",
+            Chan::GroundTruth => "sim/ground_truth",
+            Chan::GroundTruthPose => "sim/ground_truth/pose",
+            Chan::Tf => "/tf",
+            Chan::Map => "explorer/map",
+        }
+    }
+
+    /// The channel of MCAP topic `topic`.
+    pub fn by_topic(topic: &str) -> Option<Chan> {
+        Chan::ALL.into_iter().find(|c| c.topic() == topic)
+    }
+}
+
+/// The pipeline topics a recording takes (`--topics`): every one, or a
+/// list of `vtm_shared::topics` names and `explorer/map` (the map file).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TopicSelection(Option<Vec<&'static str>>);
+
+impl TopicSelection {
+    /// Every topic.
+    pub fn all() -> Self {
+        TopicSelection(None)
+    }
+
+    /// Whether pipeline topic (or `explorer/map`) `topic` is recorded.
+    pub fn contains(&self, topic: &str) -> bool {
+        self.0.as_ref().is_none_or(|l| l.contains(&topic))
+    }
+}
+
+impl std::str::FromStr for TopicSelection {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.trim() == "all" {
+            return Ok(TopicSelection::all());
+        }
+        let known = || {
+            vtm_shared::topics::ALL
+                .iter()
+                .map(|t| t.name)
+                .chain([Chan::Map.topic()])
+        };
+        let mut list = Vec::new();
+        for part in s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            match known().find(|k| *k == part) {
+                Some(k) => list.push(k),
+                None => {
+                    return Err(format!(
+                        "--topics {s}: {part:?} is not a topic (all, or some of: {})",
+                        known().collect::<Vec<_>>().join(", ")
+                    ))
+                }
+            }
+        }
+        if list.is_empty() {
+            return Err(format!("--topics {s:?}: no topic named (all, or a list)"));
+        }
+        Ok(TopicSelection(Some(list)))
+    }
+}
+
+/// A channel's declaration: topic, schema and message encoding.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelDef {
+    pub chan: Chan,
+    pub topic: &'static str,
+    pub schema_name: String,
+    /// `protobuf` or `jsonschema`.
+    pub schema_encoding: String,
+    pub schema_data: Vec<u8>,
+    /// `protobuf` or `json`.
+    pub message_encoding: String,
+}
+
+/// Schema name of the map channel.
+pub const MAP_SCHEMA: &str = "vtm-map/1";
+
+fn foxglove_def<T: Encode>(chan: Chan) -> ChannelDef {
+    let s = T::get_schema().expect("every foxglove schema type has a schema");
+    ChannelDef {
+        chan,
+        topic: chan.topic(),
+        schema_name: s.name,
+        schema_encoding: s.encoding,
+        schema_data: s.data.into_owned(),
+        message_encoding: T::get_message_encoding(),
+    }
+}
+
+fn json_def<T: schemars::JsonSchema>(chan: Chan, name: &str) -> ChannelDef {
+    let mut schema = schemars::schema_for!(T);
+    schema.insert("title".into(), name.into());
+    ChannelDef {
+        chan,
+        topic: chan.topic(),
+        schema_name: name.to_string(),
+        schema_encoding: "jsonschema".into(),
+        schema_data: serde_json::to_vec(&schema).expect("a JSON schema serialises"),
+        message_encoding: "json".into(),
+    }
+}
+
+/// The declaration of channel `chan` when frames are recorded as `image`.
+pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
+    use vtm_shared::topics as t;
+    match chan {
+        Chan::Frame => match image {
+            ImageMode::Raw => foxglove_def::<RawImage>(chan),
+            ImageMode::Jpeg { .. } => foxglove_def::<CompressedImage>(chan),
+        },
+        Chan::Odometry => json_def::<Odometry>(chan, t::ODOMETRY.spec.type_name),
+        Chan::OdometryPose | Chan::GroundTruthPose => foxglove_def::<PoseInFrame>(chan),
+        Chan::Compass => json_def::<CompassHeading>(chan, t::COMPASS.spec.type_name),
+        Chan::Steering => json_def::<Steering>(chan, t::STEERING.spec.type_name),
+        Chan::Crossing => json_def::<CrossingDescription>(chan, t::CROSSING.spec.type_name),
+        Chan::Decision => json_def::<ExitDecision>(chan, t::DECISION.spec.type_name),
+        Chan::GroundTruth => json_def::<GroundTruthPose>(chan, t::GROUND_TRUTH.spec.type_name),
+        Chan::Tf => foxglove_def::<FrameTransform>(chan),
+        Chan::Map => ChannelDef {
+            chan,
+            topic: chan.topic(),
+            schema_name: MAP_SCHEMA.into(),
+            schema_encoding: "jsonschema".into(),
+            schema_data: br#"{"title":"vtm-map/1","description":"the explorer's map.json (format vtm-map/1) at every update","type":"object"}"#.to_vec(),
+            message_encoding: "json".into(),
+        },
+    }
+}
+
+/// Every channel's declaration.
+pub fn channel_table(image: ImageMode) -> Vec<ChannelDef> {
+    Chan::ALL.iter().map(|&c| channel_def(c, image)).collect()
+}
+
+/// One message of a recording, encoded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    pub chan: Chan,
+    /// The payload's own sequence number (truncated to 32 bits).
+    pub sequence: u32,
+    /// Launch-clock time the recorder received it.
+    pub log_time_ns: u64,
+    /// The payload's own time (a frame's capture time).
+    pub publish_time_ns: u64,
+    pub data: Vec<u8>,
+}
+
+/// A foxglove timestamp of a launch-clock time.
+pub fn timestamp(ns: u64) -> Timestamp {
+    Timestamp::new((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32)
+}
+
+fn encode<T: Encode>(m: &T) -> Vec<u8> {
+    let mut buf = Vec::with_capacity(m.encoded_len().unwrap_or(256));
+    // A Vec grows as needed: encoding into it cannot run out of space.
+    m.encode(&mut buf).expect("encoding into a Vec");
+    buf
+}
+
+fn json<T: Serialize>(m: &T) -> Vec<u8> {
+    serde_json::to_vec(m).expect("payloads serialise to JSON")
+}
+
+fn yaw_quaternion(yaw_rad: f64) -> Quaternion {
+    let h = yaw_rad / 2.0;
+    Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: h.sin(),
+        w: h.cos(),
+    }
+}
+
+fn pose(x: f64, y: f64, yaw_rad: f64) -> Pose {
+    Pose {
+        position: Some(Vector3 { x, y, z: 0.0 }),
+        orientation: Some(yaw_quaternion(yaw_rad)),
+    }
+}
+
+fn transform(time_ns: u64, parent: &str, child: &str, x: f64, y: f64, yaw: f64) -> FrameTransform {
+    FrameTransform {
+        timestamp: Some(timestamp(time_ns)),
+        parent_frame_id: parent.into(),
+        child_frame_id: child.into(),
+        translation: Some(Vector3 { x, y, z: 0.0 }),
+        rotation: Some(yaw_quaternion(yaw)),
+    }
+}
+
+/// The record of a camera frame. The header is checked first (a frame the
+/// pipeline would refuse is not recorded: the error says why).
+pub fn frame_record(
+    header: &FrameHeader,
+    pixels: &[u8],
+    log_time_ns: u64,
+    image: ImageMode,
+) -> Result<Record, String> {
+    header.check(pixels.len())?;
+    let n = header.stride_bytes as usize * header.height_px as usize;
+    let pixels = &pixels[..n];
+    let data = match image {
+        ImageMode::Raw => encode(&RawImage {
+            timestamp: Some(timestamp(header.capture_time_ns)),
+            frame_id: "camera".into(),
+            width: header.width_px,
+            height: header.height_px,
+            encoding: "rgb8".into(),
+            step: header.stride_bytes,
+            data: foxglove::bytes::Bytes::copy_from_slice(pixels),
+        }),
+        ImageMode::Jpeg { quality } => encode(&CompressedImage {
+            timestamp: Some(timestamp(header.capture_time_ns)),
+            frame_id: "camera".into(),
+            data: jpeg(pixels, header.width_px, header.height_px, quality)?.into(),
+            format: "jpeg".into(),
+        }),
+    };
+    Ok(Record {
+        chan: Chan::Frame,
+        sequence: header.seq as u32,
+        log_time_ns,
+        publish_time_ns: header.capture_time_ns,
+        data,
+    })
+}
+
+/// JPEG of an RGB8 frame.
+pub fn jpeg(pixels: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, String> {
+    let mut out = Cursor::new(Vec::with_capacity(pixels.len() / 8));
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100))
+        .encode(pixels, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| format!("JPEG encoding of a {width}x{height} frame failed: {e}"))?;
+    Ok(out.into_inner())
+}
+
+fn json_record<T: Serialize>(chan: Chan, seq: u64, time_ns: u64, log: u64, m: &T) -> Record {
+    Record {
+        chan,
+        sequence: seq as u32,
+        log_time_ns: log,
+        publish_time_ns: time_ns,
+        data: json(m),
+    }
+}
+
+/// Odometry: every field as JSON, the pose in frame `odom`, and the
+/// `odom`→`base_link` transform.
+pub fn odometry_records(o: &Odometry, log: u64) -> Vec<Record> {
+    let p = PoseInFrame {
+        timestamp: Some(timestamp(o.time_ns)),
+        frame_id: "odom".into(),
+        pose: Some(pose(o.x_m, o.y_m, o.heading_rad)),
+    };
+    let tf = transform(o.time_ns, "odom", "base_link", o.x_m, o.y_m, o.heading_rad);
+    vec![
+        json_record(Chan::Odometry, o.seq, o.time_ns, log, o),
+        Record {
+            data: encode(&p),
+            ..json_record(Chan::OdometryPose, o.seq, o.time_ns, log, &())
+        },
+        Record {
+            data: encode(&tf),
+            ..json_record(Chan::Tf, o.seq, o.time_ns, log, &())
+        },
+    ]
+}
+
+/// The true pose: every field as JSON, the pose in frame `world` (x east,
+/// y north) and the `world`→`robot_true` transform.
+pub fn ground_truth_records(g: &GroundTruthPose, log: u64) -> Vec<Record> {
+    let p = PoseInFrame {
+        timestamp: Some(timestamp(g.time_ns)),
+        frame_id: "world".into(),
+        pose: Some(pose(g.east_m, g.north_m, g.yaw_rad)),
+    };
+    let tf = transform(
+        g.time_ns,
+        "world",
+        "robot_true",
+        g.east_m,
+        g.north_m,
+        g.yaw_rad,
+    );
+    vec![
+        json_record(Chan::GroundTruth, g.seq, g.time_ns, log, g),
+        Record {
+            data: encode(&p),
+            ..json_record(Chan::GroundTruthPose, g.seq, g.time_ns, log, &())
+        },
+        Record {
+            data: encode(&tf),
+            ..json_record(Chan::Tf, g.seq, g.time_ns, log, &())
+        },
+    ]
+}
+
+pub fn compass_record(c: &CompassHeading, log: u64) -> Record {
+    json_record(Chan::Compass, c.seq, c.time_ns, log, c)
+}
+
+pub fn steering_record(s: &Steering, log: u64) -> Record {
+    json_record(Chan::Steering, s.seq, s.time_ns, log, s)
+}
+
+pub fn crossing_record(c: &CrossingDescription, log: u64) -> Record {
+    json_record(Chan::Crossing, c.seq, c.time_ns, log, c)
+}
+
+pub fn decision_record(d: &ExitDecision, log: u64) -> Record {
+    json_record(Chan::Decision, d.crossing_seq, d.time_ns, log, d)
+}
+
+/// The explorer's `map.json` (`update` counts the updates seen). Text that is
+/// not JSON is refused (a half-written file would be; the explorer writes
+/// atomically, so it never should).
+pub fn map_record(text: &[u8], update: u64, log: u64) -> Result<Record, String> {
+    let v: serde_json::Value =
+        serde_json::from_slice(text).map_err(|e| format!("map.json is not JSON: {e}"))?;
+    if !v.is_object() {
+        return Err("map.json is not a JSON object".into());
+    }
+    Ok(Record {
+        chan: Chan::Map,
+        sequence: update as u32,
+        log_time_ns: log,
+        publish_time_ns: log,
+        data: serde_json::to_vec(&v).expect("a JSON value serialises"),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use foxglove::Decode;
+    use vtm_shared::payloads::{source_kind, FRAME_BYTES};
+
+    #[test]
+    fn every_channel_has_a_named_schema() {
+        let t = channel_table(ImageMode::Raw);
+        assert_eq!(t.len(), Chan::ALL.len());
+        let name = |c: Chan| t.iter().find(|d| d.chan == c).unwrap().schema_name.clone();
+        assert_eq!(name(Chan::Frame), "foxglove.RawImage");
+        assert_eq!(name(Chan::OdometryPose), "foxglove.PoseInFrame");
+        assert_eq!(name(Chan::Tf), "foxglove.FrameTransform");
+        assert_eq!(name(Chan::Compass), "vtm.CompassHeading.v1");
+        let jpeg = channel_def(Chan::Frame, ImageMode::Jpeg { quality: 80 });
+        assert_eq!(jpeg.schema_name, "foxglove.CompressedImage");
+        for d in &t {
+            assert!(!d.schema_data.is_empty(), "{}", d.topic);
+            if d.schema_encoding == "jsonschema" {
+                let v: serde_json::Value = serde_json::from_slice(&d.schema_data).unwrap();
+                assert_eq!(v["title"], d.schema_name.as_str());
+            }
+            assert_eq!(Chan::by_topic(d.topic), Some(d.chan));
+        }
+        // The crossing's schema names its exits, as Foxglove's panels show them.
+        let c = channel_def(Chan::Crossing, ImageMode::Raw);
+        let text = String::from_utf8(c.schema_data).unwrap();
+        assert!(text.contains("exits_azimuth_deg"), "{text}");
+    }
+
+    #[test]
+    fn a_frame_is_a_raw_image_with_its_capture_time() {
+        let h = FrameHeader::rgb8(42, 3_500_000_001, source_kind::SIM);
+        let px: Vec<u8> = (0..FRAME_BYTES).map(|i| (i % 251) as u8).collect();
+        let r = frame_record(&h, &px, 9, ImageMode::Raw).unwrap();
+        assert_eq!(
+            (r.sequence, r.log_time_ns, r.publish_time_ns),
+            (42, 9, 3_500_000_001)
+        );
+        let img = RawImage::decode(r.data.as_slice()).unwrap();
+        assert_eq!((img.width, img.height, img.step), (640, 480, 1920));
+        assert_eq!(img.encoding, "rgb8");
+        assert_eq!(img.data.as_ref(), px.as_slice());
+        let ts = img.timestamp.unwrap();
+        assert_eq!((ts.sec(), ts.nsec()), (3, 500_000_001));
+        // A frame the pipeline refuses is not recorded.
+        let mut bad = h;
+        bad.width_px = 320;
+        assert!(frame_record(&bad, &px, 9, ImageMode::Raw)
+            .unwrap_err()
+            .contains("320x480"));
+    }
+
+    #[test]
+    fn a_jpeg_frame_decodes_to_the_frame_size() {
+        let h = FrameHeader::rgb8(1, 5, source_kind::SIM);
+        let px = vec![120u8; FRAME_BYTES];
+        let r = frame_record(&h, &px, 9, ImageMode::Jpeg { quality: 75 }).unwrap();
+        let img = CompressedImage::decode(r.data.as_slice()).unwrap();
+        assert_eq!(img.format, "jpeg");
+        let d = image::load_from_memory(&img.data).unwrap().to_rgb8();
+        assert_eq!(d.dimensions(), (640, 480));
+        assert!(img.data.len() < FRAME_BYTES / 10);
+    }
+
+    #[test]
+    fn odometry_is_lossless_json_and_a_pose() {
+        let o = Odometry {
+            seq: 7,
+            time_ns: 123,
+            x_m: 1.0 / 3.0,
+            y_m: -2.5,
+            heading_rad: std::f64::consts::FRAC_PI_2,
+            session: 2,
+            ..Default::default()
+        };
+        let rs = odometry_records(&o, 200);
+        assert_eq!(rs.len(), 3);
+        let back: Odometry = serde_json::from_slice(&rs[0].data).unwrap();
+        assert_eq!(back, o);
+        let p = PoseInFrame::decode(rs[1].data.as_slice()).unwrap();
+        assert_eq!(p.frame_id, "odom");
+        let q = p.pose.unwrap().orientation.unwrap();
+        // A quarter turn about z.
+        assert!((q.z - (0.5f64).sqrt()).abs() < 1e-12 && (q.w - (0.5f64).sqrt()).abs() < 1e-12);
+        let tf = FrameTransform::decode(rs[2].data.as_slice()).unwrap();
+        assert_eq!(
+            (tf.parent_frame_id.as_str(), tf.child_frame_id.as_str()),
+            ("odom", "base_link")
+        );
+    }
+
+    #[test]
+    fn topics_are_selected_by_name() {
+        let all: TopicSelection = "all".parse().unwrap();
+        assert!(all.contains("camera/frame") && all.contains("explorer/map"));
+        let some: TopicSelection = "vision/crossing, explorer/decision".parse().unwrap();
+        assert!(some.contains("vision/crossing") && !some.contains("camera/frame"));
+        let e = "vision/crossings".parse::<TopicSelection>().unwrap_err();
+        assert!(
+            e.contains("\"vision/crossings\" is not a topic") && e.contains("camera/frame"),
+            "{e}"
+        );
+        assert!("".parse::<TopicSelection>().is_err());
+    }
+
+    #[test]
+    fn the_map_must_be_a_json_object() {
+        assert!(map_record(b"{\"format\":\"vtm-map/1\"}", 1, 5).is_ok());
+        assert!(map_record(b"{\"format\":", 1, 5)
+            .unwrap_err()
+            .contains("not JSON"));
+        assert!(map_record(b"[1]", 1, 5).is_err());
+    }
+}

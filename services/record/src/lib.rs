@@ -1,0 +1,30 @@
+//! `vtm-record`: recordings of the pipeline's topics as MCAP, their replay,
+//! and the live Foxglove view.
+//!
+//! The pure parts live here, as plain types and functions (no clock, no
+//! iceoryx2): [`channels`] is the channel table and the conversion of each
+//! payload into MCAP records under schemas Foxglove shows (`foxglove.RawImage`
+//! or `foxglove.CompressedImage`, `foxglove.PoseInFrame`,
+//! `foxglove.FrameTransform`, JSON with a JSON schema for the rest);
+//! [`writer`] writes them as chunked, compressed MCAP to any `Write + Seek`;
+//! [`reader`] reads a recording back into the pipeline's payload types,
+//! naming the file and the byte offset of whatever is corrupt, truncated,
+//! unknown or of the wrong size; [`replay`] is the feeder's policy (what
+//! `--replace` publishes, the `--rate K` schedule, the `--step` handshake
+//! with vision and the explorer).
+//!
+//! Two shell modules, used only by the binaries: [`taps`] subscribes to
+//! every topic and hands over what arrived as records; [`map_file`] watches
+//! the explorer's `map.json`.
+//!
+//! Three binaries wire them: `vtm-record` (subscribes to every topic, writes
+//! the file), `vtm-replay` (the recorded-data feeder that stands in for
+//! `vtm-camera`, or for `vtm-camera` and `vtm-base`) and `vtm-view` (the
+//! Foxglove WebSocket server on a running pipeline).
+
+pub mod channels;
+pub mod map_file;
+pub mod reader;
+pub mod replay;
+pub mod taps;
+pub mod writer;
