@@ -61,7 +61,28 @@ fn binary_ports(s: &ServiceSpec) -> Option<&'static topics::ServicePorts> {
             return Some(&topics::SIM_CAMERA);
         }
     }
+    if prog == topics::REPLAY_CAMERA.binary {
+        return Some(replay_ports(&s.args));
+    }
     topics::ports_of(prog)
+}
+
+/// The ports of `vtm-replay` for its `--replace` argument (default `camera`):
+/// the feeder stands in for the processes it names.
+fn replay_ports(args: &[String]) -> &'static topics::ServicePorts {
+    let value = args
+        .windows(2)
+        .find(|w| w[0] == "--replace")
+        .map(|w| w[1].as_str())
+        .or_else(|| args.iter().find_map(|a| a.strip_prefix("--replace=")))
+        .unwrap_or("camera");
+    let mut parts: Vec<&str> = value.split(',').map(str::trim).collect();
+    parts.sort_unstable();
+    match parts.as_slice() {
+        ["base"] => &topics::REPLAY_BASE,
+        ["base", "camera"] => &topics::REPLAY_CAMERA_BASE,
+        _ => &topics::REPLAY_CAMERA,
+    }
 }
 
 /// The errors of one check, each naming the launch file.
@@ -147,7 +168,7 @@ fn resolve(s: &ServiceSpec, e: &mut Errors) -> ResolvedPorts {
                 "service {:?}: binary {:?} is not a vtm service binary and does not declare its ports",
                 s.name, s.binary
             ),
-            "declare publishes = [...] and subscribes = [...] (both, [] for none), or fix the binary name (known: vtm-sim, vtm-camera, vtm-base, vtm-vision, vtm-explorer)",
+            "declare publishes = [...] and subscribes = [...] (both, [] for none), or fix the binary name (known: vtm-sim, vtm-camera, vtm-base, vtm-vision, vtm-explorer, vtm-record, vtm-view, vtm-replay)",
         );
     }
     resolve_side(

@@ -42,6 +42,9 @@
 //!                              # and sends READY=1 / WATCHDOG=1 (sd_notify, see
 //!                              # vtm_shared::runtime::heartbeat); until its first
 //!                              # heartbeat it has policy::WATCHDOG_START (30 s)
+//! only_if = "${record}"       # start this service only when the value is not empty
+//! optional = false             # true: its failure is logged and the run goes on
+//!                              # (with restart = "never": a recorder whose disk is full)
 //! chaos = true                 # `vtm-launch --chaos SEED` may fault it (SIGKILL;
 //!                              # SIGSTOP too with a watchdog); false: never
 //! publishes = ["camera/frame"] # only for binaries not in topics::SERVICES;
@@ -111,6 +114,8 @@ pub struct ServiceSpec {
     pub watchdog: Option<Duration>,
     /// May `--chaos` fault this service (`chaos`, default true)?
     pub chaos: bool,
+    /// Its failure does not fail the run (`optional`, default false).
+    pub optional: bool,
 }
 
 /// A topic a service declares it publishes or subscribes to.
@@ -198,6 +203,9 @@ struct RawService {
     #[serde(default)]
     fatal_exit_codes: Vec<i32>,
     watchdog_ms: Option<Spanned<u64>>,
+    only_if: Option<Spanned<String>>,
+    #[serde(default)]
+    optional: bool,
     chaos: Option<bool>,
 }
 
@@ -374,7 +382,17 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
         .iter()
         .map(|(k, v)| (k.clone(), cx.subst(v)))
         .collect();
-    let services = raw.service.iter().map(|s| cx.service(s)).collect();
+    // `only_if` empty after substitution: the service is not part of this launch.
+    let mut services = Vec::new();
+    for s in &raw.service {
+        let skip = match &s.get_ref().only_if {
+            Some(v) => cx.subst(v).trim().is_empty(),
+            None => false,
+        };
+        if !skip {
+            services.push(cx.service(s));
+        }
+    }
     if !cx.errors.is_empty() {
         return Err(LaunchErrors(cx.errors));
     }
@@ -562,6 +580,7 @@ impl Ctx<'_> {
             fatal_exit_codes: r.fatal_exit_codes.clone(),
             watchdog,
             chaos: r.chaos.unwrap_or(true),
+            optional: r.optional,
         }
     }
 

@@ -60,6 +60,8 @@ pub struct ServicePlan {
     pub watchdog: Option<Duration>,
     /// With a watchdog: how long a started service may take to its first heartbeat.
     pub watchdog_start: Duration,
+    /// Its failure (past its restarts) does not fail the run.
+    pub optional: bool,
 }
 
 /// How long a started service with a watchdog may take to its first heartbeat.
@@ -351,13 +353,12 @@ impl Core {
         };
         if !restart {
             self.phases[i] = Phase::Finished(kind);
-            if !kind.is_success() {
+            if !kind.is_success() && !plan.optional {
                 out.extend(self.stop(Outcome::ServiceFailed { service: i }));
-            } else if self
-                .phases
-                .iter()
-                .all(|p| *p == Phase::Finished(ExitKind::Success))
-            {
+            } else if self.phases.iter().zip(&self.plans).all(|(p, plan)| {
+                *p == Phase::Finished(ExitKind::Success)
+                    || (plan.optional && matches!(p, Phase::Finished(_)))
+            }) {
                 out.extend(self.stop(Outcome::Complete));
             }
             return out;

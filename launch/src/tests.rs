@@ -32,6 +32,64 @@ fn check_err(text: &str) -> Vec<(Option<usize>, String)> {
 mod file {
     use super::*;
 
+    fn load_with(name: &str, vars: &[(&str, &str)]) -> Result<crate::LaunchFile, String> {
+        let ov = Overrides {
+            vars: vars
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect(),
+            namespace: Some("nsx".into()),
+            ..Default::default()
+        };
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(name);
+        crate::file::load(&path, &ov).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn the_recorder_runs_only_with_record_set_and_fails_alone() {
+        for name in ["sim.toml", "robot.toml"] {
+            let f = load_with(name, &[("record", "/r/run.mcap")]).unwrap();
+            check(&f).unwrap_or_else(|e| panic!("{name}: {e}"));
+            let rec = &f.services[0];
+            assert_eq!(
+                (rec.name.as_str(), rec.binary.as_str()),
+                ("record", "vtm-record")
+            );
+            assert_eq!(rec.args[..2], ["--out", "/r/run.mcap"]);
+            assert!(rec.optional && !rec.chaos);
+            let f = load_with(name, &[]).unwrap();
+            assert!(f.services.iter().all(|s| s.name != "record"), "{name}");
+        }
+    }
+
+    #[test]
+    fn the_feeder_stands_in_for_camera_or_camera_and_base() {
+        // camera,base: no simulator, no base; the feeder publishes odometry and compass.
+        let f = load_with(
+            "replay.toml",
+            &[
+                ("replace", "camera,base"),
+                ("live_base", ""),
+                ("pace", "step"),
+            ],
+        )
+        .unwrap();
+        let names: Vec<&str> = f.services.iter().map(|s| s.name.as_str()).collect();
+        assert_eq!(names, ["explorer", "vision", "replay"]);
+        check(&f).unwrap_or_else(|e| panic!("{e}"));
+        // camera: the simulated base drives.
+        let f = load_with("replay.toml", &[]).unwrap();
+        assert_eq!(f.services.len(), 5);
+        check(&f).unwrap_or_else(|e| panic!("{e}"));
+        // camera alone without a base: vision's odometry and compass have no publisher.
+        let f = load_with("replay.toml", &[("live_base", "")]).unwrap();
+        let e = check(&f).unwrap_err().to_string();
+        assert!(
+            e.contains("base/odometry") && e.contains("no service publishes"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn shipped_launch_files_parse_and_check() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -286,6 +344,7 @@ mod restart {
             fatal_codes: vec![],
             watchdog: None,
             watchdog_start: WATCHDOG_START,
+            optional: false,
         }
     }
 
@@ -416,6 +475,25 @@ mod restart {
     }
 
     #[test]
+    fn an_optional_service_fails_alone() {
+        // A recorder whose disk is full (restart never, optional) stops; the
+        // run goes on and completes as the others do.
+        let optional = ServicePlan {
+            optional: true,
+            ..plan(RestartMode::Never)
+        };
+        let mut c = Core::new(vec![optional, plan(RestartMode::OnFailure)], 0, None);
+        start_all(&mut c, 2, 0);
+        assert_eq!(c.exited(0, 5, ExitKind::Code(1)), vec![Action::Cleanup]);
+        assert_eq!(c.phase(0), Phase::Finished(ExitKind::Code(1)));
+        assert_eq!(c.phase(1), Phase::Running { since_ns: 0 });
+        assert_eq!(
+            c.exited(1, 6, ExitKind::Success),
+            vec![Action::Cleanup, Action::StopAll(Outcome::Complete)]
+        );
+    }
+
+    #[test]
     fn ends_run_and_fatal_codes() {
         let mut end = plan(RestartMode::OnFailure);
         end.ends_run = true;
@@ -500,6 +578,7 @@ mod watchdog {
             fatal_codes: vec![],
             watchdog: Some(Duration::from_millis(ms)),
             watchdog_start: Duration::from_secs(5),
+            optional: false,
         }
     }
 

@@ -79,7 +79,7 @@ fn vtm_check_of_a_bad_launch_file_names_the_line() {
 
 #[test]
 fn vtm_check_accepts_the_shipped_launch_files() {
-    for f in ["sim.toml", "robot.toml"] {
+    for f in ["sim.toml", "robot.toml", "replay.toml"] {
         let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(f);
         let out = vtm(&["check", p.to_str().unwrap()]);
         let so = String::from_utf8_lossy(&out.stdout);
@@ -94,11 +94,15 @@ fn vtm_check_accepts_the_shipped_launch_files() {
 
 #[test]
 fn reserved_and_unknown_subcommands() {
-    for sub in ["record", "replay"] {
-        let out = vtm(&[sub]);
-        assert_eq!(out.status.code(), Some(64));
-        assert!(String::from_utf8_lossy(&out.stderr).contains("not yet available"));
-    }
+    let out = vtm(&["record"]);
+    assert_eq!(out.status.code(), Some(64));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("sim --record FILE"));
+    let out = vtm(&["replay"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("usage: launch/vtm replay FILE"));
+    let out = vtm(&["replay", "/nonexistent/r.mcap", "--step"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/r.mcap not found"));
     let out = vtm(&["frobnicate"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown command frobnicate"));

@@ -162,6 +162,7 @@ impl Supervisor {
                 fatal_codes: s.fatal_exit_codes.clone(),
                 watchdog: s.watchdog,
                 watchdog_start: crate::policy::WATCHDOG_START,
+                optional: s.optional,
             })
             .collect();
         let epoch_ns = monotonic_ns();

@@ -6,7 +6,9 @@
 //!   `vtm_render`, straight into the loaned sample;
 //! - `v4l`: a V4L2 device negotiated to 640x480 YUYV or MJPEG, converted to
 //!   RGB8 straight into the loaned sample;
-//! - `replay`: recorded data (not available yet; see the README).
+//! - `replay`: refused with a pointer to the feeder: recorded frames are
+//!   published by `vtm-replay FILE` (crate `vtm-record`), which stands in
+//!   for this process (`launch/vtm replay FILE`).
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -72,8 +74,9 @@ fn main() -> Result<()> {
         Source::Sim => run_sim(&args, &camera, &clock, &shutdown),
         Source::V4l => run_v4l(&args, &clock, &shutdown),
         Source::Replay => bail!(
-            "the replay source is not available yet: recorded-data replay is a later issue; \
-             use --source sim or --source v4l"
+            "vtm-camera does not replay recordings: the feeder vtm-replay FILE publishes \
+             recorded frames in place of this process (launch/vtm replay FILE); \
+             use --source sim or --source v4l here"
         ),
     }
 }
