@@ -165,3 +165,30 @@ pub fn collect(stream: impl std::io::Read + Send + 'static) -> std::thread::Join
         s
     })
 }
+
+/// Whether a Python helper of `tests/python` can run: `python3 SCRIPT --check`
+/// succeeds. Otherwise the test is skipped with a message (false), or fails
+/// when `$REQUIRE_ENV` is 1 or `CI=true` (in CI every test runs).
+pub fn python_ready(script: &str, what: &str, install: &str, require_env: &str) -> bool {
+    let out = std::process::Command::new("python3")
+        .arg(root().join(script))
+        .arg("--check")
+        .output();
+    let why = match out {
+        Ok(o) if o.status.success() => return true,
+        Ok(o) => format!(
+            "{} {}",
+            String::from_utf8_lossy(&o.stdout).trim(),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ),
+        Err(e) => format!("python3 not runnable: {e}"),
+    };
+    let msg = format!("{what} unavailable ({why}); install with `{install}`");
+    if std::env::var(require_env).as_deref() == Ok("1")
+        || std::env::var("CI").as_deref() == Ok("true")
+    {
+        panic!("{msg} ({require_env}=1 or CI=true makes this a failure)");
+    }
+    eprintln!("SKIPPED {what} test: {msg}");
+    false
+}

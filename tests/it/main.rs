@@ -13,6 +13,7 @@ mod explorer_restart;
 mod launcher;
 mod peers;
 mod pipeline;
+mod record;
 mod recovery;
 mod robot_link;
 mod vision;

@@ -126,35 +126,15 @@ fn spawn_base(sim: &Sim, ns: &str, robot: &str, compass: Option<&Path>) -> Proc 
 
 // ---------------------------------------------------------------- soar (independent client)
 
-fn soar_required() -> bool {
-    std::env::var("VTM_REQUIRE_SOAR").as_deref() == Ok("1")
-        || std::env::var("CI").as_deref() == Ok("true")
-}
-
 /// True if python3 can load soar's ARCOS client and pyserial (`soar_drive.py --check`);
 /// otherwise skips (false) or fails, as configured.
 fn soar_ready() -> bool {
-    let out = Command::new("python3")
-        .arg(root().join("tests/python/soar_drive.py"))
-        .arg("--check")
-        .output();
-    let why = match out {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "{} {}",
-            String::from_utf8_lossy(&o.stdout).trim(),
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("python3 not runnable: {e}"),
-    };
-    let msg = format!(
-        "soar ARCOS client unavailable ({why}); install with `pip install soar==1.5.2 pyserial==3.5` (`--no-deps` is enough)"
-    );
-    if soar_required() {
-        panic!("{msg} (VTM_REQUIRE_SOAR=1 or CI=true makes this a failure)");
-    }
-    eprintln!("SKIPPED soar test: {msg}");
-    false
+    crate::common::python_ready(
+        "tests/python/soar_drive.py",
+        "soar ARCOS client",
+        "pip install --no-deps soar==1.5.2 pyserial==3.5",
+        "VTM_REQUIRE_SOAR",
+    )
 }
 
 fn run_soar(url: &str) -> serde_json::Value {

@@ -1,0 +1,410 @@
+//! Record, replay and the live view, across real processes.
+//!
+//! One live run of `launch/sim.toml` on `minimal` with `record=FILE`
+//! (shared by the tests below; the first to need it starts it) is
+//! - read with the official Python MCAP reader (PyPI `mcap`): every topic
+//!   there, frames at about 15 Hz of simulated time, the schemas named;
+//! - replayed twice by `launch/replay.toml` with `replace = "camera,base"`
+//!   and `pace = "step"` (no simulator, no robot): vision's crossings are the
+//!   same both times, and match the live run's within 2 degrees per exit
+//!   azimuth with the same exit counts.
+//!
+//! The live view: `launch/vtm view` on frames this test publishes, a
+//! Foxglove WebSocket client (`tests/python/foxglove_client.py`, PyPI
+//! `websockets`) receives the advertisement and a frame.
+//!
+//! Python packages missing: skipped with a message, unless `CI=true` or
+//! `VTM_REQUIRE_PYTHON=1` (then a failure). Every wait is bounded.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+use vtm_record::reader::{Recording, Replayed};
+use vtm_shared::payloads::CrossingDescription;
+
+use crate::common::{bin, bin_dir, collect, python_ready, root, scratch, unique_ns, SimRun};
+
+/// Wall-clock bound of each launch (ten times what a run takes here).
+const TIME_LIMIT_S: u64 = 1200;
+
+/// The live run: its recording and the crossings vision reported in it.
+struct Live {
+    file: PathBuf,
+    crossings: Vec<CrossingDescription>,
+}
+
+/// Runs a launcher command to its end (bounded by its own time limit).
+fn run_launch(mut cmd: Command, what: &str) {
+    let mut child = cmd
+        .args(["--time-limit", &TIME_LIMIT_S.to_string()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start vtm-launch");
+    let log = collect(child.stderr.take().unwrap());
+    let t0 = Instant::now();
+    let deadline = t0 + Duration::from_secs(TIME_LIMIT_S + 120);
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: vtm-launch did not end within its time limit plus 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let log = log.join().unwrap();
+    eprintln!("{what}: {:.0} s wall", t0.elapsed().as_secs_f64());
+    assert!(
+        status.success(),
+        "{what}: vtm-launch exited with {status}; log tail:\n{}",
+        log.lines().rev().take(40).collect::<Vec<_>>().join("\n")
+    );
+}
+
+/// Vision's crossing reports in a recording, each once (re-sends dropped),
+/// in the order reported.
+fn crossings(file: &Path) -> Vec<CrossingDescription> {
+    let mut seen = BTreeMap::new();
+    let mut out = Vec::new();
+    for r in Recording::open(file).unwrap() {
+        match r {
+            Ok(i) => {
+                if let Replayed::Crossing(c) = i.msg {
+                    if seen.insert((c.vision_session, c.seq), ()).is_none() {
+                        out.push(c);
+                    }
+                }
+            }
+            Err(e) if !e.is_fatal() => eprintln!("{e}"),
+            Err(e) => panic!("{}: {e}", file.display()),
+        }
+    }
+    out
+}
+
+fn live() -> &'static Live {
+    static LIVE: OnceLock<Result<Live, String>> = OnceLock::new();
+    let r = LIVE.get_or_init(|| {
+        std::panic::catch_unwind(|| {
+            bin("vtm-record");
+            let (run, mut cmd) = SimRun::new("rec", "worlds/minimal.toml");
+            let file = run.dir.join("live.mcap");
+            cmd.args(["--time-scale", "2"])
+                .args(["--set", &format!("record={}", file.display())]);
+            run_launch(cmd, "live run, recorded");
+            run.assert_map_correct();
+            let crossings = crossings(&file);
+            let mb = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
+            eprintln!(
+                "live recording {}: {mb:.0} MB, {} crossings",
+                file.display(),
+                crossings.len()
+            );
+            Live { file, crossings }
+        })
+        .map_err(|e| {
+            e.downcast_ref::<String>()
+                .cloned()
+                .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_default()
+        })
+    });
+    match r {
+        Ok(l) => l,
+        Err(e) => panic!("the recorded live run failed: {e}"),
+    }
+}
+
+fn python_mcap_ready() -> bool {
+    python_ready(
+        "tests/python/mcap_summary.py",
+        "the Python MCAP reader",
+        "pip install mcap==1.2.2",
+        "VTM_REQUIRE_PYTHON",
+    )
+}
+
+#[test]
+fn a_recorded_exploration_reads_with_the_official_python_reader() {
+    if !python_mcap_ready() {
+        return;
+    }
+    let live = live();
+    let out = Command::new("python3")
+        .arg(root().join("tests/python/mcap_summary.py"))
+        .arg(&live.file)
+        .output()
+        .expect("run python3");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "mcap_summary.py failed: {text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let t = &v["topics"];
+    let count = |topic: &str| t[topic]["count"].as_u64().unwrap_or(0);
+    let schema = |topic: &str| t[topic]["schema"].as_str().unwrap_or("").to_string();
+    for topic in v["topics"].as_object().unwrap().keys() {
+        eprintln!(
+            "{topic}: {} messages, schema {}",
+            count(topic),
+            schema(topic)
+        );
+    }
+    eprintln!(
+        "chunks: {} ({}), profile {}, library {}",
+        v["chunks"], v["compression"], v["profile"], v["library"]
+    );
+    assert_eq!(v["profile"], "vtm");
+    assert_eq!(v["compression"], serde_json::json!(["zstd"]));
+    // Every topic, under the schemas Foxglove shows.
+    let expect = [
+        ("camera/frame", "foxglove.RawImage"),
+        ("base/odometry", "vtm.Odometry.v1"),
+        ("base/odometry/pose", "foxglove.PoseInFrame"),
+        ("base/compass", "vtm.CompassHeading.v1"),
+        ("vision/steering", "vtm.Steering.v1"),
+        ("vision/crossing", "vtm.CrossingDescription.v1"),
+        ("explorer/decision", "vtm.ExitDecision.v1"),
+        ("sim/ground_truth", "vtm.GroundTruthPose.v1"),
+        ("sim/ground_truth/pose", "foxglove.PoseInFrame"),
+        ("/tf", "foxglove.FrameTransform"),
+        ("explorer/map", "vtm-map/1"),
+    ];
+    for (topic, s) in expect {
+        assert!(count(topic) > 0, "{topic}: no messages in {text}");
+        assert_eq!(schema(topic), s, "{topic}");
+        if t[topic]["schema_encoding"] == "jsonschema" {
+            assert_eq!(t[topic]["schema_title"], s, "{topic}");
+            assert_eq!(t[topic]["message_encoding"], "json", "{topic}");
+        }
+    }
+    // The summary's statistics agree with what the reader found.
+    for (topic, n) in v["summary_counts"].as_object().unwrap() {
+        assert_eq!(n.as_u64().unwrap(), count(topic), "{topic}");
+    }
+    // Frames at about 15 Hz of simulated time (log time is the launch
+    // clock); the recorder may miss a frame on a loaded machine.
+    let f = &t["camera/frame"];
+    let span_s =
+        (f["last_log_ns"].as_u64().unwrap() - f["first_log_ns"].as_u64().unwrap()) as f64 / 1e9;
+    let hz = count("camera/frame") as f64 / span_s;
+    eprintln!(
+        "frames: {} over {span_s:.0} s simulated: {hz:.1} Hz",
+        count("camera/frame")
+    );
+    assert!((12.0..=16.0).contains(&hz), "frames at {hz:.1} Hz");
+    // Odometry at the SIP rate (10 Hz); poses and transforms with it.
+    let odo = count("base/odometry") as f64 / span_s;
+    assert!((7.0..=11.0).contains(&odo), "odometry at {odo:.1} Hz");
+    assert_eq!(count("base/odometry"), count("base/odometry/pose"));
+    // Steering once per processed frame (and stops): about the frame rate.
+    assert!(count("vision/steering") as f64 > 0.5 * count("camera/frame") as f64);
+    // Each crossing is reported (re-sent until decided), and decided.
+    assert!(count("vision/crossing") >= live.crossings.len() as u64);
+    assert!(
+        live.crossings.len() >= 4,
+        "{} crossings",
+        live.crossings.len()
+    );
+    // JSON messages are the payloads, every field.
+    assert!(t["vision/crossing"]["first"]["exits_azimuth_deg"].is_array());
+    assert_eq!(t["explorer/map"]["first"]["format"], "vtm-map/1");
+}
+
+/// A replay of the live recording with `--replace camera,base --step`, the
+/// replay's own crossings and decisions recorded; its crossings.
+fn replay_step(tag: &str, file: &Path) -> Vec<CrossingDescription> {
+    for b in ["vtm-replay", "vtm-vision", "vtm-explorer", "vtm-record"] {
+        bin(b);
+    }
+    let ns = unique_ns(tag);
+    let dir = scratch(&ns);
+    let rec = dir.join("replay.mcap");
+    let mut cmd = Command::new(bin("vtm-launch"));
+    cmd.arg(root().join("launch/replay.toml"))
+        .args(["--bin-dir", bin_dir().to_str().unwrap()])
+        .args(["--namespace", &ns])
+        .args(["--run-dir", dir.join("run").to_str().unwrap()])
+        .args(["--set", &format!("file={}", file.display())])
+        .args(["--set", "replace=camera,base", "--set", "pace=step"])
+        .args(["--set", "live_base="])
+        .args(["--set", &format!("out={}", dir.join("out").display())])
+        .args(["--set", &format!("record={}", rec.display())])
+        .args(["--set", "record_topics=vision/crossing,explorer/decision"])
+        .env("VTM_LOG", "warn")
+        .current_dir(root());
+    run_launch(cmd, &format!("replay {tag}"));
+    crossings(&rec)
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// A crossing without what differs between vision processes by design (its
+/// random session).
+fn content(c: &CrossingDescription) -> CrossingDescription {
+    CrossingDescription {
+        vision_session: 0,
+        ..*c
+    }
+}
+
+#[test]
+fn a_stepped_replay_without_robot_or_simulator_is_deterministic() {
+    let live = live();
+    let a = replay_step("repa", &live.file);
+    let b = replay_step("repb", &live.file);
+    for (i, c) in a.iter().enumerate() {
+        eprintln!(
+            "crossing {i}: exits {:?} (live {:?})",
+            c.exits(),
+            live.crossings.get(i).map(|l| l.exits())
+        );
+    }
+    // The same crossings both times, field for field.
+    assert_eq!(a.len(), b.len(), "{a:?}\n{b:?}");
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(content(x), content(y));
+    }
+    // The live run's within tolerance: the same exit counts, exit
+    // azimuths within 2 degrees.
+    assert_eq!(a.len(), live.crossings.len(), "{a:?}\n{:?}", live.crossings);
+    let mut worst = 0.0f64;
+    for (r, l) in a.iter().zip(&live.crossings) {
+        assert_eq!(r.exit_count, l.exit_count, "replay {r:?}\nlive {l:?}");
+        for (x, y) in r.exits().iter().zip(l.exits()) {
+            worst = worst.max(angle_diff(*x, *y));
+        }
+    }
+    eprintln!(
+        "{} crossings, replayed twice identically; worst exit azimuth difference to the live run {worst:.2} degrees",
+        a.len()
+    );
+    assert!(
+        worst <= 2.0,
+        "exit azimuths {worst:.2} degrees from the live run's"
+    );
+}
+
+#[test]
+fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
+    if !python_ready(
+        "tests/python/foxglove_client.py",
+        "the Python WebSocket client",
+        "pip install websockets==13.1",
+        "VTM_REQUIRE_PYTHON",
+    ) {
+        return;
+    }
+    bin("vtm-view");
+    let ns = unique_ns("view");
+    let mut view = Command::new("bash")
+        .arg(root().join("launch/vtm"))
+        .args(["view", "--namespace", &ns, "--port", "0"])
+        .env("VTM_BIN_DIR", bin_dir())
+        .env("VTM_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start launch/vtm view");
+    let err = collect(view.stderr.take().unwrap());
+    // The bound port, from its first line (at most 60 s).
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stdout = view.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = tx.send(line);
+        }
+    });
+    let line = rx.recv_timeout(Duration::from_secs(60));
+    let Ok(line) = line else {
+        let _ = view.kill();
+        let _ = view.wait();
+        panic!(
+            "launch/vtm view printed no address: {}",
+            err.join().unwrap()
+        );
+    };
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("ws://"))
+        .unwrap_or_else(|| panic!("no address in {line:?}"))
+        .to_string();
+    assert!(
+        url.starts_with("ws://127.0.0.1:"),
+        "{url}: not bound to 127.0.0.1"
+    );
+    // Frames on a timer while the client connects, subscribes and waits.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let publisher = {
+        let (ns, stop) = (ns.clone(), stop.clone());
+        std::thread::spawn(move || {
+            use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
+            let node = vtm_shared::runtime::create_node("view-test").unwrap();
+            let p = vtm_shared::ports::FramePublisher::new_in(
+                &node,
+                &vtm_shared::topics::CAMERA_FRAME,
+                &ns,
+            )
+            .unwrap();
+            let px = vec![90u8; FRAME_BYTES];
+            let mut seq = 0;
+            while !stop.load(std::sync::atomic::Ordering::SeqCst) {
+                seq += 1;
+                let h = FrameHeader::rgb8(seq, seq * 66_000_000, source_kind::SIM);
+                p.publish_filled(h, vtm_shared::ports::CopyFrame(&px))
+                    .unwrap()
+                    .unwrap();
+                std::thread::sleep(Duration::from_millis(66));
+            }
+        })
+    };
+    let out = Command::new("python3")
+        .arg(root().join("tests/python/foxglove_client.py"))
+        .args([&url, "camera/frame", "30"])
+        .output()
+        .expect("run python3");
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    publisher.join().unwrap();
+    crate::common::signal(view.id() as i32, nix::sys::signal::Signal::SIGTERM);
+    let status = view.wait().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("client: {text}");
+    assert!(
+        out.status.success(),
+        "foxglove_client.py: {text}{}\nview: {}",
+        String::from_utf8_lossy(&out.stderr),
+        err.join().unwrap()
+    );
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let adv = &v["advertised"];
+    assert_eq!(adv["camera/frame"], "foxglove.CompressedImage");
+    for t in [
+        "base/odometry/pose",
+        "/tf",
+        "vision/steering",
+        "vision/crossing",
+        "explorer/map",
+    ] {
+        assert!(adv.get(t).is_some(), "{t} not advertised: {adv}");
+    }
+    // A JPEG of a 640x480 frame, far below the raw 921,600 bytes.
+    let n = v["message_bytes"].as_u64().unwrap();
+    assert!(n > 1000 && n < 300_000, "{n} bytes");
+    assert!(status.success(), "vtm-view exited with {status} on SIGTERM");
+}
