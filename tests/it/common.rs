@@ -192,3 +192,27 @@ pub fn python_ready(script: &str, what: &str, install: &str, require_env: &str) 
     eprintln!("SKIPPED {what} test: {msg}");
     false
 }
+
+/// Waits for `child` to exit, calling `tick` every `every` meanwhile; past
+/// `limit` it is killed and the test fails, saying `what` hung.
+pub fn wait_child(
+    child: &mut std::process::Child,
+    limit: Duration,
+    every: Duration,
+    what: &str,
+    mut tick: impl FnMut(),
+) -> std::process::ExitStatus {
+    let deadline = Instant::now() + limit;
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return st;
+        }
+        if Instant::now() >= deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what} did not end within {limit:?}: it hangs");
+        }
+        tick();
+        std::thread::sleep(every);
+    }
+}

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::common::{collect, SimRun};
+use crate::common::{collect, wait_child, SimRun};
 
 /// Shared-memory files mapped by `pid`, with their sizes.
 fn shm_maps(pid: u32, files: &mut BTreeMap<String, u64>) {
@@ -97,27 +97,23 @@ fn simulated_exploration_ends_with_a_correct_map_within_the_memory_budget() {
     // Bounded: the launch's own time limit ends it first; then the launcher
     // stops the services (a few seconds each at most).
     let t0 = Instant::now();
-    let deadline = t0 + Duration::from_secs(TIME_LIMIT_S + 120);
-    let status = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            break st;
-        }
-        if Instant::now() >= deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("vtm-launch did not end within its time limit of {TIME_LIMIT_S} s plus 120 s: the launcher hangs");
-        }
-        let mut files = BTreeMap::new();
-        for (name, pid) in services(&status_file) {
-            shm_maps(pid, &mut files);
-            if let Some(r) = rss_kib(pid) {
-                let e = peak_rss.entry(name).or_default();
-                *e = (*e).max(r);
+    let status = wait_child(
+        &mut child,
+        Duration::from_secs(TIME_LIMIT_S + 120),
+        Duration::from_millis(250),
+        "vtm-launch (time limit plus 120 s)",
+        || {
+            let mut files = BTreeMap::new();
+            for (name, pid) in services(&status_file) {
+                shm_maps(pid, &mut files);
+                if let Some(r) = rss_kib(pid) {
+                    let e = peak_rss.entry(name).or_default();
+                    *e = (*e).max(r);
+                }
             }
-        }
-        peak_shm = peak_shm.max(files.values().sum());
-        std::thread::sleep(Duration::from_millis(250));
-    };
+            peak_shm = peak_shm.max(files.values().sum());
+        },
+    );
     let log = log.join().unwrap();
     let summary = std::fs::read_to_string(out.join("summary.txt")).unwrap_or_default();
     eprintln!("summary: {summary}");

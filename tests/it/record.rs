@@ -26,7 +26,9 @@ use serde_json::Value;
 use vtm_record::reader::{Recording, Replayed};
 use vtm_shared::payloads::CrossingDescription;
 
-use crate::common::{bin, bin_dir, collect, python_ready, root, scratch, unique_ns, SimRun};
+use crate::common::{
+    bin, bin_dir, collect, python_ready, root, scratch, unique_ns, wait_child, SimRun,
+};
 
 /// Wall-clock bound of each launch (ten times what a run takes here).
 const TIME_LIMIT_S: u64 = 1200;
@@ -47,18 +49,13 @@ fn run_launch(mut cmd: Command, what: &str) {
         .expect("start vtm-launch");
     let log = collect(child.stderr.take().unwrap());
     let t0 = Instant::now();
-    let deadline = t0 + Duration::from_secs(TIME_LIMIT_S + 120);
-    let status = loop {
-        if let Some(st) = child.try_wait().unwrap() {
-            break st;
-        }
-        if Instant::now() >= deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what}: vtm-launch did not end within its time limit plus 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
+    let status = wait_child(
+        &mut child,
+        Duration::from_secs(TIME_LIMIT_S + 120),
+        Duration::from_millis(100),
+        &format!("{what}: vtm-launch (time limit plus 120 s)"),
+        || {},
+    );
     let log = log.join().unwrap();
     eprintln!("{what}: {:.0} s wall", t0.elapsed().as_secs_f64());
     assert!(
@@ -95,7 +92,9 @@ fn live() -> &'static Live {
         std::panic::catch_unwind(|| {
             bin("vtm-record");
             let (run, mut cmd) = SimRun::new("rec", "worlds/minimal.toml");
-            let file = run.dir.join("live.mcap");
+            // In a scratch directory of its own, emptied by the next run
+            // (the raw recording is about 2 GB).
+            let file = scratch("record-live").join("live.mcap");
             cmd.args(["--time-scale", "2"])
                 .args(["--set", &format!("record={}", file.display())]);
             run_launch(cmd, "live run, recorded");
@@ -382,7 +381,13 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     publisher.join().unwrap();
     crate::common::signal(view.id() as i32, nix::sys::signal::Signal::SIGTERM);
-    let status = view.wait().unwrap();
+    let status = wait_child(
+        &mut view,
+        Duration::from_secs(30),
+        Duration::from_millis(20),
+        "vtm-view after SIGTERM",
+        || {},
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     eprintln!("client: {text}");
     assert!(
