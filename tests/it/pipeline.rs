@@ -46,7 +46,7 @@ fn shm_maps(pid: u32, files: &mut BTreeMap<String, u64>) {
     }
 }
 
-fn rss_kib(pid: u32) -> Option<u64> {
+pub(crate) fn rss_kib(pid: u32) -> Option<u64> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     s.lines()
         .find_map(|l| l.strip_prefix("VmRSS:"))
@@ -54,7 +54,7 @@ fn rss_kib(pid: u32) -> Option<u64> {
         .and_then(|v| v.parse().ok())
 }
 
-fn services(status: &Path) -> Vec<(String, u32)> {
+pub(crate) fn services(status: &Path) -> Vec<(String, u32)> {
     let Ok(text) = std::fs::read_to_string(status) else {
         return vec![];
     };

@@ -39,8 +39,9 @@ struct Live {
     crossings: Vec<CrossingDescription>,
 }
 
-/// Runs a launcher command to its end (bounded by its own time limit).
-fn run_launch(mut cmd: Command, what: &str) {
+/// Runs a launcher command to its end (bounded by its own time limit),
+/// calling `tick` every 100 ms meanwhile.
+fn run_launch(mut cmd: Command, what: &str, tick: impl FnMut()) {
     let mut child = cmd
         .args(["--time-limit", &TIME_LIMIT_S.to_string()])
         .stdout(Stdio::null())
@@ -54,7 +55,7 @@ fn run_launch(mut cmd: Command, what: &str) {
         Duration::from_secs(TIME_LIMIT_S + 120),
         Duration::from_millis(100),
         &format!("{what}: vtm-launch (time limit plus 120 s)"),
-        || {},
+        tick,
     );
     let log = log.join().unwrap();
     eprintln!("{what}: {:.0} s wall", t0.elapsed().as_secs_f64());
@@ -97,7 +98,22 @@ fn live() -> &'static Live {
             let file = scratch("record-live").join("live.mcap");
             cmd.args(["--time-scale", "2"])
                 .args(["--set", &format!("record={}", file.display())]);
-            run_launch(cmd, "live run, recorded");
+            // The recorder's memory is bounded: its peak resident size.
+            let status_file = run.run_dir.join("launch-status.json");
+            let mut peak_kib = 0;
+            run_launch(cmd, "live run, recorded", || {
+                for (name, pid) in crate::pipeline::services(&status_file) {
+                    if name == "record" {
+                        peak_kib = peak_kib.max(crate::pipeline::rss_kib(pid).unwrap_or(0));
+                    }
+                }
+            });
+            eprintln!(
+                "peak resident memory of the recorder: {:.1} MiB",
+                peak_kib as f64 / 1024.0
+            );
+            assert!(peak_kib > 0, "the recorder was not seen running");
+            assert!(peak_kib < 100 * 1024, "the recorder used {peak_kib} KiB");
             run.assert_map_correct();
             let crossings = crossings(&file);
             let mb = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
@@ -241,7 +257,7 @@ fn replay_step(tag: &str, file: &Path) -> Vec<CrossingDescription> {
         .args(["--set", "record_topics=vision/crossing,explorer/decision"])
         .env("VTM_LOG", "warn")
         .current_dir(root());
-    run_launch(cmd, &format!("replay {tag}"));
+    run_launch(cmd, &format!("replay {tag}"), || {});
     crossings(&rec)
 }
 

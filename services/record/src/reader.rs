@@ -145,7 +145,8 @@ fn decode_frame(
                     img.step
                 )));
             }
-            (img.timestamp, img.data.to_vec())
+            // Bytes into a Vec: no copy when the Bytes owns its buffer alone.
+            (img.timestamp, Vec::from(img.data))
         }
         "foxglove.CompressedImage" => {
             let img = CompressedImage::decode(data)
