@@ -39,7 +39,10 @@ struct Rig {
 impl Rig {
     fn publish(&mut self, pose: &Pose2) {
         self.seq += 1;
-        let header = FrameHeader::rgb8(self.seq, 0, source_kind::SIM);
+        // Vision times itself by the capture time (and the compass by its
+        // own stamp): both on its launch clock, here real time.
+        let now = vtm_shared::clock::monotonic_ns();
+        let header = FrameHeader::rgb8(self.seq, now, source_kind::SIM);
         let frame = vtm_camera::RenderedFrame {
             renderer: &self.renderer,
             pose: *pose,
@@ -49,6 +52,7 @@ impl Rig {
         self.compass
             .send(&CompassHeading {
                 seq: self.seq,
+                time_ns: now,
                 azimuth_deg: pose.azimuth_deg(),
                 flags: compass_flags::VALID,
                 ..Default::default()
@@ -61,6 +65,7 @@ impl Rig {
                 y_m: pose.north_m,
                 heading_rad: pose.yaw_rad,
                 session: 1,
+                time_ns: now,
                 ..Default::default()
             })
             .unwrap();
