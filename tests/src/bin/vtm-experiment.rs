@@ -16,13 +16,13 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use vtm_explorer::StrategyKind;
 use vtm_tests::experiment::{
     expand_world, plot_svg, readme_block, replace_readme_block, results_markdown, summarise,
@@ -298,23 +298,41 @@ fn main() -> Result<()> {
         args.out.display()
     );
     let wall = Instant::now();
-    let mut runs: Vec<RunResult> = pool.install(|| {
-        jobs.par_iter()
-            .map(|j| {
-                let r = run_one(j, &camera, &args, errors)?;
-                let mut f = failed.lock().expect("no thread panicked holding it");
-                *f += r.failed() as usize;
-                bar.set_message(format!("{} failed", *f));
-                if tty && args.verbose {
-                    bar.println(line(&r));
-                } else if !tty {
-                    eprintln!("{}", line(&r));
+    // A work queue in the sorted order (rayon's `par_iter` splits the list
+    // in halves, so a second thread would start in the middle of it): each
+    // worker takes the next longest run, and the last to finish are short.
+    let next = AtomicUsize::new(0);
+    let done: Mutex<Vec<Result<RunResult>>> = Mutex::new(Vec::with_capacity(jobs.len()));
+    pool.scope(|s| {
+        for _ in 0..threads {
+            s.spawn(|_| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(j) = jobs.get(i) else { break };
+                let r = run_one(j, &camera, &args, errors);
+                if let Ok(r) = &r {
+                    let mut f = failed.lock().expect("no thread panicked holding it");
+                    *f += r.failed() as usize;
+                    bar.set_message(format!("{} failed", *f));
+                    if tty && args.verbose {
+                        bar.println(line(r));
+                    } else if !tty {
+                        eprintln!("{}", line(r));
+                    }
+                }
+                if r.is_err() {
+                    // Start no more runs: the error ends the experiment.
+                    next.store(jobs.len(), Ordering::Relaxed);
                 }
                 bar.inc(1);
-                Ok(r)
-            })
-            .collect::<Result<Vec<_>>>()
-    })?;
+                done.lock().expect("no thread panicked holding it").push(r);
+            });
+        }
+    });
+    let mut runs = done
+        .into_inner()
+        .expect("no thread panicked holding it")
+        .into_iter()
+        .collect::<Result<Vec<RunResult>>>()?;
     bar.finish_and_clear();
     runs.sort_by(|a, b| {
         (a.crossings, &a.world, &a.strategy, a.seed).cmp(&(
