@@ -11,7 +11,7 @@
 //! WORLD_SEEDS and RUN_SEEDS counts (default 3 and 3); KINDS a comma list
 //! (default all). `VERBOSE=1` adds each failure's decisions and map.
 
-use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_explorer::{ExplorerConfig, MetricConfig};
 use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
@@ -36,7 +36,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         format!("unknown mode {mode:?}: none, typical, miss, count, spurious, noise or heavy")
     })?;
     let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+    let mut cfg = MetricConfig::default();
+    if let Some(v) = std::env::var_os("VERIFY_CONFIDENCE") {
+        cfg.verify_confidence = v.to_string_lossy().parse()?;
+    }
+    // Calibration of the map's confidence: runs and correct maps per bin.
+    const BINS: [f64; 5] = [0.0, 0.5, 0.8, 0.95, 1.0];
+    let mut calib = [[0u64; 2]; 4];
     let (mut runs, mut fails, mut sum_ratio) = (0u64, 0u64, 0.0);
+    let (mut said, mut false_alarms) = (0u64, 0u64);
     println!("mode {mode}: kind crossings | runs, mean traversals / m, worst / m, failed");
     for kind in kinds {
         for &n in &sizes {
@@ -49,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let r = run(
                         &truth,
                         start_of(&g.world),
-                        ExplorerConfig::new(StrategyKind::Default),
+                        ExplorerConfig::Default(cfg),
                         seed,
                         &sim,
                     );
@@ -57,10 +65,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     k_runs += 1;
                     k_ratio += ratio;
                     k_worst = k_worst.max(ratio);
+                    let doubted = r.map.vertices.iter().any(|v| v.doubt.is_some());
+                    let c = r.map.confidence.unwrap_or(1.0);
+                    let bin = (0..4).find(|&i| c < BINS[i + 1]).unwrap_or(3);
+                    calib[bin][0] += 1;
+                    calib[bin][1] += u64::from(r.correct);
+                    if doubted && r.correct {
+                        false_alarms += 1;
+                    }
+                    if !r.correct && (doubted || !r.complete) {
+                        said += 1;
+                    }
                     if !r.correct {
                         k_fails += 1;
                         println!(
-                            "  FAIL {}-{n}-s{ws} run seed {seed}: complete {} traversals {} events {:?} reasons {:?}",
+                            "  FAIL {}-{n}-s{ws} run seed {seed}: complete {} doubted {doubted} traversals {} events {:?} reasons {:?}",
                             kind.name(),
                             r.complete,
                             r.traversals,
@@ -86,9 +105,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "all: {runs} runs, mean {:.2} m, {fails} failed ({:.1}%)",
+        "all: {runs} runs, mean {:.2} m, {fails} failed ({:.1}%), {said} of them said so (incomplete or doubted), {} asserted wrong; {false_alarms} correct maps doubted",
         sum_ratio / runs as f64,
-        100.0 * fails as f64 / runs as f64
+        100.0 * fails as f64 / runs as f64,
+        fails - said
     );
+    for (i, [n, ok]) in calib.iter().enumerate() {
+        println!(
+            "confidence [{:.2}, {:.2}): {n} runs, {ok} correct",
+            BINS[i],
+            BINS[i + 1]
+        );
+    }
     Ok(())
 }

@@ -242,8 +242,9 @@ fn check(label: &str, sweep: &[Sweep], max_fails: usize, max_ratio: Option<f64>)
 
 /// The bar, on every shipped world x 30 seeds with odometry drift: without
 /// vision errors every map is correct; with the vision error model at most
-/// 4 of 180 are wrong (3 here; over 100 seeds 7 of 600, 1.2%, mostly an exit
-/// dropped at a crossing seen only once, issue 13); every run ends;
+/// 4 of 180 are wrong (1 here, 3 before issue 13's relaxation and exit
+/// matching; over 100 seeds 2 of 600, before 7, an exit dropped at a
+/// crossing seen only once); every run ends;
 /// at most 1.6 m crossings traversed on average per world, and at least 2.5
 /// times fewer than `paper` on the same runs.
 #[test]
@@ -271,7 +272,7 @@ fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
 /// Each error alone at three times the typical rate, at most 3 wrong maps
 /// of 180 for missed crossings (1 here; over 100 seeds 4 of 600, among them
 /// the base missed twice in a row, which no explorer can tell) and 2 for
-/// spurious crossings with azimuth noise (1 here; 1 of 600). Wrong maps are
+/// spurious crossings with azimuth noise (0 here, 1 before). Wrong maps are
 /// issue 13's to remove; the bars catch a regression. Every run ends: a map that no
 /// longer matches the paths ends the run with a failure instead of routing
 /// for ever (before: 3 of 100 runs on `large` reached the simulator's limit
@@ -523,4 +524,97 @@ fn a_crossing_first_seen_with_fused_exits_is_not_mapped_twice() {
     let map = e.map();
     assert_eq!(map.vertices.len(), 5, "one vertex per crossing: {map:?}");
     assert!(seq <= 16, "{seq} reports");
+}
+
+/// Runs the default strategy on generated worlds (every kind of
+/// `vtm-worldgen`, 10 to 60 crossings, three worlds each, three seeds
+/// each: 216 runs, none of them shipped) and counts wrong maps, wrong maps
+/// that say so (incomplete, or a vertex with a doubt), correct maps with a
+/// doubt, and traversals per path.
+struct Generated {
+    runs: u64,
+    wrong: Vec<String>,
+    asserted: Vec<String>,
+    false_alarms: u64,
+    ratio: f64,
+}
+
+fn generated(sim: &SimConfig) -> Generated {
+    use vtm_worldgen::{generate, Kind};
+    let mut out = Generated {
+        runs: 0,
+        wrong: Vec::new(),
+        asserted: Vec::new(),
+        false_alarms: 0,
+        ratio: 0.0,
+    };
+    for kind in Kind::ALL {
+        for n in [10, 20, 40, 60] {
+            for ws in 1..=3 {
+                let g = generate(kind, n, ws).unwrap_or_else(|e| panic!("{e}"));
+                let t = GroundTruth::from_world(&g.world);
+                for seed in 0..3 {
+                    let cfg = ExplorerConfig::new(StrategyKind::Default);
+                    let r = run(&t, start_of(&g.world), cfg, seed, sim);
+                    out.runs += 1;
+                    out.ratio += r.traversals as f64 / t.paths() as f64;
+                    let doubted = r.map.vertices.iter().any(|v| v.doubt.is_some());
+                    out.false_alarms += u64::from(r.correct && doubted);
+                    if !r.correct {
+                        let what = format!(
+                            "{}-{n}-s{ws} seed {seed}: {:?}",
+                            kind.name(),
+                            r.score.reasons
+                        );
+                        if r.complete && !doubted {
+                            out.asserted.push(what.clone());
+                        }
+                        out.wrong.push(what);
+                    }
+                }
+            }
+        }
+    }
+    out.ratio /= out.runs as f64;
+    out
+}
+
+/// The default strategy on 216 runs in generated worlds (issue 13's
+/// measure; the place to tune, never the shipped six). With odometry drift
+/// alone: at most 4 wrong maps, at most 1 of them asserted (complete
+/// without a doubt; the rest flagged by the closure residual or left
+/// incomplete). With the typical vision errors: at most 24 wrong, at most
+/// 17 asserted (mostly an exit dropped at a crossing reported once, which
+/// no report contradicts: the map's `confidence` carries that risk).
+/// Never more than 1 correct map with a doubt. Before pose relaxation and
+/// the fusion of phantom exits: 10 and 33 wrong. Bars catch regressions;
+/// issue 13 wants 0.
+#[test]
+fn default_on_generated_worlds_says_when_its_map_is_wrong() {
+    for (errors, max_wrong, max_asserted) in
+        [(VisionErrors::NONE, 4, 1), (VisionErrors::TYPICAL, 24, 17)]
+    {
+        let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+        let g = generated(&sim);
+        eprintln!(
+            "{errors:?}: {} runs, {} wrong, {} asserted, {} correct doubted, {:.2} m",
+            g.runs,
+            g.wrong.len(),
+            g.asserted.len(),
+            g.false_alarms,
+            g.ratio
+        );
+        assert!(g.wrong.len() <= max_wrong, "{errors:?}: {:#?}", g.wrong);
+        assert!(
+            g.asserted.len() <= max_asserted,
+            "{errors:?}: {:#?}",
+            g.asserted
+        );
+        assert!(
+            g.false_alarms <= 1,
+            "{errors:?}: {} correct maps doubted",
+            g.false_alarms
+        );
+        assert!(g.ratio < 2.0, "{errors:?}: {:.2} m", g.ratio);
+    }
 }

@@ -201,12 +201,23 @@ pub struct RunResult {
     /// made more than 3 m from the crossing.
     pub reports_off: usize,
     pub reports: usize,
+    /// Vertices the explorer marked with a doubt (`MapVertex::doubt`).
+    #[serde(default)]
+    pub doubted_vertices: usize,
+    /// The map's confidence (`TopoMap::confidence`), when the strategy has one.
+    #[serde(default)]
+    pub confidence: Option<f64>,
 }
 
 impl RunResult {
     /// A failed run: incomplete, or complete with a wrong map.
     pub fn failed(&self) -> bool {
         !(self.complete && self.map_correct)
+    }
+
+    /// A wrong map the explorer asserted: complete, no vertex doubted.
+    pub fn asserted_wrong(&self) -> bool {
+        self.complete && !self.map_correct && self.doubted_vertices == 0
     }
 }
 
@@ -250,6 +261,8 @@ pub struct Row {
     pub failures: usize,
     /// Of the failures: complete maps that are wrong (the rest incomplete).
     pub wrong: usize,
+    /// Of the wrong maps: those without a doubted vertex.
+    pub asserted: usize,
     pub time_s: f64,
 }
 
@@ -288,6 +301,7 @@ pub fn summarise(runs: &[RunResult]) -> Vec<Row> {
                 traversed_per_path: mean(&|r| r.crossings_traversed as f64 / r.paths as f64),
                 failures: rs.iter().filter(|r| r.failed()).count(),
                 wrong: rs.iter().filter(|r| r.complete && !r.map_correct).count(),
+                asserted: rs.iter().filter(|r| r.asserted_wrong()).count(),
                 time_s: mean(&|r| r.exploration_time_s),
             }
         })
@@ -305,8 +319,8 @@ fn paper_row(group: &str) -> Option<&'static PaperRow> {
 pub fn table_markdown(rows: &[Row]) -> String {
     let mut s = String::new();
     s.push_str(
-        "| map (crossings) | paths m | strategy | runs | crossings traversed | per path | failures (wrong maps) | exploration time (s) | paper: traversed, failures, time (s) |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+        "| map (crossings) | paths m | strategy | runs | crossings traversed | per path | failures (wrong maps) | wrong and asserted | exploration time (s) | paper: traversed, failures, time (s) |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let paper = paper_row(&r.group).map_or("".to_string(), |p| {
@@ -319,7 +333,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
         };
         let _ = writeln!(
             s,
-            "| {} ({}){worlds} | {:.1} | {} | {} | {:.1} | {:.2} | {} ({}) | {:.0} | {paper} |",
+            "| {} ({}){worlds} | {:.1} | {} | {} | {:.1} | {:.2} | {} ({}) | {} | {:.0} | {paper} |",
             r.group,
             r.crossings,
             r.paths,
@@ -329,6 +343,7 @@ pub fn table_markdown(rows: &[Row]) -> String {
             r.traversed_per_path,
             r.failures,
             r.wrong,
+            r.asserted,
             r.time_s
         );
     }
@@ -372,7 +387,8 @@ pub fn results_markdown(res: &Results) -> String {
     s.push_str(
         "\nCrossings traversed: crossing reports answered, mean over the runs; per path: as a multiple of m. \
          A failure is a run that ended without a complete map, or with a map the scorer finds wrong for the world \
-         (in brackets). Exploration time is simulated seconds. The paper's row: Košnar et al., Table 1 \
+         (in brackets); wrong and asserted: complete, wrong, and no vertex marked with a doubt (the explorer \
+         did not say so). Exploration time is simulated seconds. The paper's row: Košnar et al., Table 1 \
          (10 runs per map, MobileSim, its published method).\n",
     );
     let failed: Vec<&RunResult> = res.runs.iter().filter(|r| r.failed()).collect();
@@ -381,11 +397,16 @@ pub fn results_markdown(res: &Results) -> String {
         for r in failed {
             let _ = writeln!(
                 s,
-                "- {} {} seed {}: {}, {} traversals, {:.0} s; {} (map `{}`)",
+                "- {} {} seed {}: {}{}, {} traversals, {:.0} s; {} (map `{}`)",
                 r.world,
                 r.strategy,
                 r.seed,
                 if r.complete { "complete" } else { "incomplete" },
+                if r.doubted_vertices > 0 {
+                    format!(", {} vertices doubted", r.doubted_vertices)
+                } else {
+                    String::new()
+                },
                 r.crossings_traversed,
                 r.exploration_time_s,
                 r.reasons.join("; "),
@@ -596,6 +617,8 @@ mod tests {
             injected: InjectedCounts::default(),
             reports_off: 0,
             reports: 5,
+            doubted_vertices: 0,
+            confidence: None,
         }
     }
 

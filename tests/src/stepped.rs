@@ -71,8 +71,17 @@ impl RunConfig {
 }
 
 /// One crossing report compared with the world.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize)]
 pub struct ReportCheck {
+    /// Simulated time of the report, seconds.
+    pub time_s: f64,
+    /// What vision reported: exits, the way in, its dead-reckoned position.
+    pub exits_deg: Vec<f64>,
+    pub entry_deg: Option<f64>,
+    pub odom_m: [f64; 2],
+    /// The explorer's vertex after the report (its internal id; `None`
+    /// before the first placement or when injection kept it from the explorer).
+    pub vertex: Option<usize>,
     /// The crossing nearest to the true pose when the report was made.
     pub crossing: usize,
     /// Distance from the robot to that crossing, metres.
@@ -142,6 +151,11 @@ fn check_report(
         max_err = max_err.max(e);
     }
     ReportCheck {
+        time_s: 0.0,
+        exits_deg: exits.to_vec(),
+        entry_deg: entry,
+        odom_m: [f64::NAN; 2],
+        vertex: None,
         crossing,
         distance_m,
         exits_reported: reported.len(),
@@ -245,14 +259,18 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         vision_s += t0.elapsed().as_secs_f64();
         digest.step(&out);
         if let Some(rep) = out.crossing {
-            if rep.unavailable_azimuth_deg.is_none() {
-                reports.push(check_report(
+            let checked = rep.unavailable_azimuth_deg.is_none();
+            if checked {
+                let mut c = check_report(
                     world,
                     &robot,
                     &rep.exits_azimuth_deg,
                     rep.entry_azimuth_deg,
                     rep.base_seen,
-                ));
+                );
+                c.time_s = t_s;
+                c.odom_m = [rep.dr_east_m, rep.dr_north_m];
+                reports.push(c);
             }
             match inject.on_report(&rep) {
                 Route::Vision(d) => genav.on_decision(&d),
@@ -261,6 +279,9 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                     complete |= done;
                     if let Some(d) = d.and_then(|d| inject.to_vision(d)) {
                         genav.on_decision(&d);
+                    }
+                    if let (true, Some(c)) = (checked, reports.last_mut()) {
+                        c.vertex = explorer.at_vertex();
                     }
                 }
             }

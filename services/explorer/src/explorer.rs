@@ -114,7 +114,17 @@ impl Explorer {
 
     /// The current map in `vtm-map/1` form.
     pub fn map(&self) -> TopoMap {
-        self.walk.g.to_map(self.walk.complete)
+        let s = self.strategy.get();
+        let g = &self.walk.g;
+        let mut map = g.to_map(self.walk.complete, &s.doubts(g));
+        map.confidence = s.confidence(g);
+        map
+    }
+
+    /// The vertex the robot is at (the explorer's internal id, as in its
+    /// state; for diagnosis), if any.
+    pub fn at_vertex(&self) -> Option<usize> {
+        self.walk.at.map(|a| self.walk.g.find(a))
     }
 
     /// The decision owed for the last crossing, if any.

@@ -70,7 +70,7 @@ pub mod strategy;
 
 pub use explorer::{Explorer, STATE_FORMAT};
 pub use output::{to_dot, to_svg};
-pub use strategy::{ExplorerConfig, StrategyKind};
+pub use strategy::{ExplorerConfig, MetricConfig, PaperConfig, StrategyKind};
 
 use serde::{Deserialize, Serialize};
 use std::fmt;

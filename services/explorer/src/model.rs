@@ -19,6 +19,44 @@ pub struct Slot {
     /// the geometry of a direct path (left unlinked, to be driven again).
     #[serde(default)]
     pub suspect: u32,
+    /// Default strategy: the mean dead-reckoned displacement `[east,
+    /// north]` from this vertex to `to` over `delta_n` traversals (the
+    /// pose graph's edge measurement, see [`Graph::relax`]).
+    #[serde(default)]
+    pub delta_m: Option<[f64; 2]>,
+    #[serde(default)]
+    pub delta_n: u32,
+}
+
+impl Slot {
+    /// An unexplored slot seen once at `azimuth_deg`.
+    pub fn new(azimuth_deg: f64) -> Self {
+        Slot {
+            azimuth_deg: wrap_deg(azimuth_deg),
+            to: None,
+            length_m: None,
+            seen: 1,
+            suspect: 0,
+            delta_m: None,
+            delta_n: 0,
+        }
+    }
+
+    /// Adds one traversal's measured displacement to the mean.
+    pub fn measure(&mut self, d: [f64; 2]) {
+        let n = self.delta_n as f64;
+        let m = self.delta_m.unwrap_or([0.0; 2]);
+        self.delta_m = Some([(m[0] * n + d[0]) / (n + 1.0), (m[1] * n + d[1]) / (n + 1.0)]);
+        self.delta_n += 1;
+    }
+
+    /// Forgets the link and its measurements (the slot is unexplored again).
+    pub fn unlink(&mut self) {
+        self.to = None;
+        self.length_m = None;
+        self.delta_m = None;
+        self.delta_n = 0;
+    }
 }
 
 /// One vertex of the explorer's map.
@@ -119,13 +157,7 @@ impl Graph {
         if self.is_refuted(v, az, tol) {
             return None;
         }
-        self.v[v].slots.push(Slot {
-            azimuth_deg: wrap_deg(az),
-            to: None,
-            length_m: None,
-            seen: 1,
-            suspect: 0,
-        });
+        self.v[v].slots.push(Slot::new(az));
         Some(self.v[v].slots.len() - 1)
     }
 
@@ -224,6 +256,59 @@ impl Graph {
             }
         }
         None
+    }
+
+    /// Pose-graph relaxation: moves every live vertex to the least-squares
+    /// fit of the measured edge displacements ([`Slot::delta_m`], each
+    /// weighted by the inverse of its length, as dead reckoning's variance
+    /// grows with distance), `anchor` held where it is and every other
+    /// vertex tied weakly to where it was (so a part the measurements do
+    /// not connect stays put). A loop closure thus spreads the drift it
+    /// reveals over the loop instead of leaving it at the closing vertex.
+    pub fn relax(&mut self, anchor: usize) {
+        let live: Vec<usize> = self.alive().collect();
+        let n = live.len();
+        if n < 2 {
+            return;
+        }
+        let mut ix = vec![usize::MAX; self.v.len()];
+        for (i, &v) in live.iter().enumerate() {
+            ix[v] = i;
+        }
+        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+        let mut b = nalgebra::DMatrix::<f64>::zeros(n, 2);
+        for (i, &v) in live.iter().enumerate() {
+            let prior = if v == anchor { 1e4 } else { 1e-6 };
+            a[(i, i)] += prior;
+            b[(i, 0)] += prior * self.v[v].pos[0];
+            b[(i, 1)] += prior * self.v[v].pos[1];
+            for s in &self.v[v].slots {
+                let (Some(t), Some(d)) = (s.to, s.delta_m) else {
+                    continue;
+                };
+                let j = ix[self.find(t)];
+                if j == usize::MAX || j == i {
+                    continue;
+                }
+                // x_j - x_i = d, weight w (each direction of an edge counts once).
+                let w = 1.0 / (d[0].hypot(d[1])).max(1.0);
+                a[(i, i)] += w;
+                a[(j, j)] += w;
+                a[(i, j)] -= w;
+                a[(j, i)] -= w;
+                for k in 0..2 {
+                    b[(i, k)] -= w * d[k];
+                    b[(j, k)] += w * d[k];
+                }
+            }
+        }
+        let Some(ch) = a.cholesky() else { return };
+        let x = ch.solve(&b);
+        for (i, &v) in live.iter().enumerate() {
+            if x[(i, 0)].is_finite() && x[(i, 1)].is_finite() {
+                self.v[v].pos = [x[(i, 0)], x[(i, 1)]];
+            }
+        }
     }
 
     /// Merges `a` and `b`, then repeatedly merges vertices reached from one
@@ -348,7 +433,9 @@ impl Graph {
     }
 
     /// The map in `vtm-map/1` form, vertices renumbered densely in order of id.
-    pub fn to_map(&self, complete: bool) -> TopoMap {
+    /// `doubts` are the strategy's reasons to doubt vertices (see
+    /// [`crate::strategy::Strategy::doubts`]), joined per vertex.
+    pub fn to_map(&self, complete: bool, doubts: &[(usize, String)]) -> TopoMap {
         let live: Vec<usize> = self.alive().collect();
         let mut id = vec![u32::MAX; self.v.len()];
         for (n, &v) in live.iter().enumerate() {
@@ -370,12 +457,21 @@ impl Graph {
             format: MAP_FORMAT.to_string(),
             complete,
             base,
+            confidence: None,
             vertices: live
                 .iter()
                 .map(|&v| MapVertex {
                     id: id[v],
                     base: Some(id[v]) == base,
                     position_m: Some(self.v[v].pos),
+                    doubt: {
+                        let why: Vec<&str> = doubts
+                            .iter()
+                            .filter(|(d, _)| self.find(*d) == v)
+                            .map(|(_, w)| w.as_str())
+                            .collect();
+                        (!why.is_empty()).then(|| why.join("; "))
+                    },
                 })
                 .collect(),
             edges,
@@ -426,5 +522,98 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
             }
         }
         None => slots.push(s),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A square loop of 20 m sides driven with dead reckoning's errors
+    /// (per leg: scale 3%, -2%, 4%, -3%; heading +3, -2, +4, -1 degrees),
+    /// the positions placed leg after leg as the explorer places them,
+    /// then closed back at the start: after relaxation the vertex that
+    /// closes the loop (the worst, by dead reckoning) and the mean error
+    /// against the true square are smaller, and the closing gap is gone
+    /// from the last edge (spread over the loop).
+    #[test]
+    fn relaxation_spreads_the_drift_a_loop_closure_reveals() {
+        let truth = [[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
+        let scale = [1.03, 0.98, 1.04, 0.97];
+        let turn = [3.0f64, -2.0, 4.0, -1.0];
+        let mut g = Graph::default();
+        let mut pos = [0.0, 0.0];
+        let mut measured = Vec::new();
+        for i in 0..4 {
+            let (a, b) = (truth[i], truth[(i + 1) % 4]);
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t = turn[i].to_radians();
+            let d = [
+                scale[i] * (dx * t.cos() - dy * t.sin()),
+                scale[i] * (dx * t.sin() + dy * t.cos()),
+            ];
+            measured.push(d);
+            g.add_vertex(pos, i == 0);
+            pos = [pos[0] + d[0], pos[1] + d[1]];
+        }
+        for i in 0..4 {
+            let j = (i + 1) % 4;
+            let mut s = Slot::new(0.0);
+            s.to = Some(j);
+            s.length_m = Some(20.0);
+            s.measure(measured[i]);
+            g.v[i].slots.push(s);
+            let mut back = Slot::new(180.0);
+            back.to = Some(i);
+            back.length_m = Some(20.0);
+            back.measure([-measured[i][0], -measured[i][1]]);
+            g.v[j].slots.push(back);
+        }
+        let err = |g: &Graph, i: usize| {
+            let p = g.v[i].pos;
+            (p[0] - truth[i][0]).hypot(p[1] - truth[i][1])
+        };
+        let gap = |g: &Graph| {
+            let (p, q) = (g.v[3].pos, g.v[0].pos);
+            (q[0] - p[0] - measured[3][0]).hypot(q[1] - p[1] - measured[3][1])
+        };
+        let before: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
+        let gap_before = gap(&g);
+        g.relax(0);
+        let after: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
+        assert!(
+            g.v[0].pos[0].hypot(g.v[0].pos[1]) < 1e-3,
+            "the anchor stays"
+        );
+        assert!(
+            after[3] < before[3],
+            "closing vertex {:.2} m off after, {:.2} m before",
+            after[3],
+            before[3]
+        );
+        let mean = |e: &[f64]| e.iter().sum::<f64>() / e.len() as f64;
+        assert!(mean(&after) < mean(&before), "{after:?} vs {before:?}");
+        assert!(
+            gap(&g) < 0.3 * gap_before,
+            "gap {:.2} vs {gap_before:.2}",
+            gap(&g)
+        );
+    }
+
+    /// A vertex no measured edge reaches stays where it is.
+    #[test]
+    fn relaxation_leaves_unconnected_vertices_in_place() {
+        let mut g = Graph::default();
+        g.add_vertex([0.0, 0.0], true);
+        g.add_vertex([10.0, 0.0], false);
+        g.add_vertex([50.0, 50.0], false);
+        let mut s = Slot::new(90.0);
+        s.to = Some(1);
+        s.measure([12.0, 0.0]);
+        g.v[0].slots.push(s);
+        g.relax(0);
+        assert!((g.v[1].pos[0] - 12.0).abs() < 1e-3, "{:?}", g.v[1].pos);
+        assert!(g.v[0].pos[0].abs() < 1e-3, "{:?}", g.v[0].pos);
+        assert!((g.v[2].pos[0] - 50.0).abs() < 1e-9 && (g.v[2].pos[1] - 50.0).abs() < 1e-9);
     }
 }

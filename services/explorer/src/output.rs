@@ -17,6 +17,8 @@ pub fn to_dot(map: &TopoMap) -> String {
             .unwrap_or_default();
         if v.base {
             let _ = writeln!(s, "  v{} [label=\"{} (base)\", shape=doublecircle, style=filled, fillcolor=\"#d22828\"{pos}];", v.id, v.id);
+        } else if v.doubt.is_some() {
+            let _ = writeln!(s, "  v{} [label=\"{}?\", style=dashed{pos}];", v.id, v.id);
         } else {
             let _ = writeln!(s, "  v{} [label=\"{}\"{pos}];", v.id, v.id);
         }
@@ -131,6 +133,22 @@ pub fn summary(explorer: &Explorer, map: &TopoMap, t: Elapsed) -> String {
         t.sim_s,
         t.wall_s,
     );
+    if let Some(c) = map.confidence {
+        s.push_str(&format!(", confidence {c:.2}"));
+    }
+    let doubted: Vec<String> = map
+        .vertices
+        .iter()
+        .filter_map(|v| v.doubt.as_ref().map(|d| format!("vertex {}: {d}", v.id)))
+        .collect();
+    if !doubted.is_empty() {
+        let more = if doubted.len() > 3 { "; ..." } else { "" };
+        s.push_str(&format!(
+            ", {} vertices in doubt ({}{more})",
+            doubted.len(),
+            doubted[..doubted.len().min(3)].join("; ")
+        ));
+    }
     if let Some(why) = explorer.failure() {
         s.push_str(&format!(" ({why})"));
     }

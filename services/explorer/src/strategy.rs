@@ -160,6 +160,20 @@ pub trait Strategy {
         None
     }
 
+    /// The probability, under the strategy's model of vision's errors, that
+    /// the map has every exit of every vertex it found; `None` without a model.
+    fn confidence(&self, _g: &Graph) -> Option<f64> {
+        None
+    }
+
+    /// What the map's evidence leaves in doubt: (vertex, why) for every
+    /// vertex whose identity or exits rest on evidence that contradicts
+    /// itself. Shown in the map ([`vtm_geom::map::MapVertex::doubt`]).
+    /// The default: nothing.
+    fn doubts(&self, _g: &Graph) -> Vec<(usize, String)> {
+        Vec::new()
+    }
+
     /// Unexplored exits remain but none is reachable from `at`: the slot to
     /// take instead. `None` (the default): the last exit is repeated.
     fn unreachable_exit(&self, _g: &Graph, _rng: &mut ChaCha8Rng, _at: usize) -> Option<usize> {

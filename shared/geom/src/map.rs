@@ -31,6 +31,10 @@ pub struct TopoMap {
     pub complete: bool,
     /// Id of the base vertex, `null` while the base has not been seen.
     pub base: Option<u32>,
+    /// The explorer's probability that the map has every exit of every
+    /// vertex, under its model of vision's errors; absent without one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confidence: Option<f64>,
     pub vertices: Vec<MapVertex>,
     pub edges: Vec<MapEdge>,
 }
@@ -43,6 +47,10 @@ pub struct MapVertex {
     pub base: bool,
     /// Estimated `[east, north]` in metres, or `null` if unknown.
     pub position_m: Option<[f64; 2]>,
+    /// Why the explorer is not sure of this vertex (which crossing it is,
+    /// or its exits), in words; absent when it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub doubt: Option<String>,
 }
 
 /// One directed edge: an exit of `from`, leading to `to` (or unexplored).
@@ -92,6 +100,7 @@ impl TopoMap {
             format: MAP_FORMAT.to_string(),
             complete: false,
             base: None,
+            confidence: None,
             vertices: Vec::new(),
             edges: Vec::new(),
         }
@@ -150,6 +159,11 @@ impl TopoMap {
                     "vertex {}: base flag {} disagrees with top-level base {:?}",
                     v.id, v.base, self.base
                 )));
+            }
+        }
+        if let Some(c) = self.confidence {
+            if !(0.0..=1.0).contains(&c) {
+                return Err(MapError::invalid(format!("confidence {c} outside [0, 1]")));
             }
         }
         if let Some(b) = self.base {

@@ -112,6 +112,7 @@ impl GroundTruth {
                 id: i as u32,
                 base: i == self.base,
                 position_m: self.positions.get(i).copied(),
+                doubt: None,
             })
             .collect();
         let mut edges = Vec::new();
@@ -129,6 +130,7 @@ impl GroundTruth {
             format: MAP_FORMAT.to_string(),
             complete: true,
             base: Some(self.base as u32),
+            confidence: None,
             vertices,
             edges,
         }
@@ -398,6 +400,7 @@ mod tests {
             id: 99,
             base: false,
             position_m: None,
+            doubt: None,
         });
         assert!(!score_truth(&m, &t).correct);
     }

@@ -87,6 +87,10 @@ struct Args {
     /// Print one line per run also on a terminal.
     #[arg(long)]
     verbose: bool,
+    /// Also write `DIR/traces/*.json`: every crossing report of a run with
+    /// what vision reported, the true crossing and the explorer's vertex.
+    #[arg(long)]
+    trace: bool,
 }
 
 fn errors_of(a: &Args) -> Result<VisionErrors> {
@@ -142,6 +146,14 @@ fn run_one(
     let text = serde_json::to_string_pretty(&out.map).context("serialising a map")?;
     let path = args.out.join(&map_file);
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    if args.trace {
+        let file = args.out.join(format!(
+            "traces/{}-{}-{}.json",
+            job.world.name, job.strategy_name, job.seed
+        ));
+        let text = serde_json::to_string(&out.reports).context("serialising a trace")?;
+        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+    }
     let w = &job.world.world;
     Ok(RunResult {
         world: job.world.name.clone(),
@@ -167,6 +179,13 @@ fn run_one(
             .filter(|r| r.exits_reported != r.exits_true || r.distance_m > 3.0)
             .count(),
         reports: out.reports.len(),
+        doubted_vertices: out
+            .map
+            .vertices
+            .iter()
+            .filter(|v| v.doubt.is_some())
+            .count(),
+        confidence: out.map.confidence,
     })
 }
 
@@ -263,6 +282,11 @@ fn main() -> Result<()> {
     });
     let maps = args.out.join("maps");
     std::fs::create_dir_all(&maps).with_context(|| format!("creating {}", maps.display()))?;
+    if args.trace {
+        let traces = args.out.join("traces");
+        std::fs::create_dir_all(&traces)
+            .with_context(|| format!("creating {}", traces.display()))?;
+    }
     let threads = args
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));

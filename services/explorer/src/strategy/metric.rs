@@ -3,9 +3,11 @@
 //!
 //! Arrivals are placed by odometry and compass: the nearest known vertex
 //! within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
-//! match the report up to two (one dropped, one phantom), else a new vertex;
-//! the base is the base when vision sees it. No merge is ever
-//! irrevocable-by-cascade (the paper's recursive merge is not used).
+//! match the report up to two (one dropped, one phantom; matched one to one
+//! within `match_tol_deg`, as a crossing seen from another side shows its
+//! exits elsewhere when its paths curve), else a new vertex; the base is
+//! the base when vision sees it. No merge is ever irrevocable-by-cascade
+//! (the paper's recursive merge is not used).
 //!
 //! The leg is then linked, checked against the map geometry: a leg that
 //! passed known crossings unreported (missed crossing) is linked through
@@ -16,10 +18,21 @@
 //! driven on as possible spurious crossings ([`Strategy::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
 //! vote exits in; exits vision cannot find are refuted; slots split by
-//! azimuth noise are fused. Unexplored exits the map cannot reach (a leg
-//! left unlinked) are looked for by driving on at random. Optional
-//! `verify_once_seen` revisits once-seen two-exit crossings before
-//! completing.
+//! azimuth noise are fused, and so are two exits of one side that lead to
+//! the same vertex (a phantom exit beside a real one, driven along it).
+//! Unexplored exits the map cannot reach (a leg left unlinked) are looked
+//! for by driving on at random.
+//!
+//! Every linked leg keeps its measured displacement, and after each arrival
+//! the vertex positions are refit to all of them ([`Graph::relax`], a pose
+//! graph over the map): a loop closure corrects the drift of the whole
+//! loop, not only of its last vertex. The map says what it is not sure of
+//! ([`Strategy::doubts`]: a driven exit seen once in three reports or more,
+//! a leg linked against the map, an edge the relaxed map does not fit) and
+//! how likely it is to have every exit ([`Strategy::confidence`]). Optional
+//! verification before completing: `verify_once_seen` revisits once-seen
+//! two-exit crossings, `verify_confidence` the least-reported vertices
+//! until the confidence reaches it.
 
 use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
 use crate::model::{Graph, Slot};
@@ -38,6 +51,10 @@ pub struct MetricConfig {
     /// `r_min_m + drift_frac * (metres of the leg)`.
     pub r_min_m: f64,
     pub drift_frac: f64,
+    /// A report's exits match a vertex's slots one to one within this
+    /// (degrees; wider than `precision_deg`, as a crossing seen from
+    /// another side can show its exits elsewhere when its paths curve).
+    pub match_tol_deg: f64,
     /// A degree-2 report whose exits are within this of straight on is
     /// treated as a spurious crossing.
     pub straight_tol_deg: f64,
@@ -48,6 +65,19 @@ pub struct MetricConfig {
     /// two exits (vision may have dropped a third one that leads to a
     /// branch reachable only through it). Costs up to 0.7 m on the shipped worlds.
     pub verify_once_seen: bool,
+    /// Probability that one crossing report misses an exit (vision's rate:
+    /// 2.2% of reports had a wrong exit count on generated worlds, issue
+    /// 13). The map's confidence is the probability, under this model,
+    /// that no vertex has an exit no report showed: the product over
+    /// vertices of `1 - p^reports`.
+    pub report_error_p: f64,
+    /// Before completing, revisit the least-reported vertices (nearest
+    /// first) while the map's confidence is below this; 0 never.
+    pub verify_confidence: f64,
+    /// After every arrival, refit the vertex positions to the measured leg
+    /// displacements ([`Graph::relax`]), so that loop closures correct the
+    /// drift of the whole loop.
+    pub relax: bool,
 }
 
 impl Default for MetricConfig {
@@ -56,9 +86,13 @@ impl Default for MetricConfig {
             precision_deg: 20.0,
             r_min_m: 5.0,
             drift_frac: 0.10,
+            match_tol_deg: 35.0,
             straight_tol_deg: 30.0,
             geometry_tol_deg: 40.0,
             verify_once_seen: false,
+            report_error_p: 0.02,
+            verify_confidence: 0.0,
+            relax: true,
         }
     }
 }
@@ -126,13 +160,90 @@ impl Strategy for Metric {
 
     /// Verification before completion: a vertex reported only once with at
     /// most two exits may hide an exit vision dropped.
+    /// With `verify_confidence`, while the map's confidence is below it: a
+    /// vertex with the fewest reports (every report of it lowers the
+    /// chance that it hides an exit by the factor `report_error_p`).
     fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)> {
-        if !self.cfg.verify_once_seen {
+        if self.cfg.verify_once_seen {
+            let r = g.route_to(at, |x| {
+                g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+            });
+            if r.is_some() {
+                return r;
+            }
+        }
+        if self
+            .confidence(g)
+            .is_none_or(|c| c >= self.cfg.verify_confidence)
+        {
             return None;
         }
-        g.route_to(at, |x| {
-            g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
-        })
+        let fewest = g
+            .alive()
+            .filter(|&x| x != at)
+            .map(|x| g.v[x].reports)
+            .min()?;
+        g.route_to(at, |x| g.v[x].alive && g.v[x].reports == fewest)
+    }
+
+    fn confidence(&self, g: &Graph) -> Option<f64> {
+        let p = self.cfg.report_error_p.clamp(0.0, 1.0);
+        Some(
+            g.alive()
+                .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
+                .product(),
+        )
+    }
+
+    /// The map's own contradictions: an explored exit seen in only one of
+    /// at least three reports of its crossing (a phantom exit vision made
+    /// once, driven and linked to wherever the robot went), a leg linked
+    /// one way after it twice contradicted the map, and an edge whose
+    /// measured displacement the relaxed map is farther from than the
+    /// drift gate (a loop closed at the wrong vertex, or not closed).
+    fn doubts(&self, g: &Graph) -> Vec<(usize, String)> {
+        let mut out = Vec::new();
+        for v in g.alive() {
+            let vx = &g.v[v];
+            for s in &vx.slots {
+                let Some(t) = s.to.map(|t| g.find(t)) else {
+                    continue;
+                };
+                if s.seen <= 1 && vx.reports >= 3 {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {:.0} deg driven but seen in 1 of {} reports",
+                            s.azimuth_deg, vx.reports
+                        ),
+                    ));
+                }
+                if s.suspect >= 2 {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {:.0} deg linked after {} legs that did not fit the map",
+                            s.azimuth_deg, s.suspect
+                        ),
+                    ));
+                }
+                if let Some(d) = s.delta_m {
+                    let (p, q) = (vx.pos, g.v[t].pos);
+                    let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
+                    let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
+                    if r > gate {
+                        out.push((
+                            v,
+                            format!(
+                                "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
+                                s.azimuth_deg
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        out
     }
 
     /// Unexplored exits the map cannot reach (a leg left unlinked): drive
@@ -176,13 +287,29 @@ impl MetricMap<'_> {
             },
         };
         let fresh = self.g.v[v].reports == 0;
-        for &a in exits {
-            self.g.observe_slot(v, a, tol);
+        // The report's azimuths (exits, then the way in) matched one to one
+        // with the known slots, within the matching tolerance: a crossing
+        // seen from another side shows its exits at other azimuths when its
+        // paths curve (seen: 25 degrees apart on a generated garden).
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+        let (matched, _) = self.assign(v, &seen);
+        let mut kv = None;
+        for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
+            let k = match m {
+                Some(k) => {
+                    let s = &mut self.g.v[v].slots[k];
+                    let n = s.seen as f64;
+                    s.azimuth_deg =
+                        wrap_deg(s.azimuth_deg + azimuth_diff_deg(a, s.azimuth_deg) / (n + 1.0));
+                    s.seen += 1;
+                    Some(k)
+                }
+                None => self.g.observe_slot(v, a, tol),
+            };
+            if i == exits.len() {
+                kv = Some(k.unwrap_or_else(|| self.slot_or_add(v, a)));
+            }
         }
-        let kv = entry.map(|en| match self.g.observe_slot(v, en, tol) {
-            Some(k) => k,
-            None => self.slot_or_add(v, en),
-        });
         let vx = &mut self.g.v[v];
         vx.reports += 1;
         if !fresh && !vx.base {
@@ -192,10 +319,15 @@ impl MetricMap<'_> {
             }
             vx.weight += 1.0;
         }
-        self.connect(u, ku, v, kv);
+        let measured = [odom[0] - leg.odom_m[0], odom[1] - leg.odom_m[1]];
+        self.connect(u, ku, v, kv, measured);
         self.split_through(v);
         self.dedupe_slots(v);
         self.dedupe_slots(u);
+        if self.cfg.relax {
+            let anchor = self.g.base.unwrap_or(0);
+            self.g.relax(self.g.find(anchor));
+        }
         v
     }
 
@@ -210,26 +342,45 @@ impl MetricMap<'_> {
             'find: for i in 0..slots.len() {
                 for j in i + 1..slots.len() {
                     let (a, b) = (&slots[i], &slots[j]);
-                    let same_to = match (a.to, b.to) {
-                        (Some(x), Some(y)) => self.g.find(x) == self.g.find(y),
-                        _ => true,
+                    let (same_to, both_to) = match (a.to, b.to) {
+                        (Some(x), Some(y)) => {
+                            let same = self.g.find(x) == self.g.find(y);
+                            (same, same)
+                        }
+                        _ => (true, false),
                     };
-                    if same_to && azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs() < tol {
-                        pair = Some((i, j));
+                    let diff = azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs();
+                    // Two exits of one side leading to one vertex: a phantom
+                    // exit vision saw once beside a real one, driven along it.
+                    let wide = both_to && diff < self.cfg.geometry_tol_deg;
+                    if same_to && diff < tol || wide {
+                        pair = Some((i, j, wide));
                         break 'find;
                     }
                 }
             }
-            let Some((i, j)) = pair else { return };
+            let Some((i, j, wide)) = pair else { return };
             let b = self.g.v[v].slots.remove(j);
             let a = &mut self.g.v[v].slots[i];
             let (na, nb) = (a.seen.max(1) as f64, b.seen.max(1) as f64);
-            a.azimuth_deg = wrap_deg(
-                a.azimuth_deg + azimuth_diff_deg(b.azimuth_deg, a.azimuth_deg) * nb / (na + nb),
-            );
+            a.azimuth_deg = if wide {
+                // Not one exit seen with noise: keep the better-seen one.
+                if nb > na {
+                    b.azimuth_deg
+                } else {
+                    a.azimuth_deg
+                }
+            } else {
+                wrap_deg(
+                    a.azimuth_deg + azimuth_diff_deg(b.azimuth_deg, a.azimuth_deg) * nb / (na + nb),
+                )
+            };
             a.seen += b.seen;
             a.to = a.to.or(b.to);
             a.length_m = a.length_m.or(b.length_m);
+            if a.delta_m.is_none() {
+                (a.delta_m, a.delta_n) = (b.delta_m, b.delta_n);
+            }
             a.suspect = a.suspect.max(b.suspect);
         }
     }
@@ -244,13 +395,7 @@ impl MetricMap<'_> {
         self.g.v[v]
             .refuted
             .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
-        self.g.v[v].slots.push(Slot {
-            azimuth_deg: wrap_deg(az),
-            to: None,
-            length_m: None,
-            seen: 1,
-            suspect: 0,
-        });
+        self.g.v[v].slots.push(Slot::new(az));
         self.g.v[v].slots.len() - 1
     }
 
@@ -287,7 +432,8 @@ impl MetricMap<'_> {
             if d >= gate {
                 continue;
             }
-            let mism = self.mismatch(w, exits, entry);
+            let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+            let mism = self.assign(w, &seen).1;
             if mism > 2 {
                 continue;
             }
@@ -299,24 +445,32 @@ impl MetricMap<'_> {
         best.map(|(_, w)| w)
     }
 
-    /// Exits of a report not at `w` plus exits of `w` not in the report.
-    fn mismatch(&self, w: usize, exits: &[f64], entry: Option<f64>) -> usize {
-        let tol = self.cfg.precision_deg;
-        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
-        let extra = seen
-            .iter()
-            .filter(|a| self.g.slot_near(w, **a, tol).is_none())
-            .count();
-        let missing = self.g.v[w]
-            .slots
-            .iter()
-            .filter(|s| {
-                !seen
-                    .iter()
-                    .any(|a| azimuth_diff_deg(*a, s.azimuth_deg).abs() < tol)
-            })
-            .count();
-        extra + missing
+    /// Matches the azimuths `seen` of a report one to one with the slots
+    /// of `w`, nearest pairs first, within `match_tol_deg`: the slot of each
+    /// azimuth (`None`: no slot left near it) and the mismatch, azimuths
+    /// without a slot plus slots without an azimuth.
+    fn assign(&self, w: usize, seen: &[f64]) -> (Vec<Option<usize>>, usize) {
+        let slots = &self.g.v[w].slots;
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, a) in seen.iter().enumerate() {
+            for (k, s) in slots.iter().enumerate() {
+                let d = azimuth_diff_deg(*a, s.azimuth_deg).abs();
+                if d < self.cfg.match_tol_deg {
+                    pairs.push((d, i, k));
+                }
+            }
+        }
+        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut of = vec![None; seen.len()];
+        let mut used = vec![false; slots.len()];
+        for (_, i, k) in pairs {
+            if of[i].is_none() && !used[k] {
+                of[i] = Some(k);
+                used[k] = true;
+            }
+        }
+        let mism = of.iter().filter(|m| m.is_none()).count() + used.iter().filter(|u| !**u).count();
+        (of, mism)
     }
 
     /// How far `x` is off the straight way from `a` to `b` (metres of detour).
@@ -367,7 +521,7 @@ impl MetricMap<'_> {
     /// `kv`, through the known vertices it must have passed unreported.
     /// A leg whose geometry does not fit a direct path is left unlinked
     /// the first time (the exit stays unexplored and is driven again).
-    fn connect(&mut self, u: usize, ku: usize, v: usize, kv: Option<usize>) {
+    fn connect(&mut self, u: usize, ku: usize, v: usize, kv: Option<usize>, measured: [f64; 2]) {
         if u == v {
             return;
         }
@@ -413,7 +567,7 @@ impl MetricMap<'_> {
                     continue;
                 }
             }
-            self.link(p, kp, q, kq);
+            self.link(p, kp, q, kq, (last == 1).then_some(measured));
         }
     }
 
@@ -422,7 +576,14 @@ impl MetricMap<'_> {
     /// of its ends was placed wrongly), `p.kp` stays unexplored and is
     /// driven again once; the second contradiction records it one way, so
     /// that no exit is driven for ever (before: runs that never ended).
-    fn link(&mut self, p: usize, kp: usize, q: usize, kq: Option<usize>) {
+    fn link(
+        &mut self,
+        p: usize,
+        kp: usize,
+        q: usize,
+        kq: Option<usize>,
+        measured: Option<[f64; 2]>,
+    ) {
         let free = |x: usize, k: usize, y: usize| {
             self.g.v[x].slots[k].to.is_none_or(|t| self.g.find(t) == y)
         };
@@ -442,10 +603,16 @@ impl MetricMap<'_> {
         let s = &mut self.g.v[p].slots[kp];
         s.to = Some(q);
         s.length_m.get_or_insert(len);
+        if let Some(d) = measured {
+            s.measure(d);
+        }
         if let Some(k) = kq {
             let s = &mut self.g.v[q].slots[k];
             s.to = Some(p);
             s.length_m.get_or_insert(len);
+            if let Some(d) = measured {
+                s.measure([-d[0], -d[1]]);
+            }
         }
     }
 
@@ -492,12 +659,98 @@ impl MetricMap<'_> {
             let Some((a, ka, b, kb, xa, xb)) = found else {
                 return;
             };
-            self.g.v[a].slots[ka].to = None;
-            self.g.v[a].slots[ka].length_m = None;
-            self.g.v[b].slots[kb].to = None;
-            self.g.v[b].slots[kb].length_m = None;
-            self.link(a, ka, x, Some(xa));
-            self.link(x, xb, b, Some(kb));
+            self.g.v[a].slots[ka].unlink();
+            self.g.v[b].slots[kb].unlink();
+            self.link(a, ka, x, Some(xa), None);
+            self.link(x, xb, b, Some(kb), None);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn vertex(g: &mut Graph, pos: [f64; 2], slots: &[(f64, Option<usize>)]) -> usize {
+        let v = g.add_vertex(pos, false);
+        for &(a, to) in slots {
+            let mut s = Slot::new(a);
+            s.to = to;
+            g.v[v].slots.push(s);
+        }
+        g.v[v].reports = 1;
+        v
+    }
+
+    /// Recorded from the real vision on a generated garden (issue 13,
+    /// `gen-garden-20-s1`, reports 18 and 21): one crossing reported from
+    /// its west side as 95, 167, 338 and the way in 269 degrees, then from
+    /// the east side as 2, 142, 263 and the way in 97, 0.4 m apart — its
+    /// paths curve, so two exits moved by 25 degrees. It is the same
+    /// vertex (before: a second vertex, the map wrong), and its exits stay
+    /// four.
+    #[test]
+    fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
+        let mut g = Graph::default();
+        let c3 = vertex(
+            &mut g,
+            [43.5, 2.7],
+            &[(95.0, None), (167.0, None), (338.0, None), (269.0, Some(1))],
+        );
+        let c12 = vertex(
+            &mut g,
+            [29.9, 4.3],
+            &[(111.0, Some(c3)), (268.0, None), (224.0, None)],
+        );
+        let c2 = vertex(&mut g, [56.0, 1.6], &[(275.0, None), (213.0, None)]);
+        assert_eq!((c3, c12), (0, 1));
+        let mut m = Metric::new(MetricConfig::default());
+        let leg = Leg {
+            from: c2,
+            azimuth_deg: 275.0,
+            odom_m: [56.0, 1.6],
+            length_m: 0.0,
+        };
+        let r = Report {
+            seq: 21,
+            exits: &[2.0, 142.0, 263.0],
+            entry: Some(97.0),
+            odom_m: [43.9, 2.9],
+            base_seen: false,
+            time_ns: 0,
+        };
+        let placed = m.arrive(&mut g, leg, &r, 12.2);
+        assert_eq!(placed.vertex, c3, "{g:#?}");
+        assert_eq!(g.v[c3].slots.len(), 4, "{:#?}", g.v[c3].slots);
+        let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
+        assert_eq!(g.v[c3].slots[east].to, Some(c2));
+        assert_eq!(g.v[c2].slots[0].to, Some(c3));
+    }
+
+    /// A phantom exit vision reported once beside a real one (recorded on a
+    /// generated lattice: slots at 33.8 and 72.5 degrees both led to the
+    /// same neighbour), driven along the real path: the two slots are one.
+    #[test]
+    fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [0.0, 0.0],
+            &[(33.8, Some(1)), (72.5, Some(1)), (200.0, None)],
+        );
+        g.v[a].slots[0].seen = 4;
+        let b = vertex(&mut g, [8.0, 12.0], &[(214.0, Some(a))]);
+        let cfg = MetricConfig::default();
+        MetricMap {
+            g: &mut g,
+            cfg: &cfg,
+        }
+        .dedupe_slots(a);
+        assert_eq!(g.v[a].slots.len(), 2, "{:#?}", g.v[a].slots);
+        assert!(
+            (g.v[a].slots[0].azimuth_deg - 33.8).abs() < 1e-9,
+            "the better-seen azimuth"
+        );
+        assert_eq!(g.v[a].slots[0].to, Some(b));
     }
 }

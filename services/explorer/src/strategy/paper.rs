@@ -67,13 +67,7 @@ impl Paper {
 
 /// Adds an unexplored slot at `az` to `v`; returns its index.
 fn push_slot(g: &mut Graph, v: usize, az: f64) -> usize {
-    g.v[v].slots.push(Slot {
-        azimuth_deg: az,
-        to: None,
-        length_m: None,
-        seen: 1,
-        suspect: 0,
-    });
+    g.v[v].slots.push(Slot::new(az));
     g.v[v].slots.len() - 1
 }
 
