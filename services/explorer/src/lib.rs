@@ -24,8 +24,11 @@
 //!   where the explorer still differs from the paper).
 //! - `default` ([`strategy::Metric`]): the same greedy search over a
 //!   metric-topological map: arrivals placed by odometry and compass within
-//!   a drift gate, legs linked checked against the map geometry, spurious
-//!   and missed crossings tolerated.
+//!   a drift gate, exits matched one to one, legs linked checked against
+//!   the map geometry, the positions refit to every leg after each arrival
+//!   (a pose graph), spurious and missed crossings tolerated; the map says
+//!   which vertices it doubts and how confident it is that no exit went
+//!   unseen.
 //!
 //! The walk both share (the robot's place, the owed decision, exits
 //! reported unavailable, the bounds on repeated reports, the terminal
@@ -43,14 +46,15 @@
 //! Measured with the graph simulator (`vtm_tests::graphsim`; tables and
 //! commands in the top README, "Exploration"): on the shipped worlds, 10
 //! seeds, odometry drift on, mean traversals per path `paper` 3.51 (3.60
-//! and 31 failures of 60 with vision errors), `default` 1.36 (1.41, 2
-//! failures). Over 100 seeds per world (`--example diagnose -- 100 MODE`)
-//! `default` fails 7/600 runs with errors, mostly one kind: vision dropped
-//! an exit at a crossing it saw only once and that exit leads to a branch
-//! reachable only through it (`verify_once_seen` removes these at up to
-//! +0.7 m); 4/600 with missed crossings alone at 3x. On generated worlds
-//! (`--example generated`) it fails 15% of runs with errors, most of them
-//! at 40-60 crossings where drift breaks the association (issue 13).
+//! and 31 failures of 60 with vision errors), `default` 1.36 (1.40, no
+//! failure). Over 100 seeds per world (`--example diagnose -- 100 MODE`)
+//! `default` fails 2/600 runs with errors (vision dropped an exit at a
+//! crossing it saw only once; `verify_once_seen` and `verify_confidence`
+//! revisit such crossings at a cost); 4/600 with missed crossings alone at
+//! 3x. On generated worlds (`--example generated`) it fails 11% of runs
+//! with errors and 2% with drift alone (issue 13); with real vision in the
+//! stepped pipeline 4 of 90 runs on 30 unseen generated worlds (README,
+//! "Unseen generated worlds with real vision").
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
 //! at least once (m); depth-first search with recognisable crossings traverses
