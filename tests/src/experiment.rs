@@ -644,14 +644,21 @@ mod tests {
             ]
         );
         let r = &rows[0];
-        assert_eq!((r.runs, r.failures, r.wrong), (2, 1, 1));
+        assert_eq!((r.runs, r.failures, r.wrong, r.asserted), (2, 1, 1, 1));
+        // A wrong map with a doubted vertex said so: not asserted.
+        let mut said = runs.clone();
+        for r in said.iter_mut().filter(|r| !r.map_correct) {
+            r.doubted_vertices = 2;
+        }
+        let r2 = &summarise(&said)[0];
+        assert_eq!((r2.failures, r2.wrong, r2.asserted), (1, 1, 0));
         assert!((r.traversed - 11.5).abs() < 1e-9);
         assert!((r.traversed_per_path - 11.5 / 6.0).abs() < 1e-9);
         assert!((r.time_s - 150.0).abs() < 1e-9);
         let md = table_markdown(&rows);
         assert!(
             md.contains(
-                "| minimal (4) | 6.0 | default | 2 | 11.5 | 1.92 | 1 (1) | 150 | 11, 0, 365 |"
+                "| minimal (4) | 6.0 | default | 2 | 11.5 | 1.92 | 1 (1) | 1 | 150 | 11, 0, 365 |"
             ),
             "{md}"
         );
