@@ -556,17 +556,17 @@ mod tests {
             g.add_vertex(pos, i == 0);
             pos = [pos[0] + d[0], pos[1] + d[1]];
         }
-        for i in 0..4 {
+        for (i, &d) in measured.iter().enumerate() {
             let j = (i + 1) % 4;
             let mut s = Slot::new(0.0);
             s.to = Some(j);
             s.length_m = Some(20.0);
-            s.measure(measured[i]);
+            s.measure(d);
             g.v[i].slots.push(s);
             let mut back = Slot::new(180.0);
             back.to = Some(i);
             back.length_m = Some(20.0);
-            back.measure([-measured[i][0], -measured[i][1]]);
+            back.measure([-d[0], -d[1]]);
             g.v[j].slots.push(back);
         }
         let err = |g: &Graph, i: usize| {
