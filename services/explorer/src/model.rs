@@ -42,6 +42,14 @@ impl Slot {
         }
     }
 
+    /// One more sighting of this exit at `az`: the running mean azimuth.
+    pub fn observe(&mut self, az: f64) {
+        let n = self.seen as f64;
+        self.azimuth_deg =
+            wrap_deg(self.azimuth_deg + azimuth_diff_deg(az, self.azimuth_deg) / (n + 1.0));
+        self.seen += 1;
+    }
+
     /// Adds one traversal's measured displacement to the mean.
     pub fn measure(&mut self, d: [f64; 2]) {
         let n = self.delta_n as f64;
@@ -147,11 +155,7 @@ impl Graph {
     /// Returns the slot index, or `None` when the azimuth was refuted before.
     pub fn observe_slot(&mut self, v: usize, az: f64, tol: f64) -> Option<usize> {
         if let Some(k) = self.slot_near(v, az, tol) {
-            let s = &mut self.v[v].slots[k];
-            let n = s.seen as f64;
-            s.azimuth_deg =
-                wrap_deg(s.azimuth_deg + azimuth_diff_deg(az, s.azimuth_deg) / (n + 1.0));
-            s.seen += 1;
+            self.v[v].slots[k].observe(az);
             return Some(k);
         }
         if self.is_refuted(v, az, tol) {

@@ -297,11 +297,7 @@ impl MetricMap<'_> {
         for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
             let k = match m {
                 Some(k) => {
-                    let s = &mut self.g.v[v].slots[k];
-                    let n = s.seen as f64;
-                    s.azimuth_deg =
-                        wrap_deg(s.azimuth_deg + azimuth_diff_deg(a, s.azimuth_deg) / (n + 1.0));
-                    s.seen += 1;
+                    self.g.v[v].slots[k].observe(a);
                     Some(k)
                 }
                 None => self.g.observe_slot(v, a, tol),
