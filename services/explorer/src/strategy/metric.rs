@@ -287,11 +287,27 @@ impl MetricMap<'_> {
             },
         };
         let fresh = self.g.v[v].reports == 0;
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+        if !fresh && !base_seen && self.dead_end_short_of(v, est, &seen) {
+            // The dead end was this crossing, seen short of it: the crossing
+            // is where it is now, and the leg to the dead end measured a
+            // shorter way than the edge (forget it for the relaxation).
+            self.g.v[v].pos = est;
+            self.g.v[v].weight = 1.0;
+            let x = self.g.find(self.g.v[v].slots[0].to.unwrap_or(v));
+            self.g.v[v].slots[0].delta_m = None;
+            self.g.v[v].slots[0].delta_n = 0;
+            for k in 0..self.g.v[x].slots.len() {
+                if self.g.v[x].slots[k].to.map(|t| self.g.find(t)) == Some(v) {
+                    let s = &mut self.g.v[x].slots[k];
+                    (s.delta_m, s.delta_n) = (None, 0);
+                }
+            }
+        }
         // The report's azimuths (exits, then the way in) matched one to one
         // with the known slots, within the matching tolerance: a crossing
         // seen from another side shows its exits at other azimuths when its
         // paths curve (seen: 25 degrees apart on a generated garden).
-        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
         let (matched, _) = self.assign(v, &seen);
         let mut kv = None;
         for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
@@ -429,7 +445,11 @@ impl MetricMap<'_> {
                 continue;
             }
             let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
-            let mism = self.assign(w, &seen).1;
+            let mism = if self.dead_end_short_of(w, est, &seen) {
+                1
+            } else {
+                self.assign(w, &seen).1
+            };
             if mism > 2 {
                 continue;
             }
@@ -441,32 +461,56 @@ impl MetricMap<'_> {
         best.map(|(_, w)| w)
     }
 
+    /// Whether `w` is a dead end seen once that a crossing reported at
+    /// `est` with the azimuths `seen` explains: vision lost the path a few
+    /// metres before the crossing and reported a dead end there (seen on a
+    /// generated lattice, issue 13: 4.3 m before a five-exit crossing,
+    /// which was later mapped a second time). The crossing has an exit
+    /// like the dead end's one, pointing at the vertex `x` the dead end
+    /// leads to, and `x` has no other exit toward the crossing (else the
+    /// dead end may be a path of its own).
+    fn dead_end_short_of(&self, w: usize, est: [f64; 2], seen: &[f64]) -> bool {
+        let vw = &self.g.v[w];
+        if vw.base || vw.reports != 1 || vw.slots.len() != 1 || seen.len() < 3 {
+            return false;
+        }
+        let Some(x) = vw.slots[0].to.map(|t| self.g.find(t)) else {
+            return false;
+        };
+        if x == w {
+            return false;
+        }
+        let (of, _) = self.assign(w, seen);
+        let Some(i) = of.iter().position(|m| m.is_some()) else {
+            return false;
+        };
+        let tol = self.cfg.geometry_tol_deg;
+        let px = vec2(self.g.v[x].pos);
+        if azimuth_diff_deg(seen[i], bearing_deg(vec2(est), px)).abs() >= tol {
+            return false;
+        }
+        let back = bearing_deg(px, vec2(est));
+        let toward: Vec<&Slot> = self.g.v[x]
+            .slots
+            .iter()
+            .filter(|s| azimuth_diff_deg(s.azimuth_deg, back).abs() < tol)
+            .collect();
+        matches!(toward[..], [s] if s.to.map(|t| self.g.find(t)) == Some(w))
+    }
+
     /// Matches the azimuths `seen` of a report one to one with the slots
-    /// of `w`, nearest pairs first, within `match_tol_deg`: the slot of each
-    /// azimuth (`None`: no slot left near it) and the mismatch, azimuths
-    /// without a slot plus slots without an azimuth.
+    /// of `w` within `match_tol_deg`: the most pairs, and among those the
+    /// least sum of squared azimuth differences (exhaustive; a crossing has
+    /// a handful of exits). Returns the slot of each azimuth (`None`: left
+    /// unmatched) and the mismatch, azimuths without a slot plus slots
+    /// without an azimuth. Nearest pairs first was not enough: slots at
+    /// 143/168/213 degrees and a report of 143/185 paired 185 with 168 and
+    /// opened a sixth exit (seen on a generated lattice, issue 13).
     fn assign(&self, w: usize, seen: &[f64]) -> (Vec<Option<usize>>, usize) {
-        let slots = &self.g.v[w].slots;
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for (i, a) in seen.iter().enumerate() {
-            for (k, s) in slots.iter().enumerate() {
-                let d = azimuth_diff_deg(*a, s.azimuth_deg).abs();
-                if d < self.cfg.match_tol_deg {
-                    pairs.push((d, i, k));
-                }
-            }
-        }
-        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let mut of = vec![None; seen.len()];
-        let mut used = vec![false; slots.len()];
-        for (_, i, k) in pairs {
-            if of[i].is_none() && !used[k] {
-                of[i] = Some(k);
-                used[k] = true;
-            }
-        }
-        let mism = of.iter().filter(|m| m.is_none()).count() + used.iter().filter(|u| !**u).count();
-        (of, mism)
+        let slots: Vec<f64> = self.g.v[w].slots.iter().map(|s| s.azimuth_deg).collect();
+        let of = match_one_to_one(seen, &slots, self.cfg.match_tol_deg);
+        let matched = of.iter().flatten().count();
+        (of, seen.len() + slots.len() - 2 * matched)
     }
 
     /// How far `x` is off the straight way from `a` to `b` (metres of detour).
@@ -663,6 +707,84 @@ impl MetricMap<'_> {
     }
 }
 
+/// The best one-to-one matching of azimuths `a` to azimuths `b` within
+/// `tol` degrees: the most pairs, then the least sum of squared
+/// differences. Exhaustive branch and bound; beyond 9 azimuths on a side
+/// (no crossing has so many) it falls back to nearest pairs first.
+fn match_one_to_one(a: &[f64], b: &[f64], tol: f64) -> Vec<Option<usize>> {
+    let cost: Vec<Vec<Option<f64>>> = a
+        .iter()
+        .map(|x| {
+            b.iter()
+                .map(|y| {
+                    let d = azimuth_diff_deg(*x, *y).abs();
+                    (d < tol).then_some(d * d)
+                })
+                .collect()
+        })
+        .collect();
+    if a.len() > 9 || b.len() > 9 {
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+        for (i, row) in cost.iter().enumerate() {
+            for (k, c) in row.iter().enumerate() {
+                if let Some(c) = c {
+                    pairs.push((*c, i, k));
+                }
+            }
+        }
+        pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let mut of = vec![None; a.len()];
+        let mut used = vec![false; b.len()];
+        for (_, i, k) in pairs {
+            if of[i].is_none() && !used[k] {
+                of[i] = Some(k);
+                used[k] = true;
+            }
+        }
+        return of;
+    }
+    struct Search<'c> {
+        cost: &'c [Vec<Option<f64>>],
+        cur: Vec<Option<usize>>,
+        used: Vec<bool>,
+        best: (usize, f64),
+        best_of: Vec<Option<usize>>,
+    }
+    impl Search<'_> {
+        fn go(&mut self, i: usize, n: usize, c: f64) {
+            let left = self.cost.len() - i;
+            // Bound: even matching every remaining azimuth does not win.
+            if n + left < self.best.0 || (n + left == self.best.0 && c >= self.best.1) {
+                return;
+            }
+            if i == self.cost.len() {
+                self.best = (n, c);
+                self.best_of.clone_from(&self.cur);
+                return;
+            }
+            for k in 0..self.used.len() {
+                if let (Some(ck), false) = (self.cost[i][k], self.used[k]) {
+                    self.used[k] = true;
+                    self.cur[i] = Some(k);
+                    self.go(i + 1, n + 1, c + ck);
+                    self.used[k] = false;
+                    self.cur[i] = None;
+                }
+            }
+            self.go(i + 1, n, c);
+        }
+    }
+    let mut s = Search {
+        cost: &cost,
+        cur: vec![None; a.len()],
+        used: vec![false; b.len()],
+        best: (0, f64::INFINITY),
+        best_of: vec![None; a.len()],
+    };
+    s.go(0, 0, 0.0);
+    s.best_of
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -721,6 +843,93 @@ mod tests {
         let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
         assert_eq!(g.v[c3].slots[east].to, Some(c2));
         assert_eq!(g.v[c2].slots[0].to, Some(c3));
+    }
+
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-40-s4` seed 2, reports 29 and 35 of its trace): one
+    /// five-exit crossing (true exits near 24, 88, 147, 213, 271 degrees)
+    /// reported as 26, 86, 168, 213 and the way in 274, then from another
+    /// side as 30, 143, 185, 265 and the way in 91. All five are the same
+    /// exits; nearest pairs first matched 185 with 168, left 143 and 213
+    /// alone and gave the crossing a sixth exit.
+    #[test]
+    fn exits_are_matched_as_a_whole_not_nearest_pair_first() {
+        let slots = [26.0, 86.0, 168.0, 213.0, 274.0];
+        let seen = [30.0, 143.0, 185.0, 265.0, 91.0];
+        let of = match_one_to_one(&seen, &slots, MetricConfig::default().match_tol_deg);
+        assert_eq!(of, vec![Some(0), Some(2), Some(3), Some(4), Some(1)]);
+        // Nothing within the tolerance, nothing matched; wrap-around works.
+        assert_eq!(match_one_to_one(&[90.0], &[180.0], 35.0), vec![None]);
+        assert_eq!(
+            match_one_to_one(&[355.0, 10.0], &[5.0], 35.0),
+            vec![None, Some(0)]
+        );
+        assert_eq!(
+            match_one_to_one(&[], &[5.0], 35.0),
+            Vec::<Option<usize>>::new()
+        );
+    }
+
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-30-s4` seed 3, reports 2, 3 and 10 of its trace): from
+    /// crossing A (exits 30, 153, 270, 304, the way in 211) the robot drove
+    /// out at 153 degrees and vision reported a dead end 4.3 m before
+    /// crossing B (the way in 333). Later B was reached from the west and
+    /// reported with its five exits (22, 87, 216, 326, the way in 267). B
+    /// is the dead end's vertex, not a second one (before: two vertices for
+    /// B, the map wrong and asserted). When A has a second exit toward B,
+    /// the dead end may be a path of its own and stays.
+    #[test]
+    fn a_dead_end_seen_short_of_a_crossing_is_that_crossing() {
+        for second_exit in [false, true] {
+            let mut g = Graph::default();
+            let mut a_slots = vec![
+                (30.0, None),
+                (153.0, Some(1)),
+                (270.0, None),
+                (304.0, None),
+                (211.0, None),
+            ];
+            if second_exit {
+                a_slots.push((175.0, None));
+            }
+            let a = vertex(&mut g, [-4.0, 33.6], &a_slots);
+            let dead = vertex(&mut g, [1.4, 24.7], &[(333.0, Some(a))]);
+            let west = vertex(
+                &mut g,
+                [-12.3, 20.9],
+                &[(28.0, None), (82.0, None), (143.0, None), (219.0, None)],
+            );
+            let mut m = Metric::new(MetricConfig::default());
+            let leg = Leg {
+                from: west,
+                azimuth_deg: 82.0,
+                odom_m: [-12.3, 20.9],
+                length_m: 0.0,
+            };
+            let r = Report {
+                seq: 10,
+                exits: &[22.0, 87.0, 216.0, 326.0],
+                entry: Some(267.0),
+                odom_m: [3.1, 20.8],
+                base_seen: false,
+                time_ns: 0,
+            };
+            let placed = m.arrive(&mut g, leg, &r, 15.4);
+            if second_exit {
+                assert_ne!(placed.vertex, dead, "{g:#?}");
+                continue;
+            }
+            assert_eq!(placed.vertex, dead, "{g:#?}");
+            let b = &g.v[dead];
+            assert_eq!(b.slots.len(), 5, "{:#?}", b.slots);
+            assert!(dist(b.pos, [3.1, 20.8]) < 1.0, "{:?}", b.pos);
+            let north = g.slot_near(dead, 326.0, 20.0).expect("the exit to A");
+            assert_eq!(g.v[dead].slots[north].to, Some(a));
+            assert_eq!(g.v[a].slots[1].to, Some(dead));
+            let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
+            assert_eq!(g.v[dead].slots[back].to, Some(west));
+        }
     }
 
     /// A phantom exit vision reported once beside a real one (recorded on a

@@ -35,6 +35,12 @@ pub struct Search {
     pub prev_compass_deg: f64,
     /// Set when lost near the crossing just left with its exit pending.
     pub leaving: Option<Leaving>,
+    /// Started at the crossing centre after turning to an exit without a
+    /// path ahead: a path found must reach as far as the turn's own check
+    /// (`exit_check_reach_m`; the crossing's disc around the robot reaches
+    /// `search_found_reach_m`, seen taking a phantom exit into the grass).
+    #[serde(default)]
+    pub from_centre: bool,
 }
 
 impl Search {
@@ -91,6 +97,7 @@ impl Search {
             swept_deg: -start_off,
             prev_compass_deg: t.compass,
             leaving,
+            from_centre: false,
         };
         (Phase::Search(Box::new(search)), stop(behaviour::TURN))
     }
@@ -100,7 +107,12 @@ impl Search {
         self.swept_deg -= azimuth_diff_deg(compass, self.prev_compass_deg);
         self.prev_compass_deg = compass;
         let ahead = !core.trav.rows.is_empty()
-            && t.feats.reach_m >= core.cfg.search_found_reach_m
+            && t.feats.reach_m
+                >= if self.from_centre {
+                    core.cfg.exit_check_reach_m
+                } else {
+                    core.cfg.search_found_reach_m
+                }
             && core.path_leads_ahead()
             && self.leaving.as_ref().is_none_or(|l| {
                 azimuth_diff_deg(l.target_deg, compass).abs() <= core.cfg.search_exit_window_deg
