@@ -311,7 +311,9 @@ fn default_is_correct_under_missed_and_spurious_crossings_at_three_times_the_rat
 /// and recorded a leg contradicting the map one way after its second try
 /// (`large`, missed crossings at 3x, seeds 30, 81 and 88 of the `diagnose`
 /// example: 2000 reports each, the simulator's limit): they now end with
-/// the exploration complete, in at most 2.5 m crossings.
+/// the exploration complete, in at most 2.6 m crossings (seed 81: 42
+/// traversals, 46 since long edges driven once are driven again before
+/// completing, `verify_long_legs`).
 #[test]
 fn runs_that_routed_for_ever_now_end() {
     let w = world("large");
@@ -330,7 +332,7 @@ fn runs_that_routed_for_ever_now_end() {
             &sim,
         );
         assert!(
-            r.complete && r.traversals as f64 <= 2.5 * t.paths() as f64,
+            r.complete && r.traversals as f64 <= 2.6 * t.paths() as f64,
             "seed {seed}: complete {} after {} traversals",
             r.complete,
             r.traversals
@@ -583,17 +585,22 @@ fn generated(sim: &SimConfig) -> Generated {
 /// measure; the place to tune, never the shipped six). With odometry drift
 /// alone: at most 4 wrong maps, at most 1 of them asserted (complete
 /// without a doubt; the rest flagged by the closure residual or left
-/// incomplete). With the typical vision errors: at most 24 wrong, at most
-/// 17 asserted (mostly an exit dropped at a crossing reported once, which
-/// no report contradicts: the map's `confidence` carries that risk).
-/// Never more than 1 correct map with a doubt. Before pose relaxation and
-/// the fusion of phantom exits: 10 and 33 wrong. Bars catch regressions;
-/// issue 13 wants 0.
+/// incomplete). With the typical vision errors: at most 21 wrong, at most
+/// 14 asserted (mostly an exit dropped at a crossing reported once, which
+/// no report contradicts: the map's `confidence` carries that risk). With
+/// 6% of the crossings driven through unreported: at most 28 wrong, at
+/// most 4 asserted (36 and 14 before long edges driven once were driven
+/// again, `verify_long_legs`). Never more than 1 correct map with a doubt.
+/// Before pose relaxation and the fusion of phantom exits: 10 and 33
+/// wrong. Bars catch regressions; issue 13 wants 0.
 #[test]
 fn default_on_generated_worlds_says_when_its_map_is_wrong() {
-    for (errors, max_wrong, max_asserted) in
-        [(VisionErrors::NONE, 4, 1), (VisionErrors::TYPICAL, 24, 17)]
-    {
+    let miss = VisionErrors::by_name("miss").expect("the miss mode");
+    for (errors, max_wrong, max_asserted) in [
+        (VisionErrors::NONE, 4, 1),
+        (VisionErrors::TYPICAL, 21, 14),
+        (miss, 28, 4),
+    ] {
         let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
         let g = generated(&sim);
         eprintln!(

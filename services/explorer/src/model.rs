@@ -26,6 +26,10 @@ pub struct Slot {
     pub delta_m: Option<[f64; 2]>,
     #[serde(default)]
     pub delta_n: u32,
+    /// Default strategy: legs driven out by this exit plus legs linked
+    /// into it (an edge driven once has 1 at both ends).
+    #[serde(default)]
+    pub traversals: u32,
 }
 
 impl Slot {
@@ -39,6 +43,7 @@ impl Slot {
             suspect: 0,
             delta_m: None,
             delta_n: 0,
+            traversals: 0,
         }
     }
 
@@ -64,6 +69,7 @@ impl Slot {
         self.length_m = None;
         self.delta_m = None;
         self.delta_n = 0;
+        self.traversals = 0;
     }
 }
 

@@ -4,9 +4,11 @@
 //! Arrivals are placed by odometry and compass: the nearest known vertex
 //! within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
 //! match the report up to two (one dropped, one phantom; matched one to one
-//! within `match_tol_deg`, as a crossing seen from another side shows its
-//! exits elsewhere when its paths curve), else a new vertex; the base is
-//! the base when vision sees it. No merge is ever irrevocable-by-cascade
+//! within `match_tol_deg`, the most pairs and then the least squared error,
+//! as a crossing seen from another side shows its exits elsewhere when its
+//! paths curve), else a new vertex; the base is the base when vision sees
+//! it. A dead end seen once that a crossing found later explains (vision
+//! lost the path a few metres short of it) becomes that crossing. No merge is ever irrevocable-by-cascade
 //! (the paper's recursive merge is not used).
 //!
 //! The leg is then linked, checked against the map geometry: a leg that
@@ -74,6 +76,12 @@ pub struct MetricConfig {
     /// Before completing, revisit the least-reported vertices (nearest
     /// first) while the map's confidence is below this; 0 never.
     pub verify_confidence: f64,
+    /// Before completing, drive again every edge driven only once that is
+    /// longer than this many times the median edge (a crossing driven
+    /// through unreported makes one edge of two: seen on generated rings
+    /// with 2% missed crossings, issue 13, where the crossing and the dead
+    /// end behind it were lost from a complete map); 0 never.
+    pub verify_long_legs: f64,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`]), so that loop closures correct the
     /// drift of the whole loop.
@@ -92,6 +100,7 @@ impl Default for MetricConfig {
             verify_once_seen: false,
             report_error_p: 0.02,
             verify_confidence: 0.0,
+            verify_long_legs: 1.7,
             relax: true,
         }
     }
@@ -108,6 +117,45 @@ pub struct Metric {
 impl Metric {
     pub fn new(cfg: MetricConfig) -> Self {
         Metric { cfg, passed: None }
+    }
+}
+
+impl Metric {
+    /// The edges to drive again before completing (`verify_long_legs`):
+    /// driven once, between two vertices that are not dead ends, longer
+    /// than `verify_long_legs` times the median edge. As (vertex, slot).
+    fn long_legs(&self, g: &Graph) -> Vec<(usize, usize)> {
+        let mut edges = Vec::new();
+        for v in g.alive() {
+            for (k, s) in g.v[v].slots.iter().enumerate() {
+                let Some(t) = s.to.map(|t| g.find(t)) else {
+                    continue;
+                };
+                if t == v {
+                    continue;
+                }
+                let len = s.delta_m.map(|d| d[0].hypot(d[1])).or(s.length_m);
+                if let Some(len) = len {
+                    edges.push((v, k, t, len));
+                }
+            }
+        }
+        if edges.is_empty() {
+            return Vec::new();
+        }
+        let mut lens: Vec<f64> = edges.iter().map(|e| e.3).collect();
+        lens.sort_by(f64::total_cmp);
+        let median = lens[lens.len() / 2];
+        edges
+            .into_iter()
+            .filter(|&(v, k, t, len)| {
+                g.v[v].slots[k].traversals == 1
+                    && g.v[v].slots.len() > 1
+                    && g.v[t].slots.len() > 1
+                    && len > self.cfg.verify_long_legs * median
+            })
+            .map(|(v, k, ..)| (v, k))
+            .collect()
     }
 }
 
@@ -168,6 +216,16 @@ impl Strategy for Metric {
             let r = g.route_to(at, |x| {
                 g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
             });
+            if r.is_some() {
+                return r;
+            }
+        }
+        if self.cfg.verify_long_legs > 0.0 {
+            let long = self.long_legs(g);
+            if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
+                return Some((k, g.find(g.v[at].slots[k].to.unwrap_or(at))));
+            }
+            let r = g.route_to(at, |x| long.iter().any(|(v, _)| *v == x));
             if r.is_some() {
                 return r;
             }
@@ -332,7 +390,13 @@ impl MetricMap<'_> {
             vx.weight += 1.0;
         }
         let measured = [odom[0] - leg.odom_m[0], odom[1] - leg.odom_m[1]];
+        let driven = self.g.v[u].slots[ku].traversals;
         self.connect(u, ku, v, kv, measured);
+        if self.g.v[u].slots[ku].traversals == driven {
+            // Driven out by it even when the leg was not linked (so that
+            // an edge driven again to verify it is not driven for ever).
+            self.g.v[u].slots[ku].traversals += 1;
+        }
         self.split_through(v);
         self.dedupe_slots(v);
         self.dedupe_slots(u);
@@ -394,6 +458,7 @@ impl MetricMap<'_> {
                 (a.delta_m, a.delta_n) = (b.delta_m, b.delta_n);
             }
             a.suspect = a.suspect.max(b.suspect);
+            a.traversals += b.traversals;
         }
     }
 
@@ -642,6 +707,7 @@ impl MetricMap<'_> {
         }
         let s = &mut self.g.v[p].slots[kp];
         s.to = Some(q);
+        s.traversals += 1;
         s.length_m.get_or_insert(len);
         if let Some(d) = measured {
             s.measure(d);
@@ -649,6 +715,7 @@ impl MetricMap<'_> {
         if let Some(k) = kq {
             let s = &mut self.g.v[q].slots[k];
             s.to = Some(p);
+            s.traversals += 1;
             s.length_m.get_or_insert(len);
             if let Some(d) = measured {
                 s.measure([-d[0], -d[1]]);
@@ -930,6 +997,60 @@ mod tests {
             let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
             assert_eq!(g.v[dead].slots[back].to, Some(west));
         }
+    }
+
+    /// A ring of five crossings whose fifth edge is twice as long as the
+    /// others (a crossing between them driven through unreported), every
+    /// edge driven once: before completing, the long edge is driven again —
+    /// from anywhere, the route leads to one of its ends, and there the
+    /// exit to take is that edge. Driven twice, it is left alone.
+    #[test]
+    fn a_long_edge_driven_once_is_driven_again_before_completing() {
+        let mut g = Graph::default();
+        let pos = [
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [15.0, 9.0],
+            [5.0, 16.0],
+            [-5.0, 9.0],
+        ];
+        let n = pos.len();
+        for p in pos {
+            g.add_vertex(p, false);
+        }
+        for i in 0..n {
+            let j = (i + 1) % n;
+            let len = if j == 0 { 22.0 } else { 10.0 };
+            for (a, b) in [(i, j), (j, i)] {
+                let mut s = Slot::new(bearing_deg(vec2(pos[a]), vec2(pos[b])));
+                s.to = Some(b);
+                s.length_m = Some(len);
+                s.traversals = 1;
+                g.v[a].slots.push(s);
+            }
+            g.v[i].reports = 1;
+        }
+        let m = Metric::new(MetricConfig::default());
+        let long = m.long_legs(&g);
+        assert_eq!(long.len(), 2, "{long:?}");
+        let (k, to) = m.verify_route(&g, 0).expect("drive the long edge");
+        assert_eq!((g.v[0].slots[k].to, to), (Some(4), 4));
+        let (k, _) = m.verify_route(&g, 2).expect("toward the long edge");
+        assert!(matches!(g.v[2].slots[k].to, Some(1) | Some(3)));
+        for v in [0, 4] {
+            for s in &mut g.v[v].slots {
+                s.traversals = 2;
+            }
+        }
+        assert_eq!(m.verify_route(&g, 2), None);
+        let off = Metric::new(MetricConfig {
+            verify_long_legs: 1.7,
+            ..MetricConfig::default()
+        });
+        for s in &mut g.v[0].slots {
+            s.traversals = 1;
+        }
+        assert_eq!(off.verify_route(&g, 2), None);
     }
 
     /// A phantom exit vision reported once beside a real one (recorded on a
