@@ -31,10 +31,13 @@
 //! loop, not only of its last vertex. The map says what it is not sure of
 //! ([`Strategy::doubts`]: a driven exit seen once in three reports or more,
 //! a leg linked against the map, an edge the relaxed map does not fit) and
-//! how likely it is to have every exit ([`Strategy::confidence`]). Optional
-//! verification before completing: `verify_once_seen` revisits once-seen
-//! two-exit crossings, `verify_confidence` the least-reported vertices
-//! until the confidence reaches it.
+//! how likely it is to have every exit ([`Strategy::confidence`]).
+//! Verification before completing: `verify_long_legs` (on) drives again
+//! every edge driven once that is much longer than the median edge (a
+//! crossing driven through unreported joins two edges into one); optional,
+//! `verify_once_seen` revisits once-seen two-exit crossings,
+//! `verify_confidence` the least-reported vertices until the confidence
+//! reaches it.
 
 use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
 use crate::model::{Graph, Slot};
@@ -428,7 +431,14 @@ impl MetricMap<'_> {
                     let diff = azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs();
                     // Two exits of one side leading to one vertex: a phantom
                     // exit vision saw once beside a real one, driven along it.
-                    let wide = both_to && diff < self.cfg.geometry_tol_deg;
+                    // Farther apart only when one was seen once and the
+                    // other in three reports or more (seen on a generated
+                    // lattice: a phantom 44 degrees from a real exit whose
+                    // path bends toward it; two real paths to one vertex
+                    // are both seen every time).
+                    let (lo, hi) = (a.seen.min(b.seen), a.seen.max(b.seen));
+                    let phantom = lo <= 1 && hi >= 3 && diff < 2.0 * self.cfg.geometry_tol_deg;
+                    let wide = both_to && (diff < self.cfg.geometry_tol_deg || phantom);
                     if same_to && diff < tol || wide {
                         pair = Some((i, j, wide));
                         break 'find;

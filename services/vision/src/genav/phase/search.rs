@@ -38,7 +38,9 @@ pub struct Search {
     /// Started at the crossing centre after turning to an exit without a
     /// path ahead: a path found must reach as far as the turn's own check
     /// (`exit_check_reach_m`; the crossing's disc around the robot reaches
-    /// `search_found_reach_m`, seen taking a phantom exit into the grass).
+    /// `search_found_reach_m`, seen taking a phantom exit into the grass)
+    /// and lie within `turn_sweep_window_deg` of the exit (seen taking the
+    /// neighbouring exit, 43 degrees away, for a phantom one).
     #[serde(default)]
     pub from_centre: bool,
 }
@@ -115,7 +117,12 @@ impl Search {
                 }
             && core.path_leads_ahead()
             && self.leaving.as_ref().is_none_or(|l| {
-                azimuth_diff_deg(l.target_deg, compass).abs() <= core.cfg.search_exit_window_deg
+                let window = if self.from_centre {
+                    core.cfg.turn_sweep_window_deg
+                } else {
+                    core.cfg.search_exit_window_deg
+                };
+                azimuth_diff_deg(l.target_deg, compass).abs() <= window
             });
         self.found = if ahead { self.found + 1 } else { 0 };
         if self.found >= core.cfg.search_found_frames {
