@@ -1054,7 +1054,7 @@ mod tests {
         }
         assert_eq!(m.verify_route(&g, 2), None);
         let off = Metric::new(MetricConfig {
-            verify_long_legs: 1.7,
+            verify_long_legs: 0.0,
             ..MetricConfig::default()
         });
         for s in &mut g.v[0].slots {
