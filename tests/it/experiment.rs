@@ -63,3 +63,42 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
     assert!(readme.contains("| minimal (4) |"), "{readme}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 13's regression: `large` with seed 1 explored with real vision in
+/// the stepped pipeline failed deterministically (143 traversals, 7200 s,
+/// 15 vertices for 14 crossings); since the pose-graph relaxation and the
+/// one-to-one exit matching it maps correctly in 26-27 traversals (18
+/// paths). Scored by the harness against the world's ground truth.
+#[test]
+fn large_seed_1_maps_correctly_with_real_vision() {
+    let dir = std::env::temp_dir().join(format!("vtm-it-large-1-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = Command::new(bin("vtm-experiment"))
+        .current_dir(root())
+        .args([
+            "--seeds",
+            "1",
+            "--first-seed",
+            "1",
+            "--strategies",
+            "default",
+        ])
+        .args(["--jobs", "1", "--max-sim-s", "3600"])
+        .arg("--out")
+        .arg(&dir)
+        .arg("large")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{stdout}\n{stderr}");
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
+    let r = &results["runs"][0];
+    assert_eq!(r["seed"], 1, "{r}");
+    assert_eq!(r["complete"], true, "{r}\n{stdout}");
+    assert_eq!(r["map_correct"], true, "{r}\n{stdout}");
+    let t = r["crossings_traversed"].as_u64().unwrap();
+    assert!(t <= 36, "{t} traversals for 18 paths: {r}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

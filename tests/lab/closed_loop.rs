@@ -192,63 +192,6 @@ fn an_exit_that_is_not_there_is_reported_unavailable_not_guessed() {
     assert_eq!(genav.mode(), vtm_shared::payloads::behaviour::COMPLETE);
 }
 
-/// An exit asked for a little off its true azimuth (vision reports exits
-/// a few degrees off, and paths bend): after the turn no path leads
-/// straight ahead, so the robot sweeps around the asked azimuth, within the
-/// exit window, finds the path and leaves by it, instead of reporting it
-/// unavailable (issue 13: a branch of a generated world was lost that way).
-#[test]
-fn an_exit_asked_a_little_off_its_azimuth_is_found_by_a_sweep() {
-    use vtm_world::geometry::azimuth_diff_deg;
-    let w = world("minimal");
-    let cam = camera();
-    let mut src = GtRenderer::new(&w, &cam, 9);
-    let mut genav = vtm_vision::Genav::new(VisionConfig::default(), cam);
-    let mut pose = w.start_pose();
-    let mut t = 0.0;
-    let r = drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 40.0)
-        .expect("crossing A reported");
-    let a = w.crossing_index("A").unwrap();
-    let exits = w.exits(a);
-    // The exit farthest from every other one, asked 25 degrees off.
-    let lonely = |e: f64| {
-        exits
-            .iter()
-            .map(|o| azimuth_diff_deg(o.azimuth_deg, e).abs())
-            .filter(|d| *d > 1e-9)
-            .fold(f64::INFINITY, f64::min)
-    };
-    let e = exits
-        .iter()
-        .map(|e| e.azimuth_deg)
-        .max_by(|x, y| lonely(*x).total_cmp(&lonely(*y)))
-        .unwrap();
-    assert!(lonely(e) > 90.0, "minimal has a lonely exit: {e}");
-    let asked = e + 25.0;
-    genav.on_decision(&vtm_vision::Decision::Exit {
-        seq: r.seq,
-        azimuth_deg: asked,
-    });
-    let next =
-        drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 120.0).expect("a report");
-    assert_eq!(next.unavailable_azimuth_deg, None, "{next:?}");
-    let at = w
-        .crossings
-        .iter()
-        .enumerate()
-        .min_by(|(_, p), (_, q)| {
-            (p.at - pose.position())
-                .norm()
-                .total_cmp(&(q.at - pose.position()).norm())
-        })
-        .map(|(i, _)| i)
-        .unwrap();
-    assert_ne!(
-        at, a,
-        "left crossing A by the exit at {e:.0} deg (asked {asked:.0})"
-    );
-}
-
 /// Recovery in the stepped closed loop, checked against the world's ground
 /// truth: a robot that starts off the path searches for it and then traverses
 /// to the first crossing and reports it correctly; with actuator lag, sensor

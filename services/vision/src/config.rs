@@ -196,11 +196,6 @@ pub struct VisionConfig {
     pub search_near_crossing_m: f64,
     /// Near the crossing just left, a path counts only this close to the chosen exit, degrees.
     pub search_exit_window_deg: f64,
-    /// No path ahead after turning to the chosen exit: the sweep from the
-    /// centre counts a path only this close to it (narrower than
-    /// `search_exit_window_deg`: a neighbouring exit must not stand in for
-    /// a phantom one), degrees.
-    pub turn_sweep_window_deg: f64,
 
     // --- input supervision ---
     /// Compass readings older than this are stale: stop, s.
@@ -315,7 +310,6 @@ impl Default for VisionConfig {
             search_found_reach_m: 1.5,
             search_near_crossing_m: 3.0,
             search_exit_window_deg: 40.0,
-            turn_sweep_window_deg: 30.0,
             compass_timeout_s: 1.0,
             plausible_path_ratio_min: 0.02,
             plausible_path_ratio_max: 0.97,
@@ -379,7 +373,6 @@ impl VisionConfig {
             ("search_radps", self.search_radps),
             ("search_sweep_deg", self.search_sweep_deg),
             ("search_exit_window_deg", self.search_exit_window_deg),
-            ("turn_sweep_window_deg", self.turn_sweep_window_deg),
         ];
         check_each(&pos, |x| x.is_finite() && x > 0.0, "a positive number")?;
         let unit = [

@@ -431,14 +431,7 @@ impl MetricMap<'_> {
                     let diff = azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs();
                     // Two exits of one side leading to one vertex: a phantom
                     // exit vision saw once beside a real one, driven along it.
-                    // Farther apart only when one was seen once and the
-                    // other in three reports or more (seen on a generated
-                    // lattice: a phantom 44 degrees from a real exit whose
-                    // path bends toward it; two real paths to one vertex
-                    // are both seen every time).
-                    let (lo, hi) = (a.seen.min(b.seen), a.seen.max(b.seen));
-                    let phantom = lo <= 1 && hi >= 3 && diff < 2.0 * self.cfg.geometry_tol_deg;
-                    let wide = both_to && (diff < self.cfg.geometry_tol_deg || phantom);
+                    let wide = both_to && diff < self.cfg.geometry_tol_deg;
                     if same_to && diff < tol || wide {
                         pair = Some((i, j, wide));
                         break 'find;

@@ -35,14 +35,6 @@ pub struct Search {
     pub prev_compass_deg: f64,
     /// Set when lost near the crossing just left with its exit pending.
     pub leaving: Option<Leaving>,
-    /// Started at the crossing centre after turning to an exit without a
-    /// path ahead: a path found must reach as far as the turn's own check
-    /// (`exit_check_reach_m`; the crossing's disc around the robot reaches
-    /// `search_found_reach_m`, seen taking a phantom exit into the grass)
-    /// and lie within `turn_sweep_window_deg` of the exit (seen taking the
-    /// neighbouring exit, 43 degrees away, for a phantom one).
-    #[serde(default)]
-    pub from_centre: bool,
 }
 
 impl Search {
@@ -99,7 +91,6 @@ impl Search {
             swept_deg: -start_off,
             prev_compass_deg: t.compass,
             leaving,
-            from_centre: false,
         };
         (Phase::Search(Box::new(search)), stop(behaviour::TURN))
     }
@@ -109,20 +100,10 @@ impl Search {
         self.swept_deg -= azimuth_diff_deg(compass, self.prev_compass_deg);
         self.prev_compass_deg = compass;
         let ahead = !core.trav.rows.is_empty()
-            && t.feats.reach_m
-                >= if self.from_centre {
-                    core.cfg.exit_check_reach_m
-                } else {
-                    core.cfg.search_found_reach_m
-                }
+            && t.feats.reach_m >= core.cfg.search_found_reach_m
             && core.path_leads_ahead()
             && self.leaving.as_ref().is_none_or(|l| {
-                let window = if self.from_centre {
-                    core.cfg.turn_sweep_window_deg
-                } else {
-                    core.cfg.search_exit_window_deg
-                };
-                azimuth_diff_deg(l.target_deg, compass).abs() <= window
+                azimuth_diff_deg(l.target_deg, compass).abs() <= core.cfg.search_exit_window_deg
             });
         self.found = if ahead { self.found + 1 } else { 0 };
         if self.found >= core.cfg.search_found_frames {

@@ -6,7 +6,6 @@ use serde::{Deserialize, Serialize};
 use vtm_geom::geometry::azimuth_diff_deg;
 use vtm_shared::payloads::behaviour;
 
-use super::search::{Leaving, Search};
 use super::{drive, stop, Depart, Phase, Wait};
 use crate::genav::core::{Core, Tick};
 use crate::genav::io::{CrossingReport, StepOutput};
@@ -45,29 +44,6 @@ impl Turn {
                     report: self.report,
                 };
                 return (Phase::Depart(depart), stop(behaviour::DEPART));
-            }
-            if !timed_out {
-                // No path straight ahead on the reported azimuth: the exit
-                // may bend away or have been reported a few degrees off.
-                // Sweep around it (only within the exit window) before
-                // reporting it unavailable (seen on a generated world,
-                // issue 13: an exit reported at 53 degrees, true 45.5, was
-                // reported unavailable, and the branch behind it lost).
-                let leaving = Leaving {
-                    report: self.report.clone(),
-                    target_deg: self.target_deg,
-                    centre: self.report.odom.position(),
-                };
-                core.lost = core.cfg.lost_frames;
-                let (next, out) = Search::path_lost(core, Phase::Turn(self), t, Some(leaving));
-                let next = match next {
-                    Phase::Search(mut s) => {
-                        s.from_centre = true;
-                        Phase::Search(s)
-                    }
-                    other => other,
-                };
-                return (next, out);
             }
             // Report the missing exit back instead of guessing.
             let r = core.unavailable_report(&self.report, self.target_deg, t.now, None);
