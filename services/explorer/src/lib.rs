@@ -51,9 +51,9 @@
 //! `default` fails 2/600 runs with errors (vision dropped an exit at a
 //! crossing it saw only once; `verify_once_seen` and `verify_confidence`
 //! revisit such crossings at a cost); 4/600 with missed crossings alone at
-//! 3x. On generated worlds (`--example generated`) it fails 11% of runs
+//! 3x. On generated worlds (`--example generated`) it fails 9.7% of runs
 //! with errors and 2% with drift alone (issue 13); with real vision in the
-//! stepped pipeline 4 of 90 runs on 30 unseen generated worlds (README,
+//! stepped pipeline 1 of 90 runs on 30 unseen generated worlds (README,
 //! "Unseen generated worlds with real vision").
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
