@@ -503,6 +503,7 @@ impl MetricMap<'_> {
         travelled: f64,
     ) -> Option<usize> {
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
         let mut best: Option<(f64, usize)> = None;
         for w in self.g.alive() {
             if w == u || self.g.v[w].base {
@@ -512,7 +513,6 @@ impl MetricMap<'_> {
             if d >= gate {
                 continue;
             }
-            let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
             let mism = if self.dead_end_short_of(w, est, &seen) {
                 1
             } else {
