@@ -6,8 +6,9 @@
 //!   there, frames at about 15 Hz of simulated time, the schemas named;
 //! - replayed twice by `launch/replay.toml` with `replace = "camera,base"`
 //!   and `pace = "step"` (no simulator, no robot): vision's crossings are the
-//!   same both times, and match the live run's within 2 degrees per exit
-//!   azimuth with the same exit counts.
+//!   same both times, and match the live run's within 5 degrees per exit
+//!   azimuth (the live vision skips frames when loaded) with the same exit
+//!   counts.
 //!
 //! The live view: `launch/vtm view` on frames this test publishes, a
 //! Foxglove WebSocket client (`tests/python/foxglove_client.py`, PyPI
@@ -66,20 +67,39 @@ fn run_launch(mut cmd: Command, what: &str, tick: impl FnMut()) {
     );
 }
 
-/// Vision's crossing reports in a recording, each once (re-sends dropped),
-/// in the order reported.
+/// What vision did in a recording.
+struct Seen {
+    /// Its crossing reports, each once (re-sends dropped), in the order
+    /// reported.
+    crossings: Vec<CrossingDescription>,
+    frames: usize,
+    /// Steering messages: one per frame vision processed (and stops).
+    steering: usize,
+}
+
 fn crossings(file: &Path) -> Vec<CrossingDescription> {
+    seen(file).crossings
+}
+
+fn seen(file: &Path) -> Seen {
     let mut seen = BTreeMap::new();
-    let mut out = Vec::new();
+    let mut out = Seen {
+        crossings: Vec::new(),
+        frames: 0,
+        steering: 0,
+    };
     for r in Recording::open(file).unwrap() {
         match r {
-            Ok(i) => {
-                if let Replayed::Crossing(c) = i.msg {
+            Ok(i) => match i.msg {
+                Replayed::Crossing(c) => {
                     if seen.insert((c.vision_session, c.seq), ()).is_none() {
-                        out.push(c);
+                        out.crossings.push(c);
                     }
                 }
-            }
+                Replayed::Frame(..) => out.frames += 1,
+                Replayed::Steering(_) => out.steering += 1,
+                _ => {}
+            },
             Err(e) if !e.is_fatal() => eprintln!("{e}"),
             Err(e) => panic!("{}: {e}", file.display()),
         }
@@ -115,10 +135,14 @@ fn live() -> &'static Live {
             assert!(peak_kib > 0, "the recorder was not seen running");
             assert!(peak_kib < 100 * 1024, "the recorder used {peak_kib} KiB");
             run.assert_map_correct();
-            let crossings = crossings(&file);
+            let Seen {
+                crossings,
+                frames,
+                steering,
+            } = seen(&file);
             let mb = std::fs::metadata(&file).unwrap().len() as f64 / 1e6;
             eprintln!(
-                "live recording {}: {mb:.0} MB, {} crossings",
+                "live recording {}: {mb:.0} MB, {} crossings, {frames} frames, {steering} steering messages",
                 file.display(),
                 crossings.len()
             );
@@ -293,7 +317,13 @@ fn a_stepped_replay_without_robot_or_simulator_is_deterministic() {
         assert_eq!(content(x), content(y));
     }
     // The live run's within tolerance: the same exit counts, exit
-    // azimuths within 2 degrees.
+    // azimuths within 5 degrees. A stepped replay processes every
+    // recorded frame; the live vision (2x on a machine running other
+    // tests) only those it had time for, and an exit's azimuth is
+    // measured over the frames processed at the crossing: 0.06 degrees
+    // apart on an idle machine, 2.24 in a loaded CI run (the curved
+    // path's end at C of `minimal`, where the replay was the nearer to
+    // the world). The explorer matches exits within 35 degrees.
     assert_eq!(a.len(), live.crossings.len(), "{a:?}\n{:?}", live.crossings);
     let mut worst = 0.0f64;
     for (r, l) in a.iter().zip(&live.crossings) {
@@ -307,7 +337,7 @@ fn a_stepped_replay_without_robot_or_simulator_is_deterministic() {
         a.len()
     );
     assert!(
-        worst <= 2.0,
+        worst <= 5.0,
         "exit azimuths {worst:.2} degrees from the live run's"
     );
 }
