@@ -64,29 +64,26 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Issue 13's regression: `large` with seed 1 explored with real vision in
-/// the stepped pipeline failed deterministically (143 traversals, 7200 s,
-/// 15 vertices for 14 crossings); since the pose-graph relaxation and the
-/// one-to-one exit matching it maps correctly in 26-27 traversals (18
-/// paths). Scored by the harness against the world's ground truth.
-#[test]
-fn large_seed_1_maps_correctly_with_real_vision() {
-    let dir = std::env::temp_dir().join(format!("vtm-it-large-1-{}", std::process::id()));
+/// One run of `vtm-experiment` (the default strategy, real vision, the
+/// stepped pipeline) on `world` with `seed`, scored by the harness against
+/// the world's ground truth: its result record.
+fn real_vision_run(tag: &str, world: &str, seed: u64) -> serde_json::Value {
+    let dir = std::env::temp_dir().join(format!("vtm-it-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let run = Command::new(bin("vtm-experiment"))
         .current_dir(root())
+        .args(["--seeds", "1", "--first-seed", &seed.to_string()])
         .args([
-            "--seeds",
-            "1",
-            "--first-seed",
-            "1",
             "--strategies",
             "default",
+            "--jobs",
+            "1",
+            "--max-sim-s",
+            "3600",
         ])
-        .args(["--jobs", "1", "--max-sim-s", "3600"])
         .arg("--out")
         .arg(&dir)
-        .arg("large")
+        .arg(world)
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&run.stdout);
@@ -94,11 +91,36 @@ fn large_seed_1_maps_correctly_with_real_vision() {
     assert!(run.status.success(), "{stdout}\n{stderr}");
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap();
-    let r = &results["runs"][0];
-    assert_eq!(r["seed"], 1, "{r}");
+    let r = results["runs"][0].clone();
+    assert_eq!(r["seed"], seed, "{r}");
     assert_eq!(r["complete"], true, "{r}\n{stdout}");
     assert_eq!(r["map_correct"], true, "{r}\n{stdout}");
+    let _ = std::fs::remove_dir_all(&dir);
+    r
+}
+
+/// Issue 13's regression: `large` with seed 1 explored with real vision in
+/// the stepped pipeline failed deterministically (143 traversals, 7200 s,
+/// 15 vertices for 14 crossings); since the pose-graph relaxation and the
+/// one-to-one exit matching it maps correctly in 26-27 traversals (18
+/// paths).
+#[test]
+fn large_seed_1_maps_correctly_with_real_vision() {
+    let r = real_vision_run("large-1", "large", 1);
     let t = r["crossings_traversed"].as_u64().unwrap();
     assert!(t <= 36, "{t} traversals for 18 paths: {r}");
-    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 13's regression on an unseen world: crossing #4 of the generated
+/// random world (20 crossings, world seed 4) has a path that leaves at 45.5
+/// degrees and bends to 15 within 9 m. Reported at 53 degrees on the first
+/// visit, the exit failed vision's check after the turn and was refuted;
+/// seen again at 46.5 on a later visit it was ignored, and the map lacked
+/// the path (43 traversals, asserted wrong). A once-refuted exit reported
+/// again is now tried once more: correct in 44 traversals (27 paths).
+#[test]
+fn an_exit_refuted_once_and_seen_again_is_tried_again_with_real_vision() {
+    let r = real_vision_run("random-20-4", "gen:random:20:4-4", 3);
+    let t = r["crossings_traversed"].as_u64().unwrap();
+    assert!(t <= 54, "{t} traversals for 27 paths: {r}");
 }
