@@ -17,7 +17,7 @@
 //! Python packages missing: skipped with a message, unless `CI=true` or
 //! `VTM_REQUIRE_PYTHON=1` (then a failure). Every wait is bounded.
 
-use std::collections::BTreeMap;
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::OnceLock;
@@ -82,7 +82,7 @@ fn crossings(file: &Path) -> Vec<CrossingDescription> {
 }
 
 fn seen(file: &Path) -> Seen {
-    let mut seen = BTreeMap::new();
+    let mut seen = BTreeSet::new();
     let mut out = Seen {
         crossings: Vec::new(),
         frames: 0,
@@ -91,10 +91,9 @@ fn seen(file: &Path) -> Seen {
     for r in Recording::open(file).unwrap() {
         match r {
             Ok(i) => match i.msg {
-                Replayed::Crossing(c) => {
-                    if seen.insert((c.vision_session, c.seq), ()).is_none() {
-                        out.crossings.push(c);
-                    }
+                // Re-sends of a report (same session and seq) skipped.
+                Replayed::Crossing(c) if seen.insert((c.vision_session, c.seq)) => {
+                    out.crossings.push(c)
                 }
                 Replayed::Frame(..) => out.frames += 1,
                 Replayed::Steering(_) => out.steering += 1,
