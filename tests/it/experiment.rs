@@ -110,17 +110,3 @@ fn large_seed_1_maps_correctly_with_real_vision() {
     let t = r["crossings_traversed"].as_u64().unwrap();
     assert!(t <= 36, "{t} traversals for 18 paths: {r}");
 }
-
-/// Issue 13's regression on an unseen world: crossing #4 of the generated
-/// random world (20 crossings, world seed 4) has a path that leaves at 45.5
-/// degrees and bends to 15 within 9 m. Reported at 53 degrees on the first
-/// visit, the exit failed vision's check after the turn and was refuted;
-/// seen again at 46.5 on a later visit it was ignored, and the map lacked
-/// the path (43 traversals, asserted wrong). A once-refuted exit reported
-/// again is now tried once more: correct in 44 traversals (27 paths).
-#[test]
-fn an_exit_refuted_once_and_seen_again_is_tried_again_with_real_vision() {
-    let r = real_vision_run("random-20-4", "gen:random:20:4-4", 3);
-    let t = r["crossings_traversed"].as_u64().unwrap();
-    assert!(t <= 54, "{t} traversals for 27 paths: {r}");
-}

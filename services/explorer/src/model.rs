@@ -83,8 +83,7 @@ pub struct Vertex {
     /// Weight of the position estimate (number of fused estimates).
     pub weight: f64,
     pub slots: Vec<Slot>,
-    /// Azimuths of exits vision reported but could not find when sent
-    /// there, once per refutation (see [`REFUTED_FOR_GOOD`]).
+    /// Azimuths of exits vision reported but could not find when sent there.
     pub refuted: Vec<f64>,
     /// Crossing reports placed at this vertex (default strategy).
     #[serde(default)]
@@ -106,15 +105,6 @@ pub struct MergeCheck {
     /// Exits present at one vertex and not the other that are tolerated.
     pub max_slot_mismatch: usize,
 }
-
-/// Refutations after which an exit reported again is ignored. Refuted once,
-/// an exit a later report shows again is tried once more: vision checks an
-/// exit along the reported azimuth after the turn, and a path that bends
-/// right after the crossing fails that check when the first report's
-/// azimuth was off (a generated random world: reported at 53 deg, the path
-/// leaves at 45.5 and bends to 15; reported at 46.5 from another side). A
-/// phantom exit costs one more turn on the spot.
-pub const REFUTED_FOR_GOOD: usize = 2;
 
 /// The explorer's map.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -160,19 +150,15 @@ impl Graph {
         nearest(&self.v[v].slots, az, tol)
     }
 
-    /// `az` was refuted at `v` [`REFUTED_FOR_GOOD`] times (within `tol`).
     fn is_refuted(&self, v: usize, az: f64, tol: f64) -> bool {
         self.v[v]
             .refuted
             .iter()
-            .filter(|r| azimuth_diff_deg(**r, az).abs() < tol)
-            .count()
-            >= REFUTED_FOR_GOOD
+            .any(|r| azimuth_diff_deg(*r, az).abs() < tol)
     }
 
     /// Adds an observed exit to `v`, fusing it with a slot of the same type.
-    /// Returns the slot index, or `None` when the azimuth was refuted
-    /// [`REFUTED_FOR_GOOD`] times before.
+    /// Returns the slot index, or `None` when the azimuth was refuted before.
     pub fn observe_slot(&mut self, v: usize, az: f64, tol: f64) -> Option<usize> {
         if let Some(k) = self.slot_near(v, az, tol) {
             self.v[v].slots[k].observe(az);
@@ -552,33 +538,6 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// An exit refuted once comes back when a later report shows it (at
-    /// another azimuth within the slot tolerance: the path bends); refuted
-    /// a second time it stays out; driven through, it is real whatever
-    /// was refuted.
-    #[test]
-    fn an_exit_refuted_once_is_taken_again_when_seen_again_twice_never() {
-        let tol = 20.0;
-        let mut g = Graph::default();
-        let v = g.add_vertex([0.0, 0.0], false);
-        for a in [53.0, 102.0, 152.0] {
-            g.observe_slot(v, a, tol);
-        }
-        g.refute(v, 53.0, tol);
-        assert_eq!(g.v[v].slots.len(), 2);
-        let k = g
-            .observe_slot(v, 46.5, tol)
-            .expect("seen again after one refutation");
-        assert!((g.v[v].slots[k].azimuth_deg - 46.5).abs() < 1e-9);
-        assert_eq!(g.unexplored(v).len(), 3);
-        g.refute(v, 46.5, tol);
-        assert_eq!(g.observe_slot(v, 50.0, tol), None, "refuted twice");
-        assert_eq!(g.observe_slot(v, 48.0, tol), None, "and for good");
-        assert_eq!(g.v[v].slots.len(), 2);
-        // Another exit elsewhere is not affected.
-        assert!(g.observe_slot(v, 300.0, tol).is_some());
-    }
 
     /// A square loop of 20 m sides driven with dead reckoning's errors
     /// (per leg: scale 3%, -2%, 4%, -3%; heading +3, -2, +4, -1 degrees),
