@@ -586,11 +586,13 @@ fn generated(sim: &SimConfig) -> Generated {
 /// alone: at most 4 wrong maps, at most 1 of them asserted (complete
 /// without a doubt; the rest flagged by the closure residual or left
 /// incomplete). With the typical vision errors: at most 21 wrong, at most
-/// 14 asserted (mostly an exit dropped at a crossing reported once, which
+/// 13 asserted (mostly an exit dropped at a crossing reported once, which
 /// no report contradicts: the map's `confidence` carries that risk). With
 /// 6% of the crossings driven through unreported: at most 28 wrong, at
-/// most 4 asserted (36 and 14 before long edges driven once were driven
-/// again, `verify_long_legs`). Never more than 1 correct map with a doubt.
+/// most 3 asserted (36 and 14 before long edges driven once were driven
+/// again, `verify_long_legs`). A run the explorer gave up is incomplete,
+/// not asserted (one of each before its map said so). Never more than 1
+/// correct map with a doubt.
 /// Before pose relaxation and the fusion of phantom exits: 10 and 33
 /// wrong. Bars catch regressions; issue 13 wants 0.
 #[test]
@@ -598,8 +600,8 @@ fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     let miss = VisionErrors::by_name("miss").expect("the miss mode");
     for (errors, max_wrong, max_asserted) in [
         (VisionErrors::NONE, 4, 1),
-        (VisionErrors::TYPICAL, 21, 14),
-        (miss, 28, 4),
+        (VisionErrors::TYPICAL, 21, 13),
+        (miss, 28, 3),
     ] {
         let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
         let g = generated(&sim);

@@ -186,7 +186,11 @@ pub struct RunResult {
     pub strategy: String,
     pub seed: u64,
     pub errors: VisionErrors,
+    /// The explorer ended the exploration and did not give it up.
     pub complete: bool,
+    /// Why the explorer gave up, when it did (then `complete` is false).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub given_up: Option<String>,
     pub map_correct: bool,
     pub crossings_traversed: u64,
     pub exploration_time_s: f64,
@@ -607,6 +611,7 @@ mod tests {
             seed,
             errors: VisionErrors::NONE,
             complete: true,
+            given_up: None,
             map_correct: ok,
             crossings_traversed: 10 + seed,
             exploration_time_s: 100.0 * seed as f64,

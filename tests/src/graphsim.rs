@@ -152,7 +152,7 @@ impl SimConfig {
 /// What one simulated exploration gave.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunResult {
-    /// The explorer declared completion.
+    /// The explorer declared completion and did not give the run up.
     pub complete: bool,
     /// Complete and the scorer accepts the map.
     pub correct: bool,
@@ -524,9 +524,11 @@ impl<'a> Drive<'a> {
     fn finish(self) -> RunResult {
         let map = self.ex.map();
         let score = score_truth(&map, self.truth);
+        // A given-up exploration is not complete (its map says so).
+        let complete = self.complete && self.ex.failure().is_none();
         RunResult {
-            complete: self.complete,
-            correct: self.complete && score.correct,
+            complete,
+            correct: complete && score.correct,
             traversals: self.traversals,
             paths_driven: self.paths_driven,
             unavailable: self.unavailable,

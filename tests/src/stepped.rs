@@ -97,7 +97,10 @@ pub struct ReportCheck {
 /// The outcome of one stepped run.
 #[derive(Debug, Clone)]
 pub struct RunOutcome {
+    /// The explorer ended the exploration and did not give it up.
     pub complete: bool,
+    /// Why the explorer gave the exploration up, when it did.
+    pub given_up: Option<String>,
     pub map: TopoMap,
     pub score: Score,
     /// Crossing reports answered (crossings traversed).
@@ -301,8 +304,10 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     }
     let map = explorer.map();
     let score = score(&map, world);
+    let given_up = explorer.failure().map(str::to_string);
     RunOutcome {
-        complete,
+        complete: complete && given_up.is_none(),
+        given_up,
         traversals: explorer.progress().traversals,
         map,
         score,

@@ -112,11 +112,14 @@ impl Explorer {
         self.strategy.get().config()
     }
 
-    /// The current map in `vtm-map/1` form.
+    /// The current map in `vtm-map/1` form. Not `complete` when the
+    /// exploration was given up ([`Explorer::failure`]): exits may be left
+    /// unexplored.
     pub fn map(&self) -> TopoMap {
         let s = self.strategy.get();
         let g = &self.walk.g;
-        let mut map = g.to_map(self.walk.complete, &s.doubts(g));
+        let complete = self.walk.complete && self.walk.failed.is_none();
+        let mut map = g.to_map(complete, &s.doubts(g));
         map.confidence = s.confidence(g);
         map
     }
@@ -633,9 +636,15 @@ mod dead_end_tests {
             );
             let why = e.failure().expect("a failure, not a completion");
             assert!(why.contains("only way out"), "{why}");
+            // The map does not claim to be complete.
+            assert!(
+                !e.map().complete,
+                "{strategy:?}: a given-up map is not complete"
+            );
             // A restarted explorer keeps the verdict.
             let e2 = Explorer::from_state_json(&e.to_state_json().unwrap()).unwrap();
             assert!(e2.failure().is_some() && e2.progress().complete);
+            assert!(!e2.map().complete);
         }
     }
 

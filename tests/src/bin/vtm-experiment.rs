@@ -165,6 +165,7 @@ fn run_one(
         seed: job.seed,
         errors,
         complete: out.complete,
+        given_up: out.given_up.clone(),
         map_correct: out.score.correct,
         crossings_traversed: out.traversals,
         exploration_time_s: out.sim_s,
