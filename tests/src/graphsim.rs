@@ -524,8 +524,8 @@ impl<'a> Drive<'a> {
     fn finish(self) -> RunResult {
         let map = self.ex.map();
         let score = score_truth(&map, self.truth);
-        // A given-up exploration is not complete (its map says so).
-        let complete = self.complete && self.ex.failure().is_none();
+        // A given-up exploration's map is not complete.
+        let complete = self.complete && map.complete;
         RunResult {
             complete,
             correct: complete && score.correct,

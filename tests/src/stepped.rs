@@ -306,7 +306,8 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let score = score(&map, world);
     let given_up = explorer.failure().map(str::to_string);
     RunOutcome {
-        complete: complete && given_up.is_none(),
+        // A given-up exploration's map is not complete.
+        complete: complete && map.complete,
         given_up,
         traversals: explorer.progress().traversals,
         map,
