@@ -71,6 +71,10 @@ struct Walk {
     /// [`ROUTE_LEGS_PER_VERTEX`]).
     #[serde(default)]
     routing: u32,
+    /// The way in of the report that placed the robot at `at` (refutations
+    /// made there record it, see [`Graph::refute`]).
+    #[serde(default)]
+    at_entry: Option<f64>,
 }
 
 impl Explorer {
@@ -96,6 +100,7 @@ impl Explorer {
                 repeats: 0,
                 failed: None,
                 routing: 0,
+                at_entry: None,
             },
         }
     }
@@ -300,10 +305,10 @@ impl Walk {
                 let tol = s.precision_deg();
                 let v = self.g.add_vertex(r.odom_m, r.base_seen);
                 for &a in r.exits {
-                    self.g.observe_slot(v, a, tol);
+                    self.g.observe_slot(v, a, tol, r.entry);
                 }
                 if let Some(en) = r.entry {
-                    self.g.observe_slot(v, en, tol);
+                    self.g.observe_slot(v, en, tol, r.entry);
                 }
                 self.g.v[v].reports = 1;
                 v
@@ -315,6 +320,7 @@ impl Walk {
         }
         self.at = Some(v);
         self.at_odom = r.odom_m;
+        self.at_entry = r.entry;
         self.leg = None;
         let d = self.decide(s, r.seq, r.time_ns);
         self.owe(r.seq, d)
@@ -382,7 +388,7 @@ impl Walk {
             }
         } else {
             if !explored {
-                self.g.refute(v, a, tol);
+                self.g.refute(v, a, tol, self.at_entry);
             }
             match self.decide_avoiding_unavailable(s, seq, v, tol) {
                 Ok(d) => d,

@@ -85,6 +85,11 @@ pub struct Vertex {
     pub slots: Vec<Slot>,
     /// Azimuths of exits vision reported but could not find when sent there.
     pub refuted: Vec<f64>,
+    /// `[exit azimuth, way in]` of each refutation made with the way in
+    /// known: a refuted exit reported again from another way in is tried
+    /// again (see [`Graph::observe_slot`]).
+    #[serde(default)]
+    pub refuted_from: Vec<[f64; 2]>,
     /// Crossing reports placed at this vertex (default strategy).
     #[serde(default)]
     pub reports: u32,
@@ -136,6 +141,7 @@ impl Graph {
             weight: 1.0,
             slots: Vec::new(),
             refuted: Vec::new(),
+            refuted_from: Vec::new(),
             reports: 0,
         });
         self.fwd.push(id);
@@ -157,28 +163,75 @@ impl Graph {
             .any(|r| azimuth_diff_deg(*r, az).abs() < tol)
     }
 
+    /// Whether a refuted exit at `az`, reported again from the way in
+    /// `entry`, deserves another try: it was refuted only from other ways in
+    /// (each at least `tol` from `entry`). Vision checks an exit after the
+    /// turn into it, and a path that bends a few metres out fails that check
+    /// from one side and passes it from another (seen on a generated
+    /// random-20 world: refuted from 152 degrees, reported again from 95).
+    /// Every failed retry adds its way in, so an exit is tried at most once
+    /// per way in.
+    fn retry_refuted(&self, v: usize, az: f64, tol: f64, entry: Option<f64>) -> bool {
+        let Some(e) = entry else { return false };
+        let mut by = self.v[v]
+            .refuted_from
+            .iter()
+            .filter(|[a, _]| azimuth_diff_deg(*a, az).abs() < tol)
+            .peekable();
+        by.peek().is_some() && by.all(|[_, w]| azimuth_diff_deg(*w, e).abs() >= tol)
+    }
+
     /// Adds an observed exit to `v`, fusing it with a slot of the same type.
-    /// Returns the slot index, or `None` when the azimuth was refuted before.
-    pub fn observe_slot(&mut self, v: usize, az: f64, tol: f64) -> Option<usize> {
+    /// Returns the slot index, or `None` when the azimuth was refuted before
+    /// (and `entry`, the way in of this report, does not earn it a retry).
+    pub fn observe_slot(
+        &mut self,
+        v: usize,
+        az: f64,
+        tol: f64,
+        entry: Option<f64>,
+    ) -> Option<usize> {
         if let Some(k) = self.slot_near(v, az, tol) {
             self.v[v].slots[k].observe(az);
             return Some(k);
         }
         if self.is_refuted(v, az, tol) {
-            return None;
+            if !self.retry_refuted(v, az, tol, entry) {
+                return None;
+            }
+            tracing::info!(
+                vertex = v,
+                azimuth = az,
+                entry,
+                "a refuted exit reported from another way in: trying it again"
+            );
+            self.v[v]
+                .refuted
+                .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
         }
         self.v[v].slots.push(Slot::new(az));
         Some(self.v[v].slots.len() - 1)
     }
 
-    /// Removes an exit vision could not find.
-    pub fn refute(&mut self, v: usize, az: f64, tol: f64) {
-        if let Some(k) = self.slot_near(v, az, tol) {
-            let s = self.v[v].slots.remove(k);
-            self.v[v].refuted.push(s.azimuth_deg);
-        } else {
-            self.v[v].refuted.push(wrap_deg(az));
+    /// Removes an exit vision could not find when sent there from the way
+    /// in `entry`.
+    pub fn refute(&mut self, v: usize, az: f64, tol: f64, entry: Option<f64>) {
+        let a = match self.slot_near(v, az, tol) {
+            Some(k) => self.v[v].slots.remove(k).azimuth_deg,
+            None => wrap_deg(az),
+        };
+        self.v[v].refuted.push(a);
+        if let Some(e) = entry {
+            self.v[v].refuted_from.push([a, wrap_deg(e)]);
         }
+    }
+
+    /// Forgets that an exit at `az` was refuted (the robot drove it).
+    pub fn unrefute(&mut self, v: usize, az: f64, tol: f64) {
+        let x = &mut self.v[v];
+        x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        x.refuted_from
+            .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
     }
 
     pub fn unexplored(&self, v: usize) -> Vec<usize> {
@@ -359,6 +412,7 @@ impl Graph {
                     weight: 0.0,
                     slots: Vec::new(),
                     refuted: Vec::new(),
+                    refuted_from: Vec::new(),
                     reports: 0,
                 },
             );
@@ -381,6 +435,7 @@ impl Graph {
             k.weight = w;
             k.reports += g.reports;
             k.refuted.extend(g.refuted);
+            k.refuted_from.extend(g.refuted_from);
             for mut s in g.slots {
                 if s.to == Some(gone) {
                     s.to = Some(keep);
@@ -538,6 +593,54 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A refuted exit is ignored when reported again from the way in it was
+    /// refuted from, or with no way in; from another way in it is tried
+    /// again, once per way in; driving it forgets the refutations; merged
+    /// vertices keep them; a vertex of an older state file (no ways in
+    /// recorded) keeps ignoring its refuted exits.
+    #[test]
+    fn a_refuted_exit_is_tried_again_only_from_another_way_in() {
+        let tol = 35.0;
+        let mut g = Graph::default();
+        let v = g.add_vertex([0.0, 0.0], false);
+        for a in [45.0, 152.0, 270.0] {
+            g.observe_slot(v, a, tol, None);
+        }
+        g.refute(v, 53.0, tol, Some(152.0));
+        assert_eq!(g.v[v].slots.len(), 2, "the refuted slot is removed");
+        assert_eq!(g.observe_slot(v, 50.0, tol, Some(160.0)), None, "same way in");
+        assert_eq!(g.observe_slot(v, 50.0, tol, None), None, "no way in");
+        let k = g.observe_slot(v, 46.5, tol, Some(95.0));
+        assert!(k.is_some(), "another way in: tried again");
+        assert!(g.v[v].refuted.is_empty());
+        // The retry fails too: each way in now has had its try.
+        g.refute(v, 46.5, tol, Some(95.0));
+        assert_eq!(g.observe_slot(v, 46.0, tol, Some(152.0)), None);
+        assert_eq!(g.observe_slot(v, 46.0, tol, Some(100.0)), None);
+        assert!(g.observe_slot(v, 46.0, tol, Some(270.0)).is_some());
+        // Driving the exit forgets its refutations.
+        g.refute(v, 46.0, tol, Some(270.0));
+        g.unrefute(v, 40.0, tol);
+        assert!(g.v[v].refuted.is_empty() && g.v[v].refuted_from.is_empty());
+        // A merge keeps the refutations of both vertices.
+        g.refute(v, 45.0, tol, Some(152.0));
+        let w = g.add_vertex([1.0, 0.0], false);
+        g.refute(w, 200.0, tol, Some(10.0));
+        g.merge(v, w, None, tol).unwrap();
+        let k = g.find(v);
+        assert_eq!(g.v[k].refuted.len(), 2);
+        assert_eq!(g.v[k].refuted_from.len(), 2);
+        assert_eq!(g.observe_slot(k, 200.0, tol, Some(20.0)), None);
+        // A state written before the ways in were recorded.
+        let mut old = serde_json::to_value(&g.v[k]).unwrap();
+        old.as_object_mut().unwrap().remove("refuted_from");
+        let mut h = Graph::default();
+        h.add_vertex([0.0, 0.0], false);
+        h.v[0] = serde_json::from_value(old).unwrap();
+        assert!(h.v[0].refuted_from.is_empty());
+        assert_eq!(h.observe_slot(0, 45.0, tol, Some(95.0)), None);
+    }
 
     /// A square loop of 20 m sides driven with dead reckoning's errors
     /// (per leg: scale 3%, -2%, 4%, -3%; heading +3, -2, +4, -1 degrees),

@@ -377,7 +377,7 @@ impl MetricMap<'_> {
                     self.g.v[v].slots[k].observe(a);
                     Some(k)
                 }
-                None => self.g.observe_slot(v, a, tol),
+                None => self.g.observe_slot(v, a, tol, entry),
             };
             if i == exits.len() {
                 kv = Some(k.unwrap_or_else(|| self.slot_or_add(v, a)));
@@ -472,9 +472,7 @@ impl MetricMap<'_> {
         if let Some(k) = self.g.slot_near(v, az, tol) {
             return k;
         }
-        self.g.v[v]
-            .refuted
-            .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        self.g.unrefute(v, az, tol);
         self.g.v[v].slots.push(Slot::new(az));
         self.g.v[v].slots.len() - 1
     }

@@ -100,7 +100,7 @@ impl Strategy for Paper {
                 g.v[u].slots[k].to = Some(v);
                 g.v[u].slots[k].length_m = Some(travelled_m);
                 for &a in r.exits {
-                    g.observe_slot(v, a, tol);
+                    g.observe_slot(v, a, tol, None);
                 }
                 if let Some(en) = r.entry {
                     let back = g
