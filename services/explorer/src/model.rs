@@ -609,7 +609,11 @@ mod tests {
         }
         g.refute(v, 53.0, tol, Some(152.0));
         assert_eq!(g.v[v].slots.len(), 2, "the refuted slot is removed");
-        assert_eq!(g.observe_slot(v, 50.0, tol, Some(160.0)), None, "same way in");
+        assert_eq!(
+            g.observe_slot(v, 50.0, tol, Some(160.0)),
+            None,
+            "same way in"
+        );
         assert_eq!(g.observe_slot(v, 50.0, tol, None), None, "no way in");
         let k = g.observe_slot(v, 46.5, tol, Some(95.0));
         assert!(k.is_some(), "another way in: tried again");

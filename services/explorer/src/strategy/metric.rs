@@ -19,7 +19,8 @@
 //! unexplored once and driven again. Straight-through degree-2 reports are
 //! driven on as possible spurious crossings ([`Strategy::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
-//! vote exits in; exits vision cannot find are refuted; slots split by
+//! vote exits in; exits vision cannot find are refuted (and tried again
+//! when reported from another way in, see [`Graph::observe_slot`]); slots split by
 //! azimuth noise are fused, and so are two exits of one side that lead to
 //! the same vertex (a phantom exit beside a real one, driven along it).
 //! Unexplored exits the map cannot reach (a leg left unlinked) are looked
