@@ -26,7 +26,7 @@ use vtm_shared::payloads::{
     behaviour, compass_flags, CompassHeading, CrossingDescription, ExitDecision, Odometry,
     Steering, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
-use vtm_shared::ports::{FrameSubscriber, Publisher, Subscriber};
+use vtm_shared::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
 use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
 use vtm_vision::service::{
@@ -250,6 +250,12 @@ impl Shell<'_> {
     /// One wake-up of the event loop at launch time `now`.
     fn wake(&mut self, now: u64) -> Result<Flow> {
         let ports = self.ports;
+        // The frame first, then the other inputs: everything published
+        // before the frame is then in, whatever the wake-up raced with (the
+        // odometry and compass `vtm-replay --step` sent ahead of it, a
+        // decision that arrived between the drains), so a frame is always
+        // processed with the inputs that preceded it.
+        let frame = ports.frames.latest()?;
         ports.compass.drain(|c| {
             // Stamped with its own time (the launch clock the frames' capture
             // time is on), so a replay at another rate sees the same ages.
@@ -265,7 +271,9 @@ impl Shell<'_> {
         for d in ds {
             self.take_decision(&d);
         }
-        self.take_frame(now)?;
+        if let Some(sample) = frame {
+            self.take_frame(sample, now)?;
+        }
         // Inputs gone stale: stop.
         let timeout_ns = self.args.frame_timeout_ms * 1_000_000;
         if self
@@ -312,11 +320,8 @@ impl Shell<'_> {
         }
     }
 
-    /// The latest frame, if a new one came: a step of the behaviour.
-    fn take_frame(&mut self, now: u64) -> Result<()> {
-        let Some(sample) = self.ports.frames.latest()? else {
-            return Ok(());
-        };
+    /// A new frame: a step of the behaviour.
+    fn take_frame(&mut self, sample: FrameSample, now: u64) -> Result<()> {
         self.last_frame_ns = Some(now);
         self.frame_count += 1;
         let header = *sample.user_header();
