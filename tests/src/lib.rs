@@ -8,6 +8,8 @@
 //!   example `accuracy`);
 //! - [`graphsim`]: the explorer alone on an abstract graph with a seeded
 //!   vision error model (test `explore`, examples `compare`, `diagnose`);
+//! - [`oracle`]: the fewest traversals any explorer could need on a world
+//!   (the covering walk of its paths), the yardstick of traversal counts;
 //! - [`launch_state`]: a running launch's status and vision phase, read
 //!   from its run directory (recovery test, fault measurements);
 //! - `vtm-experiment` (`src/bin/vtm-experiment.rs`): the paper's Table 1 with
@@ -21,4 +23,5 @@ pub mod graphsim;
 pub mod harness;
 pub mod inject;
 pub mod launch_state;
+pub mod oracle;
 pub mod stepped;
