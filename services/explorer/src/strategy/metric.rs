@@ -8,7 +8,10 @@
 //! as a crossing seen from another side shows its exits elsewhere when its
 //! paths curve), else a new vertex; the base is the base when vision sees
 //! it. A dead end seen once that a crossing found later explains (vision
-//! lost the path a few metres short of it) becomes that crossing. No merge is ever irrevocable-by-cascade
+//! lost the path a few metres short of it) becomes that crossing. Along a
+//! known edge the way in is that edge's slot, whatever its azimuth (a
+//! crossing first reported short of its centre shows its exits tens of
+//! degrees off; the way in is measured where the path ends). No merge is ever irrevocable-by-cascade
 //! (the paper's recursive merge is not used).
 //!
 //! The leg is then linked, checked against the map geometry: a leg that
@@ -337,16 +340,16 @@ impl MetricMap<'_> {
         ];
         let ku = self.slot_or_add(u, leg.azimuth_deg);
         let base = self.g.base.map(|b| self.g.find(b));
+        let expected = self.expected(u, ku, est, travelled);
         let v = match (base_seen, base) {
             (true, Some(b)) => b,
             (true, None) => self.g.add_vertex(est, true),
-            (false, _) => match self
-                .expected(u, ku, est, travelled)
-                .or_else(|| self.associate(u, est, exits, entry, travelled))
-            {
-                Some(w) => w,
-                None => self.g.add_vertex(est, false),
-            },
+            (false, _) => {
+                match expected.or_else(|| self.associate(u, est, exits, entry, travelled)) {
+                    Some(w) => w,
+                    None => self.g.add_vertex(est, false),
+                }
+            }
         };
         let fresh = self.g.v[v].reports == 0;
         let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
@@ -370,7 +373,22 @@ impl MetricMap<'_> {
         // with the known slots, within the matching tolerance: a crossing
         // seen from another side shows its exits at other azimuths when its
         // paths curve (seen: 25 degrees apart on a generated garden).
-        let (matched, _) = self.assign(v, &seen);
+        // Along a known edge the way in is that edge's slot here, whatever
+        // its azimuth: a crossing first reported short of its centre shows
+        // its exits tens of degrees off (seen: 35), and the way in, seen
+        // along the path driven, is measured where the path ends.
+        let back = match (entry, expected == Some(v)) {
+            (Some(en), true) => self.back_slot(v, u, en),
+            _ => None,
+        };
+        let matched = match back {
+            Some(kb) => {
+                let mut m = self.assign_except(v, exits, kb);
+                m.push(Some(kb));
+                m
+            }
+            None => self.assign(v, &seen).0,
+        };
         let mut kv = None;
         for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
             let k = match m {
@@ -578,6 +596,37 @@ impl MetricMap<'_> {
         let of = match_one_to_one(seen, &slots, self.cfg.match_tol_deg);
         let matched = of.iter().flatten().count();
         (of, seen.len() + slots.len() - 2 * matched)
+    }
+
+    /// The slot of `v` leading back to `u` that a way in at `entry_deg`
+    /// came through: the nearest to it within the geometry tolerance (two
+    /// paths may join the same pair of crossings).
+    fn back_slot(&self, v: usize, u: usize, entry_deg: f64) -> Option<usize> {
+        let u = self.g.find(u);
+        self.g.v[v]
+            .slots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.to.map(|t| self.g.find(t)) == Some(u))
+            .map(|(k, s)| (azimuth_diff_deg(s.azimuth_deg, entry_deg).abs(), k))
+            .filter(|(d, _)| *d < self.cfg.geometry_tol_deg)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, k)| k)
+    }
+
+    /// [`Self::assign`] of `seen` to the slots of `w` but slot `except`.
+    fn assign_except(&self, w: usize, seen: &[f64], except: usize) -> Vec<Option<usize>> {
+        let idx: Vec<usize> = (0..self.g.v[w].slots.len())
+            .filter(|&k| k != except)
+            .collect();
+        let slots: Vec<f64> = idx
+            .iter()
+            .map(|&k| self.g.v[w].slots[k].azimuth_deg)
+            .collect();
+        match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
+            .into_iter()
+            .map(|m| m.map(|i| idx[i]))
+            .collect()
     }
 
     /// How far `x` is off the straight way from `a` to `b` (metres of detour).
@@ -912,6 +961,61 @@ mod tests {
         let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
         assert_eq!(g.v[c3].slots[east].to, Some(c2));
         assert_eq!(g.v[c2].slots[0].to, Some(c3));
+    }
+
+    /// Recorded from the real vision on a held-out generated lattice
+    /// (issue 13, `gen-lattice-50-s5` seed 1, reports 96, 97, 113 and 114
+    /// of its trace): crossing A (true exits near 217, 269, 319 degrees)
+    /// was reported 2.1 m short of its centre as 78, 181, 358 and the way
+    /// in 273; the robot drove out "at 181" and reached B, whose way in
+    /// (35) says the path leaves A at about 215. Later the robot drove
+    /// that edge back from B and saw the way in at A at 217. The edge's
+    /// slot at A moves toward it (before: 217 was 35.4 degrees from 181,
+    /// outside the matching tolerance, became a second slot to B that was
+    /// fused away, and the map kept the edge 35 degrees off, asserted).
+    #[test]
+    fn the_way_in_along_a_known_edge_corrects_that_edge_at_its_end() {
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [47.9, 34.0],
+            &[(77.7, None), (181.4, Some(1)), (272.8, None), (358.1, None)],
+        );
+        let b = vertex(
+            &mut g,
+            [41.0, 21.4],
+            &[(149.9, None), (212.7, None), (269.3, None), (35.1, Some(a))],
+        );
+        let mut m = Metric::new(MetricConfig::default());
+        let leg = Leg {
+            from: b,
+            azimuth_deg: 36.5,
+            odom_m: [41.1, 21.2],
+            length_m: 0.0,
+        };
+        let r = Report {
+            seq: 114,
+            exits: &[268.9, 319.3],
+            entry: Some(216.8),
+            odom_m: [49.9, 33.6],
+            base_seen: false,
+            time_ns: 0,
+        };
+        let placed = m.arrive(&mut g, leg, &r, 13.0);
+        assert_eq!(placed.vertex, a, "{g:#?}");
+        let to_b: Vec<f64> = g.v[a]
+            .slots
+            .iter()
+            .filter(|s| s.to == Some(b))
+            .map(|s| s.azimuth_deg)
+            .collect();
+        assert_eq!(to_b.len(), 1, "{:#?}", g.v[a].slots);
+        // Within the scorer's tolerance (20 degrees) of the true exit.
+        assert!(
+            azimuth_diff_deg(to_b[0], 217.0).abs() < 20.0,
+            "the edge to B leaves A at {:.1}",
+            to_b[0]
+        );
     }
 
     /// Recorded from the real vision on a generated lattice (issue 13,
