@@ -41,15 +41,14 @@ pub fn covering_walk(truth: &GroundTruth, from: usize) -> Option<u64> {
             continue;
         }
         let mut t = odd.clone();
-        for end in [from, to] {
-            if from == to {
-                break;
-            }
-            match t.iter().position(|&v| v == end) {
-                Some(i) => {
-                    t.remove(i);
+        if from != to {
+            for end in [from, to] {
+                match t.iter().position(|&v| v == end) {
+                    Some(i) => {
+                        t.remove(i);
+                    }
+                    None => t.push(end),
                 }
-                None => t.push(end),
             }
         }
         let extra = pairing_cost(&t, &hops)?;
