@@ -75,6 +75,10 @@ struct Walk {
     /// made there record it, see [`Graph::refute`]).
     #[serde(default)]
     at_entry: Option<f64>,
+    /// The robot is at a dead end short of `at` (see [`crate::strategy::Placed::short_of_m`]):
+    /// the way back is its only way out.
+    #[serde(default)]
+    short_of: bool,
 }
 
 impl Explorer {
@@ -101,6 +105,7 @@ impl Explorer {
                 failed: None,
                 routing: 0,
                 at_entry: None,
+                short_of: false,
             },
         }
     }
@@ -291,6 +296,7 @@ impl Walk {
     /// Places a crossing report in the map and decides where to go.
     fn place(&mut self, s: &mut dyn Strategy, r: &Report) -> Decision {
         s.forget_pass_through();
+        let mut short_of_m = None;
         let v = match (self.at, self.leg) {
             (Some(_), Some(leg)) => {
                 let travelled = leg.length_m + dist(r.odom_m, self.at_odom);
@@ -298,6 +304,7 @@ impl Walk {
                 if placed.base_merge {
                     self.base_merges += 1;
                 }
+                short_of_m = placed.short_of_m;
                 placed.vertex
             }
             _ => {
@@ -322,6 +329,17 @@ impl Walk {
         self.at_odom = r.odom_m;
         self.at_entry = r.entry;
         self.leg = None;
+        self.short_of = short_of_m.is_some() && r.entry.is_some();
+        if let (Some(off), Some(back)) = (short_of_m, r.entry) {
+            // A dead end short of `v`: odometry from here on counts from
+            // where `v` is, and the only way on is back.
+            self.at_odom = [r.odom_m[0] - off[0], r.odom_m[1] - off[1]];
+            let d = Decision::Exit {
+                seq: r.seq,
+                azimuth_deg: back,
+            };
+            return self.owe(r.seq, d);
+        }
         let d = self.decide(s, r.seq, r.time_ns);
         self.owe(r.seq, d)
     }
@@ -380,7 +398,7 @@ impl Walk {
             .g
             .slot_near(v, a, tol)
             .is_some_and(|k| self.g.v[v].slots[k].to.is_some());
-        let only_way = self.g.v[v].slots.len() <= 1;
+        let only_way = self.g.v[v].slots.len() <= 1 || self.short_of;
         let d = if explored && only_way {
             match self.retry_only_way(seq, a, tol) {
                 Ok(d) => d,
@@ -699,5 +717,107 @@ mod dead_end_tests {
             "{:?}",
             e.failure()
         );
+    }
+
+    /// Recorded from the real vision on a held-out generated lattice
+    /// (issue 13, `gen-lattice-40-s5` seed 1, reports 26, 38, 74-76): a
+    /// five-exit crossing W known from an earlier report, the robot leaves
+    /// U by its exit at 44.6 degrees toward W and vision loses the path
+    /// 4.7 m short of W, reporting a dead end with the way in at 213.1
+    /// (W's unexplored exit back to U is at 211.2). Before, the dead end
+    /// was a 41st vertex for 40 crossings. It is W: the edge is linked, the
+    /// robot drives back, no vertex is added, and the next arrival at U is U.
+    #[test]
+    fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
+        use crate::model::{Graph, Slot};
+        let mut g = Graph::default();
+        let mut vertex = |pos: [f64; 2], slots: &[(f64, Option<usize>)]| {
+            let v = g.add_vertex(pos, false);
+            for &(a, to) in slots {
+                let mut s = Slot::new(a);
+                s.to = to;
+                g.v[v].slots.push(s);
+            }
+            g.v[v].reports = 2;
+            v
+        };
+        // U's and W's other neighbours (far away; only their ids matter).
+        let n: Vec<usize> = (0..6)
+            .map(|i| vertex([100.0 + 20.0 * i as f64, 100.0], &[(0.0, None)]))
+            .collect();
+        let u = vertex(
+            [-39.3, 24.6],
+            &[
+                (51.0, None),
+                (89.0, Some(n[0])),
+                (149.0, Some(n[1])),
+                (268.0, Some(n[2])),
+                (331.0, Some(n[3])),
+            ],
+        );
+        let w = vertex(
+            [-31.0, 38.7],
+            &[
+                (20.0, None),
+                (86.9, Some(n[4])),
+                (211.2, None),
+                (271.3, Some(n[5])),
+                (330.5, None),
+            ],
+        );
+        let vertices = g.alive().count();
+        let mut e = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 5);
+        e.walk.g = g;
+        e.walk.at = Some(u);
+        e.walk.at_odom = [-39.86, 24.99];
+        e.walk.last = Some((
+            74,
+            Decision::Exit {
+                seq: 74,
+                azimuth_deg: 44.6,
+            },
+        ));
+        e.walk.leg = Some(Leg {
+            from: u,
+            azimuth_deg: 44.6,
+            odom_m: [-39.86, 24.99],
+            length_m: 0.0,
+        });
+        let d = e.on_crossing(&obs(75, &[], 213.1, [-33.38, 34.29]));
+        assert!(
+            matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 213.1).abs() < 1e-9),
+            "{d:?}"
+        );
+        assert_eq!(e.at_vertex(), Some(w));
+        let g = &e.walk.g;
+        assert_eq!(g.alive().count(), vertices, "a vertex was added");
+        let ku = g.slot_near(u, 44.6, 20.0).unwrap();
+        let kw = g.slot_near(w, 213.1, 20.0).unwrap();
+        assert_eq!(
+            (g.v[u].slots[ku].to, g.v[w].slots[kw].to),
+            (Some(w), Some(u))
+        );
+        // W itself is not moved to the dead end, nor counted as reported.
+        assert_eq!((g.v[w].pos, g.v[w].reports), ([-31.0, 38.7], 2));
+        // The way back is its only way out: retried, not replaced by
+        // W's other exits (which the robot, short of W, cannot see).
+        let d = e.on_exit_unavailable(75, 213.1);
+        assert!(
+            matches!(d, Decision::Exit { azimuth_deg, .. } if (azimuth_deg - 213.1).abs() < 1e-9),
+            "{d:?}"
+        );
+        // Back at U (report 76): U, along the edge just linked.
+        let d = e.on_crossing(&obs(
+            76,
+            &[80.6, 142.9, 270.4, 337.5],
+            33.8,
+            [-39.17, 25.68],
+        ));
+        assert!(matches!(d, Decision::Exit { .. }), "{d:?}");
+        assert_eq!(e.at_vertex(), Some(u));
+        assert_eq!(e.walk.g.alive().count(), vertices, "a vertex was added");
+        // And the state survives a restart.
+        let e2 = Explorer::from_state_json(&e.to_state_json().unwrap()).unwrap();
+        assert_eq!(e2.at_vertex(), Some(u));
     }
 }

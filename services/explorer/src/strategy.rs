@@ -103,12 +103,17 @@ pub struct PassThrough {
 }
 
 /// Where [`Strategy::arrive`] put an arrival.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placed {
     /// The vertex the robot is at.
     pub vertex: usize,
     /// Whether the arrival merged vertices into the base (the paper's merging phase).
     pub base_merge: bool,
+    /// A dead end reported short of the known crossing `vertex` (vision
+    /// lost the path before it): the robot is this far from it
+    /// (`[east, north]` metres), not at it, and its only way on is back
+    /// the way it came.
+    pub short_of_m: Option<[f64; 2]>,
 }
 
 /// One exploration strategy over the shared [`Graph`]. The explorer places

@@ -8,7 +8,11 @@
 //! as a crossing seen from another side shows its exits elsewhere when its
 //! paths curve), else a new vertex; the base is the base when vision sees
 //! it. A dead end seen once that a crossing found later explains (vision
-//! lost the path a few metres short of it) becomes that crossing. Along a
+//! lost the path a few metres short of it) becomes that crossing, and a
+//! dead end reported short of a known crossing, out along its exit back to
+//! the crossing left, is that crossing (the edge is linked and the robot
+//! drives back). A leg that arrives far off the unexplored exit it was
+//! sent to and along another one left by that other one. Along a
 //! known edge the way in is that edge's slot, whatever its azimuth (a
 //! crossing first reported short of its centre shows its exits tens of
 //! degrees off; the way in is measured where the path ends). No merge is ever irrevocable-by-cascade
@@ -49,6 +53,15 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
+
+/// A leg arriving farther than this off the unexplored exit it was sent
+/// to (degrees, the bearing from the crossing left to the arrival) may
+/// have left by another exit ([`MetricMap::departed_by`]).
+const DEPARTED_OFF_DEG: f64 = 30.0;
+/// ... when another unexplored exit points within this of the arrival,
+const DEPARTED_FIT_DEG: f64 = 10.0;
+/// ... next to the one it was sent to and within this of it (degrees).
+const DEPARTED_NEIGHBOUR_DEG: f64 = 60.0;
 
 /// Tunables of the [`Metric`] (`default`) strategy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -206,10 +219,18 @@ impl Strategy for Metric {
     }
 
     fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
-        let vertex = MetricMap { g, cfg: &self.cfg }.arrive(leg, r, travelled_m);
+        let mut m = MetricMap { g, cfg: &self.cfg };
+        if let Some((w, short_of_m)) = m.short_of_crossing(leg, r, travelled_m) {
+            return Placed {
+                vertex: w,
+                base_merge: false,
+                short_of_m: Some(short_of_m),
+            };
+        }
         Placed {
-            vertex,
+            vertex: m.arrive(leg, r, travelled_m),
             base_merge: false,
+            short_of_m: None,
         }
     }
 
@@ -339,6 +360,7 @@ impl MetricMap<'_> {
             up[1] + odom[1] - leg.odom_m[1],
         ];
         let ku = self.slot_or_add(u, leg.azimuth_deg);
+        let ku = self.departed_by(u, ku, est);
         let base = self.g.base.map(|b| self.g.find(b));
         let expected = self.expected(u, ku, est, travelled);
         let v = match (base_seen, base) {
@@ -383,11 +405,11 @@ impl MetricMap<'_> {
         };
         let matched = match back {
             Some(kb) => {
-                let mut m = self.assign_except(v, exits, kb);
+                let mut m = self.assign(v, exits, Some(kb)).0;
                 m.push(Some(kb));
                 m
             }
-            None => self.assign(v, &seen).0,
+            None => self.assign(v, &seen, None).0,
         };
         let mut kv = None;
         for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
@@ -427,6 +449,43 @@ impl MetricMap<'_> {
             self.g.relax(self.g.find(anchor));
         }
         v
+    }
+
+    /// The slot the leg really left `u` by: the one decided, unless it
+    /// was unexplored and the arrival at `est` lies more than
+    /// [`DEPARTED_OFF_DEG`] off it while an unexplored slot of `u` next to
+    /// it (within [`DEPARTED_NEIGHBOUR_DEG`], none between them) points
+    /// within [`DEPARTED_FIT_DEG`] of it. Vision, sent to one of
+    /// two neighbouring exits, followed the other (seen on a held-out
+    /// generated lattice, issue 13: sent to 311 degrees, it drove the path
+    /// at 275 and arrived 274 degrees from the crossing left; the edge was
+    /// linked to the exit at 311 and the map was wrong).
+    fn departed_by(&self, u: usize, ku: usize, est: [f64; 2]) -> usize {
+        let vu = &self.g.v[u];
+        if vu.slots[ku].to.is_some() || dist(vu.pos, est) < self.cfg.r_min_m {
+            return ku;
+        }
+        let b = bearing_deg(vec2(vu.pos), vec2(est));
+        let off = |k: usize| azimuth_diff_deg(vu.slots[k].azimuth_deg, b).abs();
+        if off(ku) <= DEPARTED_OFF_DEG {
+            return ku;
+        }
+        // Vision confuses neighbouring exits only: no slot between them.
+        let from_ku =
+            |k: usize| azimuth_diff_deg(vu.slots[k].azimuth_deg, vu.slots[ku].azimuth_deg).abs();
+        let neighbour = |k: usize| {
+            let (lo, hi) = (vu.slots[ku].azimuth_deg, vu.slots[k].azimuth_deg);
+            let d = azimuth_diff_deg(hi, lo);
+            (0..vu.slots.len()).all(|j| {
+                let dj = azimuth_diff_deg(vu.slots[j].azimuth_deg, lo);
+                j == k || j == ku || dj.signum() != d.signum() || dj.abs() > d.abs()
+            })
+        };
+        (0..vu.slots.len())
+            .filter(|&k| k != ku && vu.slots[k].to.is_none() && off(k) < DEPARTED_FIT_DEG)
+            .filter(|&k| from_ku(k) < DEPARTED_NEIGHBOUR_DEG && neighbour(k))
+            .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+            .unwrap_or(ku)
     }
 
     /// Fuses slots of `v` of one type (azimuth noise can open a second slot
@@ -533,7 +592,7 @@ impl MetricMap<'_> {
             let mism = if self.dead_end_short_of(w, est, &seen) {
                 1
             } else {
-                self.assign(w, &seen).1
+                self.assign(w, &seen, None).1
             };
             if mism > 2 {
                 continue;
@@ -544,6 +603,73 @@ impl MetricMap<'_> {
             }
         }
         best.map(|(_, w)| w)
+    }
+
+    /// The mirror of [`Self::dead_end_short_of`]: a dead end reported
+    /// where the map has no vertex, within the drift gate of a known
+    /// crossing `w`, out along an exit of `w` like its way in that points
+    /// back at the vertex the leg left (unexplored, or already leading
+    /// there), which has no other exit toward `w`. Vision lost the path a
+    /// few metres short of `w` (seen on a held-out generated lattice,
+    /// issue 13: 4.7 m before a five-exit crossing, which became a 41st
+    /// vertex). The leg is linked to that exit of `w` (without its
+    /// measured displacement, which is short of the edge). Returns `w`
+    /// and how far the robot is from it; `None` when the report is placed
+    /// as usual.
+    fn short_of_crossing(
+        &mut self,
+        leg: Leg,
+        r: &Report,
+        travelled: f64,
+    ) -> Option<(usize, [f64; 2])> {
+        let (Some(en), [], false) = (r.entry, r.exits, r.base_seen) else {
+            return None;
+        };
+        let u = self.g.find(leg.from);
+        let up = self.g.v[u].pos;
+        let est = [
+            up[0] + r.odom_m[0] - leg.odom_m[0],
+            up[1] + r.odom_m[1] - leg.odom_m[1],
+        ];
+        let ku = self
+            .g
+            .slot_near(u, leg.azimuth_deg, self.cfg.precision_deg)?;
+        if self.expected(u, ku, est, travelled).is_some()
+            || self.associate(u, est, &[], Some(en), travelled).is_some()
+        {
+            return None;
+        }
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let tol = self.cfg.geometry_tol_deg;
+        let mut best: Option<(f64, usize, usize)> = None;
+        for w in self.g.alive() {
+            let vw = &self.g.v[w];
+            let d = dist(vw.pos, est);
+            if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= gate {
+                continue;
+            }
+            let (pw, pu) = (vec2(vw.pos), vec2(up));
+            let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
+            let back: Vec<usize> = (0..vw.slots.len())
+                .filter(|&k| azimuth_diff_deg(vw.slots[k].azimuth_deg, to_u).abs() < tol)
+                .collect();
+            let [k] = back[..] else { continue };
+            let s = &vw.slots[k];
+            let fits = s.to.is_none_or(|t| self.g.find(t) == u)
+                && self.g.v[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
+                && azimuth_diff_deg(s.azimuth_deg, en).abs() < self.cfg.match_tol_deg
+                && azimuth_diff_deg(s.azimuth_deg, to_est).abs() < tol;
+            let toward_w: Vec<usize> = (0..self.g.v[u].slots.len())
+                .filter(|&j| self.points_at(u, j, w))
+                .collect();
+            if fits && toward_w == [ku] && best.is_none_or(|(bd, ..)| d < bd) {
+                best = Some((d, w, k));
+            }
+        }
+        let (_, w, k) = best?;
+        self.link(u, ku, w, Some(k), None);
+        let pw = self.g.v[w].pos;
+        Some((w, [est[0] - pw[0], est[1] - pw[1]]))
     }
 
     /// Whether `w` is a dead end seen once that a crossing reported at
@@ -565,7 +691,7 @@ impl MetricMap<'_> {
         if x == w {
             return false;
         }
-        let (of, _) = self.assign(w, seen);
+        let (of, _) = self.assign(w, seen, None);
         let Some(i) = of.iter().position(|m| m.is_some()) else {
             return false;
         };
@@ -584,16 +710,26 @@ impl MetricMap<'_> {
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
-    /// of `w` within `match_tol_deg`: the most pairs, and among those the
-    /// least sum of squared azimuth differences (exhaustive; a crossing has
-    /// a handful of exits). Returns the slot of each azimuth (`None`: left
-    /// unmatched) and the mismatch, azimuths without a slot plus slots
-    /// without an azimuth. Nearest pairs first was not enough: slots at
-    /// 143/168/213 degrees and a report of 143/185 paired 185 with 168 and
-    /// opened a sixth exit (seen on a generated lattice, issue 13).
-    fn assign(&self, w: usize, seen: &[f64]) -> (Vec<Option<usize>>, usize) {
-        let slots: Vec<f64> = self.g.v[w].slots.iter().map(|s| s.azimuth_deg).collect();
-        let of = match_one_to_one(seen, &slots, self.cfg.match_tol_deg);
+    /// of `w` (but slot `except`, if any) within `match_tol_deg`: the most
+    /// pairs, and among those the least sum of squared azimuth differences
+    /// (exhaustive; a crossing has a handful of exits). Returns the slot of
+    /// each azimuth (`None`: left unmatched) and the mismatch, azimuths
+    /// without a slot plus slots without an azimuth. Nearest pairs first
+    /// was not enough: slots at 143/168/213 degrees and a report of 143/185
+    /// paired 185 with 168 and opened a sixth exit (seen on a generated
+    /// lattice, issue 13).
+    fn assign(&self, w: usize, seen: &[f64], except: Option<usize>) -> (Vec<Option<usize>>, usize) {
+        let idx: Vec<usize> = (0..self.g.v[w].slots.len())
+            .filter(|&k| Some(k) != except)
+            .collect();
+        let slots: Vec<f64> = idx
+            .iter()
+            .map(|&k| self.g.v[w].slots[k].azimuth_deg)
+            .collect();
+        let of: Vec<Option<usize>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
+            .into_iter()
+            .map(|m| m.map(|i| idx[i]))
+            .collect();
         let matched = of.iter().flatten().count();
         (of, seen.len() + slots.len() - 2 * matched)
     }
@@ -612,21 +748,6 @@ impl MetricMap<'_> {
             .filter(|(d, _)| *d < self.cfg.geometry_tol_deg)
             .min_by(|a, b| a.0.total_cmp(&b.0))
             .map(|(_, k)| k)
-    }
-
-    /// [`Self::assign`] of `seen` to the slots of `w` but slot `except`.
-    fn assign_except(&self, w: usize, seen: &[f64], except: usize) -> Vec<Option<usize>> {
-        let idx: Vec<usize> = (0..self.g.v[w].slots.len())
-            .filter(|&k| k != except)
-            .collect();
-        let slots: Vec<f64> = idx
-            .iter()
-            .map(|&k| self.g.v[w].slots[k].azimuth_deg)
-            .collect();
-        match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
-            .into_iter()
-            .map(|m| m.map(|i| idx[i]))
-            .collect()
     }
 
     /// How far `x` is off the straight way from `a` to `b` (metres of detour).
@@ -918,6 +1039,26 @@ mod tests {
         v
     }
 
+    fn leg(from: usize, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
+        Leg {
+            from,
+            azimuth_deg,
+            odom_m,
+            length_m: 0.0,
+        }
+    }
+
+    fn report<'a>(seq: u64, exits: &'a [f64], entry: Option<f64>, odom_m: [f64; 2]) -> Report<'a> {
+        Report {
+            seq,
+            exits,
+            entry,
+            odom_m,
+            base_seen: false,
+            time_ns: 0,
+        }
+    }
+
     /// Recorded from the real vision on a generated garden (issue 13,
     /// `gen-garden-20-s1`, reports 18 and 21): one crossing reported from
     /// its west side as 95, 167, 338 and the way in 269 degrees, then from
@@ -941,26 +1082,53 @@ mod tests {
         let c2 = vertex(&mut g, [56.0, 1.6], &[(275.0, None), (213.0, None)]);
         assert_eq!((c3, c12), (0, 1));
         let mut m = Metric::new(MetricConfig::default());
-        let leg = Leg {
-            from: c2,
-            azimuth_deg: 275.0,
-            odom_m: [56.0, 1.6],
-            length_m: 0.0,
-        };
-        let r = Report {
-            seq: 21,
-            exits: &[2.0, 142.0, 263.0],
-            entry: Some(97.0),
-            odom_m: [43.9, 2.9],
-            base_seen: false,
-            time_ns: 0,
-        };
+        let leg = leg(c2, 275.0, [56.0, 1.6]);
+        let r = report(21, &[2.0, 142.0, 263.0], Some(97.0), [43.9, 2.9]);
         let placed = m.arrive(&mut g, leg, &r, 12.2);
         assert_eq!(placed.vertex, c3, "{g:#?}");
         assert_eq!(g.v[c3].slots.len(), 4, "{:#?}", g.v[c3].slots);
         let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
         assert_eq!(g.v[c3].slots[east].to, Some(c2));
         assert_eq!(g.v[c2].slots[0].to, Some(c3));
+    }
+
+    /// Recorded from the real vision on a held-out generated lattice
+    /// (issue 13, `gen-lattice-40-s5` seed 1, reports 6 and 7): sent to
+    /// the exit at 311 degrees of a crossing with exits at 30, 275 and 311
+    /// (the last one truly at 328), vision followed the path at 275 and
+    /// arrived 15 m due west. The leg left by the exit at 275: linking it
+    /// to the one at 311 made an edge to the wrong crossing.
+    #[test]
+    fn a_leg_that_left_by_the_neighbouring_exit_is_linked_to_it() {
+        let mut g = Graph::default();
+        let back = vertex(&mut g, [-9.0, -0.5], &[(36.0, Some(1))]);
+        let u = vertex(
+            &mut g,
+            [-1.6, 12.1],
+            &[
+                (30.0, None),
+                (275.0, None),
+                (311.0, None),
+                (212.0, Some(back)),
+            ],
+        );
+        let mut m = Metric::new(MetricConfig::default());
+        let leg = leg(u, 311.0, [-1.6, 12.12]);
+        let r = report(
+            8,
+            &[36.1, 152.6, 203.9, 263.5, 333.6],
+            Some(95.6),
+            [-16.71, 13.52],
+        );
+        let v = m.arrive(&mut g, leg, &r, 15.2).vertex;
+        assert!(v > u, "a new vertex");
+        let to = |az: f64| g.v[u].slots[g.slot_near(u, az, 5.0).unwrap()].to;
+        assert_eq!(
+            (to(275.0), to(311.0)),
+            (Some(v), None),
+            "{:#?}",
+            g.v[u].slots
+        );
     }
 
     /// Recorded from the real vision on a held-out generated lattice
@@ -987,20 +1155,8 @@ mod tests {
             &[(149.9, None), (212.7, None), (269.3, None), (35.1, Some(a))],
         );
         let mut m = Metric::new(MetricConfig::default());
-        let leg = Leg {
-            from: b,
-            azimuth_deg: 36.5,
-            odom_m: [41.1, 21.2],
-            length_m: 0.0,
-        };
-        let r = Report {
-            seq: 114,
-            exits: &[268.9, 319.3],
-            entry: Some(216.8),
-            odom_m: [49.9, 33.6],
-            base_seen: false,
-            time_ns: 0,
-        };
+        let leg = leg(b, 36.5, [41.1, 21.2]);
+        let r = report(114, &[268.9, 319.3], Some(216.8), [49.9, 33.6]);
         let placed = m.arrive(&mut g, leg, &r, 13.0);
         assert_eq!(placed.vertex, a, "{g:#?}");
         let to_b: Vec<f64> = g.v[a]
@@ -1074,20 +1230,8 @@ mod tests {
                 &[(28.0, None), (82.0, None), (143.0, None), (219.0, None)],
             );
             let mut m = Metric::new(MetricConfig::default());
-            let leg = Leg {
-                from: west,
-                azimuth_deg: 82.0,
-                odom_m: [-12.3, 20.9],
-                length_m: 0.0,
-            };
-            let r = Report {
-                seq: 10,
-                exits: &[22.0, 87.0, 216.0, 326.0],
-                entry: Some(267.0),
-                odom_m: [3.1, 20.8],
-                base_seen: false,
-                time_ns: 0,
-            };
+            let leg = leg(west, 82.0, [-12.3, 20.9]);
+            let r = report(10, &[22.0, 87.0, 216.0, 326.0], Some(267.0), [3.1, 20.8]);
             let placed = m.arrive(&mut g, leg, &r, 15.4);
             if second_exit {
                 assert_ne!(placed.vertex, dead, "{g:#?}");

@@ -133,6 +133,7 @@ impl Strategy for Paper {
         Placed {
             vertex: v,
             base_merge,
+            short_of_m: None,
         }
     }
 
