@@ -192,6 +192,91 @@ fn an_exit_that_is_not_there_is_reported_unavailable_not_guessed() {
     assert_eq!(genav.mode(), vtm_shared::payloads::behaviour::COMPLETE);
 }
 
+/// A report with only the way on (a spurious crossing driven through, as
+/// the explorer does with one) 5 m short of a real crossing: leaving it,
+/// GeNav must still detect that crossing in time to measure it, and stop at
+/// its centre with its true exits (the world's). With detection held off for
+/// 3 m after every departure, the crossing came up 2 m ahead, inside the
+/// camera's near range, and the robot stopped 3 m past it (generated lattice
+/// world 50, world seed 4, run seed 3).
+#[test]
+fn a_crossing_just_beyond_a_pass_through_is_reported_at_its_centre() {
+    use vtm_vision::genav::phase::{Depart, Phase};
+    use vtm_world::geometry::{azimuth_diff_deg, wrap_pi};
+    let w = world("minimal");
+    let cam = camera();
+    let a = w.crossing_index("A").unwrap();
+    let d = w.crossing_index("D").unwrap();
+    let ad = w
+        .paths
+        .iter()
+        .position(|p| (p.a, p.b) == (a, d) || (p.a, p.b) == (d, a))
+        .unwrap();
+    // 5 m out from A toward D, facing A.
+    let (at, away_yaw) = w.point_along(ad, a, 5.0);
+    let mut pose = Pose2 {
+        east_m: at.x,
+        north_m: at.y,
+        yaw_rad: wrap_pi(away_yaw + std::f64::consts::PI),
+    };
+    let on_deg = pose.azimuth_deg();
+    let odom = vtm_vision::OdomPose {
+        x_m: pose.east_m,
+        y_m: pose.north_m,
+        heading_rad: pose.yaw_rad,
+        session: 1,
+    };
+    let passed = vtm_vision::CrossingReport {
+        seq: 1,
+        time_ns: 0,
+        exits_azimuth_deg: vec![on_deg],
+        entry_azimuth_deg: Some(on_deg + 180.0),
+        base_seen: false,
+        dead_end: false,
+        unavailable_azimuth_deg: None,
+        odom,
+        dr_east_m: 0.0,
+        dr_north_m: 0.0,
+        compass_azimuth_deg: on_deg,
+    };
+    let mut genav = vtm_vision::Genav::new(VisionConfig::default(), cam);
+    genav.set_phase(Phase::Depart(Depart {
+        start: at,
+        centre: at,
+        target_deg: on_deg,
+        report: passed,
+    }));
+    let mut src = GtRenderer::new(&w, &cam, 5);
+    let mut t = 0.0;
+    let r = drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 60.0)
+        .expect("crossing A reported");
+    let off = (pose.position() - w.crossings[a].at).norm();
+    assert!(off < 0.8, "stopped {off:.2} m from A's centre");
+    let mut want: Vec<f64> = w
+        .exits(a)
+        .iter()
+        .filter(|e| e.to != d)
+        .map(|e| e.azimuth_deg)
+        .collect();
+    want.sort_by(f64::total_cmp);
+    assert_eq!(
+        r.exits_azimuth_deg.len(),
+        want.len(),
+        "{r:?}, want {want:?}"
+    );
+    for e in &want {
+        let near = r
+            .exits_azimuth_deg
+            .iter()
+            .map(|x| azimuth_diff_deg(*x, *e).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near <= 15.0,
+            "exit {e:.0} reported {near:.0} deg off: {r:?}"
+        );
+    }
+}
+
 /// Recovery in the stepped closed loop, checked against the world's ground
 /// truth: a robot that starts off the path searches for it and then traverses
 /// to the first crossing and reports it correctly; with actuator lag, sensor

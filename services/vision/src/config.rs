@@ -171,7 +171,10 @@ pub struct VisionConfig {
     pub depart_mps: f64,
     /// Crossing detection stays off this long after departing, s...
     pub inhibit_s: f64,
-    /// ...and until the robot is this far from the crossing centre, m.
+    /// ...and until the robot is this far from the crossing centre, m. Not
+    /// after leaving a report with no exit but the one taken (a bend, a
+    /// pass-through, a dead end): nothing beside it can be taken for a
+    /// crossing, and a crossing just beyond must be seen in time.
     pub inhibit_m: f64,
     /// The turn is settled only while the compass turns slower than this, degrees/s.
     pub turn_settle_rate_degps: f64,

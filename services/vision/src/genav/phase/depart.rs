@@ -45,7 +45,15 @@ impl Depart {
         core.last_departure = Some(leaving);
         core.reset_detection();
         let out = core.traverse_output(&t.feats);
-        let next = Traverse::after_crossing(core, t.now, self.centre);
+        // Detection stays off near a crossing whose other exits could be
+        // taken for one; a report with no exit but the one taken (a bend, a
+        // pass-through, a dead end) leaves nothing beside it, and a crossing
+        // just beyond it must not be missed.
+        let next = if self.report.exits_azimuth_deg.len() <= 1 {
+            Traverse::default()
+        } else {
+            Traverse::after_crossing(core, t.now, self.centre)
+        };
         (Phase::Traverse(next), out)
     }
 }
