@@ -729,18 +729,10 @@ mod dead_end_tests {
     /// robot drives back, no vertex is added, and the next arrival at U is U.
     #[test]
     fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
-        use crate::model::{Graph, Slot};
+        use crate::model::Graph;
         let mut g = Graph::default();
-        let mut vertex = |pos: [f64; 2], slots: &[(f64, Option<usize>)]| {
-            let v = g.add_vertex(pos, false);
-            for &(a, to) in slots {
-                let mut s = Slot::new(a);
-                s.to = to;
-                g.v[v].slots.push(s);
-            }
-            g.v[v].reports = 2;
-            v
-        };
+        let mut vertex =
+            |pos: [f64; 2], slots: &[(f64, Option<usize>)]| g.test_vertex(pos, slots, 2);
         // U's and W's other neighbours (far away; only their ids matter).
         let n: Vec<usize> = (0..6)
             .map(|i| vertex([100.0 + 20.0 * i as f64, 100.0], &[(0.0, None)]))

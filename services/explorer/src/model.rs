@@ -591,6 +591,27 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
 }
 
 #[cfg(test)]
+impl Graph {
+    /// A vertex for tests: at `pos`, with slots `(azimuth, vertex it leads
+    /// to)` in this order, reported `reports` times.
+    pub(crate) fn test_vertex(
+        &mut self,
+        pos: [f64; 2],
+        slots: &[(f64, Option<usize>)],
+        reports: u32,
+    ) -> usize {
+        let v = self.add_vertex(pos, false);
+        for &(a, to) in slots {
+            let mut s = Slot::new(a);
+            s.to = to;
+            self.v[v].slots.push(s);
+        }
+        self.v[v].reports = reports;
+        v
+    }
+}
+
+#[cfg(test)]
 mod tests {
     use super::*;
 

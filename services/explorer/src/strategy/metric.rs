@@ -1029,14 +1029,7 @@ mod tests {
     use super::*;
 
     fn vertex(g: &mut Graph, pos: [f64; 2], slots: &[(f64, Option<usize>)]) -> usize {
-        let v = g.add_vertex(pos, false);
-        for &(a, to) in slots {
-            let mut s = Slot::new(a);
-            s.to = to;
-            g.v[v].slots.push(s);
-        }
-        g.v[v].reports = 1;
-        v
+        g.test_vertex(pos, slots, 1)
     }
 
     fn leg(from: usize, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
