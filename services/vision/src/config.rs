@@ -173,11 +173,6 @@ pub struct VisionConfig {
     pub inhibit_s: f64,
     /// ...and until the robot is this far from the crossing centre, m.
     pub inhibit_m: f64,
-    /// Neither after a pass-through: a report with one exit besides the
-    /// way in, left by that exit within this of straight on, degrees (a
-    /// spurious crossing, or one reported short of its centre; a crossing
-    /// just beyond it must be seen in time).
-    pub through_tol_deg: f64,
     /// The turn is settled only while the compass turns slower than this, degrees/s.
     pub turn_settle_rate_degps: f64,
 
@@ -307,7 +302,6 @@ impl Default for VisionConfig {
             depart_mps: 0.3,
             inhibit_s: 3.0,
             inhibit_m: 3.0,
-            through_tol_deg: 30.0,
             turn_settle_rate_degps: 4.0,
             lost_frames: 8,
             search_radps: 0.3,
@@ -404,7 +398,6 @@ impl VisionConfig {
             ("exit_check_reach_m", self.exit_check_reach_m),
             ("inhibit_s", self.inhibit_s),
             ("inhibit_m", self.inhibit_m),
-            ("through_tol_deg", self.through_tol_deg),
             ("search_found_reach_m", self.search_found_reach_m),
             ("search_near_crossing_m", self.search_near_crossing_m),
         ];

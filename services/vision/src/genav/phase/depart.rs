@@ -45,20 +45,7 @@ impl Depart {
         core.last_departure = Some(leaving);
         core.reset_detection();
         let out = core.traverse_output(&t.feats);
-        // Detection stays off near a crossing whose other exits could be
-        // taken for one. After a pass-through there was none to leave
-        // (spurious, or reported short of a crossing just ahead, which must
-        // not come up inside the camera's near range unseen).
-        let through = matches!(self.report.exits_azimuth_deg[..], [only]
-            if azimuth_diff_deg(only, self.target_deg).abs() < core.cfg.through_tol_deg)
-            && self.report.entry_azimuth_deg.is_some_and(|en| {
-                azimuth_diff_deg(en + 180.0, self.target_deg).abs() < core.cfg.through_tol_deg
-            });
-        let next = if through {
-            Traverse::default()
-        } else {
-            Traverse::after_crossing(core, t.now, self.centre)
-        };
+        let next = Traverse::after_crossing(core, t.now, self.centre);
         (Phase::Traverse(next), out)
     }
 }
