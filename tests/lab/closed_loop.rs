@@ -192,24 +192,20 @@ fn an_exit_that_is_not_there_is_reported_unavailable_not_guessed() {
     assert_eq!(genav.mode(), vtm_shared::payloads::behaviour::COMPLETE);
 }
 
-/// A report with only the way on (a spurious crossing driven through, as
-/// the explorer does with one) 5 m short of a real crossing: leaving it,
-/// GeNav must still detect that crossing in time to measure it, and stop at
-/// its centre with its true exits (the world's). With detection held off for
-/// 3 m after every departure, the crossing came up 2 m ahead, inside the
-/// camera's near range, and the robot stopped 3 m past it (generated lattice
-/// world 50, world seed 4, run seed 3).
-///
-/// Known to fail (stops 3.17 m past A). Lifting the inhibition after a
-/// straight pass-through makes it pass and fixed that lattice run, but
-/// broke a generated tree (tree-30, world seed 4, run seed 3: the crossing
-/// was then detected 2.2 m ahead, inside the 2.9 m measuring window, and
-/// reported as a dead end), so it was reverted; a crossing detected this
-/// close needs measuring differently. See issue 13's notes.
+/// A crossing detected where there is none, 9 m before minimal's A (seen
+/// on generated worlds: a disc first seen at the top of the view put the
+/// centre 4-5 m short of the crossing, so the approach stopped there having
+/// measured only the path going on): GeNav must not report it, and must
+/// then detect A in time to measure it, stopping at A's centre with A's
+/// true exits (the world's). Before, it reported the crossing that was not
+/// there; the explorer drove on with detection inhibited for 3 m, and the
+/// robot stopped 3 m past the real one (generated lattice-50, world seed 4,
+/// run seed 3, given up; tree-30, the same seeds, a vertex too many when
+/// that inhibition was lifted).
 #[test]
-#[ignore = "known failure: a crossing just beyond a pass-through is passed (issue 13)"]
-fn a_crossing_just_beyond_a_pass_through_is_reported_at_its_centre() {
-    use vtm_vision::genav::phase::{Depart, Phase};
+fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
+    use vtm_vision::crossing::CrossingTracker;
+    use vtm_vision::genav::phase::{Approach, Phase};
     use vtm_world::geometry::{azimuth_diff_deg, wrap_pi};
     let w = world("minimal");
     let cam = camera();
@@ -220,46 +216,28 @@ fn a_crossing_just_beyond_a_pass_through_is_reported_at_its_centre() {
         .iter()
         .position(|p| (p.a, p.b) == (a, d) || (p.a, p.b) == (d, a))
         .unwrap();
-    // 5 m out from A toward D, facing A.
-    let (at, away_yaw) = w.point_along(ad, a, 5.0);
+    // 9 m out from A toward D, facing A; the false centre 4 m ahead.
+    let (at, away_yaw) = w.point_along(ad, a, 9.0);
+    let (ghost, _) = w.point_along(ad, a, 5.0);
     let mut pose = Pose2 {
         east_m: at.x,
         north_m: at.y,
         yaw_rad: wrap_pi(away_yaw + std::f64::consts::PI),
     };
-    let on_deg = pose.azimuth_deg();
-    let odom = vtm_vision::OdomPose {
-        x_m: pose.east_m,
-        y_m: pose.north_m,
-        heading_rad: pose.yaw_rad,
-        session: 1,
-    };
-    let passed = vtm_vision::CrossingReport {
-        seq: 1,
-        time_ns: 0,
-        exits_azimuth_deg: vec![on_deg],
-        entry_azimuth_deg: Some(on_deg + 180.0),
-        base_seen: false,
-        dead_end: false,
-        unavailable_azimuth_deg: None,
-        odom,
-        dr_east_m: 0.0,
-        dr_north_m: 0.0,
-        compass_azimuth_deg: on_deg,
-    };
+    let mut tracker = CrossingTracker::new([at]);
+    tracker.set_fallback_centre(ghost, 1.4);
     let mut genav = vtm_vision::Genav::new(VisionConfig::default(), cam);
-    genav.set_phase(Phase::Depart(Depart {
+    genav.set_phase(Phase::Approach(Approach {
+        tracker: Box::new(tracker),
         start: at,
-        centre: at,
-        target_deg: on_deg,
-        report: passed,
+        measuring: true,
     }));
     let mut src = GtRenderer::new(&w, &cam, 5);
     let mut t = 0.0;
     let r = drive_until_report(&mut genav, &mut src, &mut pose, &mut t, 60.0)
         .expect("crossing A reported");
     let off = (pose.position() - w.crossings[a].at).norm();
-    assert!(off < 0.8, "stopped {off:.2} m from A's centre");
+    assert!(off < 0.8, "reported {off:.2} m from A's centre: {r:?}");
     let mut want: Vec<f64> = w
         .exits(a)
         .iter()

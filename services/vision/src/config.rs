@@ -173,6 +173,10 @@ pub struct VisionConfig {
     pub inhibit_s: f64,
     /// ...and until the robot is this far from the crossing centre, m.
     pub inhibit_m: f64,
+    /// An approach that runs out (`approach_max_m`) having measured one
+    /// exit besides the way in, within this of straight on, is no crossing:
+    /// traversing resumes without a report, degrees.
+    pub through_tol_deg: f64,
     /// The turn is settled only while the compass turns slower than this, degrees/s.
     pub turn_settle_rate_degps: f64,
 
@@ -302,6 +306,7 @@ impl Default for VisionConfig {
             depart_mps: 0.3,
             inhibit_s: 3.0,
             inhibit_m: 3.0,
+            through_tol_deg: 30.0,
             turn_settle_rate_degps: 4.0,
             lost_frames: 8,
             search_radps: 0.3,
@@ -398,6 +403,7 @@ impl VisionConfig {
             ("exit_check_reach_m", self.exit_check_reach_m),
             ("inhibit_s", self.inhibit_s),
             ("inhibit_m", self.inhibit_m),
+            ("through_tol_deg", self.through_tol_deg),
             ("search_found_reach_m", self.search_found_reach_m),
             ("search_near_crossing_m", self.search_near_crossing_m),
         ];

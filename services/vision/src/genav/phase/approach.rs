@@ -4,6 +4,7 @@
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
+use vtm_geom::geometry::azimuth_diff_deg;
 use vtm_shared::payloads::{behaviour, MAX_EXITS};
 
 use super::{drive, stop, Phase, Traverse, Wait};
@@ -65,9 +66,15 @@ impl Approach {
         }
         let dist = c.norm();
         let travelled = (pos - self.start).norm();
-        if dist <= core.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > core.cfg.approach_max_m
-        {
-            return match self.tracker.finish(&params) {
+        let arrived = dist <= core.cfg.centre_tolerance_m || c.x <= 0.0;
+        if arrived || travelled > core.cfg.approach_max_m {
+            // Only the way on measured: no crossing to report (the
+            // explorer would drive on), and often a crossing several metres
+            // ahead whose disc, first seen at the top of the view, put the
+            // centre short of it. Traversing resumes with detection armed
+            // again, so that crossing is detected and measured in full.
+            let through = |m: &CrossingMeasurement| !m.base_seen && straight_on(core, m);
+            return match self.tracker.finish(&params).filter(|m| !through(m)) {
                 Some(m) => report(core, t, m),
                 None => {
                     tracing::info!("crossing not confirmed: resuming path traversing");
@@ -118,6 +125,13 @@ impl Approach {
         core.measured_compass_deg = t.compass;
         core.analysis.crossing = Some(cf);
     }
+}
+
+/// Whether `m` shows one exit besides the way in, straight on (within
+/// `through_tol_deg`).
+fn straight_on(core: &Core, m: &CrossingMeasurement) -> bool {
+    matches!(m.exits_azimuth_deg[..], [only]
+        if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.cfg.through_tol_deg)
 }
 
 /// The approach centreline `y = a + b x` (robot frame) of the frame's path,
