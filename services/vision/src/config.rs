@@ -173,9 +173,9 @@ pub struct VisionConfig {
     pub inhibit_s: f64,
     /// ...and until the robot is this far from the crossing centre, m.
     pub inhibit_m: f64,
-    /// An approach that runs out (`approach_max_m`) having measured one
-    /// exit besides the way in, within this of straight on, is no crossing:
-    /// traversing resumes without a report, degrees.
+    /// An approach that ends having measured one exit besides the way in,
+    /// within this of straight on (and no base), is no crossing: traversing
+    /// resumes without a report, degrees.
     pub through_tol_deg: f64,
     /// The turn is settled only while the compass turns slower than this, degrees/s.
     pub turn_settle_rate_degps: f64,

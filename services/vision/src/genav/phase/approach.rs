@@ -66,15 +66,15 @@ impl Approach {
         }
         let dist = c.norm();
         let travelled = (pos - self.start).norm();
-        let arrived = dist <= core.cfg.centre_tolerance_m || c.x <= 0.0;
-        if arrived || travelled > core.cfg.approach_max_m {
+        if dist <= core.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > core.cfg.approach_max_m
+        {
             // Only the way on measured: no crossing to report (the
             // explorer would drive on), and often a crossing several metres
             // ahead whose disc, first seen at the top of the view, put the
             // centre short of it. Traversing resumes with detection armed
             // again, so that crossing is detected and measured in full.
-            let through = |m: &CrossingMeasurement| !m.base_seen && straight_on(core, m);
-            return match self.tracker.finish(&params).filter(|m| !through(m)) {
+            let crossing = |m: &CrossingMeasurement| m.base_seen || !straight_on(core, m);
+            return match self.tracker.finish(&params).filter(crossing) {
                 Some(m) => report(core, t, m),
                 None => {
                     tracing::info!("crossing not confirmed: resuming path traversing");
