@@ -526,7 +526,7 @@ impl Walk {
         if !open.is_empty() {
             self.routing = 0;
             let since = self.since_base_s(time_ns);
-            let k = s.choose(&self.g, &mut self.rng, at, &open, since);
+            let k = s.choose(&self.g, &mut self.rng, at, &open, self.at_entry, since);
             return exit(&self.g, k);
         }
         let g = &self.g;

@@ -74,7 +74,7 @@ pub mod strategy;
 
 pub use explorer::{Explorer, STATE_FORMAT};
 pub use output::{to_dot, to_svg};
-pub use strategy::{ExplorerConfig, MetricConfig, PaperConfig, StrategyKind};
+pub use strategy::{ExitOrder, ExplorerConfig, MetricConfig, PaperConfig, StrategyKind};
 
 use serde::{Deserialize, Serialize};
 use std::fmt;

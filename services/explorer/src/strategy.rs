@@ -11,7 +11,7 @@
 pub mod metric;
 pub mod paper;
 
-pub use metric::{Metric, MetricConfig};
+pub use metric::{ExitOrder, Metric, MetricConfig};
 pub use paper::{Paper, PaperConfig};
 
 use crate::model::Graph;
@@ -145,15 +145,17 @@ pub trait Strategy {
     /// in `g`; returns the vertex the robot is at.
     fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed;
 
-    /// Which of the unexplored slots `open` of `at` to take; the base was
-    /// last seen `since_base_s` seconds ago. The default: a uniform random
-    /// choice.
+    /// Which of the unexplored slots `open` of `at` to take; the robot
+    /// arrived by the way in `entry_deg` (the azimuth back along it), and
+    /// the base was last seen `since_base_s` seconds ago. The default: a
+    /// uniform random choice.
     fn choose(
         &self,
         _g: &Graph,
         rng: &mut ChaCha8Rng,
         _at: usize,
         open: &[usize],
+        _entry_deg: Option<f64>,
         _since_base_s: f64,
     ) -> usize {
         uniform(rng, open)

@@ -106,6 +106,27 @@ pub struct MetricConfig {
     /// displacements ([`Graph::relax`]), so that loop closures correct the
     /// drift of the whole loop.
     pub relax: bool,
+    /// Which unexplored exit of the crossing the robot is at it takes
+    /// first ([`ExitOrder`]).
+    pub exit_order: ExitOrder,
+}
+
+/// The order in which the unexplored exits of one crossing are taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExitOrder {
+    /// Uniformly at random (the paper's greedy search; before issue 13).
+    Random,
+    /// The sharpest turn from straight on first (the way in itself, where
+    /// it is still unexplored, counts as 180 degrees), ties at random. A
+    /// sharp turn off a path tends to lead to a branch that ends or comes
+    /// back near by (a dead-end spoke, a small loop); straight on leads
+    /// along the corridor or ring, away. Taking the near branches first
+    /// leaves fewer exits behind to come back for: on rings with spokes the
+    /// walk drives every ring path once and every spoke twice, as the
+    /// oracle does. At the first crossing the way in, back toward the start,
+    /// is driven first.
+    SharpestTurn,
 }
 
 impl Default for MetricConfig {
@@ -122,6 +143,7 @@ impl Default for MetricConfig {
             verify_confidence: 0.0,
             verify_long_legs: 1.7,
             relax: true,
+            exit_order: ExitOrder::SharpestTurn,
         }
     }
 }
@@ -186,6 +208,29 @@ impl Strategy for Metric {
 
     fn precision_deg(&self) -> f64 {
         self.cfg.precision_deg
+    }
+
+    /// By [`MetricConfig::exit_order`]; uniform where the way in is unknown.
+    fn choose(
+        &self,
+        g: &Graph,
+        rng: &mut ChaCha8Rng,
+        at: usize,
+        open: &[usize],
+        entry_deg: Option<f64>,
+        _since_base_s: f64,
+    ) -> usize {
+        let Some(en) = entry_deg.filter(|_| self.cfg.exit_order == ExitOrder::SharpestTurn) else {
+            return super::uniform(rng, open);
+        };
+        let turn = |k: usize| azimuth_diff_deg(g.v[at].slots[k].azimuth_deg, en + 180.0).abs();
+        let sharpest = open.iter().map(|&k| turn(k)).fold(0.0, f64::max);
+        let first: Vec<usize> = open
+            .iter()
+            .copied()
+            .filter(|&k| turn(k) >= sharpest - 1e-9)
+            .collect();
+        super::uniform(rng, &first)
     }
 
     /// A straight-through degree-2 report is a possible spurious crossing:
@@ -861,14 +906,14 @@ impl MetricMap<'_> {
         kq: Option<usize>,
         measured: Option<[f64; 2]>,
     ) {
-        let free = |x: usize, k: usize, y: usize| {
-            self.g.v[x].slots[k].to.is_none_or(|t| self.g.find(t) == y)
-        };
-        if !free(p, kp, q) {
+        fn free(g: &Graph, x: usize, k: usize, y: usize) -> bool {
+            g.v[x].slots[k].to.is_none_or(|t| g.find(t) == y)
+        }
+        if !free(self.g, p, kp, q) {
             return;
         }
         let len = dist(self.g.v[p].pos, self.g.v[q].pos);
-        if kq.is_some_and(|k| !free(q, k, p)) {
+        if kq.is_some_and(|k| !free(self.g, q, k, p)) {
             let s = &mut self.g.v[p].slots[kp];
             s.suspect += 1;
             if s.suspect >= 2 {

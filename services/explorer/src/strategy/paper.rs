@@ -145,6 +145,7 @@ impl Strategy for Paper {
         rng: &mut ChaCha8Rng,
         at: usize,
         open: &[usize],
+        _entry_deg: Option<f64>,
         since_base_s: f64,
     ) -> usize {
         if let Some(b) = g.base.map(|b| g.find(b)) {
