@@ -30,6 +30,11 @@ pub struct Slot {
     /// into it (an edge driven once has 1 at both ends).
     #[serde(default)]
     pub traversals: u32,
+    /// Default strategy: linked by a leg that passed this vertex unreported
+    /// (a missed crossing, see `MetricMap::connect`), never by a leg that
+    /// arrived or left here: which exit the leg used is a guess.
+    #[serde(default)]
+    pub through: bool,
 }
 
 impl Slot {
@@ -44,6 +49,7 @@ impl Slot {
             delta_m: None,
             delta_n: 0,
             traversals: 0,
+            through: false,
         }
     }
 
@@ -70,6 +76,7 @@ impl Slot {
         self.delta_m = None;
         self.delta_n = 0;
         self.traversals = 0;
+        self.through = false;
     }
 }
 

@@ -912,6 +912,9 @@ impl MetricMap<'_> {
         if !free(self.g, p, kp, q) {
             return;
         }
+        if let Some(k) = kq.filter(|&k| !free(self.g, q, k, p)) {
+            self.unguess(p, kp, q, k, measured.is_some());
+        }
         let len = dist(self.g.v[p].pos, self.g.v[q].pos);
         if kq.is_some_and(|k| !free(self.g, q, k, p)) {
             let s = &mut self.g.v[p].slots[kp];
@@ -925,6 +928,7 @@ impl MetricMap<'_> {
         let s = &mut self.g.v[p].slots[kp];
         s.to = Some(q);
         s.traversals += 1;
+        s.through = measured.is_none() && s.delta_n == 0;
         s.length_m.get_or_insert(len);
         if let Some(d) = measured {
             s.measure(d);
@@ -933,9 +937,36 @@ impl MetricMap<'_> {
             let s = &mut self.g.v[q].slots[k];
             s.to = Some(p);
             s.traversals += 1;
+            s.through = measured.is_none() && s.delta_n == 0;
             s.length_m.get_or_insert(len);
             if let Some(d) = measured {
                 s.measure([-d[0], -d[1]]);
+            }
+        }
+    }
+
+    /// A leg driven from `p` by slot `kp` entered `q` by slot `kq`, which
+    /// leads elsewhere only by a guess: a leg that passed `q` unreported
+    /// was linked through it by the exit nearest its bearing (`through`),
+    /// and vision may have shown two exits as one there (seen on a
+    /// generated network with 2% missed crossings, issue 13: the guess took
+    /// an exit 36 degrees off, and the next leg in by that exit from
+    /// another crossing made a false closure). When this leg was measured
+    /// and points along both slots, the guess is undone at both of its
+    /// ends (the other end is driven again) and `q.kq` is free for the leg.
+    fn unguess(&mut self, p: usize, kp: usize, q: usize, kq: usize, measured: bool) {
+        let s = &self.g.v[q].slots[kq];
+        if !measured || !s.through || !self.points_at(p, kp, q) || !self.points_at(q, kq, p) {
+            return;
+        }
+        let Some(t) = s.to.map(|t| self.g.find(t)) else {
+            return;
+        };
+        self.g.v[q].slots[kq].unlink();
+        for j in 0..self.g.v[t].slots.len() {
+            let st = &self.g.v[t].slots[j];
+            if st.through && st.to.map(|x| self.g.find(x)) == Some(q) {
+                self.g.v[t].slots[j].unlink();
             }
         }
     }
