@@ -1398,4 +1398,114 @@ mod tests {
         );
         assert_eq!(g.v[a].slots[0].to, Some(b));
     }
+
+    /// Recorded from the real vision on a generated network with 2% missed
+    /// crossings (issue 13, `gen-random-20-s4` seed 2, reports 14, 19 and
+    /// 36): crossing C (true exits 85, 137, 267, 338) was first reported
+    /// with 116, 341 and the way in 270 (two exits seen as one). Later a
+    /// leg from D drove through C unreported and was linked through it by
+    /// C's exit nearest its bearing, 116. Then a leg from E arrived at C by
+    /// 137: that exit is E's, measured, and pointing both ways; the guess
+    /// is undone at both ends (before: E's leg was refused, linked one way
+    /// after the second try, and the map made a false closure).
+    #[test]
+    fn a_through_link_a_measured_leg_contradicts_is_undone() {
+        let mut g = Graph::default();
+        let b = vertex(&mut g, [43.9, 8.9], &[(88.0, Some(1))]);
+        let c = vertex(
+            &mut g,
+            [57.9, 10.0],
+            &[(116.0, Some(2)), (341.0, None), (270.0, Some(b))],
+        );
+        let d = vertex(
+            &mut g,
+            [75.3, 12.0],
+            &[(211.0, Some(3)), (262.0, Some(c)), (328.0, None)],
+        );
+        let e = vertex(&mut g, [66.8, 0.0], &[(319.0, None), (35.0, Some(d))]);
+        assert_eq!((b, c, d, e), (0, 1, 2, 3));
+        g.v[c].slots[0].through = true;
+        g.v[d].slots[1].through = true;
+        let mut m = Metric::new(MetricConfig::default());
+        let leg = leg(e, 319.0, [66.8, 0.0]);
+        let r = report(36, &[85.0, 267.0, 338.0], Some(137.0), [58.0, 9.3]);
+        let placed = m.arrive(&mut g, leg, &r, 13.0);
+        assert_eq!(placed.vertex, c, "{g:#?}");
+        let to = |v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+        assert_eq!(to(c, 137.0), Some(e), "{:#?}", g.v[c].slots);
+        assert_eq!(to(e, 319.0), Some(c), "{:#?}", g.v[e].slots);
+        assert_eq!(to(d, 262.0), None, "the guess undone: {:#?}", g.v[d].slots);
+        assert_eq!(to(c, 85.0), None, "{:#?}", g.v[c].slots);
+        // A link that was measured is not a guess: the same leg is refused.
+        let mut g2 = Graph::default();
+        let b = vertex(&mut g2, [43.9, 8.9], &[(88.0, Some(1))]);
+        vertex(
+            &mut g2,
+            [57.9, 10.0],
+            &[(116.0, Some(2)), (341.0, None), (270.0, Some(b))],
+        );
+        vertex(
+            &mut g2,
+            [75.3, 12.0],
+            &[(211.0, Some(3)), (262.0, Some(1)), (328.0, None)],
+        );
+        vertex(&mut g2, [66.8, 0.0], &[(319.0, None), (35.0, Some(2))]);
+        m.arrive(&mut g2, leg, &r, 13.0);
+        assert_eq!(g2.v[2].slots[1].to, Some(1), "{:#?}", g2.v[2].slots);
+        assert_eq!(
+            g2.v[3].slots[0].to, None,
+            "driven again: {:#?}",
+            g2.v[3].slots
+        );
+    }
+
+    /// `sharpest_turn` takes the unexplored exit farthest from straight on
+    /// (the way in counts 180 degrees), whatever the seed; `random` takes
+    /// each of them for some seed.
+    #[test]
+    fn the_sharpest_turn_is_taken_first() {
+        use rand::SeedableRng;
+        let mut g = Graph::default();
+        let back = vertex(&mut g, [0.0, -15.0], &[(0.0, Some(1))]);
+        let at = vertex(
+            &mut g,
+            [0.0, 0.0],
+            &[
+                (180.0, Some(back)),
+                (10.0, None),
+                (95.0, None),
+                (300.0, None),
+            ],
+        );
+        let open = g.unexplored(at);
+        assert_eq!(open, vec![1, 2, 3]);
+        let pick = |order: ExitOrder, entry: Option<f64>, seed: u64| {
+            let m = Metric::new(MetricConfig {
+                exit_order: order,
+                ..MetricConfig::default()
+            });
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            m.choose(&g, &mut rng, at, &open, entry, 0.0)
+        };
+        for seed in 0..20 {
+            assert_eq!(pick(ExitOrder::SharpestTurn, Some(180.0), seed), 2);
+        }
+        let mut seen: Vec<usize> = (0..40)
+            .map(|seed| pick(ExitOrder::Random, Some(180.0), seed))
+            .collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen, vec![1, 2, 3]);
+        // The way in still unexplored (the first crossing) comes first.
+        let first = vertex(
+            &mut g,
+            [50.0, 0.0],
+            &[(90.0, None), (200.0, None), (270.0, None)],
+        );
+        let open = g.unexplored(first);
+        let m = Metric::new(MetricConfig::default());
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let k = m.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
+        assert_eq!(g.v[first].slots[k].azimuth_deg, 270.0);
+    }
 }
