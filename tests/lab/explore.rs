@@ -245,11 +245,8 @@ fn check(label: &str, sweep: &[Sweep], max_fails: usize, max_ratio: Option<f64>)
 /// 4 of 180 are wrong (1 here, 3 before issue 13's relaxation and exit
 /// matching; over 100 seeds 2 of 600, before 7, an exit dropped at a
 /// crossing seen only once); every run ends;
-/// at most 1.75 m crossings traversed on average per world (1.6 before
-/// the sharpest turn first: on `default`, 12 for 7 paths against 10.5 at
-/// random, as its two dead ends lie nearly straight on and are left
-/// behind; the oracle's 10), and at least 2.5 times fewer than `paper` on
-/// the same runs.
+/// at most 1.6 m crossings traversed on average per world, and at least 2.5
+/// times fewer than `paper` on the same runs.
 #[test]
 fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
     for (errors, max_fails) in [(VisionErrors::NONE, 0), (VisionErrors::TYPICAL, 4)] {
@@ -259,7 +256,7 @@ fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
             &label,
             &sweep(StrategyKind::Default, &sim),
             max_fails,
-            Some(1.75),
+            Some(1.6),
         );
         let p_total: u64 = sweep(StrategyKind::Paper, &sim)
             .iter()
@@ -588,32 +585,31 @@ fn generated(sim: &SimConfig) -> Generated {
 /// measure; the place to tune, never the shipped six). With odometry drift
 /// alone: at most 4 wrong maps, at most 1 of them asserted (complete
 /// without a doubt; the rest flagged by the closure residual or left
-/// incomplete). With the typical vision errors: at most 30 wrong, at most
-/// 16 asserted (mostly an exit dropped at a crossing reported once, which
+/// incomplete). With the typical vision errors: at most 21 wrong, at most
+/// 13 asserted (mostly an exit dropped at a crossing reported once, which
 /// no report contradicts: the map's `confidence` carries that risk). With
 /// 6% of the crossings driven through unreported: at most 28 wrong, at
-/// most 8 asserted (36 and 14 before long edges driven once were driven
-/// again, `verify_long_legs`). The sharpest turn first (`exit_order`,
-/// against random): drift alone 4 wrong and 1 asserted -> 0 and 0, typical
-/// 19 and 13 -> 28 and 15, missed crossings 26 and 3 -> 23 and 7; rings
-/// are driven once instead of twice, so a missed crossing on the ring
-/// leaves only `verify_long_legs` to find it (seen: a joined edge of 23.30
-/// m against a threshold of 23.3), and their loops close after the spokes,
-/// with more drift in this simulator's heading random walk (the robot's
-/// compass does not walk). A run the explorer gave up is incomplete,
-/// not asserted (one of each before its map said so). Never more than 1
-/// correct map with a doubt.
+/// most 3 asserted (36 and 14 before long edges driven once were driven
+/// again, `verify_long_legs`). Measured: 4 and 1, 19 and 13, 26 and 3.
+/// With the sharpest turn first (`exit_order`, not the default): 0 and 0,
+/// 28 and 15, 23 and 7; rings are driven once instead of twice, so a
+/// missed crossing on the ring leaves only `verify_long_legs` to find it
+/// (seen: a joined edge of 23.30 m against a threshold of 23.3), and their
+/// loops close after the spokes, with more drift in this simulator's
+/// heading random walk (the robot's compass does not walk). A run the
+/// explorer gave up is incomplete, not asserted (one of each before its map
+/// said so). Never more than 1 correct map with a doubt.
 /// Before pose relaxation and the fusion of phantom exits: 10 and 33
 /// wrong. Bars catch regressions; issue 13 wants 0. Mean traversals below
-/// 2.1 per path, every run counted: none 1.56, typical 1.98, miss 1.74 (at
-/// random 1.65, 2.02 and 2.03).
+/// 2.1 per path, every run counted: none 1.65, typical 2.02, miss 2.03 (with
+/// the sharpest turn first 1.56, 1.98 and 1.74).
 #[test]
 fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     let miss = VisionErrors::by_name("miss").expect("the miss mode");
     for (errors, max_wrong, max_asserted) in [
         (VisionErrors::NONE, 4, 1),
-        (VisionErrors::TYPICAL, 30, 16),
-        (miss, 28, 8),
+        (VisionErrors::TYPICAL, 21, 13),
+        (miss, 28, 3),
     ] {
         let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
         let g = generated(&sim);

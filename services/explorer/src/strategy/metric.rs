@@ -31,7 +31,12 @@
 //! azimuth noise are fused, and so are two exits of one side that lead to
 //! the same vertex (a phantom exit beside a real one, driven along it).
 //! Unexplored exits the map cannot reach (a leg left unlinked) are looked
-//! for by driving on at random.
+//! for by driving on at random. A link made through a missed crossing by
+//! the exit nearest the leg's bearing is a guess (`Slot::through`): a
+//! measured leg from elsewhere that enters by that exit undoes it.
+//!
+//! Of the unexplored exits of the crossing it is at, the robot takes one
+//! at random, or optionally the sharpest turn first ([`ExitOrder`]).
 //!
 //! Every linked leg keeps its measured displacement, and after each arrival
 //! the vertex positions are refit to all of them ([`Graph::relax`], a pose
@@ -115,17 +120,25 @@ pub struct MetricConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ExitOrder {
-    /// Uniformly at random (the paper's greedy search; before issue 13).
+    /// Uniformly at random, as the paper's greedy search (the default).
     Random,
     /// The sharpest turn from straight on first (the way in itself, where
-    /// it is still unexplored, counts as 180 degrees), ties at random. A
-    /// sharp turn off a path tends to lead to a branch that ends or comes
-    /// back near by (a dead-end spoke, a small loop); straight on leads
-    /// along the corridor or ring, away. Taking the near branches first
-    /// leaves fewer exits behind to come back for: on rings with spokes the
-    /// walk drives every ring path once and every spoke twice, as the
-    /// oracle does. At the first crossing the way in, back toward the start,
-    /// is driven first.
+    /// it is still unexplored, counts as 180 degrees), ties at random: side
+    /// branches before the way on, so that fewer exits are left behind to
+    /// come back for. On rings with a dead-end spoke at every crossing the
+    /// walk is the oracle's (every ring path once, every spoke twice;
+    /// random order drives the ring again for the spokes it left). Not the
+    /// default, because it verifies less: measured in the graph simulator
+    /// on generated worlds (seeds 1-6, 10-60 crossings, drift only) it cuts
+    /// traversals per path from 1.61 to 1.56 (rings 1.87 to 1.54), but
+    /// costs on the shipped worlds (1.36 to 1.45; `default` 10.5 to 12, its
+    /// dead ends lie nearly straight on), raises the wrong maps with the
+    /// typical vision errors (19 to 28 of 216) and the asserted ones with
+    /// missed crossings (3 to 7: ring edges driven once leave a missed
+    /// crossing to `verify_long_legs` alone); with real vision on world
+    /// seed 4 its 12 largest runs (lattices and grids of 40 and 50) left
+    /// one loop unclosed (lattice-50 seed 3, 51 vertices) where random
+    /// order had none.
     SharpestTurn,
 }
 
@@ -143,7 +156,7 @@ impl Default for MetricConfig {
             verify_confidence: 0.0,
             verify_long_legs: 1.7,
             relax: true,
-            exit_order: ExitOrder::SharpestTurn,
+            exit_order: ExitOrder::Random,
         }
     }
 }
@@ -1497,15 +1510,18 @@ mod tests {
         seen.dedup();
         assert_eq!(seen, vec![1, 2, 3]);
         // The way in still unexplored (the first crossing) comes first.
+        let sharpest = Metric::new(MetricConfig {
+            exit_order: ExitOrder::SharpestTurn,
+            ..MetricConfig::default()
+        });
         let first = vertex(
             &mut g,
             [50.0, 0.0],
             &[(90.0, None), (200.0, None), (270.0, None)],
         );
         let open = g.unexplored(first);
-        let m = Metric::new(MetricConfig::default());
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let k = m.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
+        let k = sharpest.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
         assert_eq!(g.v[first].slots[k].azimuth_deg, 270.0);
     }
 }
