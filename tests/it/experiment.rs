@@ -110,3 +110,99 @@ fn large_seed_1_maps_correctly_with_real_vision() {
     let t = r["crossings_traversed"].as_u64().unwrap();
     assert!(t <= 36, "{t} traversals for 18 paths: {r}");
 }
+
+/// `--merge`: two results directories joined, the later one's run replacing
+/// the same run of the earlier one, maps and traces copied, provenance
+/// naming both commits, the table from the joined runs; nothing is run.
+#[test]
+fn merge_joins_results_directories_and_a_later_run_replaces_an_earlier_one() {
+    let dir = std::env::temp_dir().join(format!("vtm-it-merge-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |seed: u64, traversals: u64| {
+        serde_json::json!({
+            "world": "minimal", "group": "minimal", "source": "minimal",
+            "crossings": 4, "paths": 4, "strategy": "default", "seed": seed,
+            "errors": {"azimuth_sigma_deg": 0.0, "miss_p": 0.0, "spurious_p": 0.0, "wrong_count_p": 0.0},
+            "complete": true, "map_correct": true, "crossings_traversed": traversals,
+            "exploration_time_s": 200.0, "wall_time_s": 3.0, "frames": 3000,
+            "map_file": format!("maps/minimal-default-{seed}.json"), "reasons": [],
+            "injected": {"missed": 0, "spurious": 0, "dropped_exits": 0, "added_exits": 0},
+            "reports_off": 0, "reports": traversals, "doubted_vertices": 0, "confidence": 0.9
+        })
+    };
+    let write = |name: &str, commit: &str, runs: Vec<serde_json::Value>, trace: bool| {
+        let d = dir.join(name);
+        std::fs::create_dir_all(d.join("maps")).unwrap();
+        std::fs::create_dir_all(d.join("traces")).unwrap();
+        for r in &runs {
+            let map = r["map_file"].as_str().unwrap();
+            std::fs::write(d.join(map), format!("{{\"from\": \"{name}\"}}")).unwrap();
+            if trace {
+                std::fs::write(d.join(map.replace("maps/", "traces/")), "[]").unwrap();
+            }
+        }
+        let results = serde_json::json!({
+            "format": "vtm-experiment/1",
+            "provenance": {"commit": commit, "started": "2026-12-21 03:00 UTC",
+                           "command": "launch/vtm experiment minimal", "jobs": 2, "wall_time_s": 10.0},
+            "runs": runs
+        });
+        std::fs::write(d.join("results.json"), results.to_string()).unwrap();
+        d
+    };
+    let a = write("a", "aaa", vec![run(1, 5), run(2, 6)], false);
+    let b = write("b", "bbb", vec![run(2, 9)], true);
+    let out = dir.join("joined");
+    let merged = Command::new(bin("vtm-experiment"))
+        .current_dir(root())
+        .arg("--merge")
+        .arg(&a)
+        .arg("--merge")
+        .arg(&b)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&merged.stdout);
+    assert!(
+        merged.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&merged.stderr)
+    );
+    let res: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(res["provenance"]["commit"], "aaa+bbb");
+    assert_eq!(res["provenance"]["wall_time_s"], 20.0);
+    let runs = res["runs"].as_array().unwrap();
+    let seeds: Vec<(u64, u64)> = runs
+        .iter()
+        .map(|r| {
+            (
+                r["seed"].as_u64().unwrap(),
+                r["crossings_traversed"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(seeds, vec![(1, 5), (2, 9)]);
+    let map2 = std::fs::read_to_string(out.join("maps/minimal-default-2.json")).unwrap();
+    assert!(map2.contains("\"b\""), "the later directory's map: {map2}");
+    assert!(out.join("maps/minimal-default-1.json").exists());
+    assert!(out.join("traces/minimal-default-2.json").exists());
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(
+        md.contains("| minimal (4) | 4.0 | default | 2 | 7.0 |"),
+        "{md}"
+    );
+    // Its own output directory is refused, and so are worlds to run.
+    let again = Command::new(bin("vtm-experiment"))
+        .current_dir(root())
+        .arg("--merge")
+        .arg(&out)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("it is the --out directory"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -30,9 +30,11 @@ pub struct Slot {
     /// into it (an edge driven once has 1 at both ends).
     #[serde(default)]
     pub traversals: u32,
-    /// Default strategy: linked by a leg that passed this vertex unreported
-    /// (a missed crossing, see `MetricMap::connect`), never by a leg that
-    /// arrived or left here: which exit the leg used is a guess.
+    /// Default strategy: the link is one segment of a leg that passed a
+    /// known crossing unreported (a missed crossing, see
+    /// `MetricMap::connect`), never driven as a leg between its two ends:
+    /// inferred (which exits the leg used at the crossing it passed is the
+    /// nearest to its bearing), and undone when a measured leg contradicts it.
     #[serde(default)]
     pub through: bool,
 }

@@ -11,7 +11,10 @@
 //! regenerates the README's table from the same results.
 //!
 //! `launch/vtm experiment --out docs/experiments/table1 table1` (the paper's
-//! four maps, 10 seeds, both strategies).
+//! four maps, 10 seeds, both strategies). `--merge DIR` (repeated) runs
+//! nothing: it joins earlier results directories into `--out` (a run of a
+//! later one replaces the same run of an earlier one) and writes the same
+//! outputs, e.g. to rerun only the runs a change can affect.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -91,6 +94,12 @@ struct Args {
     /// what vision reported, the true crossing and the explorer's vertex.
     #[arg(long)]
     trace: bool,
+    /// Run nothing: join the results of these directories (their
+    /// `results.json`, maps and traces) into `--out`; a run (world,
+    /// strategy, seed, errors) of a later directory replaces the same run
+    /// of an earlier one. Repeat for each directory.
+    #[arg(long, value_name = "DIR")]
+    merge: Vec<PathBuf>,
 }
 
 fn errors_of(a: &Args) -> Result<VisionErrors> {
@@ -244,8 +253,100 @@ fn write(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// The command line as `results.json` records it.
+fn command_line() -> String {
+    std::iter::once("launch/vtm experiment".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `--merge`: the runs of every directory, later ones replacing earlier
+/// ones, with their maps and traces copied into `--out`.
+fn merge(args: &Args) -> Result<Results> {
+    if !args.worlds.is_empty() {
+        bail!("--merge joins results directories and runs nothing: give no worlds");
+    }
+    let out = std::fs::canonicalize(&args.out).ok();
+    let mut runs: Vec<RunResult> = Vec::new();
+    let mut commits: Vec<String> = Vec::new();
+    let mut started: Option<String> = None;
+    let (mut jobs, mut wall_time_s) = (0, 0.0);
+    for dir in &args.merge {
+        if out.is_some() && std::fs::canonicalize(dir).ok() == out {
+            bail!(
+                "--merge {}: it is the --out directory; merge into another one",
+                dir.display()
+            );
+        }
+        let file = dir.join("results.json");
+        let text = std::fs::read_to_string(&file).with_context(|| {
+            format!(
+                "reading {} (--merge takes results directories)",
+                file.display()
+            )
+        })?;
+        let res: Results =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", file.display()))?;
+        if res.format != RESULTS_FORMAT {
+            bail!(
+                "{}: format {:?}, this vtm-experiment reads {RESULTS_FORMAT:?}",
+                file.display(),
+                res.format
+            );
+        }
+        let p = &res.provenance;
+        if !commits.contains(&p.commit) {
+            commits.push(p.commit.clone());
+        }
+        if started.as_ref().is_none_or(|s| p.started < *s) {
+            started = Some(p.started.clone());
+        }
+        jobs = jobs.max(p.jobs);
+        wall_time_s += p.wall_time_s;
+        for r in res.runs {
+            let trace = r.map_file.replacen("maps/", "traces/", 1);
+            for rel in [r.map_file.as_str(), trace.as_str()] {
+                let (from, to) = (dir.join(rel), args.out.join(rel));
+                if rel == r.map_file || from.exists() {
+                    if let Some(parent) = to.parent() {
+                        std::fs::create_dir_all(parent)
+                            .with_context(|| format!("creating {}", parent.display()))?;
+                    }
+                    std::fs::copy(&from, &to).with_context(|| {
+                        format!("copying {} to {}", from.display(), to.display())
+                    })?;
+                }
+            }
+            runs.retain(|o| {
+                (&o.world, &o.strategy, o.seed, o.errors)
+                    != (&r.world, &r.strategy, r.seed, r.errors)
+            });
+            runs.push(r);
+        }
+    }
+    Ok(Results {
+        format: RESULTS_FORMAT.into(),
+        provenance: Provenance {
+            commit: commits.join("+"),
+            started: started.unwrap_or_else(|| "unknown".into()),
+            command: command_line(),
+            jobs,
+            wall_time_s,
+        },
+        runs,
+    })
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
+    if !args.merge.is_empty() {
+        std::fs::create_dir_all(&args.out)
+            .with_context(|| format!("creating {}", args.out.display()))?;
+        let mut results = merge(&args)?;
+        sort_runs(&mut results.runs);
+        return write_outputs(&args, &results);
+    }
     let errors = errors_of(&args)?;
     let camera = CameraModel::load(&args.camera_config)?;
     let root = std::env::current_dir()?;
@@ -295,10 +396,7 @@ fn main() -> Result<()> {
         .num_threads(threads)
         .build()
         .context("starting the worker threads")?;
-    let command = std::iter::once("launch/vtm experiment".to_string())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command = command_line();
     let provenance_start = (commit(), now_utc());
     let tty = std::io::stderr().is_terminal();
     let bar = if tty {
@@ -359,14 +457,7 @@ fn main() -> Result<()> {
         .into_iter()
         .collect::<Result<Vec<RunResult>>>()?;
     bar.finish_and_clear();
-    runs.sort_by(|a, b| {
-        (a.crossings, &a.world, &a.strategy, a.seed).cmp(&(
-            b.crossings,
-            &b.world,
-            &b.strategy,
-            b.seed,
-        ))
-    });
+    sort_runs(&mut runs);
     let results = Results {
         format: RESULTS_FORMAT.into(),
         provenance: Provenance {
@@ -378,11 +469,29 @@ fn main() -> Result<()> {
         },
         runs,
     };
+    write_outputs(&args, &results)
+}
+
+/// Runs in the order of the results files: by size, world, strategy, seed.
+fn sort_runs(runs: &mut [RunResult]) {
+    runs.sort_by(|a, b| {
+        (a.crossings, &a.world, &a.strategy, a.seed).cmp(&(
+            b.crossings,
+            &b.world,
+            &b.strategy,
+            b.seed,
+        ))
+    });
+}
+
+/// `results.json`, `results.md`, the plots, the table on stdout and, with
+/// `--update-readme`, the README block.
+fn write_outputs(args: &Args, results: &Results) -> Result<()> {
     write(
         &args.out.join("results.json"),
         &serde_json::to_string_pretty(&results)?,
     )?;
-    write(&args.out.join("results.md"), &results_markdown(&results))?;
+    write(&args.out.join("results.md"), &results_markdown(results))?;
     let rows = summarise(&results.runs);
     for p in Plot::ALL {
         write(&args.out.join(p.file()), &plot_svg(&rows, p)?)?;
@@ -398,7 +507,7 @@ fn main() -> Result<()> {
     if let Some(readme) = &args.update_readme {
         let text = std::fs::read_to_string(readme)
             .with_context(|| format!("reading {}", readme.display()))?;
-        let block = readme_block(&results, &args.out.display().to_string());
+        let block = readme_block(results, &args.out.display().to_string());
         write(readme, &replace_readme_block(&text, &block, readme)?)?;
         println!("regenerated the experiment table in {}", readme.display());
     }

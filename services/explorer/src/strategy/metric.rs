@@ -959,14 +959,15 @@ impl MetricMap<'_> {
     }
 
     /// A leg driven from `p` by slot `kp` entered `q` by slot `kq`, which
-    /// leads elsewhere only by a guess: a leg that passed `q` unreported
-    /// was linked through it by the exit nearest its bearing (`through`),
-    /// and vision may have shown two exits as one there (seen on a
-    /// generated network with 2% missed crossings, issue 13: the guess took
-    /// an exit 36 degrees off, and the next leg in by that exit from
-    /// another crossing made a false closure). When this leg was measured
-    /// and points along both slots, the guess is undone at both of its
-    /// ends (the other end is driven again) and `q.kq` is free for the leg.
+    /// leads elsewhere only by an inferred link (`Slot::through`): a leg
+    /// that passed a known crossing unreported is linked through it by the
+    /// exits nearest its bearing, and vision may have shown two exits as
+    /// one there (seen on a generated network with 2% missed crossings,
+    /// issue 13: the inference took an exit 36 degrees off, and the next
+    /// leg in by that exit from another crossing made a false closure).
+    /// When this leg was measured and points along both slots, the inferred
+    /// link is undone at both of its ends (the other end's exit is driven
+    /// again) and `q.kq` is free for the leg.
     fn unguess(&mut self, p: usize, kp: usize, q: usize, kq: usize, measured: bool) {
         let s = &self.g.v[q].slots[kq];
         if !measured || !s.through || !self.points_at(p, kp, q) || !self.points_at(q, kq, p) {
