@@ -492,6 +492,11 @@ impl MetricMap<'_> {
             vx.weight += 1.0;
         }
         let measured = [odom[0] - leg.odom_m[0], odom[1] - leg.odom_m[1]];
+        if fresh && !base_seen {
+            if let Some(kv) = kv {
+                self.found_on_edge(u, ku, v, kv, measured);
+            }
+        }
         let driven = self.g.v[u].slots[ku].traversals;
         self.connect(u, ku, v, kv, measured);
         if self.g.v[u].slots[ku].traversals == driven {
@@ -985,6 +990,51 @@ impl MetricMap<'_> {
         }
     }
 
+    /// A leg driven out along a known edge `u.ku -> t` arrived at a new
+    /// crossing `v` nearer than `t`, entering by a slot `kv` that points
+    /// back at `u`, with a free slot pointing on at `t`, where `t`'s end of
+    /// the edge points back at `v`: the edge was recorded by a leg that
+    /// drove through `v` unreported. The edge is split: `u.ku` is left free
+    /// for this leg and `v` is linked on to `t` (an inferred link, undone
+    /// by a measured leg that contradicts it). [`Self::split_through`]
+    /// does this for a vertex that lies near the straight line between the
+    /// two ends; this one also holds where the path bends at `v` (seen on a
+    /// generated tree with 2% missed crossings, issue 13: a corridor
+    /// crossing bending 80 degrees was driven through unreported, found
+    /// 5.4 m off the straight line by the next leg along the edge, and left
+    /// unlinked; the map split into two parts and the run never ended).
+    fn found_on_edge(&mut self, u: usize, ku: usize, v: usize, kv: usize, measured: [f64; 2]) {
+        let Some(t) = self.g.v[u].slots[ku].to.map(|t| self.g.find(t)) else {
+            return;
+        };
+        let (pu, pv, pt) = (self.g.v[u].pos, self.g.v[v].pos, self.g.v[t].pos);
+        if t == u || t == v || dist(pu, pv) >= dist(pu, pt) || !self.points_at(v, kv, u) {
+            return;
+        }
+        let Some(kt) = (0..self.g.v[t].slots.len()).find(|&k| {
+            self.g.v[t].slots[k].to.map(|x| self.g.find(x)) == Some(u) && self.points_at(t, k, v)
+        }) else {
+            return;
+        };
+        let Some(kvt) = self.slot_toward(v, t).filter(|&k| k != kv) else {
+            return;
+        };
+        let whole = self.g.v[u].slots[ku].delta_m;
+        self.g.v[u].slots[ku].unlink();
+        self.g.v[t].slots[kt].unlink();
+        self.link(v, kvt, t, Some(kt), None);
+        if let Some(d) = whole {
+            // The rest of the edge's measured displacement is `v`'s part of
+            // it: the loop the edge closed stays closed for the relaxation
+            // (without it the loop opened, the relaxation moved the vertex
+            // the robot was at by 5 m, and the next arrival was placed at
+            // the wrong neighbour: seen on a generated ring-60).
+            let rest = [d[0] - measured[0], d[1] - measured[1]];
+            self.g.v[v].slots[kvt].measure(rest);
+            self.g.v[t].slots[kt].measure([-rest[0], -rest[1]]);
+        }
+    }
+
     /// A vertex `x` found between the two ends of a known edge splits it:
     /// vision drove through `x` unreported when that edge was recorded.
     fn split_through(&mut self, x: usize) {
@@ -1471,6 +1521,68 @@ mod tests {
             "driven again: {:#?}",
             g2.v[3].slots
         );
+    }
+
+    /// Recorded from the real vision on a generated tree with 2% missed
+    /// crossings (issue 13, `gen-tree-50-s4` seed 2, reports 18-31): the
+    /// leg from A (exits 172, 330, 75) by 330 drove through a corridor
+    /// crossing X unreported and was linked to B (exits 151, 80) 21.8 m
+    /// away. The next leg from B along that edge found X 13.5 m on, its
+    /// way in (262) pointing back at B and its other exit (161) on at A,
+    /// 5.4 m off the straight line from A to B (the path bends 80 degrees
+    /// at X). The edge is split at X (before: the leg was left unlinked,
+    /// the map fell into two parts and the run never ended).
+    #[test]
+    fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [16.7, -53.3],
+            &[(172.0, None), (330.0, Some(1)), (75.0, None)],
+        );
+        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+        g.v[a].slots[1].measure([-19.1, 10.4]);
+        g.v[b].slots[1].measure([19.1, -10.4]);
+        let mut m = Metric::new(MetricConfig {
+            relax: false,
+            ..MetricConfig::default()
+        });
+        let r = report(31, &[161.0], Some(262.0), [10.8, -40.9]);
+        let x = m
+            .arrive(&mut g, leg(b, 80.0, [-2.4, -42.9]), &r, 13.6)
+            .vertex;
+        assert_eq!(x, 2, "a new vertex: {g:#?}");
+        let to = |g: &Graph, v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+        assert_eq!(to(&g, b, 80.0), Some(x), "{:#?}", g.v[b].slots);
+        assert_eq!(to(&g, x, 262.0), Some(b), "{:#?}", g.v[x].slots);
+        assert_eq!(to(&g, x, 161.0), Some(a), "{:#?}", g.v[x].slots);
+        assert_eq!(to(&g, a, 330.0), Some(x), "{:#?}", g.v[a].slots);
+        // The link on to A is inferred, not measured: a measured leg that
+        // contradicts it undoes it.
+        let on = &g.v[x].slots[g.slot_near(x, 161.0, 15.0).unwrap()];
+        assert!(on.through, "{on:?}");
+        // It carries the rest of the edge's measured displacement, so that
+        // the loops the edge closed stay closed.
+        let d = on.delta_m.expect("the rest of the edge");
+        assert!(
+            (d[0] - 5.9).abs() < 1e-9 && (d[1] + 12.4).abs() < 1e-9,
+            "{d:?}"
+        );
+        // A new crossing whose other exit does not lead on toward A (64
+        // degrees off the bearing) is not on the edge: the edge stays.
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [16.7, -53.3],
+            &[(172.0, None), (330.0, Some(1)), (75.0, None)],
+        );
+        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+        let r = report(31, &[100.0], Some(262.0), [10.8, -33.0]);
+        let x = m
+            .arrive(&mut g, leg(b, 80.0, [-2.4, -42.9]), &r, 13.6)
+            .vertex;
+        assert_eq!(to(&g, a, 330.0), Some(b), "{:#?}", g.v[a].slots);
+        assert_eq!(to(&g, x, 100.0), None, "{:#?}", g.v[x].slots);
     }
 
     /// `sharpest_turn` takes the unexplored exit farthest from straight on
