@@ -68,6 +68,18 @@ const DEPARTED_FIT_DEG: f64 = 10.0;
 /// ... next to the one it was sent to and within this of it (degrees).
 const DEPARTED_NEIGHBOUR_DEG: f64 = 60.0;
 
+/// A dead end reported on the straight way from the crossing left to a
+/// known crossing (within this of its bearing, degrees) may be that
+/// crossing seen short of it ([`MetricMap::short_of_crossing`]) up to
+/// this fraction of the way between them, and at most this many metres,
+/// even beyond the drift gate: vision lost the path 7.4 m before a
+/// five-exit crossing, half way along a 16 m edge of a generated lattice
+/// (issue 13), and 7-8 m before three-exit crossings of a generated tree;
+/// most of the early dead ends seen were 4.3-4.7 m short.
+const SHORT_ALONG_DEG: f64 = 15.0;
+const SHORT_LINE_FRAC: f64 = 0.6;
+const SHORT_MAX_M: f64 = 9.0;
+
 /// Tunables of the [`Metric`] (`default`) strategy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -708,10 +720,21 @@ impl MetricMap<'_> {
         for w in self.g.alive() {
             let vw = &self.g.v[w];
             let d = dist(vw.pos, est);
-            if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= gate {
+            let (pw, pu) = (vec2(vw.pos), vec2(up));
+            // On the straight way from `u` to `w` the dead end may be
+            // farther short of `w` than the drift gate.
+            let line = dist(up, vw.pos);
+            let along = dist(up, est) < line
+                && azimuth_diff_deg(bearing_deg(pu, vec2(est)), bearing_deg(pu, pw)).abs()
+                    < SHORT_ALONG_DEG;
+            let reach = if along {
+                gate.max((SHORT_LINE_FRAC * line).min(SHORT_MAX_M))
+            } else {
+                gate
+            };
+            if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= reach {
                 continue;
             }
-            let (pw, pu) = (vec2(vw.pos), vec2(up));
             let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
             let back: Vec<usize> = (0..vw.slots.len())
                 .filter(|&k| azimuth_diff_deg(vw.slots[k].azimuth_deg, to_u).abs() < tol)
@@ -1379,6 +1402,61 @@ mod tests {
             assert_eq!(g.v[a].slots[1].to, Some(dead));
             let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
             assert_eq!(g.v[dead].slots[back].to, Some(west));
+        }
+    }
+
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-50-s4` seed 3 with the sharpest turn first, reports 62
+    /// and 85-86): from crossing A (exits 33, 92, 146, 328, the way in 211)
+    /// the robot drove out at 328 toward crossing B (16 m on, five exits,
+    /// 161 unexplored and pointing back at A) and vision reported a dead end
+    /// (the way in 139) half way, 7.9 m short of B by odometry, beyond the
+    /// drift gate (5.8 m). It is B, seen short of it (before: a vertex of
+    /// its own, a loop left open and the map wrong). A dead end 9.5 m short
+    /// of B stays a vertex of its own.
+    #[test]
+    fn a_dead_end_half_way_along_the_way_to_a_known_crossing_is_that_crossing() {
+        for too_far in [false, true] {
+            let mut g = Graph::default();
+            let a = vertex(
+                &mut g,
+                [63.0, -48.1],
+                &[
+                    (33.0, None),
+                    (92.0, None),
+                    (146.0, None),
+                    (328.0, None),
+                    (211.0, None),
+                ],
+            );
+            let b = vertex(
+                &mut g,
+                [55.8, -33.7],
+                &[
+                    (93.0, None),
+                    (161.0, None),
+                    (212.0, None),
+                    (321.0, None),
+                    (273.0, None),
+                ],
+            );
+            let mut m = Metric::new(MetricConfig::default());
+            let at = if too_far {
+                [59.5, -42.5]
+            } else {
+                [58.8, -41.0]
+            };
+            let r = report(86, &[], Some(139.0), at);
+            let placed = m.arrive(&mut g, leg(a, 328.0, [63.0, -48.1]), &r, 8.2);
+            if too_far {
+                assert_eq!(placed.vertex, 2, "{g:#?}");
+                assert_eq!(g.v[b].slots[1].to, None, "{:#?}", g.v[b].slots);
+                continue;
+            }
+            assert_eq!(placed.vertex, b, "{g:#?}");
+            assert!(placed.short_of_m.is_some());
+            assert_eq!(g.v[a].slots[3].to, Some(b), "{:#?}", g.v[a].slots);
+            assert_eq!(g.v[b].slots[1].to, Some(a), "{:#?}", g.v[b].slots);
         }
     }
 
