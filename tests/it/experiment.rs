@@ -37,6 +37,20 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["format"], "vtm-experiment/1");
+    // The provenance names the commit the binary was built from, as git
+    // names the checkout it was built in (run here, where it was built).
+    let head = Command::new("git")
+        .current_dir(root())
+        .args(["rev-parse", "--short", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    let commit = results["provenance"]["commit"].as_str().unwrap();
+    if let Some(head) = head {
+        assert!(commit.starts_with(&head), "{commit} against HEAD {head}");
+        assert!(!commit.contains("built;"), "{commit}");
+    }
     let runs = results["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2);
     for r in runs {

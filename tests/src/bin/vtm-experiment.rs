@@ -224,16 +224,22 @@ fn git(args: &[&str]) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
+/// The commit the runs' code was built from (`tests/build.rs`); when the
+/// working directory is a checkout at another commit, that one is named
+/// too (a binary copied away for a long evaluation runs in a checkout
+/// that has moved on).
 fn commit() -> String {
+    let built = env!("VTM_BUILD_COMMIT");
     let Some(head) = git(&["rev-parse", "--short", "HEAD"]) else {
-        return "unknown (not a git checkout)".into();
+        return built.to_string();
     };
     let dirty =
         git(&["status", "--porcelain", "--untracked-files=no"]).is_some_and(|s| !s.is_empty());
-    if dirty {
-        format!("{head}-dirty")
+    let here = if dirty { format!("{head}-dirty") } else { head };
+    if here == built {
+        here
     } else {
-        head
+        format!("{built} (built; run in a checkout at {here})")
     }
 }
 

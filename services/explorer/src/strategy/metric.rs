@@ -11,7 +11,8 @@
 //! lost the path a few metres short of it) becomes that crossing, and a
 //! dead end reported short of a known crossing, out along its exit back to
 //! the crossing left, is that crossing (the edge is linked and the robot
-//! drives back). A leg that arrives far off the unexplored exit it was
+//! drives back; on the straight way between the two up to 9 m short, past
+//! the drift gate). A leg that arrives far off the unexplored exit it was
 //! sent to and along another one left by that other one. Along a
 //! known edge the way in is that edge's slot, whatever its azimuth (a
 //! crossing first reported short of its centre shows its exits tens of
@@ -22,7 +23,10 @@
 //! passed known crossings unreported (missed crossing) is linked through
 //! them when their exits point along it; a vertex found later between the
 //! two ends of an edge splits it (the crossing was missed when the edge was
-//! recorded); a leg whose exits do not point at each other is left
+//! recorded), and so does a new crossing a leg along a known edge finds
+//! before its end, its exits pointing back and on, however the path bends
+//! there (the part on keeps the rest of the edge's measured displacement);
+//! a leg whose exits do not point at each other is left
 //! unexplored once and driven again. Straight-through degree-2 reports are
 //! driven on as possible spurious crossings ([`Strategy::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
