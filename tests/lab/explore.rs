@@ -590,7 +590,9 @@ fn generated(sim: &SimConfig) -> Generated {
 /// no report contradicts: the map's `confidence` carries that risk). With
 /// 6% of the crossings driven through unreported: at most 28 wrong, at
 /// most 3 asserted (36 and 14 before long edges driven once were driven
-/// again, `verify_long_legs`). Measured: 4 and 1, 19 and 13, 26 and 3.
+/// again, `verify_long_legs`). Measured: 4 and 1, 19 and 13, 21 and 3 (26
+/// and 3 before a crossing found along a known edge split it however the
+/// path bends).
 /// With the sharpest turn first (`exit_order`, not the default): 0 and 0,
 /// 28 and 15, 23 and 7; rings are driven once instead of twice, so a
 /// missed crossing on the ring leaves only `verify_long_legs` to find it
@@ -601,8 +603,12 @@ fn generated(sim: &SimConfig) -> Generated {
 /// said so). Never more than 1 correct map with a doubt.
 /// Before pose relaxation and the fusion of phantom exits: 10 and 33
 /// wrong. Bars catch regressions; issue 13 wants 0. Mean traversals below
-/// 2.1 per path, every run counted: none 1.65, typical 2.02, miss 2.03 (with
-/// the sharpest turn first 1.56, 1.98 and 1.74).
+/// 2.1 per path, every run counted: none 1.65, typical 2.10, miss 1.95 (with
+/// the sharpest turn first, when last measured, 1.56, 1.98 and 1.74). The
+/// typical figure is at its bar: one wrong ring-60 run (world seed 2, run
+/// seed 2) drives 1231 traversals before its routing bound ends it (223
+/// before the split), sent on every visit to a dead end along a phantom
+/// exit linked to a crossing; left for now.
 #[test]
 fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     let miss = VisionErrors::by_name("miss").expect("the miss mode");
