@@ -1616,13 +1616,18 @@ mod tests {
     /// the map fell into two parts and the run never ended).
     #[test]
     fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
-        let mut g = Graph::default();
-        let a = vertex(
-            &mut g,
-            [16.7, -53.3],
-            &[(172.0, None), (330.0, Some(1)), (75.0, None)],
-        );
-        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+        // A and B, the edge between them recorded by the leg through X.
+        let edge = || {
+            let mut g = Graph::default();
+            let a = vertex(
+                &mut g,
+                [16.7, -53.3],
+                &[(172.0, None), (330.0, Some(1)), (75.0, None)],
+            );
+            let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+            (g, a, b)
+        };
+        let (mut g, a, b) = edge();
         g.v[a].slots[1].measure([-19.1, 10.4]);
         g.v[b].slots[1].measure([19.1, -10.4]);
         let mut m = Metric::new(MetricConfig {
@@ -1652,13 +1657,7 @@ mod tests {
         );
         // A new crossing whose other exit does not lead on toward A (64
         // degrees off the bearing) is not on the edge: the edge stays.
-        let mut g = Graph::default();
-        let a = vertex(
-            &mut g,
-            [16.7, -53.3],
-            &[(172.0, None), (330.0, Some(1)), (75.0, None)],
-        );
-        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+        let (mut g, a, b) = edge();
         let r = report(31, &[100.0], Some(262.0), [10.8, -33.0]);
         let x = m
             .arrive(&mut g, leg(b, 80.0, [-2.4, -42.9]), &r, 13.6)
