@@ -72,6 +72,14 @@ const DEPARTED_FIT_DEG: f64 = 10.0;
 /// ... next to the one it was sent to and within this of it (degrees).
 const DEPARTED_NEIGHBOUR_DEG: f64 = 60.0;
 
+/// An arrival this close to a known vertex (a fraction of the drift gate)
+/// is associated with it even with three exits unpaired
+/// ([`MetricMap::associate`]): a crossing seen from another side shows a
+/// curved path's exit tens of degrees off, beyond the matching tolerance
+/// (seen on a generated lattice, issue 13: 192 and 230 degrees for one
+/// exit, 0.8 m apart, and the crossing mapped twice).
+const CLOSE_GATE_FRAC: f64 = 0.3;
+
 /// A dead end reported on the straight way from the crossing left to a
 /// known crossing (within this of its bearing, degrees) may be that
 /// crossing seen short of it ([`MetricMap::short_of_crossing`]) up to
@@ -647,8 +655,9 @@ impl MetricMap<'_> {
     }
 
     /// The known vertex an arrival at `est` is, if any: within the drift
-    /// gate, exits matching up to two (a dropped and a phantom exit), the
-    /// nearest in gate units with a penalty per mismatched exit.
+    /// gate, exits matching up to two (a dropped and a phantom exit; three
+    /// within [`CLOSE_GATE_FRAC`] of the gate), the nearest in gate units
+    /// with a penalty per mismatched exit.
     fn associate(
         &self,
         u: usize,
@@ -673,7 +682,8 @@ impl MetricMap<'_> {
             } else {
                 self.assign(w, &seen, None).1
             };
-            if mism > 2 {
+            let allowed = if d < CLOSE_GATE_FRAC * gate { 3 } else { 2 };
+            if mism > allowed {
                 continue;
             }
             let score = d / gate + 0.25 * mism as f64;
@@ -740,19 +750,16 @@ impl MetricMap<'_> {
                 continue;
             }
             let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
-            let back: Vec<usize> = (0..vw.slots.len())
-                .filter(|&k| azimuth_diff_deg(vw.slots[k].azimuth_deg, to_u).abs() < tol)
-                .collect();
-            let [k] = back[..] else { continue };
+            let Some(k) = self.only_slot_toward(w, to_u) else {
+                continue;
+            };
             let s = &vw.slots[k];
             let fits = s.to.is_none_or(|t| self.g.find(t) == u)
                 && self.g.v[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
                 && azimuth_diff_deg(s.azimuth_deg, en).abs() < self.cfg.match_tol_deg
                 && azimuth_diff_deg(s.azimuth_deg, to_est).abs() < tol;
-            let toward_w: Vec<usize> = (0..self.g.v[u].slots.len())
-                .filter(|&j| self.points_at(u, j, w))
-                .collect();
-            if fits && toward_w == [ku] && best.is_none_or(|(bd, ..)| d < bd) {
+            let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
+            if fits && toward_w == Some(ku) && best.is_none_or(|(bd, ..)| d < bd) {
                 best = Some((d, w, k));
             }
         }
@@ -790,13 +797,27 @@ impl MetricMap<'_> {
         if azimuth_diff_deg(seen[i], bearing_deg(vec2(est), px)).abs() >= tol {
             return false;
         }
-        let back = bearing_deg(px, vec2(est));
-        let toward: Vec<&Slot> = self.g.v[x]
+        self.only_slot_toward(x, bearing_deg(px, vec2(est)))
+            .and_then(|k| self.g.v[x].slots[k].to)
+            .is_some_and(|t| self.g.find(t) == w)
+    }
+
+    /// The one slot of `x` that may lead toward the bearing `b`: the
+    /// nearest to it within the geometry tolerance, when every other slot
+    /// is off by more than the matching tolerance and by `precision_deg`
+    /// more than that one (else either may be the path that way). Exits 60
+    /// degrees apart leave the next one about 35 off when one points
+    /// straight (seen on a generated lattice, issue 13: 5 and 37 degrees).
+    fn only_slot_toward(&self, x: usize, b: f64) -> Option<usize> {
+        let off: Vec<f64> = self.g.v[x]
             .slots
             .iter()
-            .filter(|s| azimuth_diff_deg(s.azimuth_deg, back).abs() < tol)
+            .map(|s| azimuth_diff_deg(s.azimuth_deg, b).abs())
             .collect();
-        matches!(toward[..], [s] if s.to.map(|t| self.g.find(t)) == Some(w))
+        let k = (0..off.len()).min_by(|&i, &j| off[i].total_cmp(&off[j]))?;
+        let clear = self.cfg.match_tol_deg.max(off[k] + self.cfg.precision_deg);
+        (off[k] < self.cfg.geometry_tol_deg && (0..off.len()).all(|j| j == k || off[j] >= clear))
+            .then_some(k)
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
@@ -1252,6 +1273,46 @@ mod tests {
         assert_eq!(g.v[c2].slots[0].to, Some(c3));
     }
 
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-50-s4` seed 2 with the exits ordered by turn and
+    /// outward, reports 104 and 112): a crossing reported from the west as
+    /// 79, 192 and the way in 272, then from the east, 0.8 m from it, as
+    /// 155, 230, 277 and the way in 79. One of its exits showed 38 degrees
+    /// apart (its path curves), beyond the matching tolerance: three
+    /// azimuths unpaired. So close, it is the same vertex (before: a second
+    /// vertex, never merged, and the map wrong); 2.6 m away (beyond 0.3 of
+    /// the drift gate, 1.9 m) it is not.
+    #[test]
+    fn a_crossing_reported_very_close_is_the_same_vertex_with_three_exits_unpaired() {
+        for farther in [false, true] {
+            let mut g = Graph::default();
+            let west = vertex(&mut g, [63.0, 4.3], &[(88.0, Some(1)), (275.0, None)]);
+            let c = vertex(
+                &mut g,
+                [78.9, 4.2],
+                &[(79.0, None), (192.0, Some(2)), (272.0, Some(west))],
+            );
+            vertex(
+                &mut g,
+                [71.7, -8.1],
+                &[(33.0, Some(c)), (81.0, None), (278.0, None)],
+            );
+            let east = vertex(&mut g, [92.9, 5.2], &[(266.0, None), (210.0, None)]);
+            let mut m = Metric::new(MetricConfig::default());
+            let at = if farther { [81.2, 5.5] } else { [79.7, 4.2] };
+            let r = report(112, &[155.0, 230.0, 277.0], Some(79.0), at);
+            let placed = m.arrive(&mut g, leg(east, 266.0, [92.9, 5.2]), &r, 13.3);
+            if farther {
+                assert_eq!(placed.vertex, 4, "{g:#?}");
+                continue;
+            }
+            assert_eq!(placed.vertex, c, "{g:#?}");
+            assert_eq!(g.v[c].slots[0].to, Some(east), "{:#?}", g.v[c].slots);
+            assert_eq!(g.v[east].slots[0].to, Some(c), "{:#?}", g.v[east].slots);
+            assert_eq!(g.v[c].slots[2].to, Some(west), "{:#?}", g.v[c].slots);
+        }
+    }
+
     /// Recorded from the real vision on a held-out generated lattice
     /// (issue 13, `gen-lattice-40-s5` seed 1, reports 6 and 7): sent to
     /// the exit at 311 degrees of a crossing with exits at 30, 275 and 311
@@ -1461,6 +1522,53 @@ mod tests {
             assert!(placed.short_of_m.is_some());
             assert_eq!(g.v[a].slots[3].to, Some(b), "{:#?}", g.v[a].slots);
             assert_eq!(g.v[b].slots[1].to, Some(a), "{:#?}", g.v[b].slots);
+        }
+    }
+
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-40-s4` seed 1, reports 89-90, exits ordered away from
+    /// the first vertex): from crossing A (exits 27, 90, 149, 276, 345) the
+    /// robot drove out at 27 toward crossing B (14.7 m on, five exits, 201
+    /// unexplored and pointing back at A) and vision reported a dead end
+    /// 4 m short of B. A's exit at 345 is 37 degrees off the bearing to B,
+    /// inside the geometry tolerance but not a second way there (before:
+    /// the dead end became a 41st vertex and the map was wrong). An exit
+    /// of A within the matching tolerance of that bearing still is.
+    #[test]
+    fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_crossing() {
+        for second_way in [false, true] {
+            let mut g = Graph::default();
+            let a_slots = [
+                27.0,
+                90.0,
+                149.0,
+                276.0,
+                if second_way { 352.0 } else { 345.0 },
+            ];
+            let a_slots: Vec<(f64, Option<usize>)> = a_slots.iter().map(|&z| (z, None)).collect();
+            let a = vertex(&mut g, [50.5, 17.6], &a_slots);
+            let b = vertex(
+                &mut g,
+                [56.0, 31.3],
+                &[
+                    (33.0, None),
+                    (88.0, None),
+                    (201.0, None),
+                    (273.0, None),
+                    (338.0, None),
+                ],
+            );
+            let mut m = Metric::new(MetricConfig::default());
+            let r = report(90, &[], Some(203.0), [54.7, 27.5]);
+            let placed = m.arrive(&mut g, leg(a, 27.0, [50.5, 17.6]), &r, 10.8);
+            if second_way {
+                assert_eq!(placed.vertex, 2, "{g:#?}");
+                continue;
+            }
+            assert_eq!(placed.vertex, b, "{g:#?}");
+            assert!(placed.short_of_m.is_some());
+            assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
+            assert_eq!(g.v[b].slots[2].to, Some(a), "{:#?}", g.v[b].slots);
         }
     }
 
