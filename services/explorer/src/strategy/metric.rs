@@ -164,7 +164,17 @@ pub enum ExitOrder {
     /// one loop unclosed (lattice-50 seed 3, 51 vertices) where random
     /// order had none.
     SharpestTurn,
+    /// The exit that turns sharpest and points farthest away from the
+    /// first crossing first, the two angles weighted 3 to 1
+    /// ([`TURN_OUTWARD_WEIGHT`]), ties at random: side branches before the
+    /// way on, and the map grown outward, leaving the exits that point
+    /// back toward explored ground to be closed from their other side.
+    TurnAndOutward,
 }
+
+/// The weight of pointing away from the first crossing against turning
+/// sharply in [`ExitOrder::TurnAndOutward`].
+pub const TURN_OUTWARD_WEIGHT: f64 = 0.25;
 
 impl Default for MetricConfig {
     fn default() -> Self {
@@ -247,7 +257,7 @@ impl Strategy for Metric {
         self.cfg.precision_deg
     }
 
-    /// By [`MetricConfig::exit_order`]; uniform where the way in is unknown.
+    /// By [`MetricConfig::exit_order`].
     fn choose(
         &self,
         g: &Graph,
@@ -257,15 +267,33 @@ impl Strategy for Metric {
         entry_deg: Option<f64>,
         _since_base_s: f64,
     ) -> usize {
-        let Some(en) = entry_deg.filter(|_| self.cfg.exit_order == ExitOrder::SharpestTurn) else {
-            return super::uniform(rng, open);
+        let az = |k: usize| g.v[at].slots[k].azimuth_deg;
+        // How sharp a turn from straight on (degrees; 180 back the way in).
+        let turn = |k: usize| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
+        let score: Box<dyn Fn(usize) -> f64> = match self.cfg.exit_order {
+            ExitOrder::Random => return super::uniform(rng, open),
+            ExitOrder::SharpestTurn if entry_deg.is_none() => return super::uniform(rng, open),
+            ExitOrder::SharpestTurn => Box::new(turn),
+            ExitOrder::TurnAndOutward => {
+                let (here, first) = (g.v[at].pos, g.v[g.find(0)].pos);
+                // How far the exit points away from the first crossing
+                // (degrees; 180 straight away, 0 at the first crossing).
+                let outward = move |k: usize| {
+                    if dist(here, first) < 1.0 {
+                        return 0.0;
+                    }
+                    azimuth_diff_deg(az(k), bearing_deg(vec2(here), vec2(first))).abs()
+                };
+                Box::new(move |k| {
+                    TURN_OUTWARD_WEIGHT * outward(k) + (1.0 - TURN_OUTWARD_WEIGHT) * turn(k)
+                })
+            }
         };
-        let turn = |k: usize| azimuth_diff_deg(g.v[at].slots[k].azimuth_deg, en + 180.0).abs();
-        let sharpest = open.iter().map(|&k| turn(k)).fold(0.0, f64::max);
+        let best = open.iter().map(|&k| score(k)).fold(f64::MIN, f64::max);
         let first: Vec<usize> = open
             .iter()
             .copied()
-            .filter(|&k| turn(k) >= sharpest - 1e-9)
+            .filter(|&k| score(k) >= best - 1e-9)
             .collect();
         super::uniform(rng, &first)
     }
@@ -1825,5 +1853,38 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let k = sharpest.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
         assert_eq!(g.v[first].slots[k].azimuth_deg, 270.0);
+    }
+
+    /// Turn and outward: of two exits turning equally sharply, the one
+    /// pointing away from the first crossing first; a gentler turn
+    /// pointing away loses to both.
+    #[test]
+    fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first() {
+        use rand::SeedableRng;
+        let mut g = Graph::default();
+        let first = vertex(&mut g, [0.0, 0.0], &[(0.0, None)]);
+        let east = vertex(&mut g, [15.0, 20.0], &[(270.0, None)]);
+        let at = vertex(
+            &mut g,
+            [0.0, 20.0],
+            &[
+                (90.0, Some(east)),
+                (0.0, None),
+                (180.0, None),
+                (300.0, None),
+            ],
+        );
+        assert_eq!(first, 0);
+        let open = g.unexplored(at);
+        assert_eq!(open, vec![1, 2, 3]);
+        let m = Metric::new(MetricConfig {
+            exit_order: ExitOrder::TurnAndOutward,
+            ..MetricConfig::default()
+        });
+        for seed in 0..20 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            // Came in from the east: north and south both turn 90 degrees.
+            assert_eq!(m.choose(&g, &mut rng, at, &open, Some(90.0), 0.0), 1);
+        }
     }
 }
