@@ -758,7 +758,7 @@ impl MetricMap<'_> {
         }
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let tol = self.cfg.geometry_tol_deg;
-        let mut best: Option<(f64, usize, usize)> = None;
+        let mut best: Option<(f64, usize, Option<usize>, f64)> = None;
         for w in self.g.alive() {
             let vw = &self.g.v[w];
             let d = dist(vw.pos, est);
@@ -778,20 +778,36 @@ impl MetricMap<'_> {
                 continue;
             }
             let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
-            let Some(k) = self.only_slot_toward(w, to_u) else {
-                continue;
+            // The way back to `u`: a slot of `w`, or an exit of `w` refuted
+            // (vision, sent there, did not find it; the dead end came
+            // along it).
+            let (k, az, to) = match self.only_slot_toward(w, to_u) {
+                Some(k) => (Some(k), vw.slots[k].azimuth_deg, vw.slots[k].to),
+                None => match self.refuted_toward(w, to_u) {
+                    Some(a) => (None, a, None),
+                    None => continue,
+                },
             };
-            let s = &vw.slots[k];
-            let fits = s.to.is_none_or(|t| self.g.find(t) == u)
+            let fits = to.is_none_or(|t| self.g.find(t) == u)
                 && self.g.v[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
-                && azimuth_diff_deg(s.azimuth_deg, en).abs() < self.cfg.match_tol_deg
-                && azimuth_diff_deg(s.azimuth_deg, to_est).abs() < tol;
+                && azimuth_diff_deg(az, en).abs() < self.cfg.match_tol_deg
+                && azimuth_diff_deg(az, to_est).abs() < tol;
             let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
             if fits && toward_w == Some(ku) && best.is_none_or(|(bd, ..)| d < bd) {
-                best = Some((d, w, k));
+                best = Some((d, w, k, az));
             }
         }
-        let (_, w, k) = best?;
+        let (_, w, k, az) = best?;
+        let k = k.unwrap_or_else(|| {
+            tracing::info!(
+                vertex = w,
+                azimuth = az,
+                "a dead end short of a crossing along an exit refuted there: the exit is back"
+            );
+            self.g.unrefute(w, az, self.cfg.precision_deg);
+            self.g.v[w].slots.push(Slot::new(az));
+            self.g.v[w].slots.len() - 1
+        });
         self.link(u, ku, w, Some(k), None);
         let pw = self.g.v[w].pos;
         Some((w, [est[0] - pw[0], est[1] - pw[1]]))
@@ -828,6 +844,26 @@ impl MetricMap<'_> {
         self.only_slot_toward(x, bearing_deg(px, vec2(est)))
             .and_then(|k| self.g.v[x].slots[k].to)
             .is_some_and(|t| self.g.find(t) == w)
+    }
+
+    /// An exit of `x` refuted toward the bearing `b` (the nearest within
+    /// the geometry tolerance) when no slot of `x` may lead that way: every
+    /// slot off by more than the matching tolerance and by `precision_deg`
+    /// more than it.
+    fn refuted_toward(&self, x: usize, b: f64) -> Option<f64> {
+        let off = |a: f64| azimuth_diff_deg(a, b).abs();
+        let a = self.g.v[x]
+            .refuted
+            .iter()
+            .copied()
+            .min_by(|p, q| off(*p).total_cmp(&off(*q)))?;
+        let clear = self.cfg.match_tol_deg.max(off(a) + self.cfg.precision_deg);
+        (off(a) < self.cfg.geometry_tol_deg
+            && self.g.v[x]
+                .slots
+                .iter()
+                .all(|s| off(s.azimuth_deg) >= clear))
+        .then_some(a)
     }
 
     /// The one slot of `x` that may lead toward the bearing `b`: the
@@ -1597,6 +1633,60 @@ mod tests {
             assert!(placed.short_of_m.is_some());
             assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
             assert_eq!(g.v[b].slots[2].to, Some(a), "{:#?}", g.v[b].slots);
+        }
+    }
+
+    /// Recorded from the real vision on a generated lattice (issue 13,
+    /// `gen-lattice-40-s4` seed 1 with the exits ordered by turn and
+    /// outward, report 90): crossing B's exit at 201 degrees, toward A, was
+    /// refuted (vision, sent there, did not find it). Later, from A by its
+    /// exit at 25, vision reported a dead end 3.5 m short of B, its way in
+    /// at 203. The dead end is B and the exit is back (before: a 41st
+    /// vertex, the map wrong). Without the refuted exit the dead end stays
+    /// a vertex of its own.
+    #[test]
+    fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing() {
+        for refuted in [true, false] {
+            let mut g = Graph::default();
+            let a = vertex(
+                &mut g,
+                [47.92, 16.76],
+                &[
+                    (25.0, None),
+                    (91.0, Some(2)),
+                    (150.0, None),
+                    (334.0, Some(3)),
+                    (275.0, Some(2)),
+                ],
+            );
+            let b = vertex(
+                &mut g,
+                [53.8, 29.79],
+                &[
+                    (32.0, Some(2)),
+                    (273.0, Some(3)),
+                    (336.0, Some(3)),
+                    (88.0, Some(2)),
+                ],
+            );
+            vertex(&mut g, [0.0, 100.0], &[(180.0, None)]);
+            vertex(&mut g, [100.0, 0.0], &[(270.0, None)]);
+            if refuted {
+                g.v[b].refuted.push(201.0);
+            }
+            let mut m = Metric::new(MetricConfig::default());
+            let r = report(91, &[], Some(203.3), [54.75, 27.49]);
+            let placed = m.arrive(&mut g, leg(a, 25.1, [50.51, 17.59]), &r, 10.8);
+            if !refuted {
+                assert_eq!(placed.vertex, 4, "{g:#?}");
+                continue;
+            }
+            assert_eq!(placed.vertex, b, "{g:#?}");
+            assert!(placed.short_of_m.is_some());
+            let back = g.slot_near(b, 201.0, 1.0).expect("the exit is back");
+            assert_eq!(g.v[b].slots[back].to, Some(a), "{:#?}", g.v[b].slots);
+            assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
+            assert!(g.v[b].refuted.is_empty(), "{:?}", g.v[b].refuted);
         }
     }
 
