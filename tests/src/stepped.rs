@@ -71,7 +71,7 @@ impl RunConfig {
 }
 
 /// One crossing report compared with the world.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ReportCheck {
     /// Simulated time of the report, seconds.
     pub time_s: f64,
