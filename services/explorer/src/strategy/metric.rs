@@ -169,6 +169,17 @@ pub enum ExitOrder {
     /// ([`TURN_OUTWARD_WEIGHT`]), ties at random: side branches before the
     /// way on, and the map grown outward, leaving the exits that point
     /// back toward explored ground to be closed from their other side.
+    /// Not the default: in the graph simulator (generated worlds, seeds
+    /// 1-6, 10-60 crossings, 648 runs, over the correct maps) it drives
+    /// 1.54 traversals per path against 1.61 at random with drift only (5
+    /// wrong maps against 17), but gives more wrong maps with the typical
+    /// vision errors (81 against 63) and with missed crossings (79 against
+    /// 62). With real vision on world seed 4 (90 runs, as the issue 13
+    /// set) it is 0 of 90 wrong and 1.58 per path against 1.61: rings 1.85
+    /// to 1.58, but gardens 1.65 to 1.72, grids 1.28 to 1.32 and trees 1.89
+    /// to 1.92 (the simulator's gains there do not carry over). Its first
+    /// real-vision runs found the three lattice faults fixed in
+    /// `only_slot_toward`, `CLOSE_GATE_FRAC` and `refuted_toward`.
     TurnAndOutward,
 }
 
