@@ -178,8 +178,8 @@ pub enum ExitOrder {
     /// set) it is 0 of 90 wrong and 1.58 per path against 1.61: rings 1.85
     /// to 1.58, but gardens 1.65 to 1.72, grids 1.28 to 1.32 and trees 1.89
     /// to 1.92 (the simulator's gains there do not carry over). Its first
-    /// real-vision runs found the three lattice faults fixed in
-    /// `only_slot_toward`, `CLOSE_GATE_FRAC` and `refuted_toward`.
+    /// real-vision runs found the two lattice faults fixed by
+    /// `CLOSE_GATE_FRAC` and `refuted_toward`.
     TurnAndOutward,
 }
 
@@ -881,8 +881,9 @@ impl MetricMap<'_> {
     /// nearest to it within the geometry tolerance, when every other slot
     /// is off by more than the matching tolerance and by `precision_deg`
     /// more than that one (else either may be the path that way). Exits 60
-    /// degrees apart leave the next one about 35 off when one points
-    /// straight (seen on a generated lattice, issue 13: 5 and 37 degrees).
+    /// degrees apart, as on a lattice, leave the next one 35-40 off when
+    /// one points straight: inside the geometry tolerance, yet not a
+    /// second way.
     fn only_slot_toward(&self, x: usize, b: f64) -> Option<usize> {
         let off: Vec<f64> = self.g.v[x]
             .slots
@@ -1600,15 +1601,16 @@ mod tests {
         }
     }
 
-    /// Recorded from the real vision on a generated lattice (issue 13,
-    /// `gen-lattice-40-s4` seed 1, reports 89-90, exits ordered away from
-    /// the first vertex): from crossing A (exits 27, 90, 149, 276, 345) the
-    /// robot drove out at 27 toward crossing B (14.7 m on, five exits, 201
-    /// unexplored and pointing back at A) and vision reported a dead end
-    /// 4 m short of B. A's exit at 345 is 37 degrees off the bearing to B,
-    /// inside the geometry tolerance but not a second way there (before:
-    /// the dead end became a 41st vertex and the map was wrong). An exit
-    /// of A within the matching tolerance of that bearing still is.
+    /// Built from the reports of a generated lattice (issue 13,
+    /// `gen-lattice-40-s4` seed 1, reports 89-90, a trial exit order): from
+    /// crossing A (exits reported at 27, 90, 149, 276, 345) the robot drove
+    /// out at 27 toward crossing B (14.7 m on, five exits, 201 unexplored
+    /// and pointing back at A) and vision reported a dead end 4 m short of
+    /// B. An exit of A 37 degrees off the bearing to B, inside the geometry
+    /// tolerance, is not a second way there; one within the matching
+    /// tolerance still is. (In that run A's exit had a mean of 334 degrees,
+    /// outside the tolerance anyway, and the map went wrong because B's
+    /// exit toward A had been refuted: the test after next.)
     #[test]
     fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_crossing() {
         for second_way in [false, true] {
