@@ -868,13 +868,17 @@ impl MetricMap<'_> {
             .iter()
             .copied()
             .min_by(|p, q| off(*p).total_cmp(&off(*q)))?;
-        let clear = self.cfg.match_tol_deg.max(off(a) + self.cfg.precision_deg);
-        (off(a) < self.cfg.geometry_tol_deg
-            && self.g.v[x]
-                .slots
-                .iter()
-                .all(|s| off(s.azimuth_deg) >= clear))
-        .then_some(a)
+        self.alone_toward(off(a), self.g.v[x].slots.iter().map(|s| off(s.azimuth_deg)))
+            .then_some(a)
+    }
+
+    /// Whether a way `off_k` degrees off a bearing is the only one that
+    /// way, the others `others` degrees off it: within the geometry
+    /// tolerance, every other beyond the matching tolerance and
+    /// `precision_deg` farther off than it.
+    fn alone_toward(&self, off_k: f64, mut others: impl Iterator<Item = f64>) -> bool {
+        let clear = self.cfg.match_tol_deg.max(off_k + self.cfg.precision_deg);
+        off_k < self.cfg.geometry_tol_deg && others.all(|o| o >= clear)
     }
 
     /// The one slot of `x` that may lead toward the bearing `b`: the
@@ -891,9 +895,8 @@ impl MetricMap<'_> {
             .map(|s| azimuth_diff_deg(s.azimuth_deg, b).abs())
             .collect();
         let k = (0..off.len()).min_by(|&i, &j| off[i].total_cmp(&off[j]))?;
-        let clear = self.cfg.match_tol_deg.max(off[k] + self.cfg.precision_deg);
-        (off[k] < self.cfg.geometry_tol_deg && (0..off.len()).all(|j| j == k || off[j] >= clear))
-            .then_some(k)
+        let others = (0..off.len()).filter(|&j| j != k).map(|j| off[j]);
+        self.alone_toward(off[k], others).then_some(k)
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
