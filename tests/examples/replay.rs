@@ -1,17 +1,21 @@
 //! Replays `vtm-experiment --trace` traces through the explorer alone.
-//! Every crossing report of a run, in order, goes to a fresh explorer (the
-//! default strategy) with the run's seed. The vertex it places each report at is compared with
-//! the one the run recorded. The explorer's decisions are a function of
-//! the reports it gets. So a changed explorer that places every report as
-//! recorded would have driven the same run, with the same traversals and
-//! the same map. This checks an explorer change against recorded runs
-//! without running vision again. It checks up to the first difference
-//! only: after it, the replayed explorer would have sent the robot
-//! elsewhere.
+//! A run's inputs (`NAME.inputs.json` beside the trace `NAME.json`: every
+//! report the explorer got, in order, exit-unavailable answers and
+//! injected errors included) go to a fresh explorer (the default
+//! strategy) with the run's seed, through the same service shell and
+//! payload conversions as in the run (`vtm_tests::stepped::replay_input`).
+//! The vertex it is at after each is compared with the one the run
+//! recorded. The explorer's decisions are a function of its inputs. So a
+//! changed explorer that places every input as recorded would have driven
+//! the same run, with the same traversals and the same map. This checks
+//! an explorer change against recorded runs without running vision again.
+//! It checks up to the first difference only: after it, the replayed
+//! explorer would have sent the robot elsewhere.
 //!
-//! Limits: a trace holds the crossing reports. It does not hold vision's
-//! exit-unavailable answers or injected errors. A run with either may show
-//! a difference the real run would not: run that one again.
+//! Traces written before the inputs were recorded hold only the crossing
+//! reports vision made. They are replayed from those, which is exact only
+//! for a run without exit-unavailable answers and injected errors: the
+//! line says "reports only".
 //!
 //! `cargo run --release -p vtm-tests --example replay -- [--exit-order ORDER] TRACE.json...`
 //! (the seed is the last number of the file name, as `vtm-experiment`
@@ -21,8 +25,9 @@
 use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
+use vtm_explorer::service::ServiceState;
 use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfig};
-use vtm_tests::stepped::ReportCheck;
+use vtm_tests::stepped::{replay_input, ExplorerInput, ReportCheck};
 
 fn main() -> Result<()> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -35,6 +40,8 @@ fn main() -> Result<()> {
             .map_err(|e| anyhow!("--exit-order {order}: {e}"))?;
         args.drain(i..i + 2);
     }
+    // A trace's inputs are read beside it (`traces/*.json` lists both).
+    args.retain(|a| !a.ends_with(".inputs.json"));
     if args.is_empty() {
         bail!(
             "usage: replay [--exit-order ORDER] TRACE.json... (vtm-experiment --trace writes them)"
@@ -42,13 +49,13 @@ fn main() -> Result<()> {
     }
     let mut differ = 0;
     for file in &args {
-        let (n, first) = replay(Path::new(file), cfg)?;
+        let (n, first, what) = replay(Path::new(file), cfg)?;
         match first {
-            None => println!("{file}: same ({n} reports)"),
+            None => println!("{file}: same ({n} {what})"),
             Some((i, recorded, replayed)) => {
                 differ += 1;
                 println!(
-                    "{file}: first difference at report {i} of {n}: recorded vertex {recorded:?}, replayed {replayed:?}"
+                    "{file}: first difference at {i} of {n} {what}: recorded vertex {recorded:?}, replayed {replayed:?}"
                 );
             }
         }
@@ -63,12 +70,9 @@ fn main() -> Result<()> {
 
 type Difference = (usize, Option<usize>, Option<usize>);
 
-/// The number of reports and the first one placed differently, if any.
-fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>)> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
-    let reports: Vec<ReportCheck> = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a vtm-experiment trace", file.display()))?;
+/// The number of inputs, the first one placed differently (if any) and
+/// what was replayed.
+fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, &'static str)> {
     let seed: u64 = file
         .file_stem()
         .and_then(|s| s.to_str())
@@ -81,6 +85,27 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>)>
             )
         })?;
     let mut explorer = Explorer::new(ExplorerConfig::Default(cfg), seed);
+    let inputs = file.with_extension("inputs.json");
+    if inputs.exists() {
+        let text = std::fs::read_to_string(&inputs)
+            .with_context(|| format!("reading {}", inputs.display()))?;
+        let inputs: Vec<ExplorerInput> = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a vtm-experiment trace's inputs", file.display()))?;
+        let mut shell = ServiceState::new("replay", &explorer)
+            .map_err(|e| anyhow!("a fresh explorer's state: {e}"))?;
+        for (i, input) in inputs.iter().enumerate() {
+            replay_input(&mut explorer, &mut shell, input);
+            if explorer.at_vertex() != input.vertex {
+                let d = (i, input.vertex, explorer.at_vertex());
+                return Ok((inputs.len(), Some(d), "inputs"));
+            }
+        }
+        return Ok((inputs.len(), None, "inputs"));
+    }
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let reports: Vec<ReportCheck> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a vtm-experiment trace", file.display()))?;
     for (i, r) in reports.iter().enumerate() {
         explorer.on_crossing(&CrossingObs {
             seq: i as u64 + 1,
@@ -91,8 +116,9 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>)>
             time_ns: (r.time_s * 1e9) as u64,
         });
         if explorer.at_vertex() != r.vertex {
-            return Ok((reports.len(), Some((i, r.vertex, explorer.at_vertex()))));
+            let d = (i, r.vertex, explorer.at_vertex());
+            return Ok((reports.len(), Some(d), "reports only"));
         }
     }
-    Ok((reports.len(), None))
+    Ok((reports.len(), None, "reports only"))
 }

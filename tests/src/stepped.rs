@@ -94,6 +94,32 @@ pub struct ReportCheck {
     pub base_seen: bool,
 }
 
+/// One crossing report as the explorer got it, in order. Unlike
+/// [`ReportCheck`] these include vision's exit-unavailable answers and the
+/// false crossings injection made, and leave out the reports injection
+/// kept from the explorer: fed in order to a fresh explorer with the run's
+/// seed and strategy ([`replay_input`]), they repeat the run's decisions
+/// exactly (the `replay` example).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ExplorerInput {
+    /// Simulated time the explorer got it, ns.
+    pub now_ns: u64,
+    pub report: CrossingReport,
+    /// The explorer's vertex after it (its internal id).
+    pub vertex: Option<usize>,
+}
+
+/// Gives `input` to `explorer` as the run gave it (the same payload
+/// conversions and service shell): the decision, and whether it says the
+/// exploration is complete.
+pub fn replay_input(
+    explorer: &mut Explorer,
+    shell: &mut ServiceState,
+    input: &ExplorerInput,
+) -> (Option<Decision>, bool) {
+    exchange(explorer, shell, &input.report, input.now_ns)
+}
+
 /// The outcome of one stepped run.
 #[derive(Debug, Clone)]
 pub struct RunOutcome {
@@ -115,6 +141,8 @@ pub struct RunOutcome {
     pub render_s: f64,
     pub vision_s: f64,
     pub reports: Vec<ReportCheck>,
+    /// Every report the explorer got, in order.
+    pub inputs: Vec<ExplorerInput>,
     /// The vision errors injected.
     pub injected: InjectedCounts,
 }
@@ -226,6 +254,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let sub_dt = dt / cfg.substeps.max(1) as f64;
     let mut frames = 0u64;
     let mut reports = Vec::new();
+    let mut inputs = Vec::new();
     let mut complete = false;
     let mut t_s = 0.0;
     let (mut render_s, mut vision_s) = (0.0, 0.0);
@@ -280,6 +309,11 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                 Route::Explorer(rep) => {
                     let (d, done) = exchange(&mut explorer, &mut shell, &rep, now_ns);
                     complete |= done;
+                    inputs.push(ExplorerInput {
+                        now_ns,
+                        report: rep,
+                        vertex: explorer.at_vertex(),
+                    });
                     if let Some(d) = d.and_then(|d| inject.to_vision(d)) {
                         genav.on_decision(&d);
                     }
@@ -293,6 +327,11 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             let dr = genav.dead_reckoning_m();
             if let Some(rep) = inject.poll(traversing, dr, odom, compass, now_ns) {
                 complete |= exchange(&mut explorer, &mut shell, &rep, now_ns).1;
+                inputs.push(ExplorerInput {
+                    now_ns,
+                    report: rep,
+                    vertex: explorer.at_vertex(),
+                });
             }
         }
         robot.set_vel(out.steering.forward_mps);
@@ -319,6 +358,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         render_s,
         vision_s,
         reports,
+        inputs,
         injected: inject.counts,
     }
 }
@@ -361,6 +401,44 @@ mod tests {
             out.reports.iter().all(|r| r.distance_m < 1.5),
             "{:?}",
             out.reports
+        );
+    }
+
+    /// A run's recorded inputs are all the explorer got: fed in order to a
+    /// fresh explorer with the run's seed, through a fresh service shell,
+    /// they place it at the recorded vertex after each and end in the
+    /// run's map and traversals, on `default` (its first 300 s) with missed and false
+    /// crossings injected (which a trace of vision's reports misses).
+    #[test]
+    fn a_runs_inputs_replay_it_exactly_with_injected_errors() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/default.toml");
+        let world = World::load(std::path::Path::new(path)).unwrap();
+        let mut cfg = RunConfig::new(StrategyKind::Default, 3);
+        cfg.max_sim_s = 300.0;
+        cfg.errors = VisionErrors {
+            miss_p: 0.3,
+            spurious_p: 0.2,
+            ..VisionErrors::NONE
+        };
+        let out = run(&world, &CameraModel::default(), &cfg);
+        assert!(
+            out.injected.missed > 0 && out.injected.spurious > 0,
+            "{:?}",
+            out.injected
+        );
+        // Missed reports never reached the explorer; false ones did.
+        let given = out.reports.iter().filter(|r| r.vertex.is_some()).count();
+        assert!(out.inputs.len() > given, "{} inputs", out.inputs.len());
+        let mut explorer = Explorer::new(ExplorerConfig::new(cfg.strategy), cfg.seed);
+        let mut shell = ServiceState::new("replay", &explorer).unwrap();
+        for (i, input) in out.inputs.iter().enumerate() {
+            replay_input(&mut explorer, &mut shell, input);
+            assert_eq!(explorer.at_vertex(), input.vertex, "input {i}");
+        }
+        assert_eq!(explorer.progress().traversals, out.traversals);
+        assert_eq!(
+            serde_json::to_string(&explorer.map()).unwrap(),
+            serde_json::to_string(&out.map).unwrap()
         );
     }
 

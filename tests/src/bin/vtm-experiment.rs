@@ -91,7 +91,10 @@ struct Args {
     #[arg(long)]
     verbose: bool,
     /// Also write `DIR/traces/*.json`: every crossing report of a run with
-    /// what vision reported, the true crossing and the explorer's vertex.
+    /// what vision reported, the true crossing and the explorer's vertex;
+    /// and `DIR/traces/*.inputs.json`: every report the explorer got, in
+    /// order (exit-unavailable answers and injected errors included), for
+    /// the `replay` example.
     #[arg(long)]
     trace: bool,
     /// Run nothing: join the results of these directories (their
@@ -161,6 +164,9 @@ fn run_one(
             job.world.name, job.strategy_name, job.seed
         ));
         let text = serde_json::to_string(&out.reports).context("serialising a trace")?;
+        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+        let file = file.with_extension("inputs.json");
+        let text = serde_json::to_string(&out.inputs).context("serialising a trace's inputs")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
     }
     let w = &job.world.world;
@@ -312,7 +318,8 @@ fn merge(args: &Args) -> Result<Results> {
         wall_time_s += p.wall_time_s;
         for r in res.runs {
             let trace = r.map_file.replacen("maps/", "traces/", 1);
-            for rel in [r.map_file.as_str(), trace.as_str()] {
+            let inputs = trace.replacen(".json", ".inputs.json", 1);
+            for rel in [r.map_file.as_str(), trace.as_str(), inputs.as_str()] {
                 let (from, to) = (dir.join(rel), args.out.join(rel));
                 if rel == r.map_file || from.exists() {
                     if let Some(parent) = to.parent() {
