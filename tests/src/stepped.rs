@@ -404,31 +404,6 @@ mod tests {
         );
     }
 
-    /// A crossing re-detected at its mouth, after an approach that saw its
-    /// disc short of it and drove on, is not reported from a guessed
-    /// centre: the robot follows the path until a frame sees the disc, and
-    /// reports only crossings a frame saw, at their centres (generated
-    /// grid, 50 crossings, world seed 6, run seed 1, crossing C: before,
-    /// the approach drove 5 m toward a centre guessed 2 m off the path,
-    /// reported three wrong exits 2.8 m from the crossing, found none of
-    /// them, and the run ended there; now C is passed unreported, a missed
-    /// crossing for the explorer, and the next one is reported).
-    #[test]
-    fn a_crossing_no_frame_saw_is_not_reported_and_the_robot_stays_on_the_path() {
-        let world = vtm_worldgen::generate(vtm_worldgen::Kind::Grid, 50, 6)
-            .unwrap()
-            .world;
-        let mut cfg = RunConfig::new(StrategyKind::Default, 1);
-        cfg.max_sim_s = 150.0;
-        let out = run(&world, &CameraModel::default(), &cfg);
-        assert!(out.reports.len() >= 2, "{:?}", out.reports);
-        for r in &out.reports {
-            assert!(r.distance_m < 1.0, "{r:?}");
-            assert_eq!(r.exits_reported, r.exits_true, "{r:?}");
-            assert!(r.max_azimuth_error_deg < 10.0, "{r:?}");
-        }
-    }
-
     /// A run's recorded inputs are all the explorer got: fed in order to a
     /// fresh explorer with the run's seed, through a fresh service shell,
     /// they place it at the recorded vertex after each and end in the

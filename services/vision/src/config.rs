@@ -152,13 +152,6 @@ pub struct VisionConfig {
     pub centre_tolerance_m: f64,
     /// Give up driving to the centre after this much extra distance, m.
     pub approach_max_m: f64,
-    /// Until a frame has seen the crossing's disc, the approach drives
-    /// toward the centre guessed at detection (ahead on the frame's path
-    /// centreline) for at most this far, m; beyond it the robot follows
-    /// the path instead, and a crossing no frame saw is not reported (a
-    /// branch at the crossing's mouth can pull that centreline, and the
-    /// guess, off the path).
-    pub approach_unseen_m: f64,
     /// Turning gain on the compass error, rad/s per degree.
     pub turn_gain_radps_per_deg: f64,
     /// Turning speed limits, rad/s.
@@ -302,7 +295,6 @@ impl Default for VisionConfig {
             approach_mps: 0.3,
             centre_tolerance_m: 0.08,
             approach_max_m: 6.0,
-            approach_unseen_m: 1.5,
             turn_gain_radps_per_deg: 0.02,
             turn_max_radps: 0.7,
             turn_min_radps: 0.08,
@@ -375,7 +367,6 @@ impl VisionConfig {
             ("approach_mps", self.approach_mps),
             ("centre_tolerance_m", self.centre_tolerance_m),
             ("approach_max_m", self.approach_max_m),
-            ("approach_unseen_m", self.approach_unseen_m),
             ("turn_gain_radps_per_deg", self.turn_gain_radps_per_deg),
             ("turn_max_radps", self.turn_max_radps),
             ("turn_tolerance_deg", self.turn_tolerance_deg),

@@ -66,9 +66,6 @@ impl Approach {
         }
         let dist = c.norm();
         let travelled = (pos - self.start).norm();
-        // No frame has seen the crossing's disc: the centre is the guess
-        // made at detection.
-        let unseen = self.tracker.centre_frames() == 0;
         if dist <= core.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > core.cfg.approach_max_m
         {
             // Only the way on measured: no crossing to report (the
@@ -76,16 +73,8 @@ impl Approach {
             // ahead whose disc, first seen at the top of the view, put the
             // centre short of it. Traversing resumes with detection armed
             // again, so that crossing is detected and measured in full.
-            // Nor is a crossing no frame saw reported: its exits would be
-            // measured around a guess (seen on a generated grid: re-detected
-            // at a crossing's mouth, the guess lay 2 m off the path).
             let crossing = |m: &CrossingMeasurement| m.base_seen || !straight_on(core, m);
-            return match self
-                .tracker
-                .finish(&params)
-                .filter(|_| !unseen)
-                .filter(crossing)
-            {
+            return match self.tracker.finish(&params).filter(crossing) {
                 Some(m) => report(core, t, m),
                 None => {
                     tracing::info!("crossing not confirmed: resuming path traversing");
@@ -96,16 +85,6 @@ impl Approach {
                     )
                 }
             };
-        }
-        if unseen && travelled > core.cfg.approach_unseen_m {
-            // Still unseen: follow the path, not the guess.
-            let steering =
-                core.steer_traverse(&t.feats, core.cfg.approach_mps, behaviour::APPROACH);
-            let out = StepOutput {
-                steering,
-                ..Default::default()
-            };
-            return (Phase::Approach(self), out);
         }
         let ang = c.y.atan2(c.x);
         let v = (core.cfg.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
