@@ -27,7 +27,7 @@ use std::path::Path;
 use anyhow::{anyhow, bail, Context, Result};
 use vtm_explorer::service::ServiceState;
 use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfig};
-use vtm_tests::stepped::{replay_input, ExplorerInput, ReportCheck};
+use vtm_tests::stepped::{inputs_file, replay_input, ExplorerInput, ReportCheck};
 
 fn main() -> Result<()> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -85,7 +85,7 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
             )
         })?;
     let mut explorer = Explorer::new(ExplorerConfig::Default(cfg), seed);
-    let inputs = file.with_extension("inputs.json");
+    let inputs = inputs_file(file);
     if inputs.exists() {
         let text = std::fs::read_to_string(&inputs)
             .with_context(|| format!("reading {}", inputs.display()))?;

@@ -307,13 +307,8 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             match inject.on_report(&rep) {
                 Route::Vision(d) => genav.on_decision(&d),
                 Route::Explorer(rep) => {
-                    let (d, done) = exchange(&mut explorer, &mut shell, &rep, now_ns);
+                    let (d, done) = give(&mut explorer, &mut shell, rep, now_ns, &mut inputs);
                     complete |= done;
-                    inputs.push(ExplorerInput {
-                        now_ns,
-                        report: rep,
-                        vertex: explorer.at_vertex(),
-                    });
                     if let Some(d) = d.and_then(|d| inject.to_vision(d)) {
                         genav.on_decision(&d);
                     }
@@ -326,12 +321,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
             let traversing = matches!(genav.phase(), Phase::Traverse(_));
             let dr = genav.dead_reckoning_m();
             if let Some(rep) = inject.poll(traversing, dr, odom, compass, now_ns) {
-                complete |= exchange(&mut explorer, &mut shell, &rep, now_ns).1;
-                inputs.push(ExplorerInput {
-                    now_ns,
-                    report: rep,
-                    vertex: explorer.at_vertex(),
-                });
+                complete |= give(&mut explorer, &mut shell, rep, now_ns, &mut inputs).1;
             }
         }
         robot.set_vel(out.steering.forward_mps);
@@ -361,6 +351,30 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         inputs,
         injected: inject.counts,
     }
+}
+
+/// [`exchange`], recording the report in `inputs` (every report the
+/// explorer gets goes through here, so the run's inputs are complete).
+fn give(
+    explorer: &mut Explorer,
+    shell: &mut ServiceState,
+    report: CrossingReport,
+    now_ns: u64,
+    inputs: &mut Vec<ExplorerInput>,
+) -> (Option<Decision>, bool) {
+    let out = exchange(explorer, shell, &report, now_ns);
+    inputs.push(ExplorerInput {
+        now_ns,
+        report,
+        vertex: explorer.at_vertex(),
+    });
+    out
+}
+
+/// The file beside a trace that holds the run's [`ExplorerInput`]s:
+/// `NAME.inputs.json` for `NAME.json`.
+pub fn inputs_file(trace: &std::path::Path) -> std::path::PathBuf {
+    trace.with_extension("inputs.json")
 }
 
 /// What the processes exchange: vision's payload in, the explorer's payload

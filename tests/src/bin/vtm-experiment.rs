@@ -165,7 +165,7 @@ fn run_one(
         ));
         let text = serde_json::to_string(&out.reports).context("serialising a trace")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
-        let file = file.with_extension("inputs.json");
+        let file = vtm_tests::stepped::inputs_file(&file);
         let text = serde_json::to_string(&out.inputs).context("serialising a trace's inputs")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
     }
@@ -318,8 +318,9 @@ fn merge(args: &Args) -> Result<Results> {
         wall_time_s += p.wall_time_s;
         for r in res.runs {
             let trace = r.map_file.replacen("maps/", "traces/", 1);
-            let inputs = trace.replacen(".json", ".inputs.json", 1);
-            for rel in [r.map_file.as_str(), trace.as_str(), inputs.as_str()] {
+            let inputs = vtm_tests::stepped::inputs_file(Path::new(&trace));
+            let inputs = inputs.to_string_lossy();
+            for rel in [r.map_file.as_str(), trace.as_str(), &inputs] {
                 let (from, to) = (dir.join(rel), args.out.join(rel));
                 if rel == r.map_file || from.exists() {
                     if let Some(parent) = to.parent() {
