@@ -418,6 +418,30 @@ mod tests {
         );
     }
 
+    /// A crossing detected again at its mouth, after an approach that saw
+    /// its disc short of it and drove on, is approached along the path
+    /// driven, not along the frame's centreline that a branch pulls aside
+    /// (generated grid, 50 crossings, world seed 6, run seed 1, the second
+    /// crossing: before, the approach drove 5 m toward a centre guessed 2 m
+    /// off the path, reported three wrong exits 2.8 m from the crossing,
+    /// found none of them, and the run ended there). Every report is made
+    /// at a crossing and claims no exit the crossing lacks.
+    #[test]
+    fn a_crossing_detected_again_at_its_mouth_is_reported_at_its_centre() {
+        let world = vtm_worldgen::generate(vtm_worldgen::Kind::Grid, 50, 6)
+            .unwrap()
+            .world;
+        let mut cfg = RunConfig::new(StrategyKind::Default, 1);
+        cfg.max_sim_s = 150.0;
+        let out = run(&world, &CameraModel::default(), &cfg);
+        assert!(out.reports.len() >= 3, "{:?}", out.reports);
+        for r in &out.reports {
+            assert!(r.distance_m < 1.0, "{r:?}");
+            assert!(r.exits_reported <= r.exits_true, "{r:?}");
+            assert!(r.max_azimuth_error_deg < 10.0, "{r:?}");
+        }
+    }
+
     /// A run's recorded inputs are all the explorer got: fed in order to a
     /// fresh explorer with the run's seed, through a fresh service shell,
     /// they place it at the recorded vertex after each and end in the

@@ -152,6 +152,15 @@ pub struct VisionConfig {
     pub centre_tolerance_m: f64,
     /// Give up driving to the centre after this much extra distance, m.
     pub approach_max_m: f64,
+    /// An approach detected within this distance of where the last one
+    /// ended with no crossing to report (its centre estimate fell short)
+    /// takes its centreline from the path driven, not from the frame, m;
+    /// 0: never. So near the crossing's mouth, a branch that pulls the
+    /// frame's path centreline aside cannot lead the centre search, nor the
+    /// centre guessed at detection, off the path.
+    pub redetect_within_m: f64,
+    /// That centreline is fitted on this much of the path last driven, m.
+    pub redetect_line_m: f64,
     /// Turning gain on the compass error, rad/s per degree.
     pub turn_gain_radps_per_deg: f64,
     /// Turning speed limits, rad/s.
@@ -295,6 +304,8 @@ impl Default for VisionConfig {
             approach_mps: 0.3,
             centre_tolerance_m: 0.08,
             approach_max_m: 6.0,
+            redetect_within_m: 4.0,
+            redetect_line_m: 5.0,
             turn_gain_radps_per_deg: 0.02,
             turn_max_radps: 0.7,
             turn_min_radps: 0.08,
@@ -367,6 +378,7 @@ impl VisionConfig {
             ("approach_mps", self.approach_mps),
             ("centre_tolerance_m", self.centre_tolerance_m),
             ("approach_max_m", self.approach_max_m),
+            ("redetect_line_m", self.redetect_line_m),
             ("turn_gain_radps_per_deg", self.turn_gain_radps_per_deg),
             ("turn_max_radps", self.turn_max_radps),
             ("turn_tolerance_deg", self.turn_tolerance_deg),
@@ -400,6 +412,7 @@ impl VisionConfig {
             ("turn_min_radps", self.turn_min_radps),
             ("depart_m", self.depart_m),
             ("measure_min_ahead_m", self.measure_min_ahead_m),
+            ("redetect_within_m", self.redetect_within_m),
             ("exit_check_reach_m", self.exit_check_reach_m),
             ("inhibit_s", self.inhibit_s),
             ("inhibit_m", self.inhibit_m),

@@ -45,7 +45,9 @@ pub struct ExitParams {
 }
 
 /// Principal axis of a point set: (unit axis, sd along, sd across, mean).
-fn principal_axis(pts: &[Vector2<f64>]) -> Option<(Vector2<f64>, f64, f64, Vector2<f64>)> {
+pub(crate) fn principal_axis(
+    pts: &[Vector2<f64>],
+) -> Option<(Vector2<f64>, f64, f64, Vector2<f64>)> {
     if pts.len() < 3 {
         return None;
     }

@@ -118,6 +118,9 @@ pub(crate) struct Core {
     pub searches: u64,
     /// Raw odometry to one continuous frame across odometry restarts.
     pub anchor: OdomAnchor,
+    /// Where the last approach ended without a crossing to report
+    /// (odometry frame).
+    pub unconfirmed: Option<Vector2<f64>>,
 }
 
 impl Core {
@@ -150,6 +153,7 @@ impl Core {
             turn_rate: TurnRate::default(),
             searches: 0,
             anchor: OdomAnchor::new(),
+            unconfirmed: None,
         }
     }
 

@@ -68,6 +68,13 @@ pub struct GenavState {
     measured_compass_deg: f64,
     searches: u64,
     trail: Vec<Vector2<f64>>,
+    /// Where the last approach ended with no crossing to report (absent
+    /// in a state written before it was kept).
+    #[serde(default)]
+    unconfirmed: Option<Vector2<f64>>,
+    /// Consecutive frames of a narrower path (absent before it was kept).
+    #[serde(default)]
+    narrowings: u32,
 }
 
 impl GenavState {
@@ -126,6 +133,8 @@ impl Genav {
             measured_compass_deg: c.measured_compass_deg,
             searches: c.searches,
             trail: c.trail.iter().copied().collect(),
+            unconfirmed: c.unconfirmed,
+            narrowings: c.detect.narrowings,
         }
     }
 
@@ -151,6 +160,8 @@ impl Genav {
         c.measured_compass_deg = s.measured_compass_deg;
         c.searches = s.searches;
         c.trail = s.trail.into_iter().collect();
+        c.unconfirmed = s.unconfirmed;
+        c.detect.narrowings = s.narrowings;
         c.turn_rate.clear();
     }
 

@@ -228,6 +228,10 @@ fn the_phase_keeps_the_state_file_format() {
         "target_deg": 90.0, "started_ns": null, "settle": 2, "report": report
     }});
     saved["seq"] = json!(3);
+    // Kept since: where the last approach ended unconfirmed, the count of
+    // narrower frames.
+    let obj = saved.as_object_mut().unwrap();
+    assert!(obj.remove("unconfirmed").is_some() && obj.remove("narrowings").is_some());
     let st: GenavState = serde_json::from_value(saved).expect("old state loads");
     assert_eq!(st.mode(), behaviour::TURN);
     let mut g = Genav::new(VisionConfig::default(), camera());

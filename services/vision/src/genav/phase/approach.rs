@@ -4,11 +4,15 @@
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 use vtm_geom::geometry::azimuth_diff_deg;
 use vtm_shared::payloads::{behaviour, MAX_EXITS};
 
 use super::{drive, stop, Phase, Traverse, Wait};
-use crate::crossing::{analyze_frame, AnalysisParams, CrossingMeasurement, CrossingTracker};
+use crate::crossing::tracker::principal_axis;
+use crate::crossing::{
+    analyze_frame, AnalysisParams, CrossingMeasurement, CrossingTracker, OdomPose,
+};
 use crate::genav::core::{Core, Tick};
 use crate::genav::io::{CrossingReport, StepOutput};
 
@@ -19,6 +23,10 @@ pub struct Approach {
     pub tracker: Box<CrossingTracker>,
     pub start: Vector2<f64>,
     pub measuring: bool,
+    /// The approach centreline in the odometry frame (a point, a unit
+    /// direction) when it comes from the path driven rather than the frame.
+    #[serde(default)]
+    pub line: Option<(Vector2<f64>, Vector2<f64>)>,
 }
 
 impl Approach {
@@ -33,7 +41,16 @@ impl Approach {
         } else {
             core.geo.far_m.min(feats.reach_m + 1.0) - 0.5
         };
-        let (a, b) = centreline(t);
+        // Detected again just after an approach that ended unconfirmed: at
+        // the crossing's mouth, where a branch can pull the frame's
+        // centreline aside. The path driven up to here is the way in.
+        let line = core
+            .unconfirmed
+            .filter(|u| (u - t.pos()).norm() < core.cfg.redetect_within_m)
+            .and_then(|_| trail_line(&core.trail, core.cfg.redetect_line_m));
+        let (a, b) = line
+            .and_then(|l| line_in_robot(&t.odom, l))
+            .unwrap_or_else(|| centreline(t));
         tracker.set_fallback_centre(t.odom.to_odom(Vector2::new(fx, a + b * fx)), w);
         tracing::debug!(
             departures = core.detect.departures,
@@ -44,6 +61,7 @@ impl Approach {
             tracker: Box::new(tracker),
             start: t.pos(),
             measuring: true,
+            line,
         }
     }
 
@@ -78,6 +96,7 @@ impl Approach {
                 Some(m) => report(core, t, m),
                 None => {
                     tracing::info!("crossing not confirmed: resuming path traversing");
+                    core.unconfirmed = Some(pos);
                     core.reset_detection();
                     (
                         Phase::Traverse(Traverse::default()),
@@ -94,7 +113,10 @@ impl Approach {
 
     /// Analyses `t`'s frame for the crossing and adds it to the measurements.
     fn measure(&mut self, core: &mut Core, t: &Tick) {
-        let (a, b) = centreline(t);
+        let (a, b) = self
+            .line
+            .and_then(|l| line_in_robot(&t.odom, l))
+            .unwrap_or_else(|| centreline(t));
         let params = AnalysisParams {
             line_a_m: a,
             line_b: b,
@@ -144,6 +166,48 @@ fn centreline(t: &Tick) -> (f64, f64) {
     }
 }
 
+/// The line `(point, unit direction)` of the last `reach_m` of `trail`
+/// (odometry frame), directed the way it was driven, when it is straight.
+fn trail_line(
+    trail: &VecDeque<Vector2<f64>>,
+    reach_m: f64,
+) -> Option<(Vector2<f64>, Vector2<f64>)> {
+    let last = *trail.back()?;
+    let mut pts = Vec::new();
+    for q in trail.iter().rev() {
+        pts.push(*q);
+        if (q - last).norm() >= reach_m {
+            break;
+        }
+    }
+    let first = *pts.last()?;
+    if (first - last).norm() < 0.5 * reach_m {
+        return None;
+    }
+    let (axis, along, across, mean) = principal_axis(&pts)?;
+    if across > 0.25 * along {
+        return None;
+    }
+    let dir = if axis.dot(&(last - first)) >= 0.0 {
+        axis
+    } else {
+        -axis
+    };
+    Some((mean, dir))
+}
+
+/// Line `(point, direction)` of the odometry frame as `y = a + b x` in the
+/// robot frame at `odom`, when it runs ahead (not across the view).
+fn line_in_robot(odom: &OdomPose, (p, d): (Vector2<f64>, Vector2<f64>)) -> Option<(f64, f64)> {
+    let pr = odom.to_robot(p);
+    let dr = odom.to_robot(p + d) - pr;
+    if dr.x < 0.5 {
+        return None;
+    }
+    let b = dr.y / dr.x;
+    Some((pr.y - b * pr.x, b))
+}
+
 /// At the centre: the crossing report of measurement `m`, then waiting.
 fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutput) {
     core.seq += 1;
@@ -168,4 +232,54 @@ fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutp
     };
     core.last_measurement = Some(m);
     Wait::report(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points every 5 cm from `a` to `b`.
+    fn driven(a: Vector2<f64>, b: Vector2<f64>) -> VecDeque<Vector2<f64>> {
+        let n = ((b - a).norm() / 0.05).round() as usize;
+        (0..=n)
+            .map(|k| a + (b - a) * (k as f64 / n as f64))
+            .collect()
+    }
+
+    #[test]
+    fn the_path_driven_gives_the_centreline_ahead_in_the_robot_frame() {
+        // Driven east along y = 1 to x = 8; the robot there has turned 20
+        // degrees left (toward a branch), so the way on lies 20 degrees to
+        // its right: y = -tan(20 deg) x through the robot.
+        let trail = driven(Vector2::new(0.0, 1.0), Vector2::new(8.0, 1.0));
+        let (p, d) = trail_line(&trail, 5.0).expect("a straight trail");
+        assert!((p.y - 1.0).abs() < 1e-9 && p.x > 3.0 && p.x < 8.0, "{p:?}");
+        assert!((d - Vector2::new(1.0, 0.0)).norm() < 1e-9, "{d:?}");
+        let odom = OdomPose {
+            x_m: 8.0,
+            y_m: 1.0,
+            heading_rad: 20f64.to_radians(),
+            session: 1,
+        };
+        let (a, b) = line_in_robot(&odom, (p, d)).expect("ahead");
+        assert!(a.abs() < 1e-9, "{a}");
+        assert!((b + 20f64.to_radians().tan()).abs() < 1e-9, "{b}");
+        // Facing back along it, the line is not ahead.
+        let back = OdomPose {
+            heading_rad: std::f64::consts::PI,
+            ..odom
+        };
+        assert_eq!(line_in_robot(&back, (p, d)), None);
+    }
+
+    #[test]
+    fn a_bent_or_short_trail_gives_no_line() {
+        // 2.5 m east, then 2.5 m north: no straight way in.
+        let mut trail = driven(Vector2::new(0.0, 0.0), Vector2::new(2.5, 0.0));
+        trail.extend(driven(Vector2::new(2.5, 0.0), Vector2::new(2.5, 2.5)));
+        assert_eq!(trail_line(&trail, 5.0), None);
+        let short = driven(Vector2::new(0.0, 0.0), Vector2::new(2.0, 0.0));
+        assert_eq!(trail_line(&short, 5.0), None);
+        assert_eq!(trail_line(&VecDeque::new(), 5.0), None);
+    }
 }

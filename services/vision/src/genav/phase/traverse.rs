@@ -54,6 +54,7 @@ impl Traverse {
         {
             core.last_departure = None;
             let approach = Approach::detected(core, t);
+            core.unconfirmed = None;
             return approach.step(core, t);
         }
         let out = core.traverse_output(feats);
