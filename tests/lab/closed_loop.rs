@@ -231,6 +231,7 @@ fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
         tracker: Box::new(tracker),
         start: at,
         measuring: true,
+        line: None,
     }));
     let mut src = GtRenderer::new(&w, &cam, 5);
     let mut t = 0.0;
