@@ -32,7 +32,8 @@ use crate::inject::{InjectedCounts, Injector, Route};
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct RunConfig {
-    pub strategy: StrategyKind,
+    /// The explorer's strategy and its tunables.
+    pub explorer: ExplorerConfig,
     pub seed: u64,
     /// Camera frames per simulated second.
     pub fps: f64,
@@ -54,9 +55,10 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// The strategy `strategy` with its default tunables.
     pub fn new(strategy: StrategyKind, seed: u64) -> Self {
         RunConfig {
-            strategy,
+            explorer: ExplorerConfig::new(strategy),
             seed,
             fps: 15.0,
             substeps: 4,
@@ -242,7 +244,7 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     );
     robot.enable_motors(true);
     let mut genav = Genav::new(cfg.vision.clone(), *camera);
-    let mut explorer = Explorer::new(ExplorerConfig::new(cfg.strategy), cfg.seed);
+    let mut explorer = Explorer::new(cfg.explorer, cfg.seed);
     let mut shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed);
     let compass_err = CompassErrorModel::noise(cfg.compass_noise_deg);
@@ -467,7 +469,7 @@ mod tests {
         // Missed reports never reached the explorer; false ones did.
         let given = out.reports.iter().filter(|r| r.vertex.is_some()).count();
         assert!(out.inputs.len() > given, "{} inputs", out.inputs.len());
-        let mut explorer = Explorer::new(ExplorerConfig::new(cfg.strategy), cfg.seed);
+        let mut explorer = Explorer::new(cfg.explorer, cfg.seed);
         let mut shell = ServiceState::new("replay", &explorer).unwrap();
         for (i, input) in out.inputs.iter().enumerate() {
             replay_input(&mut explorer, &mut shell, input);

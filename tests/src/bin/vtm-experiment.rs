@@ -26,7 +26,8 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use vtm_explorer::StrategyKind;
+use vtm_explorer::store::load_config;
+use vtm_explorer::{ExplorerConfig, StrategyKind};
 use vtm_tests::experiment::{
     expand_world, plot_svg, readme_block, replace_readme_block, results_markdown, summarise,
     table_markdown, Plot, Provenance, Results, RunResult, WorldEntry, RESULTS_FORMAT,
@@ -52,7 +53,11 @@ struct Args {
     /// First seed.
     #[arg(long, default_value_t = 1)]
     first_seed: u64,
-    /// Strategies to compare (`paper`, `default`).
+    /// Strategies to compare (`paper`, `default`), each with its default
+    /// tunables or as `STRATEGY:FILE` with those of FILE (a TOML file of
+    /// the strategy's config fields, as the explorer service's `--config`;
+    /// absent ones keep their default). Such runs are named `STRATEGY:STEM`
+    /// (STEM the file's name without extension) in the results.
     #[arg(long, value_delimiter = ',', default_value = "paper,default")]
     strategies: Vec<String>,
     /// Vision errors injected on top of the real vision, by name: none,
@@ -133,10 +138,37 @@ fn errors_of(a: &Args) -> Result<VisionErrors> {
     Ok(e)
 }
 
+/// A `--strategies` entry: `STRATEGY` with its default tunables, or
+/// `STRATEGY:FILE` with those of FILE, named `STRATEGY:STEM`.
+fn strategy_of(spec: &str) -> Result<(String, ExplorerConfig)> {
+    let (kind, file) = match spec.split_once(':') {
+        Some((kind, file)) => (kind, Some(Path::new(file))),
+        None => (spec, None),
+    };
+    let kind: StrategyKind = kind
+        .parse()
+        .with_context(|| format!("--strategies {spec:?}"))?;
+    let cfg = load_config(kind, file).with_context(|| format!("--strategies {spec:?}"))?;
+    let name = match file {
+        None => spec.to_string(),
+        Some(f) => {
+            let stem = f
+                .file_stem()
+                .map(|s| s.to_string_lossy())
+                .unwrap_or_default();
+            if stem.is_empty() {
+                bail!("--strategies {spec:?}: no file name after the colon");
+            }
+            format!("{}:{stem}", spec.split_once(':').map_or(spec, |p| p.0))
+        }
+    };
+    Ok((name, cfg))
+}
+
 /// One run to do.
 struct Job<'a> {
     world: &'a WorldEntry,
-    strategy: StrategyKind,
+    explorer: ExplorerConfig,
     strategy_name: String,
     seed: u64,
 }
@@ -147,7 +179,8 @@ fn run_one(
     args: &Args,
     errors: VisionErrors,
 ) -> Result<RunResult> {
-    let mut cfg = RunConfig::new(job.strategy, job.seed);
+    let mut cfg = RunConfig::new(StrategyKind::Default, job.seed);
+    cfg.explorer = job.explorer;
     cfg.max_sim_s = args.max_sim_s;
     cfg.errors = errors;
     let out = run(&job.world.world, camera, &cfg);
@@ -373,18 +406,18 @@ fn main() -> Result<()> {
     for s in &specs {
         worlds.extend(expand_world(s, &root)?);
     }
-    let strategies: Vec<(String, StrategyKind)> = args
+    let strategies: Vec<(String, ExplorerConfig)> = args
         .strategies
         .iter()
-        .map(|s| Ok((s.clone(), s.parse()?)))
+        .map(|s| strategy_of(s))
         .collect::<Result<_>>()?;
     let mut jobs: Vec<Job> = Vec::new();
     for w in &worlds {
-        for (name, kind) in &strategies {
+        for (name, explorer) in &strategies {
             for seed in args.first_seed..args.first_seed + args.seeds {
                 jobs.push(Job {
                     world: w,
-                    strategy: *kind,
+                    explorer: *explorer,
                     strategy_name: name.clone(),
                     seed,
                 });
@@ -393,7 +426,8 @@ fn main() -> Result<()> {
     }
     // Longest first, so the last runs to finish are short ones.
     jobs.sort_by_key(|j| {
-        let cost = j.world.world.paths.len() * if j.strategy_name == "paper" { 4 } else { 1 };
+        let paper = matches!(j.explorer, ExplorerConfig::Paper(_));
+        let cost = j.world.world.paths.len() * if paper { 4 } else { 1 };
         std::cmp::Reverse(cost)
     });
     let maps = args.out.join("maps");
@@ -526,4 +560,50 @@ fn write_outputs(args: &Args, results: &Results) -> Result<()> {
         println!("regenerated the experiment table in {}", readme.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vtm_explorer::{ExitOrder, MetricConfig};
+
+    fn file(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("vtm-experiment-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn a_strategy_takes_its_tunables_from_a_file_and_is_named_after_it() {
+        let (name, cfg) = strategy_of("default").unwrap();
+        assert_eq!(name, "default");
+        assert_eq!(cfg, ExplorerConfig::Default(MetricConfig::default()));
+        let p = file("turn.toml", "exit_order = \"sharpest_turn\"\n");
+        let (name, cfg) = strategy_of(&format!("default:{}", p.display())).unwrap();
+        assert_eq!(name, "default:turn");
+        let ExplorerConfig::Default(m) = cfg else {
+            panic!("{cfg:?}")
+        };
+        assert_eq!(m.exit_order, ExitOrder::SharpestTurn);
+        // The other tunables keep their defaults.
+        assert_eq!(m.verify_long_legs, MetricConfig::default().verify_long_legs);
+    }
+
+    #[test]
+    fn a_bad_strategy_file_says_which_and_why() {
+        let p = file("bad.toml", "exit_ordre = \"sharpest_turn\"\n");
+        let e = format!(
+            "{:#}",
+            strategy_of(&format!("default:{}", p.display())).unwrap_err()
+        );
+        assert!(e.contains("bad.toml") && e.contains("exit_ordre"), "{e}");
+        let e = format!(
+            "{:#}",
+            strategy_of("default:/no/such/file.toml").unwrap_err()
+        );
+        assert!(e.contains("/no/such/file.toml"), "{e}");
+        assert!(strategy_of("greedy").is_err());
+    }
 }
