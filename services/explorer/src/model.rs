@@ -127,6 +127,11 @@ pub struct Graph {
     pub base: Option<usize>,
     /// Union-find forwarding of merged vertices (`fwd[i] == i` for live ones).
     pub fwd: Vec<usize>,
+    /// Crossings the map found driven through unreported (a leg linked
+    /// through a known crossing, an edge split by a crossing found on it):
+    /// the evidence that vision misses crossings on this run.
+    #[serde(default)]
+    pub missed_found: u32,
 }
 
 impl Graph {

@@ -131,6 +131,9 @@ pub struct MetricConfig {
     /// with 2% missed crossings, issue 13, where the crossing and the dead
     /// end behind it were lost from a complete map); 0 never.
     pub verify_long_legs: f64,
+    /// ... once the map has found at least this many crossings driven
+    /// through unreported ([`Graph::missed_found`]); 0 always.
+    pub verify_long_legs_after: u32,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`]), so that loop closures correct the
     /// drift of the whole loop.
@@ -200,6 +203,7 @@ impl Default for MetricConfig {
             report_error_p: 0.02,
             verify_confidence: 0.0,
             verify_long_legs: 1.7,
+            verify_long_legs_after: 0,
             relax: true,
             exit_order: ExitOrder::Random,
         }
@@ -369,7 +373,7 @@ impl Strategy for Metric {
                 return r;
             }
         }
-        if self.cfg.verify_long_legs > 0.0 {
+        if self.cfg.verify_long_legs > 0.0 && g.missed_found >= self.cfg.verify_long_legs_after {
             let long = self.long_legs(g);
             if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
                 return Some((k, g.find(g.v[at].slots[k].to.unwrap_or(at))));
@@ -1009,6 +1013,7 @@ impl MetricMap<'_> {
             let pu = self.g.v[u].pos;
             dist(pu, self.g.v[a].pos).total_cmp(&dist(pu, self.g.v[b].pos))
         });
+        self.g.missed_found += via.len() as u32;
         let mut nodes = vec![u];
         nodes.extend(via);
         nodes.push(v);
@@ -1147,6 +1152,7 @@ impl MetricMap<'_> {
             return;
         };
         let whole = self.g.v[u].slots[ku].delta_m;
+        self.g.missed_found += 1;
         self.g.v[u].slots[ku].unlink();
         self.g.v[t].slots[kt].unlink();
         self.link(v, kvt, t, Some(kt), None);
@@ -1205,6 +1211,7 @@ impl MetricMap<'_> {
             let Some((a, ka, b, kb, xa, xb)) = found else {
                 return;
             };
+            self.g.missed_found += 1;
             self.g.v[a].slots[ka].unlink();
             self.g.v[b].slots[kb].unlink();
             self.link(a, ka, x, Some(xa), None);
@@ -1758,6 +1765,14 @@ mod tests {
             s.traversals = 1;
         }
         assert_eq!(off.verify_route(&g, 2), None);
+        // Gated by evidence: not before the map found a missed crossing.
+        let gated = Metric::new(MetricConfig {
+            verify_long_legs_after: 1,
+            ..MetricConfig::default()
+        });
+        assert_eq!(gated.verify_route(&g, 2), None);
+        g.missed_found = 1;
+        assert!(gated.verify_route(&g, 2).is_some());
     }
 
     /// A phantom exit vision reported once beside a real one (recorded on a
@@ -1785,6 +1800,33 @@ mod tests {
             "the better-seen azimuth"
         );
         assert_eq!(g.v[a].slots[0].to, Some(b));
+    }
+
+    /// A leg that passed a known crossing unreported is linked through it,
+    /// and the map counts the missed crossing (the evidence that gates
+    /// `verify_long_legs_after`).
+    #[test]
+    fn a_leg_through_a_known_crossing_is_linked_through_it_and_counted() {
+        let mut g = Graph::default();
+        let a = vertex(&mut g, [0.0, 0.0], &[(90.0, None)]);
+        let x = vertex(
+            &mut g,
+            [15.0, 0.0],
+            &[(270.0, None), (90.0, None), (0.0, Some(2))],
+        );
+        let c = vertex(&mut g, [15.0, 15.0], &[(180.0, Some(x))]);
+        let mut m = Metric::new(MetricConfig {
+            relax: false,
+            ..MetricConfig::default()
+        });
+        let r = report(9, &[90.0], Some(270.0), [30.0, 0.0]);
+        let b = m.arrive(&mut g, leg(a, 90.0, [0.0, 0.0]), &r, 30.0).vertex;
+        assert!(![a, x, c].contains(&b), "a new vertex: {g:#?}");
+        let to = |v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+        assert_eq!(to(a, 90.0), Some(x), "{:#?}", g.v[a].slots);
+        assert_eq!(to(x, 90.0), Some(b), "{:#?}", g.v[x].slots);
+        assert_eq!(to(b, 270.0), Some(x), "{:#?}", g.v[b].slots);
+        assert_eq!(g.missed_found, 1);
     }
 
     /// Recorded from the real vision on a generated network with 2% missed
@@ -1886,6 +1928,7 @@ mod tests {
         assert_eq!(to(&g, x, 262.0), Some(b), "{:#?}", g.v[x].slots);
         assert_eq!(to(&g, x, 161.0), Some(a), "{:#?}", g.v[x].slots);
         assert_eq!(to(&g, a, 330.0), Some(x), "{:#?}", g.v[a].slots);
+        assert_eq!(g.missed_found, 1, "X was driven through unreported");
         // The link on to A is inferred, not measured: a measured leg that
         // contradicts it undoes it.
         let on = &g.v[x].slots[g.slot_near(x, 161.0, 15.0).unwrap()];
@@ -1906,6 +1949,7 @@ mod tests {
             .vertex;
         assert_eq!(to(&g, a, 330.0), Some(b), "{:#?}", g.v[a].slots);
         assert_eq!(to(&g, x, 100.0), None, "{:#?}", g.v[x].slots);
+        assert_eq!(g.missed_found, 0);
     }
 
     /// `sharpest_turn` takes the unexplored exit farthest from straight on
