@@ -444,6 +444,42 @@ mod tests {
         }
     }
 
+    /// A fork whose two branches both run within 30 degrees of straight on
+    /// (generated garden, 50 crossings, world seed 5, crossing H
+    /// entered from I: branches 26 degrees left and 21 right) is measured
+    /// as one path, the approach ends unconfirmed at its centre, and
+    /// detection fires again at once. That second approach finds no disc
+    /// along the path driven and is dropped: the robot traverses on into
+    /// a branch and reports the next crossing at its centre (before: it
+    /// drove 5 m on between the branches and reported two wrong exits
+    /// there, 5.0 m from H, which made a wrong map on the held-out set).
+    #[test]
+    fn a_crossing_detected_again_inside_a_fork_is_not_reported_between_its_branches() {
+        let mut world = vtm_worldgen::generate(vtm_worldgen::Kind::Garden, 50, 5)
+            .unwrap()
+            .world;
+        let (i, h) = (8, 7);
+        let path = world
+            .paths
+            .iter()
+            .position(|p| (p.a, p.b) == (i, h) || (p.a, p.b) == (h, i))
+            .expect("the path from I to H");
+        world.start = vtm_world::Start {
+            path,
+            from: i,
+            toward: h,
+            fraction: 0.2,
+        };
+        let mut cfg = RunConfig::new(StrategyKind::Default, 1);
+        cfg.max_sim_s = 70.0;
+        let out = run(&world, &CameraModel::default(), &cfg);
+        assert!(!out.reports.is_empty(), "no report in 70 s");
+        for r in &out.reports {
+            assert!(r.distance_m < 1.0, "{r:?}");
+            assert!(r.exits_reported <= r.exits_true, "{r:?}");
+        }
+    }
+
     /// A run's recorded inputs are all the explorer got: fed in order to a
     /// fresh explorer with the run's seed, through a fresh service shell,
     /// they place it at the recorded vertex after each and end in the

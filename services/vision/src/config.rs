@@ -161,6 +161,15 @@ pub struct VisionConfig {
     pub redetect_within_m: f64,
     /// That centreline is fitted on this much of the path last driven, m.
     pub redetect_line_m: f64,
+    /// Such an approach whose first this many measured frames found no
+    /// crossing disc along that line is dropped (traversing resumes, with
+    /// detection inhibited within `inhibit_m`): the robot stands in the
+    /// crossing the first approach could not resolve, not at its mouth
+    /// (a fork whose two branches both run within `through_tol_deg` of
+    /// straight on, measured as one; on a held-out garden the second
+    /// approach drove 5 m on between the branches and reported there);
+    /// 0: never.
+    pub redetect_disc_frames: u32,
     /// Turning gain on the compass error, rad/s per degree.
     pub turn_gain_radps_per_deg: f64,
     /// Turning speed limits, rad/s.
@@ -306,6 +315,7 @@ impl Default for VisionConfig {
             approach_max_m: 6.0,
             redetect_within_m: 4.0,
             redetect_line_m: 5.0,
+            redetect_disc_frames: 3,
             turn_gain_radps_per_deg: 0.02,
             turn_max_radps: 0.7,
             turn_min_radps: 0.08,

@@ -72,6 +72,27 @@ impl Approach {
         } else {
             self.tracker.note_position(pos);
         }
+        if self.line.is_some()
+            && core.cfg.redetect_disc_frames > 0
+            && self.measuring
+            && self.tracker.centre_frames() == 0
+            && self.tracker.frames() >= core.cfg.redetect_disc_frames
+        {
+            // Detected again where an approach ended unconfirmed, and no
+            // frame finds a disc along the path driven: the robot is in
+            // the crossing that approach could not resolve, not at its
+            // mouth. Driving on to the centre guessed ahead would report
+            // a place between its branches; traverse on instead (the
+            // explorer takes the crossing as driven through unreported).
+            tracing::info!("crossing detected again, no disc along the way in: traversing on");
+            core.unconfirmed = None;
+            core.reset_detection();
+            let on = Traverse {
+                inhibit_until_ns: 0,
+                inhibit_centre: Some(pos),
+            };
+            return (Phase::Traverse(on), stop(behaviour::TRAVERSE));
+        }
         let params = core.exit_params();
         let centre = self.tracker.refined_centre(&params).unwrap_or(pos);
         let c = t.odom.to_robot(centre);
