@@ -681,6 +681,22 @@ mod tests {
         assert_eq!(h.observe_slot(0, 45.0, tol, Some(95.0)), None);
     }
 
+    /// A map saved before missed crossings were counted loads with none
+    /// counted (restart means resume across the upgrade).
+    #[test]
+    fn a_map_saved_before_missed_crossings_were_counted_loads() {
+        let mut g = Graph::default();
+        g.add_vertex([0.0, 0.0], true);
+        g.missed_found = 2;
+        let mut old = serde_json::to_value(&g).unwrap();
+        old.as_object_mut().unwrap().remove("missed_found");
+        let h: Graph = serde_json::from_value(old).unwrap();
+        assert_eq!(h.missed_found, 0);
+        assert_eq!(h.v, g.v);
+        let back: Graph = serde_json::from_str(&serde_json::to_string(&g).unwrap()).unwrap();
+        assert_eq!(back, g);
+    }
+
     /// A square loop of 20 m sides driven with dead reckoning's errors
     /// (per leg: scale 3%, -2%, 4%, -3%; heading +3, -2, +4, -1 degrees),
     /// the positions placed leg after leg as the explorer places them,

@@ -182,7 +182,15 @@ pub enum ExitOrder {
     /// to 1.58, but gardens 1.65 to 1.72, grids 1.28 to 1.32 and trees 1.89
     /// to 1.92 (the simulator's gains there do not carry over). Its first
     /// real-vision runs found the two lattice faults fixed by
-    /// `CLOSE_GATE_FRAC` and `refuted_toward`.
+    /// `CLOSE_GATE_FRAC` and `refuted_toward`. With long legs verified only
+    /// after a missed crossing as well (`verify_long_legs_after = 1`; the
+    /// `orders` example: 1.508 per path in the graph simulator, drift
+    /// only), real vision on world seed 4 gives 1.546 per path (the
+    /// correct runs' totals 1.502) against 1.608 (1.562), rings 1.59 and
+    /// random networks 1.50, but 1 of 90 maps wrong (random-40 seed 3: a
+    /// dead end reported 5.3 m short of a four-exit crossing became a
+    /// vertex of its own), where the default has none
+    /// (`docs/experiments/generated-turnout-adapt/`).
     TurnAndOutward,
 }
 
