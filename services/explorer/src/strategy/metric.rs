@@ -187,9 +187,10 @@ pub enum ExitOrder {
     /// `orders` example: 1.508 per path in the graph simulator, drift
     /// only), real vision on world seed 4 gives 1.546 per path (the
     /// correct runs' totals 1.502) against 1.608 (1.562), rings 1.59 and
-    /// random networks 1.50, but 1 of 90 maps wrong (random-40 seed 3: a
-    /// dead end reported 5.3 m short of a four-exit crossing became a
-    /// vertex of its own), where the default has none
+    /// random networks 1.50, but 1 of 90 maps wrong (random-40 seed 3:
+    /// vision lost the path 5.3 m out along an exit of a four-exit
+    /// crossing, and that exit, which leads to another crossing, ended at
+    /// a dead-end vertex of its own), where the default has none
     /// (`docs/experiments/generated-turnout-adapt/`).
     TurnAndOutward,
 }
