@@ -141,11 +141,11 @@ fn errors_of(a: &Args) -> Result<VisionErrors> {
 /// A `--strategies` entry: `STRATEGY` with its default tunables, or
 /// `STRATEGY:FILE` with those of FILE, named `STRATEGY:STEM`.
 fn strategy_of(spec: &str) -> Result<(String, ExplorerConfig)> {
-    let (kind, file) = match spec.split_once(':') {
+    let (kind_name, file) = match spec.split_once(':') {
         Some((kind, file)) => (kind, Some(Path::new(file))),
         None => (spec, None),
     };
-    let kind: StrategyKind = kind
+    let kind: StrategyKind = kind_name
         .parse()
         .with_context(|| format!("--strategies {spec:?}"))?;
     let cfg = load_config(kind, file).with_context(|| format!("--strategies {spec:?}"))?;
@@ -159,7 +159,7 @@ fn strategy_of(spec: &str) -> Result<(String, ExplorerConfig)> {
             if stem.is_empty() {
                 bail!("--strategies {spec:?}: no file name after the colon");
             }
-            format!("{}:{stem}", spec.split_once(':').map_or(spec, |p| p.0))
+            format!("{kind_name}:{stem}")
         }
     };
     Ok((name, cfg))
