@@ -8,6 +8,7 @@
 //! - [`geometry`]: poses, the yaw/azimuth conventions, compass-aided dead reckoning;
 //! - [`camera`]: [`CameraModel`], the calibrated pinhole camera over the ground;
 //! - [`map`]: [`map::TopoMap`], the explorer's `vtm-map/1` output format;
+//! - [`contract`]: which crossings of a world are vertices of its map;
 //! - [`error`]: [`WorldError`], the error of loading a file of these formats.
 //!
 //! Conventions: positions are `[east, north]` metres (`Vector2<f64>`); yaw is
@@ -15,6 +16,7 @@
 //! north in `[0, 360)`. [`geometry`] converts between them.
 
 pub mod camera;
+pub mod contract;
 pub mod error;
 pub mod geometry;
 pub mod map;
