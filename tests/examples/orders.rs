@@ -6,8 +6,8 @@
 //! and over all, and the correct runs' total traversals over their total
 //! paths), the oracle's walk on the same runs (`vtm_tests::oracle`, as
 //! the `coverage` example) and the wrong maps. The place to weigh an exit
-//! order or a verification rule before the real vision runs (README,
-//! "Unseen generated worlds with real vision").
+//! order or a verification rule before the real vision runs
+//! (`docs/experiments.md`, "Traversals against the oracle, and exit orders").
 //!
 //! `cargo run --release -p vtm-tests --example orders -- [MODES] [WORLD_SEEDS]`
 //! MODES a comma list: `none` (drift only), `injected` (2% missed and 2%

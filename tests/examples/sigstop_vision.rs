@@ -14,7 +14,7 @@
 //! robot at rest (|v| < 0.01 m/s and |w| < 0.01 rad/s in the simulator's
 //! ground truth), wall time from SIGSTOP to the new vision process, and the
 //! run's summary and the scorer's verdict. A measurement, not a test: the
-//! figures go into the README.
+//! figures go into `docs/reliability.md` with the command and commit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

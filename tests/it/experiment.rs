@@ -116,8 +116,8 @@ fn real_vision_run(tag: &str, world: &str, seed: u64) -> serde_json::Value {
 /// Issue 13's regression: `large` with seed 1 explored with real vision in
 /// the stepped pipeline failed deterministically (143 traversals, 7200 s,
 /// 15 vertices for 14 crossings); since the pose-graph relaxation and the
-/// one-to-one exit matching it maps correctly in 26-27 traversals (18
-/// paths).
+/// one-to-one exit matching it maps correctly (its traversals:
+/// `docs/experiments.md`, Table 1's `large` default row).
 #[test]
 fn large_seed_1_maps_correctly_with_real_vision() {
     let r = real_vision_run("large-1", "large", 1);

@@ -625,9 +625,8 @@ fn angle_diff(a: f64, b: f64) -> f64 {
 /// Compares each step's motion (displacement and turn since the previous printed pose)
 /// with AMRISim's for the same step. Tolerance: 100 mm + 10 % of AMRISim's displacement, and
 /// 5 degrees + 10 % of its turn. AMRISim steps its simulation on wall time, so its own results
-/// vary under load: on this 2-core machine (load 10-12) ariaprobe's 300 mm/s for 1 s + stop
-/// gave 192-260 mm, its 3 s at 300 mm/s 806-891 mm and its 30 deg/s x 3 s turn 83.9-89.9
-/// degrees between runs; its ramps also lag about one 100 ms update behind vtm-sim's.
+/// vary under load, and its ramps lag behind vtm-sim's (how much: `docs/reliability.md`,
+/// "The robot link").
 fn compare_steps(what: &str, amri: &[Step], ours: &[Step]) {
     assert_eq!(
         amri.iter().map(|s| &s.name).collect::<Vec<_>>(),

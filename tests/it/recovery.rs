@@ -18,7 +18,7 @@ use crate::common::{collect, wait_for, SimRun};
 use vtm_tests::launch_state::{pid_of, vision_phase};
 
 /// Crossings traversed by the fault-free pipeline on minimal, seed 1 (the
-/// `pipeline` test; README "The whole pipeline").
+/// `pipeline` test; `docs/speed.md`, "The whole pipeline").
 const FAULT_FREE_TRAVERSALS: u64 = 5;
 
 fn traversals(out: &Path) -> Option<u64> {

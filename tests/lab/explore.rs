@@ -242,11 +242,9 @@ fn check(label: &str, sweep: &[Sweep], max_fails: usize, max_ratio: Option<f64>)
 
 /// The bar, on every shipped world x 30 seeds with odometry drift: without
 /// vision errors every map is correct; with the vision error model at most
-/// 4 of 180 are wrong (1 here, 3 before issue 13's relaxation and exit
-/// matching; over 100 seeds 2 of 600, before 7, an exit dropped at a
-/// crossing seen only once); every run ends;
+/// 4 of 180 are wrong; every run ends;
 /// at most 1.6 m crossings traversed on average per world, and at least 2.5
-/// times fewer than `paper` on the same runs.
+/// times fewer than `paper` on the same runs. What the runs gave: docs/experiments.md, "Measured by the explore tests".
 #[test]
 fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
     for (errors, max_fails) in [(VisionErrors::NONE, 0), (VisionErrors::TYPICAL, 4)] {
@@ -270,13 +268,11 @@ fn default_meets_the_bar_on_every_shipped_world_with_and_without_errors() {
 }
 
 /// Each error alone at three times the typical rate, at most 3 wrong maps
-/// of 180 for missed crossings (1 here; over 100 seeds 4 of 600, among them
-/// the base missed twice in a row, which no explorer can tell) and 2 for
-/// spurious crossings with azimuth noise (0 here, 1 before). Wrong maps are
-/// issue 13's to remove; the bars catch a regression. Every run ends: a map that no
-/// longer matches the paths ends the run with a failure instead of routing
-/// for ever (before: 3 of 100 runs on `large` reached the simulator's limit
-/// of 2000 reports).
+/// of 180 for missed crossings (the base missed twice in a row is one no
+/// explorer can tell) and 2 for spurious crossings with azimuth noise.
+/// The bars catch a regression; what the runs gave: docs/experiments.md, "Measured by the explore tests".
+/// Every run ends: a map that no longer matches the paths ends the run
+/// with a failure instead of routing for ever.
 #[test]
 fn default_is_correct_under_missed_and_spurious_crossings_at_three_times_the_rate() {
     let t = VisionErrors::TYPICAL;
@@ -311,9 +307,8 @@ fn default_is_correct_under_missed_and_spurious_crossings_at_three_times_the_rat
 /// and recorded a leg contradicting the map one way after its second try
 /// (`large`, missed crossings at 3x, seeds 30, 81 and 88 of the `diagnose`
 /// example: 2000 reports each, the simulator's limit): they now end with
-/// the exploration complete, in at most 2.6 m crossings (seed 81: 42
-/// traversals, 46 since long edges driven once are driven again before
-/// completing, `verify_long_legs`).
+/// the exploration complete, in at most 2.6 m crossings (what they take:
+/// docs/experiments.md, "Measured by the explore tests").
 #[test]
 fn runs_that_routed_for_ever_now_end() {
     let w = world("large");
@@ -589,26 +584,11 @@ fn generated(sim: &SimConfig) -> Generated {
 /// 13 asserted (mostly an exit dropped at a crossing reported once, which
 /// no report contradicts: the map's `confidence` carries that risk). With
 /// 6% of the crossings driven through unreported: at most 28 wrong, at
-/// most 3 asserted (36 and 14 before long edges driven once were driven
-/// again, `verify_long_legs`). Measured: 4 and 1, 19 and 13, 21 and 3 (26
-/// and 3 before a crossing found along a known edge split it however the
-/// path bends).
-/// With the sharpest turn first (`exit_order`, not the default): 0 and 0,
-/// 28 and 15, 23 and 7; rings are driven once instead of twice, so a
-/// missed crossing on the ring leaves only `verify_long_legs` to find it
-/// (seen: a joined edge of 23.30 m against a threshold of 23.3), and their
-/// loops close after the spokes, with more drift in this simulator's
-/// heading random walk (the robot's compass does not walk). A run the
-/// explorer gave up is incomplete, not asserted (one of each before its map
-/// said so). Never more than 1 correct map with a doubt.
-/// Before pose relaxation and the fusion of phantom exits: 10 and 33
-/// wrong. Bars catch regressions; issue 13 wants 0. Mean traversals below
-/// 2.1 per path, every run counted: none 1.65, typical 2.10, miss 1.95 (with
-/// the sharpest turn first, when last measured, 1.56, 1.98 and 1.74). The
-/// typical figure is at its bar: one wrong ring-60 run (world seed 2, run
-/// seed 2) drives 1231 traversals before its routing bound ends it (223
-/// before the split), sent on every visit to a dead end along a phantom
-/// exit linked to a crossing; left for now.
+/// most 3 asserted. A run the explorer gave up is incomplete, not
+/// asserted. Never more than 1 correct map with a doubt. Mean traversals
+/// below 2.1 per path, every run counted. Bars catch regressions; what the
+/// runs gave, with the sharpest turn first too, and the wrong ring-60 run
+/// whose traversals hold the typical figure at its bar: docs/experiments.md, "Measured by the explore tests".
 #[test]
 fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     let miss = VisionErrors::by_name("miss").expect("the miss mode");

@@ -14,7 +14,7 @@ seconds: 6x the world's fault-free simulated time over the time scale)."""
 import json, os, re, subprocess, sys, time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
-# Fault-free simulated seconds per world (README, seed 1, time scale 4), for the time limit.
+# Fault-free simulated seconds per world (services/vision/README.md, "Real pipeline", seed 1, time scale 4), for the time limit.
 FAULT_FREE_S = {"minimal": 210, "small": 367, "default": 458, "middle": 665, "rosarium": 200, "large": 1300}
 
 

@@ -50,7 +50,8 @@ pub struct RunConfig {
     pub errors: VisionErrors,
     /// Render whole frames, as `vtm-camera` does (the reference). Off by
     /// default: only the pixels vision reads ([`Genav::pixels_read`]) are
-    /// rendered, the same values, about 5x cheaper.
+    /// rendered, the same values, far cheaper (`docs/speed.md`, "Lockstep
+    /// speed").
     pub full_frames: bool,
 }
 
@@ -452,7 +453,7 @@ mod tests {
     /// along the path driven and is dropped: the robot traverses on into
     /// a branch and reports the next crossing at its centre (before: it
     /// drove 5 m on between the branches and reported two wrong exits
-    /// there, 5.0 m from H, which made a wrong map on the held-out set).
+    /// there, 5.0 m from H, which made a wrong map on world seed 5).
     #[test]
     fn a_crossing_detected_again_inside_a_fork_is_not_reported_between_its_branches() {
         let mut world = vtm_worldgen::generate(vtm_worldgen::Kind::Garden, 50, 5)

@@ -166,7 +166,7 @@ pub struct VisionConfig {
     /// detection inhibited within `inhibit_m`): the robot stands in the
     /// crossing the first approach could not resolve, not at its mouth
     /// (a fork whose two branches both run within `through_tol_deg` of
-    /// straight on, measured as one; on a held-out garden the second
+    /// straight on, measured as one; on a generated garden the second
     /// approach drove 5 m on between the branches and reported there);
     /// 0: never.
     pub redetect_disc_frames: u32,

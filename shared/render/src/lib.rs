@@ -23,9 +23,9 @@
 //! variation) is rasterised once into tiled grids of [`CELL_M`] cells (and
 //! 8x coarser cells for ground beyond [`COARSE_FROM_M`]). Per pixel a frame
 //! costs a fixed-point step along the row, one 8-byte cell load (a bilinear
-//! edge blend only in edge cells), two texture hashes and a noise-table read:
-//! about 2.7-4 ms per 640x480 frame on one core of the build machine
-//! (`cargo bench -p vtm-render --bench render`).
+//! edge blend only in edge cells), two texture hashes and a noise-table read
+//! (its speed, measured by `cargo bench -p vtm-render --bench render`:
+//! `docs/speed.md`, "Renderer").
 
 mod frame;
 mod grid;
@@ -132,8 +132,8 @@ impl std::fmt::Display for FrameSizeError {
 impl std::error::Error for FrameSizeError {}
 
 /// The synthetic camera. Cheap to share (`&self` rendering); building it
-/// rasterises the world (a fraction of a second and 10-40 MB for the
-/// shipped worlds; at most [`MAX_CELLS`] cells, about 70 MB, for any world).
+/// rasterises the world (at most [`MAX_CELLS`] cells for any world; its
+/// time and memory: `docs/speed.md`, "Renderer").
 #[derive(Clone)]
 pub struct Renderer {
     width: usize,
