@@ -269,3 +269,6 @@ fn to_toml(net: &Net, name: &str, kind: Kind, n: usize, seed: u64) -> String {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod tests_digest;
