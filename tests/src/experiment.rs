@@ -14,7 +14,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use vtm_world::World;
-use vtm_worldgen::{generate, Kind};
+use vtm_worldgen::{generate_with, parse_kinds_spec};
 
 use crate::graphsim::VisionErrors;
 use crate::inject::InjectedCounts;
@@ -83,8 +83,9 @@ pub struct WorldEntry {
 /// Expands one world argument, relative to the repository root `root`:
 /// a shipped name (`large`), `table1` (the paper's four), `shipped` (all
 /// six), a file path, or generated worlds `gen:KINDS:SIZES:SEEDS` (kinds a
-/// comma list or `all`; sizes a comma list of crossing counts; seeds `3`
-/// for 1-3 or `A-B`), e.g. `gen:all:10,20,40:1-3`.
+/// comma list, `all` or `every`, optionally `@garden` for the garden
+/// variety; sizes a comma list of crossing counts; seeds `3` for 1-3 or
+/// `A-B`), e.g. `gen:all:10,20,40:1-3` or `gen:every@garden:10,40:7-8`.
 pub fn expand_world(arg: &str, root: &Path) -> Result<Vec<WorldEntry>> {
     let shipped = |name: &str| -> Result<WorldEntry> {
         let rel = format!("worlds/{name}.toml");
@@ -126,14 +127,7 @@ fn expand_generated(spec: &str) -> Result<Vec<WorldEntry>> {
     let [kinds, sizes, seeds] = parts[..] else {
         bail!("gen:{spec}: expected gen:KINDS:SIZES:SEEDS, e.g. gen:all:10,20:1-3");
     };
-    let kinds: Vec<Kind> = if kinds == "all" {
-        Kind::ALL.to_vec()
-    } else {
-        kinds
-            .split(',')
-            .map(|k| k.parse().map_err(|e| anyhow!("gen:{spec}: {e}")))
-            .collect::<Result<_>>()?
-    };
+    let (kinds, variety) = parse_kinds_spec(kinds).map_err(|e| anyhow!("gen:{spec}: {e}"))?;
     let sizes: Vec<usize> = sizes
         .split(',')
         .map(|s| {
@@ -148,11 +142,13 @@ fn expand_generated(spec: &str) -> Result<Vec<WorldEntry>> {
     for kind in kinds {
         for &n in &sizes {
             for seed in lo..=hi {
-                let g = generate(kind, n, seed).map_err(|e| anyhow!("gen:{spec}: {e}"))?;
+                let g = generate_with(kind, n, seed, variety)
+                    .map_err(|e| anyhow!("gen:{spec}: {e}"))?;
+                let v = variety.spec_suffix();
                 out.push(WorldEntry {
                     name: g.world.name.clone(),
-                    group: format!("{}-{n}", kind.name()),
-                    source: format!("gen:{}:{n}:{seed}", kind.name()),
+                    group: format!("{}{v}-{n}", kind.name()),
+                    source: format!("gen:{}{v}:{n}:{seed}", kind.name()),
                     world: g.world,
                 });
             }

@@ -19,7 +19,34 @@
 //! - `tree`: a spanning tree of scattered crossings: long corridors where
 //!   drift grows, no loop to close;
 //! - `random`: scattered crossings with a random mix of neighbourhood paths,
-//!   curved.
+//!   curved;
+//! - `corridor`: a long corridor (a spine heading one way) with side loops,
+//!   elbows and dead ends;
+//! - `web`: a spider web, rings of rings: a hub, 5-7 spokes, concentric
+//!   rings (an outer ring with twice the crossings where arcs grow long), the
+//!   outermost partial;
+//! - `campus`: random planar neighbourhood networks: 1-6 clusters of random
+//!   points joined by a pruned Gabriel graph (its spanning tree kept).
+//!
+//! [`Kind::parse_list`] reads a comma list, `all` (the first six: a set named
+//! before the last three were added keeps its worlds) or `every` (all nine).
+//!
+//! Varieties ([`Variety`], [`generate_with`]; [`generate`] is the plain one):
+//! - `plain`: the kind's network alone: one path between a pair of crossings
+//!   at most, no two-path crossing where the path runs on nearly straight
+//!   ([`straight_corner`]), widths 1.2-2 m. The worlds of the first six
+//!   kinds are pinned byte for byte (a test holds their digests);
+//! - `garden` (module [`garden`]): what real gardens have, added to the
+//!   kind's network: parallel paths (two, sometimes three, paths between one
+//!   pair of crossings, one curving round a bed, some long and short),
+//!   near-straight two-path crossings (turning 0-55 degrees: bends of one
+//!   edge, the map contract's grey band and just above it), bends (via
+//!   points) on ordinary paths, widths 0.8-4 m. The world's `description`
+//!   says what it has ([`Summary::note`]); [`Summary::of`] reads it off any
+//!   world, by the map contract's classes (`vtm_geom::contract`).
+//!
+//! Set specs of experiments (`vtm-experiment`): `gen:KINDS[@VARIETY]:SIZES:SEEDS`,
+//! the kinds part read by [`parse_kinds_spec`], e.g. `gen:every@garden:10,40:7-8`.
 //!
 //! Pure: no I/O, the randomness is a `ChaCha8Rng` from the seed. The binary
 //! `vtm-worldgen` writes the file.
@@ -29,9 +56,14 @@ use std::fmt::Write as _;
 use nalgebra::Vector2;
 use rand::{Rng, SeedableRng};
 
+mod fit;
+pub mod garden;
+mod kinds;
 mod shapes;
+mod summary;
 use rand_chacha::ChaCha8Rng;
 use shapes::{grid, lattice, ring, scattered, tree};
+pub use summary::{Summary, NOTE_TURN_DEG};
 use vtm_world::World;
 
 /// Fewest and most crossings a generated world has.
@@ -46,9 +78,14 @@ pub enum Kind {
     Garden,
     Tree,
     Random,
+    Corridor,
+    Web,
+    Campus,
 }
 
 impl Kind {
+    /// The six first kinds: what `all` names (sets named before the new
+    /// kinds keep their worlds).
     pub const ALL: [Kind; 6] = [
         Kind::Grid,
         Kind::Lattice,
@@ -58,6 +95,29 @@ impl Kind {
         Kind::Random,
     ];
 
+    /// Every kind: what `every` names.
+    pub const EVERY: [Kind; 9] = [
+        Kind::Grid,
+        Kind::Lattice,
+        Kind::Ring,
+        Kind::Garden,
+        Kind::Tree,
+        Kind::Random,
+        Kind::Corridor,
+        Kind::Web,
+        Kind::Campus,
+    ];
+
+    /// A comma list of kind names, or `all` (the six first kinds) or
+    /// `every` (all nine).
+    pub fn parse_list(s: &str) -> Result<Vec<Kind>, GenError> {
+        match s {
+            "all" => Ok(Kind::ALL.to_vec()),
+            "every" => Ok(Kind::EVERY.to_vec()),
+            _ => s.split(',').map(|k| k.trim().parse()).collect(),
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Kind::Grid => "grid",
@@ -66,6 +126,9 @@ impl Kind {
             Kind::Garden => "garden",
             Kind::Tree => "tree",
             Kind::Random => "random",
+            Kind::Corridor => "corridor",
+            Kind::Web => "web",
+            Kind::Campus => "campus",
         }
     }
 }
@@ -73,14 +136,67 @@ impl Kind {
 impl std::str::FromStr for Kind {
     type Err = GenError;
     fn from_str(s: &str) -> Result<Kind, GenError> {
-        Kind::ALL
+        Kind::EVERY
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| {
                 GenError(format!(
-                    "unknown kind {s:?}; one of grid, lattice, ring, garden, tree, random"
+                    "unknown kind {s:?}; one of grid, lattice, ring, garden, tree, random, \
+                     corridor, web, campus (or all, every)"
                 ))
             })
+    }
+}
+
+/// What a world has beyond its kind's network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Variety {
+    /// The kind's network alone: no two paths between one pair of crossings,
+    /// no two-path crossing where a path runs on nearly straight
+    /// ([`straight_corner`]), widths 1.2-2 m.
+    #[default]
+    Plain,
+    /// What gardens have (module [`garden`]): parallel paths, near-straight
+    /// two-path crossings, bends, widths 0.8-4 m.
+    Garden,
+}
+
+impl Variety {
+    pub fn name(self) -> &'static str {
+        match self {
+            Variety::Plain => "plain",
+            Variety::Garden => "garden",
+        }
+    }
+
+    /// How a set spec names it after its kinds: `""` or `"@garden"`.
+    pub fn spec_suffix(self) -> &'static str {
+        match self {
+            Variety::Plain => "",
+            Variety::Garden => "@garden",
+        }
+    }
+}
+
+impl std::str::FromStr for Variety {
+    type Err = GenError;
+    fn from_str(s: &str) -> Result<Variety, GenError> {
+        match s {
+            "plain" => Ok(Variety::Plain),
+            "garden" => Ok(Variety::Garden),
+            _ => Err(GenError(format!(
+                "unknown variety {s:?}; plain (the default) or garden"
+            ))),
+        }
+    }
+}
+
+/// The kinds part of a set spec `gen:KINDS[@VARIETY]:SIZES:SEEDS`: a kind
+/// list ([`Kind::parse_list`]), optionally `@garden`.
+pub fn parse_kinds_spec(s: &str) -> Result<(Vec<Kind>, Variety), GenError> {
+    match s.split_once('@') {
+        Some((kinds, variety)) => Ok((Kind::parse_list(kinds)?, variety.parse()?)),
+        None => Ok((Kind::parse_list(s)?, Variety::Plain)),
     }
 }
 
@@ -122,8 +238,19 @@ pub(crate) struct Net {
     start_toward: usize,
 }
 
-/// Generates a world of `kind` with exactly `crossings` crossings.
+/// Generates a world of `kind` with exactly `crossings` crossings, plain
+/// ([`generate_with`] of [`Variety::Plain`]).
 pub fn generate(kind: Kind, crossings: usize, seed: u64) -> Result<Generated, GenError> {
+    generate_with(kind, crossings, seed, Variety::Plain)
+}
+
+/// Generates a world of `kind` and `variety` with exactly `crossings` crossings.
+pub fn generate_with(
+    kind: Kind,
+    crossings: usize,
+    seed: u64,
+    variety: Variety,
+) -> Result<Generated, GenError> {
     let (lo, hi) = CROSSINGS_RANGE;
     if !(lo..=hi).contains(&crossings) {
         return Err(GenError(format!(
@@ -133,25 +260,26 @@ pub fn generate(kind: Kind, crossings: usize, seed: u64) -> Result<Generated, Ge
     let mut last = String::new();
     for attempt in 0..MAX_ATTEMPTS {
         // Each attempt has its own stream; curvature drops on repeated failure.
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (u64::from(attempt) << 48) ^ 0x5747_454e);
+        // (A garden stream also depends on the kind and size, so the worlds
+        // of one seed are not alike in what they have.)
+        let stream = match variety {
+            Variety::Plain => 0x5747_454e,
+            Variety::Garden => {
+                0x4741_5244_454e ^ ((kind as u64 + 1) << 56) ^ ((crossings as u64) << 32)
+            }
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (u64::from(attempt) << 48) ^ stream);
         let curve = match attempt % 4 {
             0 => 1.0,
             1 => 0.7,
             2 => 0.5,
             _ => 0.35,
         };
-        let net = match kind {
-            Kind::Grid => grid(crossings, &mut rng),
-            Kind::Lattice => lattice(crossings, &mut rng),
-            Kind::Ring => ring(crossings, &mut rng),
-            Kind::Garden => scattered(crossings, &mut rng, 1.0, curve, 0.0),
-            Kind::Tree => tree(crossings, &mut rng),
-            Kind::Random => {
-                let keep = rng.gen_range(0.3..0.9);
-                scattered(crossings, &mut rng, keep, curve, 0.35)
-            }
+        let splits = match variety {
+            Variety::Plain => 0,
+            Variety::Garden => garden::splits(crossings, &mut rng),
         };
-        let Some(mut net) = net else {
+        let Some(mut net) = draw(kind, crossings - splits, curve, &mut rng) else {
             last = "the drawn network was not connected".into();
             continue;
         };
@@ -160,25 +288,18 @@ pub fn generate(kind: Kind, crossings: usize, seed: u64) -> Result<Generated, Ge
                 p.3.clear();
             }
         }
-        let name = format!("gen-{}-{crossings}-s{seed}", kind.name());
-        let text = to_toml(&net, &name, kind, crossings, seed);
-        match World::from_toml_str(&text) {
-            Ok(world) => match straight_corner(&world) {
-                None => {
-                    return Ok(Generated {
-                        toml: text,
-                        world,
-                        attempts: attempt + 1,
-                    })
-                }
-                Some(c) => {
-                    last = format!(
-                        "crossing {:?} joins two paths almost straight on; vision cannot see it",
-                        world.crossings[c].id
-                    )
-                }
-            },
-            Err(e) => last = e.to_string(),
+        if variety == Variety::Garden && !garden::decorate(&mut net, splits, &mut rng) {
+            last = format!("{splits} near-straight crossings did not fit");
+            continue;
+        }
+        match written(&net, kind, crossings, seed, variety) {
+            Ok(g) => {
+                return Ok(Generated {
+                    attempts: attempt + 1,
+                    ..g
+                })
+            }
+            Err(e) => last = e,
         }
     }
     Err(GenError(format!(
@@ -186,6 +307,91 @@ pub fn generate(kind: Kind, crossings: usize, seed: u64) -> Result<Generated, Ge
          last rule broken: {last}; try another seed",
         kind.name()
     )))
+}
+
+/// The network of `kind` with `n` crossings.
+fn draw(kind: Kind, n: usize, curve: f64, rng: &mut ChaCha8Rng) -> Option<Net> {
+    match kind {
+        Kind::Grid => grid(n, rng),
+        Kind::Lattice => lattice(n, rng),
+        Kind::Ring => ring(n, rng),
+        Kind::Garden => scattered(n, rng, 1.0, curve, 0.0),
+        Kind::Tree => tree(n, rng),
+        Kind::Random => {
+            let keep = rng.gen_range(0.3..0.9);
+            scattered(n, rng, keep, curve, 0.35)
+        }
+        Kind::Corridor => kinds::corridor(n, rng),
+        Kind::Web => kinds::web(n, rng),
+        Kind::Campus => {
+            let keep = rng.gen_range(0.25..0.7);
+            let mix = shapes::Mix {
+                keep,
+                curve: curve * 0.7,
+                gabriel: 1.0,
+                spread: true,
+            };
+            shapes::scattered_on(kinds::clusters, n, rng, mix)
+        }
+    }
+}
+
+/// The world file of `net`, loaded and checked (a plain world must have no
+/// [`straight_corner`]); a garden-variety world's description carries its
+/// [`Summary::note`].
+fn written(
+    net: &Net,
+    kind: Kind,
+    n: usize,
+    seed: u64,
+    variety: Variety,
+) -> Result<Generated, String> {
+    let (name, command) = match variety {
+        Variety::Plain => (
+            format!("gen-{}-{n}-s{seed}", kind.name()),
+            format!("--kind {} --crossings {n} --seed {seed}", kind.name()),
+        ),
+        Variety::Garden => (
+            format!("gen-{}-{n}-s{seed}-garden", kind.name()),
+            format!(
+                "--kind {} --crossings {n} --seed {seed} --variety garden",
+                kind.name()
+            ),
+        ),
+    };
+    let plain = format!(
+        "Generated {} world: {n} crossings, {} paths.",
+        kind.name(),
+        net.paths.len()
+    );
+    let text = to_toml(net, &name, &command, &plain);
+    let world = World::from_toml_str(&text).map_err(|e| e.to_string())?;
+    if variety == Variety::Plain {
+        if let Some(c) = straight_corner(&world) {
+            return Err(format!(
+                "crossing {:?} joins two paths almost straight on; vision cannot see it",
+                world.crossings[c].id
+            ));
+        }
+        return Ok(Generated {
+            toml: text,
+            world,
+            attempts: 0,
+        });
+    }
+    let description = format!(
+        "Generated {} world, garden variety: {n} crossings, {} paths; {}.",
+        kind.name(),
+        net.paths.len(),
+        Summary::of(&world).note()
+    );
+    let text = to_toml(net, &name, &command, &description);
+    let world = World::from_toml_str(&text).map_err(|e| e.to_string())?;
+    Ok(Generated {
+        toml: text,
+        world,
+        attempts: 0,
+    })
 }
 
 /// The widest angle between the two exits of a two-path crossing that still
@@ -214,20 +420,11 @@ fn id(i: usize) -> String {
     }
 }
 
-fn to_toml(net: &Net, name: &str, kind: Kind, n: usize, seed: u64) -> String {
+fn to_toml(net: &Net, name: &str, command: &str, description: &str) -> String {
     let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "# Generated: vtm-worldgen --kind {} --crossings {n} --seed {seed}\n",
-        kind.name()
-    );
+    let _ = writeln!(s, "# Generated: vtm-worldgen {command}\n");
     let _ = writeln!(s, "format = \"vtm-world/1\"\nname = \"{name}\"");
-    let _ = writeln!(
-        s,
-        "description = \"Generated {} world: {n} crossings, {} paths.\"\n",
-        kind.name(),
-        net.paths.len()
-    );
+    let _ = writeln!(s, "description = \"{description}\"\n");
     for (i, p) in net.at.iter().enumerate() {
         let _ = writeln!(
             s,
@@ -269,6 +466,7 @@ fn to_toml(net: &Net, name: &str, kind: Kind, n: usize, seed: u64) -> String {
 
 #[cfg(test)]
 mod tests;
-
 #[cfg(test)]
 mod tests_digest;
+#[cfg(test)]
+mod tests_garden;

@@ -8,11 +8,11 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::{Net, MAX_CORNER_DEG, SPACING_M};
 
-fn jitter(rng: &mut ChaCha8Rng, m: f64) -> Vector2<f64> {
+pub(crate) fn jitter(rng: &mut ChaCha8Rng, m: f64) -> Vector2<f64> {
     Vector2::new(rng.gen_range(-m..=m), rng.gen_range(-m..=m))
 }
 
-fn width(rng: &mut ChaCha8Rng) -> f64 {
+pub(crate) fn width(rng: &mut ChaCha8Rng) -> f64 {
     (rng.gen_range(1.2..2.0f64) * 10.0).round() / 10.0
 }
 
@@ -164,10 +164,37 @@ pub(crate) fn scattered(
     curve: f64,
     gabriel: f64,
 ) -> Option<Net> {
+    let mix = Mix {
+        keep,
+        curve,
+        gabriel,
+        spread: false,
+    };
+    scattered_on(scatter, n, rng, mix)
+}
+
+/// Which paths [`neighbourhood_paths`] adds to the spanning tree: a share
+/// `keep` of the other relative-neighbourhood paths, `gabriel` x `keep` of
+/// the other Gabriel paths, curved by up to `curve` x 20% of their length;
+/// with `spread`, none that would leave a crossing within 45 degrees of a
+/// path already there.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Mix {
+    pub keep: f64,
+    pub curve: f64,
+    pub gabriel: f64,
+    pub spread: bool,
+}
+
+/// Draws `n` crossing sites (or none when they do not fit).
+pub(crate) type Sites = fn(usize, &mut ChaCha8Rng) -> Option<Vec<Vector2<f64>>>;
+
+/// [`scattered`] on the sites that `sites` draws, with the paths of `mix`.
+pub(crate) fn scattered_on(sites: Sites, n: usize, rng: &mut ChaCha8Rng, mix: Mix) -> Option<Net> {
     let mut spurs_guess = n / 8;
     for _round in 0..8 {
         let k = n - spurs_guess.min(n - 4);
-        let (mut at, mut paths, mut unused) = neighbourhood_paths(k, rng, keep, curve, gabriel)?;
+        let (mut at, mut paths, mut unused) = neighbourhood_paths(sites(k, rng)?, rng, mix)?;
         // A third path where a neighbourhood path is left over, else a spur.
         for c in 0..k {
             if is_straight(&at, &paths, c) {
@@ -208,23 +235,21 @@ pub(crate) fn scattered(
     None
 }
 
-type Paths = Vec<(usize, usize, f64, Vec<Vector2<f64>>)>;
+pub(crate) type Paths = Vec<(usize, usize, f64, Vec<Vector2<f64>>)>;
 
 /// Crossings, their paths, and the neighbourhood paths left over (shortest first).
 type Scattered = (Vec<Vector2<f64>>, Paths, Vec<(usize, usize)>);
 
-/// `n` scattered crossings (a jittered hexagonal pattern with holes) joined by
-/// the Euclidean minimum spanning tree plus a share `keep` of the other
-/// relative-neighbourhood paths (and, with `gabriel`, of the other Gabriel
-/// paths), curved by up to `curve` x 20% of their length.
-fn neighbourhood_paths(
-    n: usize,
-    rng: &mut ChaCha8Rng,
-    keep: f64,
-    curve: f64,
-    gabriel: f64,
-) -> Option<Scattered> {
-    let at = scatter(n, rng)?;
+/// The crossings `at` joined by the Euclidean minimum spanning tree plus
+/// the paths of `mix`.
+fn neighbourhood_paths(at: Vec<Vector2<f64>>, rng: &mut ChaCha8Rng, mix: Mix) -> Option<Scattered> {
+    let Mix {
+        keep,
+        curve,
+        gabriel,
+        spread,
+    } = mix;
+    let n = at.len();
     let mut cand = Vec::new();
     for i in 0..n {
         for j in i + 1..n {
@@ -272,7 +297,7 @@ fn neighbourhood_paths(
     let mut unused = Vec::new();
     for (i, j, is_rng) in rest {
         let p = if is_rng { keep } else { gabriel * keep };
-        if rng.gen_bool(p.clamp(0.0, 1.0)) {
+        if rng.gen_bool(p.clamp(0.0, 1.0)) && !(spread && crowds(&at, &chosen, i, j)) {
             chosen.push((i, j));
         } else {
             unused.push((i, j)); // shortest first
@@ -315,6 +340,21 @@ fn neighbourhood_paths(
     Some((at, paths, unused))
 }
 
+/// Whether a straight path `i`-`j` would leave `i` or `j` within 45 degrees
+/// of a path of `chosen`.
+fn crowds(at: &[Vector2<f64>], chosen: &[(usize, usize)], i: usize, j: usize) -> bool {
+    chosen.iter().any(|&(a, b)| {
+        [(i, j), (j, i)].into_iter().any(|(c, d)| {
+            let other = if a == c {
+                Some(b)
+            } else {
+                (b == c).then_some(a)
+            };
+            other.is_some_and(|o| gap_deg(bearing(at[c], at[d]), bearing(at[c], at[o])) < 45.0)
+        })
+    })
+}
+
 /// Bearings (radians) of the exits of crossing `c`: toward the first via
 /// point, or the other end.
 fn exit_bearings(at: &[Vector2<f64>], paths: &Paths, c: usize) -> Vec<f64> {
@@ -347,7 +387,7 @@ fn separates(at: &[Vector2<f64>], paths: &Paths, c: usize, bearing: f64) -> bool
         .all(|&e| gap_deg(e, bearing) >= 45.0)
 }
 
-fn gap_deg(x: f64, y: f64) -> f64 {
+pub(crate) fn gap_deg(x: f64, y: f64) -> f64 {
     let d = (x - y).rem_euclid(std::f64::consts::TAU);
     d.min(std::f64::consts::TAU - d).to_degrees()
 }
@@ -482,7 +522,7 @@ pub(crate) fn tree(n: usize, rng: &mut ChaCha8Rng) -> Option<Net> {
     finish(at, paths, rng)
 }
 
-fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, p: Vector2<f64>) -> f64 {
+pub(crate) fn segment_distance(a: Vector2<f64>, b: Vector2<f64>, p: Vector2<f64>) -> f64 {
     let d = b - a;
     let t = ((p - a).dot(&d) / d.norm_squared()).clamp(0.0, 1.0);
     (a + d * t - p).norm()
@@ -520,7 +560,7 @@ fn scatter(n: usize, rng: &mut ChaCha8Rng) -> Option<Vec<Vector2<f64>>> {
     (pts.len() == n).then_some(pts)
 }
 
-fn connected(n: usize, edges: &[(usize, usize)]) -> bool {
+pub(crate) fn connected(n: usize, edges: &[(usize, usize)]) -> bool {
     let mut adj = vec![Vec::new(); n];
     for &(a, b) in edges {
         adj[a].push(b);
@@ -542,7 +582,7 @@ fn connected(n: usize, edges: &[(usize, usize)]) -> bool {
 
 /// Picks the base (a random crossing; a dead end when there is one, half of
 /// the time) and the start path out of it.
-fn finish(at: Vec<Vector2<f64>>, paths: Paths, rng: &mut ChaCha8Rng) -> Option<Net> {
+pub(crate) fn finish(at: Vec<Vector2<f64>>, paths: Paths, rng: &mut ChaCha8Rng) -> Option<Net> {
     let n = at.len();
     let e: Vec<_> = paths.iter().map(|p| (p.0, p.1)).collect();
     if !connected(n, &e) {
