@@ -1,34 +1,73 @@
-//! `vtm-experiment`, the Table 1 harness, end to end: two runs of the stepped
-//! pipeline with real vision on `minimal` in parallel, their results scored
-//! against the world, and every file a user reads (results.json, results.md,
-//! the maps, the plots, the regenerated README block).
+//! `vtm-experiment`, the Table 1 harness, end to end: a registered tuning
+//! set of two runs of the stepped pipeline with real vision on `minimal` in
+//! parallel, their results scored against the world, and every file a
+//! user reads (results.json, results.md with the calibration and the greedy
+//! bound, the maps, the plots, the registry recording the run).
 
 use std::process::Command;
 
 use crate::common::{bin, root};
 
+const REGISTRY: &str = r#"format = "vtm-sets/1"
+
+# kept when the run is recorded
+[[set]]
+name = "tiny"
+kind = "tuning"
+worlds = ["minimal"]
+seeds = "2"
+strategies = ["default"]
+max_sim_s = 3600.0
+fixed_at = "2c89608"
+status = "fixed"
+
+[[set]]
+name = "spent"
+kind = "evaluation"
+worlds = ["gen:grid:10:900201-900201"]
+seeds = "1"
+strategies = ["default"]
+max_sim_s = 3600.0
+fixed_at = "2c89608"
+status = "run"
+results = "out/spent"
+run_at = "2c89608"
+"#;
+
 #[test]
-fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
+fn the_harness_runs_a_registered_set_into_scored_results_a_table_and_plots() {
     let dir = std::env::temp_dir().join(format!("vtm-it-experiment-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("exp");
-    let readme = dir.join("README.md");
-    std::fs::write(
-        &readme,
-        "# x\n<!-- vtm-experiment:begin -->\nstale\n<!-- vtm-experiment:end -->\ntail\n",
-    )
-    .unwrap();
-    let run = Command::new(bin("vtm-experiment"))
-        .current_dir(root())
-        .args(["--seeds", "2", "--strategies", "default", "--jobs", "2"])
-        .arg("--out")
-        .arg(&out)
-        .arg("--update-readme")
-        .arg(&readme)
-        .arg("minimal")
-        .output()
-        .unwrap();
+    let registry = dir.join("sets.toml");
+    std::fs::write(&registry, REGISTRY).unwrap();
+    let experiment = |args: &[&str]| {
+        Command::new(bin("vtm-experiment"))
+            .current_dir(root())
+            .arg("--registry")
+            .arg(&registry)
+            .arg("--out")
+            .arg(&out)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    // A set runs as registered; an evaluation set that has run, never again.
+    let refused = experiment(&["--set", "tiny", "--seeds", "3"]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("drop --seeds"),
+        "{stderr}"
+    );
+    let refused = experiment(&["--set", "spent"]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("runs once"),
+        "{stderr}"
+    );
+    assert!(!out.join("results.json").exists());
+    let run = experiment(&["--set", "tiny", "--jobs", "2"]);
     let stdout = String::from_utf8_lossy(&run.stdout);
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "{stdout}\n{stderr}");
@@ -37,6 +76,9 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
     let results: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     assert_eq!(results["format"], "vtm-experiment/1");
+    assert_eq!(results["set"]["name"], "tiny");
+    assert_eq!(results["set"]["kind"], "tuning");
+    assert_eq!(results["calibration"]["bins"].as_array().unwrap().len(), 6);
     // The provenance names the commit the binary was built from, as git
     // names the checkout it was built in (run here, where it was built).
     let head = Command::new("git")
@@ -60,6 +102,13 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
         assert_eq!(r["crossings"], 4);
         let t = r["crossings_traversed"].as_u64().unwrap();
         assert!((4..=12).contains(&t), "{r}");
+        // The yardsticks: the oracle drives each of the 4 paths at least
+        // once after the first arrival, the greedy bound no fewer.
+        let oracle = r["oracle_traversals"].as_u64().unwrap();
+        assert!(
+            oracle >= 5 && r["greedy_traversals"].as_f64().unwrap() >= oracle as f64,
+            "{r}"
+        );
         let map = out.join(r["map_file"].as_str().unwrap());
         let map =
             vtm_world::map::TopoMap::from_json_str(&std::fs::read_to_string(map).unwrap()).unwrap();
@@ -72,9 +121,23 @@ fn the_harness_writes_scored_results_a_table_plots_and_the_readme_block() {
         let svg = std::fs::read_to_string(out.join(p)).unwrap();
         assert!(svg.starts_with("<svg"), "{p}");
     }
-    let readme = std::fs::read_to_string(&readme).unwrap();
-    assert!(!readme.contains("stale") && readme.ends_with("<!-- vtm-experiment:end -->\ntail\n"));
-    assert!(readme.contains("| minimal (4) |"), "{readme}");
+    assert!(md.contains("Run set `tiny` (tuning set"), "{md}");
+    assert!(
+        md.contains("## Calibration") && md.contains("**0 of 2**"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| minimal | default | 2 | 4.0 |"),
+        "the greedy bound: {md}"
+    );
+    // The registry records the run and keeps its comments.
+    let reg = std::fs::read_to_string(&registry).unwrap();
+    assert!(reg.contains("# kept when the run is recorded"), "{reg}");
+    assert!(reg.contains("status = \"run\"\nresults = "), "{reg}");
+    assert!(
+        reg.contains(&format!("results = \"{}\"", out.display())),
+        "{reg}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -10,6 +10,12 @@
 //!   vision error model (test `explore`, examples `compare`, `diagnose`);
 //! - [`oracle`]: the fewest traversals any explorer could need on a world
 //!   (the covering walk of its paths), the yardstick of traversal counts;
+//! - [`greedy`]: what a greedy explorer that recognises every crossing
+//!   drives (the greedy bound); [`bounds`] puts runs beside it and the
+//!   oracle;
+//! - [`calibration`]: a map's confidence and flags against the verdicts;
+//! - [`protocol`]: the evaluation protocol, the registry of run sets
+//!   (`docs/evaluation.md`);
 //! - [`launch_state`]: a running launch's status and vision phase, read
 //!   from its run directory (recovery test, fault measurements);
 //! - `vtm-experiment` (`src/bin/vtm-experiment.rs`): the paper's Table 1 with
@@ -18,10 +24,14 @@
 //! This crate reads and writes no topic itself; its test helpers start the
 //! service binaries, which do.
 
+pub mod bounds;
+pub mod calibration;
 pub mod experiment;
 pub mod graphsim;
+pub mod greedy;
 pub mod harness;
 pub mod inject;
 pub mod launch_state;
 pub mod oracle;
+pub mod protocol;
 pub mod stepped;
