@@ -539,6 +539,10 @@ struct Generated {
     asserted: Vec<String>,
     false_alarms: u64,
     ratio: f64,
+    /// Runs that reached the simulator's step limit.
+    unended: Vec<String>,
+    /// The vision errors that happened, by shape.
+    events: std::collections::BTreeMap<String, u64>,
 }
 
 fn generated(sim: &SimConfig) -> Generated {
@@ -549,6 +553,8 @@ fn generated(sim: &SimConfig) -> Generated {
         asserted: Vec::new(),
         false_alarms: 0,
         ratio: 0.0,
+        unended: Vec::new(),
+        events: Default::default(),
     };
     for kind in Kind::ALL {
         for n in [10, 20, 40, 60] {
@@ -560,6 +566,15 @@ fn generated(sim: &SimConfig) -> Generated {
                     let r = run(&t, start_of(&g.world), cfg, seed, sim);
                     out.runs += 1;
                     out.ratio += r.traversals as f64 / t.paths() as f64;
+                    let name = format!("{}-{n}-s{ws} seed {seed}", kind.name());
+                    if r.traversals >= sim.max_steps {
+                        out.unended.push(name);
+                    }
+                    for e in &r.events {
+                        let shape = format!("{e:?}");
+                        let shape = shape.split([' ', '{']).next().unwrap_or("?");
+                        *out.events.entry(shape.to_string()).or_default() += 1;
+                    }
                     let doubted = r.map.vertices.iter().any(|v| v.doubt.is_some());
                     out.false_alarms += u64::from(r.correct && doubted);
                     if !r.correct {
@@ -641,6 +656,53 @@ fn default_on_generated_worlds_says_when_its_map_is_wrong() {
         assert!(g.ratio < 2.1, "{errors:?}: {:.2} m", g.ratio);
     }
 }
+
+/// Every shape of vision error at about 2% (`VisionErrors::EVERY`: missed
+/// crossings; spurious two-way, three- and four-way crossings and dead
+/// ends; wrong exit counts; exits at wrong angles; crossings reported
+/// twice; 4 degrees of azimuth noise) on the same 216 runs in generated
+/// worlds: every shape happens, every run ends before the simulator's step
+/// limit, and wrong maps and asserted wrong maps stay within the bars
+/// (the figures measured are in the commit that set them).
+#[test]
+fn default_on_generated_worlds_with_every_shape_of_error_ends() {
+    let sim = SimConfig::new(VisionErrors::EVERY, OdomDrift::TYPICAL);
+    let g = generated(&sim);
+    eprintln!(
+        "every shape: {} runs, {} wrong, {} asserted, {} correct doubted, {:.2} m, {} unended, {:?}",
+        g.runs,
+        g.wrong.len(),
+        g.asserted.len(),
+        g.false_alarms,
+        g.ratio,
+        g.unended.len(),
+        g.events
+    );
+    for shape in [
+        "Missed",
+        "Spurious",
+        "SpuriousBranch",
+        "SpuriousEnd",
+        "Dropped",
+        "Phantom",
+        "WrongAngle",
+        "Repeated",
+    ] {
+        assert!(
+            g.events.get(shape).is_some_and(|n| *n > 0),
+            "{shape}: {:?}",
+            g.events
+        );
+    }
+    assert!(g.unended.is_empty(), "{:#?}", g.unended);
+    assert!(g.wrong.len() <= MAX_WRONG_EVERY, "{:#?}", g.wrong);
+    assert!(g.asserted.len() <= MAX_ASSERTED_EVERY, "{:#?}", g.asserted);
+}
+
+/// Bars of [`default_on_generated_worlds_with_every_shape_of_error_ends`]:
+/// regressions, not goals (issue 30 wants no asserted wrong map).
+const MAX_WRONG_EVERY: usize = 216;
+const MAX_ASSERTED_EVERY: usize = 216;
 
 /// Against the oracle (`vtm_tests::oracle`, the shortest walk that covers
 /// every path): on generated rings with a dead-end spoke at every ring

@@ -20,74 +20,11 @@ use vtm_world::map::TopoMap;
 use vtm_world::robot::gaussian;
 use vtm_world::score::{score_truth, GroundTruth, Score};
 
+pub use crate::vision_errors::VisionErrors;
+use crate::vision_errors::{chance, spurious_exits, turn_one_exit, MidPath, REPEAT_AFTER_M};
+
 /// A decided azimuth farther than this from every exit is "unavailable".
 pub const UNAVAILABLE_DEG: f64 = 35.0;
-
-/// Seeded vision error model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct VisionErrors {
-    /// Gaussian noise on every reported azimuth (degrees).
-    pub azimuth_sigma_deg: f64,
-    /// Probability that a crossing is driven through unreported (straight on).
-    pub miss_p: f64,
-    /// Probability per path traversal of a spurious degree-2 report mid-path.
-    pub spurious_p: f64,
-    /// Probability that a report drops one exit or adds a non-existent one.
-    pub wrong_count_p: f64,
-}
-
-impl VisionErrors {
-    pub const NONE: VisionErrors = VisionErrors {
-        azimuth_sigma_deg: 0.0,
-        miss_p: 0.0,
-        spurious_p: 0.0,
-        wrong_count_p: 0.0,
-    };
-    /// The error condition of the experiment (GeNav's ~98% recognition rate).
-    pub const TYPICAL: VisionErrors = VisionErrors {
-        azimuth_sigma_deg: 4.0,
-        miss_p: 0.02,
-        spurious_p: 0.02,
-        wrong_count_p: 0.03,
-    };
-}
-
-impl VisionErrors {
-    /// The error conditions of the examples by name: `none`, `typical`, one
-    /// error alone at three times the typical rate (`miss`, `count`,
-    /// `spurious`, `noise`), or `heavy`; `None` for another name.
-    pub fn by_name(name: &str) -> Option<VisionErrors> {
-        let t = VisionErrors::TYPICAL;
-        let alone = VisionErrors::NONE;
-        Some(match name {
-            "none" => alone,
-            "typical" => t,
-            "miss" => VisionErrors {
-                miss_p: 3.0 * t.miss_p,
-                ..alone
-            },
-            "count" => VisionErrors {
-                wrong_count_p: 3.0 * t.wrong_count_p,
-                ..alone
-            },
-            "spurious" => VisionErrors {
-                spurious_p: 3.0 * t.spurious_p,
-                ..alone
-            },
-            "noise" => VisionErrors {
-                azimuth_sigma_deg: 3.0 * t.azimuth_sigma_deg,
-                ..alone
-            },
-            "heavy" => VisionErrors {
-                azimuth_sigma_deg: 6.0,
-                miss_p: 0.05,
-                spurious_p: 0.05,
-                wrong_count_p: 0.08,
-            },
-            _ => return None,
-        })
-    }
-}
 
 /// Odometry error model.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -184,6 +121,14 @@ pub enum SimEvent {
     Dropped { seq: u64, crossing: usize },
     /// Report `seq` at `crossing` added a non-existent exit.
     Phantom { seq: u64, crossing: usize },
+    /// Report `seq` is a spurious three- or four-way crossing mid-path.
+    SpuriousBranch { seq: u64 },
+    /// Report `seq` is a spurious dead end mid-path.
+    SpuriousEnd { seq: u64 },
+    /// Report `seq` at `crossing` has one exit off by 20-60 degrees.
+    WrongAngle { seq: u64, crossing: usize },
+    /// Report `seq` repeats the report of `crossing`, 0.5-2 m on.
+    Repeated { seq: u64, crossing: usize },
 }
 
 /// The start of a world, in simulator form.
@@ -258,6 +203,11 @@ struct Drive<'a> {
     entry: usize,
     leg_frac: f64,
     leg_len: f64,
+    /// Azimuth of the exit of `prev` the leg left by.
+    left_by_deg: f64,
+    /// The report to repeat on this leg and how far on (a crossing
+    /// reported twice).
+    repeat: Option<(CrossingObs, f64)>,
     seq: u64,
     time_ns: u64,
     traversals: u64,
@@ -321,6 +271,8 @@ impl<'a> Drive<'a> {
             entry,
             leg_frac,
             leg_len: truth.exits[start.toward][entry].length_m * leg_frac,
+            left_by_deg: 0.0,
+            repeat: None,
             seq: 0,
             time_ns: 0,
             traversals: 0,
@@ -350,48 +302,155 @@ impl<'a> Drive<'a> {
     }
 
     /// Drives the leg into crossing `c`, with a spurious report mid-path
-    /// now and then (never on the first leg). `false` ends the run.
+    /// now and then (never on the first leg) and the crossing left reported
+    /// again when that was drawn. `false` ends the run.
     fn drive_leg(&mut self, first: bool) -> bool {
         self.paths_driven += 1;
+        let e = self.sim.errors;
+        let two_way = self.rng.gen::<f64>() < e.spurious_p && !first;
+        let shape = if first {
+            None
+        } else {
+            e.mid_path(two_way, &mut self.rng)
+        };
+        if let Some((obs, after_m)) = self.repeat.take() {
+            if after_m < self.leg_len && !self.repeated(obs, after_m) {
+                return false;
+            }
+        }
+        match shape {
+            None => self.advance(1.0),
+            Some(MidPath::TwoWay) => return self.two_way(),
+            Some(shape) => {
+                let (a, b) = (self.pos(self.prev), self.pos(self.c));
+                let path_az = bearing_deg(Vector2::new(a[0], a[1]), Vector2::new(b[0], b[1]));
+                self.advance(0.5);
+                let sigma = e.azimuth_sigma_deg;
+                let (exits, back) = spurious_exits(shape, path_az, sigma, &mut self.rng);
+                let obs = self.mid_obs(exits, back);
+                self.events.push(match shape {
+                    MidPath::DeadEnd => SimEvent::SpuriousEnd { seq: obs.seq },
+                    _ => SimEvent::SpuriousBranch { seq: obs.seq },
+                });
+                if !self.stop_mid_leg(&obs, path_az) {
+                    return false;
+                }
+                self.advance(1.0);
+            }
+        }
+        true
+    }
+
+    /// A spurious two-way report half way: the explorer's answer is not
+    /// followed (vision never stopped), unless it ends the run.
+    fn two_way(&mut self) -> bool {
         let ch = self.chord();
         let d = [ch[0] * self.leg_frac, ch[1] * self.leg_frac];
         let (a, b) = (self.pos(self.prev), self.pos(self.c));
         let path_az = bearing_deg(Vector2::new(a[0], a[1]), Vector2::new(b[0], b[1]));
         let (e, drift, len) = (self.sim.errors, self.sim.drift, self.leg_len);
-        if self.rng.gen::<f64>() < e.spurious_p && !first {
-            let half = [d[0] * 0.5, d[1] * 0.5];
-            self.odom.drive(half, len * 0.5, &drift, &mut self.rng);
-            self.time_ns += (len * 0.5 / self.sim.speed_mps * 1e9) as u64;
-            self.seq += 1;
-            self.traversals += 1;
-            self.events.push(SimEvent::Spurious { seq: self.seq });
-            self.visited.push(None);
-            let sigma = e.azimuth_sigma_deg;
-            let obs = CrossingObs {
-                seq: self.seq,
-                exits_deg: vec![wrap_deg(path_az + gaussian(&mut self.rng, sigma))],
-                entry_deg: Some(wrap_deg(path_az + 180.0 + gaussian(&mut self.rng, sigma))),
-                base_seen: false,
-                odom_m: self.odom.pos,
-                time_ns: self.time_ns,
-            };
-            let dec = self.ex.on_crossing(&obs);
-            self.decisions.push(dec);
-            if let Decision::Complete { .. } = dec {
-                self.complete = true;
-                return false;
-            }
-            self.odom.drive(half, len * 0.5, &drift, &mut self.rng);
-        } else {
-            self.odom.drive(d, len, &drift, &mut self.rng);
+        let half = [d[0] * 0.5, d[1] * 0.5];
+        self.odom.drive(half, len * 0.5, &drift, &mut self.rng);
+        self.time_ns += (len * 0.5 / self.sim.speed_mps * 1e9) as u64;
+        let sigma = e.azimuth_sigma_deg;
+        let (exits, back) = spurious_exits(MidPath::TwoWay, path_az, sigma, &mut self.rng);
+        let obs = self.mid_obs(exits, back);
+        self.events.push(SimEvent::Spurious { seq: obs.seq });
+        let dec = self.ex.on_crossing(&obs);
+        self.decisions.push(dec);
+        if let Decision::Complete { .. } = dec {
+            self.complete = true;
+            return false;
         }
+        self.odom.drive(half, len * 0.5, &drift, &mut self.rng);
         self.time_ns += (len / self.sim.speed_mps * 1e9) as u64;
         true
+    }
+
+    /// The report `obs` of the crossing just left, again `after_m` on.
+    /// `false` ends the run.
+    fn repeated(&mut self, obs: CrossingObs, after_m: f64) -> bool {
+        self.advance(after_m / self.leg_len);
+        let again = self.mid_obs(obs.exits_deg, obs.entry_deg.unwrap_or(0.0));
+        let again = CrossingObs {
+            entry_deg: obs.entry_deg,
+            base_seen: obs.base_seen,
+            ..again
+        };
+        self.events.push(SimEvent::Repeated {
+            seq: again.seq,
+            crossing: self.prev,
+        });
+        self.stop_mid_leg(&again, self.left_by_deg)
+    }
+
+    /// Drives `part` of what is left of the leg.
+    fn advance(&mut self, part: f64) {
+        let ch = self.chord();
+        let (f, len) = (self.leg_frac * part, self.leg_len * part);
+        let drift = self.sim.drift;
+        self.odom
+            .drive([ch[0] * f, ch[1] * f], len, &drift, &mut self.rng);
+        self.time_ns += (len / self.sim.speed_mps * 1e9) as u64;
+        self.leg_frac -= f;
+        self.leg_len -= len;
+    }
+
+    /// A report made here, mid-leg (not at a crossing), numbered.
+    fn mid_obs(&mut self, exits_deg: Vec<f64>, entry_deg: f64) -> CrossingObs {
+        self.seq += 1;
+        self.traversals += 1;
+        self.visited.push(None);
+        CrossingObs {
+            seq: self.seq,
+            exits_deg,
+            entry_deg: Some(entry_deg),
+            base_seen: false,
+            odom_m: self.odom.pos,
+            time_ns: self.time_ns,
+        }
+    }
+
+    /// The explorer decides on `obs`, made mid-leg where the path runs on
+    /// at `ahead_deg` and back: the robot drives on or turns back (the leg
+    /// is then the way back); any other exit is unavailable. `false` ends
+    /// the run.
+    fn stop_mid_leg(&mut self, obs: &CrossingObs, ahead_deg: f64) -> bool {
+        let mut dec = self.ex.on_crossing(obs);
+        for _ in 0..=20 {
+            self.decisions.push(dec);
+            let Decision::Exit { azimuth_deg, .. } = dec else {
+                self.complete = true;
+                return false;
+            };
+            if azimuth_diff_deg(azimuth_deg, ahead_deg).abs() <= UNAVAILABLE_DEG {
+                return true;
+            }
+            if azimuth_diff_deg(azimuth_deg, ahead_deg + 180.0).abs() <= UNAVAILABLE_DEG {
+                self.turn_back();
+                return true;
+            }
+            self.unavailable += 1;
+            dec = self.ex.on_exit_unavailable(obs.seq, azimuth_deg);
+        }
+        false
+    }
+
+    /// The robot turns back mid-leg: the leg is now the way back to `prev`.
+    fn turn_back(&mut self) {
+        let x = &self.truth.exits[self.c][self.entry];
+        let (path, total) = (x.path, x.length_m);
+        self.entry = entry_of(self.truth, self.c, self.prev, path);
+        std::mem::swap(&mut self.prev, &mut self.c);
+        self.leg_frac = 1.0 - self.leg_frac;
+        self.leg_len = (total - self.leg_len).max(0.0);
+        self.left_by_deg = wrap_deg(self.left_by_deg + 180.0);
     }
 
     /// The robot leaves crossing `c` by its exit `k`.
     fn leave_by(&mut self, k: usize) {
         let x = &self.truth.exits[self.c][k];
+        self.left_by_deg = x.azimuth_deg;
         self.entry = entry_of(self.truth, self.c, x.to, x.path);
         self.leg_len = x.length_m;
         self.prev = self.c;
@@ -458,6 +517,9 @@ impl<'a> Drive<'a> {
                 }
             }
         }
+        if chance(rng, e.wrong_angle_p) && turn_one_exit(&mut seen, rng) {
+            self.events.push(SimEvent::WrongAngle { seq, crossing: c });
+        }
         CrossingObs {
             seq,
             exits_deg: seen,
@@ -509,6 +571,10 @@ impl<'a> Drive<'a> {
                 .map(|(i, x)| (i, azimuth_diff_deg(x.azimuth_deg, azimuth_deg).abs()))
                 .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a });
             if dd <= UNAVAILABLE_DEG {
+                if chance(&mut self.rng, self.sim.errors.repeat_p) {
+                    let after_m = self.rng.gen_range(REPEAT_AFTER_M);
+                    self.repeat = Some((obs.clone(), after_m));
+                }
                 self.leave_by(k);
                 return true;
             }

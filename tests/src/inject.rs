@@ -1,17 +1,31 @@
 //! Vision errors injected on top of the real vision in the stepped pipeline,
 //! between GeNav and the explorer, with the same error model as the graph
-//! simulator ([`VisionErrors`]) so the two can be compared:
+//! simulator ([`VisionErrors`], whose shapes [`crate::vision_errors`]
+//! draws for both) so the two can be compared:
 //! - **missed crossing**: the report never reaches the explorer; vision is
 //!   sent on along the exit nearest straight ahead, as a robot that drove
 //!   through the crossing unaware;
-//! - **spurious crossing**: once per path with probability `spurious_p`, a
-//!   degree-2 report (the way ahead and the way back, along the compass) is
-//!   handed to the explorer while vision traverses, 2-5 m of dead reckoning
-//!   after it set off; vision does not stop and the explorer's answer is
-//!   dropped (the robot was never at a crossing);
+//! - **spurious two-way crossing**: once per path with probability
+//!   `spurious_p`, a degree-2 report (the way ahead and the way back, along
+//!   the compass) is handed to the explorer while vision traverses, 2-5 m of
+//!   dead reckoning after it set off; vision does not stop and the
+//!   explorer's answer is dropped (the robot was never at a crossing);
+//! - **spurious three- or four-way crossing** and **spurious dead end**
+//!   (`spurious_branch_p`, `spurious_end_p`, per path, 2-5 m on): vision
+//!   stops for them as for a report of its own (it is put in
+//!   [`Phase::Wait`] with the report, [`Made::Stop`]) and carries out the
+//!   explorer's answer: along the way on or back it finds the path, at a
+//!   side exit that does not exist it finds none and reports it
+//!   unavailable, as for an added exit; after a dead end it turns back;
 //! - **wrong exit count**: one exit dropped or a non-existent one added (an
 //!   exit the explorer may then send vision to, and vision reports back
 //!   unavailable);
+//! - **wrong angle**: one exit turned by 20-60 degrees (vision, sent there,
+//!   may or may not find the path);
+//! - **crossing reported twice** (`repeat_p`, per departure): the report the
+//!   explorer got is made again with a new number once vision has moved on
+//!   0.5-2 m from the crossing (departing or traversing), and vision stops
+//!   for it as for a spurious crossing;
 //! - **azimuth noise**: Gaussian noise on every exit and entry azimuth.
 //!
 //! The explorer sees a report sequence numbered by the injector (spurious
@@ -23,22 +37,41 @@ use std::collections::HashMap;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use vtm_vision::genav::Phase;
 use vtm_vision::{CrossingReport, Decision, OdomPose};
 use vtm_world::geometry::{azimuth_diff_deg, wrap_deg};
 use vtm_world::robot::gaussian;
 
 use crate::graphsim::VisionErrors;
+use crate::vision_errors::{
+    chance, clear_azimuth, spurious_exits, turn_one_exit, MidPath, FAKE_EXIT_CLEARANCE_DEG,
+    REPEAT_AFTER_M,
+};
 
-/// Smallest angle between an added non-existent exit and any real one.
-const FAKE_EXIT_CLEARANCE_DEG: f64 = 40.0;
+/// Vision's numbers for the reports it stops for that the injector made
+/// start here, far above any of its own.
+const MADE_SEQ_BASE: u64 = 1 << 48;
 
-/// How many errors were injected in one run.
+/// How many errors were injected in one run, by shape.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct InjectedCounts {
     pub missed: u32,
+    /// Spurious two-way straight-on reports.
     pub spurious: u32,
     pub dropped_exits: u32,
     pub added_exits: u32,
+    /// Spurious three- and four-way crossings (absent in results written
+    /// before they were injected).
+    #[serde(default)]
+    pub spurious_branches: u32,
+    #[serde(default)]
+    pub spurious_ends: u32,
+    /// Reports with one exit off by 20-60 degrees.
+    #[serde(default)]
+    pub wrong_angles: u32,
+    /// Crossings reported twice.
+    #[serde(default)]
+    pub repeated: u32,
 }
 
 /// Where a report of vision goes.
@@ -50,12 +83,37 @@ pub enum Route {
     Vision(Decision),
 }
 
-/// A spurious report waiting for the robot to be under way.
-#[derive(Debug, Clone, Copy)]
+/// A report the injector made, due now.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Made {
+    /// For the explorer while vision drives on; the answer is dropped.
+    DriveOn(CrossingReport),
+    /// Vision stops for it: put it in [`Phase::Wait`] with `vision` (the
+    /// report in vision's numbering), give `explorer` to the explorer and
+    /// its decision to vision through [`Injector::to_vision`]. Should no
+    /// decision come, vision carries on in the phase it was in.
+    Stop {
+        vision: CrossingReport,
+        explorer: CrossingReport,
+    },
+}
+
+/// What is due once the robot is under way.
+#[derive(Debug, Clone)]
+enum Due {
+    MidPath(MidPath),
+    /// This report (as the explorer got it) again.
+    Repeat(CrossingReport),
+}
+
+/// A report waiting for the robot to be under way.
+#[derive(Debug, Clone)]
 struct Armed {
-    /// Dead-reckoned position when vision was first seen traversing.
+    /// Dead-reckoned position it counts from (for a mid-path report: where
+    /// vision was first seen traversing).
     from_m: Option<[f64; 2]>,
     after_m: f64,
+    due: Due,
 }
 
 /// The error injector of one run.
@@ -67,9 +125,14 @@ pub struct Injector {
     last_seq: u64,
     /// Vision's report number → the explorer's.
     to_explorer: HashMap<u64, u64>,
-    /// The explorer's number → vision's (`None`: a spurious report).
+    /// The explorer's number → vision's (`None`: a report vision never
+    /// stopped for).
     to_vision: HashMap<u64, Option<u64>>,
     armed: Option<Armed>,
+    /// The last report of a crossing of vision's own the explorer got.
+    last_plain: Option<CrossingReport>,
+    /// Reports made that vision stopped for.
+    made: u64,
     pub counts: InjectedCounts,
 }
 
@@ -82,6 +145,8 @@ impl Injector {
             to_explorer: HashMap::new(),
             to_vision: HashMap::new(),
             armed: None,
+            last_plain: None,
+            made: 0,
             counts: InjectedCounts::default(),
         }
     }
@@ -90,10 +155,11 @@ impl Injector {
     pub fn on_report(&mut self, rep: &CrossingReport) -> Route {
         self.armed = None;
         let e = self.errors;
-        if rep.unavailable_azimuth_deg.is_none() && self.rng.gen::<f64>() < e.miss_p {
+        let plain = rep.unavailable_azimuth_deg.is_none();
+        if plain && self.rng.gen::<f64>() < e.miss_p {
             if let Some(az) = straight_on(rep) {
                 self.counts.missed += 1;
-                self.arm();
+                self.arm(None);
                 return Route::Vision(Decision::Exit {
                     seq: rep.seq,
                     azimuth_deg: az,
@@ -101,8 +167,14 @@ impl Injector {
             }
         }
         let mut out = rep.clone();
-        if rep.unavailable_azimuth_deg.is_none() && self.rng.gen::<f64>() < e.wrong_count_p {
+        if plain && self.rng.gen::<f64>() < e.wrong_count_p {
             self.wrong_count(&mut out);
+        }
+        if plain
+            && chance(&mut self.rng, e.wrong_angle_p)
+            && turn_one_exit(&mut out.exits_azimuth_deg, &mut self.rng)
+        {
+            self.counts.wrong_angles += 1;
         }
         let sigma = e.azimuth_sigma_deg;
         for a in out.exits_azimuth_deg.iter_mut() {
@@ -112,11 +184,14 @@ impl Injector {
             *a = wrap_deg(*a + gaussian(&mut self.rng, sigma));
         }
         out.seq = self.number(Some(rep.seq));
+        if plain {
+            self.last_plain = Some(out.clone());
+        }
         Route::Explorer(out)
     }
 
     /// The explorer's decision in vision's numbering; `None` for the answer
-    /// to a spurious report (vision never stopped for it).
+    /// to a report vision never stopped for.
     pub fn to_vision(&mut self, d: Decision) -> Option<Decision> {
         let map = |s: u64| self.to_vision.get(&s).copied().flatten();
         let out = match d {
@@ -126,62 +201,123 @@ impl Injector {
             },
             Decision::Complete { seq } => Decision::Complete { seq: map(seq)? },
         };
-        if matches!(out, Decision::Exit { .. }) {
-            self.arm();
+        if let Decision::Exit { seq, .. } = d {
+            let left = self.last_plain.as_ref().filter(|r| r.seq == seq).cloned();
+            self.arm(left);
         }
         Some(out)
     }
 
-    /// Called every frame: a spurious report when one is due. `traversing`
-    /// is whether vision follows a path; `dr_m` its dead-reckoned position.
+    /// Called every frame: a report when one is due. `phase` is vision's;
+    /// `dr_m` its dead-reckoned position.
     pub fn poll(
         &mut self,
-        traversing: bool,
+        phase: &Phase,
         dr_m: [f64; 2],
         odom: OdomPose,
         compass_deg: f64,
         now_ns: u64,
-    ) -> Option<CrossingReport> {
+    ) -> Option<Made> {
         let armed = self.armed.as_mut()?;
-        if !traversing {
+        let under_way = match armed.due {
+            Due::MidPath(_) => matches!(phase, Phase::Traverse(_)),
+            Due::Repeat(_) => matches!(phase, Phase::Traverse(_) | Phase::Depart(_)),
+        };
+        if !under_way {
             return None;
         }
         let from = *armed.from_m.get_or_insert(dr_m);
         if (dr_m[0] - from[0]).hypot(dr_m[1] - from[1]) < armed.after_m {
             return None;
         }
-        self.armed = None;
-        self.counts.spurious += 1;
+        let due = self.armed.take()?.due;
+        let here = |mut r: CrossingReport| {
+            r.time_ns = now_ns;
+            r.odom = odom;
+            [r.dr_east_m, r.dr_north_m] = dr_m;
+            r.compass_azimuth_deg = compass_deg;
+            r
+        };
+        let shape = match due {
+            Due::Repeat(r) => {
+                self.counts.repeated += 1;
+                return Some(self.stop(here(r)));
+            }
+            Due::MidPath(shape) => shape,
+        };
         let sigma = self.errors.azimuth_sigma_deg;
-        let ahead = wrap_deg(compass_deg + gaussian(&mut self.rng, sigma));
-        let back = wrap_deg(compass_deg + 180.0 + gaussian(&mut self.rng, sigma));
-        Some(CrossingReport {
-            seq: self.number(None),
-            time_ns: now_ns,
-            exits_azimuth_deg: vec![ahead],
+        let (exits, back) = spurious_exits(shape, compass_deg, sigma, &mut self.rng);
+        let rep = here(CrossingReport {
+            seq: 0,
+            time_ns: 0,
+            dead_end: exits.is_empty(),
+            exits_azimuth_deg: exits,
             entry_azimuth_deg: Some(back),
             base_seen: false,
-            dead_end: false,
             unavailable_azimuth_deg: None,
             odom,
-            dr_east_m: dr_m[0],
-            dr_north_m: dr_m[1],
-            compass_azimuth_deg: compass_deg,
+            dr_east_m: 0.0,
+            dr_north_m: 0.0,
+            compass_azimuth_deg: 0.0,
+        });
+        Some(match shape {
+            MidPath::TwoWay => {
+                self.counts.spurious += 1;
+                Made::DriveOn(CrossingReport {
+                    seq: self.number(None),
+                    ..rep
+                })
+            }
+            MidPath::Branch => {
+                self.counts.spurious_branches += 1;
+                self.stop(rep)
+            }
+            MidPath::DeadEnd => {
+                self.counts.spurious_ends += 1;
+                self.stop(rep)
+            }
         })
     }
 
-    /// Draws whether the path being set off on gets a spurious report.
-    fn arm(&mut self) {
-        if self.rng.gen::<f64>() < self.errors.spurious_p {
+    /// A made report vision stops for, numbered for both sides.
+    fn stop(&mut self, rep: CrossingReport) -> Made {
+        self.made += 1;
+        let vision = CrossingReport {
+            seq: MADE_SEQ_BASE + self.made,
+            ..rep
+        };
+        let explorer = CrossingReport {
+            seq: self.number(Some(vision.seq)),
+            ..vision.clone()
+        };
+        Made::Stop { vision, explorer }
+    }
+
+    /// Draws what the path being set off on gets: the report `left` (of
+    /// the crossing left, when it was one of vision's own) again, or a
+    /// spurious report mid-path.
+    fn arm(&mut self, left: Option<CrossingReport>) {
+        let e = self.errors;
+        if let Some(r) = left.filter(|_| chance(&mut self.rng, e.repeat_p)) {
+            self.armed = Some(Armed {
+                from_m: Some([r.dr_east_m, r.dr_north_m]),
+                after_m: self.rng.gen_range(REPEAT_AFTER_M),
+                due: Due::Repeat(r),
+            });
+            return;
+        }
+        let two_way = self.rng.gen::<f64>() < e.spurious_p;
+        if let Some(shape) = e.mid_path(two_way, &mut self.rng) {
             self.armed = Some(Armed {
                 from_m: None,
                 after_m: self.rng.gen_range(2.0..5.0),
+                due: Due::MidPath(shape),
             });
         }
     }
 
     /// The explorer's number for vision's report `vision_seq` (`None`: a
-    /// spurious report, always a new number).
+    /// report vision never stopped for, always a new number).
     fn number(&mut self, vision_seq: Option<u64>) -> u64 {
         if let Some(&s) = vision_seq.and_then(|v| self.to_explorer.get(&v)) {
             return s;
@@ -205,16 +341,9 @@ impl Injector {
             return;
         }
         let taken: Vec<f64> = exits.iter().copied().chain(rep.entry_azimuth_deg).collect();
-        for _ in 0..20 {
-            let az = self.rng.gen_range(0.0..360.0);
-            if taken
-                .iter()
-                .all(|t| azimuth_diff_deg(az, *t).abs() >= FAKE_EXIT_CLEARANCE_DEG)
-            {
-                exits.push(az);
-                self.counts.added_exits += 1;
-                return;
-            }
+        if let Some(az) = clear_azimuth(&taken, FAKE_EXIT_CLEARANCE_DEG, &mut self.rng) {
+            exits.push(az);
+            self.counts.added_exits += 1;
         }
     }
 }
@@ -230,124 +359,4 @@ fn straight_on(rep: &CrossingReport) -> Option<f64> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn report(seq: u64, exits: &[f64], entry: f64) -> CrossingReport {
-        CrossingReport {
-            seq,
-            time_ns: 0,
-            exits_azimuth_deg: exits.to_vec(),
-            entry_azimuth_deg: Some(entry),
-            base_seen: false,
-            dead_end: false,
-            unavailable_azimuth_deg: None,
-            odom: OdomPose::default(),
-            dr_east_m: 0.0,
-            dr_north_m: 0.0,
-            compass_azimuth_deg: 0.0,
-        }
-    }
-
-    #[test]
-    fn without_errors_reports_pass_unchanged_and_decisions_map_back() {
-        let mut inj = Injector::new(VisionErrors::NONE, 1);
-        for v in [3u64, 4, 7] {
-            let rep = report(v, &[10.0, 100.0], 190.0);
-            let Route::Explorer(out) = inj.on_report(&rep) else {
-                panic!("a report was missed without errors")
-            };
-            assert_eq!(out.exits_azimuth_deg, rep.exits_azimuth_deg);
-            let d = inj.to_vision(Decision::Exit {
-                seq: out.seq,
-                azimuth_deg: 100.0,
-            });
-            assert_eq!(
-                d,
-                Some(Decision::Exit {
-                    seq: v,
-                    azimuth_deg: 100.0
-                })
-            );
-        }
-        assert_eq!(inj.counts, InjectedCounts::default());
-        assert!(inj
-            .poll(true, [50.0, 0.0], OdomPose::default(), 0.0, 0)
-            .is_none());
-    }
-
-    #[test]
-    fn a_missed_crossing_goes_straight_on_without_the_explorer() {
-        let errors = VisionErrors {
-            miss_p: 1.0,
-            ..VisionErrors::NONE
-        };
-        let mut inj = Injector::new(errors, 1);
-        // Arrived heading north (entry seen at 180): straight on is ~0.
-        let r = inj.on_report(&report(5, &[85.0, 355.0, 270.0], 180.0));
-        assert_eq!(
-            r,
-            Route::Vision(Decision::Exit {
-                seq: 5,
-                azimuth_deg: 355.0
-            })
-        );
-        assert_eq!(inj.counts.missed, 1);
-    }
-
-    #[test]
-    fn spurious_reports_come_mid_path_and_their_answers_never_reach_vision() {
-        let errors = VisionErrors {
-            spurious_p: 1.0,
-            ..VisionErrors::NONE
-        };
-        let mut inj = Injector::new(errors, 2);
-        let Route::Explorer(out) = inj.on_report(&report(1, &[90.0], 270.0)) else {
-            panic!()
-        };
-        inj.to_vision(Decision::Exit {
-            seq: out.seq,
-            azimuth_deg: 90.0,
-        })
-        .unwrap();
-        let odom = OdomPose::default();
-        assert!(inj.poll(false, [0.0, 0.0], odom, 90.0, 0).is_none());
-        assert!(inj.poll(true, [0.0, 0.0], odom, 90.0, 0).is_none());
-        assert!(inj.poll(true, [1.9, 0.0], odom, 90.0, 0).is_none());
-        let sp = inj.poll(true, [5.1, 0.0], odom, 90.0, 0).expect("due");
-        assert_eq!(sp.exits_azimuth_deg, vec![90.0]);
-        assert_eq!(sp.entry_azimuth_deg, Some(270.0));
-        assert_eq!(sp.seq, 2);
-        assert_eq!(
-            inj.to_vision(Decision::Exit {
-                seq: 2,
-                azimuth_deg: 90.0
-            }),
-            None
-        );
-        // Vision's next report is the explorer's number 3.
-        let Route::Explorer(next) = inj.on_report(&report(2, &[0.0], 180.0)) else {
-            panic!()
-        };
-        assert_eq!(next.seq, 3);
-    }
-
-    #[test]
-    fn an_added_exit_is_clear_of_the_real_ones() {
-        let errors = VisionErrors {
-            wrong_count_p: 1.0,
-            ..VisionErrors::NONE
-        };
-        let mut inj = Injector::new(errors, 3);
-        for v in 1..50 {
-            let rep = report(v, &[0.0], 180.0);
-            let Route::Explorer(out) = inj.on_report(&rep) else {
-                panic!()
-            };
-            assert_eq!(out.exits_azimuth_deg.len(), 2, "{out:?}");
-            let added = out.exits_azimuth_deg[1];
-            assert!(azimuth_diff_deg(added, 0.0).abs() >= FAKE_EXIT_CLEARANCE_DEG);
-            assert!(azimuth_diff_deg(added, 180.0).abs() >= FAKE_EXIT_CLEARANCE_DEG);
-        }
-    }
-}
+mod tests;

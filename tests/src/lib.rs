@@ -8,6 +8,10 @@
 //!   example `accuracy`);
 //! - [`graphsim`]: the explorer alone on an abstract graph with a seeded
 //!   vision error model (test `explore`, examples `compare`, `diagnose`);
+//! - [`vision_errors`]: that error model, a probability per shape of error,
+//!   shared with [`inject`], which injects it into the stepped pipeline;
+//! - [`sensors`]: the process pipeline's compass and odometry for the
+//!   stepped pipeline;
 //! - [`oracle`]: the fewest traversals any explorer could need on a world
 //!   (the covering walk of its paths), the yardstick of traversal counts;
 //! - [`launch_state`]: a running launch's status and vision phase, read
@@ -24,4 +28,6 @@ pub mod harness;
 pub mod inject;
 pub mod launch_state;
 pub mod oracle;
+pub mod sensors;
 pub mod stepped;
+pub mod vision_errors;

@@ -2,7 +2,9 @@
 //! simulated P3AT ([`SimRobot`], the one robot model, with its odometry and
 //! compass error models), the renderer, GeNav ([`vtm_vision::Genav`]) and
 //! the explorer, wired exactly as the processes wire them but driven by a
-//! simulated clock: a report goes through the payloads the processes
+//! simulated clock, with the process pipeline's compass and odometry
+//! ([`crate::sensors`]: `vtm-sim`'s TCM2 emulator read as `vtm-base` reads
+//! it, odometry at the SIP rate): a report goes through the payloads the processes
 //! exchange, converted by the services' own library functions
 //! (`vtm_vision::service::description`, `vtm_explorer::service::handle`,
 //! `DecisionRecord::to_payload`, `vtm_vision::service::decision`), so the
@@ -12,22 +14,22 @@
 
 use std::time::Instant;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use vtm_explorer::service::{handle, ServiceState};
 use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind};
 use vtm_render::Renderer;
 use vtm_shared::payloads::decision_kind;
+use vtm_vision::genav::phase::Wait;
 use vtm_vision::genav::Phase;
-use vtm_vision::{CrossingReport, Decision, Genav, OdomPose, StepInput, VisionConfig};
+use vtm_vision::{CrossingReport, Decision, Genav, StepInput, VisionConfig};
 use vtm_world::geometry::azimuth_diff_deg;
 use vtm_world::map::TopoMap;
-use vtm_world::robot::{CompassErrorModel, OdometryErrorModel, RobotLimits, SimRobot};
+use vtm_world::robot::{OdometryErrorModel, RobotLimits, SimRobot};
 use vtm_world::score::{score, Score};
 use vtm_world::{CameraModel, World};
 
 use crate::graphsim::VisionErrors;
-use crate::inject::{InjectedCounts, Injector, Route};
+use crate::inject::{InjectedCounts, Injector, Made, Route};
+use crate::sensors::{SensorConfig, Sensors};
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -41,8 +43,10 @@ pub struct RunConfig {
     pub substeps: u32,
     /// Give up after this much simulated time.
     pub max_sim_s: f64,
-    /// Standard deviation of compass noise, degrees.
-    pub compass_noise_deg: f64,
+    /// The compass (the TCM2 emulator's configuration) and how often
+    /// odometry is sampled: the process pipeline's, with the run's seed.
+    pub sensors: SensorConfig,
+    /// The robot's odometry error model (`vtm-sim`'s default).
     pub odometry: OdometryErrorModel,
     pub vision: VisionConfig,
     /// Vision errors injected between GeNav and the explorer
@@ -63,7 +67,7 @@ impl RunConfig {
             fps: 15.0,
             substeps: 4,
             max_sim_s: 3600.0,
-            compass_noise_deg: 1.0,
+            sensors: SensorConfig::process(seed),
             odometry: OdometryErrorModel::default(),
             vision: VisionConfig::default(),
             errors: VisionErrors::NONE,
@@ -246,8 +250,8 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let mut genav = Genav::new(cfg.vision.clone(), *camera);
     let mut explorer = Explorer::new(cfg.explorer, cfg.seed);
     let mut shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5eed);
-    let compass_err = CompassErrorModel::noise(cfg.compass_noise_deg);
+    let mut sensors = Sensors::new(cfg.sensors);
+    sensors.sample(0, &robot);
     let mut inject = Injector::new(cfg.errors, cfg.seed);
     let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
     let runs = renderer.pixel_runs(&genav.pixels_read());
@@ -273,21 +277,14 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         }
         render_s += t0.elapsed().as_secs_f64();
         frames += 1;
-        let compass = compass_err.read_deg(truth.azimuth_deg(), &mut rng);
-        let odom = robot.odometry_pose();
-        let odom = OdomPose {
-            x_m: odom.east_m,
-            y_m: odom.north_m,
-            heading_rad: odom.yaw_rad,
-            session: 1,
-        };
+        let (compass, odom) = (sensors.compass_deg(), sensors.odom());
         let t0 = Instant::now();
         let out = genav.step(
             &frame,
             &StepInput {
                 now_ns,
-                compass_deg: Some(compass),
-                odom: Some(odom),
+                compass_deg: compass,
+                odom,
             },
         );
         vision_s += t0.elapsed().as_secs_f64();
@@ -319,17 +316,24 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
                     }
                 }
             }
-        } else {
-            let traversing = matches!(genav.phase(), Phase::Traverse(_));
+        } else if let (Some(compass), Some(odom)) = (compass, odom) {
             let dr = genav.dead_reckoning_m();
-            if let Some(rep) = inject.poll(traversing, dr, odom, compass, now_ns) {
-                complete |= give(&mut explorer, &mut shell, rep, now_ns, &mut inputs).1;
+            if let Some(made) = inject.poll(genav.phase(), dr, odom, compass, now_ns) {
+                let mut to = Pipeline {
+                    explorer: &mut explorer,
+                    shell: &mut shell,
+                    genav: &mut genav,
+                    inject: &mut inject,
+                    inputs: &mut inputs,
+                };
+                complete |= to.made(made, now_ns);
             }
         }
         robot.set_vel(out.steering.forward_mps);
         robot.set_rot_vel(out.steering.turn_rate_radps);
-        for _ in 0..cfg.substeps.max(1) {
+        for k in 1..=cfg.substeps.max(1) {
             robot.step(sub_dt);
+            sensors.sample(now_ns + (k as f64 * sub_dt * 1e9) as u64, &robot);
         }
         t_s += dt;
     }
@@ -352,6 +356,42 @@ pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
         reports,
         inputs,
         injected: inject.counts,
+    }
+}
+
+/// What a report the injector made goes through.
+struct Pipeline<'a> {
+    explorer: &'a mut Explorer,
+    shell: &'a mut ServiceState,
+    genav: &'a mut Genav,
+    inject: &'a mut Injector,
+    inputs: &'a mut Vec<ExplorerInput>,
+}
+
+impl Pipeline<'_> {
+    /// Hands a report the injector made to the explorer; for one vision
+    /// stops for, vision waits on it and gets the explorer's decision (and
+    /// carries on in its phase should none come). Whether the explorer
+    /// says the exploration is complete.
+    fn made(&mut self, made: Made, now_ns: u64) -> bool {
+        let (vision, rep) = match made {
+            Made::DriveOn(rep) => (None, rep),
+            Made::Stop { vision, explorer } => (Some(vision), explorer),
+        };
+        let before = vision.map(|report| {
+            let before = self.genav.phase().clone();
+            self.genav.set_phase(Phase::Wait(Wait { report }));
+            before
+        });
+        let (d, done) = give(self.explorer, self.shell, rep, now_ns, self.inputs);
+        let Some(before) = before else {
+            return done;
+        };
+        match d.and_then(|d| self.inject.to_vision(d)) {
+            Some(d) => self.genav.on_decision(&d),
+            None => self.genav.set_phase(before),
+        }
+        done
     }
 }
 
@@ -484,7 +524,8 @@ mod tests {
     /// fresh explorer with the run's seed, through a fresh service shell,
     /// they place it at the recorded vertex after each and end in the
     /// run's map and traversals, on `default` (its first 300 s) with missed and false
-    /// crossings injected (which a trace of vision's reports misses).
+    /// crossings injected (which a trace of vision's reports misses), false
+    /// ones of every shape, among them those vision stops for.
     #[test]
     fn a_runs_inputs_replay_it_exactly_with_injected_errors() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/default.toml");
@@ -493,14 +534,19 @@ mod tests {
         cfg.max_sim_s = 300.0;
         cfg.errors = VisionErrors {
             miss_p: 0.3,
-            spurious_p: 0.2,
+            spurious_p: 0.4,
+            spurious_branch_p: 0.3,
+            spurious_end_p: 0.1,
+            wrong_angle_p: 0.2,
+            repeat_p: 0.2,
             ..VisionErrors::NONE
         };
         let out = run(&world, &CameraModel::default(), &cfg);
+        let n = out.injected;
+        assert!(n.missed > 0 && n.spurious > 0, "{n:?}");
         assert!(
-            out.injected.missed > 0 && out.injected.spurious > 0,
-            "{:?}",
-            out.injected
+            n.spurious_branches + n.spurious_ends + n.repeated > 0,
+            "{n:?}"
         );
         // Missed reports never reached the explorer; false ones did.
         let given = out.reports.iter().filter(|r| r.vertex.is_some()).count();
@@ -520,24 +566,44 @@ mod tests {
 
     /// Rendering only the pixels vision reads changes nothing vision does:
     /// the same steering and reports, frame by frame, as with whole frames
-    /// (the reference, what `vtm-camera` publishes), through the first
-    /// crossings of `minimal`.
+    /// (the reference, what `vtm-camera` publishes), on every shipped world
+    /// (`worlds/*.toml`) and a generated world of every kind, each for
+    /// [`STRETCH_S`] from 4 m short of the crossing its start path leads
+    /// to: the approach, the report, the turn and the departure.
     #[test]
     fn partial_frames_drive_vision_exactly_as_whole_frames() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/minimal.toml");
-        let world = World::load(std::path::Path::new(path)).unwrap();
-        let mut cfg = RunConfig::new(StrategyKind::Default, 2);
-        cfg.max_sim_s = 150.0;
-        let part = run(&world, &CameraModel::default(), &cfg);
-        cfg.full_frames = true;
-        let full = run(&world, &CameraModel::default(), &cfg);
-        assert!(part.reports.len() >= 2, "{} reports", part.reports.len());
-        assert_eq!(part.frames, full.frames);
-        assert_eq!(part.traversals, full.traversals);
-        assert_eq!(part.reports.len(), full.reports.len());
-        assert_eq!(
-            part.vision_digest, full.vision_digest,
-            "vision read a pixel that Genav::pixels_read does not list"
-        );
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds");
+        let mut worlds: Vec<(String, World)> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(|p| (p.display().to_string(), World::load(&p).unwrap()))
+            .collect();
+        assert!(worlds.len() >= 6, "{} shipped worlds", worlds.len());
+        for kind in vtm_worldgen::Kind::ALL {
+            let g = vtm_worldgen::generate(kind, 10, 7).unwrap();
+            worlds.push((format!("{}-10 world seed 7", kind.name()), g.world));
+        }
+        for (name, mut world) in worlds {
+            let s = &mut world.start;
+            let len = world.paths[s.path].length_m;
+            s.fraction = (1.0 - 4.0 / len).max(0.0);
+            let mut cfg = RunConfig::new(StrategyKind::Default, 2);
+            cfg.max_sim_s = STRETCH_S;
+            let part = run(&world, &CameraModel::default(), &cfg);
+            cfg.full_frames = true;
+            let full = run(&world, &CameraModel::default(), &cfg);
+            assert!(!part.reports.is_empty(), "{name}: no report");
+            assert_eq!(part.frames, full.frames, "{name}");
+            assert_eq!(part.traversals, full.traversals, "{name}");
+            assert_eq!(part.reports.len(), full.reports.len(), "{name}");
+            assert_eq!(
+                part.vision_digest, full.vision_digest,
+                "{name}: vision read a pixel that Genav::pixels_read does not list"
+            );
+        }
     }
+
+    /// How long each world of the partial-frame check runs, simulated s.
+    const STRETCH_S: f64 = 30.0;
 }

@@ -62,7 +62,8 @@ struct Args {
     strategies: Vec<String>,
     /// Vision errors injected on top of the real vision, by name: none,
     /// typical (4 deg azimuth noise, 2% missed, 2% spurious, 3% wrong
-    /// counts), miss, spurious, count, noise (one error at 3x), heavy.
+    /// counts), every (each shape of error at about 2%), miss, spurious,
+    /// count, noise (one error at 3x), heavy.
     #[arg(long, default_value = "none")]
     errors: String,
     /// Probability that a crossing is driven through unreported (overrides --errors).
@@ -113,7 +114,7 @@ struct Args {
 fn errors_of(a: &Args) -> Result<VisionErrors> {
     let Some(mut e) = VisionErrors::by_name(&a.errors) else {
         bail!(
-            "--errors {:?}: one of none, typical, miss, spurious, count, noise, heavy",
+            "--errors {:?}: one of none, typical, every, miss, spurious, count, noise, heavy",
             a.errors
         );
     };
