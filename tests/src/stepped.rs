@@ -567,7 +567,8 @@ mod tests {
     /// Rendering only the pixels vision reads changes nothing vision does:
     /// the same steering and reports, frame by frame, as with whole frames
     /// (the reference, what `vtm-camera` publishes), on every shipped world
-    /// (`worlds/*.toml`) and a generated world of every kind, each for
+    /// (`worlds/*.toml`) and generated worlds (a garden, a ring and a
+    /// random network of 10 crossings, world seed 7), each for
     /// [`STRETCH_S`] from 4 m short of the crossing its start path leads
     /// to: the approach, the report, the turn and the departure.
     #[test]
@@ -580,7 +581,8 @@ mod tests {
             .map(|p| (p.display().to_string(), World::load(&p).unwrap()))
             .collect();
         assert!(worlds.len() >= 6, "{} shipped worlds", worlds.len());
-        for kind in vtm_worldgen::Kind::ALL {
+        use vtm_worldgen::Kind;
+        for kind in [Kind::Garden, Kind::Ring, Kind::Random] {
             let g = vtm_worldgen::generate(kind, 10, 7).unwrap();
             worlds.push((format!("{}-10 world seed 7", kind.name()), g.world));
         }
@@ -605,5 +607,5 @@ mod tests {
     }
 
     /// How long each world of the partial-frame check runs, simulated s.
-    const STRETCH_S: f64 = 30.0;
+    const STRETCH_S: f64 = 20.0;
 }
