@@ -8,6 +8,10 @@
 //!   example `accuracy`);
 //! - [`graphsim`]: the explorer alone on an abstract graph with a seeded
 //!   vision error model (test `explore`, examples `compare`, `diagnose`);
+//! - [`vision_errors`]: that error model, a probability per shape of error,
+//!   shared with [`inject`], which injects it into the stepped pipeline;
+//! - [`sensors`]: the process pipeline's compass and odometry for the
+//!   stepped pipeline;
 //! - [`oracle`]: the fewest traversals any explorer could need on a world
 //!   (the covering walk of its paths), the yardstick of traversal counts;
 //! - [`greedy`]: what a greedy explorer that recognises every crossing
@@ -34,4 +38,6 @@ pub mod inject;
 pub mod launch_state;
 pub mod oracle;
 pub mod protocol;
+pub mod sensors;
 pub mod stepped;
+pub mod vision_errors;

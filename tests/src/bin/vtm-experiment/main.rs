@@ -69,7 +69,8 @@ struct Args {
     strategies: Option<Vec<String>>,
     /// Vision errors injected on top of the real vision, by name: none,
     /// typical (4 deg azimuth noise, 2% missed, 2% spurious, 3% wrong
-    /// counts), miss, spurious, count, noise (one error at 3x), heavy
+    /// counts), every (each shape of error at about 2%), miss, spurious,
+    /// count, noise (one error at 3x), heavy
     /// [default: none].
     #[arg(long)]
     errors: Option<String>,
@@ -135,7 +136,7 @@ fn errors_of(
     wrong_count: Option<f64>,
 ) -> Result<VisionErrors> {
     let Some(mut e) = VisionErrors::by_name(name) else {
-        bail!("--errors {name:?}: one of none, typical, miss, spurious, count, noise, heavy");
+        bail!("--errors {name:?}: one of none, typical, every, miss, spurious, count, noise, heavy");
     };
     let prob = |name: &str, v: Option<f64>, into: &mut f64| -> Result<()> {
         if let Some(v) = v {
