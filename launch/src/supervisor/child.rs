@@ -13,11 +13,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use super::sys::pidfd_open;
+use super::wait::{probe, Probe, MAX_WAIT_ERRORS};
 use super::{log, notice, Supervisor};
 use crate::error::{LaunchError, LaunchErrorKind};
 use crate::file::ServiceSpec;
 use crate::output;
-use crate::policy::{Action, ExitKind, Phase};
+use crate::policy::{Action, ExitKind, Outcome, Phase};
 
 /// Longest output line forwarded as one line; longer ones are split.
 const MAX_LINE: usize = 16 * 1024;
@@ -78,6 +79,8 @@ pub(super) struct Proc {
     pub(super) child: Child,
     pub(super) pid: u32,
     pub(super) pidfd: Option<OwnedFd>,
+    /// `waitid` failures in a row ([`super::wait::probe`]).
+    pub(super) wait_errors: u32,
 }
 
 impl Supervisor {
@@ -137,30 +140,44 @@ impl Supervisor {
             log(format_args!("started {name} (pid {pid})"));
         }
         self.chaos_note_restarted(i);
-        self.procs[i] = Some(Proc { child, pid, pidfd });
+        self.procs[i] = Some(Proc {
+            child,
+            pid,
+            pidfd,
+            wait_errors: 0,
+        });
         Ok(())
     }
 
     /// If service `i`'s process exited, kills what is left of its process
     /// group (while the exited leader still holds the group id, so the id
-    /// cannot have been reused), reaps it and returns how it ended.
+    /// cannot have been reused), reaps it and returns how it ended. A failed
+    /// `waitid` never counts as an exit ([`super::wait`]): the child is left
+    /// running and looked at again at the next poll.
     pub(super) fn reap_one(&mut self, i: usize) -> Option<ExitKind> {
         let p = self.procs[i].as_mut()?;
-        // SAFETY: siginfo_t is plain data; waitid fills it in.
-        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
-        // SAFETY: WNOWAIT only looks: the child stays a zombie until try_wait.
-        let r = unsafe {
-            libc::waitid(
-                libc::P_PID,
-                p.pid as libc::id_t,
-                &mut info,
-                libc::WEXITED | libc::WNOHANG | libc::WNOWAIT,
-            )
-        };
-        // SAFETY: si_pid is valid for a filled-in SIGCHLD siginfo.
-        let exited = r != 0 || unsafe { info.si_pid() } != 0;
-        if !exited {
-            return None;
+        match probe(self.waiter.as_mut(), p) {
+            Probe::Running => return None,
+            Probe::Failed { error, in_a_row } => {
+                if in_a_row == 1 || in_a_row % 10 == 0 {
+                    log(format_args!(
+                        "waitid({}) failed ({error}; {in_a_row} in a row): {} is left running \
+                         and looked at again at the next poll",
+                        p.pid, self.file.services[i].name
+                    ));
+                }
+                return None;
+            }
+            Probe::ReapedElsewhere => {
+                // Its pid may already be another process's: no signal.
+                log(format_args!(
+                    "{} (pid {}) was reaped elsewhere (waitid: no such child): exit status unknown",
+                    self.file.services[i].name, p.pid
+                ));
+                self.procs[i] = None;
+                return Some(ExitKind::Code(-1));
+            }
+            Probe::Exited => {}
         }
         // SAFETY: signalling the process group we created for this child.
         unsafe { libc::kill(-(p.pid as libc::pid_t), libc::SIGKILL) };
@@ -183,6 +200,7 @@ impl Supervisor {
                 continue;
             };
             let Some(kind) = self.reap_one(i) else {
+                self.stop_if_unwatchable(i, queue);
                 continue;
             };
             let now = self.now();
@@ -201,6 +219,22 @@ impl Supervisor {
             ));
             queue.extend(acts);
             self.write_status("running");
+        }
+    }
+
+    /// Stops the run in order once `waitid` failed [`MAX_WAIT_ERRORS`] times
+    /// in a row for service `i`: the launcher cannot see whether it runs.
+    fn stop_if_unwatchable(&mut self, i: usize, queue: &mut VecDeque<Action>) {
+        let Some(p) = self.procs[i].as_ref() else {
+            return;
+        };
+        if p.wait_errors == MAX_WAIT_ERRORS {
+            notice(format_args!(
+                "{} (pid {}): waitid failed {MAX_WAIT_ERRORS} times in a row, the launcher cannot \
+                 tell whether it runs; stopping the run",
+                self.file.services[i].name, p.pid
+            ));
+            queue.push_back(Action::StopAll(Outcome::ServiceFailed { service: i }));
         }
     }
 

@@ -20,8 +20,9 @@
 //! ([`crate::chaos`]) and reports what became of each fault at the end.
 //!
 //! The module is split by concern: [`child`] (spawning, reaping, stopping
-//! and output forwarding), [`sys`] (the signal self-pipe, pidfds and the
-//! `poll(2)` wait), [`notify`] (the sd_notify sockets), [`chaos_run`] (fault
+//! and output forwarding), [`wait`] (whether a child exited: `waitid`,
+//! whose errors never count as an exit), [`sys`] (the signal self-pipe,
+//! pidfds and the `poll(2)` wait), [`notify`] (the sd_notify sockets), [`chaos_run`] (fault
 //! injection), [`report`] (status file, progress display, run report). This
 //! file holds the [`Supervisor`] and its run loop.
 
@@ -30,6 +31,7 @@ mod child;
 mod notify;
 mod report;
 mod sys;
+mod wait;
 
 use std::collections::VecDeque;
 use std::os::fd::{AsRawFd, OwnedFd};
@@ -87,6 +89,8 @@ pub struct Supervisor {
     statuses: Vec<String>,
     chaos: Option<ChaosRun>,
     last_progress: Instant,
+    /// How a child's exit is seen (`waitid`; injected by tests).
+    waiter: Box<dyn wait::ChildWait>,
 }
 
 fn describe(o: Outcome, f: &LaunchFile) -> String {
@@ -187,6 +191,7 @@ impl Supervisor {
             statuses: vec![String::new(); n],
             chaos: None,
             last_progress: Instant::now() - PROGRESS_EVERY,
+            waiter: Box::new(wait::Waitid),
         })
     }
 
