@@ -166,30 +166,93 @@ pub fn collect(stream: impl std::io::Read + Send + 'static) -> std::thread::Join
     })
 }
 
-/// Whether a Python helper of `tests/python` can run: `python3 SCRIPT --check`
-/// succeeds. Otherwise the test is skipped with a message (false), or fails
-/// when `$REQUIRE_ENV` is 1 or `CI=true` (in CI every test runs).
-pub fn python_ready(script: &str, what: &str, install: &str, require_env: &str) -> bool {
-    let out = std::process::Command::new("python3")
-        .arg(root().join(script))
-        .arg("--check")
-        .output();
-    let why = match out {
-        Ok(o) if o.status.success() => return true,
-        Ok(o) => format!(
-            "{} {}",
-            String::from_utf8_lossy(&o.stdout).trim(),
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => format!("python3 not runnable: {e}"),
+/// The Python interpreter of the tests' virtual environment, where
+/// `launch/install-deps` installs the pinned packages of
+/// `launch/requirements-test.txt`: `$VTM_PYTHON` (exported by `launch/vtm
+/// test`), else `py-venv/bin/python` in the target directory. An error says
+/// what is missing and to run `launch/install-deps`.
+pub fn python() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("VTM_PYTHON").filter(|p| !p.is_empty()) {
+        let p = PathBuf::from(p);
+        return if p.exists() {
+            Ok(p)
+        } else {
+            Err(format!(
+                "VTM_PYTHON={} does not exist: run launch/install-deps",
+                p.display()
+            ))
+        };
+    }
+    // target/<profile> -> target
+    let venv = bin_dir().parent().unwrap().join("py-venv");
+    let p = venv.join("bin").join("python");
+    if p.exists() {
+        Ok(p)
+    } else {
+        Err(format!(
+            "the tests' Python environment {} is missing (and VTM_PYTHON is not set): \
+             run launch/install-deps",
+            venv.display()
+        ))
+    }
+}
+
+/// Whether a test whose prerequisites are missing must fail rather than be
+/// skipped: `CI=true` (in CI every test runs) or `$require_env` = 1.
+pub fn required(require_env: &str) -> bool {
+    std::env::var(require_env).as_deref() == Ok("1") || std::env::var("CI").as_deref() == Ok("true")
+}
+
+/// Records that the running test was skipped, and why (`why`: a short
+/// reason; `detail`: what is missing and what to do): a line on stderr, and
+/// one in `it-skipped.txt` of the target directory's profile directory,
+/// which `launch/vtm test` empties before and sums up after the run.
+pub fn skip(why: &str, detail: &str) {
+    let name = std::thread::current()
+        .name()
+        .unwrap_or("an it test")
+        .to_string();
+    eprintln!("skipped: {why} ({detail})");
+    let line = format!("{name}\t{why}\n");
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(bin_dir().join("it-skipped.txt"));
+    // One write of a short line to an O_APPEND file: tests running in parallel
+    // do not interleave.
+    if let Ok(mut f) = file {
+        let _ = std::io::Write::write_all(&mut f, line.as_bytes());
+    }
+}
+
+/// Whether a Python helper of `tests/python` can run under [`python`]:
+/// `PYTHON SCRIPT --check` succeeds. Otherwise the test is skipped with a
+/// message (false), or fails when `$REQUIRE_ENV` is 1 or `CI=true`.
+pub fn python_ready(script: &str, what: &str, require_env: &str) -> bool {
+    let why = match python() {
+        Err(e) => e,
+        Ok(py) => match std::process::Command::new(&py)
+            .arg(root().join(script))
+            .arg("--check")
+            .output()
+        {
+            Ok(o) if o.status.success() => return true,
+            Ok(o) => format!(
+                "{} {}; run launch/install-deps",
+                String::from_utf8_lossy(&o.stdout).trim(),
+                String::from_utf8_lossy(&o.stderr).trim()
+            ),
+            Err(e) => format!(
+                "{} not runnable: {e}; run launch/install-deps",
+                py.display()
+            ),
+        },
     };
-    let msg = format!("{what} unavailable ({why}); install with `{install}`");
-    if std::env::var(require_env).as_deref() == Ok("1")
-        || std::env::var("CI").as_deref() == Ok("true")
-    {
+    let msg = format!("{what} unavailable: {why}");
+    if required(require_env) {
         panic!("{msg} ({require_env}=1 or CI=true makes this a failure)");
     }
-    eprintln!("SKIPPED {what} test: {msg}");
+    skip(&format!("{what} not installed"), &msg);
     false
 }
 

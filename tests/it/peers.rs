@@ -6,8 +6,12 @@
 //!   AMRISim: every step vtm-sim gives must be within tolerance of what AMRISim gives the same
 //!   program.
 //!
-//! Peers missing: the tests FAIL with what to do, unless `VTM_SKIP_PEERS=1`. Measured figures
-//! are printed (`--nocapture`), never asserted as wall-clock deadlines; every wait is bounded.
+//! Peers missing (a clone without `../shared/peers` beside it): each test says
+//! `skipped: reference peers not installed (see ...)` and passes, unless the peers are required
+//! (`CI=true` or `VTM_REQUIRE_PEERS=1`): then it fails saying what is missing. `VTM_SKIP_PEERS=1`
+//! skips them where they are installed. How to get them: `launch/README.md`, "Reference peers".
+//! Measured figures are printed (`--nocapture`), never asserted as wall-clock deadlines; every
+//! wait is bounded.
 
 use crate::common::{bin, root, scratch, unique_ns, wait_for};
 use crate::robot_link::{drive, log_file, spawn_sim, wait_connected, Proc, TestPorts, Track};
@@ -22,36 +26,53 @@ use vtm_shared::payloads::odometry_flags;
 
 const SYNC0: &[u8] = &[0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00];
 
-/// The peers directory, checked; `None` only with `VTM_SKIP_PEERS=1`.
+/// Where a person reads how to get the peers.
+const HOW_TO_GET: &str = "launch/README.md, \"Reference peers\"";
+
+/// The peers directory, checked; `None` (the test skipped, with a message) when the peers or
+/// their runtime are missing, or with `VTM_SKIP_PEERS=1`, unless they are required
+/// (`CI=true` or `VTM_REQUIRE_PEERS=1`): then a failure that says what is missing.
 fn peers_dir() -> Option<PathBuf> {
-    if std::env::var("VTM_SKIP_PEERS").as_deref() == Ok("1") {
-        eprintln!("peer test skipped: VTM_SKIP_PEERS=1");
+    let required = crate::common::required("VTM_REQUIRE_PEERS");
+    let missing = |what: &str, detail: String| {
+        if required {
+            panic!(
+                "{what} ({detail}; see {HOW_TO_GET}); CI=true or VTM_REQUIRE_PEERS=1 makes this \
+                 a failure"
+            );
+        }
+        crate::common::skip(&format!("{what} (see {HOW_TO_GET})"), &detail);
+        None
+    };
+    if std::env::var("VTM_SKIP_PEERS").as_deref() == Ok("1")
+        && std::env::var("VTM_REQUIRE_PEERS").as_deref() != Ok("1")
+    {
+        crate::common::skip("reference peers not wanted", "VTM_SKIP_PEERS=1");
         return None;
     }
     let d = locate_peers();
-    for f in [
+    let absent: Vec<String> = [
         "amrisim/run",
         "amrisim/AMRISim",
         "aria/ariaprobe",
         "aria/simpleMotionCommands",
-    ] {
-        assert!(
-            d.join(f).exists(),
-            "reference peer {} is missing: the peers must be in ../shared/peers relative to the \
-             repository root ({}, or of the main checkout of a git worktree), or in \
-             $VTM_PEERS_DIR; install them there, or set VTM_SKIP_PEERS=1 to skip",
-            d.join(f).display(),
-            root().display()
+    ]
+    .iter()
+    .map(|f| d.join(f))
+    .filter(|p| !p.exists())
+    .map(|p| p.display().to_string())
+    .collect();
+    if !absent.is_empty() {
+        return missing(
+            "reference peers not installed",
+            format!(
+                "{} not found; the peers are looked for in $VTM_PEERS_DIR, else in ../shared/peers \
+                 beside the repository root {} or beside the main checkout of a git worktree",
+                absent.join(", "),
+                root().display()
+            ),
         );
     }
-    let xvfb = || {
-        Command::new("sh")
-            .args(["-c", "command -v Xvfb"])
-            .stdout(Stdio::null())
-            .status()
-            .map(|s| s.success())
-            .unwrap_or(false)
-    };
     if !xvfb() {
         // The peers' runtime packages (libgtk2.0-0, xvfb, xauth): installed once, as their
         // README asks of a test that uses AMRISim.
@@ -60,15 +81,29 @@ fn peers_dir() -> Option<PathBuf> {
             eprintln!("peers: Xvfb missing; running launch/install-deps");
             let _ = Command::new(root().join("launch/install-deps"))
                 .env("VTM_SKIP_PYTHON", "1")
+                .env("VTM_PEERS_DIR", &d)
                 .status();
         });
     }
-    assert!(
-        xvfb(),
-        "Xvfb is missing (AMRISim runs on it) and launch/install-deps did not install it: \
-         apt-get install -y libgtk2.0-0 xvfb xauth, or set VTM_SKIP_PEERS=1 to skip"
-    );
+    if !xvfb() {
+        return missing(
+            "reference peers' runtime not installed",
+            "Xvfb is missing (AMRISim runs on it) and launch/install-deps did not install it: \
+             apt-get install -y libgtk2.0-0 xvfb xauth"
+                .into(),
+        );
+    }
     Some(d)
+}
+
+/// Whether Xvfb (AMRISim's X server) is on the PATH.
+fn xvfb() -> bool {
+    Command::new("sh")
+        .args(["-c", "command -v Xvfb"])
+        .stdout(Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
 }
 
 /// `$VTM_PEERS_DIR`, else `../shared/peers` from the repository root, else from the main

@@ -14,8 +14,10 @@
 //! Foxglove WebSocket client (`tests/python/foxglove_client.py`, PyPI
 //! `websockets`) receives the advertisement and a frame.
 //!
-//! Python packages missing: skipped with a message, unless `CI=true` or
-//! `VTM_REQUIRE_PYTHON=1` (then a failure). Every wait is bounded.
+//! Python packages missing (the tests' virtual environment that
+//! `launch/install-deps` makes, [`crate::common::python`]): skipped with a
+//! message, unless `CI=true` or `VTM_REQUIRE_PYTHON=1` (then a failure).
+//! Every wait is bounded.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -28,7 +30,7 @@ use vtm_record::reader::{Recording, Replayed};
 use vtm_shared::payloads::CrossingDescription;
 
 use crate::common::{
-    bin, bin_dir, collect, python_ready, root, scratch, unique_ns, wait_child, SimRun,
+    bin, bin_dir, collect, python, python_ready, root, scratch, unique_ns, wait_child, SimRun,
 };
 
 /// Wall-clock bound of each launch (ten times what a run takes here).
@@ -164,7 +166,6 @@ fn python_mcap_ready() -> bool {
     python_ready(
         "tests/python/mcap_summary.py",
         "the Python MCAP reader",
-        "pip install mcap==1.2.2",
         "VTM_REQUIRE_PYTHON",
     )
 }
@@ -175,11 +176,11 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         return;
     }
     let live = live();
-    let out = Command::new("python3")
+    let out = Command::new(python().expect("checked by python_ready"))
         .arg(root().join("tests/python/mcap_summary.py"))
         .arg(&live.file)
         .output()
-        .expect("run python3");
+        .expect("run the tests' Python");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -346,7 +347,6 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
     if !python_ready(
         "tests/python/foxglove_client.py",
         "the Python WebSocket client",
-        "pip install websockets==13.1",
         "VTM_REQUIRE_PYTHON",
     ) {
         return;
@@ -418,11 +418,11 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
             }
         })
     };
-    let out = Command::new("python3")
+    let out = Command::new(python().expect("checked by python_ready"))
         .arg(root().join("tests/python/foxglove_client.py"))
         .args([&url, "camera/frame", "30"])
         .output()
-        .expect("run python3");
+        .expect("run the tests' Python");
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     publisher.join().unwrap();
     crate::common::signal(view.id() as i32, nix::sys::signal::Signal::SIGTERM);

@@ -2,7 +2,8 @@
 //! (TCP and pty), and `vtm-base` against `vtm-sim` over TCP and over the pseudo-terminals,
 //! through a byte-mangling, link-cutting proxy, checked against the simulator's ground truth.
 //!
-//! Every wait is bounded. Python/soar missing: skipped with a message, unless
+//! Every wait is bounded. soar missing (the tests' virtual environment that
+//! `launch/install-deps` makes): skipped with a message, unless
 //! `VTM_REQUIRE_SOAR=1` (or `CI=true`), which turns the skip into a failure.
 
 use crate::common::{bin, root, scratch, unique_ns, wait_for};
@@ -126,26 +127,25 @@ fn spawn_base(sim: &Sim, ns: &str, robot: &str, compass: Option<&Path>) -> Proc 
 
 // ---------------------------------------------------------------- soar (independent client)
 
-/// True if python3 can load soar's ARCOS client and pyserial (`soar_drive.py --check`);
+/// True if the tests' Python can load soar's ARCOS client and pyserial (`soar_drive.py --check`);
 /// otherwise skips (false) or fails, as configured.
 fn soar_ready() -> bool {
     crate::common::python_ready(
         "tests/python/soar_drive.py",
         "soar ARCOS client",
-        "pip install --no-deps soar==1.5.2 pyserial==3.5",
         "VTM_REQUIRE_SOAR",
     )
 }
 
 fn run_soar(url: &str) -> serde_json::Value {
     let script = root().join("tests/python/soar_drive.py");
-    let mut child = Command::new("python3")
+    let mut child = Command::new(crate::common::python().expect("checked by soar_ready"))
         .arg(&script)
         .arg(url)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start python3");
+        .expect("start the tests' Python");
     let deadline = Instant::now() + Duration::from_secs(60);
     let status = loop {
         if let Some(s) = child.try_wait().expect("wait python") {
