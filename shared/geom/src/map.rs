@@ -11,6 +11,14 @@
 //!   "edges": [ {"from": 0, "to": 1, "azimuth_deg": 92.5, "length_m": 14.2} ] }
 //! ```
 //!
+//! Which places are vertices is the map contract ([`crate::contract`]):
+//! every crossing of three or more paths, every dead end, the base, and every
+//! crossing of two paths whose path turns there by at least
+//! [`crate::contract::VERTEX_MIN_TURN_DEG`]. A crossing of two paths turning
+//! by less than [`crate::contract::BEND_MAX_TURN_DEG`] is a bend inside one
+//! edge, never a vertex: its two paths are one edge, leaving and arriving at
+//! the far ends' azimuths. Between the two, a map may have it or not.
+//!
 //! The exact map of a world (ground truth) is built on the ground-truth side,
 //! by `vtm_world::score::GroundTruth::exact_map`: this crate knows no world.
 

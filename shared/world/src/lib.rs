@@ -11,7 +11,8 @@
 //!   error models), driven by the ARCOS simulator, the vision closed loop and the stepped pipeline;
 //! - [`score`]: [`score::GroundTruth`], the exact map of a world, and the check of an
 //!   explorer's [`map::TopoMap`] against it;
-//! - re-exported from `vtm-geom`: [`geometry`], [`camera`] ([`CameraModel`]), [`map`], [`error`].
+//! - re-exported from `vtm-geom`: [`geometry`], [`camera`] ([`CameraModel`]), [`map`],
+//!   [`contract`] (which crossings are map vertices), [`error`].
 //!
 //! Conventions: positions are `[east, north]` metres (`Vector2<f64>`); yaw is
 //! counter-clockwise from east in radians; azimuths are degrees clockwise from
@@ -25,5 +26,5 @@ pub use vtm_geom::{
     azimuth_to_yaw, yaw_to_azimuth, CameraCalibration, CameraModel, Pose2, WorldError,
     WorldErrorKind,
 };
-pub use vtm_geom::{camera, error, geometry, map};
-pub use world::{Base, Crossing, Exit, PathSeg, Start, Surface, World};
+pub use vtm_geom::{camera, contract, error, geometry, map};
+pub use world::{Base, Crossing, CrossingKind, Exit, PathSeg, Start, Surface, World};

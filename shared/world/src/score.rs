@@ -8,13 +8,23 @@
 //! search pairs the base vertex with the base crossing, then pairs every map
 //! edge of a matched vertex with the world exit of nearest azimuth, and checks
 //! that the induced vertex correspondence is a bijection.
+//!
+//! The ground truth of a world follows the map contract
+//! ([`crate::contract`]): [`GroundTruth::from_world`] contracts every
+//! two-path crossing that is a bend inside one edge, and a map may leave out
+//! grey-band crossings ([`GroundTruth::optional`]): [`score_truth`] tries the
+//! subsets of them that fit the map's vertex count (at most
+//! [`MAX_GREY_SUBSETS`]).
 
 use crate::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
 use crate::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
-use crate::world::World;
+use crate::world::{CrossingKind, World};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, VecDeque};
+
+mod contraction;
+pub use contraction::{grey_subsets, MAX_GREY_SUBSETS};
 
 /// Largest azimuth difference (degrees) between a map edge and its world exit.
 pub const AZIMUTH_TOLERANCE_DEG: f64 = 20.0;
@@ -33,6 +43,8 @@ pub struct GroundExit {
 }
 
 /// An abstract path network: crossings with positions, exits and the base.
+/// Its vertices are the map's (vertex `v` is world crossing
+/// [`Self::crossing_of`]`(v)`); every index in it is a vertex index.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GroundTruth {
     pub base: usize,
@@ -40,12 +52,38 @@ pub struct GroundTruth {
     pub positions: Vec<[f64; 2]>,
     /// Exits per crossing, sorted by azimuth.
     pub exits: Vec<Vec<GroundExit>>,
+    /// World crossing index per vertex (empty: vertex `v` is crossing `v`).
+    #[serde(default)]
+    pub crossings: Vec<usize>,
+    /// Grey-band vertices ([`crate::contract::TwoPathKind::Either`]): a map
+    /// may have each as a vertex or not.
+    #[serde(default)]
+    pub optional: Vec<usize>,
 }
 
 impl GroundTruth {
-    /// The abstract graph of a loaded world.
+    /// The abstract graph of a loaded world under the map contract: every
+    /// bend ([`CrossingKind::Bend`]) contracted into the edge through it,
+    /// grey-band crossings ([`CrossingKind::Either`]) kept and listed in
+    /// [`Self::optional`].
     pub fn from_world(world: &World) -> Self {
+        let kinds: Vec<CrossingKind> = (0..world.crossings.len())
+            .map(|c| world.crossing_kind(c))
+            .collect();
+        let of_kind = |f: fn(&CrossingKind) -> bool| -> Vec<usize> {
+            (0..kinds.len()).filter(|&c| f(&kinds[c])).collect()
+        };
+        let mut raw = Self::every_crossing(world);
+        raw.optional = of_kind(|k| matches!(k, CrossingKind::Either { .. }));
+        raw.contract(&of_kind(|k| matches!(k, CrossingKind::Bend { .. })))
+    }
+
+    /// The abstract graph of a loaded world with every crossing a vertex
+    /// (no contract applied).
+    pub fn every_crossing(world: &World) -> Self {
         GroundTruth {
+            crossings: (0..world.crossings.len()).collect(),
+            optional: Vec::new(),
             base: world.base.crossing,
             positions: world.crossings.iter().map(|c| [c.at.x, c.at.y]).collect(),
             exits: (0..world.crossings.len())
@@ -97,6 +135,8 @@ impl GroundTruth {
             base,
             positions: pos.to_vec(),
             exits,
+            crossings: Vec::new(),
+            optional: Vec::new(),
         }
     }
 
@@ -105,7 +145,7 @@ impl GroundTruth {
         self.exits.iter().map(Vec::len).sum::<usize>() / 2
     }
 
-    /// The exact, complete map of this graph (vertex `i` is crossing `i`).
+    /// The exact, complete map of this graph (map vertex `i` is vertex `i`).
     pub fn exact_map(&self) -> TopoMap {
         let vertices = (0..self.exits.len())
             .map(|i| MapVertex {
@@ -197,8 +237,26 @@ fn match_edges(
     (edge_match, used, max_err)
 }
 
-/// Scores a map against an abstract ground-truth graph.
+/// Scores a map against an abstract ground-truth graph. A map that is wrong
+/// for the whole graph and has `k` vertices fewer is scored again against
+/// the graph with each subset of `k` grey-band vertices contracted
+/// ([`grey_subsets`], bounded by [`MAX_GREY_SUBSETS`]); the first that
+/// fits makes it correct, else the verdict on the whole graph stands.
 pub fn score_truth(map: &TopoMap, truth: &GroundTruth) -> Score {
+    let whole = score_exact(map, truth);
+    let short = truth.exits.len().saturating_sub(map.vertices.len());
+    if whole.correct || short == 0 || short > truth.optional.len() {
+        return whole;
+    }
+    grey_subsets(&truth.optional, short)
+        .into_iter()
+        .map(|left_out| score_exact(map, &truth.contract(&left_out)))
+        .find(|s| s.correct)
+        .unwrap_or(whole)
+}
+
+/// Scores a map against exactly this graph (every vertex required).
+fn score_exact(map: &TopoMap, truth: &GroundTruth) -> Score {
     let mut reasons = Vec::new();
     let world_edges: usize = truth.exits.iter().map(Vec::len).sum();
     let map_edges = map.edges.iter().filter(|e| e.to.is_some()).count();

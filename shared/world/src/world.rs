@@ -7,6 +7,14 @@
 //! path. The loader checks every rule of the format and reports the file, the
 //! line, the item and the reason of the first broken one.
 //!
+//! Crossings and maps: a world's crossings are the map's vertices by the map
+//! contract ([`crate::contract`]): a crossing of exactly two paths that
+//! turns by less than [`crate::contract::VERTEX_MIN_TURN_DEG`] is named in
+//! [`World::notes`] (a bend inside one edge below
+//! [`crate::contract::BEND_MAX_TURN_DEG`], else the grey band, where a map
+//! may have it or not), and the loader refuses a base or a start crossing
+//! that is such a bend.
+//!
 //! Ground truth queries ([`World::surface_at`], [`World::nearest_path`],
 //! [`World::exits`]) serve the simulator, the renderer, the vision tests and
 //! the scorer.
@@ -132,7 +140,10 @@ pub enum Surface {
     BaseMarker,
 }
 
+mod contract;
 mod load;
+
+pub use contract::CrossingKind;
 
 impl World {
     /// Reads and checks a `vtm-world/1` file. Errors name the file, the line

@@ -202,6 +202,7 @@ impl World {
             start,
         };
         world.check_exits(lines)?;
+        world.check_contract(lines)?;
         world.check_intersections(lines)?;
         world.check_connected(lines)?;
         Ok(world)
@@ -241,6 +242,33 @@ impl World {
                         format!("crossing {:?}", self.crossings[c].id),
                     ));
                 }
+            }
+        }
+        Ok(())
+    }
+
+    /// The base and the two crossings of the start are map vertices: none of
+    /// them may be a bend inside one edge ([`CrossingKind::Bend`]).
+    fn check_contract(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
+        let s = &self.start;
+        for (c, what, line) in [
+            (self.base.crossing, "the base", lines.table("base")),
+            (s.from, "the start's `from`", lines.table("start")),
+            (s.toward, "the start's `toward`", lines.table("start")),
+        ] {
+            // The base is a vertex by rule; judge its crossing as if unmarked.
+            let turn = self.two_path_turn_deg(c);
+            if let Some(turn_deg) = turn.filter(|t| *t < crate::contract::BEND_MAX_TURN_DEG) {
+                return Err(invalid(
+                    format!(
+                        "{what} is crossing {:?}, a crossing of two paths turning only                          {turn_deg:.0} deg: a bend inside one edge, not a map vertex                          (vertices turn >= {:.0} deg, bends < {:.0} deg); put it at a dead end,                          a crossing of three or more paths or a sharper corner",
+                        self.crossings[c].id,
+                        crate::contract::VERTEX_MIN_TURN_DEG,
+                        crate::contract::BEND_MAX_TURN_DEG,
+                    ),
+                    line,
+                    format!("crossing {:?}", self.crossings[c].id),
+                ));
             }
         }
         Ok(())

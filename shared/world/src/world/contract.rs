@@ -1,0 +1,188 @@
+//! The map contract applied to a world ([`crate::contract`]): what each
+//! crossing is for the map (a vertex, a bend inside one edge, or either), and
+//! the one-line notes naming every two-path crossing that turns by less than
+//! [`VERTEX_MIN_TURN_DEG`].
+
+use super::World;
+use crate::contract::{
+    classify_two_path, two_path_turn_deg, TwoPathKind, BEND_MAX_TURN_DEG, VERTEX_MIN_TURN_DEG,
+};
+
+/// What the map contract makes of one crossing of a world.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CrossingKind {
+    /// A map vertex: three or more paths, a dead end, the base, a two-path
+    /// crossing turning by at least [`VERTEX_MIN_TURN_DEG`], or one whose
+    /// two exits are the ends of one loop path.
+    Vertex,
+    /// A two-path crossing in the grey band: a map may have it or not.
+    Either { turn_deg: f64 },
+    /// A two-path crossing turning by less than [`BEND_MAX_TURN_DEG`]: a
+    /// bend inside one edge, which a map must not have as a vertex.
+    Bend { turn_deg: f64 },
+}
+
+impl World {
+    /// The turn (degrees) of the path through a crossing of exactly two
+    /// exits of two different paths (`None` for any other crossing).
+    pub fn two_path_turn_deg(&self, crossing: usize) -> Option<f64> {
+        match self.exits(crossing)[..] {
+            [a, b] if a.path != b.path => Some(two_path_turn_deg(a.azimuth_deg, b.azimuth_deg)),
+            _ => None,
+        }
+    }
+
+    /// What the map contract makes of a crossing. The base is always a
+    /// vertex.
+    pub fn crossing_kind(&self, crossing: usize) -> CrossingKind {
+        if crossing == self.base.crossing {
+            return CrossingKind::Vertex;
+        }
+        match self.two_path_turn_deg(crossing) {
+            None => CrossingKind::Vertex,
+            Some(turn_deg) => match classify_two_path(turn_deg) {
+                TwoPathKind::Vertex => CrossingKind::Vertex,
+                TwoPathKind::Either => CrossingKind::Either { turn_deg },
+                TwoPathKind::Bend => CrossingKind::Bend { turn_deg },
+            },
+        }
+    }
+
+    /// One line per two-path crossing that turns by less than
+    /// [`VERTEX_MIN_TURN_DEG`], naming it and what the map makes of it, in
+    /// file order. A caller prefixes the file name.
+    pub fn notes(&self) -> Vec<String> {
+        (0..self.crossings.len())
+            .filter_map(|c| {
+                let id = &self.crossings[c].id;
+                match self.crossing_kind(c) {
+                    CrossingKind::Vertex => None,
+                    CrossingKind::Bend { turn_deg } => Some(format!(
+                        "crossing {id} turns {turn_deg:.0} deg: a bend inside one edge, \
+                         not a map vertex (vertices turn >= {VERTEX_MIN_TURN_DEG:.0} deg)"
+                    )),
+                    CrossingKind::Either { turn_deg } => Some(format!(
+                        "crossing {id} turns {turn_deg:.0} deg: in the grey band \
+                         ({BEND_MAX_TURN_DEG:.0}-{VERTEX_MIN_TURN_DEG:.0} deg), a map may have it \
+                         as a vertex or not"
+                    )),
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::score::{exact_map, score, GroundTruth};
+
+    /// Dead end A (north of X), X, and a fork C to the dead ends D and E:
+    /// the path turns at X by `turn` degrees. `base` and `start` name the
+    /// base crossing and the start's `from`-`toward`.
+    fn world(turn: f64, base: &str, start: (&str, &str)) -> Result<World, crate::WorldError> {
+        let a = turn.to_radians();
+        let c = [12.0 * a.sin(), -12.0 * a.cos()];
+        // D and E 50 degrees either side of the way on (azimuth 180 - turn).
+        let (l, r) = ((130.0 - turn).to_radians(), (230.0 - turn).to_radians());
+        World::from_toml_str(&format!(
+            r#"format = "vtm-world/1"
+name = "bend"
+[[crossing]]
+id = "A"
+at = [0.0, 12.0]
+[[crossing]]
+id = "X"
+at = [0.0, 0.0]
+[[crossing]]
+id = "C"
+at = [{cx}, {cy}]
+[[crossing]]
+id = "D"
+at = [{dx}, {dy}]
+[[crossing]]
+id = "E"
+at = [{ex}, {ey}]
+[[path]]
+between = ["A", "X"]
+[[path]]
+between = ["X", "C"]
+[[path]]
+between = ["C", "D"]
+[[path]]
+between = ["C", "E"]
+[base]
+crossing = "{base}"
+[start]
+from = "{}"
+toward = "{}"
+"#,
+            start.0,
+            start.1,
+            cx = c[0],
+            cy = c[1],
+            dx = c[0] + 10.0 * l.sin(),
+            dy = c[1] + 10.0 * l.cos(),
+            ex = c[0] + 10.0 * r.sin(),
+            ey = c[1] + 10.0 * r.cos(),
+        ))
+    }
+
+    #[test]
+    fn a_near_straight_crossing_is_noted_and_contracted() {
+        let w = world(12.0, "A", ("C", "D")).unwrap();
+        let x = w.crossing_index("X").unwrap();
+        assert!((w.two_path_turn_deg(x).unwrap() - 12.0).abs() < 1e-6);
+        assert!(matches!(w.crossing_kind(x), CrossingKind::Bend { .. }));
+        assert_eq!(
+            w.notes(),
+            vec![format!(
+                "crossing X turns 12 deg: a bend inside one edge, not a map vertex \
+                 (vertices turn >= {VERTEX_MIN_TURN_DEG:.0} deg)"
+            )]
+        );
+        let t = GroundTruth::from_world(&w);
+        assert_eq!(t.exits.len(), 4);
+        assert_eq!(t.vertex_of(x), None);
+        // The exact map is correct; a map with X as a vertex is not.
+        assert!(score(&exact_map(&w), &w).correct);
+        let with_x = GroundTruth::every_crossing(&w).exact_map();
+        assert!(!score(&with_x, &w).correct);
+    }
+
+    #[test]
+    fn a_corner_is_a_vertex_and_not_noted() {
+        let w = world(90.0, "A", ("C", "D")).unwrap();
+        let x = w.crossing_index("X").unwrap();
+        assert_eq!(w.crossing_kind(x), CrossingKind::Vertex);
+        assert!(w.notes().is_empty());
+        assert_eq!(GroundTruth::from_world(&w).exits.len(), 5);
+    }
+
+    #[test]
+    fn a_grey_band_crossing_is_noted_and_may_be_mapped_either_way() {
+        let mid = 0.5 * (BEND_MAX_TURN_DEG + VERTEX_MIN_TURN_DEG);
+        let w = world(mid, "A", ("C", "D")).unwrap();
+        let x = w.crossing_index("X").unwrap();
+        assert!(matches!(w.crossing_kind(x), CrossingKind::Either { .. }));
+        let notes = w.notes();
+        assert_eq!(notes.len(), 1);
+        assert!(notes[0].starts_with("crossing X turns"), "{notes:?}");
+        assert!(notes[0].contains("grey band"), "{notes:?}");
+        let t = GroundTruth::from_world(&w);
+        assert_eq!(t.optional, vec![t.vertex_of(x).unwrap()]);
+        assert!(score(&t.exact_map(), &w).correct);
+        assert!(score(&t.contract(&t.optional).exact_map(), &w).correct);
+    }
+
+    #[test]
+    fn a_base_or_start_at_a_bend_is_refused_with_a_plain_message() {
+        for (base, start) in [("X", ("C", "D")), ("A", ("A", "X")), ("A", ("X", "C"))] {
+            let e = world(10.0, base, start).unwrap_err().to_string();
+            assert!(e.contains("crossing \"X\""), "{e}");
+            assert!(e.contains("a bend inside one edge"), "{e}");
+        }
+        // A corner may carry both.
+        assert!(world(90.0, "X", ("X", "C")).is_ok());
+    }
+}
