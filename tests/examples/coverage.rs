@@ -50,7 +50,7 @@ fn main() -> Result<()> {
                     .ok_or_else(|| anyhow!("{}: no world", r.source))?
                     .world;
                 let truth = GroundTruth::from_world(&w);
-                let walk = covering_walk(&truth, w.start.toward)
+                let walk = covering_walk(&truth, vtm_tests::graphsim::start_of(&w).toward)
                     .ok_or_else(|| anyhow!("{}: a path is not reachable", r.source))?;
                 // Reaching the first crossing is a traversal too.
                 oracle_of.insert(r.source.clone(), 1 + walk);

@@ -661,7 +661,8 @@ fn on_rings_the_sharpest_turn_first_drives_about_as_few_paths_as_the_oracle() {
         for ws in 1..=3 {
             let g = generate(Kind::Ring, n, ws).unwrap_or_else(|e| panic!("{e}"));
             let t = GroundTruth::from_world(&g.world);
-            let oracle = 1 + covering_walk(&t, g.world.start.toward).expect("a connected world");
+            let oracle =
+                1 + covering_walk(&t, start_of(&g.world).toward).expect("a connected world");
             for seed in 0..3 {
                 runs += 1;
                 for (i, order) in [ExitOrder::SharpestTurn, ExitOrder::Random]

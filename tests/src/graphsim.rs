@@ -186,11 +186,19 @@ pub enum SimEvent {
     Phantom { seq: u64, crossing: usize },
 }
 
-/// The start of a world, in simulator form.
+/// The start of a world, in simulator form, in the vertices of its ground
+/// truth ([`GroundTruth::from_world`]: the loader refuses a start at a bend,
+/// so both ends are vertices and the start path is not joined to another).
 pub fn start_of(world: &vtm_world::World) -> SimStart {
+    let truth = GroundTruth::from_world(world);
+    let vertex = |c: usize| {
+        truth
+            .vertex_of(c)
+            .expect("the loader refuses a start at a bend")
+    };
     SimStart {
-        from: world.start.from,
-        toward: world.start.toward,
+        from: vertex(world.start.from),
+        toward: vertex(world.start.toward),
         path: world.start.path,
         fraction: world.start.fraction,
     }

@@ -479,6 +479,7 @@ impl<'a> Loop<'a> {
                     if reached {
                         self.rep.visits += 1;
                         self.rep.recognised += reported as usize;
+                        self.rep.arrivals.push((k, reported));
                         tr.last_reached = Some(k);
                     }
                     tr.visit = None;
@@ -526,9 +527,10 @@ impl<'a> Loop<'a> {
     }
 
     fn finish(mut self) -> HarnessReport {
-        if let Some((_, true, reported)) = self.truth.visit {
+        if let Some((k, true, reported)) = self.truth.visit {
             self.rep.visits += 1;
             self.rep.recognised += reported as usize;
+            self.rep.arrivals.push((k, reported));
         }
         self.rep.sim_time_s = self.t;
         self.rep.exits_taken = self.truth.taken.len();

@@ -2,10 +2,14 @@
 //! world it explored? The explorer never sees the world, so a simulated
 //! run's verdict comes from here (`launch/vtm sim` runs it at the end).
 //!
-//! Prints one line, `map correct for world "NAME" (N paths)` or `map WRONG
-//! for world "NAME" (N paths): REASONS`. Exit status: 0 correct; 3 wrong
-//! (the scorer's reasons, or the map is not complete); 2 a file is
-//! missing or unreadable.
+//! First prints the world's notes, one line per two-path crossing that the
+//! map contract does not make a vertex (`W: crossing K turns 12 deg: ...`,
+//! [`World::notes`]), then one line, `map correct for world "NAME" (N
+//! paths)` or `map WRONG for world "NAME" (N paths): REASONS`. Without
+//! `--map` it prints the notes alone (`launch/vtm sim` does so at the start
+//! of a run). Exit status: 0 correct (or notes only); 3 wrong (the
+//! scorer's reasons, or the map is not complete); 2 a file is missing or
+//! unreadable.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -22,9 +26,10 @@ struct Args {
     /// The world file the map was explored in.
     #[arg(long)]
     world: PathBuf,
-    /// The explorer's map (`out/map.json`).
+    /// The explorer's map (`out/map.json`); without it, only the world's
+    /// notes are printed.
     #[arg(long)]
-    map: PathBuf,
+    map: Option<PathBuf>,
 }
 
 /// Whether `map` is complete and correct for `world`, and the verdict line.
@@ -47,20 +52,30 @@ fn verdict(map: &TopoMap, world: &World) -> (bool, String) {
     (correct, line)
 }
 
-fn load(args: &Args) -> Result<(TopoMap, World)> {
-    let text = std::fs::read_to_string(&args.map)
-        .with_context(|| format!("reading the map {}", args.map.display()))?;
-    let map =
-        TopoMap::from_json_str(&text).with_context(|| format!("the map {}", args.map.display()))?;
+/// The world, and the map when one is given.
+fn load(args: &Args) -> Result<(Option<TopoMap>, World)> {
     let world =
         World::load(&args.world).with_context(|| format!("the world {}", args.world.display()))?;
-    Ok((map, world))
+    let Some(path) = &args.map else {
+        return Ok((None, world));
+    };
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the map {}", path.display()))?;
+    let map =
+        TopoMap::from_json_str(&text).with_context(|| format!("the map {}", path.display()))?;
+    Ok((Some(map), world))
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     match load(&args) {
         Ok((map, world)) => {
+            for note in world.notes() {
+                println!("{}: {note}", args.world.display());
+            }
+            let Some(map) = map else {
+                return ExitCode::SUCCESS;
+            };
             let (correct, line) = verdict(&map, &world);
             println!("{line}");
             if correct {

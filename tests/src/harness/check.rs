@@ -43,6 +43,8 @@ pub struct HarnessReport {
     pub visits: usize,
     /// Arrivals that produced a report.
     pub recognised: usize,
+    /// Every arrival in order: (crossing, whether it produced a report).
+    pub arrivals: Vec<(usize, bool)>,
     pub false_reports: usize,
     pub checks: Vec<ReportCheck>,
     /// (crossing, path) departures taken / all such pairs.

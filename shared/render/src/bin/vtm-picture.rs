@@ -62,6 +62,9 @@ fn parse_pose(s: &str) -> Result<Pose2> {
 fn main() -> Result<()> {
     let args = Args::parse();
     let world = World::load(&args.world).map_err(anyhow::Error::new)?;
+    for note in world.notes() {
+        println!("{}: {note}", args.world.display());
+    }
     let camera = match &args.camera {
         Some(p) => CameraModel::load(p).map_err(anyhow::Error::new)?,
         None => CameraModel::default(),

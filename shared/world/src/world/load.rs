@@ -261,7 +261,10 @@ impl World {
             if let Some(turn_deg) = turn.filter(|t| *t < crate::contract::BEND_MAX_TURN_DEG) {
                 return Err(invalid(
                     format!(
-                        "{what} is crossing {:?}, a crossing of two paths turning only                          {turn_deg:.0} deg: a bend inside one edge, not a map vertex                          (vertices turn >= {:.0} deg, bends < {:.0} deg); put it at a dead end,                          a crossing of three or more paths or a sharper corner",
+                        "{what} is crossing {:?}, a crossing of two paths turning only {turn_deg:.0} deg: \
+                         a bend inside one edge, not a map vertex (vertices turn >= {:.0} deg, \
+                         bends < {:.0} deg); put it at a dead end, a crossing of three or more \
+                         paths or a sharper corner",
                         self.crossings[c].id,
                         crate::contract::VERTEX_MIN_TURN_DEG,
                         crate::contract::BEND_MAX_TURN_DEG,
