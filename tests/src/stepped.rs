@@ -618,3 +618,6 @@ mod tests {
     /// How long each world of the partial-frame check runs, simulated s.
     const STRETCH_S: f64 = 20.0;
 }
+
+#[cfg(test)]
+mod bend_tests;
