@@ -1,0 +1,235 @@
+//! Association of an arrival with a known vertex: within the drift gate,
+//! exits matched, and dead ends seen short of a crossing.
+
+use super::MetricMap;
+use crate::model::Slot;
+use crate::strategy::{dist, vec2, Leg, Report};
+use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
+
+/// An arrival this close to a known vertex (a fraction of the drift gate)
+/// is associated with it even with three exits unpaired
+/// ([`MetricMap::associate`]): a crossing seen from another side shows a
+/// curved path's exit tens of degrees off, beyond the matching tolerance
+/// (seen on a generated lattice, issue 13: 192 and 230 degrees for one
+/// exit, 0.8 m apart, and the crossing mapped twice).
+const CLOSE_GATE_FRAC: f64 = 0.3;
+
+/// A dead end reported on the straight way from the crossing left to a
+/// known crossing (within this of its bearing, degrees) may be that
+/// crossing seen short of it ([`MetricMap::short_of_crossing`]) up to
+/// this fraction of the way between them, and at most this many metres,
+/// even beyond the drift gate: vision lost the path 7.4 m before a
+/// five-exit crossing, half way along a 16 m edge of a generated lattice
+/// (issue 13), and 7-8 m before three-exit crossings of a generated tree;
+/// most of the early dead ends seen were 4.3-4.7 m short.
+const SHORT_ALONG_DEG: f64 = 15.0;
+const SHORT_LINE_FRAC: f64 = 0.6;
+const SHORT_MAX_M: f64 = 9.0;
+
+impl MetricMap<'_> {
+    /// The known vertex an arrival at `est` is, if any: within the drift
+    /// gate, exits matching up to two (a dropped and a phantom exit; three
+    /// within [`CLOSE_GATE_FRAC`] of the gate), the nearest in gate units
+    /// with a penalty per mismatched exit.
+    pub(super) fn associate(
+        &self,
+        u: usize,
+        est: [f64; 2],
+        exits: &[f64],
+        entry: Option<f64>,
+        travelled: f64,
+    ) -> Option<usize> {
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+        let mut best: Option<(f64, usize)> = None;
+        for w in self.g.alive() {
+            if w == u || self.g.v[w].base {
+                continue;
+            }
+            let d = dist(self.g.v[w].pos, est);
+            if d >= gate {
+                continue;
+            }
+            let mism = if self.dead_end_short_of(w, est, &seen) {
+                1
+            } else {
+                self.assign(w, &seen, None).1
+            };
+            let allowed = if d < CLOSE_GATE_FRAC * gate { 3 } else { 2 };
+            if mism > allowed {
+                continue;
+            }
+            let score = d / gate + 0.25 * mism as f64;
+            if best.is_none_or(|(b, _)| score < b) {
+                best = Some((score, w));
+            }
+        }
+        best.map(|(_, w)| w)
+    }
+
+    /// The mirror of [`Self::dead_end_short_of`]: a dead end reported
+    /// where the map has no vertex, within the drift gate of a known
+    /// crossing `w`, out along an exit of `w` like its way in that points
+    /// back at the vertex the leg left (unexplored, or already leading
+    /// there), which has no other exit toward `w`. Vision lost the path a
+    /// few metres short of `w` (seen on a held-out generated lattice,
+    /// issue 13: 4.7 m before a five-exit crossing, which became a 41st
+    /// vertex). The leg is linked to that exit of `w` (without its
+    /// measured displacement, which is short of the edge). Returns `w`
+    /// and how far the robot is from it; `None` when the report is placed
+    /// as usual.
+    pub(super) fn short_of_crossing(
+        &mut self,
+        leg: Leg,
+        r: &Report,
+        travelled: f64,
+    ) -> Option<(usize, [f64; 2])> {
+        let (Some(en), [], false) = (r.entry, r.exits, r.base_seen) else {
+            return None;
+        };
+        let u = self.g.find(leg.from);
+        let up = self.g.v[u].pos;
+        let est = [
+            up[0] + r.odom_m[0] - leg.odom_m[0],
+            up[1] + r.odom_m[1] - leg.odom_m[1],
+        ];
+        let ku = self
+            .g
+            .slot_near(u, leg.azimuth_deg, self.cfg.precision_deg)?;
+        if self.expected(u, ku, est, travelled).is_some()
+            || self.associate(u, est, &[], Some(en), travelled).is_some()
+        {
+            return None;
+        }
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let tol = self.cfg.geometry_tol_deg;
+        let mut best: Option<(f64, usize, Option<usize>, f64)> = None;
+        for w in self.g.alive() {
+            let vw = &self.g.v[w];
+            let d = dist(vw.pos, est);
+            let (pw, pu) = (vec2(vw.pos), vec2(up));
+            // On the straight way from `u` to `w` the dead end may be
+            // farther short of `w` than the drift gate.
+            let line = dist(up, vw.pos);
+            let along = dist(up, est) < line
+                && azimuth_diff_deg(bearing_deg(pu, vec2(est)), bearing_deg(pu, pw)).abs()
+                    < SHORT_ALONG_DEG;
+            let reach = if along {
+                gate.max((SHORT_LINE_FRAC * line).min(SHORT_MAX_M))
+            } else {
+                gate
+            };
+            if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= reach {
+                continue;
+            }
+            let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
+            // The way back to `u`: a slot of `w`, or an exit of `w` refuted
+            // (vision, sent there, did not find it; the dead end came
+            // along it).
+            let (k, az, to) = match self.only_slot_toward(w, to_u) {
+                Some(k) => (Some(k), vw.slots[k].azimuth_deg, vw.slots[k].to),
+                None => match self.refuted_toward(w, to_u) {
+                    Some(a) => (None, a, None),
+                    None => continue,
+                },
+            };
+            let fits = to.is_none_or(|t| self.g.find(t) == u)
+                && self.g.v[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
+                && azimuth_diff_deg(az, en).abs() < self.cfg.match_tol_deg
+                && azimuth_diff_deg(az, to_est).abs() < tol;
+            let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
+            if fits && toward_w == Some(ku) && best.is_none_or(|(bd, ..)| d < bd) {
+                best = Some((d, w, k, az));
+            }
+        }
+        let (_, w, k, az) = best?;
+        let k = k.unwrap_or_else(|| {
+            tracing::info!(
+                vertex = w,
+                azimuth = az,
+                "a dead end short of a crossing along an exit refuted there: the exit is back"
+            );
+            self.g.unrefute(w, az, self.cfg.precision_deg);
+            self.g.v[w].slots.push(Slot::new(az));
+            self.g.v[w].slots.len() - 1
+        });
+        self.link(u, ku, w, Some(k), None);
+        let pw = self.g.v[w].pos;
+        Some((w, [est[0] - pw[0], est[1] - pw[1]]))
+    }
+
+    /// Whether `w` is a dead end seen once that a crossing reported at
+    /// `est` with the azimuths `seen` explains: vision lost the path a few
+    /// metres before the crossing and reported a dead end there (seen on a
+    /// generated lattice, issue 13: 4.3 m before a five-exit crossing,
+    /// which was later mapped a second time). The crossing has an exit
+    /// like the dead end's one, pointing at the vertex `x` the dead end
+    /// leads to, and `x` has no other exit toward the crossing (else the
+    /// dead end may be a path of its own).
+    pub(super) fn dead_end_short_of(&self, w: usize, est: [f64; 2], seen: &[f64]) -> bool {
+        let vw = &self.g.v[w];
+        if vw.base || vw.reports != 1 || vw.slots.len() != 1 || seen.len() < 3 {
+            return false;
+        }
+        let Some(x) = vw.slots[0].to.map(|t| self.g.find(t)) else {
+            return false;
+        };
+        if x == w {
+            return false;
+        }
+        let (of, _) = self.assign(w, seen, None);
+        let Some(i) = of.iter().position(|m| m.is_some()) else {
+            return false;
+        };
+        let tol = self.cfg.geometry_tol_deg;
+        let px = vec2(self.g.v[x].pos);
+        if azimuth_diff_deg(seen[i], bearing_deg(vec2(est), px)).abs() >= tol {
+            return false;
+        }
+        self.only_slot_toward(x, bearing_deg(px, vec2(est)))
+            .and_then(|k| self.g.v[x].slots[k].to)
+            .is_some_and(|t| self.g.find(t) == w)
+    }
+
+    /// An exit of `x` refuted toward the bearing `b` (the nearest within
+    /// the geometry tolerance) when no slot of `x` may lead that way: every
+    /// slot off by more than the matching tolerance and by `precision_deg`
+    /// more than it.
+    fn refuted_toward(&self, x: usize, b: f64) -> Option<f64> {
+        let off = |a: f64| azimuth_diff_deg(a, b).abs();
+        let a = self.g.v[x]
+            .refuted
+            .iter()
+            .copied()
+            .min_by(|p, q| off(*p).total_cmp(&off(*q)))?;
+        self.alone_toward(off(a), self.g.v[x].slots.iter().map(|s| off(s.azimuth_deg)))
+            .then_some(a)
+    }
+
+    /// Whether a way `off_k` degrees off a bearing is the only one that
+    /// way, the others `others` degrees off it: within the geometry
+    /// tolerance, every other beyond the matching tolerance and
+    /// `precision_deg` farther off than it.
+    fn alone_toward(&self, off_k: f64, mut others: impl Iterator<Item = f64>) -> bool {
+        let clear = self.cfg.match_tol_deg.max(off_k + self.cfg.precision_deg);
+        off_k < self.cfg.geometry_tol_deg && others.all(|o| o >= clear)
+    }
+
+    /// The one slot of `x` that may lead toward the bearing `b`: the
+    /// nearest to it within the geometry tolerance, when every other slot
+    /// is off by more than the matching tolerance and by `precision_deg`
+    /// more than that one (else either may be the path that way). Exits 60
+    /// degrees apart, as on a lattice, leave the next one 35-40 off when
+    /// one points straight: inside the geometry tolerance, yet not a
+    /// second way.
+    fn only_slot_toward(&self, x: usize, b: f64) -> Option<usize> {
+        let off: Vec<f64> = self.g.v[x]
+            .slots
+            .iter()
+            .map(|s| azimuth_diff_deg(s.azimuth_deg, b).abs())
+            .collect();
+        let k = (0..off.len()).min_by(|&i, &j| off[i].total_cmp(&off[j]))?;
+        let others = (0..off.len()).filter(|&j| j != k).map(|j| off[j]);
+        self.alone_toward(off[k], others).then_some(k)
+    }
+}

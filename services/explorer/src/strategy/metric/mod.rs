@@ -1,0 +1,297 @@
+//! The `default` strategy ([`Metric`]): the paper's greedy search over a
+//! metric-topological map.
+//!
+//! Arrivals are placed by odometry and compass: the nearest known vertex
+//! within a drift gate (`r_min_m + drift_frac` x leg metres) whose exits
+//! match the report up to two (one dropped, one phantom; matched one to one
+//! within `match_tol_deg`, the most pairs and then the least squared error,
+//! as a crossing seen from another side shows its exits elsewhere when its
+//! paths curve), else a new vertex; the base is the base when vision sees
+//! it. A dead end seen once that a crossing found later explains (vision
+//! lost the path a few metres short of it) becomes that crossing, and a
+//! dead end reported short of a known crossing, out along its exit back to
+//! the crossing left, is that crossing (the edge is linked and the robot
+//! drives back; on the straight way between the two up to 9 m short, past
+//! the drift gate). A leg that arrives far off the unexplored exit it was
+//! sent to and along another one left by that other one. Along a
+//! known edge the way in is that edge's slot, whatever its azimuth (a
+//! crossing first reported short of its centre shows its exits tens of
+//! degrees off; the way in is measured where the path ends). No merge is ever irrevocable-by-cascade
+//! (the paper's recursive merge is not used).
+//!
+//! The leg is then linked, checked against the map geometry: a leg that
+//! passed known crossings unreported (missed crossing) is linked through
+//! them when their exits point along it; a vertex found later between the
+//! two ends of an edge splits it (the crossing was missed when the edge was
+//! recorded), and so does a new crossing a leg along a known edge finds
+//! before its end, its exits pointing back and on, however the path bends
+//! there (the part on keeps the rest of the edge's measured displacement);
+//! a leg whose exits do not point at each other is left
+//! unexplored once and driven again. Straight-through degree-2 reports are
+//! driven on as possible spurious crossings ([`Strategy::pass_through`]),
+//! and placed as real ones if the way on is unavailable. Repeated visits
+//! vote exits in; exits vision cannot find are refuted (and tried again
+//! when reported from another way in, see [`Graph::observe_slot`]); slots split by
+//! azimuth noise are fused, and so are two exits of one side that lead to
+//! the same vertex (a phantom exit beside a real one, driven along it).
+//! Unexplored exits the map cannot reach (a leg left unlinked) are looked
+//! for by driving on at random. A link made through a missed crossing by
+//! the exit nearest the leg's bearing is a guess (`Slot::through`): a
+//! measured leg from elsewhere that enters by that exit undoes it.
+//!
+//! Of the unexplored exits of the crossing it is at, the robot takes one
+//! at random, or optionally the sharpest turn first ([`ExitOrder`]).
+//!
+//! Every linked leg keeps its measured displacement, and after each arrival
+//! the vertex positions are refit to all of them ([`Graph::relax`], a pose
+//! graph over the map): a loop closure corrects the drift of the whole
+//! loop, not only of its last vertex. The map says what it is not sure of
+//! ([`Strategy::doubts`]: a driven exit seen once in three reports or more,
+//! a leg linked against the map, an edge the relaxed map does not fit) and
+//! how likely it is to have every exit ([`Strategy::confidence`]).
+//! Verification before completing: `verify_long_legs` (on) drives again
+//! every edge driven once that is much longer than the median edge (a
+//! crossing driven through unreported joins two edges into one); optional,
+//! `verify_once_seen` revisits once-seen two-exit crossings,
+//! `verify_confidence` the least-reported vertices until the confidence
+//! reaches it.
+
+mod arrive;
+mod associate;
+mod config;
+mod exits;
+mod link;
+#[cfg(test)]
+mod tests;
+mod verify;
+
+pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
+
+use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
+use crate::model::Graph;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
+
+/// The `default` strategy (see the module documentation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Metric {
+    cfg: MetricConfig,
+    /// The straight-through report driven on, until the next report.
+    passed: Option<PassThrough>,
+}
+
+impl Metric {
+    pub fn new(cfg: MetricConfig) -> Self {
+        Metric { cfg, passed: None }
+    }
+}
+
+impl Strategy for Metric {
+    fn config(&self) -> ExplorerConfig {
+        ExplorerConfig::Default(self.cfg)
+    }
+
+    fn precision_deg(&self) -> f64 {
+        self.cfg.precision_deg
+    }
+
+    /// By [`MetricConfig::exit_order`].
+    fn choose(
+        &self,
+        g: &Graph,
+        rng: &mut ChaCha8Rng,
+        at: usize,
+        open: &[usize],
+        entry_deg: Option<f64>,
+        _since_base_s: f64,
+    ) -> usize {
+        let az = |k: usize| g.v[at].slots[k].azimuth_deg;
+        // How sharp a turn from straight on (degrees; 180 back the way in).
+        let turn = |k: usize| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
+        let score: Box<dyn Fn(usize) -> f64> = match self.cfg.exit_order {
+            ExitOrder::Random => return super::uniform(rng, open),
+            ExitOrder::SharpestTurn if entry_deg.is_none() => return super::uniform(rng, open),
+            ExitOrder::SharpestTurn => Box::new(turn),
+            ExitOrder::TurnAndOutward => {
+                let (here, first) = (g.v[at].pos, g.v[g.find(0)].pos);
+                // How far the exit points away from the first crossing
+                // (degrees; 180 straight away, 0 at the first crossing).
+                let outward = move |k: usize| {
+                    if dist(here, first) < 1.0 {
+                        return 0.0;
+                    }
+                    azimuth_diff_deg(az(k), bearing_deg(vec2(here), vec2(first))).abs()
+                };
+                Box::new(move |k| {
+                    TURN_OUTWARD_WEIGHT * outward(k) + (1.0 - TURN_OUTWARD_WEIGHT) * turn(k)
+                })
+            }
+        };
+        let best = open.iter().map(|&k| score(k)).fold(f64::MIN, f64::max);
+        let first: Vec<usize> = open
+            .iter()
+            .copied()
+            .filter(|&k| score(k) >= best - 1e-9)
+            .collect();
+        super::uniform(rng, &first)
+    }
+
+    /// A straight-through degree-2 report is a possible spurious crossing:
+    /// drive on without changing the map.
+    fn pass_through(&mut self, leg: &mut Leg, at_odom: [f64; 2], r: &Report) -> Option<f64> {
+        if r.base_seen {
+            return None;
+        }
+        let (Some(en), [only]) = (r.entry, r.exits) else {
+            return None;
+        };
+        if azimuth_diff_deg(*only, en + 180.0).abs() >= self.cfg.straight_tol_deg {
+            return None;
+        }
+        leg.length_m += dist(r.odom_m, at_odom);
+        self.passed = Some(PassThrough {
+            seq: r.seq,
+            entry_deg: en,
+            odom_m: r.odom_m,
+            time_ns: r.time_ns,
+        });
+        Some(*only)
+    }
+
+    fn take_pass_through(&mut self, seq: u64) -> Option<PassThrough> {
+        self.passed.take().filter(|p| p.seq == seq)
+    }
+
+    fn forget_pass_through(&mut self) {
+        self.passed = None;
+    }
+
+    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
+        let mut m = MetricMap { g, cfg: &self.cfg };
+        if let Some((w, short_of_m)) = m.short_of_crossing(leg, r, travelled_m) {
+            return Placed {
+                vertex: w,
+                base_merge: false,
+                short_of_m: Some(short_of_m),
+            };
+        }
+        Placed {
+            vertex: m.arrive(leg, r, travelled_m),
+            base_merge: false,
+            short_of_m: None,
+        }
+    }
+
+    /// Verification before completion: a vertex reported only once with at
+    /// most two exits may hide an exit vision dropped.
+    /// With `verify_confidence`, while the map's confidence is below it: a
+    /// vertex with the fewest reports (every report of it lowers the
+    /// chance that it hides an exit by the factor `report_error_p`).
+    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)> {
+        if self.cfg.verify_once_seen {
+            let r = g.route_to(at, |x| {
+                g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+            });
+            if r.is_some() {
+                return r;
+            }
+        }
+        if self.cfg.verify_long_legs > 0.0 && g.missed_found >= self.cfg.verify_long_legs_after {
+            let long = self.long_legs(g);
+            if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
+                return Some((k, g.find(g.v[at].slots[k].to.unwrap_or(at))));
+            }
+            let r = g.route_to(at, |x| long.iter().any(|(v, _)| *v == x));
+            if r.is_some() {
+                return r;
+            }
+        }
+        if self
+            .confidence(g)
+            .is_none_or(|c| c >= self.cfg.verify_confidence)
+        {
+            return None;
+        }
+        let fewest = g
+            .alive()
+            .filter(|&x| x != at)
+            .map(|x| g.v[x].reports)
+            .min()?;
+        g.route_to(at, |x| g.v[x].alive && g.v[x].reports == fewest)
+    }
+
+    fn confidence(&self, g: &Graph) -> Option<f64> {
+        let p = self.cfg.report_error_p.clamp(0.0, 1.0);
+        Some(
+            g.alive()
+                .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
+                .product(),
+        )
+    }
+
+    /// The map's own contradictions: an explored exit seen in only one of
+    /// at least three reports of its crossing (a phantom exit vision made
+    /// once, driven and linked to wherever the robot went), a leg linked
+    /// one way after it twice contradicted the map, and an edge whose
+    /// measured displacement the relaxed map is farther from than the
+    /// drift gate (a loop closed at the wrong vertex, or not closed).
+    fn doubts(&self, g: &Graph) -> Vec<(usize, String)> {
+        let mut out = Vec::new();
+        for v in g.alive() {
+            let vx = &g.v[v];
+            for s in &vx.slots {
+                let Some(t) = s.to.map(|t| g.find(t)) else {
+                    continue;
+                };
+                if s.seen <= 1 && vx.reports >= 3 {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {:.0} deg driven but seen in 1 of {} reports",
+                            s.azimuth_deg, vx.reports
+                        ),
+                    ));
+                }
+                if s.suspect >= 2 {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {:.0} deg linked after {} legs that did not fit the map",
+                            s.azimuth_deg, s.suspect
+                        ),
+                    ));
+                }
+                if let Some(d) = s.delta_m {
+                    let (p, q) = (vx.pos, g.v[t].pos);
+                    let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
+                    let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
+                    if r > gate {
+                        out.push((
+                            v,
+                            format!(
+                                "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
+                                s.azimuth_deg
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Unexplored exits the map cannot reach (a leg left unlinked): drive
+    /// on at random until the map connects them.
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize> {
+        let n = g.v[at].slots.len();
+        (n > 0).then(|| rng.gen_range(0..n))
+    }
+}
+
+/// The map as the `default` strategy reads and links it.
+struct MetricMap<'a> {
+    g: &'a mut Graph,
+    cfg: &'a MetricConfig,
+}

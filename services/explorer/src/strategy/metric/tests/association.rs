@@ -1,0 +1,284 @@
+//! Arrivals associated with known vertices, and dead ends seen short of a
+//! crossing.
+
+use super::*;
+
+/// Recorded from the real vision on a generated garden (issue 13,
+/// `gen-garden-20-s1`, reports 18 and 21): one crossing reported from
+/// its west side as 95, 167, 338 and the way in 269 degrees, then from
+/// the east side as 2, 142, 263 and the way in 97, 0.4 m apart — its
+/// paths curve, so two exits moved by 25 degrees. It is the same
+/// vertex (before: a second vertex, the map wrong), and its exits stay
+/// four.
+#[test]
+fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
+    let mut g = Graph::default();
+    let c3 = vertex(
+        &mut g,
+        [43.5, 2.7],
+        &[(95.0, None), (167.0, None), (338.0, None), (269.0, Some(1))],
+    );
+    let c12 = vertex(
+        &mut g,
+        [29.9, 4.3],
+        &[(111.0, Some(c3)), (268.0, None), (224.0, None)],
+    );
+    let c2 = vertex(&mut g, [56.0, 1.6], &[(275.0, None), (213.0, None)]);
+    assert_eq!((c3, c12), (0, 1));
+    let mut m = Metric::new(MetricConfig::default());
+    let leg = leg(c2, 275.0, [56.0, 1.6]);
+    let r = report(21, &[2.0, 142.0, 263.0], Some(97.0), [43.9, 2.9]);
+    let placed = m.arrive(&mut g, leg, &r, 12.2);
+    assert_eq!(placed.vertex, c3, "{g:#?}");
+    assert_eq!(g.v[c3].slots.len(), 4, "{:#?}", g.v[c3].slots);
+    let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
+    assert_eq!(g.v[c3].slots[east].to, Some(c2));
+    assert_eq!(g.v[c2].slots[0].to, Some(c3));
+}
+
+/// Recorded from the real vision on a generated lattice (issue 13,
+/// `gen-lattice-50-s4` seed 2 with the exits ordered by turn and
+/// outward, reports 104 and 112): a crossing reported from the west as
+/// 79, 192 and the way in 272, then from the east, 0.8 m from it, as
+/// 155, 230, 277 and the way in 79. One of its exits showed 38 degrees
+/// apart (its path curves), beyond the matching tolerance: three
+/// azimuths unpaired. So close, it is the same vertex (before: a second
+/// vertex, never merged, and the map wrong); 2.6 m away (beyond 0.3 of
+/// the drift gate, 1.9 m) it is not.
+#[test]
+fn a_crossing_reported_very_close_is_the_same_vertex_with_three_exits_unpaired() {
+    for farther in [false, true] {
+        let mut g = Graph::default();
+        let west = vertex(&mut g, [63.0, 4.3], &[(88.0, Some(1)), (275.0, None)]);
+        let c = vertex(
+            &mut g,
+            [78.9, 4.2],
+            &[(79.0, None), (192.0, Some(2)), (272.0, Some(west))],
+        );
+        vertex(
+            &mut g,
+            [71.7, -8.1],
+            &[(33.0, Some(c)), (81.0, None), (278.0, None)],
+        );
+        let east = vertex(&mut g, [92.9, 5.2], &[(266.0, None), (210.0, None)]);
+        let mut m = Metric::new(MetricConfig::default());
+        let at = if farther { [81.2, 5.5] } else { [79.7, 4.2] };
+        let r = report(112, &[155.0, 230.0, 277.0], Some(79.0), at);
+        let placed = m.arrive(&mut g, leg(east, 266.0, [92.9, 5.2]), &r, 13.3);
+        if farther {
+            assert_eq!(placed.vertex, 4, "{g:#?}");
+            continue;
+        }
+        assert_eq!(placed.vertex, c, "{g:#?}");
+        assert_eq!(g.v[c].slots[0].to, Some(east), "{:#?}", g.v[c].slots);
+        assert_eq!(g.v[east].slots[0].to, Some(c), "{:#?}", g.v[east].slots);
+        assert_eq!(g.v[c].slots[2].to, Some(west), "{:#?}", g.v[c].slots);
+    }
+}
+
+/// Recorded from the real vision on a generated lattice (issue 13,
+/// `gen-lattice-30-s4` seed 3, reports 2, 3 and 10 of its trace): from
+/// crossing A (exits 30, 153, 270, 304, the way in 211) the robot drove
+/// out at 153 degrees and vision reported a dead end 4.3 m before
+/// crossing B (the way in 333). Later B was reached from the west and
+/// reported with its five exits (22, 87, 216, 326, the way in 267). B
+/// is the dead end's vertex, not a second one (before: two vertices for
+/// B, the map wrong and asserted). When A has a second exit toward B,
+/// the dead end may be a path of its own and stays.
+#[test]
+fn a_dead_end_seen_short_of_a_crossing_is_that_crossing() {
+    for second_exit in [false, true] {
+        let mut g = Graph::default();
+        let mut a_slots = vec![
+            (30.0, None),
+            (153.0, Some(1)),
+            (270.0, None),
+            (304.0, None),
+            (211.0, None),
+        ];
+        if second_exit {
+            a_slots.push((175.0, None));
+        }
+        let a = vertex(&mut g, [-4.0, 33.6], &a_slots);
+        let dead = vertex(&mut g, [1.4, 24.7], &[(333.0, Some(a))]);
+        let west = vertex(
+            &mut g,
+            [-12.3, 20.9],
+            &[(28.0, None), (82.0, None), (143.0, None), (219.0, None)],
+        );
+        let mut m = Metric::new(MetricConfig::default());
+        let leg = leg(west, 82.0, [-12.3, 20.9]);
+        let r = report(10, &[22.0, 87.0, 216.0, 326.0], Some(267.0), [3.1, 20.8]);
+        let placed = m.arrive(&mut g, leg, &r, 15.4);
+        if second_exit {
+            assert_ne!(placed.vertex, dead, "{g:#?}");
+            continue;
+        }
+        assert_eq!(placed.vertex, dead, "{g:#?}");
+        let b = &g.v[dead];
+        assert_eq!(b.slots.len(), 5, "{:#?}", b.slots);
+        assert!(dist(b.pos, [3.1, 20.8]) < 1.0, "{:?}", b.pos);
+        let north = g.slot_near(dead, 326.0, 20.0).expect("the exit to A");
+        assert_eq!(g.v[dead].slots[north].to, Some(a));
+        assert_eq!(g.v[a].slots[1].to, Some(dead));
+        let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
+        assert_eq!(g.v[dead].slots[back].to, Some(west));
+    }
+}
+
+/// Recorded from the real vision on a generated lattice (issue 13,
+/// `gen-lattice-50-s4` seed 3 with the sharpest turn first, reports 62
+/// and 85-86): from crossing A (exits 33, 92, 146, 328, the way in 211)
+/// the robot drove out at 328 toward crossing B (16 m on, five exits,
+/// 161 unexplored and pointing back at A) and vision reported a dead end
+/// (the way in 139) half way, 7.9 m short of B by odometry, beyond the
+/// drift gate (5.8 m). It is B, seen short of it (before: a vertex of
+/// its own, a loop left open and the map wrong). A dead end 9.5 m short
+/// of B stays a vertex of its own.
+#[test]
+fn a_dead_end_half_way_along_the_way_to_a_known_crossing_is_that_crossing() {
+    for too_far in [false, true] {
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [63.0, -48.1],
+            &[
+                (33.0, None),
+                (92.0, None),
+                (146.0, None),
+                (328.0, None),
+                (211.0, None),
+            ],
+        );
+        let b = vertex(
+            &mut g,
+            [55.8, -33.7],
+            &[
+                (93.0, None),
+                (161.0, None),
+                (212.0, None),
+                (321.0, None),
+                (273.0, None),
+            ],
+        );
+        let mut m = Metric::new(MetricConfig::default());
+        let at = if too_far {
+            [59.5, -42.5]
+        } else {
+            [58.8, -41.0]
+        };
+        let r = report(86, &[], Some(139.0), at);
+        let placed = m.arrive(&mut g, leg(a, 328.0, [63.0, -48.1]), &r, 8.2);
+        if too_far {
+            assert_eq!(placed.vertex, 2, "{g:#?}");
+            assert_eq!(g.v[b].slots[1].to, None, "{:#?}", g.v[b].slots);
+            continue;
+        }
+        assert_eq!(placed.vertex, b, "{g:#?}");
+        assert!(placed.short_of_m.is_some());
+        assert_eq!(g.v[a].slots[3].to, Some(b), "{:#?}", g.v[a].slots);
+        assert_eq!(g.v[b].slots[1].to, Some(a), "{:#?}", g.v[b].slots);
+    }
+}
+
+/// Built from the reports of a generated lattice (issue 13,
+/// `gen-lattice-40-s4` seed 1, reports 89-90, a trial exit order): from
+/// crossing A (exits reported at 27, 90, 149, 276, 345) the robot drove
+/// out at 27 toward crossing B (14.7 m on, five exits, 201 unexplored
+/// and pointing back at A) and vision reported a dead end 4 m short of
+/// B. An exit of A 37 degrees off the bearing to B, inside the geometry
+/// tolerance, is not a second way there; one within the matching
+/// tolerance still is. (In that run A's exit had a mean of 334 degrees,
+/// outside the tolerance anyway, and the map went wrong because B's
+/// exit toward A had been refuted: the test after next.)
+#[test]
+fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_crossing() {
+    for second_way in [false, true] {
+        let mut g = Graph::default();
+        let a_slots = [
+            27.0,
+            90.0,
+            149.0,
+            276.0,
+            if second_way { 352.0 } else { 345.0 },
+        ];
+        let a_slots: Vec<(f64, Option<usize>)> = a_slots.iter().map(|&z| (z, None)).collect();
+        let a = vertex(&mut g, [50.5, 17.6], &a_slots);
+        let b = vertex(
+            &mut g,
+            [56.0, 31.3],
+            &[
+                (33.0, None),
+                (88.0, None),
+                (201.0, None),
+                (273.0, None),
+                (338.0, None),
+            ],
+        );
+        let mut m = Metric::new(MetricConfig::default());
+        let r = report(90, &[], Some(203.0), [54.7, 27.5]);
+        let placed = m.arrive(&mut g, leg(a, 27.0, [50.5, 17.6]), &r, 10.8);
+        if second_way {
+            assert_eq!(placed.vertex, 2, "{g:#?}");
+            continue;
+        }
+        assert_eq!(placed.vertex, b, "{g:#?}");
+        assert!(placed.short_of_m.is_some());
+        assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
+        assert_eq!(g.v[b].slots[2].to, Some(a), "{:#?}", g.v[b].slots);
+    }
+}
+
+/// Recorded from the real vision on a generated lattice (issue 13,
+/// `gen-lattice-40-s4` seed 1 with the exits ordered by turn and
+/// outward, report 90): crossing B's exit at 201 degrees, toward A, was
+/// refuted (vision, sent there, did not find it). Later, from A by its
+/// exit at 25, vision reported a dead end 3.5 m short of B, its way in
+/// at 203. The dead end is B and the exit is back (before: a 41st
+/// vertex, the map wrong). Without the refuted exit the dead end stays
+/// a vertex of its own.
+#[test]
+fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing() {
+    for refuted in [true, false] {
+        let mut g = Graph::default();
+        let a = vertex(
+            &mut g,
+            [47.92, 16.76],
+            &[
+                (25.0, None),
+                (91.0, Some(2)),
+                (150.0, None),
+                (334.0, Some(3)),
+                (275.0, Some(2)),
+            ],
+        );
+        let b = vertex(
+            &mut g,
+            [53.8, 29.79],
+            &[
+                (32.0, Some(2)),
+                (273.0, Some(3)),
+                (336.0, Some(3)),
+                (88.0, Some(2)),
+            ],
+        );
+        vertex(&mut g, [0.0, 100.0], &[(180.0, None)]);
+        vertex(&mut g, [100.0, 0.0], &[(270.0, None)]);
+        if refuted {
+            g.v[b].refuted.push(201.0);
+        }
+        let mut m = Metric::new(MetricConfig::default());
+        let r = report(91, &[], Some(203.3), [54.75, 27.49]);
+        let placed = m.arrive(&mut g, leg(a, 25.1, [50.51, 17.59]), &r, 10.8);
+        if !refuted {
+            assert_eq!(placed.vertex, 4, "{g:#?}");
+            continue;
+        }
+        assert_eq!(placed.vertex, b, "{g:#?}");
+        assert!(placed.short_of_m.is_some());
+        let back = g.slot_near(b, 201.0, 1.0).expect("the exit is back");
+        assert_eq!(g.v[b].slots[back].to, Some(a), "{:#?}", g.v[b].slots);
+        assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
+        assert!(g.v[b].refuted.is_empty(), "{:?}", g.v[b].refuted);
+    }
+}

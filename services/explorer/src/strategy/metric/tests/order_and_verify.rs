@@ -1,0 +1,205 @@
+//! Exit matching and fusing, the exit order and the long legs verified.
+
+use super::*;
+use crate::model::Slot;
+use crate::strategy::metric::exits::match_one_to_one;
+
+/// Recorded from the real vision on a generated lattice (issue 13,
+/// `gen-lattice-40-s4` seed 2, reports 29 and 35 of its trace): one
+/// five-exit crossing (true exits near 24, 88, 147, 213, 271 degrees)
+/// reported as 26, 86, 168, 213 and the way in 274, then from another
+/// side as 30, 143, 185, 265 and the way in 91. All five are the same
+/// exits; nearest pairs first matched 185 with 168, left 143 and 213
+/// alone and gave the crossing a sixth exit.
+#[test]
+fn exits_are_matched_as_a_whole_not_nearest_pair_first() {
+    let slots = [26.0, 86.0, 168.0, 213.0, 274.0];
+    let seen = [30.0, 143.0, 185.0, 265.0, 91.0];
+    let of = match_one_to_one(&seen, &slots, MetricConfig::default().match_tol_deg);
+    assert_eq!(of, vec![Some(0), Some(2), Some(3), Some(4), Some(1)]);
+    // Nothing within the tolerance, nothing matched; wrap-around works.
+    assert_eq!(match_one_to_one(&[90.0], &[180.0], 35.0), vec![None]);
+    assert_eq!(
+        match_one_to_one(&[355.0, 10.0], &[5.0], 35.0),
+        vec![None, Some(0)]
+    );
+    assert_eq!(
+        match_one_to_one(&[], &[5.0], 35.0),
+        Vec::<Option<usize>>::new()
+    );
+}
+
+/// A ring of five crossings whose fifth edge is twice as long as the
+/// others (a crossing between them driven through unreported), every
+/// edge driven once: before completing, the long edge is driven again —
+/// from anywhere, the route leads to one of its ends, and there the
+/// exit to take is that edge. Driven twice, it is left alone.
+#[test]
+fn a_long_edge_driven_once_is_driven_again_before_completing() {
+    let mut g = Graph::default();
+    let pos = [
+        [0.0, 0.0],
+        [10.0, 0.0],
+        [15.0, 9.0],
+        [5.0, 16.0],
+        [-5.0, 9.0],
+    ];
+    let n = pos.len();
+    for p in pos {
+        g.add_vertex(p, false);
+    }
+    for i in 0..n {
+        let j = (i + 1) % n;
+        let len = if j == 0 { 22.0 } else { 10.0 };
+        for (a, b) in [(i, j), (j, i)] {
+            let mut s = Slot::new(bearing_deg(vec2(pos[a]), vec2(pos[b])));
+            s.to = Some(b);
+            s.length_m = Some(len);
+            s.traversals = 1;
+            g.v[a].slots.push(s);
+        }
+        g.v[i].reports = 1;
+    }
+    let m = Metric::new(MetricConfig::default());
+    let long = m.long_legs(&g);
+    assert_eq!(long.len(), 2, "{long:?}");
+    let (k, to) = m.verify_route(&g, 0).expect("drive the long edge");
+    assert_eq!((g.v[0].slots[k].to, to), (Some(4), 4));
+    let (k, _) = m.verify_route(&g, 2).expect("toward the long edge");
+    assert!(matches!(g.v[2].slots[k].to, Some(1) | Some(3)));
+    for v in [0, 4] {
+        for s in &mut g.v[v].slots {
+            s.traversals = 2;
+        }
+    }
+    assert_eq!(m.verify_route(&g, 2), None);
+    let off = Metric::new(MetricConfig {
+        verify_long_legs: 0.0,
+        ..MetricConfig::default()
+    });
+    for s in &mut g.v[0].slots {
+        s.traversals = 1;
+    }
+    assert_eq!(off.verify_route(&g, 2), None);
+    // Gated by evidence: not before the map found a missed crossing.
+    let gated = Metric::new(MetricConfig {
+        verify_long_legs_after: 1,
+        ..MetricConfig::default()
+    });
+    assert_eq!(gated.verify_route(&g, 2), None);
+    g.missed_found = 1;
+    assert!(gated.verify_route(&g, 2).is_some());
+}
+
+/// A phantom exit vision reported once beside a real one (recorded on a
+/// generated lattice: slots at 33.8 and 72.5 degrees both led to the
+/// same neighbour), driven along the real path: the two slots are one.
+#[test]
+fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
+    let mut g = Graph::default();
+    let a = vertex(
+        &mut g,
+        [0.0, 0.0],
+        &[(33.8, Some(1)), (72.5, Some(1)), (200.0, None)],
+    );
+    g.v[a].slots[0].seen = 4;
+    let b = vertex(&mut g, [8.0, 12.0], &[(214.0, Some(a))]);
+    let cfg = MetricConfig::default();
+    MetricMap {
+        g: &mut g,
+        cfg: &cfg,
+    }
+    .dedupe_slots(a);
+    assert_eq!(g.v[a].slots.len(), 2, "{:#?}", g.v[a].slots);
+    assert!(
+        (g.v[a].slots[0].azimuth_deg - 33.8).abs() < 1e-9,
+        "the better-seen azimuth"
+    );
+    assert_eq!(g.v[a].slots[0].to, Some(b));
+}
+
+/// `sharpest_turn` takes the unexplored exit farthest from straight on
+/// (the way in counts 180 degrees), whatever the seed; `random` takes
+/// each of them for some seed.
+#[test]
+fn the_sharpest_turn_is_taken_first() {
+    use rand::SeedableRng;
+    let mut g = Graph::default();
+    let back = vertex(&mut g, [0.0, -15.0], &[(0.0, Some(1))]);
+    let at = vertex(
+        &mut g,
+        [0.0, 0.0],
+        &[
+            (180.0, Some(back)),
+            (10.0, None),
+            (95.0, None),
+            (300.0, None),
+        ],
+    );
+    let open = g.unexplored(at);
+    assert_eq!(open, vec![1, 2, 3]);
+    let pick = |order: ExitOrder, entry: Option<f64>, seed: u64| {
+        let m = Metric::new(MetricConfig {
+            exit_order: order,
+            ..MetricConfig::default()
+        });
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        m.choose(&g, &mut rng, at, &open, entry, 0.0)
+    };
+    for seed in 0..20 {
+        assert_eq!(pick(ExitOrder::SharpestTurn, Some(180.0), seed), 2);
+    }
+    let mut seen: Vec<usize> = (0..40)
+        .map(|seed| pick(ExitOrder::Random, Some(180.0), seed))
+        .collect();
+    seen.sort_unstable();
+    seen.dedup();
+    assert_eq!(seen, vec![1, 2, 3]);
+    // The way in still unexplored (the first crossing) comes first.
+    let sharpest = Metric::new(MetricConfig {
+        exit_order: ExitOrder::SharpestTurn,
+        ..MetricConfig::default()
+    });
+    let first = vertex(
+        &mut g,
+        [50.0, 0.0],
+        &[(90.0, None), (200.0, None), (270.0, None)],
+    );
+    let open = g.unexplored(first);
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    let k = sharpest.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
+    assert_eq!(g.v[first].slots[k].azimuth_deg, 270.0);
+}
+
+/// Turn and outward: of two exits turning equally sharply, the one
+/// pointing away from the first crossing first; a gentler turn
+/// pointing away loses to both.
+#[test]
+fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first() {
+    use rand::SeedableRng;
+    let mut g = Graph::default();
+    let first = vertex(&mut g, [0.0, 0.0], &[(0.0, None)]);
+    let east = vertex(&mut g, [15.0, 20.0], &[(270.0, None)]);
+    let at = vertex(
+        &mut g,
+        [0.0, 20.0],
+        &[
+            (90.0, Some(east)),
+            (0.0, None),
+            (180.0, None),
+            (300.0, None),
+        ],
+    );
+    assert_eq!(first, 0);
+    let open = g.unexplored(at);
+    assert_eq!(open, vec![1, 2, 3]);
+    let m = Metric::new(MetricConfig {
+        exit_order: ExitOrder::TurnAndOutward,
+        ..MetricConfig::default()
+    });
+    for seed in 0..20 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Came in from the east: north and south both turn 90 degrees.
+        assert_eq!(m.choose(&g, &mut rng, at, &open, Some(90.0), 0.0), 1);
+    }
+}
