@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Tunables of the [`Metric`] (`default`) strategy.
+/// Tunables of the [`Metric`](super::Metric) (`default`) strategy.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MetricConfig {
@@ -42,11 +42,13 @@ pub struct MetricConfig {
     /// end behind it were lost from a complete map); 0 never.
     pub verify_long_legs: f64,
     /// ... once the map has found at least this many crossings driven
-    /// through unreported ([`Graph::missed_found`]); 0 always.
+    /// through unreported
+    /// ([`Graph::missed_found`](crate::model::Graph::missed_found)); 0
+    /// always.
     pub verify_long_legs_after: u32,
     /// After every arrival, refit the vertex positions to the measured leg
-    /// displacements ([`Graph::relax`]), so that loop closures correct the
-    /// drift of the whole loop.
+    /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
+    /// that loop closures correct the drift of the whole loop.
     pub relax: bool,
     /// Which unexplored exit of the crossing the robot is at it takes
     /// first ([`ExitOrder`]).

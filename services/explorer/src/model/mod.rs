@@ -1,0 +1,343 @@
+//! The explorer's internal map: vertices with exit slots, merging
+//! (the paper's Algorithms 2 and 3, optionally checked), shortest paths.
+
+use serde::{Deserialize, Serialize};
+use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
+use vtm_geom::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
+
+mod merge;
+mod relax;
+mod route;
+#[cfg(test)]
+mod tests;
+
+/// One exit of a vertex.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Slot {
+    pub azimuth_deg: f64,
+    /// Vertex reached by this exit, `None` while unexplored.
+    pub to: Option<usize>,
+    pub length_m: Option<f64>,
+    /// How many observations (or traversals) support this exit.
+    pub seen: u32,
+    /// Default strategy: traversals of this exit whose arrival did not fit
+    /// the geometry of a direct path (left unlinked, to be driven again).
+    #[serde(default)]
+    pub suspect: u32,
+    /// Default strategy: the mean dead-reckoned displacement `[east,
+    /// north]` from this vertex to `to` over `delta_n` traversals (the
+    /// pose graph's edge measurement, see [`Graph::relax`]).
+    #[serde(default)]
+    pub delta_m: Option<[f64; 2]>,
+    #[serde(default)]
+    pub delta_n: u32,
+    /// Default strategy: legs driven out by this exit plus legs linked
+    /// into it (an edge driven once has 1 at both ends).
+    #[serde(default)]
+    pub traversals: u32,
+    /// Default strategy: the link is one segment of a leg that passed a
+    /// known crossing unreported (a missed crossing, see
+    /// `MetricMap::connect`), never driven as a leg between its two ends:
+    /// inferred (which exits the leg used at the crossing it passed is the
+    /// nearest to its bearing), and undone when a measured leg contradicts it.
+    #[serde(default)]
+    pub through: bool,
+}
+
+impl Slot {
+    /// An unexplored slot seen once at `azimuth_deg`.
+    pub fn new(azimuth_deg: f64) -> Self {
+        Slot {
+            azimuth_deg: wrap_deg(azimuth_deg),
+            to: None,
+            length_m: None,
+            seen: 1,
+            suspect: 0,
+            delta_m: None,
+            delta_n: 0,
+            traversals: 0,
+            through: false,
+        }
+    }
+
+    /// One more sighting of this exit at `az`: the running mean azimuth.
+    pub fn observe(&mut self, az: f64) {
+        let n = self.seen as f64;
+        self.azimuth_deg =
+            wrap_deg(self.azimuth_deg + azimuth_diff_deg(az, self.azimuth_deg) / (n + 1.0));
+        self.seen += 1;
+    }
+
+    /// Adds one traversal's measured displacement to the mean.
+    pub fn measure(&mut self, d: [f64; 2]) {
+        let n = self.delta_n as f64;
+        let m = self.delta_m.unwrap_or([0.0; 2]);
+        self.delta_m = Some([(m[0] * n + d[0]) / (n + 1.0), (m[1] * n + d[1]) / (n + 1.0)]);
+        self.delta_n += 1;
+    }
+
+    /// Forgets the link and its measurements (the slot is unexplored again).
+    pub fn unlink(&mut self) {
+        self.to = None;
+        self.length_m = None;
+        self.delta_m = None;
+        self.delta_n = 0;
+        self.traversals = 0;
+        self.through = false;
+    }
+}
+
+/// One vertex of the explorer's map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Vertex {
+    pub alive: bool,
+    pub base: bool,
+    /// Estimated `[east, north]` (odometry frame).
+    pub pos: [f64; 2],
+    /// Weight of the position estimate (number of fused estimates).
+    pub weight: f64,
+    pub slots: Vec<Slot>,
+    /// Azimuths of exits vision reported but could not find when sent there.
+    pub refuted: Vec<f64>,
+    /// `[exit azimuth, way in]` of each refutation made with the way in
+    /// known: a refuted exit reported again from another way in is tried
+    /// again (see [`Graph::observe_slot`]).
+    #[serde(default)]
+    pub refuted_from: Vec<[f64; 2]>,
+    /// Crossing reports placed at this vertex (default strategy).
+    #[serde(default)]
+    pub reports: u32,
+}
+
+/// A checked merge was refused: the two vertices cannot be one place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MergeConflict;
+
+/// Tolerances of a checked merge (a loop-closure hypothesis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MergeCheck {
+    /// Two slots are of the same type when their azimuths differ by less.
+    pub precision_deg: f64,
+    /// Position gate: `r_min_m + drift_frac * (map distance between the two)`.
+    pub r_min_m: f64,
+    pub drift_frac: f64,
+    /// Exits present at one vertex and not the other that are tolerated.
+    pub max_slot_mismatch: usize,
+}
+
+/// The explorer's map.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Graph {
+    pub v: Vec<Vertex>,
+    pub base: Option<usize>,
+    /// Union-find forwarding of merged vertices (`fwd[i] == i` for live ones).
+    pub fwd: Vec<usize>,
+    /// Crossings the map found driven through unreported (a leg linked
+    /// through a known crossing, an edge split by a crossing found on it):
+    /// the evidence that vision misses crossings on this run.
+    #[serde(default)]
+    pub missed_found: u32,
+}
+
+impl Graph {
+    pub fn find(&self, mut i: usize) -> usize {
+        while self.fwd[i] != i {
+            i = self.fwd[i];
+        }
+        i
+    }
+
+    pub fn alive(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.v.len()).filter(|&i| self.v[i].alive)
+    }
+
+    pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> usize {
+        let id = self.v.len();
+        self.v.push(Vertex {
+            alive: true,
+            base,
+            pos,
+            weight: 1.0,
+            slots: Vec::new(),
+            refuted: Vec::new(),
+            refuted_from: Vec::new(),
+            reports: 0,
+        });
+        self.fwd.push(id);
+        if base && self.base.is_none() {
+            self.base = Some(id);
+        }
+        id
+    }
+
+    /// Index of the slot of `v` nearest `az` within `tol`.
+    pub fn slot_near(&self, v: usize, az: f64, tol: f64) -> Option<usize> {
+        nearest(&self.v[v].slots, az, tol)
+    }
+
+    fn is_refuted(&self, v: usize, az: f64, tol: f64) -> bool {
+        self.v[v]
+            .refuted
+            .iter()
+            .any(|r| azimuth_diff_deg(*r, az).abs() < tol)
+    }
+
+    /// Whether a refuted exit at `az`, reported again from the way in
+    /// `entry`, deserves another try: it was refuted only from other ways in
+    /// (each at least `tol` from `entry`). Vision checks an exit after the
+    /// turn into it, and a path that bends a few metres out fails that check
+    /// from one side and passes it from another (seen on a generated
+    /// random-20 world: refuted from 152 degrees, reported again from 95).
+    /// Every failed retry adds its way in, so an exit is tried at most once
+    /// per way in.
+    fn retry_refuted(&self, v: usize, az: f64, tol: f64, entry: Option<f64>) -> bool {
+        let Some(e) = entry else { return false };
+        let mut by = self.v[v]
+            .refuted_from
+            .iter()
+            .filter(|[a, _]| azimuth_diff_deg(*a, az).abs() < tol)
+            .peekable();
+        by.peek().is_some() && by.all(|[_, w]| azimuth_diff_deg(*w, e).abs() >= tol)
+    }
+
+    /// Adds an observed exit to `v`, fusing it with a slot of the same type.
+    /// Returns the slot index, or `None` when the azimuth was refuted before
+    /// (and `entry`, the way in of this report, does not earn it a retry).
+    pub fn observe_slot(
+        &mut self,
+        v: usize,
+        az: f64,
+        tol: f64,
+        entry: Option<f64>,
+    ) -> Option<usize> {
+        if let Some(k) = self.slot_near(v, az, tol) {
+            self.v[v].slots[k].observe(az);
+            return Some(k);
+        }
+        if self.is_refuted(v, az, tol) {
+            if !self.retry_refuted(v, az, tol, entry) {
+                return None;
+            }
+            tracing::info!(
+                vertex = v,
+                azimuth = az,
+                entry,
+                "a refuted exit reported from another way in: trying it again"
+            );
+            self.v[v]
+                .refuted
+                .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        }
+        self.v[v].slots.push(Slot::new(az));
+        Some(self.v[v].slots.len() - 1)
+    }
+
+    /// Removes an exit vision could not find when sent there from the way
+    /// in `entry`.
+    pub fn refute(&mut self, v: usize, az: f64, tol: f64, entry: Option<f64>) {
+        let a = match self.slot_near(v, az, tol) {
+            Some(k) => self.v[v].slots.remove(k).azimuth_deg,
+            None => wrap_deg(az),
+        };
+        self.v[v].refuted.push(a);
+        if let Some(e) = entry {
+            self.v[v].refuted_from.push([a, wrap_deg(e)]);
+        }
+    }
+
+    /// Forgets that an exit at `az` was refuted (the robot drove it).
+    pub fn unrefute(&mut self, v: usize, az: f64, tol: f64) {
+        let x = &mut self.v[v];
+        x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        x.refuted_from
+            .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
+    }
+
+    pub fn unexplored(&self, v: usize) -> Vec<usize> {
+        (0..self.v[v].slots.len())
+            .filter(|&k| self.v[v].slots[k].to.is_none())
+            .collect()
+    }
+
+    pub fn total_unexplored(&self) -> usize {
+        self.alive().map(|v| self.unexplored(v).len()).sum()
+    }
+
+    /// The map in `vtm-map/1` form, vertices renumbered densely in order of id.
+    /// `doubts` are the strategy's reasons to doubt vertices (see
+    /// [`crate::strategy::Strategy::doubts`]), joined per vertex.
+    pub fn to_map(&self, complete: bool, doubts: &[(usize, String)]) -> TopoMap {
+        let live: Vec<usize> = self.alive().collect();
+        let mut id = vec![u32::MAX; self.v.len()];
+        for (n, &v) in live.iter().enumerate() {
+            id[v] = n as u32;
+        }
+        let mut edges = Vec::new();
+        for &v in &live {
+            for s in &self.v[v].slots {
+                edges.push(MapEdge {
+                    from: id[v],
+                    to: s.to.map(|t| id[self.find(t)]),
+                    azimuth_deg: wrap_deg(s.azimuth_deg),
+                    length_m: s.length_m,
+                });
+            }
+        }
+        let base = self.base.map(|b| id[self.find(b)]);
+        TopoMap {
+            format: MAP_FORMAT.to_string(),
+            complete,
+            base,
+            confidence: None,
+            vertices: live
+                .iter()
+                .map(|&v| MapVertex {
+                    id: id[v],
+                    base: Some(id[v]) == base,
+                    position_m: Some(self.v[v].pos),
+                    doubt: {
+                        let why: Vec<&str> = doubts
+                            .iter()
+                            .filter(|(d, _)| self.find(*d) == v)
+                            .map(|(_, w)| w.as_str())
+                            .collect();
+                        (!why.is_empty()).then(|| why.join("; "))
+                    },
+                })
+                .collect(),
+            edges,
+        }
+    }
+}
+
+fn nearest(slots: &[Slot], az: f64, tol: f64) -> Option<usize> {
+    let mut best: Option<(f64, usize)> = None;
+    for (k, s) in slots.iter().enumerate() {
+        let d = azimuth_diff_deg(s.azimuth_deg, az).abs();
+        if d < tol && best.is_none_or(|(bd, _)| d < bd) {
+            best = Some((d, k));
+        }
+    }
+    best.map(|(_, k)| k)
+}
+
+#[cfg(test)]
+impl Graph {
+    /// A vertex for tests: at `pos`, with slots `(azimuth, vertex it leads
+    /// to)` in this order, reported `reports` times.
+    pub(crate) fn test_vertex(
+        &mut self,
+        pos: [f64; 2],
+        slots: &[(f64, Option<usize>)],
+        reports: u32,
+    ) -> usize {
+        let v = self.add_vertex(pos, false);
+        for &(a, to) in slots {
+            let mut s = Slot::new(a);
+            s.to = to;
+            self.v[v].slots.push(s);
+        }
+        self.v[v].reports = reports;
+        v
+    }
+}

@@ -1,0 +1,83 @@
+//! Shortest routes over the map: by edges then metres, and by metres.
+
+use super::Graph;
+use std::collections::{BinaryHeap, VecDeque};
+
+impl Graph {
+    /// First slot to take from `from` on a shortest path (fewest edges, then
+    /// fewest metres) to a vertex satisfying `goal`; `None` if unreachable.
+    pub fn route_to(&self, from: usize, goal: impl Fn(usize) -> bool) -> Option<(usize, usize)> {
+        // BFS by hops, tracking the first slot; tie broken by length.
+        let n = self.v.len();
+        let mut best: Vec<Option<(usize, f64, usize)>> = vec![None; n]; // (hops, metres, first slot)
+        best[from] = Some((0, 0.0, usize::MAX));
+        let mut q = VecDeque::from([from]);
+        let mut found: Option<(usize, f64, usize, usize)> = None;
+        while let Some(x) = q.pop_front() {
+            let (h, m, first) = best[x].unwrap_or((0, 0.0, usize::MAX));
+            if let Some((fh, ..)) = found {
+                if h > fh {
+                    break;
+                }
+            }
+            if x != from && goal(x) {
+                if found.is_none_or(|(fh, fm, ..)| h < fh || (h == fh && m < fm)) {
+                    found = Some((h, m, first, x));
+                }
+                continue;
+            }
+            for (k, s) in self.v[x].slots.iter().enumerate() {
+                let Some(t) = s.to else { continue };
+                let nm = m + s.length_m.unwrap_or(10.0);
+                let nf = if x == from { k } else { first };
+                match best[t] {
+                    None => {
+                        best[t] = Some((h + 1, nm, nf));
+                        q.push_back(t);
+                    }
+                    Some((bh, bm, _)) if bh == h + 1 && nm < bm => best[t] = Some((h + 1, nm, nf)),
+                    _ => {}
+                }
+            }
+        }
+        found.map(|(_, _, first, x)| (first, x))
+    }
+
+    /// Map distance in metres between two vertices (Dijkstra), `None` if not connected.
+    pub fn distance_m(&self, a: usize, b: usize) -> Option<f64> {
+        #[derive(PartialEq)]
+        struct Item(f64, usize);
+        impl Eq for Item {}
+        impl PartialOrd for Item {
+            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for Item {
+            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+                o.0.total_cmp(&self.0)
+            }
+        }
+        let mut dist = vec![f64::INFINITY; self.v.len()];
+        dist[a] = 0.0;
+        let mut h = BinaryHeap::from([Item(0.0, a)]);
+        while let Some(Item(d, x)) = h.pop() {
+            if x == b {
+                return Some(d);
+            }
+            if d > dist[x] {
+                continue;
+            }
+            for s in &self.v[x].slots {
+                if let Some(t) = s.to {
+                    let nd = d + s.length_m.unwrap_or(10.0);
+                    if nd < dist[t] {
+                        dist[t] = nd;
+                        h.push(Item(nd, t));
+                    }
+                }
+            }
+        }
+        None
+    }
+}

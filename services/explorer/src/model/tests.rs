@@ -1,0 +1,159 @@
+//! The map's unit tests: refuted exits, old state files, the relaxation.
+
+use super::*;
+
+/// A refuted exit is ignored when reported again from the way in it was
+/// refuted from, or with no way in; from another way in it is tried
+/// again, once per way in; driving it forgets the refutations; merged
+/// vertices keep them; a vertex of an older state file (no ways in
+/// recorded) keeps ignoring its refuted exits.
+#[test]
+fn a_refuted_exit_is_tried_again_only_from_another_way_in() {
+    let tol = 35.0;
+    let mut g = Graph::default();
+    let v = g.add_vertex([0.0, 0.0], false);
+    for a in [45.0, 152.0, 270.0] {
+        g.observe_slot(v, a, tol, None);
+    }
+    g.refute(v, 53.0, tol, Some(152.0));
+    assert_eq!(g.v[v].slots.len(), 2, "the refuted slot is removed");
+    assert_eq!(
+        g.observe_slot(v, 50.0, tol, Some(160.0)),
+        None,
+        "same way in"
+    );
+    assert_eq!(g.observe_slot(v, 50.0, tol, None), None, "no way in");
+    let k = g.observe_slot(v, 46.5, tol, Some(95.0));
+    assert!(k.is_some(), "another way in: tried again");
+    assert!(g.v[v].refuted.is_empty());
+    // The retry fails too: each way in now has had its try.
+    g.refute(v, 46.5, tol, Some(95.0));
+    assert_eq!(g.observe_slot(v, 46.0, tol, Some(152.0)), None);
+    assert_eq!(g.observe_slot(v, 46.0, tol, Some(100.0)), None);
+    assert!(g.observe_slot(v, 46.0, tol, Some(270.0)).is_some());
+    // Driving the exit forgets its refutations.
+    g.refute(v, 46.0, tol, Some(270.0));
+    g.unrefute(v, 40.0, tol);
+    assert!(g.v[v].refuted.is_empty() && g.v[v].refuted_from.is_empty());
+    // A merge keeps the refutations of both vertices.
+    g.refute(v, 45.0, tol, Some(152.0));
+    let w = g.add_vertex([1.0, 0.0], false);
+    g.refute(w, 200.0, tol, Some(10.0));
+    g.merge(v, w, None, tol).unwrap();
+    let k = g.find(v);
+    assert_eq!(g.v[k].refuted.len(), 2);
+    assert_eq!(g.v[k].refuted_from.len(), 2);
+    assert_eq!(g.observe_slot(k, 200.0, tol, Some(20.0)), None);
+    // A state written before the ways in were recorded.
+    let mut old = serde_json::to_value(&g.v[k]).unwrap();
+    old.as_object_mut().unwrap().remove("refuted_from");
+    let mut h = Graph::default();
+    h.add_vertex([0.0, 0.0], false);
+    h.v[0] = serde_json::from_value(old).unwrap();
+    assert!(h.v[0].refuted_from.is_empty());
+    assert_eq!(h.observe_slot(0, 45.0, tol, Some(95.0)), None);
+}
+
+/// A map saved before missed crossings were counted loads with none
+/// counted (restart means resume across the upgrade).
+#[test]
+fn a_map_saved_before_missed_crossings_were_counted_loads() {
+    let mut g = Graph::default();
+    g.add_vertex([0.0, 0.0], true);
+    g.missed_found = 2;
+    let mut old = serde_json::to_value(&g).unwrap();
+    old.as_object_mut().unwrap().remove("missed_found");
+    let h: Graph = serde_json::from_value(old).unwrap();
+    assert_eq!(h.missed_found, 0);
+    assert_eq!(h.v, g.v);
+    let back: Graph = serde_json::from_str(&serde_json::to_string(&g).unwrap()).unwrap();
+    assert_eq!(back, g);
+}
+
+/// A square loop of 20 m sides driven with dead reckoning's errors
+/// (per leg: scale 3%, -2%, 4%, -3%; heading +3, -2, +4, -1 degrees),
+/// the positions placed leg after leg as the explorer places them,
+/// then closed back at the start: after relaxation the vertex that
+/// closes the loop (the worst, by dead reckoning) and the mean error
+/// against the true square are smaller, and the closing gap is gone
+/// from the last edge (spread over the loop).
+#[test]
+fn relaxation_spreads_the_drift_a_loop_closure_reveals() {
+    let truth = [[0.0, 0.0], [20.0, 0.0], [20.0, 20.0], [0.0, 20.0]];
+    let scale = [1.03, 0.98, 1.04, 0.97];
+    let turn = [3.0f64, -2.0, 4.0, -1.0];
+    let mut g = Graph::default();
+    let mut pos = [0.0, 0.0];
+    let mut measured = Vec::new();
+    for i in 0..4 {
+        let (a, b) = (truth[i], truth[(i + 1) % 4]);
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let t = turn[i].to_radians();
+        let d = [
+            scale[i] * (dx * t.cos() - dy * t.sin()),
+            scale[i] * (dx * t.sin() + dy * t.cos()),
+        ];
+        measured.push(d);
+        g.add_vertex(pos, i == 0);
+        pos = [pos[0] + d[0], pos[1] + d[1]];
+    }
+    for (i, &d) in measured.iter().enumerate() {
+        let j = (i + 1) % 4;
+        let mut s = Slot::new(0.0);
+        s.to = Some(j);
+        s.length_m = Some(20.0);
+        s.measure(d);
+        g.v[i].slots.push(s);
+        let mut back = Slot::new(180.0);
+        back.to = Some(i);
+        back.length_m = Some(20.0);
+        back.measure([-d[0], -d[1]]);
+        g.v[j].slots.push(back);
+    }
+    let err = |g: &Graph, i: usize| {
+        let p = g.v[i].pos;
+        (p[0] - truth[i][0]).hypot(p[1] - truth[i][1])
+    };
+    let gap = |g: &Graph| {
+        let (p, q) = (g.v[3].pos, g.v[0].pos);
+        (q[0] - p[0] - measured[3][0]).hypot(q[1] - p[1] - measured[3][1])
+    };
+    let before: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
+    let gap_before = gap(&g);
+    g.relax(0);
+    let after: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
+    assert!(
+        g.v[0].pos[0].hypot(g.v[0].pos[1]) < 1e-3,
+        "the anchor stays"
+    );
+    assert!(
+        after[3] < before[3],
+        "closing vertex {:.2} m off after, {:.2} m before",
+        after[3],
+        before[3]
+    );
+    let mean = |e: &[f64]| e.iter().sum::<f64>() / e.len() as f64;
+    assert!(mean(&after) < mean(&before), "{after:?} vs {before:?}");
+    assert!(
+        gap(&g) < 0.3 * gap_before,
+        "gap {:.2} vs {gap_before:.2}",
+        gap(&g)
+    );
+}
+
+/// A vertex no measured edge reaches stays where it is.
+#[test]
+fn relaxation_leaves_unconnected_vertices_in_place() {
+    let mut g = Graph::default();
+    g.add_vertex([0.0, 0.0], true);
+    g.add_vertex([10.0, 0.0], false);
+    g.add_vertex([50.0, 50.0], false);
+    let mut s = Slot::new(90.0);
+    s.to = Some(1);
+    s.measure([12.0, 0.0]);
+    g.v[0].slots.push(s);
+    g.relax(0);
+    assert!((g.v[1].pos[0] - 12.0).abs() < 1e-3, "{:?}", g.v[1].pos);
+    assert!(g.v[0].pos[0].abs() < 1e-3, "{:?}", g.v[0].pos);
+    assert!((g.v[2].pos[0] - 50.0).abs() < 1e-9 && (g.v[2].pos[1] - 50.0).abs() < 1e-9);
+}
