@@ -43,18 +43,9 @@
 //! ([`explorer::ROUTE_LEGS_PER_VERTEX`]); past it the run ends with
 //! [`Explorer::failure`] set, never in an endless loop.
 //!
-//! Measured with the graph simulator (`vtm_tests::graphsim`; tables and
-//! commands in the top README, "Exploration"): on the shipped worlds, 10
-//! seeds, odometry drift on, mean traversals per path `paper` 3.51 (3.60
-//! and 31 failures of 60 with vision errors), `default` 1.36 (1.40, no
-//! failure). Over 100 seeds per world (`--example diagnose -- 100 MODE`)
-//! `default` fails 2/600 runs with errors (vision dropped an exit at a
-//! crossing it saw only once; `verify_once_seen` and `verify_confidence`
-//! revisit such crossings at a cost); 4/600 with missed crossings alone at
-//! 3x. On generated worlds (`--example generated`) it fails 9.7% of runs
-//! with errors and 2% with drift alone (issue 13); with real vision in the
-//! stepped pipeline 1 of 90 runs on 30 unseen generated worlds (README,
-//! "Unseen generated worlds with real vision").
+//! How well each strategy explores (the graph simulator and real vision)
+//! is measured in `docs/experiments/` (what changed the figures, with the
+//! commits: `docs/experiments/history.md`).
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
 //! at least once (m); depth-first search with recognisable crossings traverses

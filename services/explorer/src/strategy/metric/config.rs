@@ -24,13 +24,14 @@ pub struct MetricConfig {
     pub geometry_tol_deg: f64,
     /// Before completing, revisit every crossing reported only once with
     /// two exits (vision may have dropped a third one that leads to a
-    /// branch reachable only through it). Costs up to 0.7 m on the shipped worlds.
+    /// branch reachable only through it). Its cost:
+    /// `docs/experiments/history.md`, "The explorer's options".
     pub verify_once_seen: bool,
-    /// Probability that one crossing report misses an exit (vision's rate:
-    /// 2.2% of reports had a wrong exit count on generated worlds, issue
-    /// 13). The map's confidence is the probability, under this model,
-    /// that no vertex has an exit no report showed: the product over
-    /// vertices of `1 - p^reports`.
+    /// Probability that one crossing report misses an exit (the default is
+    /// vision's rate on generated worlds: `docs/experiments/history.md`,
+    /// "The explorer's options"). The map's confidence is the probability,
+    /// under this model, that no vertex has an exit no report showed: the
+    /// product over vertices of `1 - p^reports`.
     pub report_error_p: f64,
     /// Before completing, revisit the least-reported vertices (nearest
     /// first) while the map's confidence is below this; 0 never.
@@ -64,46 +65,16 @@ pub enum ExitOrder {
     /// The sharpest turn from straight on first (the way in itself, where
     /// it is still unexplored, counts as 180 degrees), ties at random: side
     /// branches before the way on, so that fewer exits are left behind to
-    /// come back for. On rings with a dead-end spoke at every crossing the
-    /// walk is the oracle's (every ring path once, every spoke twice;
-    /// random order drives the ring again for the spokes it left). Not the
-    /// default, because it verifies less: measured in the graph simulator
-    /// on generated worlds (seeds 1-6, 10-60 crossings, drift only) it cuts
-    /// traversals per path from 1.61 to 1.56 (rings 1.87 to 1.54), but
-    /// costs on the shipped worlds (1.36 to 1.45; `default` 10.5 to 12, its
-    /// dead ends lie nearly straight on), raises the wrong maps with the
-    /// typical vision errors (19 to 28 of 216) and the asserted ones with
-    /// missed crossings (3 to 7: ring edges driven once leave a missed
-    /// crossing to `verify_long_legs` alone); with real vision on world
-    /// seed 4 its 12 largest runs (lattices and grids of 40 and 50) left
-    /// one loop unclosed (lattice-50 seed 3, 51 vertices) where random
-    /// order had none.
+    /// come back for. Not the default: it verifies less
+    /// (`docs/experiments/history.md`, "The explorer's options").
     SharpestTurn,
     /// The exit that turns sharpest and points farthest away from the
     /// first crossing first, the two angles weighted 3 to 1
     /// ([`TURN_OUTWARD_WEIGHT`]), ties at random: side branches before the
     /// way on, and the map grown outward, leaving the exits that point
-    /// back toward explored ground to be closed from their other side.
-    /// Not the default: in the graph simulator (generated worlds, seeds
-    /// 1-6, 10-60 crossings, 648 runs, over the correct maps) it drives
-    /// 1.54 traversals per path against 1.61 at random with drift only (5
-    /// wrong maps against 17), but gives more wrong maps with the typical
-    /// vision errors (81 against 63) and with missed crossings (79 against
-    /// 62). With real vision on world seed 4 (90 runs, as the issue 13
-    /// set) it is 0 of 90 wrong and 1.58 per path against 1.61: rings 1.85
-    /// to 1.58, but gardens 1.65 to 1.72, grids 1.28 to 1.32 and trees 1.89
-    /// to 1.92 (the simulator's gains there do not carry over). Its first
-    /// real-vision runs found the two lattice faults fixed by
-    /// `CLOSE_GATE_FRAC` and `refuted_toward`. With long legs verified only
-    /// after a missed crossing as well (`verify_long_legs_after = 1`; the
-    /// `orders` example: 1.508 per path in the graph simulator, drift
-    /// only), real vision on world seed 4 gives 1.546 per path (the
-    /// correct runs' totals 1.502) against 1.608 (1.562), rings 1.59 and
-    /// random networks 1.50, but 1 of 90 maps wrong (random-40 seed 3:
-    /// vision lost the path 5.3 m out along an exit of a four-exit
-    /// crossing, and that exit, which leads to another crossing, ended at
-    /// a dead-end vertex of its own), where the default has none
-    /// (`docs/experiments/generated-turnout-adapt/`).
+    /// back toward explored ground to be closed from their other side. Not
+    /// the default (`docs/experiments/history.md`, "The explorer's
+    /// options"; `docs/experiments/generated-turnout-adapt/results.md`).
     TurnAndOutward,
 }
 
