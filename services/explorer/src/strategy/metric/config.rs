@@ -1,0 +1,103 @@
+//! The tunables of the [`Metric`](super::Metric) strategy.
+
+use serde::{Deserialize, Serialize};
+
+/// Tunables of the [`Metric`](super::Metric) (`default`) strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetricConfig {
+    /// Azimuth precision: two exits are of the same type within it (degrees).
+    pub precision_deg: f64,
+    /// An arrival is a known vertex when its odometric estimate is within
+    /// `r_min_m + drift_frac * (metres of the leg)`.
+    pub r_min_m: f64,
+    pub drift_frac: f64,
+    /// A report's exits match a vertex's slots one to one within this
+    /// (degrees; wider than `precision_deg`, as a crossing seen from
+    /// another side can show its exits elsewhere when its paths curve).
+    pub match_tol_deg: f64,
+    /// A degree-2 report whose exits are within this of straight on is
+    /// treated as a spurious crossing.
+    pub straight_tol_deg: f64,
+    /// An exit leads straight to a vertex when its azimuth is within this
+    /// of the bearing between their estimated positions.
+    pub geometry_tol_deg: f64,
+    /// Before completing, revisit every crossing reported only once with
+    /// two exits (vision may have dropped a third one that leads to a
+    /// branch reachable only through it). Its cost:
+    /// `docs/experiments/history.md`, "The explorer's options".
+    pub verify_once_seen: bool,
+    /// Probability that one crossing report misses an exit (the default is
+    /// vision's rate on generated worlds: `docs/experiments/history.md`,
+    /// "The explorer's options"). The map's confidence is the probability,
+    /// under this model, that no vertex has an exit no report showed: the
+    /// product over vertices of `1 - p^reports`.
+    pub report_error_p: f64,
+    /// Before completing, revisit the least-reported vertices (nearest
+    /// first) while the map's confidence is below this; 0 never.
+    pub verify_confidence: f64,
+    /// Before completing, drive again every edge driven only once that is
+    /// longer than this many times the median edge (a crossing driven
+    /// through unreported makes one edge of two: seen on generated rings
+    /// with 2% missed crossings, issue 13, where the crossing and the dead
+    /// end behind it were lost from a complete map); 0 never.
+    pub verify_long_legs: f64,
+    /// ... once the map has found at least this many crossings driven
+    /// through unreported
+    /// ([`Graph::missed_found`](crate::model::Graph::missed_found)); 0
+    /// always.
+    pub verify_long_legs_after: u32,
+    /// After every arrival, refit the vertex positions to the measured leg
+    /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
+    /// that loop closures correct the drift of the whole loop.
+    pub relax: bool,
+    /// Which unexplored exit of the crossing the robot is at it takes
+    /// first ([`ExitOrder`]).
+    pub exit_order: ExitOrder,
+}
+
+/// The order in which the unexplored exits of one crossing are taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExitOrder {
+    /// Uniformly at random, as the paper's greedy search (the default).
+    Random,
+    /// The sharpest turn from straight on first (the way in itself, where
+    /// it is still unexplored, counts as 180 degrees), ties at random: side
+    /// branches before the way on, so that fewer exits are left behind to
+    /// come back for. Not the default: it verifies less
+    /// (`docs/experiments/history.md`, "The explorer's options").
+    SharpestTurn,
+    /// The exit that turns sharpest and points farthest away from the
+    /// first crossing first, the two angles weighted 3 to 1
+    /// ([`TURN_OUTWARD_WEIGHT`]), ties at random: side branches before the
+    /// way on, and the map grown outward, leaving the exits that point
+    /// back toward explored ground to be closed from their other side. Not
+    /// the default (`docs/experiments/history.md`, "The explorer's
+    /// options"; `docs/experiments/generated-turnout-adapt/results.md`).
+    TurnAndOutward,
+}
+
+/// The weight of pointing away from the first crossing against turning
+/// sharply in [`ExitOrder::TurnAndOutward`].
+pub const TURN_OUTWARD_WEIGHT: f64 = 0.25;
+
+impl Default for MetricConfig {
+    fn default() -> Self {
+        MetricConfig {
+            precision_deg: 20.0,
+            r_min_m: 5.0,
+            drift_frac: 0.10,
+            match_tol_deg: 35.0,
+            straight_tol_deg: 30.0,
+            geometry_tol_deg: 40.0,
+            verify_once_seen: false,
+            report_error_p: 0.02,
+            verify_confidence: 0.0,
+            verify_long_legs: 1.7,
+            verify_long_legs_after: 0,
+            relax: true,
+            exit_order: ExitOrder::Random,
+        }
+    }
+}
