@@ -45,7 +45,7 @@
 //!
 //! How well each strategy explores (the graph simulator and real vision)
 //! is measured in `docs/experiments/` (what changed the figures, with the
-//! commits: `docs/experiments/history.md`).
+//! commits: `docs/history.md`).
 //!
 //! Bounds for comparison (m paths, n crossings): every path must be traversed
 //! at least once (m); depth-first search with recognisable crossings traverses

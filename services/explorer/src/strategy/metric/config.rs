@@ -25,10 +25,10 @@ pub struct MetricConfig {
     /// Before completing, revisit every crossing reported only once with
     /// two exits (vision may have dropped a third one that leads to a
     /// branch reachable only through it). Its cost:
-    /// `docs/experiments/history.md`, "The explorer's options".
+    /// `docs/history.md`, "The explorer's options".
     pub verify_once_seen: bool,
     /// Probability that one crossing report misses an exit (the default is
-    /// vision's rate on generated worlds: `docs/experiments/history.md`,
+    /// vision's rate on generated worlds: `docs/history.md`,
     /// "The explorer's options"). The map's confidence is the probability,
     /// under this model, that no vertex has an exit no report showed: the
     /// product over vertices of `1 - p^reports`.
@@ -66,14 +66,14 @@ pub enum ExitOrder {
     /// it is still unexplored, counts as 180 degrees), ties at random: side
     /// branches before the way on, so that fewer exits are left behind to
     /// come back for. Not the default: it verifies less
-    /// (`docs/experiments/history.md`, "The explorer's options").
+    /// (`docs/history.md`, "The explorer's options").
     SharpestTurn,
     /// The exit that turns sharpest and points farthest away from the
     /// first crossing first, the two angles weighted 3 to 1
     /// ([`TURN_OUTWARD_WEIGHT`]), ties at random: side branches before the
     /// way on, and the map grown outward, leaving the exits that point
     /// back toward explored ground to be closed from their other side. Not
-    /// the default (`docs/experiments/history.md`, "The explorer's
+    /// the default (`docs/history.md`, "The explorer's
     /// options"; `docs/experiments/generated-turnout-adapt/results.md`).
     TurnAndOutward,
 }
