@@ -477,7 +477,9 @@ fn path_of(
     let b = lookup(&p.between[1])?;
     if a == b {
         return Err(invalid(
-            "a path must join two different crossings",
+            "a path must join two different crossings: a loop back to the crossing it \
+             left is not a path of the format (a map edge joins two vertices); draw the \
+             loop as two paths through a crossing on it, e.g. where a side path leaves it",
             line,
             item,
         ));

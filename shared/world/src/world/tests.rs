@@ -215,14 +215,22 @@ fn rejects_duplicate_id() {
     assert_eq!(e.item.as_deref(), Some("crossing \"B\""));
 }
 
+/// A lollipop drawn as one path back to the crossing it left is refused,
+/// naming the line and saying how to draw it instead.
 #[test]
 fn rejects_path_to_itself() {
-    let e = err_of(&replace(
+    let text = replace(
         SQUARE,
         "between = [\"C\", \"D\"]",
         "between = [\"C\", \"C\"]",
-    ));
+    );
+    let e = err_of(&text);
     assert!(e.message.contains("two different crossings"), "{e}");
+    assert!(
+        e.message.contains("two paths through a crossing on it"),
+        "{e}"
+    );
+    assert_eq!(e.line, Some(line_of(&text, "[[path]]", 2)));
 }
 
 #[test]
