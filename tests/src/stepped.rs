@@ -420,6 +420,23 @@ mod tests {
         );
     }
 
+    /// Two paths between one pair of crossings (issue 30): the tuning world
+    /// `tests/worlds/parallel-bed.toml`, C and D joined by a straight path
+    /// and one curving round a bed, with real vision (run seed 3, as
+    /// `vtm-experiment` runs it) maps each path as its own edge, exits
+    /// of its own at both ends, by the scorer.
+    #[test]
+    fn the_stepped_pipeline_maps_two_paths_between_one_pair_of_crossings() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/parallel-bed.toml");
+        let world = World::load(std::path::Path::new(path)).unwrap();
+        let mut cfg = RunConfig::new(StrategyKind::Default, 3);
+        cfg.max_sim_s = 960.0;
+        let out = run(&world, &CameraModel::default(), &cfg);
+        assert!(out.complete, "not complete after {} s", out.sim_s);
+        let s = vtm_world::score::score(&out.map, &world);
+        assert!(s.correct, "{:?}", s.reasons);
+    }
+
     /// A crossing detected again at its mouth, after an approach that saw
     /// its disc short of it and drove on, is approached along the path
     /// driven, not along the frame's centreline that a branch pulls aside
