@@ -68,6 +68,9 @@ mod tests {
         assert_eq!(classify_two_path(90.0), TwoPathKind::Vertex);
         assert_eq!(classify_two_path(VERTEX_MIN_TURN_DEG), TwoPathKind::Vertex);
         assert_eq!(classify_two_path(BEND_MAX_TURN_DEG), TwoPathKind::Either);
-        assert_eq!(classify_two_path(BEND_MAX_TURN_DEG - 0.1), TwoPathKind::Bend);
+        assert_eq!(
+            classify_two_path(BEND_MAX_TURN_DEG - 0.1),
+            TwoPathKind::Bend
+        );
     }
 }

@@ -136,7 +136,9 @@ fn errors_of(
     wrong_count: Option<f64>,
 ) -> Result<VisionErrors> {
     let Some(mut e) = VisionErrors::by_name(name) else {
-        bail!("--errors {name:?}: one of none, typical, every, miss, spurious, count, noise, heavy");
+        bail!(
+            "--errors {name:?}: one of none, typical, every, miss, spurious, count, noise, heavy"
+        );
     };
     let prob = |name: &str, v: Option<f64>, into: &mut f64| -> Result<()> {
         if let Some(v) = v {
