@@ -100,7 +100,7 @@ fn world_of(c: &Case) -> World {
     };
     let x = Vector2::zeros();
     let az_in = bearing_deg(x, along(&from_x, vtm_world::world::EXIT_PROBE_M));
-    let side = if c.seed % 2 == 0 { 1.0 } else { -1.0 };
+    let side = if c.seed.is_multiple_of(2) { 1.0 } else { -1.0 };
     let az_out = (az_in + 180.0 + side * c.turn_deg).to_radians();
     let b = Vector2::new(LEG_M * az_out.sin(), LEG_M * az_out.cos());
     let a = *from_x.last().expect("points");
