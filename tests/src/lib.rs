@@ -22,7 +22,7 @@
 //!   (`docs/evaluation.md`);
 //! - [`launch_state`]: a running launch's status and vision phase, read
 //!   from its run directory (recovery test, fault measurements);
-//! - `vtm-experiment` (`src/bin/vtm-experiment.rs`): the paper's Table 1 with
+//! - `vtm-experiment` (`src/bin/vtm-experiment/`): the paper's Table 1 with
 //!   real vision, both strategies.
 //!
 //! This crate reads and writes no topic itself; its test helpers start the
