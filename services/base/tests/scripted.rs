@@ -1,5 +1,5 @@
 //! `ArcosClient` against a scripted robot speaking the reference's literal bytes
-//! (`p3at-arcos-tcm2.md` worked examples and the AMRISim SYNC2 capture).
+//! (`docs/wire/p3at-arcos-tcm2.md` worked examples and the AMRISim SYNC2 capture).
 
 use vtm_base::{ArcosClient, ClientConfig, ClientEvent, LinkPhase};
 use vtm_proto::arcos::{frame, Sip};

@@ -11,7 +11,7 @@
 //!   [`tcm2::Tcm2CommandParser`] for the compass side of the command channel.
 //!
 //! No I/O, no clocks, no panics on any input. Wire facts:
-//! `shared/reference/p3at-arcos-tcm2.md`.
+//! [`docs/wire/p3at-arcos-tcm2.md`](../../../docs/wire/p3at-arcos-tcm2.md) (the wire reference).
 
 pub mod arcos;
 pub mod error;

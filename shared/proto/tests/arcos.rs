@@ -1,4 +1,4 @@
-//! ARCOS codec against the worked examples of the reference (`p3at-arcos-tcm2.md`), plus
+//! ARCOS codec against the worked examples of the reference (`docs/wire/p3at-arcos-tcm2.md`), plus
 //! garbage, bit flips and arbitrary bytes.
 
 use proptest::prelude::*;
