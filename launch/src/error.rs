@@ -1,7 +1,32 @@
 //! Typed errors of the launcher: what failed, where (file and line) and what to do.
 
 use std::fmt;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// A file, socket or process operation of the launcher failed: what, on
+/// which path, and the system's reason.
+#[derive(Debug, thiserror::Error)]
+#[error("{what} {}: {source}", path.display())]
+pub struct SystemError {
+    pub what: &'static str,
+    pub path: PathBuf,
+    #[source]
+    pub source: Box<dyn std::error::Error + Send + Sync>,
+}
+
+impl SystemError {
+    pub fn new(
+        what: &'static str,
+        path: &Path,
+        source: impl Into<Box<dyn std::error::Error + Send + Sync>>,
+    ) -> Self {
+        SystemError {
+            what,
+            path: path.to_path_buf(),
+            source: source.into(),
+        }
+    }
+}
 
 /// What kind of failure a [`LaunchError`] is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

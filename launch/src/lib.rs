@@ -7,7 +7,7 @@
 //! - [`check`]: the pure consistency check ([`check::check`]): every subscribed
 //!   topic has a publisher of the same payload type, known topics and binaries,
 //!   unique names, QoS port limits; errors name the file and line;
-//! - [`policy`]: the pure restart-policy state machine ([`policy::Core`]):
+//! - [`policy`]: the pure restart-policy state machine ([`policy::RestartMachine`]):
 //!   exit events and times in, [`policy::Action`]s out;
 //! - [`chaos`]: the pure, seeded fault schedule of `--chaos` and its report;
 //! - [`supervisor`]: the process shell around the core (notify sockets and

@@ -9,6 +9,7 @@
 //!
 //! Either way, with a `log_file` every line goes there too.
 
+use crate::error::SystemError;
 use std::fs::File;
 use std::io::Write;
 use std::path::Path;
@@ -42,16 +43,16 @@ fn out() -> &'static Output {
 
 /// Sets the mode and opens the log file (truncated). Call once, before the
 /// first line; later calls change nothing.
-pub fn init(mode: Mode, log_file: Option<&Path>) -> Result<(), String> {
+pub fn init(mode: Mode, log_file: Option<&Path>) -> Result<(), SystemError> {
     let log = match log_file {
         Some(p) => {
             if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(d)
-                    .map_err(|e| format!("cannot create {}: {e}", d.display()))?;
+                    .map_err(|e| SystemError::new("cannot create the directory", d, e))?;
             }
             Some(
                 File::create(p)
-                    .map_err(|e| format!("cannot create the log file {}: {e}", p.display()))?,
+                    .map_err(|e| SystemError::new("cannot create the log file", p, e))?,
             )
         }
         None => None,

@@ -3,7 +3,7 @@
 //! no clock: the shell ([`crate::supervisor`]) feeds it `now_ns` readings.
 //!
 //! The watchdog works like systemd's `WatchdogSec=`: a service with a
-//! [`ServicePlan::watchdog`] must send a heartbeat ([`Core::heartbeat`], from
+//! [`ServicePlan::watchdog`] must send a heartbeat ([`RestartMachine::heartbeat`], from
 //! `WATCHDOG=1` or `READY=1` on its notify socket) at least once per watchdog
 //! period once it is running; until its first one it has
 //! [`ServicePlan::watchdog_start`]. A silent service is killed
@@ -130,21 +130,21 @@ impl Outcome {
 /// What the shell must do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Action {
-    /// Start (or restart) service `i`; report back with [`Core::started`] or
-    /// [`Core::exited`] with [`ExitKind::StartFailed`].
+    /// Start (or restart) service `i`; report back with [`RestartMachine::started`] or
+    /// [`RestartMachine::exited`] with [`ExitKind::StartFailed`].
     Start(usize),
     /// Remove the iceoryx2 resources of dead nodes (a service just died).
     Cleanup,
     /// Stop every service in reverse order, then exit with the outcome.
     StopAll(Outcome),
     /// Service `service` sent no heartbeat for `silent_ns`: SIGKILL its
-    /// process group; its exit is then reported with [`Core::exited`] as usual.
+    /// process group; its exit is then reported with [`RestartMachine::exited`] as usual.
     Kill { service: usize, silent_ns: u64 },
 }
 
 /// Where a service stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Phase {
+pub enum ServicePhase {
     /// Not started yet (initial start, in order).
     Pending,
     /// A start was asked for and not yet confirmed.
@@ -162,9 +162,9 @@ pub enum Phase {
 
 /// The restart state machine over all services of a launch.
 #[derive(Debug, Clone)]
-pub struct Core {
+pub struct RestartMachine {
     plans: Vec<ServicePlan>,
-    phases: Vec<Phase>,
+    phases: Vec<ServicePhase>,
     /// Restart times within the window, per service.
     history: Vec<VecDeque<u64>>,
     restarts: Vec<u32>,
@@ -182,14 +182,18 @@ fn ns(d: Duration) -> u64 {
     u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
 }
 
-impl Core {
+impl RestartMachine {
     /// A core for `plans`, started at `now_ns`, ending the run after
     /// `time_limit` if given.
-    pub fn new(plans: Vec<ServicePlan>, now_ns: u64, time_limit: Option<Duration>) -> Core {
+    pub fn new(
+        plans: Vec<ServicePlan>,
+        now_ns: u64,
+        time_limit: Option<Duration>,
+    ) -> RestartMachine {
         let n = plans.len();
-        Core {
+        RestartMachine {
             plans,
-            phases: vec![Phase::Pending; n],
+            phases: vec![ServicePhase::Pending; n],
             history: vec![VecDeque::new(); n],
             restarts: vec![0; n],
             last_exit: vec![None; n],
@@ -201,7 +205,7 @@ impl Core {
         }
     }
 
-    pub fn phase(&self, i: usize) -> Phase {
+    pub fn phase(&self, i: usize) -> ServicePhase {
         self.phases[i]
     }
 
@@ -238,7 +242,8 @@ impl Core {
         }
         let mut out = Vec::new();
         for i in 0..self.phases.len() {
-            if let (Phase::Running { .. }, Some(d)) = (self.phases[i], self.beat_deadline[i]) {
+            if let (ServicePhase::Running { .. }, Some(d)) = (self.phases[i], self.beat_deadline[i])
+            {
                 if now_ns >= d {
                     self.beat_deadline[i] = None;
                     self.watchdog_killed[i] = true;
@@ -249,8 +254,8 @@ impl Core {
                 }
             }
             match self.phases[i] {
-                Phase::Backoff { until_ns } if now_ns >= until_ns => {
-                    self.phases[i] = Phase::Starting;
+                ServicePhase::Backoff { until_ns } if now_ns >= until_ns => {
+                    self.phases[i] = ServicePhase::Starting;
                     out.push(Action::Start(i));
                 }
                 _ => {}
@@ -258,15 +263,15 @@ impl Core {
         }
         // Initial starts: the first pending one, once all before it are up
         // (or finished with exit 0).
-        if let Some(i) = self.phases.iter().position(|p| *p == Phase::Pending) {
+        if let Some(i) = self.phases.iter().position(|p| *p == ServicePhase::Pending) {
             let before_ready = self.phases[..i].iter().all(|p| {
                 matches!(
                     p,
-                    Phase::Running { .. } | Phase::Finished(ExitKind::Success)
+                    ServicePhase::Running { .. } | ServicePhase::Finished(ExitKind::Success)
                 )
             });
             if before_ready {
-                self.phases[i] = Phase::Starting;
+                self.phases[i] = ServicePhase::Starting;
                 out.push(Action::Start(i));
             }
         }
@@ -275,8 +280,8 @@ impl Core {
 
     /// Service `i` is running (its process was spawned).
     pub fn started(&mut self, i: usize, now_ns: u64) {
-        if self.phases[i] == Phase::Starting {
-            self.phases[i] = Phase::Running { since_ns: now_ns };
+        if self.phases[i] == ServicePhase::Starting {
+            self.phases[i] = ServicePhase::Running { since_ns: now_ns };
             self.watchdog_killed[i] = false;
             self.last_beat[i] = now_ns;
             let plan = &self.plans[i];
@@ -289,7 +294,7 @@ impl Core {
     /// Service `i` sent a heartbeat (`WATCHDOG=1` or `READY=1`) at `now_ns`.
     /// Ignored unless it is running with a watchdog that has not fired.
     pub fn heartbeat(&mut self, i: usize, now_ns: u64) {
-        if !matches!(self.phases[i], Phase::Running { .. }) || self.watchdog_killed[i] {
+        if !matches!(self.phases[i], ServicePhase::Running { .. }) || self.watchdog_killed[i] {
             return;
         }
         if let Some(w) = self.plans[i].watchdog {
@@ -299,9 +304,9 @@ impl Core {
     }
 
     /// Service `i` asked to be treated as hung (`WATCHDOG=trigger`): its
-    /// watchdog fires at the next [`Core::poll`].
+    /// watchdog fires at the next [`RestartMachine::poll`].
     pub fn watchdog_trigger(&mut self, i: usize, now_ns: u64) {
-        if matches!(self.phases[i], Phase::Running { .. })
+        if matches!(self.phases[i], ServicePhase::Running { .. })
             && !self.watchdog_killed[i]
             && self.plans[i].watchdog.is_some()
         {
@@ -325,7 +330,7 @@ impl Core {
         };
         self.last_exit[i] = Some(kind);
         if self.outcome.is_some() {
-            self.phases[i] = Phase::Finished(kind);
+            self.phases[i] = ServicePhase::Finished(kind);
             return vec![];
         }
         let plan = &self.plans[i];
@@ -335,14 +340,14 @@ impl Core {
         }
         if let ExitKind::Code(c) = kind {
             if plan.fatal_codes.contains(&c) {
-                self.phases[i] = Phase::Finished(kind);
+                self.phases[i] = ServicePhase::Finished(kind);
                 out.extend(self.stop(Outcome::ServiceFailed { service: i }));
                 return out;
             }
         }
         let (policy, ends_run) = (plan.policy, plan.ends_run);
         if kind.is_success() && ends_run {
-            self.phases[i] = Phase::Finished(kind);
+            self.phases[i] = ServicePhase::Finished(kind);
             out.extend(self.stop(Outcome::Complete));
             return out;
         }
@@ -352,12 +357,12 @@ impl Core {
             RestartMode::Never => false,
         };
         if !restart {
-            self.phases[i] = Phase::Finished(kind);
+            self.phases[i] = ServicePhase::Finished(kind);
             if !kind.is_success() && !plan.optional {
                 out.extend(self.stop(Outcome::ServiceFailed { service: i }));
             } else if self.phases.iter().zip(&self.plans).all(|(p, plan)| {
-                *p == Phase::Finished(ExitKind::Success)
-                    || (plan.optional && matches!(p, Phase::Finished(_)))
+                *p == ServicePhase::Finished(ExitKind::Success)
+                    || (plan.optional && matches!(p, ServicePhase::Finished(_)))
             }) {
                 out.extend(self.stop(Outcome::Complete));
             }
@@ -372,14 +377,14 @@ impl Core {
             h.pop_front();
         }
         if h.len() >= policy.max_restarts as usize {
-            self.phases[i] = Phase::Finished(kind);
+            self.phases[i] = ServicePhase::Finished(kind);
             out.extend(self.stop(Outcome::RestartBudget { service: i }));
             return out;
         }
         let delay = backoff(&policy, h.len());
         h.push_back(now_ns);
         self.restarts[i] += 1;
-        self.phases[i] = Phase::Backoff {
+        self.phases[i] = ServicePhase::Backoff {
             until_ns: now_ns.saturating_add(ns(delay)),
         };
         out
@@ -390,7 +395,7 @@ impl Core {
         self.stop(Outcome::Interrupted)
     }
 
-    /// The next time [`Core::poll`] has something to do, if any.
+    /// The next time [`RestartMachine::poll`] has something to do, if any.
     pub fn next_deadline(&self) -> Option<u64> {
         if self.outcome.is_some() {
             return None;
@@ -398,7 +403,7 @@ impl Core {
         self.phases
             .iter()
             .filter_map(|p| match p {
-                Phase::Backoff { until_ns } => Some(*until_ns),
+                ServicePhase::Backoff { until_ns } => Some(*until_ns),
                 _ => None,
             })
             .chain(self.beat_deadline.iter().flatten().copied())

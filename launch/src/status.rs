@@ -1,6 +1,7 @@
 //! The status file `$VTM_RUN_DIR/launch-status.json`, rewritten atomically
 //! (write a temporary file, then rename) on every change, for operators and tests.
 
+use crate::error::SystemError;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -51,8 +52,9 @@ pub fn write_status(path: &Path, status: &LaunchStatus) -> std::io::Result<()> {
 }
 
 /// Reads a status file.
-pub fn read_status(path: &Path) -> Result<LaunchStatus, String> {
+pub fn read_status(path: &Path) -> Result<LaunchStatus, SystemError> {
     let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: not a launch status: {e}", path.display()))
+        .map_err(|e| SystemError::new("cannot read the launch status", path, e))?;
+    serde_json::from_str(&text)
+        .map_err(|e| SystemError::new("cannot parse the launch status", path, e))
 }

@@ -349,7 +349,7 @@ mod restart {
     }
 
     /// Starts every service in order, confirming each at `t`.
-    fn start_all(c: &mut Core, n: usize, t: u64) {
+    fn start_all(c: &mut RestartMachine, n: usize, t: u64) {
         for i in 0..n {
             assert_eq!(c.poll(t), vec![Action::Start(i)]);
             c.started(i, t);
@@ -359,7 +359,7 @@ mod restart {
 
     #[test]
     fn starts_in_order_one_after_the_other() {
-        let mut c = Core::new(vec![plan(RestartMode::Always); 3], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Always); 3], 0, None);
         assert_eq!(c.poll(0), vec![Action::Start(0)]);
         // Not confirmed yet: the next one waits.
         assert_eq!(c.poll(1), vec![]);
@@ -374,7 +374,7 @@ mod restart {
 
     #[test]
     fn backoff_doubles_up_to_the_cap_and_the_first_is_fast() {
-        let mut c = Core::new(
+        let mut c = RestartMachine::new(
             vec![plan(RestartMode::Always), plan(RestartMode::Always)],
             0,
             None,
@@ -396,13 +396,13 @@ mod restart {
         }
         assert_eq!(c.restarts(0), 5);
         // The other service was never touched.
-        assert_eq!(c.phase(1), Phase::Running { since_ns: 0 });
+        assert_eq!(c.phase(1), ServicePhase::Running { since_ns: 0 });
         assert_eq!(c.restarts(1), 0);
     }
 
     #[test]
     fn restart_budget_fails_the_run() {
-        let mut c = Core::new(vec![plan(RestartMode::OnFailure)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::OnFailure)], 0, None);
         start_all(&mut c, 1, 0);
         let mut t = 0;
         for _ in 0..5 {
@@ -428,7 +428,7 @@ mod restart {
 
     #[test]
     fn window_forgets_old_restarts_and_resets_the_backoff() {
-        let mut c = Core::new(vec![plan(RestartMode::Always)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Always)], 0, None);
         start_all(&mut c, 1, 0);
         c.exited(0, 0, ExitKind::Signal(9));
         c.poll(100 * MS);
@@ -445,20 +445,20 @@ mod restart {
     #[test]
     fn modes_on_exit_zero_and_failure() {
         // on-failure: exit 0 stays stopped; when all are done the run is complete.
-        let mut c = Core::new(
+        let mut c = RestartMachine::new(
             vec![plan(RestartMode::OnFailure), plan(RestartMode::Never)],
             0,
             None,
         );
         start_all(&mut c, 2, 0);
         assert_eq!(c.exited(0, 5, ExitKind::Success), vec![Action::Cleanup]);
-        assert_eq!(c.phase(0), Phase::Finished(ExitKind::Success));
+        assert_eq!(c.phase(0), ServicePhase::Finished(ExitKind::Success));
         assert_eq!(
             c.exited(1, 6, ExitKind::Success),
             vec![Action::Cleanup, Action::StopAll(Outcome::Complete)]
         );
         // never: a failure fails the run.
-        let mut c = Core::new(vec![plan(RestartMode::Never)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Never)], 0, None);
         start_all(&mut c, 1, 0);
         assert_eq!(
             c.exited(0, 5, ExitKind::Code(2)),
@@ -468,10 +468,10 @@ mod restart {
             ]
         );
         // always: even exit 0 is restarted.
-        let mut c = Core::new(vec![plan(RestartMode::Always)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Always)], 0, None);
         start_all(&mut c, 1, 0);
         c.exited(0, 5, ExitKind::Success);
-        assert!(matches!(c.phase(0), Phase::Backoff { .. }));
+        assert!(matches!(c.phase(0), ServicePhase::Backoff { .. }));
     }
 
     #[test]
@@ -482,11 +482,11 @@ mod restart {
             optional: true,
             ..plan(RestartMode::Never)
         };
-        let mut c = Core::new(vec![optional, plan(RestartMode::OnFailure)], 0, None);
+        let mut c = RestartMachine::new(vec![optional, plan(RestartMode::OnFailure)], 0, None);
         start_all(&mut c, 2, 0);
         assert_eq!(c.exited(0, 5, ExitKind::Code(1)), vec![Action::Cleanup]);
-        assert_eq!(c.phase(0), Phase::Finished(ExitKind::Code(1)));
-        assert_eq!(c.phase(1), Phase::Running { since_ns: 0 });
+        assert_eq!(c.phase(0), ServicePhase::Finished(ExitKind::Code(1)));
+        assert_eq!(c.phase(1), ServicePhase::Running { since_ns: 0 });
         assert_eq!(
             c.exited(1, 6, ExitKind::Success),
             vec![Action::Cleanup, Action::StopAll(Outcome::Complete)]
@@ -498,7 +498,7 @@ mod restart {
         let mut end = plan(RestartMode::OnFailure);
         end.ends_run = true;
         end.fatal_codes = vec![3];
-        let mut c = Core::new(vec![plan(RestartMode::Always), end.clone()], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Always), end.clone()], 0, None);
         start_all(&mut c, 2, 0);
         // A crash of the ending service restarts it ...
         assert_eq!(c.exited(1, 10, ExitKind::Signal(11)), vec![Action::Cleanup]);
@@ -513,7 +513,7 @@ mod restart {
         // Exits during the stop cause nothing.
         assert_eq!(c.exited(0, 201 * MS, ExitKind::Signal(15)), vec![]);
         // A fatal code fails at once.
-        let mut c = Core::new(vec![end], 0, None);
+        let mut c = RestartMachine::new(vec![end], 0, None);
         start_all(&mut c, 1, 0);
         assert_eq!(
             c.exited(0, 5, ExitKind::Code(3)),
@@ -526,7 +526,7 @@ mod restart {
 
     #[test]
     fn time_limit_and_interrupt() {
-        let mut c = Core::new(
+        let mut c = RestartMachine::new(
             vec![plan(RestartMode::Always)],
             1000,
             Some(Duration::from_secs(2)),
@@ -540,7 +540,7 @@ mod restart {
         );
         assert_eq!(Outcome::TimeLimit.exit_code(), 3);
         assert_eq!(c.interrupt(), vec![]);
-        let mut c = Core::new(vec![plan(RestartMode::Always)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::Always)], 0, None);
         start_all(&mut c, 1, 0);
         assert_eq!(c.interrupt(), vec![Action::StopAll(Outcome::Interrupted)]);
         assert_eq!(c.interrupt(), vec![]);
@@ -549,7 +549,7 @@ mod restart {
 
     #[test]
     fn start_failures_follow_the_policy_without_cleanup() {
-        let mut c = Core::new(vec![plan(RestartMode::OnFailure)], 0, None);
+        let mut c = RestartMachine::new(vec![plan(RestartMode::OnFailure)], 0, None);
         assert_eq!(c.poll(0), vec![Action::Start(0)]);
         assert_eq!(c.exited(0, 0, ExitKind::StartFailed), vec![]);
         assert_eq!(c.next_deadline(), Some(100 * MS));
@@ -582,14 +582,14 @@ mod watchdog {
         }
     }
 
-    fn start(c: &mut Core, t: u64) {
+    fn start(c: &mut RestartMachine, t: u64) {
         assert_eq!(c.poll(t), vec![Action::Start(0)]);
         c.started(0, t);
     }
 
     #[test]
     fn silent_after_start_is_killed_after_the_start_grace() {
-        let mut c = Core::new(vec![watched(1000)], 0, None);
+        let mut c = RestartMachine::new(vec![watched(1000)], 0, None);
         start(&mut c, 0);
         assert_eq!(c.next_deadline(), Some(5_000 * MS));
         assert_eq!(c.poll(5_000 * MS - 1), vec![]);
@@ -607,7 +607,7 @@ mod watchdog {
 
     #[test]
     fn heartbeats_keep_it_alive_and_silence_kills_then_restarts() {
-        let mut c = Core::new(vec![watched(1000)], 0, None);
+        let mut c = RestartMachine::new(vec![watched(1000)], 0, None);
         start(&mut c, 0);
         for k in 1..=20 {
             c.heartbeat(0, k * 250 * MS);
@@ -632,7 +632,7 @@ mod watchdog {
         assert_eq!(c.last_exit(0), Some(ExitKind::WatchdogTimeout));
         assert_eq!(
             c.phase(0),
-            Phase::Backoff {
+            ServicePhase::Backoff {
                 until_ns: t + 100 * MS
             }
         );
@@ -651,14 +651,14 @@ mod watchdog {
 
     #[test]
     fn trigger_fires_at_once_and_no_watchdog_means_no_kill() {
-        let mut c = Core::new(vec![watched(1000)], 0, None);
+        let mut c = RestartMachine::new(vec![watched(1000)], 0, None);
         start(&mut c, 0);
         c.heartbeat(0, 10);
         c.watchdog_trigger(0, 20);
         assert!(matches!(c.poll(20)[..], [Action::Kill { service: 0, .. }]));
         let mut plan = watched(1000);
         plan.watchdog = None;
-        let mut c = Core::new(vec![plan], 0, None);
+        let mut c = RestartMachine::new(vec![plan], 0, None);
         start(&mut c, 0);
         c.heartbeat(0, 10);
         c.watchdog_trigger(0, 20);
@@ -670,7 +670,7 @@ mod watchdog {
     fn budget_still_applies_to_watchdog_restarts() {
         let mut p = watched(100);
         p.policy.max_restarts = 1;
-        let mut c = Core::new(vec![p], 0, None);
+        let mut c = RestartMachine::new(vec![p], 0, None);
         start(&mut c, 0);
         c.heartbeat(0, 0);
         assert!(matches!(c.poll(100 * MS)[..], [Action::Kill { .. }]));

@@ -13,6 +13,22 @@
 
 use std::time::Duration;
 
+/// A launch clock that cannot be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClockError {
+    #[error("time scale {0} is out of range: it must be in (0, 1000]")]
+    ScaleOutOfRange(f64),
+    #[error(
+        "{var}={value:?} is not {expected}: {reason}; set it as the launcher does or unset it"
+    )]
+    BadVariable {
+        var: &'static str,
+        value: String,
+        expected: &'static str,
+        reason: String,
+    },
+}
+
 /// `CLOCK_MONOTONIC` in nanoseconds.
 pub fn monotonic_ns() -> u64 {
     let mut ts = libc::timespec {
@@ -24,6 +40,28 @@ pub fn monotonic_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// `var` parsed, or `None` when it is unset.
+fn env_var<T: std::str::FromStr>(
+    var: &'static str,
+    expected: &'static str,
+) -> Result<Option<T>, ClockError>
+where
+    T::Err: std::fmt::Display,
+{
+    let Ok(value) = std::env::var(var) else {
+        return Ok(None);
+    };
+    match value.trim().parse::<T>() {
+        Ok(v) => Ok(Some(v)),
+        Err(e) => Err(ClockError::BadVariable {
+            var,
+            value,
+            expected,
+            reason: e.to_string(),
+        }),
+    }
+}
+
 /// The clock shared by the processes of one launch.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LaunchClock {
@@ -33,11 +71,9 @@ pub struct LaunchClock {
 
 impl LaunchClock {
     /// A clock running at `scale` (> 0) from `epoch_ns` (a `CLOCK_MONOTONIC` reading).
-    pub fn new(scale: f64, epoch_ns: u64) -> Result<Self, String> {
+    pub fn new(scale: f64, epoch_ns: u64) -> Result<Self, ClockError> {
         if !(scale.is_finite() && scale > 0.0 && scale <= 1000.0) {
-            return Err(format!(
-                "time scale {scale} is out of range: it must be in (0, 1000]"
-            ));
+            return Err(ClockError::ScaleOutOfRange(scale));
         }
         Ok(LaunchClock { scale, epoch_ns })
     }
@@ -51,21 +87,9 @@ impl LaunchClock {
     }
 
     /// The clock from `VTM_TIME_SCALE` and `VTM_CLOCK_EPOCH_NS`.
-    pub fn from_env() -> Result<Self, String> {
-        let scale = match std::env::var("VTM_TIME_SCALE") {
-            Ok(s) => s
-                .trim()
-                .parse::<f64>()
-                .map_err(|e| format!("VTM_TIME_SCALE={s:?} is not a number: {e}"))?,
-            Err(_) => 1.0,
-        };
-        let epoch_ns = match std::env::var("VTM_CLOCK_EPOCH_NS") {
-            Ok(s) => s
-                .trim()
-                .parse::<u64>()
-                .map_err(|e| format!("VTM_CLOCK_EPOCH_NS={s:?} is not a whole number: {e}"))?,
-            Err(_) => 0,
-        };
+    pub fn from_env() -> Result<Self, ClockError> {
+        let scale = env_var("VTM_TIME_SCALE", "a number")?.unwrap_or(1.0);
+        let epoch_ns = env_var("VTM_CLOCK_EPOCH_NS", "a whole number")?.unwrap_or(0);
         Self::new(scale, epoch_ns)
     }
 

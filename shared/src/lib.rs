@@ -12,6 +12,8 @@
 //! - [`runtime`]: node creation with iceoryx2 signal handling disabled,
 //!   [`runtime::Shutdown`] on SIGINT/SIGTERM via `ctrlc`, dead-node cleanup,
 //!   logging, and the WaitSet [`runtime::EventLoop`].
+//! - [`resend`]: [`resend::Resend`], the one re-send policy (vision's
+//!   pending report, the explorer's owed decision).
 //! - [`clock`]: the [`clock::LaunchClock`], real or scaled simulation time
 //!   common to all processes of a launch.
 //! - [`config`]: TOML loading with file:line errors.
@@ -26,6 +28,7 @@ pub mod error;
 pub mod files;
 pub mod payloads;
 pub mod ports;
+pub mod resend;
 pub mod runtime;
 pub mod topics;
 

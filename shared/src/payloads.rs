@@ -65,35 +65,41 @@ impl FrameHeader {
 
     /// Checks that the header describes what the pipeline expects and that
     /// `payload_len` bytes hold the whole frame. The error says what is off.
-    pub fn check(&self, payload_len: usize) -> Result<(), String> {
+    pub fn check(&self, payload_len: usize) -> Result<(), FrameError> {
         if self.pixel_format != pixel_format::RGB8 {
-            return Err(format!(
-                "pixel format {} is not RGB8 ({})",
-                self.pixel_format,
-                pixel_format::RGB8
-            ));
+            return Err(FrameError::PixelFormat(self.pixel_format));
         }
         if self.width_px != FRAME_WIDTH_PX || self.height_px != FRAME_HEIGHT_PX {
-            return Err(format!(
-                "frame is {}x{}, expected {}x{}",
-                self.width_px, self.height_px, FRAME_WIDTH_PX, FRAME_HEIGHT_PX
-            ));
+            return Err(FrameError::Size {
+                width_px: self.width_px,
+                height_px: self.height_px,
+            });
         }
         if self.stride_bytes != self.width_px * 3 {
-            return Err(format!(
-                "stride {} bytes, expected {}",
-                self.stride_bytes,
-                self.width_px * 3
-            ));
+            return Err(FrameError::Stride(self.stride_bytes));
         }
         let need = self.stride_bytes as usize * self.height_px as usize;
         if payload_len < need {
-            return Err(format!(
-                "payload holds {payload_len} bytes, frame needs {need}"
-            ));
+            return Err(FrameError::Short {
+                have: payload_len,
+                need,
+            });
         }
         Ok(())
     }
+}
+
+/// What is off in a frame header, from [`FrameHeader::check`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FrameError {
+    #[error("pixel format {0} is not RGB8 ({rgb8})", rgb8 = pixel_format::RGB8)]
+    PixelFormat(u32),
+    #[error("frame is {width_px}x{height_px}, expected {FRAME_WIDTH_PX}x{FRAME_HEIGHT_PX}")]
+    Size { width_px: u32, height_px: u32 },
+    #[error("stride {0} bytes, expected {expected}", expected = FRAME_WIDTH_PX * 3)]
+    Stride(u32),
+    #[error("payload holds {have} bytes, frame needs {need}")]
+    Short { have: usize, need: usize },
 }
 
 /// Behaviour modes of [`Steering::mode`].
@@ -300,10 +306,18 @@ mod tests {
     fn frame_header_check() {
         let h = FrameHeader::rgb8(1, 2, source_kind::SIM);
         assert!(h.check(FRAME_BYTES).is_ok());
-        assert!(h.check(FRAME_BYTES - 1).unwrap_err().contains("needs"));
+        assert!(h
+            .check(FRAME_BYTES - 1)
+            .unwrap_err()
+            .to_string()
+            .contains("needs"));
         let mut bad = h;
         bad.width_px = 320;
-        assert!(bad.check(FRAME_BYTES).unwrap_err().contains("320x480"));
+        assert!(bad
+            .check(FRAME_BYTES)
+            .unwrap_err()
+            .to_string()
+            .contains("320x480"));
         bad = h;
         bad.pixel_format = 7;
         assert!(bad.check(FRAME_BYTES).is_err());

@@ -18,17 +18,22 @@ use iceoryx2::prelude::*;
 use crate::error::{IpcError, IpcErrorKind};
 use crate::ports::{Svc, VtmNode};
 
+/// The SIGINT/SIGTERM handler could not be installed (another one is, or
+/// the system refused).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot install the SIGINT/SIGTERM handler: {0}")]
+pub struct SignalHandlerError(#[from] ctrlc::Error);
+
 /// Set when SIGINT or SIGTERM arrives (or when asked).
 #[derive(Debug, Clone, Default)]
 pub struct Shutdown(Arc<AtomicBool>);
 
 impl Shutdown {
     /// Installs the process-wide SIGINT/SIGTERM handler. Call once per process.
-    pub fn install() -> Result<Shutdown, String> {
+    pub fn install() -> Result<Shutdown, SignalHandlerError> {
         let s = Shutdown::default();
         let flag = s.0.clone();
-        ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
-            .map_err(|e| format!("cannot install the SIGINT/SIGTERM handler: {e}"))?;
+        ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
         Ok(s)
     }
 

@@ -3,7 +3,8 @@
 //! dependency closure, read from `cargo metadata`, contains neither
 //! `vtm-world` (the world, ground truth, scorer, simulated robot), nor
 //! `vtm-render` (frames from the world), nor `vtm-tests` (the simulators and
-//! experiments that combine them).
+//! experiments that combine them). And every binary a user runs is built
+//! from a product package, none from `vtm-tests`.
 
 use std::collections::{BTreeSet, HashMap};
 use std::process::{Command, Stdio};
@@ -138,4 +139,57 @@ fn explorer_cannot_name_ground_truth() {
 fn the_check_sees_a_dependency_on_the_world() {
     let closure = normal_closure(&metadata(), "vtm-sim");
     assert!(closure.contains("vtm-world"), "{closure:?}");
+}
+
+/// Every binary a user runs (`launch/vtm` and the launch files start them):
+/// built from a product package, never from the lab and test crate.
+const PRODUCT_BINARIES: [&str; 12] = [
+    "vtm-launch",
+    "vtm-sim",
+    "vtm-camera",
+    "vtm-base",
+    "vtm-vision",
+    "vtm-explorer",
+    "vtm-record",
+    "vtm-replay",
+    "vtm-view",
+    "vtm-score",
+    "vtm-picture",
+    "vtm-worldgen",
+];
+
+/// The package that builds binary `bin`.
+fn package_of_binary<'m>(meta: &'m serde_json::Value, bin: &str) -> &'m str {
+    let packages = meta["packages"].as_array().expect("packages");
+    let is_bin = |t: &serde_json::Value| {
+        t["name"] == bin && t["kind"].as_array().unwrap().iter().any(|k| k == "bin")
+    };
+    packages
+        .iter()
+        .find(|p| p["targets"].as_array().unwrap().iter().any(is_bin))
+        .and_then(|p| p["name"].as_str())
+        .unwrap_or_else(|| panic!("no package builds binary {bin}"))
+}
+
+#[test]
+fn product_binaries_are_built_from_no_test_crate() {
+    let meta = metadata();
+    for bin in PRODUCT_BINARIES {
+        let package = package_of_binary(&meta, bin);
+        assert_ne!(package, "vtm-tests", "{bin} is built from the test crate");
+        let closure = normal_closure(&meta, package);
+        assert!(
+            !closure.contains("vtm-tests"),
+            "{bin} (package {package}) depends on vtm-tests outside its dev-dependencies"
+        );
+    }
+}
+
+/// The product check can fail: the lab's own tools are in the test crate.
+#[test]
+fn the_check_sees_a_lab_binary() {
+    assert_eq!(
+        package_of_binary(&metadata(), "vtm-experiment"),
+        "vtm-tests"
+    );
 }

@@ -8,7 +8,7 @@ use vtm_shared::clock::monotonic_ns;
 
 use super::{describe, notice, Supervisor};
 use crate::chaos::{Candidate, ChaosConfig, FaultKind, FaultRecord, Verdict};
-use crate::policy::{ExitKind, Outcome, Phase, RestartMode};
+use crate::policy::{ExitKind, Outcome, RestartMode, ServicePhase};
 
 /// How long a fault waits for its service to run again before it is retried.
 const FAULT_RETRY: Duration = Duration::from_millis(200);
@@ -76,7 +76,7 @@ impl Supervisor {
     /// Injects the faults that are due; returns when the next one is.
     pub(super) fn chaos_step(&mut self, now: u64) -> Option<u64> {
         let all_running = (0..self.file.services.len())
-            .all(|i| matches!(self.core.phase(i), Phase::Running { .. }));
+            .all(|i| matches!(self.core.phase(i), ServicePhase::Running { .. }));
         let c = self.chaos.as_mut()?;
         if c.t0_ns.is_none() && all_running {
             c.t0_ns = Some(now);
@@ -91,7 +91,7 @@ impl Supervisor {
             return Some(due);
         }
         let i = r.fault.service;
-        let running = matches!(self.core.phase(i), Phase::Running { .. });
+        let running = matches!(self.core.phase(i), ServicePhase::Running { .. });
         let Some(pid) = self.procs[i].as_ref().map(|p| p.pid).filter(|_| running) else {
             // Down (restarting after an earlier fault): wait for it.
             c.retry_ns = now + FAULT_RETRY.as_nanos() as u64;

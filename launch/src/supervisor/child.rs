@@ -15,10 +15,10 @@ use std::time::{Duration, Instant};
 use super::sys::pidfd_open;
 use super::wait::{probe, Probe, MAX_WAIT_ERRORS};
 use super::{log, notice, Supervisor};
-use crate::error::{LaunchError, LaunchErrorKind};
+use crate::error::{LaunchError, LaunchErrorKind, SystemError};
 use crate::file::ServiceSpec;
 use crate::output;
-use crate::policy::{Action, ExitKind, Outcome, Phase};
+use crate::policy::{Action, ExitKind, Outcome, ServicePhase};
 
 /// Longest output line forwarded as one line; longer ones are split.
 const MAX_LINE: usize = 16 * 1024;
@@ -84,7 +84,7 @@ pub(super) struct Proc {
 }
 
 impl Supervisor {
-    pub(super) fn spawn(&mut self, i: usize) -> Result<(), String> {
+    pub(super) fn spawn(&mut self, i: usize) -> Result<(), SystemError> {
         let s = &self.file.services[i];
         // Datagrams an earlier instance left are not this one's heartbeats.
         let mut junk = [0u8; 512];
@@ -120,7 +120,7 @@ impl Supervisor {
         }
         let mut child = cmd
             .spawn()
-            .map_err(|e| format!("cannot start {}: {e}", self.binaries[i].display()))?;
+            .map_err(|e| SystemError::new("cannot start", &self.binaries[i], e))?;
         let pid = child.id();
         let name = s.name.clone();
         if let Some(out) = child.stdout.take() {
@@ -206,7 +206,7 @@ impl Supervisor {
             let now = self.now();
             let acts = self.core.exited(i, now, kind);
             let next = match self.core.phase(i) {
-                Phase::Backoff { until_ns } => format!(
+                ServicePhase::Backoff { until_ns } => format!(
                     ", restarting in {} ms",
                     until_ns.saturating_sub(now) / 1_000_000
                 ),

@@ -1,4 +1,4 @@
-//! The process shell around [`crate::policy::Core`]: spawns each service as
+//! The process shell around [`crate::policy::RestartMachine`]: spawns each service as
 //! a child in its own process group with the launch environment, prefixes
 //! its output lines with `[name]`, reaps every child, cleans up dead
 //! iceoryx2 nodes before a restart, forwards SIGINT/SIGTERM and stops the
@@ -47,7 +47,7 @@ use vtm_shared::runtime;
 use crate::error::{LaunchError, LaunchErrorKind};
 use crate::file::LaunchFile;
 use crate::output;
-use crate::policy::{Action, Core, ExitKind, Outcome, ServicePlan};
+use crate::policy::{Action, ExitKind, Outcome, RestartMachine, ServicePlan};
 use crate::status::status_path;
 
 use chaos_run::ChaosRun;
@@ -68,7 +68,7 @@ const PROGRESS_EVERY: Duration = Duration::from_millis(250);
 pub struct Supervisor {
     file: LaunchFile,
     binaries: Vec<PathBuf>,
-    core: Core,
+    core: RestartMachine,
     procs: Vec<Option<Proc>>,
     /// Services waiting for their `wait_for_file`, with the deadline.
     waiting: Vec<(usize, Instant)>,
@@ -173,7 +173,7 @@ impl Supervisor {
         let n = file.services.len();
         Ok(Supervisor {
             status_path: status_path(&file.run_dir),
-            core: Core::new(plans, epoch_ns, file.time_limit),
+            core: RestartMachine::new(plans, epoch_ns, file.time_limit),
             file,
             binaries,
             procs: (0..n).map(|_| None).collect(),

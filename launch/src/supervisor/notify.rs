@@ -2,6 +2,7 @@
 //! (`NOTIFY_SOCKET`), its datagrams parsed into [`Notification`]s and fed to
 //! the core as heartbeats.
 
+use crate::error::SystemError;
 use std::os::unix::net::UnixDatagram;
 use std::path::{Path, PathBuf};
 
@@ -11,23 +12,24 @@ use super::Supervisor;
 const MAX_SOCKET_PATH: usize = 107;
 
 /// Binds service `name`'s notify socket in `run_dir` (replacing a stale one).
-pub(super) fn bind_notify(run_dir: &Path, name: &str) -> Result<(UnixDatagram, PathBuf), String> {
+pub(super) fn bind_notify(
+    run_dir: &Path,
+    name: &str,
+) -> Result<(UnixDatagram, PathBuf), SystemError> {
     let path = run_dir.join(format!("{name}.notify"));
     if path.as_os_str().len() > MAX_SOCKET_PATH {
-        return Err(format!(
-            "the notify socket path {} is longer than {MAX_SOCKET_PATH} bytes",
-            path.display()
-        ));
+        let why = format!("longer than {MAX_SOCKET_PATH} bytes");
+        return Err(SystemError::new("the notify socket path", &path, why));
     }
     match std::fs::remove_file(&path) {
         Ok(()) => {}
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(format!("cannot remove the old {}: {e}", path.display())),
+        Err(e) => return Err(SystemError::new("cannot remove the old socket", &path, e)),
     }
     let sock = UnixDatagram::bind(&path)
-        .map_err(|e| format!("cannot bind the notify socket {}: {e}", path.display()))?;
+        .map_err(|e| SystemError::new("cannot bind the notify socket", &path, e))?;
     sock.set_nonblocking(true)
-        .map_err(|e| format!("notify socket {}: {e}", path.display()))?;
+        .map_err(|e| SystemError::new("cannot make non-blocking the notify socket", &path, e))?;
     Ok((sock, path))
 }
 

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use super::{describe, log, Supervisor, PROGRESS_EVERY};
 use crate::output;
-use crate::policy::{Outcome, Phase};
+use crate::policy::{Outcome, ServicePhase};
 use crate::status::{write_status, LaunchStatus, ServiceStatus, STATUS_FORMAT};
 
 /// How a run ended, for the launcher's exit status.
@@ -41,11 +41,11 @@ impl Supervisor {
                     pid: self.procs[i].as_ref().map(|p| p.pid),
                     restarts: self.core.restarts(i),
                     state: match self.core.phase(i) {
-                        Phase::Pending => "pending",
-                        Phase::Starting => "starting",
-                        Phase::Running { .. } => "running",
-                        Phase::Backoff { .. } => "backoff",
-                        Phase::Finished(_) => "finished",
+                        ServicePhase::Pending => "pending",
+                        ServicePhase::Starting => "starting",
+                        ServicePhase::Running { .. } => "running",
+                        ServicePhase::Backoff { .. } => "backoff",
+                        ServicePhase::Finished(_) => "finished",
                     }
                     .into(),
                     last_exit: self.core.last_exit(i).map(|e| e.to_string()),
@@ -70,7 +70,7 @@ impl Supervisor {
         let wall = self.now().saturating_sub(self.epoch_ns) as f64 * 1e-9;
         let n = self.file.services.len();
         let running = (0..n)
-            .filter(|&i| matches!(self.core.phase(i), Phase::Running { .. }))
+            .filter(|&i| matches!(self.core.phase(i), ServicePhase::Running { .. }))
             .count();
         let restarts: u32 = (0..n).map(|i| self.core.restarts(i)).sum();
         let mut prefix = format!(

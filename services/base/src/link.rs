@@ -285,7 +285,7 @@ impl Reopening {
     }
 
     /// Logs a link failure: once per outage at warn level, then at debug level.
-    pub fn report_failure(&mut self, what: &str, e: &str) {
+    pub fn report_failure(&mut self, what: &str, e: &BaseError) {
         if self.policy.failed() {
             tracing::warn!("{what} link failed: {e}; reopening every 0.5 s");
         } else {
@@ -294,26 +294,26 @@ impl Reopening {
     }
 
     /// Reads; on error closes the link and returns Err.
-    pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, String> {
+    pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, BaseError> {
         let Some(l) = self.link.as_mut() else {
             return Ok(0);
         };
-        match l.read(buf) {
-            Ok(n) => Ok(n),
-            Err(e) => {
-                self.link = None;
-                Err(e.to_string())
-            }
+        let r = l.read(buf);
+        if r.is_err() {
+            self.link = None;
         }
+        r
     }
 
-    pub fn write(&mut self, bytes: &[u8]) -> Result<(), String> {
+    /// Writes all of `bytes`; on error closes the link and returns Err.
+    pub fn write(&mut self, bytes: &[u8]) -> Result<(), BaseError> {
         let Some(l) = self.link.as_mut() else {
             return Ok(());
         };
-        l.write_all(bytes).map_err(|e| {
+        let r = l.write_all(bytes);
+        if r.is_err() {
             self.link = None;
-            e.to_string()
-        })
+        }
+        r
     }
 }

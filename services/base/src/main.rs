@@ -106,8 +106,8 @@ fn main() {
 
 fn run() -> Result<()> {
     let args = Args::parse();
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
+    let clock = LaunchClock::from_env()?;
+    let shutdown = Shutdown::install()?;
     let robot_src = LinkSource::parse(&args.robot)?;
     let robot_compass = args.compass.as_deref() == Some("robot");
     let compass_src = match args.compass.as_deref() {

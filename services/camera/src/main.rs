@@ -64,8 +64,8 @@ fn main() -> Result<()> {
     if !(args.fps > 0.0 && args.fps <= 240.0) {
         bail!("--fps {} is out of range (0, 240]", args.fps);
     }
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let camera = CameraModel::load(&args.camera_config)
         .with_context(|| "loading the camera calibration (--camera-config)".to_string())?;
     vtm_camera::check_calibration_size(&camera)

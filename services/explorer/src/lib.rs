@@ -14,7 +14,7 @@
 //! the outputs ([`store::write_outputs`]: [`Explorer::map`] as `vtm-map/1`,
 //! [`to_dot`], [`to_svg`], the [`Progress`] line). The explorer never sees
 //! ground truth; whether a simulated run's map is correct is decided after
-//! the run by `vtm-score` (crate `vtm-tests`).
+//! the run by `vtm-score` (crate `vtm-world`).
 //!
 //! Strategies ([`StrategyKind`], module [`strategy`]), each a type behind
 //! the [`strategy::Strategy`] trait over the shared graph model
@@ -85,20 +85,8 @@ pub struct CrossingObs {
     pub time_ns: u64,
 }
 
-/// The answer for one crossing.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Decision {
-    Exit { seq: u64, azimuth_deg: f64 },
-    Complete { seq: u64 },
-}
-
-impl Decision {
-    pub fn seq(&self) -> u64 {
-        match *self {
-            Decision::Exit { seq, .. } | Decision::Complete { seq } => seq,
-        }
-    }
-}
+/// The answer for one crossing (one type with vision's).
+pub use vtm_geom::Decision;
 
 /// Progress summary; `Display` is the one-line progress report.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

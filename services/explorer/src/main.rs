@@ -70,8 +70,8 @@ struct Args {
 fn main() -> Result<()> {
     init_logging();
     let args = Args::parse();
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let strategy: StrategyKind = args.strategy.parse()?;
     let cfg = store::load_config(strategy, args.config.as_deref())?;
     let state_path = args
@@ -112,7 +112,6 @@ fn main() -> Result<()> {
         }
         if let Some(rec) = svc.resend_due(monotonic_ns(), wake == Wake::Tick) {
             decisions.send(&rec.to_payload(clock.now_ns()))?;
-            svc.sent(monotonic_ns());
         }
         if let Some(end) = svc.ending(monotonic_ns()) {
             println!(

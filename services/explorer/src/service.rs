@@ -9,6 +9,7 @@ use tracing::{info, warn};
 use vtm_shared::payloads::{
     crossing_flags, decision_kind, CrossingDescription, ExitDecision, MAX_EXITS,
 };
+use vtm_shared::resend::Resend;
 
 use crate::{CrossingObs, Decision, Explorer, ExplorerError};
 
@@ -157,7 +158,7 @@ pub struct Service {
     pub explorer: Explorer,
     pub state: ServiceState,
     policy: Policy,
-    last_sent_ns: Option<u64>,
+    resend: Resend,
     completed_at_ns: Option<u64>,
 }
 
@@ -168,7 +169,7 @@ impl Service {
             explorer: Explorer::from_state_json(&state.explorer)?,
             state,
             policy,
-            last_sent_ns: None,
+            resend: Resend::every(policy.resend_ns),
             completed_at_ns: None,
         })
     }
@@ -186,19 +187,21 @@ impl Service {
         Ok(Some(rec))
     }
 
-    /// A decision was published at `now_ns`.
+    /// A new decision was published at `now_ns`.
     pub fn sent(&mut self, now_ns: u64) {
-        self.last_sent_ns = Some(now_ns);
+        self.resend.sent_new(now_ns);
     }
 
-    /// The owed decision when it is due again: on every tick of the loop,
-    /// and at least every `resend_ns`.
-    pub fn resend_due(&self, now_ns: u64, tick: bool) -> Option<DecisionRecord> {
-        let due = tick
-            || self
-                .last_sent_ns
-                .is_none_or(|t| now_ns.saturating_sub(t) >= self.policy.resend_ns);
-        self.state.owed.filter(|_| due)
+    /// The owed decision when it is due again (counted as re-sent): on
+    /// every tick of the loop, and at least every `resend_ns`.
+    pub fn resend_due(&mut self, now_ns: u64, tick: bool) -> Option<DecisionRecord> {
+        self.state.owed?;
+        if tick {
+            self.resend.resent(now_ns);
+        } else if !self.resend.due(now_ns) {
+            return None;
+        }
+        self.state.owed
     }
 
     /// Whether the run ends now: complete for `linger_ns`, with `exit_on_complete`.
@@ -279,7 +282,8 @@ mod tests {
         s.sent(1000);
         assert_eq!(s.resend_due(1050, false), None);
         assert_eq!(s.resend_due(1050, true), rec);
-        assert_eq!(s.resend_due(1100, false), rec);
+        assert_eq!(s.resend_due(1100, false), None, "re-sent at the tick");
+        assert_eq!(s.resend_due(1150, false), rec);
     }
 
     #[test]

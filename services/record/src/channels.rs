@@ -280,7 +280,7 @@ pub fn frame_record(
     pixels: &[u8],
     log_time_ns: u64,
     image: ImageMode,
-) -> Result<Record, String> {
+) -> Result<Record, RecordError> {
     header.check(pixels.len())?;
     let n = header.stride_bytes as usize * header.height_px as usize;
     let pixels = &pixels[..n];
@@ -311,12 +311,33 @@ pub fn frame_record(
 }
 
 /// JPEG of an RGB8 frame.
-pub fn jpeg(pixels: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, String> {
+pub fn jpeg(pixels: &[u8], width: u32, height: u32, quality: u8) -> Result<Vec<u8>, RecordError> {
     let mut out = Cursor::new(Vec::with_capacity(pixels.len() / 8));
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality.clamp(1, 100))
         .encode(pixels, width, height, image::ExtendedColorType::Rgb8)
-        .map_err(|e| format!("JPEG encoding of a {width}x{height} frame failed: {e}"))?;
+        .map_err(|source| RecordError::Jpeg {
+            width,
+            height,
+            source,
+        })?;
     Ok(out.into_inner())
+}
+
+/// Why a frame or the map is not recorded.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{0}")]
+    Frame(#[from] vtm_shared::payloads::FrameError),
+    #[error("JPEG encoding of a {width}x{height} frame failed: {source}")]
+    Jpeg {
+        width: u32,
+        height: u32,
+        source: image::ImageError,
+    },
+    #[error("map.json is not JSON: {0}")]
+    MapNotJson(#[from] serde_json::Error),
+    #[error("map.json is not a JSON object")]
+    MapNotObject,
 }
 
 fn json_record<T: Serialize>(chan: Chan, seq: u64, time_ns: u64, log: u64, m: &T) -> Record {
@@ -399,11 +420,10 @@ pub fn decision_record(d: &ExitDecision, log: u64) -> Record {
 /// The explorer's `map.json` (`update` counts the updates seen). Text that is
 /// not JSON is refused (a half-written file would be; the explorer writes
 /// atomically, so it never should).
-pub fn map_record(text: &[u8], update: u64, log: u64) -> Result<Record, String> {
-    let v: serde_json::Value =
-        serde_json::from_slice(text).map_err(|e| format!("map.json is not JSON: {e}"))?;
+pub fn map_record(text: &[u8], update: u64, log: u64) -> Result<Record, RecordError> {
+    let v: serde_json::Value = serde_json::from_slice(text)?;
     if !v.is_object() {
-        return Err("map.json is not a JSON object".into());
+        return Err(RecordError::MapNotObject);
     }
     Ok(Record {
         chan: Chan::Map,
@@ -465,6 +485,7 @@ mod tests {
         bad.width_px = 320;
         assert!(frame_record(&bad, &px, 9, ImageMode::Raw)
             .unwrap_err()
+            .to_string()
             .contains("320x480"));
     }
 
@@ -526,6 +547,7 @@ mod tests {
         assert!(map_record(b"{\"format\":\"vtm-map/1\"}", 1, 5).is_ok());
         assert!(map_record(b"{\"format\":", 1, 5)
             .unwrap_err()
+            .to_string()
             .contains("not JSON"));
         assert!(map_record(b"[1]", 1, 5).is_err());
     }

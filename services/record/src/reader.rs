@@ -79,6 +79,14 @@ impl ReadError {
     }
 }
 
+/// A recording that cannot be opened.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot open the recording {}: {source}; check the path (vtm-record writes it)", path.display())]
+pub struct OpenError {
+    pub path: PathBuf,
+    pub source: std::io::Error,
+}
+
 /// Why one message cannot be used.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DecodeError {
@@ -200,9 +208,11 @@ pub struct Recording<R: Read> {
 
 impl Recording<std::io::BufReader<std::fs::File>> {
     /// Opens the recording at `path`. The error names the file.
-    pub fn open(path: &Path) -> Result<Self, String> {
-        let f = std::fs::File::open(path)
-            .map_err(|e| format!("cannot open the recording {}: {e}", path.display()))?;
+    pub fn open(path: &Path) -> Result<Self, OpenError> {
+        let f = std::fs::File::open(path).map_err(|source| OpenError {
+            path: path.to_path_buf(),
+            source,
+        })?;
         Ok(Recording::new(
             path,
             std::io::BufReader::with_capacity(1 << 20, f),

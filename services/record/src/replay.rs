@@ -26,9 +26,21 @@ pub struct Replace {
     pub base: bool,
 }
 
+/// A command-line value the feeder cannot take; the message names the
+/// option, the value and what it accepts.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArgError {
+    #[error("--replace {arg}: {part:?} is not a replaceable process (camera, base)")]
+    Replace { arg: String, part: String },
+    #[error("pace {0:?}: \"step\" or a positive rate K")]
+    Pace(String),
+    #[error("--rate {0}: must be a positive number")]
+    Rate(f64),
+}
+
 impl std::str::FromStr for Replace {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ArgError;
+    fn from_str(s: &str) -> Result<Self, ArgError> {
         let mut r = Replace {
             camera: false,
             base: false,
@@ -38,9 +50,10 @@ impl std::str::FromStr for Replace {
                 "camera" => r.camera = true,
                 "base" => r.base = true,
                 other => {
-                    return Err(format!(
-                        "--replace {s}: {other:?} is not a replaceable process (camera, base)"
-                    ))
+                    return Err(ArgError::Replace {
+                        arg: s.into(),
+                        part: other.into(),
+                    })
                 }
             }
         }
@@ -74,14 +87,14 @@ pub enum Pace {
 }
 
 impl std::str::FromStr for Pace {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = ArgError;
+    fn from_str(s: &str) -> Result<Self, ArgError> {
         if s == "step" {
             return Ok(Pace::Step);
         }
         match s.parse::<f64>() {
             Ok(k) if k.is_finite() && k > 0.0 => Ok(Pace::Rate(k)),
-            _ => Err(format!("pace {s:?}: \"step\" or a positive rate K")),
+            _ => Err(ArgError::Pace(s.into())),
         }
     }
 }
@@ -95,9 +108,9 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    pub fn new(rate: f64) -> Result<Self, String> {
+    pub fn new(rate: f64) -> Result<Self, ArgError> {
         if !(rate.is_finite() && rate > 0.0) {
-            return Err(format!("--rate {rate}: must be a positive number"));
+            return Err(ArgError::Rate(rate));
         }
         Ok(Schedule {
             rate,
@@ -205,6 +218,7 @@ mod tests {
         assert!("camera,sim"
             .parse::<Replace>()
             .unwrap_err()
+            .to_string()
             .contains("\"sim\""));
         let frame = Replayed::Frame(FrameHeader::default(), vec![]);
         let odo = Replayed::Odometry(Odometry::default());
@@ -220,7 +234,11 @@ mod tests {
     fn pace_is_step_or_a_rate() {
         assert_eq!("step".parse::<Pace>(), Ok(Pace::Step));
         assert_eq!("2.5".parse::<Pace>(), Ok(Pace::Rate(2.5)));
-        assert!("0".parse::<Pace>().unwrap_err().contains("positive"));
+        assert!("0"
+            .parse::<Pace>()
+            .unwrap_err()
+            .to_string()
+            .contains("positive"));
         assert!("fast".parse::<Pace>().is_err());
     }
 

@@ -177,8 +177,8 @@ fn run() -> Result<()> {
     if !(args.step_ms > 0.0 && args.step_ms <= 100.0) {
         bail!("--step-ms {} is out of range (0, 100]", args.step_ms);
     }
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
+    let clock = LaunchClock::from_env()?;
+    let shutdown = Shutdown::install()?;
     let world = World::load(&args.world)
         .with_context(|| format!("loading world {}", args.world.display()))?;
     let (arcos_pty, tcm2_pty) = open_ptys(&args)?;

@@ -27,11 +27,12 @@ use vtm_shared::payloads::{
     Steering, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
 use vtm_shared::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
+use vtm_shared::resend::Resend;
 use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
 use vtm_vision::service::{
-    decision, description, odom_pose, parse_state, session_id, state_file, Resend, SaveSchedule,
-    SavedState,
+    decision, description, odom_pose, parse_state, session_id, state_file, SaveSchedule,
+    SavedState, RESEND_FAST, RESEND_SLOW_NS,
 };
 use vtm_vision::{annotate, Genav, OdomPose, StepInput, VisionConfig};
 
@@ -284,7 +285,7 @@ impl Shell<'_> {
             self.steer(0.0, 0.0, behaviour::STOP, now)?;
         }
         if let Some(r) = self.genav.pending_report() {
-            if self.resend.due(Instant::now()) {
+            if self.resend.due(monotonic_ns()) {
                 ports.crossings.send(&description(r, self.session))?;
                 if self.resend.worth_a_warning() {
                     warn!(
@@ -361,7 +362,7 @@ impl Shell<'_> {
                 "crossing"
             );
             self.ports.crossings.send(&description(r, self.session))?;
-            self.resend.sent_new(Instant::now());
+            self.resend.sent_new(monotonic_ns());
             snap |= debug.is_some();
         }
         // After the crossing, stamped with the frame's capture time: the
@@ -390,8 +391,8 @@ impl Shell<'_> {
 fn main() -> Result<()> {
     init_logging();
     let args = Args::parse();
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let (cfg, camera) = load_configs(&args)?;
     if let Some(d) = &args.debug_png {
         std::fs::create_dir_all(d)
@@ -420,10 +421,8 @@ fn main() -> Result<()> {
         genav,
         session,
         store,
-        resend: Resend::new(
-            Duration::from_millis(args.resend_ms.max(20)),
-            Instant::now(),
-        ),
+        resend: Resend::every(args.resend_ms.max(20) * 1_000_000)
+            .backing_off(RESEND_FAST, RESEND_SLOW_NS),
         compass_timeout_ns: (cfg.compass_timeout_s * 1e9) as u64,
         steer_seq: 0,
         last_compass: None,

@@ -16,8 +16,11 @@ use crate::genav::{CrossingReport, Decision, Genav, GenavState};
 
 /// The `format` of the vision state file.
 pub const STATE_FORMAT: &str = "vtm-vision-state/1";
-/// Re-sends of one report at the base rate before backing off to 1 s.
+/// Re-sends of one report at the base rate before backing off to 1 s
+/// ([`vtm_shared::resend::Resend`]).
 pub const RESEND_FAST: u64 = 50;
+/// The back-off rate of a report's re-sends, ns.
+pub const RESEND_SLOW_NS: u64 = 1_000_000_000;
 
 /// What `vtm-vision` persists: the behaviour's state and the identity it reports under.
 #[derive(Debug, Serialize, Deserialize)]
@@ -128,56 +131,6 @@ pub fn odom_pose(o: &Odometry) -> OdomPose {
     }
 }
 
-/// When to re-send the pending crossing: every `base` interval, after
-/// [`RESEND_FAST`] re-sends once a second.
-#[derive(Debug, Clone)]
-pub struct Resend {
-    base: Duration,
-    last: Instant,
-    count: u64,
-}
-
-impl Resend {
-    pub fn new(base: Duration, now: Instant) -> Self {
-        Resend {
-            base,
-            last: now,
-            count: 0,
-        }
-    }
-
-    /// A new report was sent at `now`.
-    pub fn sent_new(&mut self, now: Instant) {
-        self.last = now;
-        self.count = 0;
-    }
-
-    /// Whether to re-send now (counted as sent when true).
-    pub fn due(&mut self, now: Instant) -> bool {
-        let every = if self.count < RESEND_FAST {
-            self.base
-        } else {
-            self.base.max(Duration::from_secs(1))
-        };
-        if now.duration_since(self.last) < every {
-            return false;
-        }
-        self.last = now;
-        self.count += 1;
-        true
-    }
-
-    /// Re-sends of the pending report so far.
-    pub fn count(&self) -> u64 {
-        self.count
-    }
-
-    /// Whether the last re-send deserves a warning (at the back-off, then every 300).
-    pub fn worth_a_warning(&self) -> bool {
-        self.count == RESEND_FAST || self.count.is_multiple_of(300)
-    }
-}
-
 /// When to save the state: at once on a phase change (mode, searching,
 /// report counter), else at most once a second.
 #[derive(Debug, Clone)]
@@ -214,24 +167,6 @@ impl SaveSchedule {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn resends_back_off_to_once_a_second_after_the_fast_ones() {
-        let t0 = Instant::now();
-        let mut r = Resend::new(Duration::from_millis(200), t0);
-        let mut t = t0;
-        let mut sent = 0;
-        for _ in 0..(10 * 60) {
-            t += Duration::from_millis(100);
-            sent += r.due(t) as u64;
-        }
-        // 60 s: 50 re-sends at 5 Hz (10 s), then one a second.
-        assert_eq!(sent, RESEND_FAST + 50);
-        r.sent_new(t);
-        assert_eq!(r.count(), 0);
-        assert!(!r.due(t + Duration::from_millis(150)));
-        assert!(r.due(t + Duration::from_millis(200)));
-    }
 
     #[test]
     fn only_a_state_of_this_run_and_format_is_resumed() {

@@ -9,6 +9,7 @@
 //! - [`camera`]: [`CameraModel`], the calibrated pinhole camera over the ground;
 //! - [`map`]: [`map::TopoMap`], the explorer's `vtm-map/1` output format;
 //! - [`contract`]: which crossings of a world are vertices of its map;
+//! - [`decision`]: [`Decision`], the explorer's answer to a crossing report;
 //! - [`error`]: [`WorldError`], the error of loading a file of these formats.
 //!
 //! Conventions: positions are `[east, north]` metres (`Vector2<f64>`); yaw is
@@ -17,10 +18,12 @@
 
 pub mod camera;
 pub mod contract;
+pub mod decision;
 pub mod error;
 pub mod geometry;
 pub mod map;
 
 pub use camera::{CameraCalibration, CameraModel};
+pub use decision::Decision;
 pub use error::{WorldError, WorldErrorKind};
 pub use geometry::{azimuth_to_yaw, yaw_to_azimuth, Pose2};

@@ -142,7 +142,7 @@ impl Sub {
 
 fn run(a: Args) -> Result<u8, String> {
     runtime::init_logging();
-    let shutdown = Shutdown::install()?;
+    let shutdown = Shutdown::install().map_err(|e| e.to_string())?;
     let node_name = format!("{}-{}", topics::namespace(), a.name);
     let node = runtime::create_node(&node_name).map_err(|e| e.to_string())?;
     let pubs = a

@@ -65,8 +65,8 @@ fn main() {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let image = match args.jpeg {
         Some(quality) if quality > 0 => ImageMode::Jpeg { quality },
         _ => ImageMode::Raw,

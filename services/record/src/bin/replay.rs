@@ -77,8 +77,8 @@ fn main() {
 }
 
 fn run(args: &Args) -> Result<()> {
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let pace = match (args.step, args.pace, args.rate) {
         (true, _, _) => Pace::Step,
         (_, Some(p), _) => p,
@@ -87,9 +87,8 @@ fn run(args: &Args) -> Result<()> {
     let mut schedule = Schedule::new(match pace {
         Pace::Rate(k) => k,
         Pace::Step => 1.0,
-    })
-    .map_err(anyhow::Error::msg)?;
-    let recording = Recording::open(&args.file).map_err(anyhow::Error::msg)?;
+    })?;
+    let recording = Recording::open(&args.file)?;
     let node = create_node("vtm-replay")?;
     let r = args.replace;
     let out = Out {

@@ -39,8 +39,8 @@ struct Args {
 fn main() -> Result<()> {
     init_logging();
     let args = Args::parse();
-    let shutdown = Shutdown::install().map_err(anyhow::Error::msg)?;
-    let clock = LaunchClock::from_env().map_err(anyhow::Error::msg)?;
+    let shutdown = Shutdown::install()?;
+    let clock = LaunchClock::from_env()?;
     let image = ImageMode::Jpeg { quality: args.jpeg };
     let server = foxglove::WebSocketServer::new()
         .name("vtm")

@@ -8,14 +8,8 @@ use serde::{Deserialize, Serialize};
 use crate::crossing::{CrossingFrame, OdomPose};
 use crate::traverse::{PathFeatures, Traversal};
 
-/// The explorer's answer to a crossing report.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Decision {
-    /// Leave the crossing reported as `seq` by `azimuth_deg`.
-    Exit { seq: u64, azimuth_deg: f64 },
-    /// Exploration is complete: stop.
-    Complete { seq: u64 },
-}
+/// The explorer's answer to a crossing report (one type with the explorer's).
+pub use vtm_geom::Decision;
 
 /// The sensor values that go with one frame.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
