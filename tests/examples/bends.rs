@@ -240,7 +240,7 @@ fn table(turns: &[f64], tallies: &[(Case, Tally)], seeds: u64, step: usize) -> S
          two-path crossing X that GeNav reported / all arrivals at X (straight and curved \
          approach, entering from either side, {seeds} seeds).\n",
         env!("VTM_BUILD_COMMIT"),
-        VisionConfig::default().through_tol_deg
+        VisionConfig::default().passage.through_tol_deg
     );
     let mut shares = Vec::new();
     let _ = write!(s, "| turn (deg) |");

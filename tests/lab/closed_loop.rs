@@ -327,7 +327,7 @@ mod recovery {
         for e in &r.turn_errors_deg {
             // Tolerance plus compass noise: the heading had settled, not passed through.
             assert!(
-                *e <= cfg.turn_tolerance_deg + 3.0,
+                *e <= cfg.passage.turn_tolerance_deg + 3.0,
                 "turn ended {e} deg off: {:?}",
                 r.turn_errors_deg
             );

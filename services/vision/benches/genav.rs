@@ -67,7 +67,11 @@ fn whole_frame(lut: &ColorLut, cfg: &VisionConfig, stretch: &[u8]) -> (f64, f64,
     });
     let (full_naive, _) = time_us(10, 3, || {
         for (c, p) in classes.iter_mut().zip(stretch.chunks_exact(3)) {
-            *c = classify_naive([p[0], p[1], p[2]], &cfg.path_hsv, &cfg.base_hsv);
+            *c = classify_naive(
+                [p[0], p[1], p[2]],
+                &cfg.colour.path_hsv,
+                &cfg.colour.base_hsv,
+            );
         }
         black_box(&classes);
     });
@@ -102,8 +106,8 @@ fn main() {
     .expect("camera");
     let cfg = VisionConfig::default();
     let renderer = vtm_render::Renderer::new(&world, &camera, 7);
-    let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
-    let geo = ViewGeometry::new(&camera, cfg.max_range_m);
+    let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
+    let geo = ViewGeometry::new(&camera, cfg.traverse.max_range_m);
     let mut grid = GroundGrid::new(&camera, &geo);
 
     let (stretch, crossing) = frames(&world, &renderer);
@@ -117,7 +121,8 @@ fn main() {
         t.rows.len(),
         t.last_row
     );
-    let naive = |r: u8, g: u8, b: u8| classify_naive([r, g, b], &cfg.path_hsv, &cfg.base_hsv);
+    let naive =
+        |r: u8, g: u8, b: u8| classify_naive([r, g, b], &cfg.colour.path_hsv, &cfg.colour.base_hsv);
     let (naive_p50, naive_p90) = time_us(30, 100, || {
         traverse_with(black_box(&stretch), naive, &geo, 4, 40, 4, 40, &mut t)
     });
@@ -128,7 +133,7 @@ fn main() {
         line_a_m: f.line_a_m,
         line_b: f.line_b,
         path_width_m: 1.6,
-        template_ratio: cfg.centre_template_ratio,
+        template_ratio: cfg.crossing.centre_template_ratio,
     };
     let mut scratch = Scratch::default();
     let cf = analyze_frame(&crossing, &lut, &geo, &mut grid, &params, &mut scratch);

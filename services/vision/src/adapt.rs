@@ -35,8 +35,8 @@ impl ColorAdapter {
     pub fn new(cfg: &VisionConfig) -> Self {
         // The hull of the configured boxes' saturation and value, widened:
         // the learnt box stays inside (hue is bounded by MAX_HUE_HALF_DEG).
-        let mut lim = cfg.path_hsv[0];
-        for r in &cfg.path_hsv[1..] {
+        let mut lim = cfg.colour.path_hsv[0];
+        for r in &cfg.colour.path_hsv[1..] {
             lim.sat_min = lim.sat_min.min(r.sat_min);
             lim.sat_max = lim.sat_max.max(r.sat_max);
             lim.val_min = lim.val_min.min(r.val_min);
@@ -47,9 +47,9 @@ impl ColorAdapter {
         lim.val_min = (lim.val_min - 0.1).max(0.0);
         lim.val_max = (lim.val_max + 0.05).min(1.0);
         ColorAdapter {
-            rate: cfg.adapt_rate,
-            sigmas: cfg.adapt_sigmas,
-            every: cfg.adapt_every_frames.max(1),
+            rate: cfg.colour.adapt_rate,
+            sigmas: cfg.colour.adapt_sigmas,
+            every: cfg.colour.adapt_every_frames.max(1),
             frames: 0,
             n: 0,
             hc: 0.0,
@@ -57,8 +57,8 @@ impl ColorAdapter {
             s: [0.0; 2],
             v: [0.0; 2],
             limit: lim,
-            base: cfg.base_hsv.clone(),
-            spec: cfg.path_hsv.clone(),
+            base: cfg.colour.base_hsv.clone(),
+            spec: cfg.colour.path_hsv.clone(),
             learnt: None,
         }
     }
@@ -153,12 +153,10 @@ mod tests {
     #[test]
     fn learns_the_path_colour_in_front_and_keeps_grass_out() {
         let cam = CameraModel::default();
-        let cfg = VisionConfig {
-            adapt_every_frames: 5,
-            ..VisionConfig::default()
-        };
-        let geo = ViewGeometry::new(&cam, cfg.max_range_m);
-        let lut0 = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+        let mut cfg = VisionConfig::default();
+        cfg.colour.adapt_every_frames = 5;
+        let geo = ViewGeometry::new(&cam, cfg.traverse.max_range_m);
+        let lut0 = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
         // A straight 1.6 m path of one gravel colour with noise, on grass.
         let mut frame = vec![0u8; 640 * 480 * 3];
         let mut seed = 5u32;

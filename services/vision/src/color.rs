@@ -131,7 +131,7 @@ mod tests {
         // The independent oracle is the per-pixel HSV conversion. Cells that
         // straddle a box edge may differ; away from edges they must agree.
         let cfg = VisionConfig::default();
-        let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+        let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
         let mut checked = 0;
         let mut seed = 12345u64;
         for _ in 0..200_000 {
@@ -139,7 +139,7 @@ mod tests {
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             let px = [(seed >> 16) as u8, (seed >> 32) as u8, (seed >> 48) as u8];
-            let direct = classify_naive(px, &cfg.path_hsv, &cfg.base_hsv);
+            let direct = classify_naive(px, &cfg.colour.path_hsv, &cfg.colour.base_hsv);
             // Is the whole table cell on one side of every edge?
             let lo = px.map(|c| c & !((1 << SHIFT) - 1));
             let mut uniform = true;
@@ -147,7 +147,7 @@ mod tests {
                 for dg in [0u8, 3] {
                     for db in [0u8, 3] {
                         let q = [lo[0] + dr, lo[1] + dg, lo[2] + db];
-                        if classify_naive(q, &cfg.path_hsv, &cfg.base_hsv) != direct {
+                        if classify_naive(q, &cfg.colour.path_hsv, &cfg.colour.base_hsv) != direct {
                             uniform = false;
                         }
                     }
@@ -164,7 +164,7 @@ mod tests {
     #[test]
     fn default_colours() {
         let cfg = VisionConfig::default();
-        let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
+        let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
         assert_eq!(lut.class(0xd2, 0x28, 0x28), BASE); // the base marker
         assert_eq!(lut.class(170, 150, 120) & PATH, PATH); // sand gravel
         assert_eq!(lut.class(70, 120, 50), 0); // grass

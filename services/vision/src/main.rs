@@ -423,7 +423,7 @@ fn main() -> Result<()> {
         store,
         resend: Resend::every(args.resend_ms.max(20) * 1_000_000)
             .backing_off(RESEND_FAST, RESEND_SLOW_NS),
-        compass_timeout_ns: (cfg.compass_timeout_s * 1e9) as u64,
+        compass_timeout_ns: (cfg.supervision.compass_timeout_s * 1e9) as u64,
         steer_seq: 0,
         last_compass: None,
         last_odom: None,

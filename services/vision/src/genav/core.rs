@@ -125,13 +125,17 @@ pub(crate) struct Core {
 
 impl Core {
     pub fn new(cfg: VisionConfig, camera: CameraModel) -> Core {
-        let geo = ViewGeometry::new(&camera, cfg.max_range_m);
+        let geo = ViewGeometry::new(&camera, cfg.traverse.max_range_m);
         let grid = GroundGrid::new(&camera, &geo);
-        let lut = ColorLut::compile(&cfg.path_hsv, &cfg.base_hsv);
-        let adapter = cfg.adaptive_color.then(|| ColorAdapter::new(&cfg));
+        let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
+        let adapter = cfg.colour.adaptive_color.then(|| ColorAdapter::new(&cfg));
         Core {
             detect: Detection::new(&cfg),
-            middle_f: AdaptiveFilter2::new(cfg.middle_process_noise, 25.0, cfg.filter_adapt_rate),
+            middle_f: AdaptiveFilter2::new(
+                cfg.traverse.middle_process_noise,
+                25.0,
+                cfg.traverse.filter_adapt_rate,
+            ),
             cfg,
             geo,
             grid,
@@ -211,7 +215,7 @@ impl Core {
         let mut px: Vec<usize> = plausibility_samples(w, h)
             .flat_map(|(u, v)| [v * w + u, v * w + u + 1])
             .collect();
-        for v in traversed_rows(&self.geo, self.cfg.row_step_px) {
+        for v in traversed_rows(&self.geo, self.cfg.traverse.row_step_px) {
             px.extend(v * w..(v + 1) * w);
         }
         px.extend(self.grid.sample_pixels());
@@ -265,9 +269,11 @@ impl Core {
         let rows = self.trav.rows_followed(self.geo.height as u32) as f64;
         self.middle_f.step(f.mean_offset_px, None);
         // Equation (2): v = alpha (h - r), turn = beta * sum_{i=r}^{h} (w/2 - m_i).
-        let v = (self.cfg.alpha_mps_per_row * rows.min(h)).min(max_v);
-        let turn = (self.cfg.beta_radps_per_px_row * rows * self.middle_f.value())
-            .clamp(-self.cfg.max_turn_radps, self.cfg.max_turn_radps);
+        let v = (self.cfg.traverse.alpha_mps_per_row * rows.min(h)).min(max_v);
+        let turn = (self.cfg.traverse.beta_radps_per_px_row * rows * self.middle_f.value()).clamp(
+            -self.cfg.traverse.max_turn_radps,
+            self.cfg.traverse.max_turn_radps,
+        );
         SteeringCmd {
             forward_mps: v.max(0.0),
             turn_rate_radps: turn,
@@ -277,7 +283,8 @@ impl Core {
 
     /// Path traversing at full speed.
     pub fn traverse_output(&mut self, f: &PathFeatures) -> StepOutput {
-        let steering = self.steer_traverse(f, self.cfg.max_forward_mps, behaviour::TRAVERSE);
+        let steering =
+            self.steer_traverse(f, self.cfg.traverse.max_forward_mps, behaviour::TRAVERSE);
         StepOutput {
             steering,
             ..Default::default()
@@ -293,15 +300,15 @@ impl Core {
     /// The exit-measurement constants of the configuration.
     pub fn exit_params(&self) -> ExitParams {
         ExitParams {
-            back_exclusion_deg: self.cfg.back_exclusion_deg,
-            merge_deg: self.cfg.exit_merge_deg,
-            min_frames: self.cfg.exit_min_frames,
-            base_min_area_m2: self.cfg.base_min_area_m2,
-            base_min_frame_ratio: self.cfg.base_min_frame_ratio,
-            beyond_disc_m: self.cfg.beyond_disc_m,
-            line_min_spread_m: self.cfg.line_min_spread_m,
-            line_max_scatter_m: self.cfg.line_max_scatter_m,
-            line_max_disagreement_deg: self.cfg.line_max_disagreement_deg,
+            back_exclusion_deg: self.cfg.crossing.back_exclusion_deg,
+            merge_deg: self.cfg.crossing.exit_merge_deg,
+            min_frames: self.cfg.crossing.exit_min_frames,
+            base_min_area_m2: self.cfg.crossing.base_min_area_m2,
+            base_min_frame_ratio: self.cfg.crossing.base_min_frame_ratio,
+            beyond_disc_m: self.cfg.crossing.beyond_disc_m,
+            line_min_spread_m: self.cfg.crossing.line_min_spread_m,
+            line_max_scatter_m: self.cfg.crossing.line_max_scatter_m,
+            line_max_disagreement_deg: self.cfg.crossing.line_max_disagreement_deg,
         }
     }
 
@@ -318,7 +325,7 @@ impl Core {
 
     /// After turning at a crossing centre: is there a path leading away in front?
     pub fn exit_ahead(&self, f: &PathFeatures) -> bool {
-        f.reach_m >= self.cfg.exit_check_reach_m && self.path_leads_ahead()
+        f.reach_m >= self.cfg.passage.exit_check_reach_m && self.path_leads_ahead()
     }
 
     /// A new report of `report`'s crossing without the exit at `target_deg`,
@@ -341,7 +348,7 @@ impl Core {
             r.dr_north_m = dr.y;
         }
         r.exits_azimuth_deg
-            .retain(|a| azimuth_diff_deg(*a, target_deg).abs() > self.cfg.exit_merge_deg);
+            .retain(|a| azimuth_diff_deg(*a, target_deg).abs() > self.cfg.crossing.exit_merge_deg);
         r.unavailable_azimuth_deg = Some(target_deg);
         r
     }

@@ -293,10 +293,10 @@ impl Genav {
             frame,
             &core.lut,
             &core.geo,
-            cfg.row_step_px,
-            cfg.min_width_px,
-            cfg.boundary_gap_px,
-            cfg.min_bottom_path_px,
+            cfg.traverse.row_step_px,
+            cfg.traverse.min_width_px,
+            cfg.traverse.boundary_gap_px,
+            cfg.traverse.min_bottom_path_px,
             &mut trav,
         );
         core.trav = trav;

@@ -76,7 +76,7 @@ fn lost_path_stands_then_sweeps_both_sides_keeps_searching_and_resumes_when_foun
         t: 0.0,
     };
     let grass = frame(false, 1);
-    for _ in 1..cfg.lost_frames {
+    for _ in 1..cfg.recovery.lost_frames {
         let out = r.step(&mut g, &grass);
         assert_eq!(out.fault, Some(InputFault::NoPath));
         assert_eq!(out.steering, SteeringCmd::stop(behaviour::FAULT));
@@ -87,19 +87,19 @@ fn lost_path_stands_then_sweeps_both_sides_keeps_searching_and_resumes_when_foun
         assert!(g.searching(), "still searching");
         assert_eq!(out.fault, None);
         assert_eq!(out.steering.forward_mps, 0.0, "turns on the spot");
-        assert!(out.steering.turn_rate_radps.abs() <= cfg.search_radps + 1e-9);
+        assert!(out.steering.turn_rate_radps.abs() <= cfg.recovery.search_radps + 1e-9);
         let rot = -azimuth_diff_deg(r.az, 0.0);
         ccw = ccw.max(rot);
         cw = cw.min(rot);
     }
     assert!(
-        ccw >= cfg.search_sweep_deg - 5.0 && cw <= -(cfg.search_sweep_deg - 5.0),
+        ccw >= cfg.recovery.search_sweep_deg - 5.0 && cw <= -(cfg.recovery.search_sweep_deg - 5.0),
         "swept {cw}..{ccw}"
     );
     assert_eq!(g.searches(), 1);
     let path = frame(true, 2);
     let mut resumed = None;
-    for k in 0..=cfg.search_found_frames {
+    for k in 0..=cfg.recovery.search_found_frames {
         let out = r.step(&mut g, &path);
         if out.steering.mode == behaviour::TRAVERSE {
             resumed = Some(k);
@@ -109,7 +109,7 @@ fn lost_path_stands_then_sweeps_both_sides_keeps_searching_and_resumes_when_foun
     }
     assert_eq!(
         resumed,
-        Some(cfg.search_found_frames - 1),
+        Some(cfg.recovery.search_found_frames - 1),
         "resumes on the path"
     );
     assert!(!g.searching());

@@ -3,7 +3,7 @@ use crate::config::VisionConfig;
 
 fn lut() -> ColorLut {
     let c = VisionConfig::default();
-    ColorLut::compile(&c.path_hsv, &c.base_hsv)
+    ColorLut::compile(&c.colour.path_hsv, &c.colour.base_hsv)
 }
 
 /// A frame drawn from ground truth: path where |y - (a + b x)| <= w/2.

@@ -46,8 +46,8 @@ impl Approach {
         // centreline aside. The path driven up to here is the way in.
         let line = core
             .unconfirmed
-            .filter(|u| (u - t.pos()).norm() < core.cfg.redetect_within_m)
-            .and_then(|_| trail_line(&core.trail, core.cfg.redetect_line_m));
+            .filter(|u| (u - t.pos()).norm() < core.cfg.passage.redetect_within_m)
+            .and_then(|_| trail_line(&core.trail, core.cfg.passage.redetect_line_m));
         let (a, b) = line
             .and_then(|l| line_in_robot(&t.odom, l))
             .unwrap_or_else(|| centreline(t));
@@ -73,10 +73,10 @@ impl Approach {
             self.tracker.note_position(pos);
         }
         if self.line.is_some()
-            && core.cfg.redetect_disc_frames > 0
+            && core.cfg.passage.redetect_disc_frames > 0
             && self.measuring
             && self.tracker.centre_frames() == 0
-            && self.tracker.frames() >= core.cfg.redetect_disc_frames
+            && self.tracker.frames() >= core.cfg.passage.redetect_disc_frames
         {
             // Detected again where an approach ended unconfirmed, and no
             // frame finds a disc along the path driven: the robot is in
@@ -98,14 +98,16 @@ impl Approach {
         let c = t.odom.to_robot(centre);
         core.analysis.centre_robot = Some(c);
         if self.measuring
-            && (c.x < core.cfg.measure_min_ahead_m
-                || self.tracker.frames() >= core.cfg.measure_frames)
+            && (c.x < core.cfg.crossing.measure_min_ahead_m
+                || self.tracker.frames() >= core.cfg.crossing.measure_frames)
         {
             self.measuring = false;
         }
         let dist = c.norm();
         let travelled = (pos - self.start).norm();
-        if dist <= core.cfg.centre_tolerance_m || c.x <= 0.0 || travelled > core.cfg.approach_max_m
+        if dist <= core.cfg.passage.centre_tolerance_m
+            || c.x <= 0.0
+            || travelled > core.cfg.passage.approach_max_m
         {
             // Only the way on measured: no crossing to report (the
             // explorer would drive on), and often a crossing several metres
@@ -127,8 +129,11 @@ impl Approach {
             };
         }
         let ang = c.y.atan2(c.x);
-        let v = (core.cfg.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
-        let turn = (1.5 * ang).clamp(-core.cfg.max_turn_radps, core.cfg.max_turn_radps);
+        let v = (core.cfg.passage.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
+        let turn = (1.5 * ang).clamp(
+            -core.cfg.traverse.max_turn_radps,
+            core.cfg.traverse.max_turn_radps,
+        );
         (Phase::Approach(self), drive(v, turn, behaviour::APPROACH))
     }
 
@@ -142,7 +147,7 @@ impl Approach {
             line_a_m: a,
             line_b: b,
             path_width_m: core.detect.path_width(&t.feats),
-            template_ratio: core.cfg.centre_template_ratio,
+            template_ratio: core.cfg.crossing.centre_template_ratio,
         };
         let cf = analyze_frame(
             t.frame,
@@ -164,7 +169,7 @@ impl Approach {
             "approach analysis"
         );
         self.tracker
-            .add(&cf, &t.odom, t.compass, core.cfg.base_min_area_m2);
+            .add(&cf, &t.odom, t.compass, core.cfg.crossing.base_min_area_m2);
         core.measured_compass_deg = t.compass;
         core.analysis.crossing = Some(cf);
     }
@@ -174,7 +179,7 @@ impl Approach {
 /// `through_tol_deg`).
 fn straight_on(core: &Core, m: &CrossingMeasurement) -> bool {
     matches!(m.exits_azimuth_deg[..], [only]
-        if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.cfg.through_tol_deg)
+        if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.cfg.passage.through_tol_deg)
 }
 
 /// The approach centreline `y = a + b x` (robot frame) of the frame's path,

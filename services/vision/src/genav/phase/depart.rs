@@ -23,14 +23,16 @@ pub struct Depart {
 
 impl Depart {
     pub(crate) fn step(self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
-        if (t.pos() - self.start).norm() < core.cfg.depart_m {
+        if (t.pos() - self.start).norm() < core.cfg.passage.depart_m {
             // Leave the crossing straight along the chosen azimuth (the
             // crossing disc and the other exits would pull the
             // traversing aside), holding the heading on the compass.
             let diff = azimuth_diff_deg(self.target_deg, t.compass);
-            let turn = (-core.cfg.turn_gain_radps_per_deg * diff)
-                .clamp(-core.cfg.turn_max_radps, core.cfg.turn_max_radps);
-            let out = drive(core.cfg.depart_mps, turn, behaviour::DEPART);
+            let turn = (-core.cfg.passage.turn_gain_radps_per_deg * diff).clamp(
+                -core.cfg.passage.turn_max_radps,
+                core.cfg.passage.turn_max_radps,
+            );
+            let out = drive(core.cfg.passage.depart_mps, turn, behaviour::DEPART);
             return (Phase::Depart(self), out);
         }
         let leaving = Leaving {

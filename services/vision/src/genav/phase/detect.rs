@@ -22,7 +22,11 @@ pub(crate) struct Detection {
 impl Detection {
     pub fn new(cfg: &VisionConfig) -> Detection {
         Detection {
-            width_f: AdaptiveFilter2::new(cfg.width_process_noise, 0.01, cfg.filter_adapt_rate),
+            width_f: AdaptiveFilter2::new(
+                cfg.traverse.width_process_noise,
+                0.01,
+                cfg.traverse.filter_adapt_rate,
+            ),
             departures: 0,
             ends: 0,
             narrowings: 0,
@@ -48,11 +52,12 @@ impl Detection {
         rows: usize,
     ) -> bool {
         let feats = &t.feats;
-        let armed = allowed && self.width_f.updates() >= cfg.arm_frames;
+        let armed = allowed && self.width_f.updates() >= cfg.crossing.arm_frames;
         // The widest row against the predicted (filtered typical) width.
         let z = feats.width_m;
         let pred = self.width_f.predict_value();
-        let gate = (cfg.width_departure_ratio * pred).max(cfg.width_departure_min_m);
+        let gate =
+            (cfg.crossing.width_departure_ratio * pred).max(cfg.crossing.width_departure_min_m);
         let departs = armed && z.is_finite() && z - pred > gate;
         if departs {
             self.departures += 1;
@@ -64,11 +69,12 @@ impl Detection {
             // narrowing persists: they would pull the typical width down
             // and make the next normal frames look like a widening.
             let m = feats.median_width_m;
-            let settled = self.width_f.updates() >= cfg.arm_frames;
-            let short = feats.ends_inside && feats.reach_m < geo.far_m - cfg.end_margin_m;
+            let settled = self.width_f.updates() >= cfg.crossing.arm_frames;
+            let short = feats.ends_inside && feats.reach_m < geo.far_m - cfg.crossing.end_margin_m;
             let narrow = settled && m.is_finite() && pred - m > gate;
             self.narrowings = if narrow { self.narrowings + 1 } else { 0 };
-            let outlier = settled && (short || (narrow && self.narrowings < cfg.departure_frames));
+            let outlier =
+                settled && (short || (narrow && self.narrowings < cfg.crossing.departure_frames));
             if m.is_finite() && !outlier {
                 self.width_f.step(m, None);
             }
@@ -88,14 +94,15 @@ impl Detection {
             rows,
             "traverse"
         );
-        let ends = armed && feats.ends_inside && feats.reach_m < geo.far_m - cfg.end_margin_m;
+        let ends =
+            armed && feats.ends_inside && feats.reach_m < geo.far_m - cfg.crossing.end_margin_m;
         self.ends = if ends { self.ends + 1 } else { 0 };
-        self.departures >= cfg.departure_frames || self.ends >= cfg.end_frames
+        self.departures >= cfg.crossing.departure_frames || self.ends >= cfg.crossing.end_frames
     }
 
     /// Whether the last detection was the path ending (not widening).
     pub fn by_end(&self, cfg: &VisionConfig) -> bool {
-        self.ends >= cfg.end_frames
+        self.ends >= cfg.crossing.end_frames
     }
 
     /// The path width to assume, m: the filtered one once it has settled.
@@ -172,7 +179,7 @@ mod tests {
     #[test]
     fn frames_broken_by_a_shadow_are_no_crossing() {
         let cfg = VisionConfig::default();
-        let geo = ViewGeometry::new(&CameraModel::default(), cfg.max_range_m);
+        let geo = ViewGeometry::new(&CameraModel::default(), cfg.traverse.max_range_m);
         let mut d = Detection::new(&cfg);
         for k in 0..600 {
             let broken = k > 30 && (k % 14 == 0 || (k > 300 && k % 5 < 2));
@@ -203,7 +210,7 @@ mod tests {
     #[test]
     fn a_lasting_narrowing_is_followed() {
         let cfg = VisionConfig::default();
-        let geo = ViewGeometry::new(&CameraModel::default(), cfg.max_range_m);
+        let geo = ViewGeometry::new(&CameraModel::default(), cfg.traverse.max_range_m);
         let mut d = Detection::new(&cfg);
         for k in 0..60 {
             assert!(!frame(&mut d, &cfg, &geo, k, 1.8, 1.8));

@@ -56,7 +56,7 @@ impl Search {
         leaving: Option<Leaving>,
     ) -> (Phase, StepOutput) {
         core.lost += 1;
-        if core.lost < core.cfg.lost_frames {
+        if core.lost < core.cfg.recovery.lost_frames {
             let out = core.fault(&resume, InputFault::NoPath);
             return (resume, out);
         }
@@ -64,7 +64,7 @@ impl Search {
         core.searches += 1;
         let pos = t.pos();
         let leaving =
-            leaving.filter(|l| (pos - l.centre).norm() <= core.cfg.search_near_crossing_m);
+            leaving.filter(|l| (pos - l.centre).norm() <= core.cfg.recovery.search_near_crossing_m);
         // Near the crossing just left, sweep around the chosen exit.
         let start_off = leaving
             .as_ref()
@@ -100,13 +100,14 @@ impl Search {
         self.swept_deg -= azimuth_diff_deg(compass, self.prev_compass_deg);
         self.prev_compass_deg = compass;
         let ahead = !core.trav.rows.is_empty()
-            && t.feats.reach_m >= core.cfg.search_found_reach_m
+            && t.feats.reach_m >= core.cfg.recovery.search_found_reach_m
             && core.path_leads_ahead()
             && self.leaving.as_ref().is_none_or(|l| {
-                azimuth_diff_deg(l.target_deg, compass).abs() <= core.cfg.search_exit_window_deg
+                azimuth_diff_deg(l.target_deg, compass).abs()
+                    <= core.cfg.recovery.search_exit_window_deg
             });
         self.found = if ahead { self.found + 1 } else { 0 };
-        if self.found >= core.cfg.search_found_frames {
+        if self.found >= core.cfg.recovery.search_found_frames {
             tracing::info!(
                 azimuth = compass,
                 swept = self.swept_deg,
@@ -117,18 +118,21 @@ impl Search {
                 Some(l) => Traverse::after_crossing(core, t.now, l.centre),
                 None => Traverse::default(),
             };
-            let steering =
-                core.steer_traverse(&t.feats, core.cfg.search_radps, behaviour::TRAVERSE);
+            let steering = core.steer_traverse(
+                &t.feats,
+                core.cfg.recovery.search_radps,
+                behaviour::TRAVERSE,
+            );
             let out = StepOutput {
                 steering,
                 ..Default::default()
             };
             return (Phase::Traverse(next), out);
         }
-        let sweep = core.cfg.search_sweep_deg;
+        let sweep = core.cfg.recovery.search_sweep_deg;
         let legs = self.legs(sweep);
         let mut err = legs.get(self.leg).copied().unwrap_or(0.0) - self.swept_deg;
-        if err.abs() <= core.cfg.turn_tolerance_deg + 1.0 {
+        if err.abs() <= core.cfg.passage.turn_tolerance_deg + 1.0 {
             self.leg += 1;
             if self.leg >= legs.len() {
                 if let Some(l) = self.leaving.take() {
@@ -154,9 +158,12 @@ impl Search {
             let legs = self.legs(sweep);
             err = legs[self.leg.min(legs.len() - 1)] - self.swept_deg;
         }
-        let mag = (core.cfg.turn_gain_radps_per_deg * err.abs()).clamp(
-            core.cfg.turn_min_radps,
-            core.cfg.search_radps.max(core.cfg.turn_min_radps),
+        let mag = (core.cfg.passage.turn_gain_radps_per_deg * err.abs()).clamp(
+            core.cfg.passage.turn_min_radps,
+            core.cfg
+                .recovery
+                .search_radps
+                .max(core.cfg.passage.turn_min_radps),
         );
         let rate = err.signum() * mag;
         (Phase::Search(self), drive(0.0, rate, behaviour::TURN))

@@ -22,7 +22,7 @@ impl Traverse {
     /// Traversing again after leaving the crossing at `centre` at `now`.
     pub(crate) fn after_crossing(core: &Core, now: u64, centre: Vector2<f64>) -> Traverse {
         Traverse {
-            inhibit_until_ns: now.saturating_add((core.cfg.inhibit_s * 1e9) as u64),
+            inhibit_until_ns: now.saturating_add((core.cfg.passage.inhibit_s * 1e9) as u64),
             inhibit_centre: Some(centre),
         }
     }
@@ -46,7 +46,7 @@ impl Traverse {
         let inhibited = t.now < self.inhibit_until_ns
             || self
                 .inhibit_centre
-                .is_some_and(|c| (pos - c).norm() < core.cfg.inhibit_m);
+                .is_some_and(|c| (pos - c).norm() < core.cfg.passage.inhibit_m);
         let rows = core.trav.rows.len();
         if core
             .detect

@@ -27,15 +27,15 @@ impl Turn {
         let diff = azimuth_diff_deg(self.target_deg, t.compass);
         // Settled: on the azimuth and no longer turning (the base
         // decelerates with a lag; passing through is not arriving).
-        if diff.abs() <= cfg.turn_tolerance_deg
-            && core.turn_rate.degps.abs() <= cfg.turn_settle_rate_degps
+        if diff.abs() <= cfg.passage.turn_tolerance_deg
+            && core.turn_rate.degps.abs() <= cfg.passage.turn_settle_rate_degps
         {
             self.settle += 1;
         } else {
             self.settle = 0;
         }
-        let timed_out = t.now.saturating_sub(started) as f64 * 1e-9 > cfg.turn_timeout_s;
-        if self.settle >= cfg.turn_settle_frames || timed_out {
+        let timed_out = t.now.saturating_sub(started) as f64 * 1e-9 > cfg.passage.turn_timeout_s;
+        if self.settle >= cfg.passage.turn_settle_frames || timed_out {
             if !timed_out && core.exit_ahead(&t.feats) {
                 let depart = Depart {
                     start: t.pos(),
@@ -54,9 +54,9 @@ impl Turn {
             return Wait::report(r);
         }
         // Clockwise (positive azimuth error) is a negative CCW rate.
-        let mag = (cfg.turn_gain_radps_per_deg * diff.abs())
-            .clamp(cfg.turn_min_radps, cfg.turn_max_radps);
-        let rate = if diff.abs() <= cfg.turn_tolerance_deg {
+        let mag = (cfg.passage.turn_gain_radps_per_deg * diff.abs())
+            .clamp(cfg.passage.turn_min_radps, cfg.passage.turn_max_radps);
+        let rate = if diff.abs() <= cfg.passage.turn_tolerance_deg {
             0.0
         } else {
             -diff.signum() * mag
