@@ -181,6 +181,10 @@ pub trait Strategy {
         Vec::new()
     }
 
+    /// The exploration completes: a last tidy of the map (the default:
+    /// nothing).
+    fn finish(&self, _g: &mut Graph) {}
+
     /// Unexplored exits remain but none is reachable from `at`: the slot to
     /// take instead. `None` (the default): the last exit is repeated.
     fn unreachable_exit(&self, _g: &Graph, _rng: &mut ChaCha8Rng, _at: usize) -> Option<usize> {

@@ -31,6 +31,25 @@ pub const MAX_ONLY_WAY_RETRIES: usize = 2;
 /// (before: runs that routed for ever, 2000 reports in the graph simulator).
 pub const ROUTE_LEGS_PER_VERTEX: u32 = 4;
 pub const ROUTE_LEGS_MIN: u32 = 20;
+/// Reports in a row that add no explored exit to the map (the most it
+/// ever had) before the run is given up: `STALE_MIN` plus
+/// `STALE_PER_VERTEX` per known vertex. Vision errors can keep an
+/// exploration busy for ever (spurious crossings opening exits that lead
+/// nowhere, a crossing mapped twice routed between): before this bound, 71
+/// of 216 runs in generated worlds with every shape of error reached the
+/// graph simulator's limit of 2000 reports.
+pub const STALE_MIN: u32 = 40;
+pub const STALE_PER_VERTEX: u32 = 4;
+/// Reports in all before the run is given up: `BUDGET_MIN` plus
+/// `BUDGET_PER_VERTEX` per known vertex (several times what an
+/// exploration without errors takes; errors that keep adding vertices
+/// that do not exist grow the map, and the budget with it, more slowly
+/// than the reports they take).
+pub const BUDGET_MIN: u64 = 60;
+pub const BUDGET_PER_VERTEX: u64 = 8;
+/// A report this close (dead-reckoned, m) to the crossing just left, with
+/// its exits, is that crossing reported twice.
+pub const REPEAT_MAX_M: f64 = 3.0;
 /// Arrivals closer than this to the previous one (dead-reckoned, m) are "the same place".
 pub const SAME_PLACE_M: f64 = 0.5;
 
@@ -83,6 +102,16 @@ struct Walk {
     /// the way back is its only way out.
     #[serde(default)]
     short_of: bool,
+    /// The most explored exits the map ever had, and the reports since it
+    /// last grew (see [`STALE_MIN`]).
+    #[serde(default)]
+    explored_max: u32,
+    #[serde(default)]
+    stale: u32,
+    /// The vertex the robot was at when the run was given up (its doubt
+    /// in the map says why).
+    #[serde(default)]
+    failed_at: Option<usize>,
 }
 
 impl Explorer {
@@ -110,6 +139,9 @@ impl Explorer {
                 routing: 0,
                 at_entry: None,
                 short_of: false,
+                explored_max: 0,
+                stale: 0,
+                failed_at: None,
             },
         }
     }
@@ -133,7 +165,11 @@ impl Explorer {
         let s = self.strategy.get();
         let g = &self.walk.g;
         let complete = self.walk.complete && self.walk.failed.is_none();
-        let mut map = g.to_map(complete, &s.doubts(g));
+        let mut doubts = s.doubts(g);
+        if let (Some(why), Some(v)) = (&self.walk.failed, self.walk.failed_at) {
+            doubts.push((v, format!("exploration given up here: {why}")));
+        }
+        let mut map = g.to_map(complete, &doubts);
         map.confidence = s.confidence(g);
         map
     }
@@ -199,6 +235,7 @@ impl Explorer {
         let bad = w.g.fwd.len() != n
             || w.g.fwd.iter().any(|&f| f >= n)
             || w.at.is_some_and(|a| a >= n)
+            || w.failed_at.is_some_and(|a| a >= n)
             || w.leg.is_some_and(|l| l.from >= n)
             || w.g.base.is_some_and(|b| b >= n)
             || w.g

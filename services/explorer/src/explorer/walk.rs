@@ -7,6 +7,7 @@ impl Walk {
     fn give_up(&mut self, seq: u64, why: String) -> Decision {
         tracing::error!("exploration given up: {why}");
         self.failed = Some(why);
+        self.failed_at = self.at.map(|a| self.g.find(a));
         self.complete = true;
         self.owe(seq, Decision::Complete { seq })
     }
@@ -59,6 +60,9 @@ impl Walk {
             time_ns: obs.time_ns,
         };
         let at_odom = self.at_odom;
+        if let Some(d) = self.repeat_of_last(s, &r) {
+            return d;
+        }
         if let Some(leg) = self.leg.as_mut() {
             if let Some(azimuth_deg) = s.pass_through(leg, at_odom, &r) {
                 self.at_odom = r.odom_m;
@@ -70,6 +74,42 @@ impl Walk {
             }
         }
         self.place(s, &r)
+    }
+
+    /// The crossing just left reported again a few metres on (vision saw
+    /// it twice): within [`REPEAT_MAX_M`] of it, on a leg that has passed
+    /// nothing, with the exits it has and the base as seen there. The
+    /// report is driven through on the leg's way out, the map unchanged.
+    fn repeat_of_last(&mut self, s: &dyn Strategy, r: &Report) -> Option<Decision> {
+        let (at, leg) = (self.at?, self.leg.as_mut()?);
+        let v = &self.g.v[self.g.find(at)];
+        let tol = s.precision_deg();
+        let seen: Vec<f64> = r.exits.iter().copied().chain(r.entry).collect();
+        let fits = |a: &f64| {
+            v.slots
+                .iter()
+                .any(|x| azimuth_diff_deg(x.azimuth_deg, *a).abs() < tol)
+        };
+        let near = dist(r.odom_m, self.at_odom) < REPEAT_MAX_M;
+        let same = !seen.is_empty()
+            && seen.len().abs_diff(v.slots.len()) <= 1
+            && seen.iter().filter(|a| !fits(a)).count() == 0
+            && r.base_seen == v.base;
+        if !near || !same || leg.length_m > 0.0 || self.short_of {
+            return None;
+        }
+        tracing::info!(
+            seq = r.seq,
+            vertex = at,
+            "the crossing just left reported again: driving on"
+        );
+        leg.length_m += dist(r.odom_m, self.at_odom);
+        self.at_odom = r.odom_m;
+        let d = Decision::Exit {
+            seq: r.seq,
+            azimuth_deg: leg.azimuth_deg,
+        };
+        Some(self.owe(r.seq, d))
     }
 
     /// Places a crossing report in the map and decides where to go.
@@ -119,8 +159,47 @@ impl Walk {
             };
             return self.owe(r.seq, d);
         }
+        if let Some(why) = self.stale_report() {
+            return self.give_up(r.seq, why);
+        }
         let d = self.decide(s, r.seq, r.time_ns);
         self.owe(r.seq, d)
+    }
+
+    /// Counts a report placed: whether the map has more explored exits
+    /// than it ever had; `Some(why)` past the bound on reports without
+    /// ([`STALE_MIN`]).
+    fn stale_report(&mut self) -> Option<String> {
+        let g = &self.g;
+        let explored: usize = g
+            .alive()
+            .map(|v| g.v[v].slots.iter().filter(|s| s.to.is_some()).count())
+            .sum();
+        if explored as u32 > self.explored_max {
+            self.explored_max = explored as u32;
+            self.stale = 0;
+            return None;
+        }
+        self.stale += 1;
+        let budget = BUDGET_MIN + BUDGET_PER_VERTEX * g.alive().count() as u64;
+        if self.traversals > budget {
+            return Some(format!(
+                "{} reports, more than the budget of {budget} for a map of {} vertices \
+                 ({} exits unexplored): vision's reports no longer add up to a map",
+                self.traversals,
+                g.alive().count(),
+                g.total_unexplored()
+            ));
+        }
+        let bound = STALE_MIN + STALE_PER_VERTEX * g.alive().count() as u32;
+        (self.stale > bound).then(|| {
+            format!(
+                "{} reports in a row without a new explored exit (bound {bound}, {} unexplored): \
+                 vision's reports no longer add to the map",
+                self.stale,
+                g.total_unexplored()
+            )
+        })
     }
 
     pub(super) fn on_exit_unavailable(
@@ -313,6 +392,7 @@ impl Walk {
         let route = g.route_to(at, open_at).or_else(|| s.verify_route(g, at));
         if route.is_none() && self.g.total_unexplored() == 0 {
             // Terminal condition: no vertex has an unexplored exit.
+            s.finish(&mut self.g);
             self.complete = true;
             return Decision::Complete { seq };
         }

@@ -167,6 +167,7 @@ impl MetricMap<'_> {
         self.split_through(v);
         self.dedupe_slots(v);
         self.dedupe_slots(u);
+        self.splice_straight(v);
         if self.cfg.relax {
             let anchor = self.g.base.unwrap_or(0);
             self.g.relax(self.g.find(anchor));

@@ -61,6 +61,7 @@ mod associate;
 mod config;
 mod exits;
 mod link;
+mod spurious;
 #[cfg(test)]
 mod tests;
 mod verify;
@@ -280,6 +281,12 @@ impl Strategy for Metric {
             }
         }
         out
+    }
+
+    /// Splices out the vertices found straight through, the one the robot
+    /// is at too ([`MetricMap::splice_straight`]).
+    fn finish(&self, g: &mut Graph) {
+        MetricMap { g, cfg: &self.cfg }.splice_straight(usize::MAX);
     }
 
     /// Unexplored exits the map cannot reach (a leg left unlinked): drive
