@@ -94,10 +94,24 @@ impl VisionErrors {
         wrong_angle_p: 0.02,
         repeat_p: 0.02,
     };
+    /// Every shape of error, 2% of the reports in all (issue 30's "2%
+    /// errors of every shape"): each of the seven shapes at 2/7 %, with
+    /// the typical azimuth noise.
+    pub const EVERY_2: VisionErrors = VisionErrors {
+        azimuth_sigma_deg: 4.0,
+        miss_p: 0.02 / 7.0,
+        spurious_p: 0.02 / 7.0,
+        wrong_count_p: 0.02 / 7.0,
+        spurious_branch_p: 0.02 / 7.0,
+        spurious_end_p: 0.02 / 7.0,
+        wrong_angle_p: 0.02 / 7.0,
+        repeat_p: 0.02 / 7.0,
+    };
 
     /// The error conditions of the examples by name: `none`, `typical`,
     /// `every` (each shape at about 2%, [`VisionErrors::EVERY`]; also
-    /// `all-shapes`), one error alone at three times its typical rate
+    /// `all-shapes`), `every-2` (2% in all, [`VisionErrors::EVERY_2`]),
+    /// one error alone at three times its typical rate
     /// (`miss`, `count`, `spurious`, `noise`, and of `every`'s shapes
     /// `branch`, `dead-end`, `angle`, `twice`), or `heavy`; `None` for
     /// another name.
@@ -109,6 +123,7 @@ impl VisionErrors {
             "none" => alone,
             "typical" => t,
             "every" | "all-shapes" => every,
+            "every-2" => VisionErrors::EVERY_2,
             "miss" => VisionErrors {
                 miss_p: 3.0 * t.miss_p,
                 ..alone
@@ -267,6 +282,25 @@ mod tests {
             let one = VisionErrors::by_name(name).unwrap();
             assert_ne!(one, VisionErrors::NONE, "{name}");
         }
+    }
+
+    #[test]
+    fn every_2_has_every_shape_and_two_percent_in_all() {
+        let e = VisionErrors::by_name("every-2").unwrap();
+        let p = [
+            e.miss_p,
+            e.spurious_p,
+            e.wrong_count_p,
+            e.spurious_branch_p,
+            e.spurious_end_p,
+            e.wrong_angle_p,
+            e.repeat_p,
+        ];
+        assert!(
+            p.iter().all(|p| *p > 0.0 && (*p - p[0]).abs() < 1e-12),
+            "{e:?}"
+        );
+        assert!((p.iter().sum::<f64>() - 0.02).abs() < 1e-9, "{e:?}");
     }
 
     #[test]

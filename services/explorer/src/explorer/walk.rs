@@ -104,11 +104,12 @@ impl Walk {
             "the crossing just left reported again: driving on"
         );
         leg.length_m += dist(r.odom_m, self.at_odom);
-        self.at_odom = r.odom_m;
         let d = Decision::Exit {
             seq: r.seq,
             azimuth_deg: leg.azimuth_deg,
         };
+        self.at_odom = r.odom_m;
+        self.g.spurious_found += 1;
         Some(self.owe(r.seq, d))
     }
 

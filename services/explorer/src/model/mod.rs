@@ -137,6 +137,11 @@ pub struct Graph {
     /// the evidence that vision misses crossings on this run.
     #[serde(default)]
     pub missed_found: u32,
+    /// Spurious reports the map found (a dead end reported on an edge
+    /// driven through, a dead end seen once driven past): the evidence
+    /// that vision reports what is not there on this run.
+    #[serde(default)]
+    pub spurious_found: u32,
 }
 
 impl Graph {
@@ -251,6 +256,14 @@ impl Graph {
         x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
         x.refuted_from
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
+    }
+
+    /// Whether this run has shown vision's errors: a crossing driven
+    /// through unreported, a spurious report, or an exit refuted.
+    pub fn errors_seen(&self) -> bool {
+        self.missed_found > 0
+            || self.spurious_found > 0
+            || self.alive().any(|v| !self.v[v].refuted.is_empty())
     }
 
     pub fn unexplored(&self, v: usize) -> Vec<usize> {

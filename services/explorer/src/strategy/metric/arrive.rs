@@ -27,6 +27,7 @@ impl MetricMap<'_> {
         ];
         let ku = self.slot_or_add(u, leg.azimuth_deg);
         let ku = self.departed_by(u, ku, est);
+        self.passed_dead_end(u, ku, r, est);
         let expected = self.expected(u, ku, est, travelled);
         let v = self.place_arrival(u, est, r, expected, travelled);
         let fresh = self.g.v[v].reports == 0;

@@ -47,6 +47,11 @@ pub struct MetricConfig {
     /// ([`Graph::missed_found`](crate::model::Graph::missed_found)); 0
     /// always.
     pub verify_long_legs_after: u32,
+    /// Before completing, once the run has shown vision's errors
+    /// ([`Graph::errors_seen`](crate::model::Graph::errors_seen)), drive
+    /// again to every dead end seen once: vision may have turned back
+    /// mid-path at an end that is not there.
+    pub verify_dead_ends: bool,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
     /// that loop closures correct the drift of the whole loop.
@@ -96,6 +101,7 @@ impl Default for MetricConfig {
             verify_confidence: 0.0,
             verify_long_legs: 1.7,
             verify_long_legs_after: 0,
+            verify_dead_ends: true,
             relax: true,
             exit_order: ExitOrder::Random,
         }

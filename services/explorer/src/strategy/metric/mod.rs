@@ -171,7 +171,8 @@ impl Strategy for Metric {
 
     fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
         let mut m = MetricMap { g, cfg: &self.cfg };
-        if let Some((w, short_of_m)) = m.short_of_crossing(leg, r, travelled_m) {
+        let short = m.end_on_known_edge(leg, r, travelled_m);
+        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
             return Placed {
                 vertex: w,
                 base_merge: false,
@@ -209,6 +210,12 @@ impl Strategy for Metric {
                 return r;
             }
         }
+        if self.cfg.verify_dead_ends && g.errors_seen() {
+            let r = g.route_to(at, |x| once_seen_dead_end(g, x));
+            if r.is_some() {
+                return r;
+            }
+        }
         if self
             .confidence(g)
             .is_none_or(|c| c >= self.cfg.verify_confidence)
@@ -223,13 +230,19 @@ impl Strategy for Metric {
         g.route_to(at, |x| g.v[x].alive && g.v[x].reports == fewest)
     }
 
+    /// The product over vertices of `1 - p^reports` (no exit unseen),
+    /// times `1 - p` per dead end seen once (vision may have turned back
+    /// at an end that is not there), halved per vertex in doubt.
     fn confidence(&self, g: &Graph) -> Option<f64> {
         let p = self.cfg.report_error_p.clamp(0.0, 1.0);
-        Some(
-            g.alive()
-                .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
-                .product(),
-        )
+        let exits: f64 = g
+            .alive()
+            .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
+            .product();
+        let ends = (1.0 - p).powi(g.alive().filter(|&x| once_seen_dead_end(g, x)).count() as i32);
+        let mut doubted: Vec<usize> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
+        doubted.dedup();
+        Some(exits * ends * 0.5f64.powi(doubted.len() as i32))
     }
 
     /// The map's own contradictions: an explored exit seen in only one of
@@ -295,6 +308,12 @@ impl Strategy for Metric {
         let n = g.v[at].slots.len();
         (n > 0).then(|| rng.gen_range(0..n))
     }
+}
+
+/// Whether `x` is a dead end (not the base) reported only once.
+fn once_seen_dead_end(g: &Graph, x: usize) -> bool {
+    let v = &g.v[x];
+    v.alive && !v.base && v.reports == 1 && v.slots.len() == 1
 }
 
 /// The map as the `default` strategy reads and links it.

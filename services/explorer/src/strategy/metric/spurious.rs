@@ -2,9 +2,12 @@
 //! saw side exits that are not there) leaves, once its side exits are
 //! refuted, a vertex with two exits straight through, which the map
 //! contract never makes a vertex (`vtm_geom::contract`): it is spliced
-//! out of the edge it lies on.
+//! out of the edge it lies on. A dead end reported on an edge already
+//! driven through is spurious (the robot turned back on the edge), and so
+//! is a dead end seen once that a later leg drives past.
 
 use super::MetricMap;
+use crate::strategy::{dist, Leg, Report};
 use vtm_geom::geometry::azimuth_diff_deg;
 
 impl MetricMap<'_> {
@@ -69,6 +72,7 @@ impl MetricMap<'_> {
             b,
             "a vertex straight through with no side exit: spliced out"
         );
+        self.g.spurious_found += 1;
         let vx = &mut self.g.v[x];
         vx.alive = false;
         vx.slots.clear();
@@ -81,5 +85,69 @@ impl MetricMap<'_> {
             .filter(|&k| self.g.v[p].slots[k].to.map(|t| self.g.find(t)) == Some(x));
         let k = it.next()?;
         it.next().is_none().then_some(k)
+    }
+}
+
+impl MetricMap<'_> {
+    /// A dead end reported on a leg along an edge already driven through
+    /// (`u.ku` leads to `t`), farther than the drift gate from `t`: vision
+    /// saw an end that is not there and turned back. The robot is on the
+    /// edge heading back to `u`, as if short of `t` on its way to `u`:
+    /// `t` and the robot's offset from it, the map unchanged.
+    pub(super) fn end_on_known_edge(
+        &mut self,
+        leg: Leg,
+        r: &Report,
+        travelled: f64,
+    ) -> Option<(usize, [f64; 2])> {
+        let ([], Some(_), false) = (r.exits, r.entry, r.base_seen) else {
+            return None;
+        };
+        let u = self.g.find(leg.from);
+        let ku = self
+            .g
+            .slot_near(u, leg.azimuth_deg, self.cfg.precision_deg)?;
+        let t = self.g.find(self.g.v[u].slots[ku].to?);
+        let up = self.g.v[u].pos;
+        let est = [
+            up[0] + r.odom_m[0] - leg.odom_m[0],
+            up[1] + r.odom_m[1] - leg.odom_m[1],
+        ];
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let pt = self.g.v[t].pos;
+        if t == u || self.g.v[t].slots.len() < 2 || dist(pt, est) < gate {
+            return None;
+        }
+        tracing::info!(
+            vertex = t,
+            "a dead end reported on an edge driven through: spurious"
+        );
+        self.g.spurious_found += 1;
+        Some((t, [est[0] - pt[0], est[1] - pt[1]]))
+    }
+
+    /// A leg by `u.ku`, which leads to a dead end `d` seen once, arrived
+    /// at a crossing (exits reported) or farther from `u` than `d` is by
+    /// the drift gate: the dead end was spurious (vision turned back
+    /// mid-path). `d` is removed and `u.ku` is free for this leg.
+    pub(super) fn passed_dead_end(&mut self, u: usize, ku: usize, r: &Report, est: [f64; 2]) {
+        let Some(d) = self.g.v[u].slots[ku].to.map(|t| self.g.find(t)) else {
+            return;
+        };
+        let vd = &self.g.v[d];
+        if d == u || vd.base || vd.reports != 1 || vd.slots.len() != 1 || r.base_seen {
+            return;
+        }
+        let up = self.g.v[u].pos;
+        let gate = self.cfg.r_min_m;
+        if r.exits.is_empty() && dist(up, est) < dist(up, vd.pos) + gate {
+            return;
+        }
+        tracing::info!(vertex = d, "a dead end seen once driven past: spurious");
+        self.g.spurious_found += 1;
+        self.g.v[u].slots[ku].unlink();
+        let vd = &mut self.g.v[d];
+        vd.alive = false;
+        vd.slots.clear();
     }
 }
