@@ -62,7 +62,14 @@ impl Totals {
                 self.correct_flagged += 1;
                 println!("CORRECT FLAGGED {name}: {:?}", doubts(r));
             }
-            (false, false, _) => self.incomplete += 1,
+            (false, false, _) => {
+                self.incomplete += 1;
+                let gave_up: Vec<_> = doubts(r)
+                    .into_iter()
+                    .filter(|d| d.contains("given up"))
+                    .collect();
+                println!("INCOMPLETE {name} after {}: {gave_up:?}", r.traversals);
+            }
             (false, true, true) => self.flagged += 1,
             (false, true, false) => {
                 self.asserted += 1;

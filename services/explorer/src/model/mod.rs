@@ -258,14 +258,6 @@ impl Graph {
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
     }
 
-    /// Whether this run has shown vision's errors: a crossing driven
-    /// through unreported, a spurious report, or an exit refuted.
-    pub fn errors_seen(&self) -> bool {
-        self.missed_found > 0
-            || self.spurious_found > 0
-            || self.alive().any(|v| !self.v[v].refuted.is_empty())
-    }
-
     pub fn unexplored(&self, v: usize) -> Vec<usize> {
         (0..self.v[v].slots.len())
             .filter(|&k| self.v[v].slots[k].to.is_none())

@@ -47,10 +47,10 @@ pub struct MetricConfig {
     /// ([`Graph::missed_found`](crate::model::Graph::missed_found)); 0
     /// always.
     pub verify_long_legs_after: u32,
-    /// Before completing, once the run has shown vision's errors
-    /// ([`Graph::errors_seen`](crate::model::Graph::errors_seen)), drive
-    /// again to every dead end seen once: vision may have turned back
-    /// mid-path at an end that is not there.
+    /// Before completing, once the map has found a spurious report
+    /// ([`Graph::spurious_found`](crate::model::Graph::spurious_found)),
+    /// drive again to every dead end seen once: vision may have turned
+    /// back mid-path at an end that is not there.
     pub verify_dead_ends: bool,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so

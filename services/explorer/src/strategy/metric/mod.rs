@@ -210,7 +210,7 @@ impl Strategy for Metric {
                 return r;
             }
         }
-        if self.cfg.verify_dead_ends && g.errors_seen() {
+        if self.cfg.verify_dead_ends && g.spurious_found > 0 {
             let r = g.route_to(at, |x| once_seen_dead_end(g, x));
             if r.is_some() {
                 return r;

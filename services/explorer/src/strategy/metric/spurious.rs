@@ -7,8 +7,12 @@
 //! is a dead end seen once that a later leg drives past.
 
 use super::MetricMap;
-use crate::strategy::{dist, Leg, Report};
-use vtm_geom::geometry::azimuth_diff_deg;
+use crate::strategy::{dist, vec2, Leg, Report};
+use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
+
+/// A dead end on a known edge lies on the straight way along it: its
+/// bearing from the crossing left within this of the edge's (degrees).
+const ALONG_DEG: f64 = 20.0;
 
 impl MetricMap<'_> {
     /// Splices out every vertex but `keep` (the one the robot is at) that
@@ -107,7 +111,17 @@ impl MetricMap<'_> {
         let ku = self
             .g
             .slot_near(u, leg.azimuth_deg, self.cfg.precision_deg)?;
-        let t = self.g.find(self.g.v[u].slots[ku].to?);
+        let su = &self.g.v[u].slots[ku];
+        let t = self.g.find(su.to?);
+        // Driven and measured, and the only way out of `u` that way.
+        let tol = self.cfg.match_tol_deg;
+        let alone =
+            self.g.v[u].slots.iter().enumerate().all(|(k, s)| {
+                k == ku || azimuth_diff_deg(s.azimuth_deg, leg.azimuth_deg).abs() >= tol
+            });
+        if su.delta_n == 0 || su.through || !alone {
+            return None;
+        }
         let up = self.g.v[u].pos;
         let est = [
             up[0] + r.odom_m[0] - leg.odom_m[0],
@@ -115,7 +129,10 @@ impl MetricMap<'_> {
         ];
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let pt = self.g.v[t].pos;
-        if t == u || self.g.v[t].slots.len() < 2 || dist(pt, est) < gate {
+        let (pu, pe, ptv) = (vec2(up), vec2(est), vec2(pt));
+        let along = dist(up, est) < dist(up, pt)
+            && azimuth_diff_deg(bearing_deg(pu, pe), bearing_deg(pu, ptv)).abs() < ALONG_DEG;
+        if t == u || self.g.v[t].slots.len() < 2 || dist(pt, est) < gate || !along {
             return None;
         }
         tracing::info!(
