@@ -641,10 +641,10 @@ fn default_on_generated_worlds_says_when_its_map_is_wrong() {
 /// crossings; spurious two-way, three- and four-way crossings and dead
 /// ends; wrong exit counts; exits at wrong angles; crossings reported
 /// twice; 4 degrees of azimuth noise) on the same 216 runs in generated
-/// worlds: every shape happens; wrong maps, asserted wrong maps and runs
-/// that reach the simulator's step limit (issue 30 wants none of the last
-/// two) stay within the bars, set at what was measured (the figures are
-/// in the commit that set them).
+/// worlds: every shape happens; no run reaches the simulator's step limit
+/// (the explorer's own bounds end it); wrong maps and asserted wrong maps
+/// stay within the bars, set at what was measured (the figures are in the
+/// commit that set them; issue 30 wants no asserted wrong map).
 #[test]
 fn default_on_generated_worlds_with_every_shape_of_error() {
     let sim = SimConfig::new(VisionErrors::EVERY, OdomDrift::TYPICAL);
@@ -681,10 +681,68 @@ fn default_on_generated_worlds_with_every_shape_of_error() {
 }
 
 /// Bars of [`default_on_generated_worlds_with_every_shape_of_error`]:
-/// regressions, not goals.
-const MAX_WRONG_EVERY: usize = 175;
-const MAX_ASSERTED_EVERY: usize = 28;
-const MAX_UNENDED_EVERY: usize = 71;
+/// regressions, not goals (before the explorer's run budget, spliced
+/// straight vertices, repeats and spurious dead ends: 175 wrong, 28
+/// asserted, 71 runs at the limit).
+const MAX_WRONG_EVERY: usize = 61;
+const MAX_ASSERTED_EVERY: usize = 6;
+const MAX_UNENDED_EVERY: usize = 0;
+
+/// 2% of the reports in all carry an error, spread evenly over the seven
+/// shapes (`every-2`, issue 30's "2% errors of every shape"), on the same
+/// 216 runs: no run reaches the simulator's limit, and wrong and asserted
+/// wrong maps and correct maps flagged stay within bars set at what was
+/// measured.
+#[test]
+fn default_on_generated_worlds_with_two_percent_errors_of_every_shape() {
+    let errors = VisionErrors::by_name("every-2").expect("the every-2 profile");
+    let g = generated(&SimConfig::new(errors, OdomDrift::TYPICAL));
+    eprintln!(
+        "every-2: {} wrong, {} asserted, {} correct doubted, {:.2} m, {} unended",
+        g.wrong.len(),
+        g.asserted.len(),
+        g.false_alarms,
+        g.ratio,
+        g.unended.len()
+    );
+    assert!(g.unended.is_empty(), "{:#?}", g.unended);
+    assert!(g.wrong.len() <= 21, "{:#?}", g.wrong);
+    assert!(g.asserted.len() <= 2, "{:#?}", g.asserted);
+    assert!(
+        g.false_alarms <= 5,
+        "{} correct maps doubted",
+        g.false_alarms
+    );
+}
+
+/// Each of the newer shapes alone at three times its `every` rate
+/// (`branch`, `dead-end`, `angle`, `twice`) on the same 216 runs: every
+/// run ends, and asserted wrong maps stay within bars set at what was
+/// measured (a spurious three- or four-way crossing is spliced out once
+/// its side exits are refuted; a crossing reported twice is driven
+/// through; a spurious dead end on an edge driven through is taken for
+/// one, but a lone one on a path not driven yet, and an exit at a wrong
+/// angle at a crossing seen once, are still asserted).
+#[test]
+fn default_on_generated_worlds_with_each_new_shape_of_error() {
+    for (name, max_asserted) in [("branch", 3), ("dead-end", 28), ("angle", 30), ("twice", 0)] {
+        let errors = VisionErrors::by_name(name).expect("a profile");
+        let g = generated(&SimConfig::new(errors, OdomDrift::TYPICAL));
+        eprintln!(
+            "{name}: {} wrong, {} asserted, {} correct doubted, {:.2} m",
+            g.wrong.len(),
+            g.asserted.len(),
+            g.false_alarms,
+            g.ratio
+        );
+        assert!(g.unended.is_empty(), "{name}: {:#?}", g.unended);
+        assert!(
+            g.asserted.len() <= max_asserted,
+            "{name}: {:#?}",
+            g.asserted
+        );
+    }
+}
 
 /// Against the oracle (`vtm_tests::oracle`, the shortest walk that covers
 /// every path): on generated rings with a dead-end spoke at every ring
