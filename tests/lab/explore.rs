@@ -675,18 +675,16 @@ fn default_on_generated_worlds_with_every_shape_of_error() {
             g.events
         );
     }
-    assert!(g.unended.len() <= MAX_UNENDED_EVERY, "{:#?}", g.unended);
+    assert!(g.unended.is_empty(), "{:#?}", g.unended);
     assert!(g.wrong.len() <= MAX_WRONG_EVERY, "{:#?}", g.wrong);
     assert!(g.asserted.len() <= MAX_ASSERTED_EVERY, "{:#?}", g.asserted);
 }
 
 /// Bars of [`default_on_generated_worlds_with_every_shape_of_error`]:
-/// regressions, not goals (before the explorer's run budget, spliced
-/// straight vertices, repeats and spurious dead ends: 175 wrong, 28
-/// asserted, 71 runs at the limit).
+/// regressions, not goals (the figures before and after are in the
+/// commits that set them).
 const MAX_WRONG_EVERY: usize = 61;
 const MAX_ASSERTED_EVERY: usize = 6;
-const MAX_UNENDED_EVERY: usize = 0;
 
 /// 2% of the reports in all carry an error, spread evenly over the seven
 /// shapes (`every-2`, issue 30's "2% errors of every shape"), on the same

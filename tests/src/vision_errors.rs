@@ -287,7 +287,7 @@ mod tests {
     #[test]
     fn every_2_has_every_shape_and_two_percent_in_all() {
         let e = VisionErrors::by_name("every-2").unwrap();
-        let p = [
+        let ps = [
             e.miss_p,
             e.spurious_p,
             e.wrong_count_p,
@@ -297,10 +297,10 @@ mod tests {
             e.repeat_p,
         ];
         assert!(
-            p.iter().all(|p| *p > 0.0 && (*p - p[0]).abs() < 1e-12),
+            ps.iter().all(|p| *p > 0.0 && (*p - ps[0]).abs() < 1e-12),
             "{e:?}"
         );
-        assert!((p.iter().sum::<f64>() - 0.02).abs() < 1e-9, "{e:?}");
+        assert!((ps.iter().sum::<f64>() - 0.02).abs() < 1e-9, "{e:?}");
     }
 
     #[test]

@@ -35,9 +35,9 @@ pub const ROUTE_LEGS_MIN: u32 = 20;
 /// ever had) before the run is given up: `STALE_MIN` plus
 /// `STALE_PER_VERTEX` per known vertex. Vision errors can keep an
 /// exploration busy for ever (spurious crossings opening exits that lead
-/// nowhere, a crossing mapped twice routed between): before this bound, 71
-/// of 216 runs in generated worlds with every shape of error reached the
-/// graph simulator's limit of 2000 reports.
+/// nowhere, a crossing mapped twice routed between): before this bound,
+/// runs in generated worlds with every shape of error reached the graph
+/// simulator's limit of reports.
 pub const STALE_MIN: u32 = 40;
 pub const STALE_PER_VERTEX: u32 = 4;
 /// Reports in all before the run is given up: `BUDGET_MIN` plus
