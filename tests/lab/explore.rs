@@ -683,8 +683,8 @@ fn default_on_generated_worlds_with_every_shape_of_error() {
 /// Bars of [`default_on_generated_worlds_with_every_shape_of_error`]:
 /// regressions, not goals (the figures before and after are in the
 /// commits that set them).
-const MAX_WRONG_EVERY: usize = 61;
-const MAX_ASSERTED_EVERY: usize = 6;
+const MAX_WRONG_EVERY: usize = 58;
+const MAX_ASSERTED_EVERY: usize = 2;
 
 /// 2% of the reports in all carry an error, spread evenly over the seven
 /// shapes (`every-2`, issue 30's "2% errors of every shape"), on the same
@@ -704,10 +704,10 @@ fn default_on_generated_worlds_with_two_percent_errors_of_every_shape() {
         g.unended.len()
     );
     assert!(g.unended.is_empty(), "{:#?}", g.unended);
-    assert!(g.wrong.len() <= 21, "{:#?}", g.wrong);
-    assert!(g.asserted.len() <= 2, "{:#?}", g.asserted);
+    assert!(g.wrong.len() <= 16, "{:#?}", g.wrong);
+    assert!(g.asserted.len() <= 1, "{:#?}", g.asserted);
     assert!(
-        g.false_alarms <= 5,
+        g.false_alarms <= 9,
         "{} correct maps doubted",
         g.false_alarms
     );
@@ -719,11 +719,12 @@ fn default_on_generated_worlds_with_two_percent_errors_of_every_shape() {
 /// measured (a spurious three- or four-way crossing is spliced out once
 /// its side exits are refuted; a crossing reported twice is driven
 /// through; a spurious dead end on an edge driven through is taken for
-/// one, but a lone one on a path not driven yet, and an exit at a wrong
-/// angle at a crossing seen once, are still asserted).
+/// one, and a dead end seen once is driven to again when the run found
+/// a spurious report or its edge is short; an exit at a wrong angle at a
+/// crossing seen once is still asserted).
 #[test]
 fn default_on_generated_worlds_with_each_new_shape_of_error() {
-    for (name, max_asserted) in [("branch", 3), ("dead-end", 28), ("angle", 30), ("twice", 0)] {
+    for (name, max_asserted) in [("branch", 3), ("dead-end", 5), ("angle", 30), ("twice", 0)] {
         let errors = VisionErrors::by_name(name).expect("a profile");
         let g = generated(&SimConfig::new(errors, OdomDrift::TYPICAL));
         eprintln!(

@@ -47,10 +47,12 @@ pub struct MetricConfig {
     /// ([`Graph::missed_found`](crate::model::Graph::missed_found)); 0
     /// always.
     pub verify_long_legs_after: u32,
-    /// Before completing, once the map has found a spurious report
-    /// ([`Graph::spurious_found`](crate::model::Graph::spurious_found)),
-    /// drive again to every dead end seen once: vision may have turned
-    /// back mid-path at an end that is not there.
+    /// Before completing, drive again to every dead end seen once whose
+    /// edge is short (under 0.6 of the median edge), and once the map has
+    /// found a spurious report
+    /// ([`Graph::spurious_found`](crate::model::Graph::spurious_found))
+    /// to every dead end seen once: vision may have turned back mid-path
+    /// at an end that is not there.
     pub verify_dead_ends: bool,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so

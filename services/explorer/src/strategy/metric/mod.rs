@@ -210,8 +210,13 @@ impl Strategy for Metric {
                 return r;
             }
         }
-        if self.cfg.verify_dead_ends && g.spurious_found > 0 {
-            let r = g.route_to(at, |x| once_seen_dead_end(g, x));
+        if self.cfg.verify_dead_ends {
+            let short = self.short_dead_ends(g);
+            let r = if g.spurious_found > 0 {
+                g.route_to(at, |x| once_seen_dead_end(g, x))
+            } else {
+                g.route_to(at, |x| short.contains(&x))
+            };
             if r.is_some() {
                 return r;
             }
