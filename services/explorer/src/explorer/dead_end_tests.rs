@@ -245,3 +245,28 @@ fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
     let e2 = Explorer::from_state_json(&e.to_state_json().unwrap()).unwrap();
     assert_eq!(e2.at_vertex(), Some(u));
 }
+
+/// A state written before the run budget, the spurious-report count and
+/// the dead-end verification existed loads, with them at their defaults.
+#[test]
+fn a_state_without_the_budget_fields_loads() {
+    let mut e = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 2);
+    e.on_crossing(&obs(1, &[0.0, 90.0], 180.0, [0.0, 0.0]));
+    let mut v: serde_json::Value = serde_json::from_str(&e.to_state_json().unwrap()).unwrap();
+    for key in ["explored_max", "stale", "failed_at"] {
+        assert!(
+            v["walk"].as_object_mut().unwrap().remove(key).is_some(),
+            "{key}"
+        );
+    }
+    assert!(v["walk"]["g"]
+        .as_object_mut()
+        .unwrap()
+        .remove("spurious_found")
+        .is_some());
+    let cfg = v["strategy"]["Default"]["cfg"].as_object_mut().unwrap();
+    assert!(cfg.remove("verify_dead_ends").is_some());
+    let back = Explorer::from_state_json(&v.to_string()).unwrap();
+    assert_eq!(back.map(), e.map());
+    assert_eq!(back.config(), e.config());
+}
