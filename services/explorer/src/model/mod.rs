@@ -137,6 +137,11 @@ pub struct Graph {
     /// the evidence that vision misses crossings on this run.
     #[serde(default)]
     pub missed_found: u32,
+    /// Spurious reports the map found (a dead end reported on an edge
+    /// driven through, a dead end seen once driven past): the evidence
+    /// that vision reports what is not there on this run.
+    #[serde(default)]
+    pub spurious_found: u32,
 }
 
 impl Graph {

@@ -27,6 +27,7 @@ impl MetricMap<'_> {
         ];
         let ku = self.slot_or_add(u, leg.azimuth_deg);
         let ku = self.departed_by(u, ku, est);
+        self.passed_dead_end(u, ku, r, est);
         let expected = self.expected(u, ku, est, travelled);
         let v = self.place_arrival(u, est, r, expected, travelled);
         let fresh = self.g.v[v].reports == 0;
@@ -167,6 +168,7 @@ impl MetricMap<'_> {
         self.split_through(v);
         self.dedupe_slots(v);
         self.dedupe_slots(u);
+        self.splice_straight(v);
         if self.cfg.relax {
             let anchor = self.g.base.unwrap_or(0);
             self.g.relax(self.g.find(anchor));
