@@ -13,7 +13,7 @@
 mod check;
 mod frames;
 
-pub use check::{HarnessReport, ReportCheck};
+pub use check::{visits, HarnessReport, ReportCheck, Visit, VISIT_ENTER_M, VISIT_LEAVE_M};
 pub use frames::{FrameSource, GtRenderer};
 
 use check::{check_report, first_step_to_untaken};
@@ -67,6 +67,8 @@ pub struct HarnessOptions {
     pub odom_reset_every_frames: u64,
     /// With `odom_reset_every_frames`: a new session each time (else the same).
     pub odom_reset_new_session: bool,
+    /// Record the robot's true track in [`HarnessReport::track`].
+    pub record_track: bool,
 }
 
 impl Default for HarnessOptions {
@@ -89,6 +91,7 @@ impl Default for HarnessOptions {
             restart_gap_frames: 5,
             odom_reset_every_frames: 0,
             odom_reset_new_session: true,
+            record_track: false,
         }
     }
 }
@@ -264,6 +267,10 @@ impl<'a> Loop<'a> {
         }
         self.drive(out.steering.forward_mps, out.steering.turn_rate_radps);
         self.rep.frames += 1;
+        if self.opts.record_track {
+            let p = self.robot.true_pose();
+            self.rep.track.push((self.t, [p.east_m, p.north_m]));
+        }
         self.track_truth() && self.watch_stall(out.steering.mode, &out.fault)
     }
 
@@ -470,12 +477,12 @@ impl<'a> Loop<'a> {
             .min_by(|a, b| a.1.total_cmp(&b.1));
         if let Some((ci, d)) = near {
             match tr.visit.as_mut() {
-                None if d < 6.0 => tr.visit = Some((ci, d < 1.0, false)),
+                None if d < VISIT_ENTER_M => tr.visit = Some((ci, d < 1.0, false)),
                 Some(v) if v.0 == ci && d < 1.0 => v.1 = true,
                 _ => {}
             }
             if let Some((k, reached, reported)) = tr.visit {
-                if (world.crossings[k].at - p).norm() > 6.5 {
+                if (world.crossings[k].at - p).norm() > VISIT_LEAVE_M {
                     if reached {
                         self.rep.visits += 1;
                         self.rep.recognised += reported as usize;

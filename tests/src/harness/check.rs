@@ -11,6 +11,8 @@ use vtm_world::World;
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReportCheck {
     pub time_s: f64,
+    /// The robot's true position when reporting, `[east, north]` m.
+    pub position_m: [f64; 2],
     /// The true crossing (None: a false crossing, no crossing near).
     pub crossing: Option<usize>,
     /// Distance of the robot from the true centre when reporting, m.
@@ -63,6 +65,9 @@ pub struct HarnessReport {
     pub restarts: u32,
     /// Odometry restarts at zero.
     pub odom_resets: u32,
+    /// The robot's true track, `(time s, [east, north] m)` per frame, when
+    /// [`super::HarnessOptions::record_track`] asks for it.
+    pub track: Vec<(f64, [f64; 2])>,
 }
 
 impl HarnessReport {
@@ -125,6 +130,58 @@ impl HarnessReport {
     }
 }
 
+/// The robot comes this near a point (m) to begin a visit of it, and leaves
+/// this far (m) to end it: the harness's crossing visits and [`passes`].
+pub const VISIT_ENTER_M: f64 = 6.0;
+pub const VISIT_LEAVE_M: f64 = 6.5;
+
+/// One visit of the robot to a point of the world: from coming within
+/// [`VISIT_ENTER_M`] of it to leaving beyond [`VISIT_LEAVE_M`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Visit {
+    pub enter_s: f64,
+    /// The end of the visit (the track's end if the robot never left).
+    pub leave_s: f64,
+    /// The robot's closest approach to the point, m.
+    pub closest_m: f64,
+}
+
+impl Visit {
+    /// Whether a report made at `time_s` was made during this visit.
+    pub fn holds(&self, time_s: f64) -> bool {
+        (self.enter_s..=self.leave_s).contains(&time_s)
+    }
+}
+
+/// The visits of a recorded track ([`HarnessReport::track`]) to `point`.
+pub fn visits(track: &[(f64, [f64; 2])], point: [f64; 2]) -> Vec<Visit> {
+    let mut out = Vec::new();
+    let mut open: Option<Visit> = None;
+    for &(t, p) in track {
+        let d = (p[0] - point[0]).hypot(p[1] - point[1]);
+        match open.as_mut() {
+            None if d < VISIT_ENTER_M => {
+                open = Some(Visit {
+                    enter_s: t,
+                    leave_s: t,
+                    closest_m: d,
+                })
+            }
+            Some(v) if d > VISIT_LEAVE_M => {
+                out.push(*v);
+                open = None;
+            }
+            Some(v) => {
+                v.leave_s = t;
+                v.closest_m = v.closest_m.min(d);
+            }
+            None => {}
+        }
+    }
+    out.extend(open);
+    out
+}
+
 /// The path to leave `from` by to reach, in the fewest crossings, one that
 /// still has an exit not taken.
 pub(super) fn first_step_to_untaken(
@@ -171,6 +228,7 @@ pub(super) fn check_report(
         .unwrap_or((0, f64::INFINITY));
     let mut c = ReportCheck {
         time_s: t,
+        position_m: [p.x, p.y],
         crossing: None,
         centre_error_m: d,
         reported: r.exits_azimuth_deg.clone(),

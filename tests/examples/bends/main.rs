@@ -1,0 +1,246 @@
+//! Vision's reports at a point X where the path turns, against the turn:
+//! the measurement behind the map contract (`vtm_geom::contract`).
+//!
+//! `cargo run --release -p vtm-tests --example bends -- [--seeds N] [--step DEG] [--sweep crossing|kink|both] [--write docs/vision/bends.md]`
+//!
+//! Each world is a dead end A (the base), a point X and a dead end B
+//! (`worlds`): in the *crossing* sweep X is a crossing of two paths, in the
+//! *kink* sweep a via point of the one path A-B (no crossing drawn). The
+//! robot starts on A-X toward X, passes X, turns at B, passes X again and
+//! turns at A. The path turns at X by 0, 5, ..., 90 degrees (left or right
+//! by seed), with widths 0.8, 1.5, 2.5 and 4 m, along a straight or a curved
+//! (an arc of 10 m radius) approach A-X, and `--seeds` seeds (renderer,
+//! compass noise). GeNav runs in closed loop (`vtm_tests::harness`, true
+//! pose, 1 degree of compass noise).
+//!
+//! A pass of X is a visit of the harness's (`harness::visits`: from coming
+//! within 6 m of X to leaving beyond 6.5 m) in which the robot came within
+//! [`PASS_M`] of X; X is reported in a pass when GeNav made a crossing
+//! report during the visit. A report outside every visit of X that is not a
+//! dead end's report at A or B is a false report. Prints, and with
+//! `--write` writes as a docs page, per sweep the share of passes reported
+//! per turn and width, the false reports, the reports' distance from X and
+//! (crossing sweep) how many gave X's two exits right (within 15 degrees).
+
+mod page;
+mod worlds;
+
+use rayon::prelude::*;
+use std::path::PathBuf;
+use std::time::Instant;
+use vtm_tests::harness::{run, visits, FrameSource, HarnessOptions};
+use vtm_vision::VisionConfig;
+use vtm_world::{CameraModel, Pose2};
+use worlds::{world_of, Case, Sweep, X_AT};
+
+const WIDTHS_M: [f64; 4] = [0.8, 1.5, 2.5, 4.0];
+/// A visit of X is a pass when the robot comes this near X's centre, m.
+const PASS_M: f64 = 3.0;
+
+/// The real renderer, drawing only the pixels GeNav reads.
+struct Sim(vtm_render::Renderer, vtm_render::PixelRuns);
+impl FrameSource for Sim {
+    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
+        if self.0.render_pixels_into(pose, seq, &self.1, out).is_err() {
+            self.0.render_into(pose, seq, out);
+        }
+    }
+}
+
+/// What the runs of one case (or a group of cases) saw.
+#[derive(Debug, Default, Clone)]
+pub struct Tally {
+    pub passes: usize,
+    /// Passes of X with a report.
+    pub reported: usize,
+    /// Passes of X with more than one report.
+    pub twice: usize,
+    /// Reports at X: the robot's distance from X, m.
+    pub dist_m: Vec<f64>,
+    /// Reports at X with X's exits right (crossing sweep).
+    pub exits_ok: usize,
+    pub false_reports: usize,
+    pub lost: usize,
+    pub runs: usize,
+    pub wall_s: f64,
+    pub sim_s: f64,
+}
+
+impl Tally {
+    pub fn add(&mut self, o: &Tally) {
+        self.passes += o.passes;
+        self.reported += o.reported;
+        self.twice += o.twice;
+        self.dist_m.extend(&o.dist_m);
+        self.exits_ok += o.exits_ok;
+        self.false_reports += o.false_reports;
+        self.lost += o.lost;
+        self.runs += o.runs;
+        self.wall_s += o.wall_s;
+        self.sim_s += o.sim_s;
+    }
+    pub fn share(&self) -> f64 {
+        self.reported as f64 / self.passes.max(1) as f64
+    }
+}
+
+/// Runs one case and tallies what happened at X and away from it.
+fn run_case(c: &Case, camera: &CameraModel, cfg: &VisionConfig) -> Tally {
+    let started = Instant::now();
+    let world = world_of(c);
+    let r = vtm_render::Renderer::new(&world, camera, c.seed);
+    let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
+    let mut src = Sim(r, runs);
+    let opts = HarnessOptions {
+        max_time_s: 260.0,
+        seed: c.seed,
+        record_track: true,
+        ..Default::default()
+    };
+    let rep = run(&world, camera, cfg, &mut src, &opts);
+    let mut t = Tally {
+        lost: usize::from(rep.lost.is_some()),
+        runs: 1,
+        ..Default::default()
+    };
+    let at_x = visits(&rep.track, X_AT);
+    let mut in_visit = vec![0usize; at_x.len()];
+    let x = world.crossing_index("X");
+    for ch in &rep.checks {
+        let Some(v) = at_x.iter().position(|v| v.holds(ch.time_s)) else {
+            let at_end = ch.crossing.is_some() && ch.crossing != x && ch.dead_end_ok;
+            t.false_reports += usize::from(!at_end);
+            continue;
+        };
+        in_visit[v] += 1;
+        t.dist_m
+            .push((ch.position_m[0] - X_AT[0]).hypot(ch.position_m[1] - X_AT[1]));
+        let right = ch.crossing.is_some()
+            && ch.crossing == x
+            && ch.missing == 0
+            && ch.extra == 0
+            && ch.errors_deg.iter().all(|e| *e <= 15.0);
+        t.exits_ok += usize::from(right);
+    }
+    for (v, n) in at_x.iter().zip(&in_visit) {
+        if v.closest_m < PASS_M || *n > 0 {
+            t.passes += 1;
+            t.reported += usize::from(*n > 0);
+            t.twice += usize::from(*n > 1);
+        }
+    }
+    t.wall_s = started.elapsed().as_secs_f64();
+    t.sim_s = rep.sim_time_s;
+    if let Some(why) = &rep.lost {
+        eprintln!("{c:?}: lost: {why}");
+    }
+    t
+}
+
+/// The command line.
+struct Args {
+    seeds: u64,
+    step: usize,
+    sweeps: Vec<Sweep>,
+    /// Only these widths (all when empty), for timing a few cases.
+    widths: Vec<f64>,
+    write: Option<PathBuf>,
+}
+
+fn args() -> Args {
+    let mut a = Args {
+        seeds: 2,
+        step: 5,
+        sweeps: vec![Sweep::Crossing, Sweep::Kink],
+        widths: Vec::new(),
+        write: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(arg) = it.next() {
+        match arg.as_str() {
+            "--seeds" => a.seeds = it.next().and_then(|s| s.parse().ok()).unwrap_or(a.seeds),
+            "--step" => a.step = it.next().and_then(|s| s.parse().ok()).unwrap_or(a.step),
+            "--width" => a
+                .widths
+                .extend(it.next().and_then(|s| s.parse::<f64>().ok())),
+            "--write" => a.write = it.next().map(PathBuf::from),
+            "--sweep" => {
+                a.sweeps = match it.next().as_deref() {
+                    Some("crossing") => vec![Sweep::Crossing],
+                    Some("kink") => vec![Sweep::Kink],
+                    _ => vec![Sweep::Crossing, Sweep::Kink],
+                }
+            }
+            other => {
+                eprintln!("unknown argument {other:?}; see the example's doc comment");
+                std::process::exit(2)
+            }
+        }
+    }
+    a
+}
+
+fn main() {
+    let a = args();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
+    let cfg = VisionConfig::default();
+    let turns: Vec<f64> = (0..=90).step_by(a.step.max(1)).map(|t| t as f64).collect();
+    let mut cases = Vec::new();
+    for &sweep in &a.sweeps {
+        for &turn_deg in &turns {
+            for &width_m in WIDTHS_M
+                .iter()
+                .filter(|w| a.widths.is_empty() || a.widths.contains(w))
+            {
+                for curved in [false, true] {
+                    for seed in 1..=a.seeds {
+                        cases.push(Case {
+                            sweep,
+                            turn_deg,
+                            width_m,
+                            curved,
+                            seed,
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let started = Instant::now();
+    let tallies: Vec<(Case, Tally)> = cases
+        .par_iter()
+        .map(|c| {
+            let t = run_case(c, &camera, &cfg);
+            eprintln!(
+                "{:?} turn {} width {} curved {} seed {}: {}/{} reported, {} twice, {} false, \
+                 {:.0} s simulated in {:.0} s",
+                c.sweep,
+                c.turn_deg,
+                c.width_m,
+                c.curved,
+                c.seed,
+                t.reported,
+                t.passes,
+                t.twice,
+                t.false_reports,
+                t.sim_s,
+                t.wall_s
+            );
+            (*c, t)
+        })
+        .collect();
+    let wall_s = started.elapsed().as_secs_f64();
+    let text = page::page(&a.sweeps, &turns, &tallies, a.seeds, a.step, wall_s);
+    print!("{text}");
+    if let Some(p) = a.write {
+        std::fs::write(&p, &text).unwrap_or_else(|e| {
+            eprintln!("cannot write {}: {e}", p.display());
+            std::process::exit(2)
+        });
+        eprintln!("wrote {}", p.display());
+    }
+}

@@ -1,0 +1,130 @@
+//! The sweep's results as a Markdown page.
+
+use crate::worlds::{Case, Sweep};
+use crate::{Tally, WIDTHS_M};
+use std::fmt::Write as _;
+use vtm_vision::VisionConfig;
+
+/// The cases of `sweep` at `turn` (and `width`, when given), summed.
+fn cell(tallies: &[(Case, Tally)], sweep: Sweep, turn: f64, width: Option<f64>) -> Tally {
+    let mut t = Tally::default();
+    for (c, o) in tallies {
+        if c.sweep == sweep && c.turn_deg == turn && width.is_none_or(|w| w == c.width_m) {
+            t.add(o);
+        }
+    }
+    t
+}
+
+/// The whole page: the command, one table per sweep, what each gives.
+pub fn page(
+    sweeps: &[Sweep],
+    turns: &[f64],
+    tallies: &[(Case, Tally)],
+    seeds: u64,
+    step: usize,
+    wall_s: f64,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Vision's reports where the path turns\n");
+    let runs = tallies.len();
+    let _ = writeln!(
+        s,
+        "Written by `cargo run --release -p vtm-tests --example bends -- --seeds {seeds} --step {step} \
+         --write docs/vision/bends.md` at commit {} (GeNav defaults, `through_tol_deg` = {}): \
+         {runs} runs, {:.0} min of wall time. Each world is a dead end A, a point X where the path \
+         turns, and a dead end B, legs of 12 m; the robot passes X from A's side and again from B's. \
+         Each cell: passes of X that GeNav reported / all passes of X (a pass: the harness's visit of \
+         X, within 6 m of it until beyond 6.5 m, coming within 3 m of its centre; reported: a crossing \
+         report during the visit), straight and curved approach, {seeds} seeds. *False*: reports outside \
+         every visit of X other than the dead ends' own. *Twice*: passes with two reports or more.\n",
+        env!("VTM_BUILD_COMMIT"),
+        VisionConfig::default().through_tol_deg,
+        wall_s / 60.0,
+    );
+    for &sweep in sweeps {
+        s.push_str(&table(sweep, turns, tallies));
+    }
+    s
+}
+
+/// One sweep's table and the thresholds it gives.
+fn table(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
+    let mut s = String::new();
+    let title = match sweep {
+        Sweep::Crossing => "## X a crossing of two paths (the path turns there)\n",
+        Sweep::Kink => "## X a via point of one path (the path kinks there, no crossing)\n",
+    };
+    let _ = writeln!(s, "{title}");
+    let _ = write!(s, "| turn (deg) |");
+    for w in WIDTHS_M {
+        let _ = write!(s, " {w} m |");
+    }
+    let _ = writeln!(
+        s,
+        " all | twice | false | mean dist (m) | exits right | lost runs |"
+    );
+    let _ = writeln!(s, "|---:|{}", "---:|".repeat(WIDTHS_M.len() + 6));
+    for &turn in turns {
+        let _ = write!(s, "| {turn:.0} |");
+        for w in WIDTHS_M {
+            let c = cell(tallies, sweep, turn, Some(w));
+            let _ = write!(s, " {}/{} |", c.reported, c.passes);
+        }
+        let all = cell(tallies, sweep, turn, None);
+        let mean = if all.dist_m.is_empty() {
+            "-".to_string()
+        } else {
+            format!(
+                "{:.2}",
+                all.dist_m.iter().sum::<f64>() / all.dist_m.len() as f64
+            )
+        };
+        let exits = match sweep {
+            Sweep::Crossing => format!("{}/{}", all.exits_ok, all.dist_m.len()),
+            Sweep::Kink => "-".to_string(),
+        };
+        let _ = writeln!(
+            s,
+            " {:.0}% | {} | {} | {mean} | {exits} | {} |",
+            100.0 * all.share(),
+            all.twice,
+            all.false_reports,
+            all.lost
+        );
+    }
+    s.push_str(&thresholds(sweep, turns, tallies));
+    s
+}
+
+/// What the table gives: the smallest turn from which every width is
+/// reported at least 99% of the time (at every larger turn too), and the
+/// largest turn up to which every width is reported at most 1%.
+fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
+    let share = |t: f64, w: f64| cell(tallies, sweep, t, Some(w)).share();
+    let lo = |t: f64| WIDTHS_M.iter().map(|&w| share(t, w)).fold(1.0, f64::min);
+    let hi = |t: f64| WIDTHS_M.iter().map(|&w| share(t, w)).fold(0.0, f64::max);
+    let x = turns
+        .iter()
+        .copied()
+        .find(|&t| turns.iter().filter(|&&u| u >= t).all(|&u| lo(u) >= 0.99));
+    let g = turns.iter().copied().take_while(|&t| hi(t) <= 0.01).last();
+    let show = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.0} deg"));
+    let c = vtm_geom::contract::VERTEX_MIN_TURN_DEG;
+    let b = vtm_geom::contract::BEND_MAX_TURN_DEG;
+    let k = vtm_geom::contract::VIA_MAX_TURN_DEG;
+    match sweep {
+        Sweep::Crossing => format!(
+            "\nEvery width reported at least 99% of the time from a turn of {} on, at most 1% up to \
+             a turn of {}. The contract (`vtm_geom::contract`) has `VERTEX_MIN_TURN_DEG` = {c} and \
+             `BEND_MAX_TURN_DEG` = {b}.\n\n",
+            show(x),
+            show(g),
+        ),
+        Sweep::Kink => format!(
+            "\nEvery width's kink reported at most 1% of the time up to a kink of {}. The contract \
+             has `VIA_MAX_TURN_DEG` = {k}.\n\n",
+            show(g),
+        ),
+    }
+}
