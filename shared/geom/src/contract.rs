@@ -22,6 +22,10 @@ pub const VERTEX_MIN_TURN_DEG: f64 = 45.0;
 /// edge and must not be a vertex.
 pub const BEND_MAX_TURN_DEG: f64 = 25.0;
 
+/// Largest turn (degrees) of a path at a via point: a sharper kink is
+/// refused by the loader (vision may take it for a crossing).
+pub const VIA_MAX_TURN_DEG: f64 = 20.0;
+
 /// What the contract makes of a crossing of two paths.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TwoPathKind {
