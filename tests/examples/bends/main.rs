@@ -1,7 +1,11 @@
 //! Vision's reports at a point X where the path turns, against the turn:
 //! the measurement behind the map contract (`vtm_geom::contract`).
 //!
-//! `cargo run --release -p vtm-tests --example bends -- [--seeds N] [--step DEG] [--sweep crossing|kink|both] [--write docs/vision/bends.md]`
+//! `cargo run --release -p vtm-tests --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--log FILE] [--write docs/vision/bends.md]`
+//!
+//! With `--log`, every finished case is appended to FILE as a JSON line and
+//! cases already there are not run again (a run cut short resumes); the
+//! page is made from every case of the log that the arguments select.
 //!
 //! Each world is a dead end A (the base), a point X and a dead end B
 //! (`worlds`): in the *crossing* sweep X is a crossing of two paths, in the
@@ -17,7 +21,9 @@
 //! within 6 m of X to leaving beyond 6.5 m) in which the robot came within
 //! [`PASS_M`] of X; X is reported in a pass when GeNav made a crossing
 //! report during the visit. A report outside every visit of X that is not a
-//! dead end's report at A or B is a false report. Prints, and with
+//! dead end's report (no exits) during a visit of A or B is a false report.
+//! Cases run coarse turns first (0, 90, 45, ...), so a run cut short has
+//! the whole range. Prints, and with
 //! `--write` writes as a docs page, per sweep the share of passes reported
 //! per turn and width, the false reports, the reports' distance from X and
 //! (crossing sweep) how many gave X's two exits right (within 15 degrees).
@@ -26,7 +32,10 @@ mod page;
 mod worlds;
 
 use rayon::prelude::*;
+use std::io::Write as _;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 use vtm_tests::harness::{run, visits, FrameSource, HarnessOptions};
 use vtm_vision::VisionConfig;
@@ -48,7 +57,7 @@ impl FrameSource for Sim {
 }
 
 /// What the runs of one case (or a group of cases) saw.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Tally {
     pub passes: usize,
     /// Passes of X with a report.
@@ -104,11 +113,16 @@ fn run_case(c: &Case, camera: &CameraModel, cfg: &VisionConfig) -> Tally {
         ..Default::default()
     };
     let at_x = visits(&rep.track, X_AT);
+    let ends: Vec<_> = [0, world.crossings.len() - 1]
+        .iter()
+        .map(|&c| world.crossings[c].at)
+        .flat_map(|p| visits(&rep.track, [p.x, p.y]))
+        .collect();
     let mut in_visit = vec![0usize; at_x.len()];
     let x = world.crossing_index("X");
     for ch in &rep.checks {
         let Some(v) = at_x.iter().position(|v| v.holds(ch.time_s)) else {
-            let at_end = ch.crossing.is_some() && ch.crossing != x && ch.dead_end_ok;
+            let at_end = ch.reported.is_empty() && ends.iter().any(|v| v.holds(ch.time_s));
             t.false_reports += usize::from(!at_end);
             continue;
         };
@@ -141,9 +155,11 @@ fn run_case(c: &Case, camera: &CameraModel, cfg: &VisionConfig) -> Tally {
 struct Args {
     seeds: u64,
     step: usize,
+    turns: Vec<f64>,
     sweeps: Vec<Sweep>,
     /// Only these widths (all when empty), for timing a few cases.
     widths: Vec<f64>,
+    log: Option<PathBuf>,
     write: Option<PathBuf>,
 }
 
@@ -151,8 +167,10 @@ fn args() -> Args {
     let mut a = Args {
         seeds: 2,
         step: 5,
+        turns: Vec::new(),
         sweeps: vec![Sweep::Crossing, Sweep::Kink],
         widths: Vec::new(),
+        log: None,
         write: None,
     };
     let mut it = std::env::args().skip(1);
@@ -160,9 +178,14 @@ fn args() -> Args {
         match arg.as_str() {
             "--seeds" => a.seeds = it.next().and_then(|s| s.parse().ok()).unwrap_or(a.seeds),
             "--step" => a.step = it.next().and_then(|s| s.parse().ok()).unwrap_or(a.step),
+            "--turns" => {
+                let list = it.next().unwrap_or_default();
+                a.turns = list.split(',').filter_map(|t| t.parse().ok()).collect();
+            }
             "--width" => a
                 .widths
                 .extend(it.next().and_then(|s| s.parse::<f64>().ok())),
+            "--log" => a.log = it.next().map(PathBuf::from),
             "--write" => a.write = it.next().map(PathBuf::from),
             "--sweep" => {
                 a.sweeps = match it.next().as_deref() {
@@ -177,28 +200,35 @@ fn args() -> Args {
             }
         }
     }
+    if a.turns.is_empty() {
+        a.turns = (0..=90).step_by(a.step.max(1)).map(|t| t as f64).collect();
+    }
     a
 }
 
-fn main() {
-    let a = args();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
-        eprintln!("{e}");
-        std::process::exit(2)
-    });
-    let cfg = VisionConfig::default();
-    let turns: Vec<f64> = (0..=90).step_by(a.step.max(1)).map(|t| t as f64).collect();
-    let mut cases = Vec::new();
-    for &sweep in &a.sweeps {
-        for &turn_deg in &turns {
+/// The cases the arguments select, coarse turns first: each turn ranked by
+/// how finely it halves the range (0 and 90, then 45, then 20 and 70, ...).
+fn cases(a: &Args) -> Vec<Case> {
+    let rank = |t: f64| {
+        (0..8)
+            .find(|&k| {
+                let q = 90.0 / 2f64.powi(k);
+                ((t / q).round() * q - t).abs() < 2.6
+            })
+            .unwrap_or(8)
+    };
+    let mut turns = a.turns.clone();
+    turns.sort_by_key(|&t| (rank(t), t as i64));
+    let mut out = Vec::new();
+    for &turn_deg in &turns {
+        for &sweep in &a.sweeps {
             for &width_m in WIDTHS_M
                 .iter()
                 .filter(|w| a.widths.is_empty() || a.widths.contains(w))
             {
                 for curved in [false, true] {
                     for seed in 1..=a.seeds {
-                        cases.push(Case {
+                        out.push(Case {
                             sweep,
                             turn_deg,
                             width_m,
@@ -210,31 +240,94 @@ fn main() {
             }
         }
     }
-    let started = Instant::now();
-    let tallies: Vec<(Case, Tally)> = cases
-        .par_iter()
-        .map(|c| {
-            let t = run_case(c, &camera, &cfg);
-            eprintln!(
-                "{:?} turn {} width {} curved {} seed {}: {}/{} reported, {} twice, {} false, \
+    out
+}
+
+/// The log's cases and tallies (none without a log or a file).
+fn read_log(log: &Option<PathBuf>) -> Vec<(Case, Tally)> {
+    let Some(text) = log.as_ref().and_then(|p| std::fs::read_to_string(p).ok()) else {
+        return Vec::new();
+    };
+    text.lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
+
+/// Runs `todo` in turn order on the pool's threads, appending each result
+/// to the log.
+fn run_all(todo: &[Case], log: &Option<PathBuf>, camera: &CameraModel) -> Vec<(Case, Tally)> {
+    let cfg = VisionConfig::default();
+    let next = AtomicUsize::new(0);
+    let file = log.as_ref().map(|p| {
+        let f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(p);
+        Mutex::new(f.unwrap_or_else(|e| {
+            eprintln!("cannot open {}: {e}", p.display());
+            std::process::exit(2)
+        }))
+    });
+    let done = Mutex::new(Vec::new());
+    (0..rayon::current_num_threads())
+        .into_par_iter()
+        .for_each(|_| {
+            while let Some(c) = todo.get(next.fetch_add(1, Ordering::Relaxed)) {
+                let t = run_case(c, camera, &cfg);
+                eprintln!(
+                    "{:?} turn {} width {} curved {} seed {}: {}/{} reported, {} twice, {} false, \
                  {:.0} s simulated in {:.0} s",
-                c.sweep,
-                c.turn_deg,
-                c.width_m,
-                c.curved,
-                c.seed,
-                t.reported,
-                t.passes,
-                t.twice,
-                t.false_reports,
-                t.sim_s,
-                t.wall_s
-            );
-            (*c, t)
-        })
+                    c.sweep,
+                    c.turn_deg,
+                    c.width_m,
+                    c.curved,
+                    c.seed,
+                    t.reported,
+                    t.passes,
+                    t.twice,
+                    t.false_reports,
+                    t.sim_s,
+                    t.wall_s
+                );
+                if let Some(f) = &file {
+                    let line = serde_json::to_string(&(c, &t)).expect("a case serialises");
+                    let mut f = f.lock().expect("log lock");
+                    let _ = writeln!(f, "{line}").and_then(|_| f.flush());
+                }
+                done.lock().expect("results lock").push((*c, t));
+            }
+        });
+    done.into_inner().expect("results lock")
+}
+
+fn main() {
+    let a = args();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
+        eprintln!("{e}");
+        std::process::exit(2)
+    });
+    let wanted = cases(&a);
+    let logged = read_log(&a.log);
+    let todo: Vec<Case> = (wanted.iter())
+        .filter(|c| !logged.iter().any(|(l, _)| l == *c))
+        .copied()
         .collect();
-    let wall_s = started.elapsed().as_secs_f64();
-    let text = page::page(&a.sweeps, &turns, &tallies, a.seeds, a.step, wall_s);
+    eprintln!(
+        "{} cases, {} in the log, {} to run",
+        wanted.len(),
+        wanted.len() - todo.len(),
+        todo.len()
+    );
+    let mut tallies: Vec<(Case, Tally)> = logged
+        .into_iter()
+        .filter(|(c, _)| wanted.contains(c))
+        .collect();
+    tallies.extend(run_all(&todo, &a.log, &camera));
+    let mut turns = a.turns.clone();
+    turns.retain(|t| tallies.iter().any(|(c, _)| c.turn_deg == *t));
+    let command: Vec<String> = std::env::args().skip(1).collect();
+    let text = page::page(&a.sweeps, &turns, &tallies, &command.join(" "));
     print!("{text}");
     if let Some(p) = a.write {
         std::fs::write(&p, &text).unwrap_or_else(|e| {

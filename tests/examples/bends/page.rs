@@ -17,26 +17,20 @@ fn cell(tallies: &[(Case, Tally)], sweep: Sweep, turn: f64, width: Option<f64>) 
 }
 
 /// The whole page: the command, one table per sweep, what each gives.
-pub fn page(
-    sweeps: &[Sweep],
-    turns: &[f64],
-    tallies: &[(Case, Tally)],
-    seeds: u64,
-    step: usize,
-    wall_s: f64,
-) -> String {
+pub fn page(sweeps: &[Sweep], turns: &[f64], tallies: &[(Case, Tally)], command: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# Vision's reports where the path turns\n");
     let runs = tallies.len();
+    let wall_s: f64 = tallies.iter().map(|t| t.1.wall_s).sum();
     let _ = writeln!(
         s,
-        "Written by `cargo run --release -p vtm-tests --example bends -- --seeds {seeds} --step {step} \
-         --write docs/vision/bends.md` at commit {} (GeNav defaults, `through_tol_deg` = {}): \
-         {runs} runs, {:.0} min of wall time. Each world is a dead end A, a point X where the path \
+        "Written by `cargo run --release -p vtm-tests --example bends -- {command}` at commit {} \
+         (GeNav defaults, `through_tol_deg` = {}): {runs} runs, {:.0} min of run time (summed over \
+         threads). Each world is a dead end A, a point X where the path \
          turns, and a dead end B, legs of 12 m; the robot passes X from A's side and again from B's. \
          Each cell: passes of X that GeNav reported / all passes of X (a pass: the harness's visit of \
          X, within 6 m of it until beyond 6.5 m, coming within 3 m of its centre; reported: a crossing \
-         report during the visit), straight and curved approach, {seeds} seeds. *False*: reports outside \
+         report during the visit), straight and curved approach, every seed (the seed also picks the side of the turn). *False*: reports outside \
          every visit of X other than the dead ends' own. *Twice*: passes with two reports or more.\n",
         env!("VTM_BUILD_COMMIT"),
         VisionConfig::default().through_tol_deg,

@@ -14,7 +14,7 @@ const ARC_R_M: f64 = 10.0;
 const START_M: f64 = 4.8;
 
 /// What X is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Sweep {
     /// A crossing of two paths that turns there.
     Crossing,
@@ -23,7 +23,7 @@ pub enum Sweep {
 }
 
 /// One world of a sweep.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Case {
     pub sweep: Sweep,
     pub turn_deg: f64,
