@@ -11,9 +11,15 @@
 //! contract ([`crate::contract`]): a crossing of exactly two paths that
 //! turns by less than [`crate::contract::VERTEX_MIN_TURN_DEG`] is named in
 //! [`World::notes`] (a bend inside one edge below
-//! [`crate::contract::BEND_MAX_TURN_DEG`], else the grey band, where a map
+//! [`crate::contract::BEND_MAX_TURN_DEG`] when no path there is wider than
+//! [`crate::contract::BEND_MAX_WIDTH_M`], else the grey band, where a map
 //! may have it or not), and the loader refuses a base or a start crossing
-//! that is such a bend.
+//! that is such a bend. Via points draw curves, not corners: a path may turn
+//! at a via point by at most [`crate::contract::VIA_MAX_TURN_DEG`]
+//! ([`World::via_turn_deg`], measured as a crossing's turn, between the
+//! points [`EXIT_PROBE_M`] back and ahead along the path); the loader
+//! refuses a sharper one, naming the path, the point and the angle: make it
+//! a crossing, or round the curve with more via points.
 //!
 //! Ground truth queries ([`World::surface_at`], [`World::nearest_path`],
 //! [`World::exits`]) serve the simulator, the renderer, the vision tests and
@@ -142,8 +148,10 @@ pub enum Surface {
 
 mod contract;
 mod load;
+mod via;
 
 pub use contract::CrossingKind;
+pub use via::{via_turn_deg, SharpVia};
 
 impl World {
     /// Reads and checks a `vtm-world/1` file. Errors name the file, the line
@@ -180,12 +188,17 @@ impl World {
     /// Radius of the path-coloured disc at a crossing: the widest path ending
     /// there times [`CROSSING_DISC_FACTOR`] (0 for an index out of range).
     pub fn crossing_radius_m(&self, crossing: usize) -> f64 {
+        self.widest_path_m(crossing) * CROSSING_DISC_FACTOR
+    }
+
+    /// Width of the widest path ending at a crossing (0 for an index out of
+    /// range).
+    pub fn widest_path_m(&self, crossing: usize) -> f64 {
         self.paths
             .iter()
             .filter(|p| p.a == crossing || p.b == crossing)
             .map(|p| p.width_m)
             .fold(0.0, f64::max)
-            * CROSSING_DISC_FACTOR
     }
 
     /// Azimuth of the exit of `path` at its end at crossing `from`.

@@ -95,7 +95,7 @@ fn explore_tail_bend(turn_deg: f64) -> usize {
     for r in &out.reports {
         assert!(r.distance_m < 1.5, "{turn_deg} deg: {r:?}");
     }
-    let bend = classify_two_path(turn_deg) == TwoPathKind::Bend;
+    let bend = classify_two_path(turn_deg, world.widest_path_m(x)) == TwoPathKind::Bend;
     assert_eq!(truth.vertex_of(x).is_none(), bend, "{turn_deg} deg");
     out.map.vertices.len()
 }
@@ -113,7 +113,9 @@ fn a_tail_turning_15_degrees_is_one_edge() {
 #[test]
 fn a_tail_turning_25_degrees_is_mapped_by_the_contract() {
     let n = explore_tail_bend(25.0);
-    let expected = match classify_two_path(25.0) {
+    let w = tail_bend_world(25.0);
+    let x = w.crossing_index("X").unwrap();
+    let expected = match classify_two_path(25.0, w.widest_path_m(x)) {
         TwoPathKind::Bend => 4..=4,
         TwoPathKind::Either => 4..=5,
         TwoPathKind::Vertex => 5..=5,
@@ -137,6 +139,11 @@ fn the_tail_bend_worlds_load_with_their_notes() {
         let x = w.crossings[w.crossing_index("X").unwrap()].at;
         assert!((bearing_deg(a, x)).abs() < 1e-9);
         let noted = w.notes().iter().any(|n| n.contains("crossing X"));
-        assert_eq!(noted, classify_two_path(t) != TwoPathKind::Vertex, "{t}");
+        assert_eq!(
+            noted,
+            classify_two_path(t, w.widest_path_m(w.crossing_index("X").unwrap()))
+                != TwoPathKind::Vertex,
+            "{t}"
+        );
     }
 }

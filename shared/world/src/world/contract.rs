@@ -5,7 +5,8 @@
 
 use super::World;
 use crate::contract::{
-    classify_two_path, two_path_turn_deg, TwoPathKind, BEND_MAX_TURN_DEG, VERTEX_MIN_TURN_DEG,
+    classify_two_path, two_path_turn_deg, TwoPathKind, BEND_MAX_TURN_DEG, BEND_MAX_WIDTH_M,
+    VERTEX_MIN_TURN_DEG,
 };
 
 /// What the map contract makes of one crossing of a world.
@@ -15,10 +16,14 @@ pub enum CrossingKind {
     /// crossing turning by at least [`VERTEX_MIN_TURN_DEG`], or one whose
     /// two exits are the ends of one loop path.
     Vertex,
-    /// A two-path crossing in the grey band: a map may have it or not.
+    /// A two-path crossing in the grey band (turning by less than
+    /// [`VERTEX_MIN_TURN_DEG`], and by at least [`BEND_MAX_TURN_DEG`] or
+    /// with a path wider than [`BEND_MAX_WIDTH_M`]): a map may have it or
+    /// not.
     Either { turn_deg: f64 },
-    /// A two-path crossing turning by less than [`BEND_MAX_TURN_DEG`]: a
-    /// bend inside one edge, which a map must not have as a vertex.
+    /// A two-path crossing turning by less than [`BEND_MAX_TURN_DEG`], of
+    /// paths at most [`BEND_MAX_WIDTH_M`] wide: a bend inside one edge,
+    /// which a map must not have as a vertex.
     Bend { turn_deg: f64 },
 }
 
@@ -40,7 +45,7 @@ impl World {
         }
         match self.two_path_turn_deg(crossing) {
             None => CrossingKind::Vertex,
-            Some(turn_deg) => match classify_two_path(turn_deg) {
+            Some(turn_deg) => match classify_two_path(turn_deg, self.widest_path_m(crossing)) {
                 TwoPathKind::Vertex => CrossingKind::Vertex,
                 TwoPathKind::Either => CrossingKind::Either { turn_deg },
                 TwoPathKind::Bend => CrossingKind::Bend { turn_deg },
@@ -50,8 +55,15 @@ impl World {
 
     /// One line per two-path crossing that turns by less than
     /// [`VERTEX_MIN_TURN_DEG`], naming it and what the map makes of it, in
-    /// file order. A caller prefixes the file name.
+    /// file order, then one per path with a via point sharper than
+    /// [`crate::contract::VIA_MAX_TURN_DEG`]. A caller prefixes the file name.
     pub fn notes(&self) -> Vec<String> {
+        let mut notes = self.crossing_notes();
+        notes.extend(self.via_notes());
+        notes
+    }
+
+    fn crossing_notes(&self) -> Vec<String> {
         (0..self.crossings.len())
             .filter_map(|c| {
                 let id = &self.crossings[c].id;
@@ -61,6 +73,14 @@ impl World {
                         "crossing {id} turns {turn_deg:.0} deg: a bend inside one edge, \
                          not a map vertex (vertices turn >= {VERTEX_MIN_TURN_DEG:.0} deg)"
                     )),
+                    CrossingKind::Either { turn_deg } if turn_deg < BEND_MAX_TURN_DEG => {
+                        Some(format!(
+                            "crossing {id} turns {turn_deg:.0} deg with a path wider than \
+                             {BEND_MAX_WIDTH_M} m: in the grey band (a bend of paths up to \
+                             {BEND_MAX_WIDTH_M} m wide, but vision may report a wider one), a map \
+                             may have it as a vertex or not"
+                        ))
+                    }
                     CrossingKind::Either { turn_deg } => Some(format!(
                         "crossing {id} turns {turn_deg:.0} deg: in the grey band \
                          ({BEND_MAX_TURN_DEG:.0}-{VERTEX_MIN_TURN_DEG:.0} deg), a map may have it \
@@ -81,6 +101,16 @@ mod tests {
     /// the path turns at X by `turn` degrees. `base` and `start` name the
     /// base crossing and the start's `from`-`toward`.
     fn world(turn: f64, base: &str, start: (&str, &str)) -> Result<World, crate::WorldError> {
+        world_of_width(turn, base, start, 1.5)
+    }
+
+    /// As [`world`], the paths through X `width_m` wide.
+    fn world_of_width(
+        turn: f64,
+        base: &str,
+        start: (&str, &str),
+        width_m: f64,
+    ) -> Result<World, crate::WorldError> {
         let a = turn.to_radians();
         let c = [12.0 * a.sin(), -12.0 * a.cos()];
         // D and E 50 degrees either side of the way on (azimuth 180 - turn).
@@ -105,8 +135,10 @@ id = "E"
 at = [{ex}, {ey}]
 [[path]]
 between = ["A", "X"]
+width_m = {width_m}
 [[path]]
 between = ["X", "C"]
+width_m = {width_m}
 [[path]]
 between = ["C", "D"]
 [[path]]
@@ -173,6 +205,21 @@ toward = "{}"
         assert_eq!(t.optional, vec![t.vertex_of(x).unwrap()]);
         assert!(score(&t.exact_map(), &w).correct);
         assert!(score(&t.contract(&t.optional).exact_map(), &w).correct);
+    }
+
+    #[test]
+    fn a_near_straight_crossing_of_a_wide_path_is_in_the_grey_band() {
+        let w = world_of_width(5.0, "A", ("C", "D"), BEND_MAX_WIDTH_M + 0.5).unwrap();
+        let x = w.crossing_index("X").unwrap();
+        assert!(matches!(w.crossing_kind(x), CrossingKind::Either { .. }));
+        let notes = w.notes();
+        assert!(notes[0].contains("with a path wider than"), "{notes:?}");
+        let t = GroundTruth::from_world(&w);
+        assert!(score(&t.exact_map(), &w).correct);
+        assert!(score(&t.contract(&t.optional).exact_map(), &w).correct);
+        // As narrow as a bend may be, it is one.
+        let w = world_of_width(5.0, "A", ("C", "D"), BEND_MAX_WIDTH_M).unwrap();
+        assert!(matches!(w.crossing_kind(x), CrossingKind::Bend { .. }));
     }
 
     #[test]

@@ -203,6 +203,7 @@ impl World {
         };
         world.check_exits(lines)?;
         world.check_contract(lines)?;
+        world.check_vias(lines)?;
         world.check_intersections(lines)?;
         world.check_connected(lines)?;
         Ok(world)
@@ -275,6 +276,19 @@ impl World {
             }
         }
         Ok(())
+    }
+
+    /// No path kinks at a via point by more than
+    /// [`crate::contract::VIA_REFUSE_TURN_DEG`].
+    fn check_vias(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
+        match self.refused_via() {
+            Some(s) => Err(invalid(
+                self.sharp_via_message(&s),
+                lines.path(s.path),
+                self.path_item(s.path),
+            )),
+            None => Ok(()),
+        }
     }
 
     fn check_intersections(&self, lines: &Lines<'_>) -> Result<(), WorldError> {

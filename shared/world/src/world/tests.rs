@@ -124,32 +124,32 @@ fn square_loads_with_hand_computed_geometry() {
 
 #[test]
 fn curved_path_exit_uses_point_three_metres_along() {
-    // A -> via (3,-6) -> B: the first 3 m run toward the via point, so the exit
-    // azimuth is that of A -> (3,-6), not of A -> B (east).
+    // A -> via (3,-2) -> B: the first 3 m run toward the via point, so the exit
+    // azimuth is that of A -> (3,-2), not of A -> B (east).
     let text = replace(
         SQUARE,
         "between = [\"A\", \"B\"]\n",
-        "between = [\"A\", \"B\"]\nvia = [[3.0, -6.0]]\n",
+        "between = [\"A\", \"B\"]\nvia = [[3.0, -2.0]]\n",
     );
     let w = World::from_toml_str(&text).unwrap();
     let ex = w.exits(0);
     let to_b = ex.iter().find(|e| e.to == 1).unwrap();
-    // Direction A -> (3,-6): azimuth atan2(3, -6).
-    let expect = wrap_deg(3f64.atan2(-6.0).to_degrees());
+    // Direction A -> (3,-2): azimuth atan2(3, -2).
+    let expect = wrap_deg(3f64.atan2(-2.0).to_degrees());
     assert!(
         (to_b.azimuth_deg - expect).abs() < 1e-9,
         "{}",
         to_b.azimuth_deg
     );
-    // From B the path first runs toward (3,-6).
-    let back = wrap_deg((3.0f64 - 12.0).atan2(-6.0).to_degrees());
+    // From B the path first runs toward (3,-2).
+    let back = wrap_deg((3.0f64 - 12.0).atan2(-2.0).to_degrees());
     assert!(azimuth_diff_deg(to_b.back_azimuth_deg, back).abs() < 1e-9);
-    let len = 45f64.sqrt() + (81.0f64 + 36.0).sqrt();
+    let len = 13f64.sqrt() + (81.0f64 + 4.0).sqrt();
     assert!((w.paths[0].length_m - len).abs() < 1e-9);
     // Travel yaw at a via point going forward is along the next segment.
-    let (p, yaw) = w.point_along(0, 0, 45f64.sqrt());
-    assert!((p - Vector2::new(3.0, -6.0)).norm() < 1e-9);
-    let d = Vector2::new(9.0f64, 6.0).normalize();
+    let (p, yaw) = w.point_along(0, 0, 13f64.sqrt());
+    assert!((p - Vector2::new(3.0, -2.0)).norm() < 1e-9);
+    let d = Vector2::new(9.0f64, 2.0).normalize();
     assert!((yaw - d.y.atan2(d.x)).abs() < 1e-9);
 }
 
@@ -158,7 +158,7 @@ fn two_paths_between_the_same_pair_are_allowed() {
     let text = replace(
         SQUARE,
         "[base]",
-        "[[path]]\nbetween = [\"B\", \"A\"]\nvia = [[6.0, -6.0]]\n\n[base]",
+        "[[path]]\nbetween = [\"B\", \"A\"]\nvia = [[8.0, -4.0], [4.0, -4.0]]\n\n[base]",
     );
     let w = World::from_toml_str(&text).unwrap();
     assert_eq!(w.paths.len(), 5);

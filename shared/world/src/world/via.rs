@@ -1,0 +1,125 @@
+//! The map contract's rule for via points ([`crate::contract`]): a path
+//! may turn at a via point by at most [`VIA_MAX_TURN_DEG`], measured as a
+//! two-path crossing's turn is (the bearings to the points
+//! [`EXIT_PROBE_M`] along the path either way), so a kink vision could take
+//! for a crossing is a crossing of the world or is not there at all. A
+//! sharper via point is named in the world's notes; one sharper than
+//! [`VIA_REFUSE_TURN_DEG`] the loader refuses.
+
+use nalgebra::Vector2;
+
+use super::{World, EXIT_PROBE_M};
+use crate::contract::{two_path_turn_deg, VIA_MAX_TURN_DEG, VIA_REFUSE_TURN_DEG};
+use crate::geometry::bearing_deg;
+
+/// A via point where a path turns by more than [`VIA_MAX_TURN_DEG`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SharpVia {
+    pub path: usize,
+    /// Which via point of the path (1 for the first).
+    pub via: usize,
+    pub at: Vector2<f64>,
+    pub turn_deg: f64,
+}
+
+/// The point `s` metres along the polyline `pts` from its first point (its
+/// last point when shorter).
+fn walk<'a>(mut pts: impl Iterator<Item = &'a Vector2<f64>>, s: f64) -> Vector2<f64> {
+    let mut prev = *pts.next().expect("a polyline has points");
+    let mut left = s;
+    for &p in pts {
+        let d = (p - prev).norm();
+        if left <= d {
+            return prev + (p - prev) * (left / d);
+        }
+        left -= d;
+        prev = p;
+    }
+    prev
+}
+
+/// The turn (degrees, 0-180) of a polyline at its point `via` (neither end),
+/// measured as [`World::two_path_turn_deg`] measures a crossing's: between
+/// the bearings from the point to the points [`EXIT_PROBE_M`] back and
+/// ahead along the polyline (or its ends, when nearer). The generator
+/// checks its curves by it.
+///
+/// Panics if `via` is an end of the polyline or beyond it.
+pub fn via_turn_deg(points: &[Vector2<f64>], via: usize) -> f64 {
+    assert!(via >= 1 && via + 1 < points.len(), "no via point {via}");
+    let back = walk(points[..=via].iter().rev(), EXIT_PROBE_M);
+    let ahead = walk(points[via..].iter(), EXIT_PROBE_M);
+    two_path_turn_deg(
+        bearing_deg(points[via], back),
+        bearing_deg(points[via], ahead),
+    )
+}
+
+impl World {
+    /// The turn (degrees, 0-180) of `path` at its via point `via` (1 for
+    /// the first): [`via_turn_deg`] of its polyline.
+    ///
+    /// Panics if `path` is out of range or `via` is not a via point of it.
+    pub fn via_turn_deg(&self, path: usize, via: usize) -> f64 {
+        via_turn_deg(&self.paths[path].points, via)
+    }
+
+    /// The sharpest via point of every path that turns by more than
+    /// [`VIA_MAX_TURN_DEG`], in file order.
+    pub fn sharp_vias(&self) -> Vec<SharpVia> {
+        (0..self.paths.len())
+            .filter_map(|path| {
+                let n = self.paths[path].points.len();
+                (1..n - 1)
+                    .map(|via| SharpVia {
+                        path,
+                        via,
+                        at: self.paths[path].points[via],
+                        turn_deg: self.via_turn_deg(path, via),
+                    })
+                    .filter(|s| s.turn_deg > VIA_MAX_TURN_DEG)
+                    .max_by(|a, b| a.turn_deg.total_cmp(&b.turn_deg))
+            })
+            .collect()
+    }
+
+    /// One note per path whose sharpest via point turns by more than
+    /// [`VIA_MAX_TURN_DEG`] (and not more than [`VIA_REFUSE_TURN_DEG`]).
+    pub(super) fn via_notes(&self) -> Vec<String> {
+        (self.sharp_vias().iter())
+            .map(|s| {
+                format!(
+                    "{} turns {:.0} deg at its via point {} ([{:.2}, {:.2}]): vision may report a \
+                     kink sharper than {VIA_MAX_TURN_DEG:.0} deg as a crossing the world does not \
+                     have; round the curve with more via points",
+                    self.path_item(s.path),
+                    s.turn_deg,
+                    s.via,
+                    s.at.x,
+                    s.at.y
+                )
+            })
+            .collect()
+    }
+
+    /// The first via point sharper than the loader accepts, if any.
+    pub(super) fn refused_via(&self) -> Option<SharpVia> {
+        (self.sharp_vias().into_iter()).find(|s| s.turn_deg > VIA_REFUSE_TURN_DEG)
+    }
+
+    /// The loader's message for a refused via point.
+    pub(super) fn sharp_via_message(&self, s: &SharpVia) -> String {
+        format!(
+            "the path turns {:.0} deg at its via point {} ([{:.2}, {:.2}]), more than the \
+             {VIA_REFUSE_TURN_DEG:.0} deg a via point may turn (vision often reports so sharp a \
+             kink as a crossing; docs/vision/bends.md): make it a crossing (end the path there \
+             and start another) or round the curve with more via points, so that it turns by at \
+             most {VIA_MAX_TURN_DEG:.0} deg between the points {EXIT_PROBE_M} m back and ahead \
+             of each",
+            s.turn_deg, s.via, s.at.x, s.at.y
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests;
