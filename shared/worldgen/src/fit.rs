@@ -1,11 +1,13 @@
 //! Whether one path fits into a network: the loader's rules (exit
-//! separation, clearance from crossings, no touching paths, length) checked
+//! separation, via-point turns, clearance from crossings, no touching
+//! paths, length) checked
 //! for that path alone, with margins, so the garden variety can try a change
 //! and undo it without loading the whole world. The loader still judges the
 //! finished world.
 
 use nalgebra::Vector2;
-use vtm_world::world::{CROSSING_DISC_FACTOR, EXIT_PROBE_M, MIN_PATH_LENGTH_M};
+use vtm_world::contract::VIA_MAX_TURN_DEG;
+use vtm_world::world::{via_turn_deg, CROSSING_DISC_FACTOR, EXIT_PROBE_M, MIN_PATH_LENGTH_M};
 
 use crate::shapes::{gap_deg, segment_distance};
 use crate::Net;
@@ -13,6 +15,8 @@ use crate::Net;
 /// Smallest angle between two exits of a crossing a change may leave (the
 /// loader needs 40 degrees).
 pub(crate) const SEPARATION_DEG: f64 = 43.0;
+/// A change's via points turn by this much less than the loader allows.
+const VIA_MARGIN_DEG: f64 = 1.0;
 /// Grass between the edges of two paths away from the crossings they share.
 const GRASS_M: f64 = 1.0;
 /// Extra clearance between a path and a crossing it does not join.
@@ -90,6 +94,9 @@ pub(crate) fn path_fits(net: &Net, k: usize) -> bool {
     let (a, b, w, _) = net.paths[k].clone();
     if pts.windows(2).any(|s| (s[1] - s[0]).norm() < 0.5) || length(&pts) < MIN_PATH_LENGTH_M + 0.5
     {
+        return false;
+    }
+    if (1..pts.len() - 1).any(|v| via_turn_deg(&pts, v) > VIA_MAX_TURN_DEG - VIA_MARGIN_DEG) {
         return false;
     }
     for c in [a, b] {

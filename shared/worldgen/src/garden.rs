@@ -54,6 +54,7 @@ pub(crate) fn decorate(net: &mut Net, splits: usize, rng: &mut ChaCha8Rng) -> bo
             *v *= f;
         }
     }
+    round_kinks(net);
     for _ in 0..splits {
         if !split_one(net, rng) {
             return false;
@@ -68,6 +69,37 @@ pub(crate) fn decorate(net: &mut Net, splits: usize, rng: &mut ChaCha8Rng) -> bo
     }
     bends(net, rng);
     true
+}
+
+/// The drawn network's curves rounded: every path with via points is cut at
+/// its corners (Chaikin's scheme, three times), so that no via point kinks
+/// by more than the loader's via-point rule allows; a path that does not fit
+/// so keeps its via points.
+fn round_kinks(net: &mut Net) {
+    for k in 0..net.paths.len() {
+        let (a, b, w, via) = net.paths[k].clone();
+        if via.is_empty() {
+            continue;
+        }
+        let mut pts = vec![net.at[a]];
+        pts.extend(via);
+        pts.push(net.at[b]);
+        for _ in 0..3 {
+            let mut cut = vec![pts[0]];
+            for s in pts.windows(2) {
+                cut.push(s[0] * 0.75 + s[1] * 0.25);
+                cut.push(s[0] * 0.25 + s[1] * 0.75);
+            }
+            cut.push(pts[pts.len() - 1]);
+            // The cuts next to the crossings keep the exits where they were.
+            cut.remove(1);
+            cut.remove(cut.len() - 2);
+            pts = cut;
+        }
+        pts.dedup_by(|p, q| (*p - *q).norm() < 0.6);
+        let n = pts.len();
+        try_path(net, k, (a, b, w, pts[1..n - 1].to_vec()));
+    }
 }
 
 /// Tries to undo-or-keep: applies `change` to path `k`, keeps it if the
@@ -201,11 +233,10 @@ fn add_beside(net: &mut Net, k: usize, side: f64, rng: &mut ChaCha8Rng) -> bool 
     };
     let r = rng.gen_range(3.5..5.0);
     let dir = |t: f64| Vector2::new(t.cos(), t.sin());
-    let v1 = pa + dir(ea + side * ta) * r;
-    let v2 = pb + dir(eb - side * tb) * r;
+    let (d1, d2) = (dir(ea + side * ta), dir(eb - side * tb));
     let (_, nrm) = unit_normal(pa, pb);
     let nrm = nrm * side;
-    let off = ((v1 - pa).dot(&nrm)).max((v2 - pa).dot(&nrm));
+    let off = (d1.dot(&nrm)).max(d2.dot(&nrm)) * r;
     // A bed beside the path, or a long way round a larger one.
     let chord = (pb - pa).norm();
     if chord < PARALLEL_MIN_M {
@@ -216,17 +247,23 @@ fn add_beside(net: &mut Net, k: usize, side: f64, rng: &mut ChaCha8Rng) -> bool 
     } else {
         rng.gen_range(1.0..4.0)
     };
-    let mid = (pa + pb) / 2.0 + nrm * (off + bulge);
-    // A smooth bow from v1 through mid to v2: the quadratic Bezier curve
-    // whose control point puts its middle at `mid`.
-    let ctrl = mid * 2.0 - (v1 + v2) / 2.0;
-    let steps = 2 + (chord + 2.0 * bulge).div_euclid(6.0) as usize;
-    let mut via = vec![v1];
-    via.extend((1..steps).map(|i| {
-        let t = i as f64 / steps as f64;
-        v1 * (1.0 - t) * (1.0 - t) + ctrl * 2.0 * t * (1.0 - t) + v2 * t * t
-    }));
-    via.push(v2);
+    // A smooth bow leaving each crossing along its exit: the cubic Bezier
+    // curve whose control points lie along the exits, as far out as puts
+    // its middle `off + bulge` beside the chord. Sampled every 1.5 m or
+    // less, so no via point kinks (the loader's via-point rule).
+    let lift = 3.0 * (d1.dot(&nrm) + d2.dot(&nrm));
+    if lift < 0.3 {
+        return false;
+    }
+    let reach = 8.0 * (off + bulge) / lift;
+    let (c1, c2) = (pa + d1 * reach, pb + d2 * reach);
+    let at = |t: f64| {
+        let u = 1.0 - t;
+        pa * (u * u * u) + c1 * (3.0 * u * u * t) + c2 * (3.0 * u * t * t) + pb * (t * t * t)
+    };
+    let rough = (pa - c1).norm() + (c1 - c2).norm() + (c2 - pb).norm();
+    let steps = (rough / 1.5).ceil().max(4.0) as usize;
+    let via: Vec<Vector2<f64>> = (1..steps).map(|i| at(i as f64 / steps as f64)).collect();
     net.paths.push((a, b, width(rng), via));
     let last = net.paths.len() - 1;
     if path_fits(net, last) {
@@ -237,7 +274,9 @@ fn add_beside(net: &mut Net, k: usize, side: f64, rng: &mut ChaCha8Rng) -> bool 
     }
 }
 
-/// Via points on about two in five straight paths: one bow, or an S.
+/// Via points on about two in five straight paths: one bow, or an S, each
+/// a sine wave across the chord sampled every 1.5 m or less, so that it
+/// curves without kinking (the loader's via-point rule).
 fn bends(net: &mut Net, rng: &mut ChaCha8Rng) {
     for k in 0..net.paths.len() {
         let (a, b, w, via) = net.paths[k].clone();
@@ -248,16 +287,18 @@ fn bends(net: &mut Net, rng: &mut ChaCha8Rng) {
         let (_, nrm) = unit_normal(pa, pb);
         let len = (pb - pa).norm();
         let h = len * if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-        let via = if rng.gen_bool(0.6) {
-            let h = h * rng.gen_range(0.05..0.14);
-            vec![pa + (pb - pa) * rng.gen_range(0.4..0.6) + nrm * h]
+        let (h, waves) = if rng.gen_bool(0.6) {
+            (h * rng.gen_range(0.05..0.14), 1.0)
         } else {
-            let h = h * rng.gen_range(0.03..0.07);
-            vec![
-                pa + (pb - pa) / 3.0 + nrm * h,
-                pa + (pb - pa) * (2.0 / 3.0) - nrm * h,
-            ]
+            (h * rng.gen_range(0.03..0.07), 2.0)
         };
+        let steps = (len / 1.5).ceil().max(4.0) as usize;
+        let via = (1..steps)
+            .map(|i| {
+                let t = i as f64 / steps as f64;
+                pa + (pb - pa) * t + nrm * (h * (waves * std::f64::consts::PI * t).sin())
+            })
+            .collect();
         try_path(net, k, (a, b, w, via));
     }
 }

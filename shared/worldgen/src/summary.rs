@@ -24,6 +24,8 @@ pub struct Summary {
     pub long_short_pairs: usize,
     /// Turns (degrees) of the two-path crossings other than the base, ascending.
     pub two_path_turns_deg: Vec<f64>,
+    /// What the contract makes of each of them (in no order).
+    pub two_path_kinds: Vec<TwoPathKind>,
     /// Paths with via points.
     pub curved_paths: usize,
     /// Narrowest and widest path, metres.
@@ -54,8 +56,10 @@ impl Summary {
             if ex.len() != 2 {
                 continue;
             }
-            s.two_path_turns_deg
-                .push(two_path_turn_deg(ex[0].azimuth_deg, ex[1].azimuth_deg));
+            let turn = two_path_turn_deg(ex[0].azimuth_deg, ex[1].azimuth_deg);
+            s.two_path_turns_deg.push(turn);
+            s.two_path_kinds
+                .push(classify_two_path(turn, world.widest_path_m(c)));
         }
         s.two_path_turns_deg.sort_by(f64::total_cmp);
         for p in &world.paths {
@@ -68,9 +72,7 @@ impl Summary {
 
     /// Two-path crossings (not the base) the contract puts in class `kind`.
     pub fn two_path(&self, kind: TwoPathKind) -> usize {
-        (self.two_path_turns_deg.iter())
-            .filter(|&&t| classify_two_path(t) == kind)
-            .count()
+        self.two_path_kinds.iter().filter(|&&k| k == kind).count()
     }
 
     /// Whether the world has two-path crossings turning by less than the

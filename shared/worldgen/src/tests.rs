@@ -73,3 +73,71 @@ fn sizes_out_of_range_and_unknown_kinds_are_clear_errors() {
     let e = "maze".parse::<Kind>().unwrap_err();
     assert!(e.0.contains("grid, lattice"), "{e}");
 }
+
+/// The turn of a polyline at its point `k`, by dense resampling: the
+/// bearings from the point to the samples 3 m back and ahead (an
+/// independent reading of the loader's via-point rule).
+fn turn_by_samples(pts: &[nalgebra::Vector2<f64>], k: usize) -> f64 {
+    let mut dense = vec![pts[0]];
+    for w in pts.windows(2) {
+        let n = ((w[1] - w[0]).norm() / 0.01).ceil() as usize;
+        dense.extend((1..=n).map(|i| w[0] + (w[1] - w[0]) * (i as f64 / n as f64)));
+    }
+    let here = dense
+        .iter()
+        .position(|p| (p - pts[k]).norm() < 1e-9)
+        .expect("the point is sampled");
+    let arc = |i: usize, j: usize| -> f64 {
+        let (i, j) = (i.min(j), i.max(j));
+        dense[i..=j].windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+    };
+    let mut back = here;
+    while back > 0 && arc(back, here) < 3.0 {
+        back -= 1;
+    }
+    let mut ahead = here;
+    while ahead + 1 < dense.len() && arc(here, ahead) < 3.0 {
+        ahead += 1;
+    }
+    let (u, v) = (dense[here] - dense[back], dense[ahead] - dense[here]);
+    (u.x * v.y - u.y * v.x).atan2(u.dot(&v)).to_degrees().abs()
+}
+
+/// Every generated path turns at its via points by at most the contract's
+/// `VIA_MAX_TURN_DEG`, but the plain garden and random kinds: their worlds
+/// are pinned byte for byte (`tests_digest`) and keep their single-via
+/// bows, within `VIA_REFUSE_TURN_DEG` (the loader names them in the notes).
+#[test]
+fn generated_paths_turn_at_via_points_within_the_contract() {
+    use vtm_world::contract::{VIA_MAX_TURN_DEG, VIA_REFUSE_TURN_DEG};
+    for variety in [Variety::Plain, Variety::Garden] {
+        for kind in Kind::EVERY {
+            let pinned = variety == Variety::Plain && matches!(kind, Kind::Garden | Kind::Random);
+            let limit = if pinned {
+                VIA_REFUSE_TURN_DEG
+            } else {
+                VIA_MAX_TURN_DEG
+            };
+            let mut vias = 0;
+            for n in [10, 30, 60] {
+                for seed in 1..=4 {
+                    let g = generate_with(kind, n, seed, variety)
+                        .unwrap_or_else(|e| panic!("{} n={n} seed={seed}: {e}", kind.name()));
+                    for p in &g.world.paths {
+                        for k in 1..p.points.len() - 1 {
+                            let t = turn_by_samples(&p.points, k);
+                            assert!(
+                                t <= limit + 0.1,
+                                "{}: {t:.1} deg at {:?}",
+                                g.world.name,
+                                p.points[k]
+                            );
+                            vias += 1;
+                        }
+                    }
+                }
+            }
+            eprintln!("{variety:?} {}: {vias} via points", kind.name());
+        }
+    }
+}

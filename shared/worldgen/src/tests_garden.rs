@@ -104,8 +104,8 @@ fn set_specs_name_kinds_and_the_variety() {
     assert!(e.0.contains("corridor, web, campus"), "{e}");
 }
 
-/// A hand-drawn world: A-B joined twice (straight, and round a bed 6 m
-/// off, 1.7 times as long), B-C-D with C turning by 20 degrees, widths
+/// A hand-drawn world: A-B joined twice (straight, and round a bed: an arc
+/// 12 m high, 1.8 times as long), B-C-D with C turning by 20 degrees, widths
 /// 0.8 and 4 m.
 const HAND: &str = r#"
 format = "vtm-world/1"
@@ -128,7 +128,7 @@ width_m = 0.8
 [[path]]
 between = ["A", "B"]
 width_m = 1.5
-via = [[3.0, 5.0], [10.0, 12.0], [17.0, 5.0]]
+via = [[-0.16, 1.47], [-0.10, 2.96], [0.17, 4.41], [0.65, 5.82], [1.33, 7.14], [2.19, 8.34], [3.22, 9.41], [4.39, 10.31], [5.69, 11.04], [7.07, 11.57], [8.52, 11.89], [10.00, 12.00], [11.48, 11.89], [12.93, 11.57], [14.31, 11.04], [15.61, 10.31], [16.78, 9.41], [17.81, 8.34], [18.67, 7.14], [19.35, 5.82], [19.83, 4.41], [20.10, 2.96], [20.16, 1.47]]
 [[path]]
 between = ["B", "C"]
 width_m = 4.0
@@ -153,7 +153,8 @@ fn the_summary_reads_a_hand_drawn_world() {
     // has three exits, D is a dead end.
     assert_eq!(s.two_path_turns_deg.len(), 1);
     assert!((s.two_path_turns_deg[0] - 20.0).abs() < 0.1, "{s:?}");
-    assert_eq!(s.two_path(TwoPathKind::Bend), 1);
+    // B-C is 4 m wide: wider than a bend may be, C is in the grey band.
+    assert_eq!(s.two_path(TwoPathKind::Either), 1);
     assert!(s.has_near_straight() && s.has_parallel());
     assert_eq!(s.width_range_m, (0.8, 4.0));
     assert_eq!(s.curved_paths, 1);
