@@ -93,32 +93,47 @@ fn table(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
 
 /// What the table gives: the smallest turn from which every width is
 /// reported at least 99% of the time (at every larger turn too), and the
-/// largest turn up to which every width is reported at most 1%.
+/// largest turn up to which every width (every width up to the contract's
+/// `BEND_MAX_WIDTH_M`) is reported at most 1%.
 fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
+    let narrow = vtm_geom::contract::BEND_MAX_WIDTH_M;
     let share = |t: f64, w: f64| cell(tallies, sweep, t, Some(w)).share();
     let lo = |t: f64| WIDTHS_M.iter().map(|&w| share(t, w)).fold(1.0, f64::min);
-    let hi = |t: f64| WIDTHS_M.iter().map(|&w| share(t, w)).fold(0.0, f64::max);
+    let hi = |t: f64, up_to: f64| {
+        (WIDTHS_M.iter().filter(|&&w| w <= up_to))
+            .map(|&w| share(t, w))
+            .fold(0.0, f64::max)
+    };
     let x = turns
         .iter()
         .copied()
         .find(|&t| turns.iter().filter(|&&u| u >= t).all(|&u| lo(u) >= 0.99));
-    let g = turns.iter().copied().take_while(|&t| hi(t) <= 0.01).last();
+    let g = |up_to: f64| {
+        turns
+            .iter()
+            .copied()
+            .take_while(|&t| hi(t, up_to) <= 0.01)
+            .last()
+    };
     let show = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.0} deg"));
     let c = vtm_geom::contract::VERTEX_MIN_TURN_DEG;
     let b = vtm_geom::contract::BEND_MAX_TURN_DEG;
     let k = vtm_geom::contract::VIA_MAX_TURN_DEG;
+    let r = vtm_geom::contract::VIA_REFUSE_TURN_DEG;
     match sweep {
         Sweep::Crossing => format!(
-            "\nEvery width reported at least 99% of the time from a turn of {} on, at most 1% up to \
-             a turn of {}. The contract (`vtm_geom::contract`) has `VERTEX_MIN_TURN_DEG` = {c} and \
-             `BEND_MAX_TURN_DEG` = {b}.\n\n",
+            "\nEvery width reported at least 99% of the time from a turn of {} on; every width at \
+             most 1% up to a turn of {}, every width up to {narrow} m up to {}. The contract \
+             (`vtm_geom::contract`) has `VERTEX_MIN_TURN_DEG` = {c}, `BEND_MAX_TURN_DEG` = {b} \
+             and `BEND_MAX_WIDTH_M` = {narrow}.\n\n",
             show(x),
-            show(g),
+            show(g(f64::INFINITY)),
+            show(g(narrow)),
         ),
         Sweep::Kink => format!(
             "\nEvery width's kink reported at most 1% of the time up to a kink of {}. The contract \
-             has `VIA_MAX_TURN_DEG` = {k}.\n\n",
-            show(g),
+             has `VIA_MAX_TURN_DEG` = {k} and `VIA_REFUSE_TURN_DEG` = {r}.\n\n",
+            show(g(f64::INFINITY)),
         ),
     }
 }
