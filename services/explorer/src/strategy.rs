@@ -76,6 +76,10 @@ pub struct Leg {
     pub odom_m: [f64; 2],
     /// Metres accumulated over pass-through reports on this leg.
     pub length_m: f64,
+    /// Time of the report the leg left `from` after (0: unknown, as in a
+    /// state saved before it was recorded).
+    #[serde(default)]
+    pub time_ns: u64,
 }
 
 /// A crossing report as the strategies see it: azimuths finite and wrapped,

@@ -207,6 +207,7 @@ fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
         azimuth_deg: 44.6,
         odom_m: [-39.86, 24.99],
         length_m: 0.0,
+        time_ns: 0,
     });
     let d = e.on_crossing(&obs(75, &[], 213.1, [-33.38, 34.29]));
     assert!(

@@ -157,6 +157,7 @@ impl Walk {
                 azimuth_deg: a,
                 odom_m: p.odom_m,
                 length_m: 0.0,
+                time_ns: p.time_ns,
             });
             let r = Report {
                 seq,
@@ -273,6 +274,7 @@ impl Walk {
                         azimuth_deg,
                         odom_m: self.at_odom,
                         length_m: 0.0,
+                        time_ns: self.last_time_ns,
                     });
                 }
             }

@@ -137,6 +137,12 @@ pub struct Graph {
     /// the evidence that vision misses crossings on this run.
     #[serde(default)]
     pub missed_found: u32,
+    /// Default strategy: seconds per metre of the latest legs that fitted
+    /// a direct path (report to report over the measured displacement),
+    /// oldest first: the pace a curved leg's duration is read against
+    /// (`MetricMap::curved_fits`).
+    #[serde(default)]
+    pub pace_s_per_m: Vec<f64>,
 }
 
 impl Graph {

@@ -42,7 +42,9 @@ impl MetricMap<'_> {
                 self.found_on_edge(u, ku, v, kv, measured);
             }
         }
-        self.link_leg(u, ku, v, kv, measured);
+        let duration_s = (leg.time_ns > 0 && r.time_ns > leg.time_ns)
+            .then(|| (r.time_ns - leg.time_ns) as f64 * 1e-9);
+        self.link_leg(u, ku, v, kv, measured, duration_s);
         v
     }
 
@@ -152,13 +154,21 @@ impl MetricMap<'_> {
         }
     }
 
-    /// Links the leg from `u.ku` to `v.kv` (its `measured` displacement),
-    /// splits the edges `v` lies on, fuses slots and refits the vertex
-    /// positions to every leg ([`Graph::relax`](crate::model::Graph::relax),
-    /// the pose-graph fit).
-    fn link_leg(&mut self, u: usize, ku: usize, v: usize, kv: Option<usize>, measured: [f64; 2]) {
+    /// Links the leg from `u.ku` to `v.kv` (its `measured` displacement,
+    /// driven in `duration_s`), splits the edges `v` lies on, fuses slots
+    /// and refits the vertex positions to every leg
+    /// ([`Graph::relax`](crate::model::Graph::relax), the pose-graph fit).
+    fn link_leg(
+        &mut self,
+        u: usize,
+        ku: usize,
+        v: usize,
+        kv: Option<usize>,
+        measured: [f64; 2],
+        duration_s: Option<f64>,
+    ) {
         let driven = self.g.v[u].slots[ku].traversals;
-        self.connect(u, ku, v, kv, measured);
+        self.connect(u, ku, v, kv, measured, duration_s);
         if self.g.v[u].slots[ku].traversals == driven {
             // Driven out by it even when the leg was not linked (so that
             // an edge driven again to verify it is not driven for ever).

@@ -24,9 +24,11 @@ impl MetricMap<'_> {
     }
 
     /// Links the leg that left `u` by slot `ku` and entered `v` by slot
-    /// `kv`, through the known vertices it must have passed unreported.
-    /// A leg whose geometry does not fit a direct path is left unlinked
-    /// the first time (the exit stays unexplored and is driven again).
+    /// `kv` (`measured` apart, in `duration_s`), through the known
+    /// vertices it must have passed unreported. A leg whose exits do not
+    /// point at each other is linked when it is a curved path, else left
+    /// unlinked the first time (the exit stays unexplored and is driven
+    /// again; [`Self::refuse_unfit`]).
     pub(super) fn connect(
         &mut self,
         u: usize,
@@ -34,6 +36,7 @@ impl MetricMap<'_> {
         v: usize,
         kv: Option<usize>,
         measured: [f64; 2],
+        duration_s: Option<f64>,
     ) {
         if u == v {
             return;
@@ -74,12 +77,15 @@ impl MetricMap<'_> {
             };
             let Some(kp) = kp else { continue };
             let fits = self.points_at(p, kp, q) && kq.is_none_or(|k| self.points_at(q, k, p));
-            if last == 1 && !fits && self.g.v[p].slots[kp].to.is_none() {
-                let s = &mut self.g.v[p].slots[kp];
-                s.suspect += 1;
-                if s.suspect < 2 {
-                    continue;
-                }
+            if last == 1 && fits {
+                self.record_pace(measured, duration_s);
+            }
+            if last == 1
+                && !fits
+                && self.g.v[p].slots[kp].to.is_none()
+                && self.refuse_unfit(p, kp, q, kq, measured, duration_s)
+            {
+                continue;
             }
             self.link(p, kp, q, kq, (last == 1).then_some(measured));
         }

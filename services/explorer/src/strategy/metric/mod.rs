@@ -26,8 +26,11 @@
 //! recorded), and so does a new crossing a leg along a known edge finds
 //! before its end, its exits pointing back and on, however the path bends
 //! there (the part on keeps the rest of the edge's measured displacement);
-//! a leg whose exits do not point at each other is left
-//! unexplored once and driven again. Straight-through degree-2 reports are
+//! a leg whose exits do not point at each other is linked when its
+//! duration, at the pace of the legs that fitted, makes it a path that
+//! curves between a known crossing's exits (shorter than the corner a
+//! crossing driven through would make), else left unexplored once and
+//! driven again (`curve`). Straight-through degree-2 reports are
 //! driven on as possible spurious crossings ([`Strategy::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
 //! vote exits in; exits vision cannot find are refuted (and tried again
@@ -59,6 +62,7 @@
 mod arrive;
 mod associate;
 mod config;
+mod curve;
 mod exits;
 mod link;
 #[cfg(test)]

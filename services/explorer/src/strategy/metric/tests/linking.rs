@@ -234,3 +234,92 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
     assert_eq!(to(&g, x, 100.0), None, "{:#?}", g.v[x].slots);
     assert_eq!(g.missed_found, 0);
 }
+
+/// Two crossings 20 m apart, C south of D, and a path between them curving
+/// round a bed to the east (as `tests/worlds/parallel-bed.toml`): it leaves
+/// C at 72 degrees and enters D from 108, 72 degrees off the bearing
+/// between them at both ends, and is 33.8 m long. The map has a pace of 2
+/// seconds a metre from the legs that fitted. Returns the map, C and D.
+fn curved_pair() -> (Graph, usize, usize) {
+    let mut g = Graph::default();
+    let c = vertex(
+        &mut g,
+        [40.0, 0.0],
+        &[(71.6, None), (0.0, None), (270.0, None)],
+    );
+    let d = vertex(
+        &mut g,
+        [40.0, 20.0],
+        &[(108.4, None), (180.0, None), (270.0, None)],
+    );
+    g.pace_s_per_m = vec![2.0; 4];
+    (g, c, d)
+}
+
+/// A leg out of C by the curved path's exit, timed (`Leg::time_ns`).
+fn curved_leg(c: usize) -> Leg {
+    Leg {
+        time_ns: 1_000_000_000,
+        ..leg(c, 71.6, [40.0, 0.0])
+    }
+}
+
+/// A report at D entering by `entry`, `metres` of driving after the leg
+/// left C at the pace of [`curved_pair`].
+fn report_at_d<'a>(exits: &'a [f64], entry: f64, metres: f64) -> Report<'a> {
+    Report {
+        time_ns: 1_000_000_000 + (metres * 2.0 * 1e9) as u64,
+        ..report(7, exits, Some(entry), [40.0, 20.0])
+    }
+}
+
+/// The curved path is linked on its first drive, by its own exits at both
+/// ends (before: left unexplored, driven again and linked with a doubt).
+#[test]
+fn a_curved_leg_is_linked_on_its_first_drive() {
+    let (mut g, c, d) = curved_pair();
+    let mut m = Metric::new(MetricConfig::default());
+    let r = report_at_d(&[180.0, 270.0], 108.4, 33.8);
+    let placed = m.arrive(&mut g, curved_leg(c), &r, 20.0);
+    assert_eq!(placed.vertex, d, "{g:#?}");
+    let k = |v: usize, az: f64| g.slot_near(v, az, 5.0).unwrap();
+    assert_eq!(g.v[c].slots[k(c, 71.6)].to, Some(d), "{:#?}", g.v[c].slots);
+    assert_eq!(g.v[d].slots[k(d, 108.4)].to, Some(c), "{:#?}", g.v[d].slots);
+    assert_eq!(g.v[c].slots[k(c, 71.6)].suspect, 0);
+    assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
+}
+
+/// Drives the curved path's exit out of C into D, reported with `exits`
+/// and the way in `entry` after `metres`, and checks that the leg is left
+/// unlinked the first time (the exit stays unexplored, to be driven again).
+fn left_unlinked(exits: &[f64], entry: f64, metres: f64) {
+    let (mut g, c, d) = curved_pair();
+    let mut m = Metric::new(MetricConfig::default());
+    let r = report_at_d(exits, entry, metres);
+    assert_eq!(m.arrive(&mut g, curved_leg(c), &r, 20.0).vertex, d);
+    let s = &g.v[c].slots[g.slot_near(c, 71.6, 5.0).unwrap()];
+    assert_eq!((s.to, s.suspect), (None, 1), "{s:?}");
+}
+
+/// The same exits and displacement, but the leg took as long as the two
+/// straight paths through the corner where the exits' lines meet (31.6 m
+/// out, 31.6 m in): a crossing driven through unreported there.
+#[test]
+fn a_leg_as_long_as_the_corner_is_not_linked_the_first_time() {
+    left_unlinked(&[180.0, 270.0], 108.4, 63.2);
+}
+
+/// A leg that drove nearly straight (20.5 m for the 20 m chord) with exits
+/// 72 degrees off it: an exit measured wrong, not a curve.
+#[test]
+fn a_straight_leg_with_exits_far_off_it_is_not_linked_the_first_time() {
+    left_unlinked(&[180.0, 270.0], 108.4, 20.5);
+}
+
+/// A mis-arrival: the leg, timed as the curve, arrived at a crossing that
+/// looks like D from three of its exits, but entered it from 60 degrees,
+/// where D has no exit (a look-alike crossing near D, taken for D).
+#[test]
+fn a_curved_leg_into_a_way_the_crossing_never_showed_is_not_linked() {
+    left_unlinked(&[108.4, 180.0, 270.0], 60.0, 33.8);
+}

@@ -17,6 +17,7 @@ fn leg(from: usize, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
         azimuth_deg,
         odom_m,
         length_m: 0.0,
+        time_ns: 0,
     }
 }
 
