@@ -108,6 +108,10 @@ pub struct RunResult {
     pub visited: Vec<Option<usize>>,
     /// The explorer's progress at the end (closures, base merges).
     pub progress: vtm_explorer::Progress,
+    /// How often each path of the ground truth (`GroundTruthExit::path`)
+    /// was driven, by its index.
+    #[serde(default)]
+    pub path_drives: Vec<u32>,
 }
 
 /// A simulated vision error, with the report number it preceded or affected.
@@ -224,6 +228,7 @@ struct Drive<'a> {
     decisions: Vec<Decision>,
     events: Vec<SimEvent>,
     visited: Vec<Option<usize>>,
+    path_drives: Vec<u32>,
     complete: bool,
 }
 
@@ -289,6 +294,7 @@ impl<'a> Drive<'a> {
             decisions: Vec::new(),
             events: Vec::new(),
             visited: Vec::new(),
+            path_drives: Vec::new(),
             complete: false,
         };
         // Odometry to the start point.
@@ -458,6 +464,10 @@ impl<'a> Drive<'a> {
     /// The robot leaves crossing `c` by its exit `k`.
     fn leave_by(&mut self, k: usize) {
         let x = &self.truth.exits[self.c][k];
+        if self.path_drives.len() <= x.path {
+            self.path_drives.resize(x.path + 1, 0);
+        }
+        self.path_drives[x.path] += 1;
         self.left_by_deg = x.azimuth_deg;
         self.entry = entry_of(self.truth, self.c, x.to, x.path);
         self.leg_len = x.length_m;
@@ -612,6 +622,7 @@ impl<'a> Drive<'a> {
             events: self.events,
             visited: self.visited,
             progress: self.ex.progress(),
+            path_drives: self.path_drives,
         }
     }
 }
