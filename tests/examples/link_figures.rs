@@ -119,6 +119,9 @@ fn generated(kinds: &[Kind], sizes: &[usize], variety: Variety) -> Vec<(String, 
     out
 }
 
+/// A set's worlds, its run seeds and the vision error modes it runs.
+type Set = (Vec<(String, World)>, u64, Vec<(&'static str, VisionErrors)>);
+
 fn main() {
     let sets = std::env::args()
         .nth(1)
@@ -132,46 +135,45 @@ fn main() {
         ..VisionErrors::NONE
     };
     for set in sets.split(',') {
-        let (worlds, seeds, modes): (Vec<(String, World)>, u64, Vec<(&str, VisionErrors)>) =
-            match set {
-                "shipped" => (
-                    ["minimal", "small", "middle", "large", "rosarium", "default"]
-                        .iter()
-                        .map(|n| (n.to_string(), shipped(&format!("../worlds/{n}"))))
-                        .collect(),
-                    30,
-                    vec![
-                        ("none", VisionErrors::NONE),
-                        ("typical", t),
-                        ("miss", miss),
-                        ("spurious", spurious),
-                    ],
-                ),
-                "generated" => (
-                    generated(&Kind::ALL, &[10, 20, 40, 60], Variety::Plain),
-                    3,
-                    vec![
-                        ("none", VisionErrors::NONE),
-                        ("typical", t),
-                        ("miss", miss),
-                        ("every", every),
-                    ],
-                ),
-                "garden" => (
-                    generated(&Kind::EVERY, &[10, 20, 40], Variety::Garden),
-                    2,
-                    vec![("none", VisionErrors::NONE), ("typical", t), ("miss", miss)],
-                ),
-                "parallel" => (
-                    ["parallel-bed", "long-short", "lollipop"]
-                        .iter()
-                        .map(|n| (n.to_string(), shipped(&format!("worlds/{n}"))))
-                        .collect(),
-                    12,
-                    vec![("none", VisionErrors::NONE), ("typical", t)],
-                ),
-                other => panic!("unknown set {other:?}: shipped, generated, garden, parallel"),
-            };
+        let (worlds, seeds, modes): Set = match set {
+            "shipped" => (
+                ["minimal", "small", "middle", "large", "rosarium", "default"]
+                    .iter()
+                    .map(|n| (n.to_string(), shipped(&format!("../worlds/{n}"))))
+                    .collect(),
+                30,
+                vec![
+                    ("none", VisionErrors::NONE),
+                    ("typical", t),
+                    ("miss", miss),
+                    ("spurious", spurious),
+                ],
+            ),
+            "generated" => (
+                generated(&Kind::ALL, &[10, 20, 40, 60], Variety::Plain),
+                3,
+                vec![
+                    ("none", VisionErrors::NONE),
+                    ("typical", t),
+                    ("miss", miss),
+                    ("every", every),
+                ],
+            ),
+            "garden" => (
+                generated(&Kind::EVERY, &[10, 20, 40], Variety::Garden),
+                2,
+                vec![("none", VisionErrors::NONE), ("typical", t), ("miss", miss)],
+            ),
+            "parallel" => (
+                ["parallel-bed", "long-short", "lollipop"]
+                    .iter()
+                    .map(|n| (n.to_string(), shipped(&format!("worlds/{n}"))))
+                    .collect(),
+                12,
+                vec![("none", VisionErrors::NONE), ("typical", t)],
+            ),
+            other => panic!("unknown set {other:?}: shipped, generated, garden, parallel"),
+        };
         for (mode, errors) in modes {
             sweep(&worlds, seeds, errors).print(&format!("{set} {mode}"));
         }
