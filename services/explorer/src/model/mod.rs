@@ -142,6 +142,12 @@ pub struct Graph {
     /// that vision reports what is not there on this run.
     #[serde(default)]
     pub spurious_found: u32,
+    /// Default strategy: seconds per metre of the latest legs that fitted
+    /// a direct path (report to report over the measured displacement),
+    /// oldest first: the pace a curved leg's duration is read against
+    /// (`MetricMap::curved_fits`).
+    #[serde(default)]
+    pub pace_s_per_m: Vec<f64>,
 }
 
 impl Graph {
