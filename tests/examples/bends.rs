@@ -138,6 +138,7 @@ fn world_of(c: &Case) -> World {
             toward: 1,
             fraction: 0.4,
         },
+        appearance: None,
     }
 }
 

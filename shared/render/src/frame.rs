@@ -34,6 +34,8 @@ pub(crate) struct LevelFrame {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FrameConsts {
     gain: i32,
+    /// Red and blue white-balance gains, 128 = 1.0.
+    wb: [i32; 2],
     /// Noise table index before the first pixel: pixel `(u, v)` reads entry
     /// `nidx0 + v * width + u + 1`.
     nidx0: usize,
@@ -45,8 +47,10 @@ impl Renderer {
     pub(crate) fn frame_consts(&self, pose: &Pose2, frame_seq: u64) -> FrameConsts {
         let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
         FrameConsts {
-            // Exposure jitter of +-3% per frame.
-            gain: 124 + (frame_key >> 56) as i32 % 9, // 124..=132, 128 = 1.0
+            // Exposure jitter (built-in: +-3%, 124..=132, 128 = 1.0).
+            gain: self.look.gain_base - self.look.gain_half
+                + (frame_key >> 56) as i32 % (2 * self.look.gain_half + 1),
+            wb: self.look.white_balance(self.seed, frame_seq),
             nidx0: (frame_key >> 40) as usize & (NOISE_LEN - 1),
             params: self.level_frames(pose),
         }
@@ -92,6 +96,7 @@ impl Renderer {
             return;
         };
         let gain = fc.gain;
+        let [wb_r, wb_b] = fc.wb;
         let gs = self.grain_seed;
         // Grid position of the row's first pixel and step per column, in
         // 32.32 fixed-point cells (exact stepping, no float conversions
@@ -153,9 +158,9 @@ impl Renderer {
             // Illumination, vignetting, exposure, sensor noise.
             let l = (cell.light as i32 * vig as i32 * gain) >> 14;
             let nz = self.noise[nidx];
-            r = (r * l) >> 7;
+            r = (r * ((l * wb_r) >> 7)) >> 7;
             g = (g * l) >> 7;
-            b = (b * l) >> 7;
+            b = (b * ((l * wb_b) >> 7)) >> 7;
             if haze > 0 {
                 r += ((HAZE_RGB[0] - r) * haze) >> 8;
                 g += ((HAZE_RGB[1] - g) * haze) >> 8;
@@ -176,8 +181,13 @@ impl Renderer {
         std::array::from_fn(|i| {
             let lv = &self.levels[i];
             let inv = 1.0 / lv.cell_m;
-            let bits =
-                |lattice_m: f64| (lv.cell_m / lattice_m).log2().round().clamp(0.0, 24.0) as u32;
+            let ts = self.look.texture_scale;
+            let bits = |lattice_m: f64| {
+                (lv.cell_m / (lattice_m * ts))
+                    .log2()
+                    .round()
+                    .clamp(0.0, 24.0) as u32
+            };
             let one = 4_294_967_296.0;
             let r_cells = self.base_r2.sqrt() * inv * 65536.0;
             LevelFrame {

@@ -147,12 +147,15 @@ impl Renderer {
     }
 
     pub(crate) fn rasterise(&mut self, world: &World) {
-        let s32 = |k: u64| (mix64(self.seed ^ k) & 0xffff_ffff) as u32;
+        let seed = self.seed;
+        let s32 = move |k: u64| (mix64(seed ^ k) & 0xffff_ffff) as u32;
         let (edge_a, edge_b, edge_c) = (s32(1), s32(2), s32(3));
+        let ragged = self.look.edge_scale;
         let edge_noise = |p: Vector2<f64>| {
-            0.07 * value_noise(p.x, p.y, 0.9, edge_a)
-                + 0.035 * value_noise(p.x, p.y, 0.22, edge_b)
-                + 0.015 * value_noise(p.x, p.y, 0.06, edge_c)
+            ragged
+                * (0.07 * value_noise(p.x, p.y, 0.9, edge_a)
+                    + 0.035 * value_noise(p.x, p.y, 0.22, edge_b)
+                    + 0.015 * value_noise(p.x, p.y, 0.06, edge_c))
         };
         let reach = 127.0 / SD_PER_M + 0.15;
         let quant = |v: f64| (v * SD_PER_M).round().clamp(-127.0, 127.0) as i8;
@@ -199,6 +202,8 @@ impl Renderer {
             }
         }
 
+        self.rasterise_patches();
+
         // Shadows: soft dark blobs, mostly near paths so that they are seen.
         let mut rng = SplitMix(mix64(self.seed ^ 0x5348_4144));
         let total_len: f64 = world.paths.iter().map(|p| p.length_m).sum();
@@ -211,19 +216,20 @@ impl Renderer {
             let side = rng.range(-2.5, 2.5);
             let centre = c + Vector2::new(-yaw.sin(), yaw.cos()) * side;
             let radius = rng.range(0.7, 2.2);
-            let depth = rng.range(0.3, 0.5);
+            let depth = rng.range(0.3, 0.5) * self.look.contrast;
             shadows.push((centre, radius, depth));
         }
         let (light_a, light_b, var_a, var_b) = (s32(4), s32(5), s32(6), s32(7));
         let (nx, ny) = (self.nx, self.ny);
+        let (k, ts) = (self.look.contrast, self.look.texture_scale);
         for iy in 0..ny {
             for ix in 0..nx {
                 let p = self.cell_centre(ix, iy);
                 let light = 1.0
-                    + 0.14 * value_noise(p.x, p.y, 9.0, light_a)
-                    + 0.06 * value_noise(p.x, p.y, 2.5, light_b);
-                let var = 0.65 * value_noise(p.x, p.y, 0.35, var_a)
-                    + 0.35 * value_noise(p.x, p.y, 1.6, var_b);
+                    + k * 0.14 * value_noise(p.x, p.y, 9.0, light_a)
+                    + k * 0.06 * value_noise(p.x, p.y, 2.5, light_b);
+                let var = 0.65 * value_noise(p.x, p.y, 0.35 * ts, var_a)
+                    + 0.35 * value_noise(p.x, p.y, 1.6 * ts, var_b);
                 let cell = &mut self.grid[iy * nx + ix];
                 cell.light = (light * 128.0).round().clamp(0.0, 255.0) as u8;
                 cell.var = (128.0 + 100.0 * var).round().clamp(0.0, 255.0) as u8;
@@ -248,6 +254,7 @@ impl Renderer {
                 }
             }
         }
+        self.rasterise_hard_shadows();
     }
 
     /// Grid cell containing `p`, clamped to the grid.

@@ -29,6 +29,7 @@
 
 mod frame;
 mod grid;
+mod look;
 pub mod map;
 pub mod noise;
 
@@ -36,6 +37,7 @@ use nalgebra::Vector2;
 use std::mem::MaybeUninit;
 
 use grid::{Cell, Level, FAR_GRASS};
+use look::Look;
 use vtm_world::{CameraModel, Pose2, World};
 
 use noise::mix64;
@@ -91,16 +93,26 @@ struct Albedo {
     spot: i32,
 }
 
-fn albedo_table() -> Vec<Albedo> {
+/// Base colours by variation; `look` shifts the grass and gravel means.
+fn albedo_table(look: &Look) -> Vec<Albedo> {
+    let (ga, gr) = (look.grass_offset, look.gravel_offset);
     (0..256)
         .map(|var| {
             let dv = var - 128;
             let dry = (dv - 30).max(0);
             Albedo {
                 // Green, varied; the brightest patches turn dry and yellowish.
-                grass: [70 + dv / 5 + dry / 2, 120 + dv / 3, 46 + dv / 8],
+                grass: [
+                    70 + ga[0] + dv / 5 + dry / 2,
+                    120 + ga[1] + dv / 3,
+                    46 + ga[2] + dv / 8,
+                ],
                 // Sand / grey-brown gravel.
-                gravel: [168 + dv / 4, 152 + dv / 4, 124 + dv / 5],
+                gravel: [
+                    168 + gr[0] + dv / 4,
+                    152 + gr[1] + dv / 4,
+                    124 + gr[2] + dv / 5,
+                ],
                 spot: dv / 8,
             }
         })
@@ -164,11 +176,14 @@ pub struct Renderer {
     noise: Vec<[i8; 4]>,
     /// Base colours by `var`.
     albedo: Vec<Albedo>,
+    /// The world's appearance as renderer constants.
+    look: Look,
 }
 
 impl Renderer {
     /// Precomputes the pixel table and rasterises `world` for `camera`.
     pub fn new(world: &World, camera: &CameraModel, seed: u64) -> Renderer {
+        let look = Look::of(world.appearance.as_ref());
         let width = camera.width_px() as usize;
         let height = camera.height_px() as usize;
         let mut vignette = Vec::with_capacity(width * height);
@@ -195,7 +210,7 @@ impl Renderer {
         for v in 0..height {
             for u in 0..width {
                 let r2 = ((u as f64 - cal.cx_px).powi(2) + (v as f64 - cal.cy_px).powi(2)) / diag2;
-                vignette.push((128.0 * (1.0 - 0.22 * r2)).round() as u8);
+                vignette.push((128.0 * (1.0 - look.vignetting * r2)).round() as u8);
             }
         }
         let sky_rows = (0..height)
@@ -235,7 +250,8 @@ impl Renderer {
             base_r2: base.radius_m * base.radius_m,
             base_rgb: base.color_rgb,
             grain_seed: (mix64(seed ^ 0x6772_6169_6e00) & 0xffff_ffff) as u32,
-            albedo: albedo_table(),
+            albedo: albedo_table(&look),
+            look,
             noise: (0..NOISE_LEN as u64)
                 .map(|k| {
                     let h = mix64(seed ^ 0x4e4f_4953_4500 ^ (k << 8));

@@ -77,6 +77,9 @@ pub struct World {
     pub paths: Vec<PathSeg>,
     pub base: Base,
     pub start: Start,
+    /// How the world looks to the synthetic camera (`[appearance]`,
+    /// [`appearance`]); `None`: the renderer's built-in look.
+    pub appearance: Option<Appearance>,
 }
 
 /// A vertex of the path network: a crossing, or a dead end (degree 1).
@@ -140,9 +143,11 @@ pub enum Surface {
     BaseMarker,
 }
 
+pub mod appearance;
 mod contract;
 mod load;
 
+pub use appearance::Appearance;
 pub use contract::CrossingKind;
 
 impl World {

@@ -25,6 +25,8 @@ struct RawWorld {
     path: Vec<RawPath>,
     base: Option<RawBase>,
     start: Option<RawStart>,
+    /// Checked by [`super::appearance`].
+    appearance: Option<toml::Value>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -121,7 +123,7 @@ fn valid_id(id: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
 }
 
-fn parse_color(s: &str) -> Option<[u8; 3]> {
+pub(super) fn parse_color(s: &str) -> Option<[u8; 3]> {
     let h = s.strip_prefix('#')?;
     if h.len() != 6 || !h.chars().all(|c| c.is_ascii_hexdigit()) {
         return None;
@@ -193,7 +195,8 @@ impl World {
         let base = base_of(raw.base, &index, lines)?;
         let start = start_of(raw.start, &index, &paths, lines)?;
 
-        let world = World {
+        let mut world = World {
+            appearance: None,
             name: raw.name,
             description: raw.description,
             crossings,
@@ -205,6 +208,7 @@ impl World {
         world.check_contract(lines)?;
         world.check_intersections(lines)?;
         world.check_connected(lines)?;
+        world.appearance = super::appearance::parse(raw.appearance, lines.text, &world)?;
         Ok(world)
     }
 
