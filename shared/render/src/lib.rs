@@ -413,3 +413,6 @@ impl std::fmt::Debug for Renderer {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod look_tests;

@@ -1,0 +1,142 @@
+//! The appearance model against ground truth: an empty `[appearance]` is the
+//! built-in look, hard shadows fall where the sun and the caster put them,
+//! patches cover about their share of the grass, and partial frames still
+//! equal whole ones.
+
+use super::*;
+use vtm_world::geometry::closest_on_segment;
+
+/// A shipped world with `table` appended (and `top` after its name).
+fn world_with(name: &str, top: &str, table: &str) -> World {
+    let p = format!("{}/../../worlds/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(p).unwrap();
+    let name_line = format!("name = \"{name}\"\n");
+    let text = text.replacen(&name_line, &format!("{name_line}{top}\n"), 1);
+    World::from_toml_str(&format!("{text}\n{table}")).unwrap()
+}
+
+fn frame(world: &World, seed: u64, pose: &Pose2, seq: u64) -> Vec<u8> {
+    let r = Renderer::new(world, &CameraModel::default(), seed);
+    let mut f = vec![0u8; r.frame_len()];
+    r.render_into(pose, seq, &mut f);
+    f
+}
+
+#[test]
+fn an_empty_appearance_table_is_the_built_in_look() {
+    let plain = world_with("middle", "", "");
+    let empty = world_with("middle", "", "[appearance]\n");
+    assert!(plain.appearance.is_none() && empty.appearance.is_some());
+    for (k, pose) in [plain.start_pose(), Pose2::new(3.0, -2.0, 1.0)]
+        .iter()
+        .enumerate()
+    {
+        assert!(frame(&plain, 4, pose, k as u64) == frame(&empty, 4, pose, k as u64));
+    }
+}
+
+/// World points seen by the pixels of the default camera within `max_m`.
+fn ground_pixels(pose: &Pose2, max_m: f64) -> Vec<(usize, Vector2<f64>)> {
+    let cam = CameraModel::default();
+    let (w, h) = (cam.width_px() as usize, cam.height_px() as usize);
+    let mut out = Vec::new();
+    for v in 0..h {
+        for u in 0..w {
+            if let Some(g) = cam
+                .pixel_to_ground(u as f64, v as f64)
+                .filter(|g| g.x < max_m)
+            {
+                out.push((v * w + u, pose.to_world(g)));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn a_tree_shadow_falls_across_the_path_where_the_sun_puts_it() {
+    // Tree 3 m north of the A-B path (y = 0), canopy at 3 m, sun due north
+    // at 45 degrees: the canopy's shadow is centred on the path at (8, 0).
+    let sun = "[appearance.sun]\nazimuth_deg = 0.0\nelevation_deg = 45.0\novercast = 0.0\n";
+    let tree = "[[appearance.shadow_caster]]\nkind = \"tree\"\nat = [8.0, 3.0]\nheight_m = 3.0\nradius_m = 1.2\n";
+    let lit = world_with("minimal", "", sun);
+    let shaded = world_with("minimal", "", &format!("{sun}{tree}"));
+    let pose = Pose2::new(4.5, 0.0, 0.0);
+    let (a, b) = (frame(&lit, 2, &pose, 5), frame(&shaded, 2, &pose, 5));
+    let (centre, trunk) = (Vector2::new(8.0, 0.0), Vector2::new(8.0, 3.0));
+    let (mut core, mut core_lit, mut changed_outside) = (0.0, 0.0, 0);
+    for (i, p) in ground_pixels(&pose, 7.0) {
+        let lum = |f: &[u8]| f[3 * i..3 * i + 3].iter().map(|&c| c as f64).sum::<f64>();
+        let off_trunk = (p - closest_on_segment(p, trunk, centre).0).norm();
+        if (p - centre).norm() < 0.85 * 1.2 {
+            core += lum(&b);
+            core_lit += lum(&a);
+        } else if (p - centre).norm() > 1.2 * 1.15 && off_trunk > 0.25 {
+            changed_outside += usize::from(a[3 * i..3 * i + 3] != b[3 * i..3 * i + 3]);
+        }
+    }
+    // Clear sun: a hard shadow keeps 1 - 0.6 = 40% of the light.
+    let ratio = core / core_lit;
+    assert!(
+        (0.34..0.47).contains(&ratio),
+        "shadow keeps {ratio:.3} of the light"
+    );
+    assert_eq!(changed_outside, 0, "pixels outside the shadow changed");
+}
+
+#[test]
+fn patches_cover_about_their_share_of_the_grass() {
+    let share = |density: f64| {
+        let table = format!("[appearance.ground]\npatch_density = {density}\npatch_size_m = 0.6\n");
+        let w = world_with("minimal", "", &table);
+        let pose = Pose2::new(4.0, 2.5, 0.0); // beside the A-B path, over grass
+        let f = frame(&w, 3, &pose, 1);
+        let (mut grass, mut pathlike) = (0, 0);
+        for (i, p) in ground_pixels(&pose, 5.0) {
+            if w.nearest_path(p).1 < 2.0 || (p - Vector2::new(0.0, 0.0)).norm() < 3.0 {
+                continue;
+            }
+            let px = &f[3 * i..3 * i + 3];
+            grass += 1;
+            pathlike += usize::from((px[1] as f64) < 1.15 * px[0] as f64);
+        }
+        pathlike as f64 / grass as f64
+    };
+    let (none, some) = (share(0.0), share(0.2));
+    assert!(none < 0.03, "{none}");
+    assert!((0.08..0.4).contains(&some), "{some}");
+}
+
+#[test]
+fn pixels_rendered_alone_equal_the_whole_frame_under_a_random_look() {
+    let cam = CameraModel::default();
+    for (name, seed) in [("minimal", 3u64), ("rosarium", 11)] {
+        let w = world_with(name, &format!("appearance = \"random:{seed}\""), "");
+        let a = w.appearance.as_ref().unwrap();
+        assert!(!a.shadow_casters.is_empty(), "{name}: a look with shadows");
+        let r = Renderer::new(&w, &cam, seed);
+        let n = (r.width() * r.height()) as u32;
+        let px: Vec<u32> = (0..n)
+            .filter(|k| k % 7 == 0 || (k / 640) % 97 == 5)
+            .collect();
+        let runs = r.pixel_runs(&px);
+        for (i, pose) in [w.start_pose(), Pose2::new(1.0, 0.5, 2.0)]
+            .iter()
+            .enumerate()
+        {
+            let mut full = vec![0u8; r.frame_len()];
+            r.render_into(pose, 40 + i as u64, &mut full);
+            let mut part = full.iter().map(|b| !b).collect::<Vec<u8>>();
+            r.render_pixels_into(pose, 40 + i as u64, &runs, &mut part)
+                .unwrap();
+            for &k in &px {
+                let k = k as usize;
+                assert_eq!(
+                    full[3 * k..3 * k + 3],
+                    part[3 * k..3 * k + 3],
+                    "{name}: pixel {k}"
+                );
+            }
+        }
+    }
+}
