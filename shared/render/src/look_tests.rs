@@ -140,3 +140,28 @@ fn pixels_rendered_alone_equal_the_whole_frame_under_a_random_look() {
         }
     }
 }
+
+#[test]
+fn the_example_appearance_worlds_load_and_render() {
+    for name in ["appearance-sunny", "appearance-random"] {
+        let p = format!(
+            "{}/../../tests/worlds/{name}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let w = World::load(std::path::Path::new(&p)).unwrap();
+        let a = w.appearance.as_ref().expect("an [appearance]");
+        assert!(
+            a.random_seed.is_some() || !a.shadow_casters.is_empty(),
+            "{name}"
+        );
+        let plain = World {
+            appearance: None,
+            ..w.clone()
+        };
+        let pose = w.start_pose();
+        assert!(
+            frame(&w, 1, &pose, 0) != frame(&plain, 1, &pose, 0),
+            "{name} changes the look"
+        );
+    }
+}

@@ -1,10 +1,12 @@
 //! `vtm-picture`: writes `world.png` (top-down map of a world) and
 //! `camera.png` (a rendered camera frame) for people to look at. The map
 //! shows the camera pose as a yellow arrow and the ground it sees (up to 8 m
-//! ahead) as a dotted yellow outline.
+//! ahead) as a dotted yellow outline. The frame shows the world's
+//! `[appearance]`, or the look `--appearance` names instead.
 //!
 //! ```text
 //! vtm-picture --world worlds/middle.toml --out out/ [--pose EAST,NORTH,AZIMUTH_DEG]
+//!             [--appearance none|random:SEED]
 //! ```
 
 use anyhow::{bail, Context, Result};
@@ -13,6 +15,7 @@ use image::RgbImage;
 use std::path::PathBuf;
 use vtm_render::map::MapCanvas;
 use vtm_render::Renderer;
+use vtm_world::world::Appearance;
 use vtm_world::{azimuth_to_yaw, CameraModel, Pose2, World};
 
 #[derive(Debug, Parser)]
@@ -38,6 +41,10 @@ struct Args {
     /// Frame sequence number (sensor noise).
     #[arg(long, default_value_t = 0)]
     frame: u64,
+    /// Draw the frame under this look instead of the world's `[appearance]`:
+    /// `none` (the built-in look) or `random:SEED`.
+    #[arg(long)]
+    appearance: Option<String>,
     /// Map scale in pixels per metre.
     #[arg(long, default_value_t = 12.0)]
     px_per_m: f64,
@@ -59,9 +66,42 @@ fn parse_pose(s: &str) -> Result<Pose2> {
     Ok(Pose2::new(v[0], v[1], azimuth_to_yaw(v[2])))
 }
 
+/// The world's appearance, or the one `--appearance` names.
+fn appearance_of(arg: Option<&str>, world: &World) -> Result<Option<Appearance>> {
+    let Some(a) = arg else {
+        return Ok(world.appearance.clone());
+    };
+    if a == "none" {
+        return Ok(None);
+    }
+    match a.strip_prefix("random:").map(str::parse::<u64>) {
+        Some(Ok(seed)) => Ok(Some(Appearance::random(seed, world))),
+        _ => bail!("--appearance {a:?}: expected none or random:SEED, e.g. --appearance random:7"),
+    }
+}
+
+/// One line on the look drawn.
+fn describe(a: Option<&Appearance>) -> String {
+    let Some(a) = a else {
+        return "built-in look (no [appearance])".to_string();
+    };
+    let origin = a
+        .random_seed
+        .map_or("[appearance]".to_string(), |s| format!("random:{s}"));
+    format!(
+        "{origin}: sun at azimuth {:.0} deg, elevation {:.0} deg, overcast {:.2}; {} shadow casters",
+        a.sun.azimuth_deg,
+        a.sun.elevation_deg,
+        a.sun.overcast,
+        a.shadow_casters.len()
+    )
+}
+
 fn main() -> Result<()> {
     let args = Args::parse();
-    let world = World::load(&args.world).map_err(anyhow::Error::new)?;
+    let mut world = World::load(&args.world).map_err(anyhow::Error::new)?;
+    world.appearance = appearance_of(args.appearance.as_deref(), &world)?;
+    println!("{}", describe(world.appearance.as_ref()));
     for note in world.notes() {
         println!("{}: {note}", args.world.display());
     }
