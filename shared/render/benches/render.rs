@@ -1,12 +1,14 @@
 //! Renderer throughput on one core: `cargo bench -p vtm-render --bench render`.
 //!
 //! Renders the middle world from several poses (on a path, at a crossing, at
-//! the base, looking across grass) and prints frames/s and ms/frame for each.
+//! the base, looking across grass) and prints frames/s and ms/frame for each,
+//! in the built-in look and under the random appearance `random:3`.
 //! The target is at least 200 frames/s in a release build.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vtm_render::Renderer;
+use vtm_world::world::Appearance;
 use vtm_world::{CameraModel, Pose2, World};
 
 /// CPU time of this thread: the machine is shared, so frames per CPU-second
@@ -27,11 +29,26 @@ fn thread_cpu_s() -> f64 {
 fn main() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds/middle.toml");
     let world = World::load(std::path::Path::new(path)).expect("worlds/middle.toml loads");
+    let builtin = bench_world(&world);
+    let look = Appearance::random(3, &world);
+    let casters = look.shadow_casters.len();
+    let lit = World {
+        appearance: Some(look),
+        ..world
+    };
+    let random = bench_world(&lit);
+    println!("slowest pose: {builtin:.1} frames/s per CPU-second on one core (target >= 200)");
+    println!("slowest pose under random:3 ({casters} shadow casters): {random:.1} frames/s");
+}
+
+/// Frames per CPU-second at the slowest of the poses.
+fn bench_world(world: &World) -> f64 {
     let camera = CameraModel::default();
     let t0 = Instant::now();
-    let r = Renderer::new(&world, &camera, 7);
+    let r = Renderer::new(world, &camera, 7);
     println!(
-        "Renderer::new(middle): {:.1} ms",
+        "Renderer::new(middle, appearance: {}): {:.1} ms",
+        world.appearance.is_some(),
         t0.elapsed().as_secs_f64() * 1e3
     );
     let e = world.exits(1)[0];
@@ -70,5 +87,5 @@ fn main() {
             n as f64 / wall
         );
     }
-    println!("slowest pose: {worst:.1} frames/s per CPU-second on one core (target >= 200)");
+    worst
 }

@@ -83,6 +83,24 @@ impl Renderer {
         out: &mut [T],
         wrap: impl Fn(u8) -> T,
     ) {
+        // Neutral white balance (the built-in look) skips its multiplies.
+        if fc.wb == [128, 128] {
+            self.span_with::<T, false>(fc, v, u0, out, wrap);
+        } else {
+            self.span_with::<T, true>(fc, v, u0, out, wrap);
+        }
+    }
+
+    /// [`Renderer::render_span`], with white balance gains when `WB`.
+    #[inline(always)]
+    fn span_with<T: Copy, const WB: bool>(
+        &self,
+        fc: &FrameConsts,
+        v: usize,
+        u0: usize,
+        out: &mut [T],
+        wrap: impl Fn(u8) -> T,
+    ) {
         let w = self.width;
         let mask = NOISE_LEN - 1;
         let mut nidx = fc.nidx0.wrapping_add(v * w + u0) & mask;
@@ -158,9 +176,14 @@ impl Renderer {
             // Illumination, vignetting, exposure, sensor noise.
             let l = (cell.light as i32 * vig as i32 * gain) >> 14;
             let nz = self.noise[nidx];
-            r = (r * ((l * wb_r) >> 7)) >> 7;
+            let (lr, lb) = if WB {
+                ((l * wb_r) >> 7, (l * wb_b) >> 7)
+            } else {
+                (l, l)
+            };
+            r = (r * lr) >> 7;
             g = (g * l) >> 7;
-            b = (b * ((l * wb_b) >> 7)) >> 7;
+            b = (b * lb) >> 7;
             if haze > 0 {
                 r += ((HAZE_RGB[0] - r) * haze) >> 8;
                 g += ((HAZE_RGB[1] - g) * haze) >> 8;

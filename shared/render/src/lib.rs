@@ -13,7 +13,12 @@
 //! low-frequency brightness field over the world plus lens vignetting), soft
 //! tree shadows, the base marker blob in the base colour, and per-frame sensor
 //! noise and exposure jitter seeded by `(seed, frame_seq)`. Output is a pure
-//! function of `(world, camera, seed, pose, frame_seq)`.
+//! function of `(world, camera, seed, pose, frame_seq)`. A world's
+//! `[appearance]` (`vtm_world::world::appearance`) sets the sun (global light,
+//! contrast, hard shadows of its trees and hedges), the ground colours, grain
+//! scale, edge raggedness and patches, and the camera's gain, gain noise,
+//! vignetting and white balance drift; all of it is rasterised with the world
+//! or fixed per frame, and without one the frames are the built-in look's.
 //!
 //! Speed: everything that does not depend on the pose is precomputed. The
 //! ground seen by each image row is tabulated once (for a pinhole camera

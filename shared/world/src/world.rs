@@ -19,6 +19,12 @@
 //! [`World::exits`]) serve the simulator, the renderer, the vision tests and
 //! the scorer.
 //!
+//! How the garden looks to the synthetic camera (sun and hard shadows,
+//! ground colours and patches, camera response) is the optional
+//! `[appearance]` table, or `appearance = "random:SEED"`: every key, its
+//! unit, range and default are in [`appearance`]. It never changes ground
+//! truth; absent, the renderer draws its built-in look.
+//!
 //! ```toml
 //! format = "vtm-world/1"
 //! name = "tiny"

@@ -55,6 +55,10 @@
 //! that look like the other surface: gravel-coloured on grass, grass-coloured
 //! on the path.
 //!
+//! Not modelled yet: auto-exposure with a lag, motion blur, camera tilt and
+//! roll, and ground texture images; the renderer's frames depend on the pose
+//! and the frame number only, never on the frames before.
+//!
 //! `appearance = "random:SEED"` (a string instead of the table) draws every
 //! key from a seeded distribution of plausible outdoor looks: see
 //! [`Appearance::random`]. Like every top-level key it goes before the
