@@ -5,7 +5,7 @@ use vtm_world::Pose2;
 
 use crate::grid::{tile_index, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
 use crate::noise::{hash2_fast, mix64};
-use crate::{Renderer, HAZE_RGB, NOISE_LEN};
+use crate::{Exposure, Renderer, HAZE_RGB, NOISE_LEN};
 
 /// Per-frame constants of one level: rotation scaled to cells, the robot's
 /// grid position, texture lattice scales, the base disc in cells.
@@ -43,15 +43,38 @@ pub(crate) struct FrameConsts {
 }
 
 impl Renderer {
-    /// The constants of frame `frame_seq` seen from `pose`.
-    pub(crate) fn frame_consts(&self, pose: &Pose2, frame_seq: u64) -> FrameConsts {
+    /// The constants of frame `frame_seq` seen from `pose`, under the
+    /// auto-exposure state `exposure` (`None`: settled on this scene).
+    pub(crate) fn frame_consts(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Option<Exposure>,
+    ) -> FrameConsts {
         let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
+        let base = if self.auto_exposure() {
+            let e = exposure.unwrap_or_else(|| self.exposure_target(pose));
+            (self.look.gain_base as f64 * e.gain).round() as i32
+        } else {
+            self.look.gain_base
+        };
         FrameConsts {
             // Exposure jitter (built-in: +-3%, 124..=132, 128 = 1.0).
-            gain: self.look.gain_base - self.look.gain_half
+            gain: base - self.look.gain_half
                 + (frame_key >> 56) as i32 % (2 * self.look.gain_half + 1),
             wb: self.look.white_balance(self.seed, frame_seq),
             nidx0: (frame_key >> 40) as usize & (NOISE_LEN - 1),
+            params: self.level_frames(pose),
+        }
+    }
+
+    /// The constants auto-exposure meters with: the look's gain without
+    /// jitter or white balance, noise from entry 0.
+    pub(crate) fn metering_consts(&self, pose: &Pose2) -> FrameConsts {
+        FrameConsts {
+            gain: self.look.gain_base,
+            wb: [128, 128],
+            nidx0: 0,
             params: self.level_frames(pose),
         }
     }
@@ -61,10 +84,11 @@ impl Renderer {
         &self,
         pose: &Pose2,
         frame_seq: u64,
+        exposure: Option<Exposure>,
         out: &mut [T],
         wrap: impl Fn(u8) -> T + Copy,
     ) {
-        let fc = self.frame_consts(pose, frame_seq);
+        let fc = self.frame_consts(pose, frame_seq, exposure);
         let n = (self.width * self.height).min(out.len() / 3);
         let w = self.width;
         for (v, row) in out[..n * 3].chunks_mut(w * 3).enumerate() {

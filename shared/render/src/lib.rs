@@ -19,6 +19,10 @@
 //! scale, edge raggedness and patches, and the camera's gain, gain noise,
 //! vignetting and white balance drift; all of it is rasterised with the world
 //! or fixed per frame, and without one the frames are the built-in look's.
+//! Its auto-exposure lags behind the scene: the lag's state is an
+//! [`Exposure`] the caller carries ([`Renderer::exposure_after`],
+//! [`Renderer::render_exposed_into`]); [`Renderer::render_into`] exposes
+//! each frame as if the camera had settled on it.
 //!
 //! Speed: everything that does not depend on the pose is precomputed. The
 //! ground seen by each image row is tabulated once (for a pinhole camera
@@ -32,6 +36,7 @@
 //! (its speed, measured by `cargo bench -p vtm-render --bench render`:
 //! `docs/speed.md`, "Renderer").
 
+mod exposure;
 mod frame;
 mod grid;
 mod look;
@@ -47,6 +52,7 @@ use vtm_world::{CameraModel, Pose2, World};
 
 use noise::mix64;
 
+pub use exposure::{Exposure, AUTO_EXPOSURE_REF};
 pub use map::world_map_rgb;
 
 /// Edge of one cell of the precomputed world grid.
@@ -299,8 +305,24 @@ impl Renderer {
     /// RGB8 buffer (row-major, top row first). Every byte of the frame is
     /// written. A shorter buffer receives the whole pixels that fit; bytes
     /// beyond the frame are left alone.
+    /// With auto-exposure on, the frame is exposed as if the camera had
+    /// settled on this scene ([`Renderer::render_exposed_into`] takes the
+    /// lagging state instead).
     pub fn render_into(&self, pose: &Pose2, frame_seq: u64, out: &mut [u8]) {
-        self.render_generic(pose, frame_seq, out, |b| b);
+        self.render_generic(pose, frame_seq, None, out, |b| b);
+    }
+
+    /// [`Renderer::render_into`] under the auto-exposure state `exposure`
+    /// (from [`Renderer::exposure_after`]; ignored when the world's
+    /// appearance has no auto-exposure).
+    pub fn render_exposed_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Exposure,
+        out: &mut [u8],
+    ) {
+        self.render_generic(pose, frame_seq, Some(exposure), out, |b| b);
     }
 
     /// [`Renderer::render_into`] for an uninitialised buffer such as a loaned
@@ -321,7 +343,7 @@ impl Renderer {
                 buffer_bytes: out.len(),
             });
         }
-        self.render_generic(pose, frame_seq, out, MaybeUninit::new);
+        self.render_generic(pose, frame_seq, None, out, MaybeUninit::new);
         Ok(())
     }
 }
@@ -386,6 +408,31 @@ impl Renderer {
         runs: &PixelRuns,
         out: &mut [u8],
     ) -> Result<(), FrameSizeError> {
+        self.pixels_into(pose, frame_seq, None, runs, out)
+    }
+
+    /// [`Renderer::render_pixels_into`] under the auto-exposure state
+    /// `exposure`: each pixel exactly as [`Renderer::render_exposed_into`]
+    /// gives it.
+    pub fn render_pixels_exposed_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Exposure,
+        runs: &PixelRuns,
+        out: &mut [u8],
+    ) -> Result<(), FrameSizeError> {
+        self.pixels_into(pose, frame_seq, Some(exposure), runs, out)
+    }
+
+    fn pixels_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Option<Exposure>,
+        runs: &PixelRuns,
+        out: &mut [u8],
+    ) -> Result<(), FrameSizeError> {
         if out.len() != self.frame_len() || (runs.width, runs.height) != (self.width, self.height) {
             return Err(FrameSizeError {
                 width_px: self.width,
@@ -393,7 +440,7 @@ impl Renderer {
                 buffer_bytes: out.len(),
             });
         }
-        let fc = self.frame_consts(pose, frame_seq);
+        let fc = self.frame_consts(pose, frame_seq, exposure);
         for &(v, u0, u1) in &runs.runs {
             let (v, u0, u1) = (v as usize, u0 as usize, u1 as usize);
             let at = (v * self.width + u0) * 3;

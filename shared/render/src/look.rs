@@ -20,9 +20,13 @@ const TRUNK_M: f64 = 0.12;
 /// Renderer constants of one appearance.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Look {
+    /// The appearance's `exposure_gain`.
+    pub(crate) exposure_gain: f64,
     /// Exposure gain (128 = 1.0) and the half-span of its per-frame jitter.
     pub(crate) gain_base: i32,
     pub(crate) gain_half: i32,
+    /// Auto-exposure time constant, seconds (0: fixed exposure).
+    pub(crate) ae_lag_s: f64,
     /// Amplitude of the slow red/blue gain drift (fraction).
     pub(crate) wb_drift: f64,
     /// Brightness lost at the image corners (fraction).
@@ -67,8 +71,10 @@ impl Look {
         let az = sun.azimuth_deg.to_radians();
         let offset = |c: [u8; 3], d: [u8; 3]| std::array::from_fn(|i| c[i] as i32 - d[i] as i32);
         Look {
+            exposure_gain: cam.exposure_gain,
             gain_base: (128.0 * cam.exposure_gain * brightness).round() as i32,
             gain_half: (128.0 * cam.gain_noise).round() as i32,
+            ae_lag_s: cam.auto_exposure_lag_s,
             wb_drift: cam.white_balance_drift,
             vignetting: cam.vignetting,
             contrast,

@@ -165,3 +165,92 @@ fn the_example_appearance_worlds_load_and_render() {
         );
     }
 }
+
+/// Mean level `(r + g + b) / 3` of the ground within 12 m.
+fn ground_mean(f: &[u8], pose: &Pose2) -> f64 {
+    let px = ground_pixels(pose, 12.0);
+    let sum: f64 = (px.iter())
+        .map(|&(i, _)| f[3 * i..3 * i + 3].iter().map(|&c| c as f64).sum::<f64>() / 3.0)
+        .sum();
+    sum / px.len() as f64
+}
+
+#[test]
+fn without_auto_exposure_an_exposure_state_changes_nothing() {
+    let w = world_with("middle", "", "");
+    let r = Renderer::new(&w, &CameraModel::default(), 2);
+    let pose = w.start_pose();
+    assert!(!r.auto_exposure());
+    assert_eq!(r.exposure_target(&pose), Exposure::NEUTRAL);
+    let mut a = vec![0u8; r.frame_len()];
+    let mut b = vec![1u8; r.frame_len()];
+    r.render_into(&pose, 3, &mut a);
+    r.render_exposed_into(&pose, 3, Exposure { gain: 2.0 }, &mut b);
+    assert!(a == b);
+}
+
+#[test]
+fn auto_exposure_levels_the_ground_and_follows_it_with_a_lag() {
+    let look = |overcast: f64, ae_s: f64| {
+        let t = format!(
+            "[appearance.sun]\novercast = {overcast}\n[appearance.camera]\nauto_exposure_lag_s = {ae_s}\n"
+        );
+        Renderer::new(&world_with("minimal", "", &t), &CameraModel::default(), 4)
+    };
+    let path_pose = Pose2::new(3.0, 0.0, 0.0);
+    let mean = |r: &Renderer, pose: &Pose2, e: Option<Exposure>| {
+        let mut f = vec![0u8; r.frame_len()];
+        match e {
+            Some(e) => r.render_exposed_into(pose, 1, e, &mut f),
+            None => r.render_into(pose, 1, &mut f),
+        }
+        ground_mean(&f, pose)
+    };
+    // Fixed exposure: clear sun is far brighter than heavy overcast; with
+    // auto-exposure both are near the reference level.
+    let (sun, dull) = (
+        mean(&look(0.0, 0.0), &path_pose, None),
+        mean(&look(1.0, 0.0), &path_pose, None),
+    );
+    assert!(sun > 1.5 * dull, "{sun} {dull}");
+    for overcast in [0.0, 1.0] {
+        let m = mean(&look(overcast, 0.5), &path_pose, None);
+        assert!(
+            (m - AUTO_EXPOSURE_REF).abs() < 12.0,
+            "overcast {overcast}: {m}"
+        );
+    }
+    // From a settled gain on the bright path to a view of darker grass: a
+    // first-order lag, and frames exposed by the lagging gain.
+    let r = look(0.5, 0.5);
+    let grass_pose = Pose2::new(4.0, -4.0, -std::f64::consts::FRAC_PI_2);
+    let (on_path, on_grass) = (
+        r.exposure_target(&path_pose),
+        r.exposure_target(&grass_pose),
+    );
+    assert!(
+        on_grass.gain > 1.2 * on_path.gain,
+        "{on_path:?} {on_grass:?}"
+    );
+    let after = r.exposure_after(on_path, &grass_pose, 0.5);
+    let want = on_path.gain + (on_grass.gain - on_path.gain) * (1.0 - (-1.0f64).exp());
+    assert!((after.gain - want).abs() < 1e-9, "{after:?} {want}");
+    let settled = r.exposure_after(on_path, &grass_pose, 10.0);
+    assert!((settled.gain / on_grass.gain - 1.0).abs() < 1e-3);
+    let (lagging, steady) = (
+        mean(&r, &grass_pose, Some(after)),
+        mean(&r, &grass_pose, None),
+    );
+    let ratio = lagging / steady;
+    assert!((ratio - after.gain / on_grass.gain).abs() < 0.04, "{ratio}");
+    // Partial frames under a state equal whole frames under it.
+    let runs = r.pixel_runs(&(0..307_200).step_by(11).collect::<Vec<u32>>());
+    let mut full = vec![0u8; r.frame_len()];
+    r.render_exposed_into(&grass_pose, 8, after, &mut full);
+    let mut part = full.iter().map(|b| !b).collect::<Vec<u8>>();
+    r.render_pixels_exposed_into(&grass_pose, 8, after, &runs, &mut part)
+        .unwrap();
+    for k in (0..307_200usize).step_by(11) {
+        assert_eq!(full[3 * k..3 * k + 3], part[3 * k..3 * k + 3], "pixel {k}");
+    }
+}

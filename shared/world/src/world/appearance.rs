@@ -27,6 +27,7 @@
 //! gain_noise = 0.03        # per-frame exposure jitter, +- fraction, 0..=0.2 (default 0.03)
 //! vignetting = 0.22        # brightness lost at the image corners, 0..=0.6   (default 0.22)
 //! white_balance_drift = 0.05 # slow red/blue gain drift, +- fraction, 0..=0.2 (default 0)
+//! auto_exposure_lag_s = 0.5  # auto-exposure time constant, seconds, 0..=5; 0 = off (default 0)
 //!
 //! [[appearance.shadow_caster]] # a tree: a canopy disc on a pole
 //! kind = "tree"
@@ -55,9 +56,17 @@
 //! that look like the other surface: gravel-coloured on grass, grass-coloured
 //! on the path.
 //!
-//! Not modelled yet: auto-exposure with a lag, motion blur, camera tilt and
-//! roll, and ground texture images; the renderer's frames depend on the pose
-//! and the frame number only, never on the frames before.
+//! Auto-exposure (`auto_exposure_lag_s > 0`) meters the ground the camera
+//! sees and scales the gain so its mean level is `exposure_gain` times a
+//! fixed reference; the gain follows the scene with a first-order lag of
+//! that time constant. The lag needs the gain of the frame before: the
+//! renderer takes it as an explicit state value the caller carries
+//! (`vtm_render::Exposure`); without one a frame is exposed as if the
+//! camera had settled on its scene, so frames stay a pure function of the
+//! pose and the frame number.
+//!
+//! Not modelled yet: motion blur, camera tilt and roll, and ground texture
+//! images.
 //!
 //! `appearance = "random:SEED"` (a string instead of the table) draws every
 //! key from a seeded distribution of plausible outdoor looks: see
@@ -118,6 +127,8 @@ pub struct CameraLook {
     pub gain_noise: f64,
     pub vignetting: f64,
     pub white_balance_drift: f64,
+    /// Auto-exposure time constant, seconds; 0: fixed exposure.
+    pub auto_exposure_lag_s: f64,
 }
 
 /// An object whose hard shadow falls on the ground.
@@ -167,6 +178,7 @@ impl Default for Appearance {
                 gain_noise: 0.03,
                 vignetting: 0.22,
                 white_balance_drift: 0.0,
+                auto_exposure_lag_s: 0.0,
             },
             shadow_casters: Vec::new(),
         }

@@ -51,6 +51,7 @@ struct RawCamera {
     gain_noise: Option<f64>,
     vignetting: Option<f64>,
     white_balance_drift: Option<f64>,
+    auto_exposure_lag_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -278,6 +279,13 @@ fn camera_of(r: &RawCamera, text: &str) -> Result<CameraLook, WorldError> {
             d.white_balance_drift,
             0.0,
             0.2,
+        )?,
+        auto_exposure_lag_s: at.ranged(
+            "auto_exposure_lag_s",
+            r.auto_exposure_lag_s,
+            d.auto_exposure_lag_s,
+            0.0,
+            5.0,
         )?,
     })
 }

@@ -71,6 +71,7 @@ exposure_gain = 1.2
 gain_noise = 0.05
 vignetting = 0.3
 white_balance_drift = 0.04
+auto_exposure_lag_s = 0.7
 [[appearance.shadow_caster]]
 kind = "tree"
 at = [5.0, 4.0]
@@ -100,6 +101,7 @@ azimuth_deg = 90.0
         (a.camera.exposure_gain, a.camera.white_balance_drift),
         (1.2, 0.04)
     );
+    assert_eq!(a.camera.auto_exposure_lag_s, 0.7);
     assert_eq!(a.shadow_casters.len(), 2);
     assert!(matches!(a.shadow_casters[1], ShadowCaster::Hedge { length_m, .. } if length_m == 8.0));
 }
@@ -122,6 +124,11 @@ fn out_of_range_values_name_the_line_and_the_range() {
             "[appearance.camera]\nexposure_gain = 1.0\nvignetting = 0.9\n",
             "vignetting",
             "0..=0.6",
+        ),
+        (
+            "[appearance.camera]\nauto_exposure_lag_s = -1.0\n",
+            "auto_exposure_lag_s",
+            "0..=5",
         ),
     ] {
         let e = load(extra).unwrap_err();
