@@ -46,7 +46,7 @@ impl Renderer {
         }
         let fc = self.metering_consts(pose);
         let ground: Vec<usize> = (0..self.height)
-            .filter(|&v| self.rows[v].is_some_and(|r| r.x_m <= METER_MAX_M))
+            .filter(|&v| self.rows[self.row_margin + v].is_some_and(|r| r.x_m <= METER_MAX_M))
             .collect();
         let rows = METER_ROWS.min(ground.len());
         let (mut sum, mut n) = (0.0, 0usize);

@@ -36,6 +36,8 @@ pub(crate) struct FrameConsts {
     gain: i32,
     /// Red and blue white-balance gains, 128 = 1.0.
     wb: [i32; 2],
+    /// Index in `Renderer::rows` of image row 0 (the camera's tilt).
+    row0: usize,
     /// Noise table index before the first pixel: pixel `(u, v)` reads entry
     /// `nidx0 + v * width + u + 1`.
     nidx0: usize,
@@ -63,9 +65,23 @@ impl Renderer {
             gain: base - self.look.gain_half
                 + (frame_key >> 56) as i32 % (2 * self.look.gain_half + 1),
             wb: self.look.white_balance(self.seed, frame_seq),
+            row0: self.tilt_row0(frame_key),
             nidx0: (frame_key >> 40) as usize & (NOISE_LEN - 1),
             params: self.level_frames(pose),
         }
+    }
+
+    /// `FrameConsts::row0` of a frame: the camera pitched by up to the look's
+    /// tilt, uniform, as a shift of whole rows.
+    fn tilt_row0(&self, frame_key: u64) -> usize {
+        let m = self.row_margin as f64;
+        if m == 0.0 {
+            return 0;
+        }
+        let x = ((frame_key >> 8) & 0xffff) as f64 / 65535.0 * 2.0 - 1.0;
+        let pitch = self.look.tilt_deg.to_radians() * x;
+        let shift = (self.fy_px * pitch.tan()).round().clamp(-m, m);
+        (m + shift) as usize
     }
 
     /// The constants auto-exposure meters with: the look's gain without
@@ -74,6 +90,7 @@ impl Renderer {
         FrameConsts {
             gain: self.look.gain_base,
             wb: [128, 128],
+            row0: self.row_margin,
             nidx0: 0,
             params: self.level_frames(pose),
         }
@@ -128,8 +145,8 @@ impl Renderer {
         let w = self.width;
         let mask = NOISE_LEN - 1;
         let mut nidx = fc.nidx0.wrapping_add(v * w + u0) & mask;
-        let Some(ray) = self.rows[v] else {
-            let sky = self.sky_rows[v];
+        let Some(ray) = self.rows[fc.row0 + v] else {
+            let sky = self.sky_rows[fc.row0 + v];
             for px in out.chunks_exact_mut(3) {
                 px[0] = wrap(sky[0]);
                 px[1] = wrap(sky[1]);

@@ -17,7 +17,8 @@
 //! `[appearance]` (`vtm_world::world::appearance`) sets the sun (global light,
 //! contrast, hard shadows of its trees and hedges), the ground colours, grain
 //! scale, edge raggedness and patches, and the camera's gain, gain noise,
-//! vignetting and white balance drift; all of it is rasterised with the world
+//! vignetting, white balance drift and tilt (a per-frame pitch drawn as a
+//! shift of whole rows of precomputed rays); all of it is rasterised with the world
 //! or fixed per frame, and without one the frames are the built-in look's.
 //! Its auto-exposure lags behind the scene: the lag's state is an
 //! [`Exposure`] the caller carries ([`Renderer::exposure_after`],
@@ -130,6 +131,45 @@ fn albedo_table(look: &Look) -> Vec<Albedo> {
         .collect()
 }
 
+/// The ground line of rows `-margin..height + margin` of `camera`'s image.
+fn row_rays(camera: &CameraModel, margin: usize) -> Vec<Option<RowRay>> {
+    let width = camera.width_px() as usize;
+    let height = camera.height_px() as usize;
+    let last = (width.max(2) - 1) as f64;
+    (0..height + 2 * margin)
+        .map(|k| {
+            let v = k as f64 - margin as f64;
+            let a = camera.pixel_to_ground(0.0, v)?;
+            let b = camera.pixel_to_ground(last, v)?;
+            // Rows just below the horizon see ground kilometres away:
+            // pull them in along their rays to MAX_VIEW_M (all hazy grass
+            // there) so that grid coordinates stay small.
+            let k = (MAX_VIEW_M / a.x).min(1.0);
+            Some(RowRay {
+                level: usize::from(a.x > COARSE_FROM_M),
+                haze: haze_weight(a.x),
+                x_m: a.x * k,
+                y0_m: a.y * k,
+                dy_m: (b.y - a.y) / last * k,
+            })
+        })
+        .collect()
+}
+
+/// Sky colour of rows `-margin..height + margin`.
+fn sky_rows(height: usize, margin: usize) -> Vec<[u8; 3]> {
+    (0..height + 2 * margin)
+        .map(|k| {
+            let t = (k as f64 - margin as f64) / height.max(1) as f64;
+            [
+                (SKY_RGB[0] as f64 + 40.0 * t).clamp(0.0, 255.0) as u8,
+                (SKY_RGB[1] as f64 + 30.0 * t).clamp(0.0, 255.0) as u8,
+                (SKY_RGB[2] as f64 + 15.0 * t).clamp(0.0, 255.0) as u8,
+            ]
+        })
+        .collect()
+}
+
 /// A buffer that is not the size of the frame the renderer draws: the camera
 /// calibration and the frame transport disagree.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -162,11 +202,17 @@ pub struct Renderer {
     width: usize,
     height: usize,
     seed: u64,
-    /// Robot-frame ground line of each row (`None` above the horizon).
+    /// Robot-frame ground line of each row (`None` above the horizon),
+    /// from `row_margin` rows above the image to as many below it.
     rows: Vec<Option<RowRay>>,
+    /// Rows of [`RowRay`]s beyond each side of the image: the largest shift
+    /// of the look's camera tilt.
+    row_margin: usize,
+    /// Vertical focal length in pixels (rows per radian of pitch, near the centre).
+    fy_px: f64,
     /// Per-pixel lens falloff, 128 = 1.0.
     vignette: Vec<u8>,
-    /// Sky colour per row (only used above the horizon).
+    /// Sky colour per row of `rows` (only used above the horizon).
     sky_rows: Vec<[u8; 3]>,
     /// Rasterised world during construction (row-major); emptied by `pack`.
     grid: Vec<Cell>,
@@ -200,40 +246,17 @@ impl Renderer {
         let mut vignette = Vec::with_capacity(width * height);
         let cal = camera.calibration();
         let diag2 = (cal.cx_px.powi(2) + cal.cy_px.powi(2)).max(1.0);
-        let last = (width.max(2) - 1) as f64;
-        let rows = (0..height)
-            .map(|v| {
-                let a = camera.pixel_to_ground(0.0, v as f64)?;
-                let b = camera.pixel_to_ground(last, v as f64)?;
-                // Rows just below the horizon see ground kilometres away:
-                // pull them in along their rays to MAX_VIEW_M (all hazy grass
-                // there) so that grid coordinates stay small.
-                let k = (MAX_VIEW_M / a.x).min(1.0);
-                Some(RowRay {
-                    level: usize::from(a.x > COARSE_FROM_M),
-                    haze: haze_weight(a.x),
-                    x_m: a.x * k,
-                    y0_m: a.y * k,
-                    dy_m: (b.y - a.y) / last * k,
-                })
-            })
-            .collect();
+        // Rows beyond the image for a tilting camera (bumps): frame rows
+        // read the rays `row_margin` rows up to down.
+        let row_margin = (cal.fy_px * look.tilt_deg.to_radians().tan()).ceil() as usize;
+        let rows = row_rays(camera, row_margin);
         for v in 0..height {
             for u in 0..width {
                 let r2 = ((u as f64 - cal.cx_px).powi(2) + (v as f64 - cal.cy_px).powi(2)) / diag2;
                 vignette.push((128.0 * (1.0 - look.vignetting * r2)).round() as u8);
             }
         }
-        let sky_rows = (0..height)
-            .map(|v| {
-                let t = v as f64 / height.max(1) as f64;
-                [
-                    (SKY_RGB[0] as f64 + 40.0 * t).min(255.0) as u8,
-                    (SKY_RGB[1] as f64 + 30.0 * t).min(255.0) as u8,
-                    (SKY_RGB[2] as f64 + 15.0 * t).min(255.0) as u8,
-                ]
-            })
-            .collect();
+        let sky_rows = sky_rows(height, row_margin);
 
         let (lo, hi) = world.bounds();
         let span = hi - lo;
@@ -249,6 +272,8 @@ impl Renderer {
             height,
             seed,
             rows,
+            row_margin,
+            fy_px: cal.fy_px,
             vignette,
             sky_rows,
             grid: vec![FAR_GRASS; nx * ny],

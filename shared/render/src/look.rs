@@ -25,6 +25,8 @@ pub(crate) struct Look {
     /// Exposure gain (128 = 1.0) and the half-span of its per-frame jitter.
     pub(crate) gain_base: i32,
     pub(crate) gain_half: i32,
+    /// Largest camera pitch per frame (degrees).
+    pub(crate) tilt_deg: f64,
     /// Auto-exposure time constant, seconds (0: fixed exposure).
     pub(crate) ae_lag_s: f64,
     /// Amplitude of the slow red/blue gain drift (fraction).
@@ -75,6 +77,7 @@ impl Look {
             gain_base: (128.0 * cam.exposure_gain * brightness).round() as i32,
             gain_half: (128.0 * cam.gain_noise).round() as i32,
             ae_lag_s: cam.auto_exposure_lag_s,
+            tilt_deg: cam.tilt_deg,
             wb_drift: cam.white_balance_drift,
             vignetting: cam.vignetting,
             contrast,

@@ -254,3 +254,41 @@ fn auto_exposure_levels_the_ground_and_follows_it_with_a_lag() {
         assert_eq!(full[3 * k..3 * k + 3], part[3 * k..3 * k + 3], "pixel {k}");
     }
 }
+
+/// First image row whose pixels are not all alike (the sky is uniform per row).
+fn horizon_row(f: &[u8], w: usize) -> usize {
+    (0..f.len() / (3 * w))
+        .find(|&v| {
+            let row = &f[3 * v * w..3 * (v + 1) * w];
+            row.chunks_exact(3).any(|p| p != &row[..3])
+        })
+        .unwrap()
+}
+
+#[test]
+fn a_tilting_camera_moves_the_horizon_within_its_tilt() {
+    let cam = CameraModel::default();
+    let v_h = (0..cam.height_px())
+        .find(|&v| cam.pixel_to_ground(320.0, v as f64).is_some())
+        .unwrap() as i64;
+    let max_shift = (cam.calibration().fy_px * 2f64.to_radians().tan()).ceil() as i64;
+    let horizons = |table: &str| {
+        let w = world_with("minimal", "", table);
+        let r = Renderer::new(&w, &cam, 5);
+        let mut f = vec![0u8; r.frame_len()];
+        (0..40)
+            .map(|seq| {
+                r.render_into(&w.start_pose(), seq, &mut f);
+                horizon_row(&f, r.width()) as i64 - v_h
+            })
+            .collect::<Vec<i64>>()
+    };
+    assert!(horizons("").iter().all(|&d| d.abs() <= 1), "steady camera");
+    let tilted = horizons("[appearance.camera]\ntilt_deg = 2.0\n");
+    assert!(
+        tilted.iter().all(|&d| d.abs() <= max_shift + 1),
+        "{tilted:?}"
+    );
+    let (lo, hi) = (tilted.iter().min().unwrap(), tilted.iter().max().unwrap());
+    assert!(hi - lo > max_shift, "the horizon moves: {tilted:?}");
+}

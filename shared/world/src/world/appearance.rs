@@ -28,6 +28,7 @@
 //! vignetting = 0.22        # brightness lost at the image corners, 0..=0.6   (default 0.22)
 //! white_balance_drift = 0.05 # slow red/blue gain drift, +- fraction, 0..=0.2 (default 0)
 //! auto_exposure_lag_s = 0.5  # auto-exposure time constant, seconds, 0..=5; 0 = off (default 0)
+//! tilt_deg = 0.5           # camera pitch per frame (bumps), +- degrees, 0..=3 (default 0)
 //!
 //! [[appearance.shadow_caster]] # a tree: a canopy disc on a pole
 //! kind = "tree"
@@ -65,8 +66,12 @@
 //! camera had settled on its scene, so frames stay a pure function of the
 //! pose and the frame number.
 //!
-//! Not modelled yet: motion blur, camera tilt and roll, and ground texture
-//! images.
+//! Tilt: each frame the camera pitches by an amount drawn uniformly within
+//! `+- tilt_deg` (seeded by the frame number), drawn as a shift of whole
+//! image rows (exact at the centre column, a few pixels off at the corners
+//! at 1 degree).
+//!
+//! Not modelled yet: motion blur, camera roll, and ground texture images.
 //!
 //! `appearance = "random:SEED"` (a string instead of the table) draws every
 //! key from a seeded distribution of plausible outdoor looks: see
@@ -129,6 +134,8 @@ pub struct CameraLook {
     pub white_balance_drift: f64,
     /// Auto-exposure time constant, seconds; 0: fixed exposure.
     pub auto_exposure_lag_s: f64,
+    /// Largest camera pitch per frame, degrees.
+    pub tilt_deg: f64,
 }
 
 /// An object whose hard shadow falls on the ground.
@@ -179,6 +186,7 @@ impl Default for Appearance {
                 vignetting: 0.22,
                 white_balance_drift: 0.0,
                 auto_exposure_lag_s: 0.0,
+                tilt_deg: 0.0,
             },
             shadow_casters: Vec::new(),
         }

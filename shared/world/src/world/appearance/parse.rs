@@ -52,6 +52,7 @@ struct RawCamera {
     vignetting: Option<f64>,
     white_balance_drift: Option<f64>,
     auto_exposure_lag_s: Option<f64>,
+    tilt_deg: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -287,6 +288,7 @@ fn camera_of(r: &RawCamera, text: &str) -> Result<CameraLook, WorldError> {
             0.0,
             5.0,
         )?,
+        tilt_deg: at.ranged("tilt_deg", r.tilt_deg, d.tilt_deg, 0.0, 3.0)?,
     })
 }
 

@@ -11,7 +11,7 @@
 //!   half the looks, density `U[0, 0.12]`, size `U[0.3, 1.2]` m;
 //! - camera: exposure gain log-uniform in `[0.8, 1.25]`, gain noise
 //!   `U[0.01, 0.08]`, vignetting `U[0.1, 0.4]`, white balance drift
-//!   `U[0, 0.08]`, auto-exposure lag `U[0.2, 1.5]` s;
+//!   `U[0, 0.08]`, auto-exposure lag `U[0.2, 1.5]` s, tilt `U[0, 1]` degrees;
 //! - shadow casters: `U[0, 10]` per 100 m of path (at most 300), two in
 //!   three trees (height `U[3, 12]` m, canopy radius `U[1, 4]` m), the
 //!   rest hedges along the path (length `U[2, 12]` m, width `U[0.6, 1.5]`
@@ -69,6 +69,7 @@ pub(crate) fn draw_random(seed: u64, world: &World) -> Appearance {
         vignetting: rng.gen_range(0.1..=0.4),
         white_balance_drift: rng.gen_range(0.0..=0.08),
         auto_exposure_lag_s: rng.gen_range(0.2..=1.5),
+        tilt_deg: rng.gen_range(0.0..=1.0),
     };
     let shadow_casters = casters(&mut rng, world);
     Appearance {

@@ -72,6 +72,7 @@ gain_noise = 0.05
 vignetting = 0.3
 white_balance_drift = 0.04
 auto_exposure_lag_s = 0.7
+tilt_deg = 0.8
 [[appearance.shadow_caster]]
 kind = "tree"
 at = [5.0, 4.0]
@@ -101,7 +102,10 @@ azimuth_deg = 90.0
         (a.camera.exposure_gain, a.camera.white_balance_drift),
         (1.2, 0.04)
     );
-    assert_eq!(a.camera.auto_exposure_lag_s, 0.7);
+    assert_eq!(
+        (a.camera.auto_exposure_lag_s, a.camera.tilt_deg),
+        (0.7, 0.8)
+    );
     assert_eq!(a.shadow_casters.len(), 2);
     assert!(matches!(a.shadow_casters[1], ShadowCaster::Hedge { length_m, .. } if length_m == 8.0));
 }
