@@ -133,6 +133,29 @@ impl At<'_> {
         ))
     }
 
+    /// A key without a default: present and within `lo..=hi`.
+    fn required(&self, key: &str, v: Option<f64>, lo: f64, hi: f64) -> Result<f64, WorldError> {
+        let Some(x) = v else {
+            return Err(invalid(
+                self.text,
+                self.header,
+                self.n,
+                "kind",
+                format!("this shadow caster needs {key} ({lo}..={hi})"),
+            ));
+        };
+        if x.is_finite() && (lo..=hi).contains(&x) {
+            return Ok(x);
+        }
+        Err(invalid(
+            self.text,
+            self.header,
+            self.n,
+            key,
+            format!("{key} = {x} is outside {lo}..={hi}; set it within that range"),
+        ))
+    }
+
     /// A compass angle in `[0, 360)`.
     fn azimuth(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64, WorldError> {
         let x = self.ranged(key, v, default, 0.0, 360.0)?;
@@ -303,68 +326,69 @@ fn caster_of(
         header: "[[appearance.shadow_caster]]",
         n,
     };
-    let need = |key: &str, v: Option<f64>| {
-        v.ok_or_else(|| {
-            invalid(
-                text,
-                at.header,
-                n,
-                "kind",
-                format!("a {} shadow caster needs {key}", r.kind),
-            )
-        })
-    };
-    let pos = Vector2::new(r.at[0], r.at[1]);
-    let caster = match r.kind.as_str() {
-        "tree" => ShadowCaster::Tree {
-            at: pos,
-            height_m: at.ranged("height_m", Some(r.height_m), 5.0, 1.0, 30.0)?,
-            radius_m: at.ranged(
-                "radius_m",
-                Some(need("radius_m", r.radius_m)?),
-                2.0,
-                0.3,
-                8.0,
-            )?,
-        },
-        "hedge" => ShadowCaster::Hedge {
-            at: pos,
-            length_m: at.ranged(
-                "length_m",
-                Some(need("length_m", r.length_m)?),
-                8.0,
-                0.5,
-                40.0,
-            )?,
-            width_m: at.ranged("width_m", Some(need("width_m", r.width_m)?), 1.0, 0.2, 4.0)?,
-            height_m: at.ranged("height_m", Some(r.height_m), 1.8, 0.3, 6.0)?,
-            azimuth_deg: at.azimuth(
-                "azimuth_deg",
-                Some(need("azimuth_deg", r.azimuth_deg)?),
-                0.0,
-            )?,
-        },
-        k => {
-            return Err(invalid(
-                text,
-                at.header,
-                n,
-                "kind",
-                format!("kind = {k:?}: a shadow caster is \"tree\" or \"hedge\""),
-            ))
-        }
-    };
-    if let Some(d) = caster
-        .clearance_m(world)
-        .filter(|&d| d < CASTER_CLEARANCE_M)
-    {
-        return Err(invalid(
+    let caster = caster_shape(r, &at)?;
+    match caster.clearance_m(world) {
+        Some(d) if d < CASTER_CLEARANCE_M => Err(invalid(
             text,
             at.header,
             n,
             "at",
-            format!("this {} stands {d:.2} m from a path's edge (at least {CASTER_CLEARANCE_M} m): move it onto the grass", r.kind),
-        ));
+            format!(
+                "this {} stands {d:.2} m from a path's edge (at least {CASTER_CLEARANCE_M} m): \
+                 move it onto the grass",
+                r.kind
+            ),
+        )),
+        _ => Ok(caster),
     }
-    Ok(caster)
+}
+
+/// The caster a `[[appearance.shadow_caster]]` describes, its keys checked.
+fn caster_shape(r: &RawCaster, at: &At<'_>) -> Result<ShadowCaster, WorldError> {
+    let pos = Vector2::new(r.at[0], r.at[1]);
+    let unused = |keys: &[(&str, bool)]| match keys.iter().find(|(_, set)| *set) {
+        Some((k, _)) => Err(invalid(
+            at.text,
+            at.header,
+            at.n,
+            k,
+            format!("a {} shadow caster has no {k}; remove it", r.kind),
+        )),
+        None => Ok(()),
+    };
+    match r.kind.as_str() {
+        "tree" => {
+            unused(&[
+                ("length_m", r.length_m.is_some()),
+                ("width_m", r.width_m.is_some()),
+                ("azimuth_deg", r.azimuth_deg.is_some()),
+            ])?;
+            Ok(ShadowCaster::Tree {
+                at: pos,
+                height_m: at.required("height_m", Some(r.height_m), 1.0, 30.0)?,
+                radius_m: at.required("radius_m", r.radius_m, 0.3, 8.0)?,
+            })
+        }
+        "hedge" => {
+            unused(&[("radius_m", r.radius_m.is_some())])?;
+            Ok(ShadowCaster::Hedge {
+                at: pos,
+                length_m: at.required("length_m", r.length_m, 0.5, 40.0)?,
+                width_m: at.required("width_m", r.width_m, 0.2, 4.0)?,
+                height_m: at.required("height_m", Some(r.height_m), 0.3, 6.0)?,
+                azimuth_deg: at.azimuth(
+                    "azimuth_deg",
+                    Some(at.required("azimuth_deg", r.azimuth_deg, 0.0, 360.0)?),
+                    0.0,
+                )?,
+            })
+        }
+        k => Err(invalid(
+            at.text,
+            at.header,
+            at.n,
+            "kind",
+            format!("kind = {k:?}: a shadow caster is \"tree\" or \"hedge\""),
+        )),
+    }
 }

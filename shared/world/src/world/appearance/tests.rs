@@ -153,6 +153,13 @@ fn unknown_keys_and_kinds_are_refused() {
     let e = load(extra).unwrap_err();
     assert_eq!(e.line, Some(line_in(extra, "kind")), "{e}");
     assert!(e.message.contains("\"tree\" or \"hedge\""), "{e}");
+    let extra = "[[appearance.shadow_caster]]\nkind = \"tree\"\nat = [5.0, 4.0]\nheight_m = 3.0\n";
+    let e = load(extra).unwrap_err();
+    assert!(e.message.contains("needs radius_m"), "{e}");
+    let extra = format!("{extra}radius_m = 1.0\nwidth_m = 2.0\n");
+    let e = load(&extra).unwrap_err();
+    assert_eq!(e.line, Some(line_in(&extra, "width_m")), "{e}");
+    assert!(e.message.contains("has no width_m"), "{e}");
 }
 
 #[test]
