@@ -120,17 +120,8 @@ impl At<'_> {
         lo: f64,
         hi: f64,
     ) -> Result<f64, WorldError> {
-        let x = v.unwrap_or(default);
-        if x.is_finite() && (lo..=hi).contains(&x) {
-            return Ok(x);
-        }
-        Err(invalid(
-            self.text,
-            self.header,
-            self.n,
-            key,
-            format!("{key} = {x} is outside {lo}..={hi}; set it within that range or leave it out (default {default})"),
-        ))
+        let hint = format!(" or leave it out (default {default})");
+        self.within(key, v.unwrap_or(default), lo, hi, &hint)
     }
 
     /// A key without a default: present and within `lo..=hi`.
@@ -144,6 +135,11 @@ impl At<'_> {
                 format!("this shadow caster needs {key} ({lo}..={hi})"),
             ));
         };
+        self.within(key, x, lo, hi, "")
+    }
+
+    /// `x` if within `lo..=hi`, else an error at `key`'s line ending in `hint`.
+    fn within(&self, key: &str, x: f64, lo: f64, hi: f64, hint: &str) -> Result<f64, WorldError> {
         if x.is_finite() && (lo..=hi).contains(&x) {
             return Ok(x);
         }
@@ -152,7 +148,7 @@ impl At<'_> {
             self.header,
             self.n,
             key,
-            format!("{key} = {x} is outside {lo}..={hi}; set it within that range"),
+            format!("{key} = {x} is outside {lo}..={hi}; set it within that range{hint}"),
         ))
     }
 
