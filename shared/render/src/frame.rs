@@ -5,7 +5,7 @@ use vtm_world::Pose2;
 
 use crate::grid::{tile_index, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
 use crate::noise::{hash2_fast, mix64};
-use crate::{Renderer, HAZE_RGB, NOISE_LEN};
+use crate::{Exposure, Renderer, HAZE_RGB, NOISE_LEN};
 
 /// Per-frame constants of one level: rotation scaled to cells, the robot's
 /// grid position, texture lattice scales, the base disc in cells.
@@ -34,6 +34,10 @@ pub(crate) struct LevelFrame {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct FrameConsts {
     gain: i32,
+    /// Red and blue white-balance gains, 128 = 1.0.
+    wb: [i32; 2],
+    /// Index in `Renderer::rows` of image row 0 (the camera's tilt).
+    row0: usize,
     /// Noise table index before the first pixel: pixel `(u, v)` reads entry
     /// `nidx0 + v * width + u + 1`.
     nidx0: usize,
@@ -41,13 +45,53 @@ pub(crate) struct FrameConsts {
 }
 
 impl Renderer {
-    /// The constants of frame `frame_seq` seen from `pose`.
-    pub(crate) fn frame_consts(&self, pose: &Pose2, frame_seq: u64) -> FrameConsts {
+    /// The constants of frame `frame_seq` seen from `pose`, under the
+    /// auto-exposure state `exposure` (`None`: settled on this scene).
+    pub(crate) fn frame_consts(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Option<Exposure>,
+    ) -> FrameConsts {
         let frame_key = mix64(self.seed ^ mix64(frame_seq ^ 0x0046_5241_4d45));
+        let base = if self.auto_exposure() {
+            let e = exposure.unwrap_or_else(|| self.exposure_target(pose));
+            (self.look.gain_base as f64 * e.gain).round() as i32
+        } else {
+            self.look.gain_base
+        };
         FrameConsts {
-            // Exposure jitter of +-3% per frame.
-            gain: 124 + (frame_key >> 56) as i32 % 9, // 124..=132, 128 = 1.0
+            // Exposure jitter (built-in: +-3%, 124..=132, 128 = 1.0).
+            gain: base - self.look.gain_half
+                + (frame_key >> 56) as i32 % (2 * self.look.gain_half + 1),
+            wb: self.look.white_balance(self.seed, frame_seq),
+            row0: self.tilt_row0(frame_key),
             nidx0: (frame_key >> 40) as usize & (NOISE_LEN - 1),
+            params: self.level_frames(pose),
+        }
+    }
+
+    /// `FrameConsts::row0` of a frame: the camera pitched by up to the look's
+    /// tilt, uniform, as a shift of whole rows.
+    fn tilt_row0(&self, frame_key: u64) -> usize {
+        let m = self.row_margin as f64;
+        if m == 0.0 {
+            return 0;
+        }
+        let x = ((frame_key >> 8) & 0xffff) as f64 / 65535.0 * 2.0 - 1.0;
+        let pitch = self.look.tilt_deg.to_radians() * x;
+        let shift = (self.fy_px * pitch.tan()).round().clamp(-m, m);
+        (m + shift) as usize
+    }
+
+    /// The constants auto-exposure meters with: the look's gain without
+    /// jitter or white balance, noise from entry 0.
+    pub(crate) fn metering_consts(&self, pose: &Pose2) -> FrameConsts {
+        FrameConsts {
+            gain: self.look.gain_base,
+            wb: [128, 128],
+            row0: self.row_margin,
+            nidx0: 0,
             params: self.level_frames(pose),
         }
     }
@@ -57,10 +101,11 @@ impl Renderer {
         &self,
         pose: &Pose2,
         frame_seq: u64,
+        exposure: Option<Exposure>,
         out: &mut [T],
         wrap: impl Fn(u8) -> T + Copy,
     ) {
-        let fc = self.frame_consts(pose, frame_seq);
+        let fc = self.frame_consts(pose, frame_seq, exposure);
         let n = (self.width * self.height).min(out.len() / 3);
         let w = self.width;
         for (v, row) in out[..n * 3].chunks_mut(w * 3).enumerate() {
@@ -79,11 +124,29 @@ impl Renderer {
         out: &mut [T],
         wrap: impl Fn(u8) -> T,
     ) {
+        // Neutral white balance (the built-in look) skips its multiplies.
+        if fc.wb == [128, 128] {
+            self.span_with::<T, false>(fc, v, u0, out, wrap);
+        } else {
+            self.span_with::<T, true>(fc, v, u0, out, wrap);
+        }
+    }
+
+    /// [`Renderer::render_span`], with white balance gains when `WB`.
+    #[inline(always)]
+    fn span_with<T: Copy, const WB: bool>(
+        &self,
+        fc: &FrameConsts,
+        v: usize,
+        u0: usize,
+        out: &mut [T],
+        wrap: impl Fn(u8) -> T,
+    ) {
         let w = self.width;
         let mask = NOISE_LEN - 1;
         let mut nidx = fc.nidx0.wrapping_add(v * w + u0) & mask;
-        let Some(ray) = self.rows[v] else {
-            let sky = self.sky_rows[v];
+        let Some(ray) = self.rows[fc.row0 + v] else {
+            let sky = self.sky_rows[fc.row0 + v];
             for px in out.chunks_exact_mut(3) {
                 px[0] = wrap(sky[0]);
                 px[1] = wrap(sky[1]);
@@ -92,6 +155,7 @@ impl Renderer {
             return;
         };
         let gain = fc.gain;
+        let [wb_r, wb_b] = fc.wb;
         let gs = self.grain_seed;
         // Grid position of the row's first pixel and step per column, in
         // 32.32 fixed-point cells (exact stepping, no float conversions
@@ -153,9 +217,14 @@ impl Renderer {
             // Illumination, vignetting, exposure, sensor noise.
             let l = (cell.light as i32 * vig as i32 * gain) >> 14;
             let nz = self.noise[nidx];
-            r = (r * l) >> 7;
+            let (lr, lb) = if WB {
+                ((l * wb_r) >> 7, (l * wb_b) >> 7)
+            } else {
+                (l, l)
+            };
+            r = (r * lr) >> 7;
             g = (g * l) >> 7;
-            b = (b * l) >> 7;
+            b = (b * lb) >> 7;
             if haze > 0 {
                 r += ((HAZE_RGB[0] - r) * haze) >> 8;
                 g += ((HAZE_RGB[1] - g) * haze) >> 8;
@@ -176,8 +245,13 @@ impl Renderer {
         std::array::from_fn(|i| {
             let lv = &self.levels[i];
             let inv = 1.0 / lv.cell_m;
-            let bits =
-                |lattice_m: f64| (lv.cell_m / lattice_m).log2().round().clamp(0.0, 24.0) as u32;
+            let ts = self.look.texture_scale;
+            let bits = |lattice_m: f64| {
+                (lv.cell_m / (lattice_m * ts))
+                    .log2()
+                    .round()
+                    .clamp(0.0, 24.0) as u32
+            };
             let one = 4_294_967_296.0;
             let r_cells = self.base_r2.sqrt() * inv * 65536.0;
             LevelFrame {

@@ -13,7 +13,17 @@
 //! low-frequency brightness field over the world plus lens vignetting), soft
 //! tree shadows, the base marker blob in the base colour, and per-frame sensor
 //! noise and exposure jitter seeded by `(seed, frame_seq)`. Output is a pure
-//! function of `(world, camera, seed, pose, frame_seq)`.
+//! function of `(world, camera, seed, pose, frame_seq)`. A world's
+//! `[appearance]` (`vtm_world::world::appearance`) sets the sun (global light,
+//! contrast, hard shadows of its trees and hedges), the ground colours, grain
+//! scale, edge raggedness and patches, and the camera's gain, gain noise,
+//! vignetting, white balance drift and tilt (a per-frame pitch drawn as a
+//! shift of whole rows of precomputed rays); all of it is rasterised with the world
+//! or fixed per frame, and without one the frames are the built-in look's.
+//! Its auto-exposure lags behind the scene: the lag's state is an
+//! [`Exposure`] the caller carries ([`Renderer::exposure_after`],
+//! [`Renderer::render_exposed_into`]); [`Renderer::render_into`] exposes
+//! each frame as if the camera had settled on it.
 //!
 //! Speed: everything that does not depend on the pose is precomputed. The
 //! ground seen by each image row is tabulated once (for a pinhole camera
@@ -27,8 +37,10 @@
 //! (its speed, measured by `cargo bench -p vtm-render --bench render`:
 //! `docs/speed.md`, "Renderer").
 
+mod exposure;
 mod frame;
 mod grid;
+mod look;
 pub mod map;
 pub mod noise;
 
@@ -36,10 +48,12 @@ use nalgebra::Vector2;
 use std::mem::MaybeUninit;
 
 use grid::{Cell, Level, FAR_GRASS};
+use look::Look;
 use vtm_world::{CameraModel, Pose2, World};
 
 use noise::mix64;
 
+pub use exposure::{Exposure, AUTO_EXPOSURE_REF};
 pub use map::world_map_rgb;
 
 /// Edge of one cell of the precomputed world grid.
@@ -91,18 +105,67 @@ struct Albedo {
     spot: i32,
 }
 
-fn albedo_table() -> Vec<Albedo> {
+/// Base colours by variation; `look` shifts the grass and gravel means.
+fn albedo_table(look: &Look) -> Vec<Albedo> {
+    let (ga, gr) = (look.grass_offset, look.gravel_offset);
     (0..256)
         .map(|var| {
             let dv = var - 128;
             let dry = (dv - 30).max(0);
             Albedo {
                 // Green, varied; the brightest patches turn dry and yellowish.
-                grass: [70 + dv / 5 + dry / 2, 120 + dv / 3, 46 + dv / 8],
+                grass: [
+                    70 + ga[0] + dv / 5 + dry / 2,
+                    120 + ga[1] + dv / 3,
+                    46 + ga[2] + dv / 8,
+                ],
                 // Sand / grey-brown gravel.
-                gravel: [168 + dv / 4, 152 + dv / 4, 124 + dv / 5],
+                gravel: [
+                    168 + gr[0] + dv / 4,
+                    152 + gr[1] + dv / 4,
+                    124 + gr[2] + dv / 5,
+                ],
                 spot: dv / 8,
             }
+        })
+        .collect()
+}
+
+/// The ground line of rows `-margin..height + margin` of `camera`'s image.
+fn row_rays(camera: &CameraModel, margin: usize) -> Vec<Option<RowRay>> {
+    let width = camera.width_px() as usize;
+    let height = camera.height_px() as usize;
+    let last = (width.max(2) - 1) as f64;
+    (0..height + 2 * margin)
+        .map(|k| {
+            let v = k as f64 - margin as f64;
+            let a = camera.pixel_to_ground(0.0, v)?;
+            let b = camera.pixel_to_ground(last, v)?;
+            // Rows just below the horizon see ground kilometres away:
+            // pull them in along their rays to MAX_VIEW_M (all hazy grass
+            // there) so that grid coordinates stay small.
+            let k = (MAX_VIEW_M / a.x).min(1.0);
+            Some(RowRay {
+                level: usize::from(a.x > COARSE_FROM_M),
+                haze: haze_weight(a.x),
+                x_m: a.x * k,
+                y0_m: a.y * k,
+                dy_m: (b.y - a.y) / last * k,
+            })
+        })
+        .collect()
+}
+
+/// Sky colour of rows `-margin..height + margin`.
+fn sky_rows(height: usize, margin: usize) -> Vec<[u8; 3]> {
+    (0..height + 2 * margin)
+        .map(|k| {
+            let t = (k as f64 - margin as f64) / height.max(1) as f64;
+            [
+                (SKY_RGB[0] as f64 + 40.0 * t).clamp(0.0, 255.0) as u8,
+                (SKY_RGB[1] as f64 + 30.0 * t).clamp(0.0, 255.0) as u8,
+                (SKY_RGB[2] as f64 + 15.0 * t).clamp(0.0, 255.0) as u8,
+            ]
         })
         .collect()
 }
@@ -139,11 +202,17 @@ pub struct Renderer {
     width: usize,
     height: usize,
     seed: u64,
-    /// Robot-frame ground line of each row (`None` above the horizon).
+    /// Robot-frame ground line of each row (`None` above the horizon),
+    /// from `row_margin` rows above the image to as many below it.
     rows: Vec<Option<RowRay>>,
+    /// Rows of [`RowRay`]s beyond each side of the image: the largest shift
+    /// of the look's camera tilt.
+    row_margin: usize,
+    /// Vertical focal length in pixels (rows per radian of pitch, near the centre).
+    fy_px: f64,
     /// Per-pixel lens falloff, 128 = 1.0.
     vignette: Vec<u8>,
-    /// Sky colour per row (only used above the horizon).
+    /// Sky colour per row of `rows` (only used above the horizon).
     sky_rows: Vec<[u8; 3]>,
     /// Rasterised world during construction (row-major); emptied by `pack`.
     grid: Vec<Cell>,
@@ -164,50 +233,30 @@ pub struct Renderer {
     noise: Vec<[i8; 4]>,
     /// Base colours by `var`.
     albedo: Vec<Albedo>,
+    /// The world's appearance as renderer constants.
+    look: Look,
 }
 
 impl Renderer {
     /// Precomputes the pixel table and rasterises `world` for `camera`.
     pub fn new(world: &World, camera: &CameraModel, seed: u64) -> Renderer {
+        let look = Look::of(world.appearance.as_ref());
         let width = camera.width_px() as usize;
         let height = camera.height_px() as usize;
         let mut vignette = Vec::with_capacity(width * height);
         let cal = camera.calibration();
         let diag2 = (cal.cx_px.powi(2) + cal.cy_px.powi(2)).max(1.0);
-        let last = (width.max(2) - 1) as f64;
-        let rows = (0..height)
-            .map(|v| {
-                let a = camera.pixel_to_ground(0.0, v as f64)?;
-                let b = camera.pixel_to_ground(last, v as f64)?;
-                // Rows just below the horizon see ground kilometres away:
-                // pull them in along their rays to MAX_VIEW_M (all hazy grass
-                // there) so that grid coordinates stay small.
-                let k = (MAX_VIEW_M / a.x).min(1.0);
-                Some(RowRay {
-                    level: usize::from(a.x > COARSE_FROM_M),
-                    haze: haze_weight(a.x),
-                    x_m: a.x * k,
-                    y0_m: a.y * k,
-                    dy_m: (b.y - a.y) / last * k,
-                })
-            })
-            .collect();
+        // Rows beyond the image for a tilting camera (bumps): frame rows
+        // read the rays `row_margin` rows up to down.
+        let row_margin = (cal.fy_px * look.tilt_deg.to_radians().tan()).ceil() as usize;
+        let rows = row_rays(camera, row_margin);
         for v in 0..height {
             for u in 0..width {
                 let r2 = ((u as f64 - cal.cx_px).powi(2) + (v as f64 - cal.cy_px).powi(2)) / diag2;
-                vignette.push((128.0 * (1.0 - 0.22 * r2)).round() as u8);
+                vignette.push((128.0 * (1.0 - look.vignetting * r2)).round() as u8);
             }
         }
-        let sky_rows = (0..height)
-            .map(|v| {
-                let t = v as f64 / height.max(1) as f64;
-                [
-                    (SKY_RGB[0] as f64 + 40.0 * t).min(255.0) as u8,
-                    (SKY_RGB[1] as f64 + 30.0 * t).min(255.0) as u8,
-                    (SKY_RGB[2] as f64 + 15.0 * t).min(255.0) as u8,
-                ]
-            })
-            .collect();
+        let sky_rows = sky_rows(height, row_margin);
 
         let (lo, hi) = world.bounds();
         let span = hi - lo;
@@ -223,6 +272,8 @@ impl Renderer {
             height,
             seed,
             rows,
+            row_margin,
+            fy_px: cal.fy_px,
             vignette,
             sky_rows,
             grid: vec![FAR_GRASS; nx * ny],
@@ -235,7 +286,8 @@ impl Renderer {
             base_r2: base.radius_m * base.radius_m,
             base_rgb: base.color_rgb,
             grain_seed: (mix64(seed ^ 0x6772_6169_6e00) & 0xffff_ffff) as u32,
-            albedo: albedo_table(),
+            albedo: albedo_table(&look),
+            look,
             noise: (0..NOISE_LEN as u64)
                 .map(|k| {
                     let h = mix64(seed ^ 0x4e4f_4953_4500 ^ (k << 8));
@@ -278,8 +330,24 @@ impl Renderer {
     /// RGB8 buffer (row-major, top row first). Every byte of the frame is
     /// written. A shorter buffer receives the whole pixels that fit; bytes
     /// beyond the frame are left alone.
+    /// With auto-exposure on, the frame is exposed as if the camera had
+    /// settled on this scene ([`Renderer::render_exposed_into`] takes the
+    /// lagging state instead).
     pub fn render_into(&self, pose: &Pose2, frame_seq: u64, out: &mut [u8]) {
-        self.render_generic(pose, frame_seq, out, |b| b);
+        self.render_generic(pose, frame_seq, None, out, |b| b);
+    }
+
+    /// [`Renderer::render_into`] under the auto-exposure state `exposure`
+    /// (from [`Renderer::exposure_after`]; ignored when the world's
+    /// appearance has no auto-exposure).
+    pub fn render_exposed_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Exposure,
+        out: &mut [u8],
+    ) {
+        self.render_generic(pose, frame_seq, Some(exposure), out, |b| b);
     }
 
     /// [`Renderer::render_into`] for an uninitialised buffer such as a loaned
@@ -300,7 +368,7 @@ impl Renderer {
                 buffer_bytes: out.len(),
             });
         }
-        self.render_generic(pose, frame_seq, out, MaybeUninit::new);
+        self.render_generic(pose, frame_seq, None, out, MaybeUninit::new);
         Ok(())
     }
 }
@@ -365,6 +433,31 @@ impl Renderer {
         runs: &PixelRuns,
         out: &mut [u8],
     ) -> Result<(), FrameSizeError> {
+        self.pixels_into(pose, frame_seq, None, runs, out)
+    }
+
+    /// [`Renderer::render_pixels_into`] under the auto-exposure state
+    /// `exposure`: each pixel exactly as [`Renderer::render_exposed_into`]
+    /// gives it.
+    pub fn render_pixels_exposed_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Exposure,
+        runs: &PixelRuns,
+        out: &mut [u8],
+    ) -> Result<(), FrameSizeError> {
+        self.pixels_into(pose, frame_seq, Some(exposure), runs, out)
+    }
+
+    fn pixels_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Option<Exposure>,
+        runs: &PixelRuns,
+        out: &mut [u8],
+    ) -> Result<(), FrameSizeError> {
         if out.len() != self.frame_len() || (runs.width, runs.height) != (self.width, self.height) {
             return Err(FrameSizeError {
                 width_px: self.width,
@@ -372,7 +465,7 @@ impl Renderer {
                 buffer_bytes: out.len(),
             });
         }
-        let fc = self.frame_consts(pose, frame_seq);
+        let fc = self.frame_consts(pose, frame_seq, exposure);
         for &(v, u0, u1) in &runs.runs {
             let (v, u0, u1) = (v as usize, u0 as usize, u1 as usize);
             let at = (v * self.width + u0) * 3;
@@ -397,3 +490,6 @@ impl std::fmt::Debug for Renderer {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod look_tests;

@@ -25,6 +25,12 @@
 //! [`World::exits`]) serve the simulator, the renderer, the vision tests and
 //! the scorer.
 //!
+//! How the garden looks to the synthetic camera (sun and hard shadows,
+//! ground colours and patches, camera response) is the optional
+//! `[appearance]` table, or `appearance = "random:SEED"`: every key, its
+//! unit, range and default are in [`appearance`]. It never changes ground
+//! truth; absent, the renderer draws its built-in look.
+//!
 //! ```toml
 //! format = "vtm-world/1"
 //! name = "tiny"
@@ -83,6 +89,9 @@ pub struct World {
     pub paths: Vec<PathSeg>,
     pub base: Base,
     pub start: Start,
+    /// How the world looks to the synthetic camera (`[appearance]`,
+    /// [`appearance`]); `None`: the renderer's built-in look.
+    pub appearance: Option<Appearance>,
 }
 
 /// A vertex of the path network: a crossing, or a dead end (degree 1).
@@ -146,10 +155,12 @@ pub enum Surface {
     BaseMarker,
 }
 
+pub mod appearance;
 mod contract;
 mod load;
 mod via;
 
+pub use appearance::Appearance;
 pub use contract::CrossingKind;
 pub use via::{via_turn_deg, SharpVia};
 

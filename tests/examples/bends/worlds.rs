@@ -122,6 +122,7 @@ pub fn world_of(c: &Case) -> World {
             toward: 1,
             fraction,
         },
+        appearance: None,
     }
 }
 
