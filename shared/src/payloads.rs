@@ -114,15 +114,37 @@ pub mod behaviour {
     pub const FAULT: u32 = 7;
 }
 
-/// A velocity command from vision to the base driver.
+/// A velocity command from vision to the base driver, with the stamps that
+/// link it to the frame it answers (all on the launch clock, so differences
+/// across processes are valid).
+///
+/// v2 (from v1): `frame_seq`, `frame_capture_ns`, `frame_received_ns`,
+/// `vision_done_ns` and `crossing_seq` added; 40 bytes became 80.
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
 )]
-#[type_name("vtm.Steering.v1")]
+#[type_name("vtm.Steering.v2")]
 #[repr(C)]
 pub struct Steering {
+    /// Counts the steering messages of one vision process run.
     pub seq: u64,
+    /// The time the command is for: the capture time of the frame it
+    /// answers, or the launch time of a stop that answers no frame.
     pub time_ns: u64,
+    /// Sequence number of the frame it answers; 0 for none (a stop sent
+    /// because frames stopped, or at shutdown).
+    pub frame_seq: u64,
+    /// Capture time of that frame (its header's `capture_time_ns`); 0 for none.
+    pub frame_capture_ns: u64,
+    /// When vision took that frame from `camera/frame`; 0 for none.
+    pub frame_received_ns: u64,
+    /// When vision was done with the frame: the launch clock right before
+    /// this message was published.
+    pub vision_done_ns: u64,
+    /// The crossing whose exit decision this command carries out (the
+    /// decision's `crossing_seq`); 0 for none (before the first decision,
+    /// and from a new crossing report until its decision).
+    pub crossing_seq: u64,
     pub forward_mps: f64,
     /// Counter-clockwise positive.
     pub turn_rate_radps: f64,
@@ -294,12 +316,24 @@ mod tests {
     fn layouts_are_fixed() {
         // The sizes are part of the contract: a change needs a new type name version.
         assert_eq!(std::mem::size_of::<FrameHeader>(), 40);
-        assert_eq!(std::mem::size_of::<Steering>(), 40);
+        assert_eq!(std::mem::size_of::<Steering>(), 80);
         assert_eq!(std::mem::size_of::<CrossingDescription>(), 144);
         assert_eq!(std::mem::size_of::<ExitDecision>(), 40);
         assert_eq!(std::mem::size_of::<Odometry>(), 88);
         assert_eq!(std::mem::size_of::<CompassHeading>(), 48);
         assert_eq!(std::mem::size_of::<GroundTruthPose>(), 56);
+    }
+
+    #[test]
+    fn steering_v2_layout() {
+        use std::mem::offset_of;
+        // The stamps sit after v1's seq and time_ns, the speeds after them
+        // (the JSON round trip is the recorder's test).
+        assert_eq!(offset_of!(Steering, frame_seq), 16);
+        assert_eq!(offset_of!(Steering, vision_done_ns), 40);
+        assert_eq!(offset_of!(Steering, crossing_seq), 48);
+        assert_eq!(offset_of!(Steering, forward_mps), 56);
+        assert_eq!(offset_of!(Steering, mode), 72);
     }
 
     #[test]

@@ -129,7 +129,7 @@ pub const CAMERA_FRAME: Topic<[u8]> = Topic::new(TopicSpec {
 /// Velocity commands from vision to the base driver.
 pub const STEERING: Topic<Steering> = Topic::new(TopicSpec {
     name: "vision/steering",
-    type_name: "vtm.Steering.v1",
+    type_name: "vtm.Steering.v2",
     qos: SMALL,
     slice_len: None,
 });

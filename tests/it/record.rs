@@ -210,7 +210,7 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         ("base/odometry", "vtm.Odometry.v1"),
         ("base/odometry/pose", "foxglove.PoseInFrame"),
         ("base/compass", "vtm.CompassHeading.v1"),
-        ("vision/steering", "vtm.Steering.v1"),
+        ("vision/steering", "vtm.Steering.v2"),
         ("vision/crossing", "vtm.CrossingDescription.v1"),
         ("explorer/decision", "vtm.ExitDecision.v1"),
         ("sim/ground_truth", "vtm.GroundTruthPose.v1"),

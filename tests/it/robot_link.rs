@@ -289,7 +289,7 @@ impl TestPorts {
             forward_mps: v,
             turn_rate_radps: w,
             mode: 1,
-            _reserved: 0,
+            ..Default::default()
         };
         self.steer.send(&m).expect("send steering");
     }

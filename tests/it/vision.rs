@@ -167,9 +167,19 @@ fn vision_process_traverses_reports_a_crossing_and_obeys_the_decision() {
     // Closed loop at 15 Hz of simulated time (the launch clock runs at 2x).
     let dt = 1.0 / 15.0;
     let mut report: Option<CrossingDescription> = None;
+    let mut answered = 0;
     let deadline = Instant::now() + Duration::from_secs(90);
     while report.is_none() && Instant::now() < deadline {
         let s = rig.step(&pose);
+        // The steering names the frame it answers (0: a stop answering
+        // none), and no decision was taken yet.
+        if s.frame_seq != 0 {
+            assert_eq!(s.frame_seq, rig.seq, "{s:?}");
+            assert_eq!(s.frame_capture_ns, s.time_ns, "{s:?}");
+            assert!(s.vision_done_ns >= s.frame_received_ns, "{s:?}");
+            answered += 1;
+        }
+        assert_eq!(s.crossing_seq, 0, "{s:?}");
         pose.yaw_rad = wrap_pi(pose.yaw_rad + s.turn_rate_radps * dt);
         pose.east_m += s.forward_mps * dt * pose.yaw_rad.cos();
         pose.north_m += s.forward_mps * dt * pose.yaw_rad.sin();
@@ -177,6 +187,7 @@ fn vision_process_traverses_reports_a_crossing_and_obeys_the_decision() {
         std::thread::sleep(Duration::from_millis(33));
     }
     let r = report.expect("a crossing report within 90 s");
+    assert!(answered > 0, "no steering named its frame");
     let truth: Vec<f64> = world
         .exits(a)
         .iter()
@@ -221,6 +232,8 @@ fn vision_process_traverses_reports_a_crossing_and_obeys_the_decision() {
         pose.east_m += s.forward_mps * dt * pose.yaw_rad.cos();
         pose.north_m += s.forward_mps * dt * pose.yaw_rad.sin();
         if s.mode == behaviour::DEPART || s.mode == behaviour::TRAVERSE {
+            // Leaving carries out the decision for that crossing.
+            assert_eq!(s.crossing_seq, r.seq, "{s:?}");
             turned = true;
             break;
         }

@@ -7,7 +7,7 @@
 //! | `base/odometry` | `vtm.Odometry.v1` (JSON) | odometry, every field |
 //! | `base/odometry/pose` | `foxglove.PoseInFrame` (frame `odom`) | odometry |
 //! | `base/compass` | `vtm.CompassHeading.v1` (JSON) | compass |
-//! | `vision/steering` | `vtm.Steering.v1` (JSON) | steering |
+//! | `vision/steering` | `vtm.Steering.v2` (JSON; v1 is read too) | steering |
 //! | `vision/crossing` | `vtm.CrossingDescription.v1` (JSON) | crossings |
 //! | `explorer/decision` | `vtm.ExitDecision.v1` (JSON) | decisions |
 //! | `sim/ground_truth` | `vtm.GroundTruthPose.v1` (JSON) | true pose |

@@ -26,5 +26,6 @@ pub mod channels;
 pub mod map_file;
 pub mod reader;
 pub mod replay;
+pub mod steering_compat;
 pub mod taps;
 pub mod writer;

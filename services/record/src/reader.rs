@@ -22,6 +22,7 @@ use vtm_shared::payloads::{
 };
 
 use crate::channels::Chan;
+use crate::steering_compat::decode_steering;
 
 /// A message of a recording, as the pipeline's payload.
 #[derive(Debug, Clone, PartialEq)]
@@ -115,7 +116,7 @@ pub fn decode(
         }
         Chan::Odometry => Replayed::Odometry(serde_json::from_slice(data).map_err(json_err)?),
         Chan::Compass => Replayed::Compass(serde_json::from_slice(data).map_err(json_err)?),
-        Chan::Steering => Replayed::Steering(serde_json::from_slice(data).map_err(json_err)?),
+        Chan::Steering => Replayed::Steering(decode_steering(schema, data).map_err(bad)?),
         Chan::Crossing => Replayed::Crossing(serde_json::from_slice(data).map_err(json_err)?),
         Chan::Decision => Replayed::Decision(serde_json::from_slice(data).map_err(json_err)?),
         Chan::GroundTruth => Replayed::GroundTruth(serde_json::from_slice(data).map_err(json_err)?),

@@ -5,7 +5,8 @@
 //! writes `vision/steering` on every frame (and a stop whenever frames stop
 //! for 0.5 s, and at shutdown) and `vision/crossing` (re-sent every 200 ms
 //! until the decision for it arrives, backing off to once a second after
-//! 50 re-sends).
+//! 50 re-sends). Steering names the frame it answers (seq, capture and
+//! receipt), when vision was done with it, and the decision it carries out.
 //!
 //! The behaviour's state ([`vtm_vision::GenavState`]) is persisted to
 //! `$VTM_RUN_DIR/vision-state.json` at every phase change and at most once a
@@ -225,6 +226,9 @@ struct Shell<'a> {
     resend: Resend,
     compass_timeout_ns: u64,
     steer_seq: u64,
+    /// The crossing seq of the decision being carried out (0: none).
+    carrying_out: u64,
+    clock: LaunchClock,
     last_compass: Option<(f64, u64)>,
     last_odom: Option<OdomPose>,
     last_frame_ns: Option<u64>,
@@ -234,16 +238,49 @@ struct Shell<'a> {
     log_header: RateLimit,
 }
 
+/// The frame a steering message answers: its seq, capture and receipt times.
+#[derive(Debug, Clone, Copy)]
+struct Answers {
+    frame_seq: u64,
+    capture_ns: u64,
+    received_ns: u64,
+}
+
 impl Shell<'_> {
-    fn steer(&mut self, fwd: f64, turn: f64, mode: u32, now: u64) -> Result<()> {
+    /// A stop that answers no frame (frames stale, shutdown), stamped `now`.
+    fn stop(&mut self, mode: u32, now: u64) -> Result<()> {
+        self.steer(0.0, 0.0, mode, now, None)
+    }
+
+    /// Publishes steering for time `now` (a frame's capture time, or launch
+    /// time), stamped with the frame it answers, the decision it carries
+    /// out and, right before publishing, the launch time vision is done.
+    fn steer(
+        &mut self,
+        fwd: f64,
+        turn: f64,
+        mode: u32,
+        now: u64,
+        answers: Option<Answers>,
+    ) -> Result<()> {
         self.steer_seq += 1;
+        let a = answers.unwrap_or(Answers {
+            frame_seq: 0,
+            capture_ns: 0,
+            received_ns: 0,
+        });
         self.ports.steering.send(&Steering {
             seq: self.steer_seq,
             time_ns: now,
+            frame_seq: a.frame_seq,
+            frame_capture_ns: a.capture_ns,
+            frame_received_ns: a.received_ns,
+            crossing_seq: self.carrying_out,
             forward_mps: fwd,
             turn_rate_radps: turn,
             mode,
             _reserved: 0,
+            vision_done_ns: self.clock.now_ns(),
         })?;
         Ok(())
     }
@@ -257,6 +294,7 @@ impl Shell<'_> {
         // decision that arrived between the drains), so a frame is always
         // processed with the inputs that preceded it.
         let frame = ports.frames.latest()?;
+        let received_ns = self.clock.now_ns();
         ports.compass.drain(|c| {
             // Stamped with its own time (the launch clock the frames' capture
             // time is on), so a replay at another rate sees the same ages.
@@ -273,7 +311,7 @@ impl Shell<'_> {
             self.take_decision(&d);
         }
         if let Some(sample) = frame {
-            self.take_frame(sample, now)?;
+            self.take_frame(sample, now, received_ns)?;
         }
         // Inputs gone stale: stop.
         let timeout_ns = self.args.frame_timeout_ms * 1_000_000;
@@ -282,7 +320,7 @@ impl Shell<'_> {
             .is_none_or(|t| now.saturating_sub(t) > timeout_ns)
         {
             self.log_stale.warn("no camera frame for 0.5 s: stopped");
-            self.steer(0.0, 0.0, behaviour::STOP, now)?;
+            self.stop(behaviour::STOP, now)?;
         }
         if let Some(r) = self.genav.pending_report() {
             if self.resend.due(monotonic_ns()) {
@@ -317,19 +355,25 @@ impl Shell<'_> {
         let before = self.genav.pending_report().map(|r| r.seq);
         self.genav.on_decision(&dec);
         if before.is_some() && self.genav.pending_report().is_none() {
+            self.carrying_out = d.crossing_seq;
             info!(seq = d.crossing_seq, ?dec, "decision taken");
         }
     }
 
-    /// A new frame: a step of the behaviour.
-    fn take_frame(&mut self, sample: FrameSample, now: u64) -> Result<()> {
+    /// A new frame, taken at launch time `received_ns`: a step of the behaviour.
+    fn take_frame(&mut self, sample: FrameSample, now: u64, received_ns: u64) -> Result<()> {
         self.last_frame_ns = Some(now);
         self.frame_count += 1;
         let header = *sample.user_header();
+        let answers = Answers {
+            frame_seq: header.seq,
+            capture_ns: header.capture_time_ns,
+            received_ns,
+        };
         if let Err(e) = header.check(sample.payload().len()) {
             self.log_header
                 .warn(&format!("frame {} rejected: {e}; stopped", header.seq));
-            return self.steer(0.0, 0.0, behaviour::FAULT, now);
+            return self.steer(0.0, 0.0, behaviour::FAULT, now, Some(answers));
         }
         // Vision's own timing is the frame's capture time, never the time of
         // receipt: a replay at another rate (or a late frame) changes nothing.
@@ -363,13 +407,21 @@ impl Shell<'_> {
             );
             self.ports.crossings.send(&description(r, self.session))?;
             self.resend.sent_new(monotonic_ns());
+            // Waiting for this crossing's decision: none carried out.
+            self.carrying_out = 0;
             snap |= debug.is_some();
         }
         // After the crossing, stamped with the frame's capture time: the
         // steering of a frame says vision is done with it (and with any
         // crossing it reported), which `vtm-replay --step` waits for.
         let s = out.steering;
-        self.steer(s.forward_mps, s.turn_rate_radps, s.mode, captured)?;
+        self.steer(
+            s.forward_mps,
+            s.turn_rate_radps,
+            s.mode,
+            captured,
+            Some(answers),
+        )?;
         if let (true, Some(dir)) = (snap, debug) {
             self.debug_picture(dir, sample.payload(), header.seq);
         }
@@ -425,6 +477,8 @@ fn main() -> Result<()> {
             .backing_off(RESEND_FAST, RESEND_SLOW_NS),
         compass_timeout_ns: (cfg.supervision.compass_timeout_s * 1e9) as u64,
         steer_seq: 0,
+        carrying_out: 0,
+        clock,
         last_compass: None,
         last_odom: None,
         last_frame_ns: None,
@@ -443,7 +497,7 @@ fn main() -> Result<()> {
         Duration::from_millis(50),
     );
     ev.run::<anyhow::Error>(&shutdown, |_wake| shell.wake(clock.now_ns()))?;
-    let _ = shell.steer(0.0, 0.0, behaviour::STOP, clock.now_ns());
+    let _ = shell.stop(behaviour::STOP, clock.now_ns());
     info!("vision stopped");
     Ok(())
 }
