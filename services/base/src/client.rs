@@ -202,6 +202,8 @@ pub struct ClientStats {
     pub sync_timeouts: u64,
     pub stale_session_closes: u64,
     pub steering_timeouts: u64,
+    /// VEL/RVEL pairs sent from steering (changed, or re-sent).
+    pub motion_commands: u64,
     pub baud_fallbacks: u64,
     pub handshake_failures: u64,
     pub link_reopens: u64,
@@ -670,6 +672,7 @@ impl ArcosClient {
             if changed || now_ns.saturating_sub(self.last_motion_tx_ns) >= self.cfg.resend_ns {
                 self.send(&Command::Vel(vc));
                 self.send(&Command::RVel(wc));
+                self.stats.motion_commands += 1;
                 self.sent_vw = Some((vc, wc));
                 self.last_motion_tx_ns = now_ns;
             }

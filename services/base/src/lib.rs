@@ -10,15 +10,19 @@
 //!   silence detection.
 //! - [`driver`]: the binary loop's decisions — link reopen timing and log levels, when decoder
 //!   faults are logged, the session file's text, the published messages.
+//! - [`carry`]: which steering message the client's bytes carry out; [`latency`]: the
+//!   frame-to-wheel samples, their bounded recorder and per-hop summary.
 //! - [`link`]: the shell module, the only one that does I/O — serial device or pty
 //!   (`serialport`), or TCP `host:port`. Everything else is sans-io.
 //!
 //! The binary `vtm-base` reads topic `vision/steering` (`Steering`) and writes
 //! `base/odometry` (`Odometry`) and `base/compass` (`CompassHeading`).
 
+pub mod carry;
 pub mod client;
 pub mod driver;
 pub mod error;
+pub mod latency;
 pub mod link;
 pub mod params;
 pub mod tcm2_client;

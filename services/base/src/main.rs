@@ -4,19 +4,21 @@
 //! `--robot` and `--compass` take a device path, `tcp:HOST:PORT`, or `@FILE` (a file holding
 //! the path, re-read at every reconnect, as `vtm-sim` writes for its pseudo-terminals).
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Parser;
 use std::path::PathBuf;
 use std::time::Duration;
 use tracing::{info, warn};
+use vtm_base::carry::{Resolved, SteerTracker};
 use vtm_base::client::{ClientConfig, ClientEvent, HandshakeFailure};
 use vtm_base::driver::{
     hex, odometry_msg, parse_session, robot_compass_msg, session_text, tcm2_compass_msg, FaultLog,
 };
+use vtm_base::latency::{Recorder, Sample};
 use vtm_base::link::{LinkSource, Reopening};
 use vtm_base::{ArcosClient, CompassEvent, Tcm2Client, Tcm2ClientConfig};
 use vtm_shared::clock::LaunchClock;
-use vtm_shared::payloads::{CompassHeading, Odometry};
+use vtm_shared::payloads::{CompassHeading, Odometry, Steering};
 use vtm_shared::ports::{Publisher, Subscriber};
 use vtm_shared::runtime::{self, Shutdown};
 use vtm_shared::topics;
@@ -40,6 +42,45 @@ struct Args {
     /// Cap on turn rate, deg/s.
     #[arg(long, default_value_t = 300.0)]
     max_turn_degps: f64,
+    /// At exit, write the frame-to-wheel latency summary (JSON, `vtm-latency/1`: p50/p99/max
+    /// per hop and the samples) to this file; empty: not recorded. `vtm-latency table FILE`
+    /// prints it.
+    #[arg(long, default_value = "")]
+    latency_out: String,
+}
+
+/// The latest samples kept for `--latency-out` (at 15 fps, about 1.8 hours).
+const LATENCY_SAMPLES: usize = 100_000;
+
+/// The frame-to-wheel samples of this process, written at exit.
+struct LatencyLog {
+    out: PathBuf,
+    rec: Recorder,
+}
+
+impl LatencyLog {
+    fn new(out: &str) -> Option<LatencyLog> {
+        (!out.is_empty()).then(|| LatencyLog {
+            out: PathBuf::from(out),
+            rec: Recorder::new(LATENCY_SAMPLES),
+        })
+    }
+
+    /// Notes a resolved steering message (`written_ns`: when its bytes were written).
+    fn note(&mut self, r: Option<Resolved>, written_ns: Option<u64>) {
+        if let Some(s) = r.and_then(|r| Sample::of(&r, written_ns)) {
+            self.rec.push(s);
+        }
+    }
+
+    fn write(&self) -> Result<()> {
+        let s = self.rec.summary();
+        let text = serde_json::to_vec_pretty(&s)?;
+        vtm_shared::files::write_atomic(&self.out, &text)
+            .with_context(|| format!("writing the latency summary {}", self.out.display()))?;
+        info!(file = %self.out.display(), frames = s.frames, written = s.written, "latency summary written");
+        Ok(())
+    }
 }
 
 /// The last session number, kept in the run directory so that a restarted vtm-base goes on
@@ -146,6 +187,8 @@ fn run() -> Result<()> {
         )
     });
     let mut buf = [0u8; 1024];
+    let mut tracker = SteerTracker::new();
+    let mut latency = LatencyLog::new(&args.latency_out);
     let mut faults = FaultLog::new(client.stats());
     info!(robot = %d.robot.source.describe(), last_session, "vtm-base starting");
 
@@ -165,12 +208,14 @@ fn run() -> Result<()> {
                 client.link_down(clock.now_ns());
             }
         }
-        steering.drain(|s| client.set_steering(s.forward_mps, s.turn_rate_radps, now))?;
-        let out = client.tick(clock.now_ns());
-        if let Err(e) = robot.write(&out) {
-            robot.report_failure("robot", &e);
-            client.link_down(clock.now_ns());
-        }
+        steer_and_write(
+            &clock,
+            &steering,
+            &mut client,
+            &mut tracker,
+            &mut d.robot,
+            &mut latency,
+        )?;
         while let Some(ev) = client.poll_event() {
             d.robot_event(ev, &client)?;
         }
@@ -198,6 +243,42 @@ fn run() -> Result<()> {
     client.shutdown(now);
     let out = client.tick(now);
     let _ = d.robot.write(&out);
+    if let Some(l) = &latency {
+        l.write()?;
+    }
+    Ok(())
+}
+
+/// Hands the steering that arrived to the client, ticks it and writes its bytes; notes for
+/// `--latency-out` when the bytes carrying a steering message were written.
+fn steer_and_write(
+    clock: &LaunchClock,
+    steering: &Subscriber<Steering>,
+    client: &mut ArcosClient,
+    tracker: &mut SteerTracker,
+    robot: &mut Reopening,
+    latency: &mut Option<LatencyLog>,
+) -> Result<()> {
+    steering.drain(|s| {
+        let r = tracker.steer(client, s, clock.now_ns());
+        if let Some(l) = latency.as_mut() {
+            l.note(r, None);
+        }
+    })?;
+    let tick = tracker.tick(client, clock.now_ns());
+    match robot.write(&tick.bytes) {
+        Ok(()) => {
+            // After `write` returned: the bytes are with the port.
+            let written = clock.now_ns();
+            if let Some(l) = latency.as_mut() {
+                l.note(tick.resolved, Some(written));
+            }
+        }
+        Err(e) => {
+            robot.report_failure("robot", &e);
+            client.link_down(clock.now_ns());
+        }
+    }
     Ok(())
 }
 

@@ -1,8 +1,10 @@
 //! `ArcosClient` against a scripted robot speaking the reference's literal bytes
 //! (`docs/wire/p3at-arcos-tcm2.md` worked examples and the AMRISim SYNC2 capture).
 
+use vtm_base::carry::{Outcome, SteerTracker};
 use vtm_base::{ArcosClient, ClientConfig, ClientEvent, LinkPhase};
 use vtm_proto::arcos::{frame, Sip};
+use vtm_shared::payloads::Steering;
 
 const MS: u64 = 1_000_000;
 const CLOSE: &[u8] = &[0xFA, 0xFB, 0x03, 0x02, 0x00, 0x02];
@@ -117,6 +119,80 @@ fn steering_becomes_reference_vel_rvel_bytes_and_timeout_estops() {
     c.handle_bytes(&sip(0, 0, 0), 500 * MS);
     c.handle_bytes(&sip(0, 0, 0), 600 * MS);
     assert_eq!(c.tick(700 * MS), ESTOP);
+}
+
+fn steering(seq: u64, frame_seq: u64) -> Steering {
+    Steering {
+        seq,
+        frame_seq,
+        frame_capture_ns: frame_seq * MS,
+        vision_done_ns: frame_seq * MS + 3 * MS,
+        crossing_seq: 2,
+        forward_mps: -0.2,
+        turn_rate_radps: (-15f64).to_radians(),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn tick_bytes_name_the_steering_they_carry_out() {
+    let mut c = handshake(&amrisim_sync2());
+    let mut t = SteerTracker::new();
+    c.handle_bytes(&sip(0, 0, 0), 200 * MS);
+    assert_eq!(t.tick(&mut c, 200 * MS).resolved, None);
+    // A new command: the reference VEL/RVEL bytes carry steering 1 (frame 10).
+    assert_eq!(t.steer(&mut c, &steering(1, 10), 205 * MS), None);
+    let tick = t.tick(&mut c, 210 * MS);
+    let mut want = VEL_M200.to_vec();
+    want.extend_from_slice(RVEL_M15);
+    assert_eq!(tick.bytes, want);
+    let carried = tick.carries().expect("the bytes carry steering 1");
+    assert_eq!(
+        (
+            carried.steering_seq,
+            carried.frame_seq,
+            carried.crossing_seq
+        ),
+        (1, 10, 2)
+    );
+    assert_eq!(
+        (
+            carried.capture_ns,
+            carried.vision_done_ns,
+            carried.base_received_ns
+        ),
+        (10 * MS, 13 * MS, 205 * MS)
+    );
+    // The same command again before the re-send is due: no bytes carry it.
+    c.handle_bytes(&sip(0, 0, 0), 300 * MS);
+    t.steer(&mut c, &steering(2, 11), 300 * MS);
+    let tick = t.tick(&mut c, 300 * MS);
+    assert!(tick.bytes.is_empty());
+    assert_eq!(tick.resolved.unwrap().outcome, Outcome::Unchanged);
+    assert_eq!(tick.carries(), None);
+    // The re-send carries the latest steering.
+    c.handle_bytes(&sip(0, 0, 0), 400 * MS);
+    t.steer(&mut c, &steering(3, 12), 400 * MS);
+    let tick = t.tick(&mut c, 410 * MS);
+    assert_eq!(tick.bytes, want);
+    assert_eq!(tick.carries().map(|s| s.frame_seq), Some(12));
+    // Two before a tick: the first is superseded.
+    let old = t.steer(&mut c, &steering(4, 13), 420 * MS);
+    let old = t.steer(&mut c, &steering(5, 14), 421 * MS).or(old).unwrap();
+    assert_eq!(
+        (old.stamps.frame_seq, old.outcome),
+        (13, Outcome::Superseded)
+    );
+    // The latest is resolved at the next tick (unchanged, so no bytes).
+    assert_eq!(
+        t.tick(&mut c, 430 * MS).resolved.unwrap().stamps.frame_seq,
+        14
+    );
+    c.handle_bytes(&sip(0, 0, 0), 500 * MS);
+    c.handle_bytes(&sip(0, 0, 0), 600 * MS);
+    // Nothing pending: the E-STOP of a steering timeout carries none.
+    let tick = t.tick(&mut c, 800 * MS);
+    assert_eq!((tick.bytes.as_slice(), tick.resolved), (ESTOP, None));
 }
 
 #[test]
