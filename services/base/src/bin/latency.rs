@@ -18,6 +18,8 @@ struct Args {
 enum Cmd {
     /// Prints the per-hop table of the runs in FILES (their samples merged).
     Table { files: Vec<PathBuf> },
+    /// Prints how many frames the runs in FILES sampled, together.
+    Frames { files: Vec<PathBuf> },
     /// Writes the latency page: the idle runs and the runs with the other core loaded.
     Doc {
         #[arg(long, num_args = 1.., required = true)]
@@ -109,6 +111,7 @@ fn main() -> Result<()> {
                 table(&s)
             );
         }
+        Cmd::Frames { files } => println!("{}", merged(&files)?.frames),
         Cmd::Doc {
             idle,
             hog,
