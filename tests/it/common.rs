@@ -141,9 +141,11 @@ impl SimRun {
             .arg(&path)
             .output()
             .expect("run vtm-score");
+        // The world's notes first (one line each), then the verdict line.
         let verdict = String::from_utf8_lossy(&out.stdout);
+        let last = verdict.lines().last().unwrap_or("");
         assert!(
-            out.status.success() && verdict.starts_with("map correct for world"),
+            out.status.success() && last.starts_with("map correct for world"),
             "vtm-score disagrees ({}): {verdict}{}",
             out.status,
             String::from_utf8_lossy(&out.stderr)
