@@ -96,7 +96,7 @@ mod tests {
     use super::*;
 
     fn world() -> World {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../worlds/minimal.toml");
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/minimal.toml");
         World::load(&p).unwrap()
     }
 
