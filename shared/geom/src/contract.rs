@@ -18,8 +18,11 @@
 //!   as a crossing's turn is (between the points 3 m back and ahead along
 //!   the path), so that every place vision may take for a crossing is a
 //!   crossing of the world: a curve is drawn with via points close enough
-//!   that none turns more. The loader names a sharper via point in the
-//!   world's notes and refuses one sharper than [`VIA_REFUSE_TURN_DEG`].
+//!   that none turns more. A sharper via point, up to
+//!   [`VIA_REFUSE_TURN_DEG`], is in the grey band of via points: the loader
+//!   names it in the world's notes and the map may have a vertex there or
+//!   not (as at a grey-band crossing); the loader refuses one sharper than
+//!   [`VIA_REFUSE_TURN_DEG`].
 //!
 //! The thresholds are where vision reports crossings and kinks
 //! (`cargo run --release -p vtm-tests --example bends`, its figures in
@@ -45,7 +48,8 @@ pub const BEND_MAX_WIDTH_M: f64 = 2.5;
 /// Largest turn (degrees) of a path at a via point, measured between the
 /// points 3 m back and ahead along it, at which vision nearly never takes
 /// the kink for a crossing: the generator stays within it, and the loader
-/// names every sharper via point in the world's notes.
+/// names every sharper via point in the world's notes. A sharper one, up to
+/// [`VIA_REFUSE_TURN_DEG`], a map may have as a vertex or not.
 pub const VIA_MAX_TURN_DEG: f64 = 40.0;
 
 /// Turn (degrees) at a via point beyond which the loader refuses the world:

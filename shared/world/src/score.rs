@@ -70,6 +70,33 @@ impl GroundTruth {
         let kinds: Vec<CrossingKind> = (0..world.crossings.len())
             .map(|c| world.crossing_kind(c))
             .collect();
+        Self::of_kinds(world, &kinds)
+    }
+
+    /// [`Self::from_world`] with a vertex at every via point of the grey
+    /// band ([`World::grey_vias`]: a path turning there by more than
+    /// [`crate::contract::VIA_MAX_TURN_DEG`], no crossing drawn), each
+    /// listed in [`Self::optional`] after the grey-band crossings: its
+    /// exact map has them all, and a map with any of them or none is
+    /// correct for it. Vertex `v` of a via point has a
+    /// [`Self::crossing_of`] past the world's crossings: the crossing of
+    /// [`World::with_vias_as_crossings`] (in `grey_vias` order). The graph
+    /// simulators drive [`Self::from_world`], with no vertex at a via point.
+    pub fn with_grey_vias(world: &World) -> Self {
+        let vias = world.grey_vias();
+        let cut = world.with_vias_as_crossings(&vias);
+        let kinds: Vec<CrossingKind> = (0..world.crossings.len())
+            .map(|c| world.crossing_kind(c))
+            .chain(vias.iter().map(|s| CrossingKind::Either {
+                turn_deg: s.turn_deg,
+            }))
+            .collect();
+        Self::of_kinds(&cut, &kinds)
+    }
+
+    /// The graph of `world`, every crossing of kind `kinds[c]`: the bends
+    /// contracted, the grey band listed in [`Self::optional`].
+    fn of_kinds(world: &World, kinds: &[CrossingKind]) -> Self {
         let of_kind = |f: fn(&CrossingKind) -> bool| -> Vec<usize> {
             (0..kinds.len()).filter(|&c| f(&kinds[c])).collect()
         };
@@ -200,9 +227,22 @@ pub struct Score {
     pub max_azimuth_error_deg: f64,
 }
 
-/// Scores a map against a world.
+/// Scores a map against a world under the map contract: against
+/// [`GroundTruth::from_world`], and, when that finds it wrong and the world
+/// has via points in the grey band, against [`GroundTruth::with_grey_vias`]
+/// (a map may have a vertex at each such via point or not); the verdict of
+/// the first that finds it correct, else the first's.
 pub fn score(map: &TopoMap, world: &World) -> Score {
-    score_truth(map, &GroundTruth::from_world(world))
+    let plain = score_truth(map, &GroundTruth::from_world(world));
+    if plain.correct || world.grey_vias().is_empty() {
+        return plain;
+    }
+    let with_vias = score_truth(map, &GroundTruth::with_grey_vias(world));
+    if with_vias.correct {
+        with_vias
+    } else {
+        plain
+    }
 }
 
 /// Matches the edges of one map vertex to the exits of its crossing, in

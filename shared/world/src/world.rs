@@ -14,12 +14,16 @@
 //! [`crate::contract::BEND_MAX_TURN_DEG`] when no path there is wider than
 //! [`crate::contract::BEND_MAX_WIDTH_M`], else the grey band, where a map
 //! may have it or not), and the loader refuses a base or a start crossing
-//! that is such a bend. Via points draw curves, not corners: a path may turn
-//! at a via point by at most [`crate::contract::VIA_MAX_TURN_DEG`]
+//! that is such a bend. Via points draw curves, not corners: a path should
+//! turn at a via point by at most [`crate::contract::VIA_MAX_TURN_DEG`]
 //! ([`World::via_turn_deg`], measured as a crossing's turn, between the
-//! points [`EXIT_PROBE_M`] back and ahead along the path); the loader
-//! refuses a sharper one, naming the path, the point and the angle: make it
-//! a crossing, or round the curve with more via points.
+//! points [`EXIT_PROBE_M`] back and ahead along the path). A via point
+//! turning by more, up to [`crate::contract::VIA_REFUSE_TURN_DEG`], is in
+//! the grey band of via points ([`World::grey_vias`]): named in
+//! [`World::notes`], and a map may have a vertex there or not, as at a
+//! grey-band crossing. The loader refuses a sharper one, naming the path,
+//! the point and the angle: make it a crossing, or round the curve with
+//! more via points.
 //!
 //! Ground truth queries ([`World::surface_at`], [`World::nearest_path`],
 //! [`World::exits`]) serve the simulator, the renderer, the vision tests and

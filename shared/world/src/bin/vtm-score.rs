@@ -3,8 +3,11 @@
 //! run's verdict comes from here (`launch/vtm sim` runs it at the end).
 //!
 //! First prints the world's notes, one line per two-path crossing that the
-//! map contract does not make a vertex (`W: crossing K turns 12 deg: ...`,
-//! [`World::notes`]), then one line, `map correct for world "NAME" (N
+//! map contract does not make a vertex (`W: crossing K turns 12 deg: ...`)
+//! and one per via point sharp enough that a map may have a vertex there
+//! (`W: path #3 (B-C) turns 47 deg at its via point 2 ...`,
+//! [`World::notes`]; the scorer accepts the map either way), then one
+//! line, `map correct for world "NAME" (N
 //! paths)` or `map WRONG for world "NAME" (N paths): REASONS`. Without
 //! `--map` it prints the notes alone (`launch/vtm sim` does so at the start
 //! of a run). Exit status: 0 correct (or notes only); 3 wrong (the

@@ -55,8 +55,10 @@ impl World {
 
     /// One line per two-path crossing that turns by less than
     /// [`VERTEX_MIN_TURN_DEG`], naming it and what the map makes of it, in
-    /// file order, then one per path with a via point sharper than
-    /// [`crate::contract::VIA_MAX_TURN_DEG`]. A caller prefixes the file name.
+    /// file order, then one per via point sharper than
+    /// [`crate::contract::VIA_MAX_TURN_DEG`] (the via points' grey band,
+    /// [`World::grey_vias`]: a map may have a vertex there or not). A
+    /// caller prefixes the file name.
     pub fn notes(&self) -> Vec<String> {
         let mut notes = self.crossing_notes();
         notes.extend(self.via_notes());
@@ -180,6 +182,47 @@ toward = "{}"
         assert!(score(&exact_map(&w), &w).correct);
         let with_x = GroundTruth::every_crossing(&w).exact_map();
         assert!(!score(&with_x, &w).correct);
+    }
+
+    /// Issue 30's must-show turns, scored by the contract: at 5 and 15
+    /// degrees X is a bend (a map without it correct, with it wrong), at 25
+    /// in the grey band (correct either way); a map missing the fork C is
+    /// wrong at every turn.
+    #[test]
+    fn crossings_turning_5_15_and_25_degrees_are_scored_by_the_contract() {
+        assert!(15.0 < BEND_MAX_TURN_DEG && BEND_MAX_TURN_DEG <= 25.0);
+        for turn in [5.0, 15.0, 25.0] {
+            let w = world(turn, "A", ("C", "D")).unwrap();
+            let x = w.crossing_index("X").unwrap();
+            let every = GroundTruth::every_crossing(&w);
+            let with_x = every.exact_map();
+            let without_x = every.contract(&[x]).exact_map();
+            let grey = turn >= BEND_MAX_TURN_DEG;
+            assert_eq!(
+                w.crossing_kind(x),
+                if grey {
+                    CrossingKind::Either {
+                        turn_deg: w.two_path_turn_deg(x).unwrap(),
+                    }
+                } else {
+                    CrossingKind::Bend {
+                        turn_deg: w.two_path_turn_deg(x).unwrap(),
+                    }
+                },
+                "{turn}"
+            );
+            let s = score(&without_x, &w);
+            assert!(s.correct, "{turn} deg without X: {:?}", s.reasons);
+            let s = score(&with_x, &w);
+            assert_eq!(s.correct, grey, "{turn} deg with X: {:?}", s.reasons);
+            // C (three paths) contracted away: wrong, whatever X is.
+            let c = w.crossing_index("C").unwrap();
+            let mut no_c = every.contract(&[x]).exact_map();
+            let cv = every.contract(&[x]).vertex_of(c).unwrap() as u32;
+            no_c.vertices.retain(|v| v.id != cv);
+            no_c.edges.retain(|e| e.from != cv && e.to != Some(cv));
+            assert!(!score(&no_c, &w).correct, "{turn} deg without C");
+        }
     }
 
     #[test]

@@ -3,12 +3,15 @@
 //! two-path crossing's turn is (the bearings to the points
 //! [`EXIT_PROBE_M`] along the path either way), so a kink vision could take
 //! for a crossing is a crossing of the world or is not there at all. A
-//! sharper via point is named in the world's notes; one sharper than
+//! sharper via point, up to [`VIA_REFUSE_TURN_DEG`], is in the grey band
+//! of via points: named in the world's notes, and a map may have a vertex
+//! there or not ([`World::grey_vias`], scored by
+//! [`crate::score::GroundTruth::with_grey_vias`]); one sharper than
 //! [`VIA_REFUSE_TURN_DEG`] the loader refuses.
 
 use nalgebra::Vector2;
 
-use super::{World, EXIT_PROBE_M};
+use super::{Crossing, PathSeg, World, EXIT_PROBE_M};
 use crate::contract::{two_path_turn_deg, VIA_MAX_TURN_DEG, VIA_REFUSE_TURN_DEG};
 use crate::geometry::bearing_deg;
 
@@ -83,15 +86,80 @@ impl World {
             .collect()
     }
 
-    /// One note per path whose sharpest via point turns by more than
-    /// [`VIA_MAX_TURN_DEG`] (and not more than [`VIA_REFUSE_TURN_DEG`]).
+    /// Every via point that turns by more than [`VIA_MAX_TURN_DEG`], path
+    /// by path in file order and along each path from its end `a`: the via
+    /// points of the grey band, where a map may have a vertex or not (in a
+    /// loaded world each turns by at most [`VIA_REFUSE_TURN_DEG`]).
+    pub fn grey_vias(&self) -> Vec<SharpVia> {
+        (0..self.paths.len())
+            .flat_map(|path| {
+                (1..self.paths[path].points.len() - 1).map(move |via| SharpVia {
+                    path,
+                    via,
+                    at: self.paths[path].points[via],
+                    turn_deg: self.via_turn_deg(path, via),
+                })
+            })
+            .filter(|s| s.turn_deg > VIA_MAX_TURN_DEG)
+            .collect()
+    }
+
+    /// This world with each of `vias` made a crossing of two paths (ids
+    /// `~P.V`, path `P` from 1, via point `V`), appended after the world's
+    /// crossings in the order given, and each path cut there: its first
+    /// piece keeps the path's index, the others are appended after the
+    /// world's paths. Its ground truth has a vertex at each of `vias`
+    /// ([`crate::score::GroundTruth::with_grey_vias`]). It is not checked
+    /// as the loader checks a world (a piece may be shorter than
+    /// [`super::MIN_PATH_LENGTH_M`]).
+    pub fn with_vias_as_crossings(&self, vias: &[SharpVia]) -> World {
+        let mut out = self.clone();
+        let first = self.crossings.len();
+        out.crossings.extend(vias.iter().map(|s| Crossing {
+            id: format!("~{}.{}", s.path + 1, s.via),
+            at: s.at,
+        }));
+        for (path, p) in self.paths.iter().enumerate() {
+            let mut cuts: Vec<(usize, usize)> = (vias.iter().enumerate())
+                .filter(|(_, s)| s.path == path)
+                .map(|(j, s)| (s.via, first + j))
+                .collect();
+            if cuts.is_empty() {
+                continue;
+            }
+            cuts.sort_unstable();
+            cuts.push((p.points.len() - 1, p.b));
+            let (mut from, mut at) = (0, p.a);
+            for (n, &(to, crossing)) in cuts.iter().enumerate() {
+                let points = p.points[from..=to].to_vec();
+                let piece = PathSeg {
+                    a: at,
+                    b: crossing,
+                    width_m: p.width_m,
+                    length_m: points.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
+                    points,
+                };
+                if n == 0 {
+                    out.paths[path] = piece;
+                } else {
+                    out.paths.push(piece);
+                }
+                (from, at) = (to, crossing);
+            }
+        }
+        out
+    }
+
+    /// One note per via point in the grey band ([`Self::grey_vias`]): a
+    /// map may have a vertex there or not.
     pub(super) fn via_notes(&self) -> Vec<String> {
-        (self.sharp_vias().iter())
+        (self.grey_vias().iter())
             .map(|s| {
                 format!(
-                    "{} turns {:.0} deg at its via point {} ([{:.2}, {:.2}]): vision may report a \
-                     kink sharper than {VIA_MAX_TURN_DEG:.0} deg as a crossing the world does not \
-                     have; round the curve with more via points",
+                    "{} turns {:.0} deg at its via point {} ([{:.2}, {:.2}]): in the grey band \
+                     of via points ({VIA_MAX_TURN_DEG:.0}-{VIA_REFUSE_TURN_DEG:.0} deg), vision \
+                     may take the kink for a crossing, and a map may have it as a vertex or not; \
+                     round the curve with more via points to keep it out of maps",
                     self.path_item(s.path),
                     s.turn_deg,
                     s.via,

@@ -1,6 +1,6 @@
 use super::*;
 use crate::contract::VIA_REFUSE_TURN_DEG;
-use crate::world::PathSeg;
+use crate::score::{score, GroundTruth};
 use crate::WorldError;
 
 /// Dead ends A and B joined by one path through `via` (east, north).
@@ -111,6 +111,90 @@ fn the_same_turn_rounded_into_a_curve_loads() {
     assert!(back.min(360.0 - back) < 1.0, "{e:?}");
 }
 
+/// A path from dead end A north to the origin, where it kinks by 50
+/// degrees (in the grey band of via points) toward dead end B, with a
+/// straight via point 6 m before the kink.
+fn kinked_50() -> World {
+    world(&[[0.0, -6.0], [0.0, 0.0]], b_after(50.0)).unwrap()
+}
+
+#[test]
+fn a_grey_band_via_point_is_noted_as_a_map_may_have_it_or_not() {
+    assert!(VIA_MAX_TURN_DEG < 50.0 && 50.0 <= VIA_REFUSE_TURN_DEG);
+    let w = kinked_50();
+    let vias = w.grey_vias();
+    assert_eq!(vias.len(), 1, "{vias:?}");
+    assert_eq!((vias[0].path, vias[0].via), (0, 2));
+    assert!((vias[0].turn_deg - 50.0).abs() < 1e-6, "{vias:?}");
+    assert_eq!(
+        w.notes(),
+        vec![format!(
+            "path #1 (A-B) turns 50 deg at its via point 2 ([0.00, 0.00]): in the grey band of \
+             via points ({VIA_MAX_TURN_DEG:.0}-{VIA_REFUSE_TURN_DEG:.0} deg), vision may take \
+             the kink for a crossing, and a map may have it as a vertex or not; round the curve \
+             with more via points to keep it out of maps"
+        )]
+    );
+}
+
+#[test]
+fn cutting_a_path_at_its_via_points_keeps_its_geometry() {
+    let w = kinked_50();
+    let cut = w.with_vias_as_crossings(&w.grey_vias());
+    assert_eq!(cut.crossings.len(), 3);
+    assert_eq!(cut.crossings[2].id, "~1.2");
+    assert_eq!(cut.crossings[2].at, Vector2::zeros());
+    assert_eq!(cut.paths.len(), 2);
+    let (p, q) = (&cut.paths[0], &cut.paths[1]);
+    assert_eq!((p.a, p.b, q.a, q.b), (0, 2, 2, 1));
+    assert!((p.length_m + q.length_m - w.paths[0].length_m).abs() < 1e-9);
+    assert_eq!(p.points.last(), q.points.first());
+    // The new crossing turns as the via point does.
+    assert!((cut.two_path_turn_deg(2).unwrap() - 50.0).abs() < 1e-6);
+}
+
+/// The ground truth of the kinked world against maps with a vertex at the
+/// kink, without one, and with one where the path runs straight.
+#[test]
+fn a_map_with_or_without_a_vertex_at_a_grey_band_via_point_is_correct() {
+    let w = kinked_50();
+    let plain = GroundTruth::from_world(&w);
+    assert_eq!(plain.exits.len(), 2);
+    let t = GroundTruth::with_grey_vias(&w);
+    assert_eq!(t.exits.len(), 3);
+    assert_eq!(t.optional, vec![2]);
+    assert_eq!(t.crossing_of(2), 2);
+    let kink = &t.exits[2];
+    assert_eq!(kink.len(), 2);
+    assert!((kink[0].azimuth_deg - 50.0).abs() < 1e-6, "{kink:?}");
+    assert!((kink[1].azimuth_deg - 180.0).abs() < 1e-6, "{kink:?}");
+    // With the vertex at the kink, and without one: correct.
+    for (what, map) in [("with", t.exact_map()), ("without", plain.exact_map())] {
+        let s = score(&map, &w);
+        assert!(s.correct, "{what}: {:?}", s.reasons);
+    }
+    // A vertex at the straight via point 6 m before the kink instead: wrong
+    // (its exit ahead runs north, the kink's 50 degrees east of it).
+    let at = Vector2::new(0.0, -6.0);
+    let straight = SharpVia {
+        path: 0,
+        via: 1,
+        at,
+        turn_deg: w.via_turn_deg(0, 1),
+    };
+    let elsewhere = GroundTruth::every_crossing(&w.with_vias_as_crossings(&[straight]));
+    let s = score(&elsewhere.exact_map(), &w);
+    assert!(!s.correct);
+    assert!(
+        s.reasons.iter().any(|r| r.contains("matches no exit")),
+        "{:?}",
+        s.reasons
+    );
+    // Two vertices, at the kink and before it: wrong.
+    let both = w.with_vias_as_crossings(&[straight, w.grey_vias()[0]]);
+    assert!(!score(&GroundTruth::every_crossing(&both).exact_map(), &w).correct);
+}
+
 /// The worlds of a directory of the repository, loaded.
 fn worlds_in(dir: &str) -> Vec<(String, World)> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -129,14 +213,25 @@ fn worlds_in(dir: &str) -> Vec<(String, World)> {
 }
 
 /// The tuning worlds draw their curves within the rule; the shipped worlds
-/// load, their sharper single-via bows named in their notes.
+/// load, their sharper single-via bows named in their notes, and their
+/// exact maps with and without a vertex at each are correct.
 #[test]
 fn tuning_worlds_curve_within_the_rule_and_shipped_worlds_load() {
     for (name, w) in worlds_in("tests/worlds") {
         assert!(w.sharp_vias().is_empty(), "{name}: {:?}", w.sharp_vias());
     }
+    let mut grey = 0;
     for (name, w) in worlds_in("worlds") {
         let noted = w.notes().iter().filter(|n| n.contains("via point")).count();
-        assert_eq!(noted, w.sharp_vias().len(), "{name}");
+        assert_eq!(noted, w.grey_vias().len(), "{name}");
+        grey += noted;
+        let plain = GroundTruth::from_world(&w);
+        let t = GroundTruth::with_grey_vias(&w);
+        assert_eq!(t.exits.len(), plain.exits.len() + noted, "{name}");
+        for map in [plain.exact_map(), t.exact_map()] {
+            let s = score(&map, &w);
+            assert!(s.correct, "{name}: {:?}", s.reasons);
+        }
     }
+    assert!(grey > 0, "the shipped worlds have grey-band via points");
 }
