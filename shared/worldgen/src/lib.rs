@@ -467,6 +467,8 @@ fn to_toml(net: &Net, name: &str, command: &str, description: &str) -> String {
 #[cfg(test)]
 mod tests;
 #[cfg(test)]
+mod tests_contract;
+#[cfg(test)]
 mod tests_digest;
 #[cfg(test)]
 mod tests_garden;
