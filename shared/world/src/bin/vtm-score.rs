@@ -99,8 +99,35 @@ mod tests {
     use super::*;
 
     fn world() -> World {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/minimal.toml");
+        shipped("minimal")
+    }
+
+    fn shipped(name: &str) -> World {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../worlds/{name}.toml"));
         World::load(&p).unwrap()
+    }
+
+    /// `worlds/middle.toml` has via points of the grey band (47 and 54
+    /// degrees): its notes say a map may have them or not, and a map with
+    /// a vertex at each is as correct as one without.
+    #[test]
+    fn a_map_with_or_without_vertices_at_grey_via_points_is_correct() {
+        let w = shipped("middle");
+        let notes: Vec<String> = w.notes();
+        let via_notes: Vec<&String> = notes.iter().filter(|n| n.contains("via point")).collect();
+        assert!(!via_notes.is_empty(), "{notes:?}");
+        assert!(via_notes.iter().all(|n| n.contains("as a vertex or not")));
+        let without = vtm_world::score::exact_map(&w);
+        let with = vtm_world::score::GroundTruth::with_grey_vias(&w).exact_map();
+        assert_eq!(
+            with.vertices.len(),
+            without.vertices.len() + via_notes.len()
+        );
+        for map in [with, without] {
+            let (ok, line) = verdict(&map, &w);
+            assert!(ok, "{line}");
+        }
     }
 
     #[test]

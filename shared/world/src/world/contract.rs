@@ -225,6 +225,30 @@ toward = "{}"
         }
     }
 
+    /// The tuning world `tests/worlds/lollipop-bend.toml` (a lollipop in
+    /// the map's terms): its loop, drawn as two paths B-C through the bend
+    /// C, is one path of the ground truth leaving B and coming back into
+    /// it, and its exact map is correct.
+    #[test]
+    fn a_loop_drawn_through_a_bend_is_one_loop_path_of_the_map() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../tests/worlds/lollipop-bend.toml");
+        let w = World::load(&p).unwrap_or_else(|e| panic!("{e}"));
+        let (b, c) = (
+            w.crossing_index("B").unwrap(),
+            w.crossing_index("C").unwrap(),
+        );
+        assert!(matches!(w.crossing_kind(c), CrossingKind::Bend { .. }));
+        let t = GroundTruth::from_world(&w);
+        assert_eq!(t.vertex_of(c), None);
+        let b = t.vertex_of(b).unwrap();
+        let ends: Vec<_> = t.exits[b].iter().filter(|x| x.to == b).collect();
+        assert_eq!(ends.len(), 2, "{:?}", t.exits[b]);
+        assert_eq!(ends[0].path, ends[1].path);
+        assert_eq!((t.exits.len(), t.paths()), (3, 3));
+        assert!(score(&t.exact_map(), &w).correct);
+    }
+
     #[test]
     fn a_corner_is_a_vertex_and_not_noted() {
         let w = world(90.0, "A", ("C", "D")).unwrap();
