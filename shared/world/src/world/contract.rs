@@ -190,7 +190,7 @@ toward = "{}"
     /// wrong at every turn.
     #[test]
     fn crossings_turning_5_15_and_25_degrees_are_scored_by_the_contract() {
-        assert!(15.0 < BEND_MAX_TURN_DEG && BEND_MAX_TURN_DEG <= 25.0);
+        const { assert!(15.0 < BEND_MAX_TURN_DEG && BEND_MAX_TURN_DEG <= 25.0) };
         for turn in [5.0, 15.0, 25.0] {
             let w = world(turn, "A", ("C", "D")).unwrap();
             let x = w.crossing_index("X").unwrap();

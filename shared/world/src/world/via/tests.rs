@@ -120,7 +120,7 @@ fn kinked_50() -> World {
 
 #[test]
 fn a_grey_band_via_point_is_noted_as_a_map_may_have_it_or_not() {
-    assert!(VIA_MAX_TURN_DEG < 50.0 && 50.0 <= VIA_REFUSE_TURN_DEG);
+    const { assert!(VIA_MAX_TURN_DEG < 50.0 && 50.0 <= VIA_REFUSE_TURN_DEG) };
     let w = kinked_50();
     let vias = w.grey_vias();
     assert_eq!(vias.len(), 1, "{vias:?}");
