@@ -1,0 +1,96 @@
+//! Digests of the final maps, to show a refactor changed no behaviour: the
+//! stepped pipeline (real vision) and the graph simulator, each on the six
+//! shipped worlds (`worlds/*.toml`) with run seeds 1-3 and the default
+//! strategy. One line per run: pipeline, world, seed, the SHA-256 of the
+//! final map's JSON (`serde_json::to_string` of the `vtm-map/1` value,
+//! its field order fixed by the type), traversals; then the SHA-256 of
+//! all those lines.
+//!
+//! `cargo run --release -p vtm-tests --example map_digest [-- --max-sim-s S]`
+//!
+//! `--max-sim-s` bounds each stepped run's simulated time (default 3600 s,
+//! the stepped pipeline's own); the graph simulator runs with typical
+//! vision errors and odometry drift (`VisionErrors::TYPICAL`,
+//! `OdomDrift::TYPICAL`). Runs go in parallel (rayon); the lines are
+//! printed in a fixed order.
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_tests::graphsim::{self, OdomDrift, SimConfig, VisionErrors};
+use vtm_tests::stepped::{self, RunConfig};
+use vtm_world::map::TopoMap;
+use vtm_world::score::GroundTruth;
+use vtm_world::{CameraModel, World};
+
+const WORLDS: [&str; 6] = ["minimal", "small", "middle", "large", "rosarium", "default"];
+const SEEDS: [u64; 3] = [1, 2, 3];
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn map_digest(map: &TopoMap) -> String {
+    let json = serde_json::to_string(map).expect("a map serialises");
+    hex(&Sha256::digest(json.as_bytes()))
+}
+
+/// One run's line.
+fn run_line(pipeline: &str, name: &str, world: &World, seed: u64, max_sim_s: f64) -> String {
+    let (map, traversals) = match pipeline {
+        "stepped" => {
+            let mut cfg = RunConfig::new(StrategyKind::Default, seed);
+            cfg.max_sim_s = max_sim_s;
+            let out = stepped::run(world, &CameraModel::default(), &cfg);
+            (out.map, out.traversals)
+        }
+        _ => {
+            let truth = GroundTruth::from_world(world);
+            let sim = SimConfig::new(VisionErrors::TYPICAL, OdomDrift::TYPICAL);
+            let cfg = ExplorerConfig::new(StrategyKind::Default);
+            let r = graphsim::run(&truth, graphsim::start_of(world), cfg, seed, &sim);
+            (r.map, r.traversals)
+        }
+    };
+    format!(
+        "{pipeline:<8} {name:<9} seed {seed} map {} traversals {traversals}",
+        map_digest(&map)
+    )
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let mut max_sim_s = 3600.0;
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--max-sim-s" => {
+                max_sim_s = args.next().ok_or("--max-sim-s needs a value")?.parse()?;
+            }
+            other => return Err(format!("unknown argument {other}").into()),
+        }
+    }
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
+    let mut worlds: Vec<(&str, World)> = Vec::new();
+    for n in WORLDS {
+        worlds.push((n, World::load(&dir.join(format!("{n}.toml")))?));
+    }
+    let jobs: Vec<(&str, usize, u64)> = ["stepped", "graphsim"]
+        .into_iter()
+        .flat_map(|p| (0..worlds.len()).flat_map(move |w| SEEDS.map(|s| (p, w, s))))
+        .collect();
+    let lines: Vec<String> = jobs
+        .par_iter()
+        .map(|&(p, w, s)| run_line(p, worlds[w].0, &worlds[w].1, s, max_sim_s))
+        .collect();
+    let mut all = Sha256::new();
+    println!("max_sim_s {max_sim_s}");
+    for l in &lines {
+        println!("{l}");
+        all.update(l.as_bytes());
+        all.update(b"\n");
+    }
+    println!("all {}", hex(&all.finalize()));
+    Ok(())
+}
