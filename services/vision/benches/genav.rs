@@ -108,7 +108,7 @@ fn main() {
     let renderer = vtm_render::Renderer::new(&world, &camera, 7);
     let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
     let geo = ViewGeometry::new(&camera, cfg.traverse.max_range_m);
-    let mut grid = GroundGrid::new(&camera, &geo);
+    let grid = GroundGrid::new(&camera, &geo);
 
     let (stretch, crossing) = frames(&world, &renderer);
 
@@ -136,7 +136,7 @@ fn main() {
         template_ratio: cfg.crossing.centre_template_ratio,
     };
     let mut scratch = Scratch::default();
-    let cf = analyze_frame(&crossing, &lut, &geo, &mut grid, &params, &mut scratch);
+    let cf = analyze_frame(&crossing, &lut, &geo, &grid, &params, &mut scratch);
     println!(
         "crossing frame: centre {:?}, {} regions",
         cf.centre.map(|c| (c.x * 100.0).round() / 100.0),
@@ -154,7 +154,7 @@ fn main() {
             black_box(&crossing),
             &lut,
             &geo,
-            &mut grid,
+            &grid,
             &p,
             &mut scratch,
         ));

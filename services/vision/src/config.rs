@@ -117,6 +117,27 @@ impl VisionConfig {
 
     /// Checks ranges; the error names the field and the allowed range.
     pub fn validate(&self) -> Result<(), VisionError> {
+        self.validate_colour()?;
+        check_each(
+            &self.positive_fields(),
+            |x| x.is_finite() && x > 0.0,
+            "a positive number",
+        )?;
+        check_each(
+            &self.unit_fields(),
+            |x| (0.0..=1.0).contains(&x),
+            "within [0, 1]",
+        )?;
+        check_each(
+            &self.non_negative_fields(),
+            |x| x.is_finite() && x >= 0.0,
+            "a non-negative number",
+        )?;
+        self.validate_counts()
+    }
+
+    /// The colour boxes: at least one path box, each box well formed.
+    fn validate_colour(&self) -> Result<(), VisionError> {
         if self.colour.path_hsv.is_empty() {
             return Err(VisionError::new(
                 VisionErrorKind::Config,
@@ -129,7 +150,12 @@ impl VisionConfig {
         for (i, r) in self.colour.base_hsv.iter().enumerate() {
             r.check(&format!("colour.base_hsv[{i}]"))?;
         }
-        let pos = [
+        Ok(())
+    }
+
+    /// The fields that must be positive, by key.
+    fn positive_fields(&self) -> Vec<(&'static str, f64)> {
+        vec![
             (
                 "traverse.alpha_mps_per_row",
                 self.traverse.alpha_mps_per_row,
@@ -191,9 +217,12 @@ impl VisionConfig {
                 "recovery.search_exit_window_deg",
                 self.recovery.search_exit_window_deg,
             ),
-        ];
-        check_each(&pos, |x| x.is_finite() && x > 0.0, "a positive number")?;
-        let unit = [
+        ]
+    }
+
+    /// The fields that must lie within `[0, 1]`, by key.
+    fn unit_fields(&self) -> Vec<(&'static str, f64)> {
+        vec![
             ("colour.adapt_rate", self.colour.adapt_rate),
             (
                 "traverse.filter_adapt_rate",
@@ -211,9 +240,12 @@ impl VisionConfig {
                 "supervision.plausible_path_ratio_max",
                 self.supervision.plausible_path_ratio_max,
             ),
-        ];
-        check_each(&unit, |x| (0.0..=1.0).contains(&x), "within [0, 1]")?;
-        let nonneg = [
+        ]
+    }
+
+    /// The fields that must not be negative, by key.
+    fn non_negative_fields(&self) -> Vec<(&'static str, f64)> {
+        vec![
             (
                 "crossing.width_departure_min_m",
                 self.crossing.width_departure_min_m,
@@ -259,12 +291,11 @@ impl VisionConfig {
                 "recovery.search_near_crossing_m",
                 self.recovery.search_near_crossing_m,
             ),
-        ];
-        check_each(
-            &nonneg,
-            |x| x.is_finite() && x >= 0.0,
-            "a non-negative number",
-        )?;
+        ]
+    }
+
+    /// The counts and pixel steps: within their ranges.
+    fn validate_counts(&self) -> Result<(), VisionError> {
         if self.traverse.row_step_px == 0 || self.traverse.row_step_px > 32 {
             return Err(VisionError::new(
                 VisionErrorKind::Config,

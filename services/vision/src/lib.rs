@@ -21,6 +21,9 @@
 //!   module and type per phase ([`genav::phase`]); dead reckoning is
 //!   [`vtm_geom::geometry::DeadReckoner`].
 //! - [`annotate`]: debug pictures.
+//! - [`intake`]: the input policy around [`Genav`] (compass age, stale
+//!   frames, decisions, steering numbering, rate-limited warnings), pure,
+//!   run by `main.rs` and the stepped pipeline alike.
 //! - [`service`]: the `vtm-vision` process's policies (state file, payloads,
 //!   re-send and save schedules), pure; `main.rs` wires them.
 
@@ -33,6 +36,7 @@ pub mod crossing;
 pub mod error;
 pub mod filter;
 pub mod genav;
+pub mod intake;
 pub mod service;
 pub mod traverse;
 

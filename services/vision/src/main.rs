@@ -24,18 +24,19 @@ use vtm_geom::CameraModel;
 use vtm_shared::clock::{monotonic_ns, LaunchClock};
 use vtm_shared::files::{private_dir, read_state, write_atomic};
 use vtm_shared::payloads::{
-    behaviour, compass_flags, CompassHeading, CrossingDescription, ExitDecision, Odometry,
-    Steering, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
+    behaviour, CompassHeading, CrossingDescription, ExitDecision, Odometry, Steering,
+    FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
 use vtm_shared::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
 use vtm_shared::resend::Resend;
 use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
+use vtm_vision::intake::{Answers, Intake, RateLimit, Taken};
 use vtm_vision::service::{
-    decision, description, odom_pose, parse_state, session_id, state_file, SaveSchedule,
-    SavedState, RESEND_FAST, RESEND_SLOW_NS,
+    description, parse_state, session_id, state_file, SaveSchedule, SavedState, RESEND_FAST,
+    RESEND_SLOW_NS,
 };
-use vtm_vision::{annotate, Genav, OdomPose, StepInput, VisionConfig};
+use vtm_vision::{annotate, Genav, SteeringCmd, VisionConfig};
 
 /// GeNav: path traversing, crossing recognition and crossing passage.
 #[derive(Debug, Parser)]
@@ -70,33 +71,12 @@ struct Args {
     run: Option<String>,
 }
 
-/// One log line per `every` for a recurring condition, with the count suppressed meanwhile.
-struct RateLimit {
-    every: Duration,
-    last: Option<Instant>,
-    suppressed: u64,
-}
-
-impl RateLimit {
-    fn new(every: Duration) -> Self {
-        RateLimit {
-            every,
-            last: None,
-            suppressed: 0,
-        }
-    }
-    fn warn(&mut self, msg: &str) {
-        if self.last.is_none_or(|t| t.elapsed() >= self.every) {
-            if self.suppressed > 0 {
-                warn!(suppressed = self.suppressed, "{msg}");
-            } else {
-                warn!("{msg}");
-            }
-            self.last = Some(Instant::now());
-            self.suppressed = 0;
-        } else {
-            self.suppressed += 1;
-        }
+/// Logs `msg` at warn level when `limit` admits it at `now_ns`.
+fn warn_limited(limit: &mut RateLimit, now_ns: u64, msg: &str) {
+    match limit.admit(now_ns) {
+        Some(0) => warn!("{msg}"),
+        Some(suppressed) => warn!(suppressed, "{msg}"),
+        None => {}
     }
 }
 
@@ -149,7 +129,7 @@ impl StateStore {
         Ok(StateStore {
             path,
             run,
-            log: RateLimit::new(Duration::from_secs(5)),
+            log: RateLimit::new(5_000_000_000),
         })
     }
 
@@ -198,8 +178,8 @@ impl StateStore {
             .map_err(anyhow::Error::from)
             .and_then(|b| write_atomic(&self.path, &b).map_err(anyhow::Error::from));
         if let Err(e) = res {
-            self.log
-                .warn(&format!("cannot save the vision state: {e:#}"));
+            let msg = format!("cannot save the vision state: {e:#}");
+            warn_limited(&mut self.log, monotonic_ns(), &msg);
         }
     }
 }
@@ -214,7 +194,7 @@ struct Ports {
     crossings: Publisher<CrossingDescription>,
 }
 
-/// The running process: the behaviour, the latest inputs, the schedules.
+/// The running process: the behaviour, the input policy, the schedules.
 struct Shell<'a> {
     args: &'a Args,
     camera: CameraModel,
@@ -224,64 +204,26 @@ struct Shell<'a> {
     store: StateStore,
     saves: SaveSchedule,
     resend: Resend,
-    compass_timeout_ns: u64,
-    steer_seq: u64,
-    /// The crossing seq of the decision being carried out (0: none).
-    carrying_out: u64,
+    intake: Intake,
     clock: LaunchClock,
-    last_compass: Option<(f64, u64)>,
-    last_odom: Option<OdomPose>,
-    last_frame_ns: Option<u64>,
     frame_count: u64,
     log_fault: RateLimit,
     log_stale: RateLimit,
     log_header: RateLimit,
 }
 
-/// The frame a steering message answers: its seq, capture and receipt times.
-#[derive(Debug, Clone, Copy)]
-struct Answers {
-    frame_seq: u64,
-    capture_ns: u64,
-    received_ns: u64,
-}
-
 impl Shell<'_> {
     /// A stop that answers no frame (frames stale, shutdown), stamped `now`.
     fn stop(&mut self, mode: u32, now: u64) -> Result<()> {
-        self.steer(0.0, 0.0, mode, now, None)
+        self.steer(&SteeringCmd::stop(mode), now, None)
     }
 
     /// Publishes steering for time `now` (a frame's capture time, or launch
     /// time), stamped with the frame it answers, the decision it carries
     /// out and, right before publishing, the launch time vision is done.
-    fn steer(
-        &mut self,
-        fwd: f64,
-        turn: f64,
-        mode: u32,
-        now: u64,
-        answers: Option<Answers>,
-    ) -> Result<()> {
-        self.steer_seq += 1;
-        let a = answers.unwrap_or(Answers {
-            frame_seq: 0,
-            capture_ns: 0,
-            received_ns: 0,
-        });
-        self.ports.steering.send(&Steering {
-            seq: self.steer_seq,
-            time_ns: now,
-            frame_seq: a.frame_seq,
-            frame_capture_ns: a.capture_ns,
-            frame_received_ns: a.received_ns,
-            crossing_seq: self.carrying_out,
-            forward_mps: fwd,
-            turn_rate_radps: turn,
-            mode,
-            _reserved: 0,
-            vision_done_ns: self.clock.now_ns(),
-        })?;
+    fn steer(&mut self, cmd: &SteeringCmd, now: u64, answers: Option<Answers>) -> Result<()> {
+        let msg = self.intake.steering(cmd, now, answers, self.clock.now_ns());
+        self.ports.steering.send(&msg)?;
         Ok(())
     }
 
@@ -295,16 +237,11 @@ impl Shell<'_> {
         // processed with the inputs that preceded it.
         let frame = ports.frames.latest()?;
         let received_ns = self.clock.now_ns();
-        ports.compass.drain(|c| {
-            // Stamped with its own time (the launch clock the frames' capture
-            // time is on), so a replay at another rate sees the same ages.
-            if c.flags & compass_flags::VALID != 0 && c.azimuth_deg.is_finite() {
-                self.last_compass = Some((c.azimuth_deg, c.time_ns));
-            }
-        })?;
-        ports
-            .odometry
-            .drain(|o| self.last_odom = Some(odom_pose(o)))?;
+        // The compass is stamped with its own time (the launch clock the
+        // frames' capture time is on), so a replay at another rate sees the
+        // same ages.
+        ports.compass.drain(|c| self.intake.compass(c))?;
+        ports.odometry.drain(|o| self.intake.odometry(o))?;
         let mut ds = Vec::new();
         ports.decisions.drain(|d| ds.push(*d))?;
         for d in ds {
@@ -314,12 +251,12 @@ impl Shell<'_> {
             self.take_frame(sample, now, received_ns)?;
         }
         // Inputs gone stale: stop.
-        let timeout_ns = self.args.frame_timeout_ms * 1_000_000;
-        if self
-            .last_frame_ns
-            .is_none_or(|t| now.saturating_sub(t) > timeout_ns)
-        {
-            self.log_stale.warn("no camera frame for 0.5 s: stopped");
+        if self.intake.frames_stale(now) {
+            let msg = format!(
+                "no camera frame for {} ms: stopped",
+                self.args.frame_timeout_ms
+            );
+            warn_limited(&mut self.log_stale, now, &msg);
             self.stop(behaviour::STOP, now)?;
         }
         if let Some(r) = self.genav.pending_report() {
@@ -341,28 +278,19 @@ impl Shell<'_> {
     }
 
     fn take_decision(&mut self, d: &ExitDecision) {
-        if d.vision_session != self.session {
-            return;
-        }
-        let dec = match decision(d) {
-            Ok(dec) => dec,
-            Err(k) => {
-                self.log_header
-                    .warn(&format!("decision of unknown kind {k} ignored"));
-                return;
+        match self.intake.decision(&mut self.genav, d, self.session) {
+            Taken::CarriedOut(dec) => info!(seq = d.crossing_seq, ?dec, "decision taken"),
+            Taken::UnknownKind(k) => {
+                let msg = format!("decision of unknown kind {k} ignored");
+                warn_limited(&mut self.log_header, self.clock.now_ns(), &msg);
             }
-        };
-        let before = self.genav.pending_report().map(|r| r.seq);
-        self.genav.on_decision(&dec);
-        if before.is_some() && self.genav.pending_report().is_none() {
-            self.carrying_out = d.crossing_seq;
-            info!(seq = d.crossing_seq, ?dec, "decision taken");
+            Taken::OtherSession | Taken::NotPending(_) => {}
         }
     }
 
     /// A new frame, taken at launch time `received_ns`: a step of the behaviour.
     fn take_frame(&mut self, sample: FrameSample, now: u64, received_ns: u64) -> Result<()> {
-        self.last_frame_ns = Some(now);
+        self.intake.frame_arrived(now);
         self.frame_count += 1;
         let header = *sample.user_header();
         let answers = Answers {
@@ -371,25 +299,23 @@ impl Shell<'_> {
             received_ns,
         };
         if let Err(e) = header.check(sample.payload().len()) {
-            self.log_header
-                .warn(&format!("frame {} rejected: {e}; stopped", header.seq));
-            return self.steer(0.0, 0.0, behaviour::FAULT, now, Some(answers));
+            let msg = format!("frame {} rejected: {e}; stopped", header.seq);
+            warn_limited(&mut self.log_header, now, &msg);
+            let stop = SteeringCmd::stop(behaviour::FAULT);
+            return self.steer(&stop, now, Some(answers));
         }
         // Vision's own timing is the frame's capture time, never the time of
         // receipt: a replay at another rate (or a late frame) changes nothing.
         let captured = header.capture_time_ns;
-        let inp = StepInput {
-            now_ns: captured,
-            compass_deg: self
-                .last_compass
-                .filter(|(_, t)| captured.abs_diff(*t) <= self.compass_timeout_ns)
-                .map(|(a, _)| a),
-            odom: self.last_odom,
-        };
+        let inp = self.intake.step_input(captured);
         // In place: the payload is the shared-memory frame.
         let out = self.genav.step(sample.payload(), &inp);
         if let Some(f) = out.fault {
-            self.log_fault.warn(&format!("frame {}: {f}", header.seq));
+            warn_limited(
+                &mut self.log_fault,
+                now,
+                &format!("frame {}: {f}", header.seq),
+            );
         }
         let debug = self.args.debug_png.as_deref();
         let mut snap = debug.is_some()
@@ -408,20 +334,13 @@ impl Shell<'_> {
             self.ports.crossings.send(&description(r, self.session))?;
             self.resend.sent_new(monotonic_ns());
             // Waiting for this crossing's decision: none carried out.
-            self.carrying_out = 0;
+            self.intake.reported();
             snap |= debug.is_some();
         }
         // After the crossing, stamped with the frame's capture time: the
         // steering of a frame says vision is done with it (and with any
         // crossing it reported), which `vtm-replay --step` waits for.
-        let s = out.steering;
-        self.steer(
-            s.forward_mps,
-            s.turn_rate_radps,
-            s.mode,
-            captured,
-            Some(answers),
-        )?;
+        self.steer(&out.steering, captured, Some(answers))?;
         if let (true, Some(dir)) = (snap, debug) {
             self.debug_picture(dir, sample.payload(), header.seq);
         }
@@ -432,10 +351,8 @@ impl Shell<'_> {
         let img = annotate(frame, self.genav.analysis(), &self.camera);
         let path = dir.join(format!("frame-{seq:07}.png"));
         if let Err(e) = img.save(&path) {
-            self.log_fault.warn(&format!(
-                "cannot write debug picture {}: {e}",
-                path.display()
-            ));
+            let msg = format!("cannot write debug picture {}: {e}", path.display());
+            warn_limited(&mut self.log_fault, self.clock.now_ns(), &msg);
         }
     }
 }
@@ -475,17 +392,12 @@ fn main() -> Result<()> {
         store,
         resend: Resend::every(args.resend_ms.max(20) * 1_000_000)
             .backing_off(RESEND_FAST, RESEND_SLOW_NS),
-        compass_timeout_ns: (cfg.supervision.compass_timeout_s * 1e9) as u64,
-        steer_seq: 0,
-        carrying_out: 0,
+        intake: Intake::new(&cfg, args.frame_timeout_ms * 1_000_000),
         clock,
-        last_compass: None,
-        last_odom: None,
-        last_frame_ns: None,
         frame_count: 0,
-        log_fault: RateLimit::new(Duration::from_secs(2)),
-        log_stale: RateLimit::new(Duration::from_secs(2)),
-        log_header: RateLimit::new(Duration::from_secs(2)),
+        log_fault: RateLimit::new(2_000_000_000),
+        log_stale: RateLimit::new(2_000_000_000),
+        log_header: RateLimit::new(2_000_000_000),
     };
     let ev = EventLoop::new(
         vec![

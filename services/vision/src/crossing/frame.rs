@@ -49,15 +49,15 @@ pub struct AnalysisParams {
 }
 
 /// Flood fill of path cells connected to the approach path near the robot.
-fn connected_mask(grid: &GroundGrid, p: &AnalysisParams, mask: &mut Vec<bool>) {
+fn connected_mask(grid: &GroundGrid, cells: &[u8], p: &AnalysisParams, mask: &mut Vec<bool>) {
     mask.clear();
-    mask.resize(grid.cells.len(), false);
+    mask.resize(cells.len(), false);
     let mut stack: Vec<usize> = Vec::new();
     let mut x = grid.x0_m + CELL_M * 0.5;
     while x < grid.x0_m + 0.9 {
         for dy in [-0.2, -0.1, 0.0, 0.1, 0.2] {
             if let Some(i) = grid.index(Vector2::new(x, p.line_a_m + p.line_b * x + dy)) {
-                if grid.cells[i] >= PATHC && !mask[i] {
+                if cells[i] >= PATHC && !mask[i] {
                     mask[i] = true;
                     stack.push(i);
                 }
@@ -69,7 +69,7 @@ fn connected_mask(grid: &GroundGrid, p: &AnalysisParams, mask: &mut Vec<bool>) {
     while let Some(i) = stack.pop() {
         let (ix, iy) = (i / ny, i % ny);
         let mut push = |j: usize| {
-            if grid.cells[j] >= PATHC && !mask[j] {
+            if cells[j] >= PATHC && !mask[j] {
                 mask[j] = true;
                 stack.push(j);
             }
@@ -93,7 +93,12 @@ fn connected_mask(grid: &GroundGrid, p: &AnalysisParams, mask: &mut Vec<bool>) {
 /// run of positions where a disc of `template_ratio * width` is well in view
 /// and entirely path-coloured (wider than the path itself, so only the
 /// crossing disc holds it).
-fn find_centre(grid: &GroundGrid, mask: &[bool], p: &AnalysisParams) -> Option<Vector2<f64>> {
+fn find_centre(
+    grid: &GroundGrid,
+    cells: &[u8],
+    mask: &[bool],
+    p: &AnalysisParams,
+) -> Option<Vector2<f64>> {
     let rt = (p.template_ratio * p.path_width_m).clamp(0.4, 2.0);
     let r_cells = (rt / CELL_M).ceil() as i64;
     let mut best_run: (usize, usize) = (0, 0);
@@ -116,7 +121,7 @@ fn find_centre(grid: &GroundGrid, mask: &[bool], p: &AnalysisParams) -> Option<V
                 }
                 total += 1;
                 if let Some(i) = grid.index(q) {
-                    if grid.cells[i] != UNSEEN {
+                    if cells[i] != UNSEEN {
                         vis += 1;
                         if mask[i] {
                             path += 1;
@@ -227,6 +232,8 @@ pub fn periphery_pixels(w: usize, h: usize, top: usize) -> Vec<(usize, usize)> {
 /// Work buffers of the per-frame analysis, reused between frames.
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
+    /// The ground grid's cell classes of the frame.
+    cells: Vec<u8>,
     mask: Vec<bool>,
     border: Vec<(usize, usize, i32, i32)>,
 }
@@ -236,7 +243,7 @@ pub fn analyze_frame(
     frame: &[u8],
     lut: &ColorLut,
     geo: &ViewGeometry,
-    grid: &mut GroundGrid,
+    grid: &GroundGrid,
     p: &AnalysisParams,
     scratch: &mut Scratch,
 ) -> CrossingFrame {
@@ -245,16 +252,16 @@ pub fn analyze_frame(
     if frame.len() < w * h * 3 || w < 8 || h < 8 {
         return out;
     }
-    grid.classify(frame, lut);
-    connected_mask(grid, p, &mut scratch.mask);
-    out.centre = find_centre(grid, &scratch.mask, p);
+    grid.classify(frame, lut, &mut scratch.cells);
+    connected_mask(grid, &scratch.cells, p, &mut scratch.mask);
+    out.centre = find_centre(grid, &scratch.cells, &scratch.mask, p);
     if scratch.border.is_empty() {
         scratch.border = periphery(w, h, geo.top_row.min(h - 1), 4);
     }
     out.regions = periphery_regions(frame, lut, geo, grid, scratch);
     if let Some(c) = out.centre {
-        out.disc_radius_m = disc_radius(grid, &scratch.mask, c, p);
-        out.base_area_m2 = base_area(grid, c);
+        out.disc_radius_m = disc_radius(grid, &scratch.cells, &scratch.mask, c, p);
+        out.base_area_m2 = base_area(grid, &scratch.cells, c);
     }
     out
 }
@@ -340,7 +347,13 @@ fn periphery_regions(
 
 /// The radius of the crossing disc at centre `c`: the circle grown until it
 /// holds grass (cells seen but not connected path), m.
-fn disc_radius(grid: &GroundGrid, mask: &[bool], c: Vector2<f64>, p: &AnalysisParams) -> f64 {
+fn disc_radius(
+    grid: &GroundGrid,
+    cells: &[u8],
+    mask: &[bool],
+    c: Vector2<f64>,
+    p: &AnalysisParams,
+) -> f64 {
     let mut r = (p.template_ratio * p.path_width_m).clamp(0.4, 2.0);
     loop {
         let rn = r + 0.05;
@@ -351,7 +364,7 @@ fn disc_radius(grid: &GroundGrid, mask: &[bool], c: Vector2<f64>, p: &AnalysisPa
                 let q = c + Vector2::new(dx as f64 * CELL_M, dy as f64 * CELL_M);
                 if (q - c).norm() <= rn {
                     if let Some(i) = grid.index(q) {
-                        bad += (grid.cells[i] != UNSEEN && !mask[i]) as u32;
+                        bad += (cells[i] != UNSEEN && !mask[i]) as u32;
                     }
                 }
             }
@@ -365,7 +378,7 @@ fn disc_radius(grid: &GroundGrid, mask: &[bool], c: Vector2<f64>, p: &AnalysisPa
 }
 
 /// Base-coloured ground within 1 m of centre `c`, m^2.
-fn base_area(grid: &GroundGrid, c: Vector2<f64>) -> f64 {
+fn base_area(grid: &GroundGrid, cells: &[u8], c: Vector2<f64>) -> f64 {
     let r = 1.0f64;
     let mut n = 0;
     let rc = (r / CELL_M).ceil() as i64;
@@ -374,7 +387,7 @@ fn base_area(grid: &GroundGrid, c: Vector2<f64>) -> f64 {
             let q = c + Vector2::new(dx as f64 * CELL_M, dy as f64 * CELL_M);
             if (q - c).norm() <= r {
                 if let Some(i) = grid.index(q) {
-                    n += (grid.cells[i] == BASEC) as u32;
+                    n += (cells[i] == BASEC) as u32;
                 }
             }
         }

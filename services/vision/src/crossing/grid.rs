@@ -22,7 +22,8 @@ pub const BASEC: u8 = 3;
 const SAMPLES: usize = 5;
 
 /// A bird's-eye grid over the visible ground (robot frame), with the pixel
-/// samples of every cell precomputed once.
+/// samples of every cell precomputed once: fixed for a camera. A frame's
+/// cell classes ([`GroundGrid::classify`]) are the caller's buffer.
 #[derive(Debug, Clone)]
 pub struct GroundGrid {
     pub nx: usize,
@@ -31,8 +32,6 @@ pub struct GroundGrid {
     pub y0_m: f64,
     /// Byte offsets of each cell's samples (`u32::MAX`: cell not in the image).
     samples: Vec<[u32; SAMPLES]>,
-    /// Cell classes of the last [`GroundGrid::classify`].
-    pub cells: Vec<u8>,
 }
 
 impl GroundGrid {
@@ -80,7 +79,6 @@ impl GroundGrid {
             x0_m: x0,
             y0_m: y0,
             samples,
-            cells: vec![UNSEEN; nx * ny],
         }
     }
 
@@ -114,9 +112,21 @@ impl GroundGrid {
             .flat_map(|s| s.iter().map(|&o| o as usize / 3))
     }
 
-    /// Classifies every cell of `frame` by majority of its samples.
-    pub fn classify(&mut self, frame: &[u8], lut: &ColorLut) {
-        for (c, s) in self.cells.iter_mut().zip(&self.samples) {
+    /// The number of cells (`nx * ny`).
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// Whether the grid has no cell.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// Classifies every cell of `frame` by majority of its samples, into
+    /// `cells` (one class per cell, indexed as [`GroundGrid::index`]).
+    pub fn classify(&self, frame: &[u8], lut: &ColorLut, cells: &mut Vec<u8>) {
+        cells.resize(self.samples.len(), UNSEEN);
+        for (c, s) in cells.iter_mut().zip(&self.samples) {
             if s[0] == u32::MAX {
                 *c = UNSEEN;
                 continue;

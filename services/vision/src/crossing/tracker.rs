@@ -208,11 +208,26 @@ impl CrossingTracker {
         }
         let back_angle = back_dir.y.atan2(back_dir.x);
         let back_az = self.azimuth_of(back_angle);
-        // Bearings of connected region centres from the crossing centre.
-        // Regions near the disc are cuts of the disc itself or neighbouring
-        // exits merged where they leave it: only those clearly beyond count.
+        let b = self.bearings(c, back_az, p);
+        let mut exits: Vec<f64> = clusters(b, p.merge_deg)
+            .iter()
+            .filter_map(|cl| self.exit_of(cl, c, p, &mut lines))
+            .collect();
+        exits.sort_by(f64::total_cmp);
+        Some(Measured {
+            exits,
+            back_az,
+            lines,
+        })
+    }
+
+    /// Bearings of connected region centres from the crossing centre `c`,
+    /// sorted by azimuth. Regions near the disc are cuts of the disc itself
+    /// or neighbouring exits merged where they leave it: only those clearly
+    /// beyond count, and none toward the way back.
+    fn bearings(&self, c: Vector2<f64>, back_az: f64, p: &ExitParams) -> Vec<Bearing> {
         let min_dist = self.disc_radius_m() + p.beyond_disc_m;
-        let mut b: Vec<(f64, f64, u32, Vector2<f64>)> = Vec::new();
+        let mut b: Vec<Bearing> = Vec::new();
         for &(q, size, frame) in &self.points {
             let d = q - c;
             let dist = d.norm();
@@ -226,78 +241,56 @@ impl CrossingTracker {
             b.push((az, dist * size.clamp(0.2, 3.0), frame, q));
         }
         b.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let mut exits = Vec::new();
-        if !b.is_empty() {
-            // Circular single-linkage clustering: split at gaps > merge_deg.
-            let n = b.len();
-            let mut split = None;
-            let mut biggest = -1.0;
-            for i in 0..n {
-                let gap = wrap_deg(b[(i + 1) % n].0 - b[i].0);
-                let gap = if n == 1 { 360.0 } else { gap };
-                if gap > biggest {
-                    biggest = gap;
-                    split = Some((i + 1) % n);
-                }
-            }
-            let s = split.unwrap_or(0);
-            let order: Vec<(f64, f64, u32, Vector2<f64>)> =
-                (0..n).map(|k| b[(s + k) % n]).collect();
-            let mut cluster: Vec<(f64, f64, u32, Vector2<f64>)> = vec![order[0]];
-            let mut clusters = Vec::new();
-            for w in order.windows(2) {
-                if wrap_deg(w[1].0 - w[0].0) > p.merge_deg {
-                    clusters.push(std::mem::take(&mut cluster));
-                }
-                cluster.push(w[1]);
-            }
-            clusters.push(cluster);
-            for cl in clusters {
-                let mut frames: Vec<u32> = cl.iter().map(|x| x.2).collect();
-                frames.sort_unstable();
-                frames.dedup();
-                if (frames.len() as u32) < p.min_frames {
-                    continue;
-                }
-                let mut s = Vector2::zeros();
-                for &(az, w, _, _) in &cl {
-                    let r = az.to_radians();
-                    s += Vector2::new(r.cos(), r.sin()) * w;
-                }
-                let from_centre = wrap_deg(s.y.atan2(s.x).to_degrees());
-                // The region centres of one exit, seen from successive
-                // positions, lie along its centreline: their principal axis
-                // gives the exit direction without relying on the centre.
-                let pts: Vec<Vector2<f64>> = cl.iter().map(|x| x.3).collect();
-                let dir = match principal_axis(&pts) {
-                    Some((axis, along_sd, across_sd, mean))
-                        if along_sd >= p.line_min_spread_m
-                            && across_sd <= p.line_max_scatter_m.min(0.5 * along_sd) =>
-                    {
-                        let axis = if axis.dot(&(mean - c)) < 0.0 {
-                            -axis
-                        } else {
-                            axis
-                        };
-                        let az = self.azimuth_of(axis.y.atan2(axis.x));
-                        if azimuth_diff_deg(az, from_centre).abs() <= p.line_max_disagreement_deg {
-                            lines.push((mean, axis));
-                            az
-                        } else {
-                            from_centre
-                        }
-                    }
-                    _ => from_centre,
-                };
-                exits.push(dir);
-            }
+        b
+    }
+
+    /// The exit azimuth of cluster `cl` seen from `c` (`None`: seen in too
+    /// few frames); its centreline goes into `lines` when it gives the
+    /// direction.
+    fn exit_of(
+        &self,
+        cl: &[Bearing],
+        c: Vector2<f64>,
+        p: &ExitParams,
+        lines: &mut Vec<(Vector2<f64>, Vector2<f64>)>,
+    ) -> Option<f64> {
+        let mut frames: Vec<u32> = cl.iter().map(|x| x.2).collect();
+        frames.sort_unstable();
+        frames.dedup();
+        if (frames.len() as u32) < p.min_frames {
+            return None;
         }
-        exits.sort_by(f64::total_cmp);
-        Some(Measured {
-            exits,
-            back_az,
-            lines,
-        })
+        let mut s = Vector2::zeros();
+        for &(az, w, _, _) in cl {
+            let r = az.to_radians();
+            s += Vector2::new(r.cos(), r.sin()) * w;
+        }
+        let from_centre = wrap_deg(s.y.atan2(s.x).to_degrees());
+        // The region centres of one exit, seen from successive
+        // positions, lie along its centreline: their principal axis
+        // gives the exit direction without relying on the centre.
+        let pts: Vec<Vector2<f64>> = cl.iter().map(|x| x.3).collect();
+        let dir = match principal_axis(&pts) {
+            Some((axis, along_sd, across_sd, mean))
+                if along_sd >= p.line_min_spread_m
+                    && across_sd <= p.line_max_scatter_m.min(0.5 * along_sd) =>
+            {
+                let axis = if axis.dot(&(mean - c)) < 0.0 {
+                    -axis
+                } else {
+                    axis
+                };
+                let az = self.azimuth_of(axis.y.atan2(axis.x));
+                if azimuth_diff_deg(az, from_centre).abs() <= p.line_max_disagreement_deg {
+                    lines.push((mean, axis));
+                    az
+                } else {
+                    from_centre
+                }
+            }
+            _ => from_centre,
+        };
+        Some(dir)
     }
 
     /// The trail of this approach, newest first, up to and including the
@@ -378,6 +371,41 @@ impl CrossingTracker {
             centre_frames: self.centre_frames,
         })
     }
+}
+
+/// A region centre's bearing from a crossing centre: azimuth, weight,
+/// frame, the point (odometry frame).
+type Bearing = (f64, f64, u32, Vector2<f64>);
+
+/// Circular single-linkage clustering of bearings sorted by azimuth:
+/// split at gaps over `merge_deg`, starting after the biggest gap.
+fn clusters(b: Vec<Bearing>, merge_deg: f64) -> Vec<Vec<Bearing>> {
+    if b.is_empty() {
+        return Vec::new();
+    }
+    let n = b.len();
+    let mut split = None;
+    let mut biggest = -1.0;
+    for i in 0..n {
+        let gap = wrap_deg(b[(i + 1) % n].0 - b[i].0);
+        let gap = if n == 1 { 360.0 } else { gap };
+        if gap > biggest {
+            biggest = gap;
+            split = Some((i + 1) % n);
+        }
+    }
+    let s = split.unwrap_or(0);
+    let order: Vec<Bearing> = (0..n).map(|k| b[(s + k) % n]).collect();
+    let mut cluster: Vec<Bearing> = vec![order[0]];
+    let mut clusters = Vec::new();
+    for w in order.windows(2) {
+        if wrap_deg(w[1].0 - w[0].0) > merge_deg {
+            clusters.push(std::mem::take(&mut cluster));
+        }
+        cluster.push(w[1]);
+    }
+    clusters.push(cluster);
+    clusters
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! straight gravel band: a path ahead) with a robot that executes the
 //! commands exactly; the pose is the ground truth.
 use super::*;
+use crate::crossing::OdomPose;
 use vtm_geom::geometry::wrap_deg;
 
 const DT: f64 = 1.0 / 15.0;

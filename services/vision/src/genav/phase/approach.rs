@@ -13,7 +13,7 @@ use crate::crossing::tracker::principal_axis;
 use crate::crossing::{
     analyze_frame, AnalysisParams, CrossingMeasurement, CrossingTracker, OdomPose,
 };
-use crate::genav::core::{Core, Tick};
+use crate::genav::core::{lut_in_use, Core, Tick};
 use crate::genav::io::{CrossingReport, StepOutput};
 
 /// Approaching a crossing: the measurements so far, where the approach
@@ -34,27 +34,28 @@ impl Approach {
     /// the trail, with a first guess of the centre ahead.
     pub(crate) fn detected(core: &Core, t: &Tick) -> Approach {
         let feats = &t.feats;
-        let w = core.detect.path_width(feats);
-        let mut tracker = CrossingTracker::new(core.trail.iter().copied());
-        let fx = if core.detect.by_end(&core.cfg) {
+        let w = core.kept.detect.path_width(feats);
+        let mut tracker = CrossingTracker::new(core.kept.trail.iter().copied());
+        let fx = if core.kept.detect.by_end(&core.setup.cfg) {
             feats.reach_m - 0.75 * w
         } else {
-            core.geo.far_m.min(feats.reach_m + 1.0) - 0.5
+            core.setup.geo.far_m.min(feats.reach_m + 1.0) - 0.5
         };
         // Detected again just after an approach that ended unconfirmed: at
         // the crossing's mouth, where a branch can pull the frame's
         // centreline aside. The path driven up to here is the way in.
         let line = core
+            .kept
             .unconfirmed
-            .filter(|u| (u - t.pos()).norm() < core.cfg.passage.redetect_within_m)
-            .and_then(|_| trail_line(&core.trail, core.cfg.passage.redetect_line_m));
+            .filter(|u| (u - t.pos()).norm() < core.setup.cfg.passage.redetect_within_m)
+            .and_then(|_| trail_line(&core.kept.trail, core.setup.cfg.passage.redetect_line_m));
         let (a, b) = line
             .and_then(|l| line_in_robot(&t.odom, l))
             .unwrap_or_else(|| centreline(t));
         tracker.set_fallback_centre(t.odom.to_odom(Vector2::new(fx, a + b * fx)), w);
         tracing::debug!(
-            departures = core.detect.departures,
-            ends = core.detect.ends,
+            departures = core.kept.detect.departures,
+            ends = core.kept.detect.ends,
             "crossing detected"
         );
         Approach {
@@ -73,10 +74,10 @@ impl Approach {
             self.tracker.note_position(pos);
         }
         if self.line.is_some()
-            && core.cfg.passage.redetect_disc_frames > 0
+            && core.setup.cfg.passage.redetect_disc_frames > 0
             && self.measuring
             && self.tracker.centre_frames() == 0
-            && self.tracker.frames() >= core.cfg.passage.redetect_disc_frames
+            && self.tracker.frames() >= core.setup.cfg.passage.redetect_disc_frames
         {
             // Detected again where an approach ended unconfirmed, and no
             // frame finds a disc along the path driven: the robot is in
@@ -85,7 +86,7 @@ impl Approach {
             // a place between its branches; traverse on instead (the
             // explorer takes the crossing as driven through unreported).
             tracing::info!("crossing detected again, no disc along the way in: traversing on");
-            core.unconfirmed = None;
+            core.kept.unconfirmed = None;
             core.reset_detection();
             let on = Traverse {
                 inhibit_until_ns: 0,
@@ -96,18 +97,18 @@ impl Approach {
         let params = core.exit_params();
         let centre = self.tracker.refined_centre(&params).unwrap_or(pos);
         let c = t.odom.to_robot(centre);
-        core.analysis.centre_robot = Some(c);
+        core.scratch.analysis.centre_robot = Some(c);
         if self.measuring
-            && (c.x < core.cfg.crossing.measure_min_ahead_m
-                || self.tracker.frames() >= core.cfg.crossing.measure_frames)
+            && (c.x < core.setup.cfg.crossing.measure_min_ahead_m
+                || self.tracker.frames() >= core.setup.cfg.crossing.measure_frames)
         {
             self.measuring = false;
         }
         let dist = c.norm();
         let travelled = (pos - self.start).norm();
-        if dist <= core.cfg.passage.centre_tolerance_m
+        if dist <= core.setup.cfg.passage.centre_tolerance_m
             || c.x <= 0.0
-            || travelled > core.cfg.passage.approach_max_m
+            || travelled > core.setup.cfg.passage.approach_max_m
         {
             // Only the way on measured: no crossing to report (the
             // explorer would drive on), and often a crossing several metres
@@ -119,7 +120,7 @@ impl Approach {
                 Some(m) => report(core, t, m),
                 None => {
                     tracing::info!("crossing not confirmed: resuming path traversing");
-                    core.unconfirmed = Some(pos);
+                    core.kept.unconfirmed = Some(pos);
                     core.reset_detection();
                     (
                         Phase::Traverse(Traverse::default()),
@@ -129,10 +130,10 @@ impl Approach {
             };
         }
         let ang = c.y.atan2(c.x);
-        let v = (core.cfg.passage.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
+        let v = (core.setup.cfg.passage.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
         let turn = (1.5 * ang).clamp(
-            -core.cfg.traverse.max_turn_radps,
-            core.cfg.traverse.max_turn_radps,
+            -core.setup.cfg.traverse.max_turn_radps,
+            core.setup.cfg.traverse.max_turn_radps,
         );
         (Phase::Approach(self), drive(v, turn, behaviour::APPROACH))
     }
@@ -146,16 +147,16 @@ impl Approach {
         let params = AnalysisParams {
             line_a_m: a,
             line_b: b,
-            path_width_m: core.detect.path_width(&t.feats),
-            template_ratio: core.cfg.crossing.centre_template_ratio,
+            path_width_m: core.kept.detect.path_width(&t.feats),
+            template_ratio: core.setup.cfg.crossing.centre_template_ratio,
         };
         let cf = analyze_frame(
             t.frame,
-            &core.lut,
-            &core.geo,
-            &mut core.grid,
+            lut_in_use(core.setup, &core.scratch.adapted_lut),
+            &core.setup.geo,
+            &core.setup.grid,
             &params,
-            &mut core.scratch,
+            &mut core.scratch.crossing,
         );
         let pos = t.pos();
         tracing::trace!(
@@ -168,10 +169,14 @@ impl Approach {
             regions = cf.regions.len(),
             "approach analysis"
         );
-        self.tracker
-            .add(&cf, &t.odom, t.compass, core.cfg.crossing.base_min_area_m2);
-        core.measured_compass_deg = t.compass;
-        core.analysis.crossing = Some(cf);
+        self.tracker.add(
+            &cf,
+            &t.odom,
+            t.compass,
+            core.setup.cfg.crossing.base_min_area_m2,
+        );
+        core.kept.measured_compass_deg = t.compass;
+        core.scratch.analysis.crossing = Some(cf);
     }
 }
 
@@ -179,7 +184,7 @@ impl Approach {
 /// `through_tol_deg`).
 fn straight_on(core: &Core, m: &CrossingMeasurement) -> bool {
     matches!(m.exits_azimuth_deg[..], [only]
-        if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.cfg.passage.through_tol_deg)
+        if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.setup.cfg.passage.through_tol_deg)
 }
 
 /// The approach centreline `y = a + b x` (robot frame) of the frame's path,
@@ -236,10 +241,10 @@ fn line_in_robot(odom: &OdomPose, (p, d): (Vector2<f64>, Vector2<f64>)) -> Optio
 
 /// At the centre: the crossing report of measurement `m`, then waiting.
 fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutput) {
-    core.seq += 1;
+    core.kept.seq += 1;
     let dr = core.dr_m();
     let report = CrossingReport {
-        seq: core.seq,
+        seq: core.kept.seq,
         time_ns: t.now,
         dead_end: m.exits_azimuth_deg.is_empty(),
         exits_azimuth_deg: m
@@ -254,9 +259,9 @@ fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutp
         odom: t.odom,
         dr_east_m: dr.x,
         dr_north_m: dr.y,
-        compass_azimuth_deg: core.measured_compass_deg,
+        compass_azimuth_deg: core.kept.measured_compass_deg,
     };
-    core.last_measurement = Some(m);
+    core.scratch.last_measurement = Some(m);
     Wait::report(report)
 }
 

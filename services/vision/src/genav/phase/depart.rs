@@ -23,16 +23,16 @@ pub struct Depart {
 
 impl Depart {
     pub(crate) fn step(self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
-        if (t.pos() - self.start).norm() < core.cfg.passage.depart_m {
+        if (t.pos() - self.start).norm() < core.setup.cfg.passage.depart_m {
             // Leave the crossing straight along the chosen azimuth (the
             // crossing disc and the other exits would pull the
             // traversing aside), holding the heading on the compass.
             let diff = azimuth_diff_deg(self.target_deg, t.compass);
-            let turn = (-core.cfg.passage.turn_gain_radps_per_deg * diff).clamp(
-                -core.cfg.passage.turn_max_radps,
-                core.cfg.passage.turn_max_radps,
+            let turn = (-core.setup.cfg.passage.turn_gain_radps_per_deg * diff).clamp(
+                -core.setup.cfg.passage.turn_max_radps,
+                core.setup.cfg.passage.turn_max_radps,
             );
-            let out = drive(core.cfg.passage.depart_mps, turn, behaviour::DEPART);
+            let out = drive(core.setup.cfg.passage.depart_mps, turn, behaviour::DEPART);
             return (Phase::Depart(self), out);
         }
         let leaving = Leaving {
@@ -40,11 +40,11 @@ impl Depart {
             target_deg: self.target_deg,
             centre: self.centre,
         };
-        if core.trav.rows.is_empty() {
+        if core.scratch.trav.rows.is_empty() {
             return Search::path_lost(core, Phase::Depart(self), t, Some(leaving));
         }
-        core.lost = 0;
-        core.last_departure = Some(leaving);
+        core.kept.lost = 0;
+        core.kept.last_departure = Some(leaving);
         core.reset_detection();
         let out = core.traverse_output(&t.feats);
         let next = Traverse::after_crossing(core, t.now, self.centre);

@@ -9,13 +9,17 @@ use crate::traverse::{PathFeatures, ViewGeometry};
 
 /// The typical path width (filtered) and the counts of consecutive frames
 /// that saw the path widen or end.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Persisted with the rest of [`crate::genav::GenavState`], its fields
+/// inline.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(crate) struct Detection {
     pub width_f: AdaptiveFilter2,
     pub departures: u32,
     pub ends: u32,
     /// Consecutive frames whose typical width fell short of the predicted
-    /// one by more than the gate.
+    /// one by more than the gate (absent in a state written before it was
+    /// kept).
+    #[serde(default)]
     pub narrowings: u32,
 }
 

@@ -23,9 +23,9 @@ impl Return {
     pub(crate) fn step(self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
         let c = t.odom.to_robot(self.report.odom.position());
         let dist = c.norm();
-        if dist <= 2.0 * core.cfg.passage.centre_tolerance_m
+        if dist <= 2.0 * core.setup.cfg.passage.centre_tolerance_m
             || (c.x <= 0.0 && dist <= 0.4)
-            || (t.pos() - self.start).norm() > core.cfg.passage.approach_max_m
+            || (t.pos() - self.start).norm() > core.setup.cfg.passage.approach_max_m
         {
             let r = core.unavailable_report(&self.report, self.target_deg, t.now, Some(&t.odom));
             tracing::info!(
@@ -37,13 +37,13 @@ impl Return {
         let ang = c.y.atan2(c.x);
         // Turn on the spot toward the centre first, then drive.
         let v = if ang.abs() < 0.5 {
-            core.cfg.passage.approach_mps.min(0.8 * dist + 0.03) * ang.cos()
+            core.setup.cfg.passage.approach_mps.min(0.8 * dist + 0.03) * ang.cos()
         } else {
             0.0
         };
         let turn = (1.5 * ang).clamp(
-            -core.cfg.passage.turn_max_radps,
-            core.cfg.passage.turn_max_radps,
+            -core.setup.cfg.passage.turn_max_radps,
+            core.setup.cfg.passage.turn_max_radps,
         );
         (Phase::Return(self), drive(v, turn, behaviour::APPROACH))
     }

@@ -55,16 +55,16 @@ impl Search {
         t: &Tick,
         leaving: Option<Leaving>,
     ) -> (Phase, StepOutput) {
-        core.lost += 1;
-        if core.lost < core.cfg.recovery.lost_frames {
+        core.kept.lost += 1;
+        if core.kept.lost < core.setup.cfg.recovery.lost_frames {
             let out = core.fault(&resume, InputFault::NoPath);
             return (resume, out);
         }
-        core.lost = 0;
-        core.searches += 1;
+        core.kept.lost = 0;
+        core.kept.searches += 1;
         let pos = t.pos();
-        let leaving =
-            leaving.filter(|l| (pos - l.centre).norm() <= core.cfg.recovery.search_near_crossing_m);
+        let leaving = leaving
+            .filter(|l| (pos - l.centre).norm() <= core.setup.cfg.recovery.search_near_crossing_m);
         // Near the crossing just left, sweep around the chosen exit.
         let start_off = leaving
             .as_ref()
@@ -73,7 +73,7 @@ impl Search {
         let side = if start_off.abs() > 5.0 {
             start_off.signum()
         } else {
-            core.last_side
+            core.kept.last_side
         };
         tracing::warn!(
             side = if side > 0.0 { "left" } else { "right" },
@@ -99,15 +99,15 @@ impl Search {
         let compass = t.compass;
         self.swept_deg -= azimuth_diff_deg(compass, self.prev_compass_deg);
         self.prev_compass_deg = compass;
-        let ahead = !core.trav.rows.is_empty()
-            && t.feats.reach_m >= core.cfg.recovery.search_found_reach_m
+        let ahead = !core.scratch.trav.rows.is_empty()
+            && t.feats.reach_m >= core.setup.cfg.recovery.search_found_reach_m
             && core.path_leads_ahead()
             && self.leaving.as_ref().is_none_or(|l| {
                 azimuth_diff_deg(l.target_deg, compass).abs()
-                    <= core.cfg.recovery.search_exit_window_deg
+                    <= core.setup.cfg.recovery.search_exit_window_deg
             });
         self.found = if ahead { self.found + 1 } else { 0 };
-        if self.found >= core.cfg.recovery.search_found_frames {
+        if self.found >= core.setup.cfg.recovery.search_found_frames {
             tracing::info!(
                 azimuth = compass,
                 swept = self.swept_deg,
@@ -120,7 +120,7 @@ impl Search {
             };
             let steering = core.steer_traverse(
                 &t.feats,
-                core.cfg.recovery.search_radps,
+                core.setup.cfg.recovery.search_radps,
                 behaviour::TRAVERSE,
             );
             let out = StepOutput {
@@ -129,10 +129,10 @@ impl Search {
             };
             return (Phase::Traverse(next), out);
         }
-        let sweep = core.cfg.recovery.search_sweep_deg;
+        let sweep = core.setup.cfg.recovery.search_sweep_deg;
         let legs = self.legs(sweep);
         let mut err = legs.get(self.leg).copied().unwrap_or(0.0) - self.swept_deg;
-        if err.abs() <= core.cfg.passage.turn_tolerance_deg + 1.0 {
+        if err.abs() <= core.setup.cfg.passage.turn_tolerance_deg + 1.0 {
             self.leg += 1;
             if self.leg >= legs.len() {
                 if let Some(l) = self.leaving.take() {
@@ -158,12 +158,13 @@ impl Search {
             let legs = self.legs(sweep);
             err = legs[self.leg.min(legs.len() - 1)] - self.swept_deg;
         }
-        let mag = (core.cfg.passage.turn_gain_radps_per_deg * err.abs()).clamp(
-            core.cfg.passage.turn_min_radps,
-            core.cfg
+        let mag = (core.setup.cfg.passage.turn_gain_radps_per_deg * err.abs()).clamp(
+            core.setup.cfg.passage.turn_min_radps,
+            core.setup
+                .cfg
                 .recovery
                 .search_radps
-                .max(core.cfg.passage.turn_min_radps),
+                .max(core.setup.cfg.passage.turn_min_radps),
         );
         let rate = err.signum() * mag;
         (Phase::Search(self), drive(0.0, rate, behaviour::TURN))

@@ -22,39 +22,40 @@ impl Traverse {
     /// Traversing again after leaving the crossing at `centre` at `now`.
     pub(crate) fn after_crossing(core: &Core, now: u64, centre: Vector2<f64>) -> Traverse {
         Traverse {
-            inhibit_until_ns: now.saturating_add((core.cfg.passage.inhibit_s * 1e9) as u64),
+            inhibit_until_ns: now.saturating_add((core.setup.cfg.passage.inhibit_s * 1e9) as u64),
             inhibit_centre: Some(centre),
         }
     }
 
     pub(crate) fn step(self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
         let pos = t.pos();
-        if core.trav.rows.is_empty() {
-            let leaving = core.last_departure.clone();
+        if core.scratch.trav.rows.is_empty() {
+            let leaving = core.kept.last_departure.clone();
             return Search::path_lost(core, Phase::Traverse(self), t, leaving);
         }
-        core.lost = 0;
+        core.kept.lost = 0;
         let feats = &t.feats;
         if feats.mean_offset_px.abs() > 20.0 {
-            core.last_side = feats.mean_offset_px.signum();
+            core.kept.last_side = feats.mean_offset_px.signum();
         }
-        if let Some(a) = core.adapter.as_mut() {
-            if let Some(lut) = a.observe(t.frame, &core.trav, &core.geo) {
-                core.lut = lut;
+        if let Some(a) = core.scratch.adapter.as_mut() {
+            if let Some(lut) = a.observe(t.frame, &core.scratch.trav, &core.setup.geo) {
+                core.scratch.adapted_lut = Some(lut);
             }
         }
         let inhibited = t.now < self.inhibit_until_ns
             || self
                 .inhibit_centre
-                .is_some_and(|c| (pos - c).norm() < core.cfg.passage.inhibit_m);
-        let rows = core.trav.rows.len();
+                .is_some_and(|c| (pos - c).norm() < core.setup.cfg.passage.inhibit_m);
+        let rows = core.scratch.trav.rows.len();
         if core
+            .kept
             .detect
-            .observe(&core.cfg, &core.geo, t, !inhibited, rows)
+            .observe(&core.setup.cfg, &core.setup.geo, t, !inhibited, rows)
         {
-            core.last_departure = None;
+            core.kept.last_departure = None;
             let approach = Approach::detected(core, t);
-            core.unconfirmed = None;
+            core.kept.unconfirmed = None;
             return approach.step(core, t);
         }
         let out = core.traverse_output(feats);

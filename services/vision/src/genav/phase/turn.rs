@@ -22,13 +22,13 @@ pub struct Turn {
 
 impl Turn {
     pub(crate) fn step(mut self, core: &mut Core, t: &Tick) -> (Phase, StepOutput) {
-        let cfg = &core.cfg;
+        let cfg = &core.setup.cfg;
         let started = self.started_ns.unwrap_or(t.now);
         let diff = azimuth_diff_deg(self.target_deg, t.compass);
         // Settled: on the azimuth and no longer turning (the base
         // decelerates with a lag; passing through is not arriving).
         if diff.abs() <= cfg.passage.turn_tolerance_deg
-            && core.turn_rate.degps.abs() <= cfg.passage.turn_settle_rate_degps
+            && core.scratch.turn_rate.degps.abs() <= cfg.passage.turn_settle_rate_degps
         {
             self.settle += 1;
         } else {
