@@ -139,7 +139,7 @@ fn chosen_exit_lost_after_departing_is_searched_then_reported_unavailable_from_t
         dr_north_m: 0.0,
         compass_azimuth_deg: 90.0,
     };
-    g.core.seq = 1;
+    g.state.kept.seq = 1;
     g.set_phase(Phase::Wait(phase::Wait { report }));
     g.on_decision(&Decision::Exit {
         seq: 1,
