@@ -13,7 +13,7 @@
 //! PROFILE a name of [`VisionErrors::by_name`] (default `every`).
 
 use std::collections::BTreeMap;
-use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_explorer::StrategyKind;
 use vtm_tests::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
@@ -105,7 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let g = generate(kind, n, ws)?;
                 let truth = GroundTruth::from_world(&g.world);
                 for seed in 0..run_seeds {
-                    let cfg = ExplorerConfig::new(StrategyKind::Default);
+                    let cfg = vtm_tests::graphsim::explorer_config_from_env(StrategyKind::Default);
                     let r = run(&truth, start_of(&g.world), cfg, seed, &sim);
                     let name = format!("{}-{n}-s{ws} seed {seed}", kind.name());
                     t.add(&name, &r, truth.paths(), &sim);

@@ -8,7 +8,7 @@
 //! SETS a comma list of `shipped`, `generated`, `garden`, `parallel`
 //! (default all of them).
 
-use vtm_explorer::{ExplorerConfig, StrategyKind};
+use vtm_explorer::StrategyKind;
 use vtm_tests::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_world::World;
@@ -87,7 +87,7 @@ fn sweep(worlds: &[(String, World)], seeds: u64, errors: VisionErrors) -> Figure
         }
         let t = GroundTruth::from_world(w);
         for seed in 0..seeds {
-            let cfg = ExplorerConfig::new(StrategyKind::Default);
+            let cfg = vtm_tests::graphsim::explorer_config_from_env(StrategyKind::Default);
             let r = run(&t, start_of(w), cfg, seed, &sim);
             if std::env::var_os("TRAV").is_some() {
                 println!("  trav {name} seed {seed} {}", r.traversals);

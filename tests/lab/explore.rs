@@ -799,3 +799,46 @@ fn on_rings_the_sharpest_turn_first_drives_about_as_few_paths_as_the_oracle() {
     );
     assert!(random > 1.15, "at random: {random:.3} x the oracle");
 }
+
+/// Issue 30's garden corridor: real vision reported crossings of two and
+/// three paths as dead ends (`gen-corridor-80-s1-garden`, both seeds), and
+/// the map was completed with them, wrong and asserted. Such reports
+/// (`false-end`: 6% of the reports at crossings of two or more paths are
+/// dead ends) on tuning worlds with many dead ends (corridors and trees,
+/// world seeds 1-2, three run seeds), with every dead end seen once
+/// driven again (`verify_every_dead_end`): every map is correct or says
+/// where it is unsure (a doubt, or incomplete), never wrong and asserted.
+#[test]
+fn a_crossing_reported_as_a_dead_end_is_never_asserted_wrong() {
+    use vtm_explorer::MetricConfig;
+    use vtm_worldgen::{generate, Kind};
+    let errors = VisionErrors::by_name("false-end").expect("a profile");
+    let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
+    let mut false_ends = 0;
+    for (kind, n) in [(Kind::Corridor, 40), (Kind::Tree, 20)] {
+        for ws in 1..=2 {
+            let g = generate(kind, n, ws).unwrap_or_else(|e| panic!("{e}"));
+            let t = GroundTruth::from_world(&g.world);
+            for seed in 0..3 {
+                let cfg = ExplorerConfig::Default(MetricConfig {
+                    verify_every_dead_end: true,
+                    ..MetricConfig::default()
+                });
+                let r = run(&t, start_of(&g.world), cfg, seed, &sim);
+                false_ends += r
+                    .events
+                    .iter()
+                    .filter(|e| matches!(e, vtm_tests::graphsim::SimEvent::FalseEnd { .. }))
+                    .count();
+                let doubted = r.map.vertices.iter().any(|v| v.doubt.is_some());
+                assert!(
+                    r.correct || !r.complete || doubted,
+                    "{}-{n}-s{ws} seed {seed}: wrong and asserted: {:?}",
+                    kind.name(),
+                    r.score.reasons
+                );
+            }
+        }
+    }
+    assert!(false_ends >= 5, "only {false_ends} false dead ends drawn");
+}

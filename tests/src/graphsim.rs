@@ -133,6 +133,24 @@ pub enum SimEvent {
     WrongAngle { seq: u64, crossing: usize },
     /// Report `seq` repeats the report of `crossing`, 0.5-2 m on.
     Repeated { seq: u64, crossing: usize },
+    /// Report `seq` at `crossing` is a dead end (every exit but the way
+    /// in dropped).
+    FalseEnd { seq: u64, crossing: usize },
+}
+
+/// The explorer's configuration for an experiment: `strategy`'s defaults,
+/// or the JSON of an [`ExplorerConfig`] in `VTM_EXPLORER_JSON` (e.g.
+/// `{"Default":{"verify_every_dead_end":true}}`, the fields not given at
+/// their defaults), to compare a variant without rebuilding.
+///
+/// # Panics
+/// When that variable is set and is not such JSON (the message says why).
+pub fn explorer_config_from_env(strategy: vtm_explorer::StrategyKind) -> ExplorerConfig {
+    match std::env::var("VTM_EXPLORER_JSON") {
+        Ok(s) => serde_json::from_str(&s)
+            .unwrap_or_else(|e| panic!("VTM_EXPLORER_JSON is no explorer config: {e}: {s}")),
+        Err(_) => ExplorerConfig::new(strategy),
+    }
 }
 
 /// The start of a world, in simulator form, in the vertices of its ground
@@ -537,6 +555,10 @@ impl<'a> Drive<'a> {
         }
         if chance(rng, e.wrong_angle_p) && turn_one_exit(&mut seen, rng) {
             self.events.push(SimEvent::WrongAngle { seq, crossing: c });
+        }
+        if exits.len() >= 2 && !seen.is_empty() && chance(rng, e.false_end_p) {
+            seen.clear();
+            self.events.push(SimEvent::FalseEnd { seq, crossing: c });
         }
         CrossingObs {
             seq,

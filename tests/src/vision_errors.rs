@@ -60,6 +60,12 @@ pub struct VisionErrors {
     /// 0.5-2 m on.
     #[serde(default)]
     pub repeat_p: f64,
+    /// Probability that a report at a crossing of two or more paths is a
+    /// dead end (every exit but the way in dropped: real vision turning
+    /// back at a crossing whose exits it did not see, issue 30's garden
+    /// corridor). Graph simulator only; in no profile but `false-end`.
+    #[serde(default)]
+    pub false_end_p: f64,
 }
 
 impl VisionErrors {
@@ -72,6 +78,7 @@ impl VisionErrors {
         spurious_end_p: 0.0,
         wrong_angle_p: 0.0,
         repeat_p: 0.0,
+        false_end_p: 0.0,
     };
     /// The error condition of the experiment (GeNav's ~98% recognition rate).
     pub const TYPICAL: VisionErrors = VisionErrors {
@@ -93,6 +100,7 @@ impl VisionErrors {
         spurious_end_p: 0.02,
         wrong_angle_p: 0.02,
         repeat_p: 0.02,
+        false_end_p: 0.0,
     };
     /// Every shape of error, 2% of the reports in all (issue 30's "2%
     /// errors of every shape"): each of the seven shapes at 2/7 %, with
@@ -106,6 +114,7 @@ impl VisionErrors {
         spurious_end_p: 0.02 / 7.0,
         wrong_angle_p: 0.02 / 7.0,
         repeat_p: 0.02 / 7.0,
+        false_end_p: 0.0,
     };
 
     /// The error conditions of the examples by name: `none`, `typical`,
@@ -113,7 +122,8 @@ impl VisionErrors {
     /// `all-shapes`), `every-2` (2% in all, [`VisionErrors::EVERY_2`]),
     /// one error alone at three times its typical rate
     /// (`miss`, `count`, `spurious`, `noise`, and of `every`'s shapes
-    /// `branch`, `dead-end`, `angle`, `twice`), or `heavy`; `None` for
+    /// `branch`, `dead-end`, `angle`, `twice`), `false-end` (a crossing
+    /// reported as a dead end in 6% of its reports), or `heavy`; `None` for
     /// another name.
     pub fn by_name(name: &str) -> Option<VisionErrors> {
         let t = VisionErrors::TYPICAL;
@@ -142,6 +152,10 @@ impl VisionErrors {
             },
             "branch" => VisionErrors {
                 spurious_branch_p: 3.0 * every.spurious_branch_p,
+                ..alone
+            },
+            "false-end" => VisionErrors {
+                false_end_p: 0.06,
                 ..alone
             },
             "dead-end" => VisionErrors {

@@ -54,6 +54,17 @@ pub struct MetricConfig {
     /// to every dead end seen once: vision may have turned back mid-path
     /// at an end that is not there.
     pub verify_dead_ends: bool,
+    /// With `verify_dead_ends`: drive again to every dead end seen once,
+    /// whatever its edge's length and before any spurious report is found
+    /// (one report is the only evidence that the path ends there: vision
+    /// can turn back at a crossing whose exits it did not see, issue 30).
+    /// Its cost and the alternative: `docs/experiments.md`, "A crossing
+    /// reported as a dead end".
+    pub verify_every_dead_end: bool,
+    /// Mark every dead end seen once in the finished map with a doubt
+    /// (flagged rather than asserted on one report; off: it flags nearly
+    /// every map of a world with dead ends, the same page).
+    pub doubt_once_seen_dead_ends: bool,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
     /// that loop closures correct the drift of the whole loop.
@@ -104,6 +115,8 @@ impl Default for MetricConfig {
             verify_long_legs: 1.7,
             verify_long_legs_after: 0,
             verify_dead_ends: true,
+            verify_every_dead_end: false,
+            doubt_once_seen_dead_ends: false,
             relax: true,
             exit_order: ExitOrder::Random,
         }

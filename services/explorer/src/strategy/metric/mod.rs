@@ -54,7 +54,10 @@
 //! how likely it is to have every exit ([`Strategy::confidence`]).
 //! Verification before completing: `verify_long_legs` (on) drives again
 //! every edge driven once that is much longer than the median edge (a
-//! crossing driven through unreported joins two edges into one); optional,
+//! crossing driven through unreported joins two edges into one),
+//! `verify_dead_ends` (on) the short dead ends seen once (and every one once a
+//! spurious report was found, or always with `verify_every_dead_end`:
+//! vision can turn back at a crossing it did not resolve); optional,
 //! `verify_once_seen` revisits once-seen two-exit crossings,
 //! `verify_confidence` the least-reported vertices until the confidence
 //! reaches it.
@@ -216,7 +219,7 @@ impl Strategy for Metric {
         }
         if self.cfg.verify_dead_ends {
             let short = self.short_dead_ends(g);
-            let r = if g.spurious_found > 0 {
+            let r = if g.spurious_found > 0 || self.cfg.verify_every_dead_end {
                 g.route_to(at, |x| once_seen_dead_end(g, x))
             } else {
                 g.route_to(at, |x| short.contains(&x))
@@ -264,6 +267,9 @@ impl Strategy for Metric {
         let mut out = Vec::new();
         for v in g.alive() {
             let vx = &g.v[v];
+            if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
+                out.push((v, "dead end seen in one report".to_string()));
+            }
             for s in &vx.slots {
                 let Some(t) = s.to.map(|t| g.find(t)) else {
                     continue;

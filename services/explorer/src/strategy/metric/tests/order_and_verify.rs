@@ -203,3 +203,56 @@ fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first()
         assert_eq!(m.choose(&g, &mut rng, at, &open, Some(90.0), 0.0), 1);
     }
 }
+
+/// Issue 30's garden corridor (`gen-corridor-80-s1-garden`, both seeds):
+/// real vision reported crossings of two and three paths as dead ends
+/// (the robot turned back), each reported once, at edges as long as the
+/// others; the map was completed with them and asserted. A hub with three
+/// such dead ends, 10 m out each: by default none is driven again (none
+/// is short, no spurious report was found); with `verify_every_dead_end`
+/// each is, until every one has a second report; with
+/// `doubt_once_seen_dead_ends` each is a doubt in the finished map.
+#[test]
+fn a_dead_end_seen_once_is_driven_again_or_doubted() {
+    let mut g = Graph::default();
+    let hub = g.add_vertex([0.0, 0.0], false);
+    let ends: Vec<usize> = [[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]]
+        .into_iter()
+        .map(|p| g.add_vertex(p, false))
+        .collect();
+    for &e in &ends {
+        for (a, b) in [(hub, e), (e, hub)] {
+            let mut s = Slot::new(bearing_deg(vec2(g.v[a].pos), vec2(g.v[b].pos)));
+            s.to = Some(b);
+            s.length_m = Some(10.0);
+            s.traversals = 1;
+            g.v[a].slots.push(s);
+        }
+        g.v[e].reports = 1;
+    }
+    g.v[hub].reports = 3;
+    let plain = Metric::new(MetricConfig::default());
+    assert_eq!(plain.verify_route(&g, hub), None);
+    assert!(plain.doubts(&g).is_empty(), "{:?}", plain.doubts(&g));
+    let every = Metric::new(MetricConfig {
+        verify_every_dead_end: true,
+        ..MetricConfig::default()
+    });
+    for _ in &ends {
+        let (k, to) = every.verify_route(&g, hub).expect("a dead end to verify");
+        assert!(ends.contains(&to), "{to}");
+        assert_eq!(g.v[hub].slots[k].to, Some(to));
+        g.v[to].reports = 2;
+    }
+    assert_eq!(every.verify_route(&g, hub), None);
+    for &e in &ends {
+        g.v[e].reports = 1;
+    }
+    let doubt = Metric::new(MetricConfig {
+        doubt_once_seen_dead_ends: true,
+        ..MetricConfig::default()
+    });
+    let mut doubted: Vec<usize> = doubt.doubts(&g).into_iter().map(|d| d.0).collect();
+    doubted.sort_unstable();
+    assert_eq!(doubted, ends);
+}
