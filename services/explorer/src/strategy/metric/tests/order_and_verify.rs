@@ -230,7 +230,7 @@ fn a_dead_end_seen_once_is_driven_again_or_doubted() {
         }
         g.v[e].reports = 1;
     }
-    g.v[hub].reports = 3;
+    g.v[hub].reports = 1;
     let plain = Metric::new(MetricConfig::default());
     assert_eq!(plain.verify_route(&g, hub), None);
     assert!(plain.doubts(&g).is_empty(), "{:?}", plain.doubts(&g));
