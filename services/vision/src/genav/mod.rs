@@ -197,6 +197,9 @@ impl Genav {
 /// The checks of a frame and its inputs, then the odometry intake and the
 /// path traversal: the frame as the phases see it, or the output for an
 /// unusable input (or a completed exploration).
+// `Err` is the frame's early output, not an error: it is returned once per
+// frame by value, as the `Ok` path's output is.
+#[allow(clippy::result_large_err)]
 fn checked_tick<'f>(
     core: &mut Core,
     phase: &Phase,
