@@ -8,6 +8,8 @@
 //!   example `accuracy`);
 //! - [`graphsim`]: the explorer alone on an abstract graph with a seeded
 //!   vision error model (test `explore`, examples `compare`, `diagnose`);
+//! - [`junction`]: one-crossing worlds of given width and exits (the
+//!   wide-crossing tests, example `wide`);
 //! - [`vision_errors`]: that error model, a probability per shape of error,
 //!   shared with [`inject`], which injects it into the stepped pipeline;
 //! - [`sensors`]: the process pipeline's compass and odometry for the
@@ -35,6 +37,7 @@ pub mod graphsim;
 pub mod greedy;
 pub mod harness;
 pub mod inject;
+pub mod junction;
 pub mod launch_state;
 pub mod oracle;
 pub mod protocol;

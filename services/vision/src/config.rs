@@ -212,6 +212,7 @@ impl VisionConfig {
                 self.passage.turn_settle_rate_degps,
             ),
             ("recovery.search_radps", self.recovery.search_radps),
+            ("passage.scan_radps", self.passage.scan_radps),
             ("recovery.search_sweep_deg", self.recovery.search_sweep_deg),
             (
                 "recovery.search_exit_window_deg",
@@ -283,6 +284,8 @@ impl VisionConfig {
             ("passage.inhibit_s", self.passage.inhibit_s),
             ("passage.inhibit_m", self.passage.inhibit_m),
             ("passage.through_tol_deg", self.passage.through_tol_deg),
+            ("passage.scan_min_disc_m", self.passage.scan_min_disc_m),
+            ("passage.scan_deg", self.passage.scan_deg),
             (
                 "recovery.search_found_reach_m",
                 self.recovery.search_found_reach_m,

@@ -43,6 +43,7 @@ impl Graph {
                     slots: Vec::new(),
                     refuted: Vec::new(),
                     refuted_from: Vec::new(),
+                    refuted_seen: Vec::new(),
                     reports: 0,
                 },
             );
@@ -66,6 +67,7 @@ impl Graph {
             k.reports += g.reports;
             k.refuted.extend(g.refuted);
             k.refuted_from.extend(g.refuted_from);
+            k.refuted_seen.extend(g.refuted_seen);
             for mut s in g.slots {
                 if s.to == Some(gone) {
                     s.to = Some(keep);

@@ -104,6 +104,12 @@ pub struct Vertex {
     /// again (see [`Graph::observe_slot`]).
     #[serde(default)]
     pub refuted_from: Vec<[f64; 2]>,
+    /// `[exit azimuth, sightings]` of each refuted exit: the reports that
+    /// showed it, before its refutation and since. Seen twice or more and
+    /// not found when sent there, it is a contradiction the map keeps (a
+    /// real exit vision could not enter, or one it made twice).
+    #[serde(default)]
+    pub refuted_seen: Vec<[f64; 2]>,
     /// Crossing reports placed at this vertex (default strategy).
     #[serde(default)]
     pub reports: u32,
@@ -172,6 +178,7 @@ impl Graph {
             slots: Vec::new(),
             refuted: Vec::new(),
             refuted_from: Vec::new(),
+            refuted_seen: Vec::new(),
             reports: 0,
         });
         self.fwd.push(id);
@@ -227,6 +234,7 @@ impl Graph {
         }
         if self.is_refuted(v, az, tol) {
             if !self.retry_refuted(v, az, tol, entry) {
+                self.sighted_refuted(v, az, tol, 1);
                 return None;
             }
             tracing::info!(
@@ -235,9 +243,10 @@ impl Graph {
                 entry,
                 "a refuted exit reported from another way in: trying it again"
             );
-            self.v[v]
-                .refuted
-                .retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+            let x = &mut self.v[v];
+            x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+            x.refuted_seen
+                .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
         }
         self.v[v].slots.push(Slot::new(az));
         Some(self.v[v].slots.len() - 1)
@@ -246,13 +255,26 @@ impl Graph {
     /// Removes an exit vision could not find when sent there from the way
     /// in `entry`.
     pub fn refute(&mut self, v: usize, az: f64, tol: f64, entry: Option<f64>) {
-        let a = match self.slot_near(v, az, tol) {
-            Some(k) => self.v[v].slots.remove(k).azimuth_deg,
-            None => wrap_deg(az),
+        let (a, seen) = match self.slot_near(v, az, tol) {
+            Some(k) => {
+                let s = self.v[v].slots.remove(k);
+                (s.azimuth_deg, s.seen)
+            }
+            None => (wrap_deg(az), 0),
         };
         self.v[v].refuted.push(a);
+        self.sighted_refuted(v, a, tol, seen);
         if let Some(e) = entry {
             self.v[v].refuted_from.push([a, wrap_deg(e)]);
+        }
+    }
+
+    /// Counts `n` more sightings of the refuted exit at `az`.
+    fn sighted_refuted(&mut self, v: usize, az: f64, tol: f64, n: u32) {
+        let x = &mut self.v[v];
+        match (x.refuted_seen.iter_mut()).find(|[r, _]| azimuth_diff_deg(*r, az).abs() < tol) {
+            Some(e) => e[1] += f64::from(n),
+            None => x.refuted_seen.push([wrap_deg(az), f64::from(n)]),
         }
     }
 
@@ -260,6 +282,8 @@ impl Graph {
     pub fn unrefute(&mut self, v: usize, az: f64, tol: f64) {
         let x = &mut self.v[v];
         x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
+        x.refuted_seen
+            .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
         x.refuted_from
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
     }

@@ -207,6 +207,19 @@ pub struct PassageConfig {
     pub through_tol_deg: f64,
     /// The turn is settled only while the compass turns slower than this, degrees/s.
     pub turn_settle_rate_degps: f64,
+    /// At a crossing whose disc measures at least this radius, the robot
+    /// looks round on the spot at the centre before reporting it, m. An
+    /// exit counts only beyond the disc (`crossing.beyond_disc_m`): on a
+    /// wide disc that lies outside the view's sides or range for most of
+    /// the approach, and a side exit can go unseen.
+    pub scan_min_disc_m: f64,
+    /// Look round also where the approach measured a dead end: a crossing
+    /// taken for a dead end turns the exploration back for good.
+    pub scan_dead_ends: bool,
+    /// How far that look round turns, degrees; 0: never look round.
+    pub scan_deg: f64,
+    /// Its turning speed, rad/s.
+    pub scan_radps: f64,
 }
 
 impl Default for PassageConfig {
@@ -231,6 +244,10 @@ impl Default for PassageConfig {
             inhibit_m: 3.0,
             through_tol_deg: 30.0,
             turn_settle_rate_degps: 4.0,
+            scan_min_disc_m: 1.7,
+            scan_dead_ends: true,
+            scan_deg: 360.0,
+            scan_radps: 0.5,
         }
     }
 }

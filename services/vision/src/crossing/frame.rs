@@ -21,6 +21,10 @@ pub struct Region {
     pub size_m: f64,
     /// Connected by path to the approach / crossing centre.
     pub connected: bool,
+    /// The run lies on the top border (the range-limit row) with grass
+    /// before and after it there: a path crossing that row whole, its
+    /// centre on the path's centreline.
+    pub whole_on_top: bool,
 }
 
 /// What one frame shows of a crossing.
@@ -34,6 +38,10 @@ pub struct CrossingFrame {
     pub base_area_m2: f64,
     /// Radius of the largest path disc at the centre (the crossing disc), m.
     pub disc_radius_m: f64,
+    /// Where the connected path along the analysis line first gives way to
+    /// ground seen not to be path (two cells in a row), m ahead; `None` when
+    /// the line starts off the path or stays on it.
+    pub edge_ahead_m: Option<f64>,
 }
 
 /// Constants of the per-frame analysis.
@@ -155,6 +163,37 @@ fn find_centre(
     }
 }
 
+/// [`CrossingFrame::edge_ahead_m`]: walking the analysis line out from the
+/// grid's near end.
+fn edge_along_line(
+    grid: &GroundGrid,
+    cells: &[u8],
+    mask: &[bool],
+    p: &AnalysisParams,
+) -> Option<f64> {
+    let mut on_path = false;
+    let mut off: Option<f64> = None;
+    for ix in 0..grid.nx {
+        let x = grid.x0_m + (ix as f64 + 0.5) * CELL_M;
+        let Some(i) = grid.index(Vector2::new(x, p.line_a_m + p.line_b * x)) else {
+            continue;
+        };
+        if mask[i] {
+            on_path = true;
+            off = None;
+        } else if cells[i] != UNSEEN {
+            if !on_path {
+                return None;
+            }
+            match off {
+                Some(x0) => return Some(x0 - 0.5 * CELL_M),
+                None => off = Some(x),
+            }
+        }
+    }
+    None
+}
+
 /// Whether a connected path cell lies within two cells of ground point `g`
 /// (border samples fall on cells only partly in the image, which stay unseen).
 fn mask_near(grid: &GroundGrid, mask: &[bool], g: Vector2<f64>) -> bool {
@@ -255,6 +294,7 @@ pub fn analyze_frame(
     grid.classify(frame, lut, &mut scratch.cells);
     connected_mask(grid, &scratch.cells, p, &mut scratch.mask);
     out.centre = find_centre(grid, &scratch.cells, &scratch.mask, p);
+    out.edge_ahead_m = edge_along_line(grid, &scratch.cells, &scratch.mask, p);
     if scratch.border.is_empty() {
         scratch.border = periphery(w, h, geo.top_row.min(h - 1), 4);
     }
@@ -334,12 +374,15 @@ fn periphery_regions(
         let mean = (pts[0] + pts[pts.len() - 1]) / 2.0;
         let size: f64 = pts.windows(2).map(|q| (q[1] - q[0]).norm()).sum();
         let (um, vm, _, _) = scratch.border[(start + end) / 2];
+        let top = |k: usize| scratch.border[k].3 == 1;
+        let whole_on_top = start > 0 && end + 1 < nb && top(start - 1) && top(end + 1);
         regions.push(Region {
             u: um as f64,
             v: vm as f64,
             ground: mean,
             size_m: size,
             connected: conn * 2 >= pts.len(),
+            whole_on_top,
         });
     }
     regions

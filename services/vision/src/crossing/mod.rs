@@ -12,13 +12,17 @@
 //! - [`grid`]: the ground grid and its cell classes;
 //! - [`frame`]: the analysis of one frame;
 //! - [`tracker`]: the measurements over several frames and the exits;
-//! - [`pose`]: the odometry pose they are kept against.
+//! - [`pose`]: the odometry pose they are kept against;
+//! - [`disc_fit`]: the disc as a circle through its edge (the look round
+//!   at a wide crossing measures its centre with it).
 
+pub mod disc_fit;
 pub mod frame;
 pub mod grid;
 pub mod pose;
 pub mod tracker;
 
+pub use disc_fit::{fit_disc, DiscFit};
 pub use frame::{analyze_frame, periphery_pixels, AnalysisParams, CrossingFrame, Region, Scratch};
 pub use grid::{GroundGrid, BASEC, CELL_M, GRASS, GRID_HALF_WIDTH_M, PATHC, UNSEEN};
 pub use pose::OdomPose;

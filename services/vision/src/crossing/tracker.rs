@@ -93,6 +93,9 @@ pub struct CrossingTracker {
     base_frames: u32,
     centre_frames: u32,
     disc_sum: f64,
+    /// The largest disc radius one frame measured, m.
+    #[serde(default)]
+    disc_max_m: f64,
     /// Path width of the approach, m.
     path_width_m: f64,
     /// Sum of unit vectors of (compass azimuth + odometry heading) in degrees.
@@ -134,9 +137,6 @@ impl CrossingTracker {
         compass_deg: f64,
         base_min_area_m2: f64,
     ) {
-        self.frames += 1;
-        let k = (compass_deg + odom.heading_rad.to_degrees()).to_radians();
-        self.offset_sum += Vector2::new(k.cos(), k.sin());
         if let Some(c) = f.centre {
             // Nearer and more central views of the disc are better.
             let w = 1.0;
@@ -144,15 +144,47 @@ impl CrossingTracker {
             self.centre_w += w;
             self.centre_frames += 1;
             self.disc_sum += f.disc_radius_m;
+            self.disc_max_m = self.disc_max_m.max(f.disc_radius_m);
             if f.base_area_m2 >= base_min_area_m2 {
                 self.base_frames += 1;
             }
         }
+        self.add_regions(f, odom, compass_deg);
+    }
+
+    /// Forgets the exit regions measured so far (the frames still count).
+    pub fn clear_regions(&mut self) {
+        self.points.clear();
+    }
+
+    /// Adds one frame's exit regions taken at `odom` with `compass_deg`
+    /// (while looking round on the spot: the frame's centre and disc, found
+    /// along the view's axis and not the approach, do not count).
+    pub fn add_regions(&mut self, f: &CrossingFrame, odom: &OdomPose, compass_deg: f64) {
+        self.frames += 1;
+        let k = (compass_deg + odom.heading_rad.to_degrees()).to_radians();
+        self.offset_sum += Vector2::new(k.cos(), k.sin());
         for r in f.regions.iter().filter(|r| r.connected) {
             self.points
                 .push((odom.to_odom(r.ground), r.size_m, self.frames));
         }
         self.note_position(odom.position());
+    }
+
+    /// Whether `q` (odometry frame) lies within `within_m` of the robot's
+    /// trail (the path driven).
+    pub fn near_trail(&self, q: Vector2<f64>, within_m: f64) -> bool {
+        self.trail.iter().any(|p| (p - q).norm() <= within_m)
+    }
+
+    /// The largest disc radius one frame measured (0 before any), m.
+    pub fn disc_max_m(&self) -> f64 {
+        self.disc_max_m
+    }
+
+    /// Path width of the approach, m.
+    pub fn path_width_m(&self) -> f64 {
+        self.path_width_m
     }
 
     /// Records a robot position (while approaching without analysis).
@@ -358,7 +390,12 @@ impl CrossingTracker {
 
     /// Turns the accumulated measurements into exits. `None` when nothing was measured.
     pub fn finish(&self, p: &ExitParams) -> Option<CrossingMeasurement> {
-        let c = self.refined_centre(p)?;
+        self.finish_at(self.refined_centre(p)?, p)
+    }
+
+    /// [`Self::finish`] with the crossing centre `c` measured otherwise
+    /// (odometry frame).
+    pub fn finish_at(&self, c: Vector2<f64>, p: &ExitParams) -> Option<CrossingMeasurement> {
         let m = self.measure(c, p)?;
         let base_seen = self.centre_frames > 0
             && self.base_frames as f64 >= p.base_min_frame_ratio * self.centre_frames as f64;

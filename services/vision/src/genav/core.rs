@@ -15,7 +15,7 @@ use super::scratch::PerFrame;
 use super::setup::Setup;
 use super::state::Persisted;
 use crate::color::ColorLut;
-use crate::crossing::{ExitParams, OdomPose};
+use crate::crossing::{analyze_frame, AnalysisParams, CrossingFrame, ExitParams, OdomPose};
 use crate::traverse::PathFeatures;
 
 /// One frame as the phases see it: the frame, its time and the sensor values
@@ -51,6 +51,19 @@ pub(crate) fn lut_in_use<'a>(setup: &'a Setup, adapted: &'a Option<ColorLut>) ->
 }
 
 impl Core<'_> {
+    /// What `frame` shows of a crossing, analysed with `params`
+    /// ([`analyze_frame`], the colour table in use).
+    pub fn analyze_crossing(&mut self, frame: &[u8], params: &AnalysisParams) -> CrossingFrame {
+        analyze_frame(
+            frame,
+            lut_in_use(self.setup, &self.scratch.adapted_lut),
+            &self.setup.geo,
+            &self.setup.grid,
+            params,
+            &mut self.scratch.crossing,
+        )
+    }
+
     /// The dead-reckoned position, `[east, north]` m.
     pub fn dr_m(&self) -> Vector2<f64> {
         self.kept.dr_m()

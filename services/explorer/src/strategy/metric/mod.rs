@@ -262,13 +262,25 @@ impl Strategy for Metric {
     /// once, driven and linked to wherever the robot went), a leg linked
     /// one way after it twice contradicted the map, and an edge whose
     /// measured displacement the relaxed map is farther from than the
-    /// drift gate (a loop closed at the wrong vertex, or not closed).
+    /// drift gate (a loop closed at the wrong vertex, or not closed); and an
+    /// exit seen in two reports or more that vision could not find when sent
+    /// there (refuted).
     fn doubts(&self, g: &Graph) -> Vec<(usize, String)> {
         let mut out = Vec::new();
         for v in g.alive() {
             let vx = &g.v[v];
             if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
                 out.push((v, "dead end seen in one report".to_string()));
+            }
+            for [a, n] in &vx.refuted_seen {
+                if *n >= 2.0 {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {a:.0} deg seen in {n:.0} reports, not found when sent there"
+                        ),
+                    ));
+                }
             }
             for s in &vx.slots {
                 let Some(t) = s.to.map(|t| g.find(t)) else {

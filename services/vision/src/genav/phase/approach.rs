@@ -1,6 +1,7 @@
 //! [`Approach`]: to the centre of a detected crossing, measuring it on the
 //! way ([`crate::crossing`]); at the centre the crossing is reported and the
-//! robot [`super::Wait`]s, or, not confirmed, traverses on.
+//! robot [`super::Wait`]s (a wide one after a [`super::Scan`]), or, not
+//! confirmed, traverses on.
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -8,12 +9,10 @@ use std::collections::VecDeque;
 use vtm_geom::geometry::azimuth_diff_deg;
 use vtm_shared::payloads::{behaviour, MAX_EXITS};
 
-use super::{drive, stop, Phase, Traverse, Wait};
+use super::{drive, stop, Phase, Scan, Traverse, Wait};
 use crate::crossing::tracker::principal_axis;
-use crate::crossing::{
-    analyze_frame, AnalysisParams, CrossingMeasurement, CrossingTracker, OdomPose,
-};
-use crate::genav::core::{lut_in_use, Core, Tick};
+use crate::crossing::{AnalysisParams, CrossingMeasurement, CrossingTracker, OdomPose};
+use crate::genav::core::{Core, Tick};
 use crate::genav::io::{CrossingReport, StepOutput};
 
 /// Approaching a crossing: the measurements so far, where the approach
@@ -110,24 +109,10 @@ impl Approach {
             || c.x <= 0.0
             || travelled > core.setup.cfg.passage.approach_max_m
         {
-            // Only the way on measured: no crossing to report (the
-            // explorer would drive on), and often a crossing several metres
-            // ahead whose disc, first seen at the top of the view, put the
-            // centre short of it. Traversing resumes with detection armed
-            // again, so that crossing is detected and measured in full.
-            let crossing = |m: &CrossingMeasurement| m.base_seen || !straight_on(core, m);
-            return match self.tracker.finish(&params).filter(crossing) {
-                Some(m) => report(core, t, m),
-                None => {
-                    tracing::info!("crossing not confirmed: resuming path traversing");
-                    core.kept.unconfirmed = Some(pos);
-                    core.reset_detection();
-                    (
-                        Phase::Traverse(Traverse::default()),
-                        stop(behaviour::TRAVERSE),
-                    )
-                }
-            };
+            if Scan::wanted(core, &self.tracker) {
+                return Scan::start(self.tracker, t);
+            }
+            return conclude(core, t, &self.tracker, None);
         }
         let ang = c.y.atan2(c.x);
         let v = (core.setup.cfg.passage.approach_mps).min(0.8 * dist + 0.03) * ang.cos().max(0.0);
@@ -150,14 +135,7 @@ impl Approach {
             path_width_m: core.kept.detect.path_width(&t.feats),
             template_ratio: core.setup.cfg.crossing.centre_template_ratio,
         };
-        let cf = analyze_frame(
-            t.frame,
-            lut_in_use(core.setup, &core.scratch.adapted_lut),
-            &core.setup.geo,
-            &core.setup.grid,
-            &params,
-            &mut core.scratch.crossing,
-        );
+        let cf = core.analyze_crossing(t.frame, &params);
         let pos = t.pos();
         tracing::trace!(
             x = pos.x,
@@ -177,6 +155,40 @@ impl Approach {
         );
         core.kept.measured_compass_deg = t.compass;
         core.scratch.analysis.crossing = Some(cf);
+    }
+}
+
+/// At the centre, the crossing measured by `tracker`: reported, then
+/// waiting; or, when only the way on was measured, no crossing to report
+/// (the explorer would drive on), and often a crossing several metres ahead
+/// whose disc, first seen at the top of the view, put the centre short of
+/// it. Traversing then resumes with detection armed again, so that
+/// crossing is detected and measured in full.
+/// `centre`: the crossing centre when measured otherwise than on the
+/// approach (odometry frame).
+pub(crate) fn conclude(
+    core: &mut Core,
+    t: &Tick,
+    tracker: &CrossingTracker,
+    centre: Option<Vector2<f64>>,
+) -> (Phase, StepOutput) {
+    let params = core.exit_params();
+    let crossing = |m: &CrossingMeasurement| m.base_seen || !straight_on(core, m);
+    let measured = match centre {
+        Some(c) => tracker.finish_at(c, &params),
+        None => tracker.finish(&params),
+    };
+    match measured.filter(crossing) {
+        Some(m) => report(core, t, m),
+        None => {
+            tracing::info!("crossing not confirmed: resuming path traversing");
+            core.kept.unconfirmed = Some(t.pos());
+            core.reset_detection();
+            (
+                Phase::Traverse(Traverse::default()),
+                stop(behaviour::TRAVERSE),
+            )
+        }
     }
 }
 

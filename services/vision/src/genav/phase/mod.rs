@@ -1,6 +1,7 @@
 //! The phases of GeNav's behaviour, one module and one type each:
 //! [`Traverse`] (path traversing, with crossing [`detect`]ion),
-//! [`Approach`] (to the crossing centre, measuring it), [`Wait`] (for the
+//! [`Approach`] (to the crossing centre, measuring it), [`Scan`] (looking
+//! round at the centre of a wide crossing), [`Wait`] (for the
 //! explorer's decision), [`Turn`] (to the chosen exit), [`Depart`] (along
 //! it), [`Search`] (for a lost path) and [`Return`] (to the centre, when the
 //! chosen exit was not found). [`Phase`] is the state between frames: an
@@ -16,6 +17,7 @@ mod approach;
 mod depart;
 pub(crate) mod detect;
 mod return_to_centre;
+mod scan;
 mod search;
 mod traverse;
 mod turn;
@@ -31,6 +33,7 @@ pub use approach::Approach;
 pub use depart::Depart;
 pub(crate) use detect::Detection;
 pub use return_to_centre::Return;
+pub use scan::Scan;
 pub use search::{Leaving, Search};
 pub use traverse::Traverse;
 pub use turn::Turn;
@@ -43,6 +46,8 @@ pub use wait::Wait;
 pub enum Phase {
     Traverse(Traverse),
     Approach(Approach),
+    /// At the centre of a wide crossing: looking round before reporting.
+    Scan(Scan),
     Wait(Wait),
     Turn(Turn),
     Depart(Depart),
@@ -67,6 +72,7 @@ impl Phase {
         match self {
             Phase::Traverse(_) => behaviour::TRAVERSE,
             Phase::Approach(_) => behaviour::APPROACH,
+            Phase::Scan(_) => behaviour::TURN,
             Phase::Wait(_) => behaviour::WAIT_DECISION,
             Phase::Turn(_) => behaviour::TURN,
             Phase::Depart(_) => behaviour::DEPART,
@@ -90,6 +96,7 @@ impl Phase {
         match self {
             Phase::Traverse(p) => p.step(core, t),
             Phase::Approach(p) => p.step(core, t),
+            Phase::Scan(p) => p.step(core, t),
             Phase::Wait(p) => p.step(),
             Phase::Turn(p) => p.step(core, t),
             Phase::Depart(p) => p.step(core, t),

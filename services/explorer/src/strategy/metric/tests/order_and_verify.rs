@@ -256,3 +256,42 @@ fn a_dead_end_seen_once_is_driven_again_or_doubted() {
     doubted.sort_unstable();
     assert_eq!(doubted, ends);
 }
+
+/// An exit two reports showed and that vision then could not find when
+/// sent there is a doubt on its crossing, not a fact the map drops (a
+/// generated tree of 20, world seed 1, a tuning world: a 0.8 m exit seen
+/// from two ways in, not found after the turn from a third, and the map
+/// asserted complete without it). Seen once and refuted, it is no doubt:
+/// the check caught a phantom. Driven after all, the doubt goes.
+#[test]
+fn an_exit_seen_twice_and_not_found_is_a_doubt() {
+    let mut g = Graph::default();
+    let v = g.add_vertex([0.0, 0.0], true);
+    let w = g.add_vertex([20.0, 0.0], false);
+    for _ in 0..2 {
+        g.observe_slot(v, 90.0, 15.0, Some(180.0));
+        g.observe_slot(v, 245.0, 15.0, Some(180.0));
+    }
+    g.observe_slot(w, 45.0, 15.0, Some(270.0));
+    g.v[v].reports = 2;
+    g.v[w].reports = 1;
+    g.refute(v, 247.0, 15.0, Some(0.0));
+    g.refute(w, 45.0, 15.0, Some(270.0));
+    let m = Metric::new(MetricConfig::default());
+    let doubts = m.doubts(&g);
+    assert_eq!(doubts.len(), 1, "{doubts:?}");
+    assert_eq!(doubts[0].0, v);
+    assert!(
+        doubts[0].1.contains("245 deg seen in 2 reports"),
+        "{doubts:?}"
+    );
+    // Reported once more after it: still doubted, with three sightings.
+    assert_eq!(g.observe_slot(v, 243.0, 15.0, Some(0.0)), None);
+    assert!(
+        m.doubts(&g)[0].1.contains("seen in 3 reports"),
+        "{:?}",
+        m.doubts(&g)
+    );
+    g.unrefute(v, 245.0, 15.0);
+    assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
+}

@@ -1,0 +1,93 @@
+//! Crossings of wide paths, measured in closed loop with the simulator's
+//! renderer and checked against the world's exits: on a disc of 2.6 m
+//! radius the exits that leave it to the side count only 3.3 m out, where
+//! the approach seldom has them in view; on a generated garden (corridor of
+//! 80 crossings, world seed 1, a tuning world) such crossings were reported
+//! with an exit missing or as dead ends. At the centre GeNav looks round
+//! (`passage.scan_min_disc_m`) and every exit is reported.
+
+use super::{camera, Sim};
+use vtm_tests::harness::{run, HarnessOptions, ReportCheck};
+use vtm_tests::junction::{junction, junction_of};
+use vtm_vision::VisionConfig;
+use vtm_world::World;
+
+/// The junction world (`vtm_tests::junction`).
+fn world(width_m: f64, exits_deg: &[f64]) -> World {
+    junction(width_m, exits_deg).expect("the test world loads")
+}
+
+/// `restarts`: restart GeNav this many frames into each episode of these
+/// modes (`HarnessOptions::restart_in_modes`).
+fn first_report(
+    w: &World,
+    cfg: &VisionConfig,
+    seed: u64,
+    restarts: &'static [(u32, u32)],
+) -> ReportCheck {
+    let cam = camera();
+    let mut src = Sim(vtm_render::Renderer::new(w, &cam, seed));
+    let opts = HarnessOptions {
+        max_time_s: 90.0,
+        max_reports: 1,
+        seed,
+        restart_in_modes: restarts,
+        ..Default::default()
+    };
+    let r = run(w, &cam, cfg, &mut src, &opts);
+    assert!(r.lost.is_none(), "{:?}", r.lost);
+    r.checks.first().cloned().expect("X reported")
+}
+
+/// Every exit of X reported, none extra, each within 15 degrees.
+fn assert_exits_true(w: &World, c: &ReportCheck) {
+    assert_eq!(c.crossing, w.crossing_index("X"), "{c:?}");
+    assert_eq!((c.missing, c.extra), (0, 0), "{c:?}");
+    assert!(c.errors_deg.iter().all(|e| *e <= 15.0), "{c:?}");
+}
+
+#[test]
+fn a_wide_t_junction_reports_both_side_exits() {
+    let w = world(3.5, &[90.0, 270.0]);
+    let c = first_report(&w, &VisionConfig::default(), 3, &[]);
+    assert_exits_true(&w, &c);
+}
+
+#[test]
+fn wide_forks_report_both_branches_not_a_dead_end() {
+    for (width_m, seed) in [(2.5, 7), (3.0, 4)] {
+        let w = world(width_m, &[300.0, 60.0]);
+        let c = first_report(&w, &VisionConfig::default(), seed, &[]);
+        assert_exits_true(&w, &c);
+    }
+}
+
+#[test]
+fn a_wide_four_way_crossing_reports_all_three_exits() {
+    let w = world(3.5, &[90.0, 0.0, 270.0]);
+    let c = first_report(&w, &VisionConfig::default(), 5, &[]);
+    assert_exits_true(&w, &c);
+}
+
+/// Vision restarted (its state through JSON into a new process's GeNav)
+/// 40 frames into the look round carries it on: the same exits.
+#[test]
+fn a_restart_while_looking_round_carries_the_look_on() {
+    let w = world(3.5, &[90.0, 270.0]);
+    let during = &[(vtm_shared::payloads::behaviour::TURN, 40)];
+    let c = first_report(&w, &VisionConfig::default(), 3, during);
+    assert_exits_true(&w, &c);
+}
+
+/// A narrow way in to a wide crossing that carries the base (generated
+/// tree of 20 crossings, world seed 1, a tuning world): the approach put
+/// the centre 1.5 m short, measured the disc there as the way in's own,
+/// saw no exit and reported a dead end; the exploration turned back for
+/// good with 2 vertices of 20. The dead end is looked round at.
+#[test]
+fn a_narrow_way_into_a_wide_base_crossing_is_no_dead_end() {
+    let w = junction_of(1.7, &[(240.0, 3.5), (355.0, 1.0)], true).expect("loads");
+    let c = first_report(&w, &VisionConfig::default(), 1, &[]);
+    assert_exits_true(&w, &c);
+    assert!(c.base_ok, "{c:?}");
+}
