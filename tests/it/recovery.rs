@@ -15,7 +15,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::common::{collect, wait_for, SimRun};
-use vtm_tests::launch_state::{pid_of, vision_phase};
+use vtm_lab::launch_state::{pid_of, vision_phase};
 
 /// Crossings traversed by the fault-free pipeline on minimal, seed 1 (the
 /// `pipeline` test; `docs/speed.md`, "The whole pipeline").

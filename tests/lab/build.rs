@@ -15,7 +15,7 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 fn main() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     // A new commit, a checkout or an edit of any source re-runs this.
     for p in [
         ".git/HEAD",
@@ -23,7 +23,7 @@ fn main() {
         ".git/refs",
         "services",
         "shared",
-        "tests/src",
+        "tests/lab/src",
     ] {
         println!("cargo:rerun-if-changed={}", root.join(p).display());
     }

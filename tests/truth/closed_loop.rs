@@ -3,7 +3,7 @@
 //! world's ground truth (`World::exits`, the base, dead ends). The full run
 //! over every shipped world is `examples/accuracy.rs`.
 
-use vtm_tests::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
+use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
 use vtm_vision::VisionConfig;
 use vtm_world::{CameraModel, Pose2, World};
 

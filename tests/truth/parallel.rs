@@ -4,7 +4,7 @@
 //! `tests/worlds/`, in the graph simulator, against ground truth.
 
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_world::World;
 

@@ -2,15 +2,19 @@
 //! `vtm-explorer`) cannot name ground truth. Their normal (non-dev)
 //! dependency closure, read from `cargo metadata`, contains neither
 //! `vtm-world` (the world, ground truth, scorer, simulated robot), nor
-//! `vtm-render` (frames from the world), nor `vtm-tests` (the simulators and
-//! experiments that combine them). And every binary a user runs is built
-//! from a product package, none from `vtm-tests`.
+//! `vtm-render` (frames from the world), nor `vtm-lab` (the simulators and
+//! experiments that combine them) or `vtm-tests`. And every binary a user
+//! runs is built from a product package, none from `vtm-lab` or
+//! `vtm-tests`, and none of those packages depends on them.
 
 use std::collections::{BTreeSet, HashMap};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-const FORBIDDEN: [&str; 3] = ["vtm-world", "vtm-render", "vtm-tests"];
+const FORBIDDEN: [&str; 4] = ["vtm-world", "vtm-render", "vtm-lab", "vtm-tests"];
+
+/// The lab and the tests: no product binary is built from them.
+const NOT_PRODUCT: [&str; 2] = ["vtm-lab", "vtm-tests"];
 
 /// The host's target triple (`rustc -vV`).
 fn host() -> String {
@@ -142,7 +146,7 @@ fn the_check_sees_a_dependency_on_the_world() {
 }
 
 /// Every binary a user runs (`launch/vtm` and the launch files start them):
-/// built from a product package, never from the lab and test crate.
+/// built from a product package, never from the lab or the tests.
 const PRODUCT_BINARIES: [&str; 12] = [
     "vtm-launch",
     "vtm-sim",
@@ -176,20 +180,26 @@ fn product_binaries_are_built_from_no_test_crate() {
     let meta = metadata();
     for bin in PRODUCT_BINARIES {
         let package = package_of_binary(&meta, bin);
-        assert_ne!(package, "vtm-tests", "{bin} is built from the test crate");
-        let closure = normal_closure(&meta, package);
         assert!(
-            !closure.contains("vtm-tests"),
-            "{bin} (package {package}) depends on vtm-tests outside its dev-dependencies"
+            !NOT_PRODUCT.contains(&package),
+            "{bin} is built from {package}, not a product package"
         );
+        let closure = normal_closure(&meta, package);
+        for lab in NOT_PRODUCT {
+            assert!(
+                !closure.contains(lab),
+                "{bin} (package {package}) depends on {lab} outside its dev-dependencies"
+            );
+        }
     }
 }
 
-/// The product check can fail: the lab's own tools are in the test crate.
+/// The product check can fail: the lab's own tools are in the lab crate,
+/// and the supervisor tests' stand-in service in the test crate.
 #[test]
 fn the_check_sees_a_lab_binary() {
-    assert_eq!(
-        package_of_binary(&metadata(), "vtm-experiment"),
-        "vtm-tests"
-    );
+    let meta = metadata();
+    assert_eq!(package_of_binary(&meta, "vtm-experiment"), "vtm-lab");
+    assert_eq!(package_of_binary(&meta, "vtm-probe"), "vtm-lab");
+    assert_eq!(package_of_binary(&meta, "vtm-heartbeat"), "vtm-tests");
 }

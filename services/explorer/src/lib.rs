@@ -53,8 +53,8 @@
 //! movable marker, Dudek, Jenkin, Milios and Wilkes ("Robotic exploration as
 //! graph construction", IEEE T-RA 1991) need O(m n^2) (O(n^3)) moves; with a
 //! fixed base as here, the paper's method has no polynomial bound and needs
-//! 3-5 m in its Table 1. `tests/examples/compare.rs` measures both strategies with
-//! the `vtm_tests::graphsim` simulator.
+//! 3-5 m in its Table 1. `tests/lab/examples/compare.rs` measures both
+//! strategies with the `vtm_lab::graphsim` simulator.
 
 pub mod explorer;
 pub mod model;

@@ -22,7 +22,7 @@
 //!   world's notes and refuses one sharper than [`VIA_REFUSE_TURN_DEG`].
 //!
 //! The thresholds are where vision reports crossings and kinks
-//! (`cargo run --release -p vtm-tests --example bends`, its figures in
+//! (`cargo run --release -p vtm-lab --example bends`, its figures in
 //! `docs/vision/bends.md`): from [`VERTEX_MIN_TURN_DEG`] on it reports a
 //! two-path crossing at every width nearly always, below
 //! [`BEND_MAX_TURN_DEG`] (paths up to [`BEND_MAX_WIDTH_M`]) nearly never,

@@ -2,7 +2,7 @@
 //! its onboard motion controller (velocity, MOVE, HEAD), the true pose, wheel odometry with a
 //! configurable, seeded error model ([`OdometryErrorModel`]), and the compass error model
 //! ([`CompassErrorModel`]). The ARCOS simulator (`vtm-sim`), the vision closed loop and the
-//! stepped pipeline (`vtm-tests`) all drive this one type; every noise is drawn by [`gaussian`]
+//! stepped pipeline (`vtm-lab`) all drive this one type; every noise is drawn by [`gaussian`]
 //! from `rand_distr` out of an injected, seeded generator.
 
 use rand::{Rng, SeedableRng};

@@ -1,9 +1,9 @@
 //! Lockstep speed of the stepped pipeline: one run of `worlds/large.toml`
-//! (seed 1, default strategy) through `vtm_tests::stepped::run`, on one
+//! (seed 1, default strategy) through `vtm_lab::stepped::run`, on one
 //! thread, release build. Prints simulated seconds per wall second and the
 //! per-frame cost of rendering and of GeNav.
 //!
-//! Run: `cargo bench -p vtm-tests --bench lockstep` (pin it to one core with
+//! Run: `cargo bench -p vtm-lab --bench lockstep` (pin it to one core with
 //! `taskset -c 1`; add `-- WORLD.toml SEED` for another world or seed, and
 //! `--full-frames` to render whole frames, as `vtm-camera` does: the
 //! reference, and the speed before vision's pixel set was rendered alone).
@@ -11,7 +11,7 @@
 use std::path::PathBuf;
 
 use vtm_explorer::StrategyKind;
-use vtm_tests::stepped::{run, RunConfig};
+use vtm_lab::stepped::{run, RunConfig};
 use vtm_world::{CameraModel, World};
 
 fn main() {
@@ -19,7 +19,7 @@ fn main() {
         .skip(1)
         .filter(|a| !a.starts_with("--"))
         .collect();
-    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
+    let root = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."));
     let path = args
         .first()
         .map(PathBuf::from)

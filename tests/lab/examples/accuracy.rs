@@ -1,6 +1,6 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-tests --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
+//! `cargo run --release -p vtm-lab --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
 //! ground-truth renderer of the harness). `--sensors` says what GeNav's
@@ -13,7 +13,7 @@
 
 use std::path::PathBuf;
 use vtm_sim::{Tcm2Config, Tcm2Emulator};
-use vtm_tests::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
+use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
 use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
 use vtm_world::{CameraModel, Pose2, World};
@@ -54,7 +54,7 @@ fn main() {
             _ => worlds.push(PathBuf::from(a)),
         }
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     if worlds.is_empty() {
         let mut w: Vec<PathBuf> = std::fs::read_dir(root.join("worlds"))
             .expect("worlds/ exists")

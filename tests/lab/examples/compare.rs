@@ -1,11 +1,11 @@
 //! The paper's Table 1 analogue: every shipped world x {paper, default} x 10
 //! seeds x {no errors, errors}, on the abstract-world simulator.
 //!
-//! `cargo run -p vtm-tests --example compare [-- WORLDS_DIR [SEEDS]]`
+//! `cargo run -p vtm-lab --example compare [-- WORLDS_DIR [SEEDS]]`
 
 use std::path::PathBuf;
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_world::World;
 
@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = args
         .next()
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds")));
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds")));
     let seeds: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(10);
     let names = ["minimal", "small", "middle", "large", "rosarium", "default"];
     println!(

@@ -2,19 +2,19 @@
 //! one or more `vtm-experiment` results files, the world is loaded again
 //! from the run's `source` (a shipped file or `gen:KIND:N:SEED`, which the
 //! generator redraws identically) and its covering walk computed
-//! ([`vtm_tests::oracle::covering_walk`]): an oracle knowing the map
+//! ([`vtm_lab::oracle::covering_walk`]): an oracle knowing the map
 //! reaches the first crossing, then drives every path once and some twice.
 //! Prints per kind (generated worlds) or world (shipped ones) the paths m,
 //! the oracle's and the runs' crossings traversed per path, and their ratio.
 //!
-//! `cargo run --release -p vtm-tests --example coverage -- RESULTS.json...`
+//! `cargo run --release -p vtm-lab --example coverage -- RESULTS.json...`
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Context, Result};
-use vtm_tests::experiment::{expand_world, Results};
-use vtm_tests::oracle::covering_walk;
+use vtm_lab::experiment::{expand_world, Results};
+use vtm_lab::oracle::covering_walk;
 use vtm_world::score::GroundTruth;
 
 #[derive(Default)]
@@ -33,7 +33,7 @@ fn main() -> Result<()> {
             "usage: coverage RESULTS.json... (the results.json of vtm-experiment runs)"
         ));
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     for file in files {
         let text = std::fs::read_to_string(&file)
             .with_context(|| format!("reading {}", file.display()))?;
@@ -50,7 +50,7 @@ fn main() -> Result<()> {
                     .ok_or_else(|| anyhow!("{}: no world", r.source))?
                     .world;
                 let truth = GroundTruth::from_world(&w);
-                let walk = covering_walk(&truth, vtm_tests::graphsim::start_of(&w).toward)
+                let walk = covering_walk(&truth, vtm_lab::graphsim::start_of(&w).toward)
                     .ok_or_else(|| anyhow!("{}: a path is not reachable", r.source))?;
                 // Reaching the first crossing is a traversal too.
                 oracle_of.insert(r.source.clone(), 1 + walk);

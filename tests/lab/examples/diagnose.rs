@@ -2,13 +2,13 @@
 //! and prints, for every failing run, the vision errors that happened and
 //! the scorer's reasons.
 //!
-//! `cargo run --release -p vtm-tests --example diagnose -- [SEEDS] [MODE] [WORLD]`
+//! `cargo run --release -p vtm-lab --example diagnose -- [SEEDS] [MODE] [WORLD]`
 //! MODE: `typical` (default), `none`, `miss`, `count`, `spurious`, `noise`, `heavy`
-//! ([`VisionErrors::by_name`](vtm_tests::graphsim::VisionErrors::by_name)).
+//! ([`VisionErrors::by_name`](vtm_lab::graphsim::VisionErrors::by_name)).
 
 use std::path::PathBuf;
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_world::World;
 
@@ -20,7 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let errors = VisionErrors::by_name(&mode).ok_or_else(|| {
         format!("unknown mode {mode:?}: none, typical, miss, count, spurious, noise or heavy")
     })?;
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds"));
     let names = ["minimal", "small", "middle", "large", "rosarium", "default"];
     let verbose = std::env::var_os("VERBOSE").is_some();
     let mut all_fail = 0;

@@ -9,12 +9,12 @@
 //! traversals per path, and per shape of error the asserted wrong maps
 //! it happened in.
 //!
-//! `cargo run --release -p vtm-tests --example errors -- [PROFILE] [SIZES] [WORLD_SEEDS] [RUN_SEEDS]`
+//! `cargo run --release -p vtm-lab --example errors -- [PROFILE] [SIZES] [WORLD_SEEDS] [RUN_SEEDS]`
 //! PROFILE a name of [`VisionErrors::by_name`] (default `every`).
 
 use std::collections::BTreeMap;
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
 

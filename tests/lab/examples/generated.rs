@@ -5,14 +5,14 @@
 //! and every failure with the vision errors that happened and the scorer's
 //! reasons. The place to tune the default strategy (never the shipped six).
 //!
-//! `cargo run --release -p vtm-tests --example generated -- [MODE] [SIZES] [WORLD_SEEDS] [RUN_SEEDS] [KINDS]`
+//! `cargo run --release -p vtm-lab --example generated -- [MODE] [SIZES] [WORLD_SEEDS] [RUN_SEEDS] [KINDS]`
 //! MODE as `diagnose` (`typical`, `none`, `miss`, `count`, `spurious`,
 //! `noise`, `heavy`); SIZES a comma list of crossings (default `10,20,40,60`);
 //! WORLD_SEEDS and RUN_SEEDS counts (default 3 and 3); KINDS a comma list
 //! (default all). `VERBOSE=1` adds each failure's decisions and map.
 
 use vtm_explorer::{ExplorerConfig, MetricConfig};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
 

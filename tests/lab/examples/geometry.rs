@@ -2,7 +2,7 @@
 //! distance between two crossings and the largest difference between an
 //! exit's azimuth and the chord bearing to the crossing it leads to.
 //!
-//! `cargo run -p vtm-tests --example geometry`
+//! `cargo run -p vtm-lab --example geometry`
 
 use std::path::PathBuf;
 use vtm_world::geometry::{azimuth_diff_deg, bearing_deg};
@@ -10,7 +10,7 @@ use vtm_world::score::GroundTruth;
 use vtm_world::World;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds"));
     for name in ["minimal", "small", "middle", "large", "rosarium", "default"] {
         let w = World::load(&dir.join(format!("{name}.toml")))?;
         let t = GroundTruth::from_world(&w);

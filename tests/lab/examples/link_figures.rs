@@ -4,12 +4,12 @@
 //! incomplete) and correct maps flagged, and the crossings traversed. For
 //! checking a change to how legs are linked against every set at once.
 //!
-//! `cargo run --release -p vtm-tests --example link_figures -- [SETS]`
+//! `cargo run --release -p vtm-lab --example link_figures -- [SETS]`
 //! SETS a comma list of `shipped`, `generated`, `garden`, `parallel`
 //! (default all of them).
 
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
+use vtm_lab::graphsim::{run, start_of, OdomDrift, RunResult, SimConfig, VisionErrors};
 use vtm_world::score::GroundTruth;
 use vtm_world::World;
 use vtm_worldgen::{generate_with, Kind, Variety};
@@ -71,6 +71,7 @@ impl Figures {
 
 fn shipped(name: &str) -> World {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
         .join(name)
         .with_extension("toml");
     World::load(&p).unwrap_or_else(|e| panic!("{e}"))
@@ -139,7 +140,7 @@ fn main() {
             "shipped" => (
                 ["minimal", "small", "middle", "large", "rosarium", "default"]
                     .iter()
-                    .map(|n| (n.to_string(), shipped(&format!("../worlds/{n}"))))
+                    .map(|n| (n.to_string(), shipped(&format!("worlds/{n}"))))
                     .collect(),
                 30,
                 vec![
@@ -167,7 +168,7 @@ fn main() {
             "parallel" => (
                 ["parallel-bed", "long-short", "lollipop"]
                     .iter()
-                    .map(|n| (n.to_string(), shipped(&format!("worlds/{n}"))))
+                    .map(|n| (n.to_string(), shipped(&format!("tests/worlds/{n}"))))
                     .collect(),
                 12,
                 vec![("none", VisionErrors::NONE), ("typical", t)],

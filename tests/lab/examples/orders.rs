@@ -4,20 +4,20 @@
 //! (`verify_long_legs_after = 1`) and never. Prints per error mode a table
 //! of traversals per path (the mean of the correct runs' ratios, per kind
 //! and over all, and the correct runs' total traversals over their total
-//! paths), the oracle's walk on the same runs (`vtm_tests::oracle`, as
+//! paths), the oracle's walk on the same runs (`vtm_lab::oracle`, as
 //! the `coverage` example) and the wrong maps. The place to weigh an exit
 //! order or a verification rule before the real vision runs
 //! (`docs/experiments.md`, "Traversals against the oracle, and exit orders").
 //!
-//! `cargo run --release -p vtm-tests --example orders -- [MODES] [WORLD_SEEDS]`
+//! `cargo run --release -p vtm-lab --example orders -- [MODES] [WORLD_SEEDS]`
 //! MODES a comma list: `none` (drift only), `injected` (2% missed and 2%
 //! false crossings, as the real-vision injected set) or a `diagnose` mode
 //! (`typical`, `miss`, ...); default `none,injected`. WORLD_SEEDS a count
 //! (default 6); sizes 10-60 crossings, run seeds 0-2.
 
 use vtm_explorer::{ExitOrder, ExplorerConfig, MetricConfig};
-use vtm_tests::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
-use vtm_tests::oracle::covering_walk;
+use vtm_lab::graphsim::{run, start_of, OdomDrift, SimConfig, VisionErrors};
+use vtm_lab::oracle::covering_walk;
 use vtm_world::score::GroundTruth;
 use vtm_worldgen::{generate, Kind};
 

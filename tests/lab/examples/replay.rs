@@ -3,7 +3,7 @@
 //! report the explorer got, in order, exit-unavailable answers and
 //! injected errors included) go to a fresh explorer (the default
 //! strategy) with the run's seed, through the same service shell and
-//! payload conversions as in the run (`vtm_tests::stepped::replay_input`).
+//! payload conversions as in the run (`vtm_lab::stepped::replay_input`).
 //! The vertex it is at after each is compared with the one the run
 //! recorded. The explorer's decisions are a function of its inputs. So a
 //! changed explorer that places every input as recorded would have driven
@@ -17,7 +17,7 @@
 //! for a run without exit-unavailable answers and injected errors: the
 //! line says "reports only".
 //!
-//! `cargo run --release -p vtm-tests --example replay -- [--exit-order ORDER] TRACE.json...`
+//! `cargo run --release -p vtm-lab --example replay -- [--exit-order ORDER] TRACE.json...`
 //! (the seed is the last number of the file name, as `vtm-experiment`
 //! names traces; `ORDER` as `MetricConfig::exit_order`, e.g.
 //! `turn_and_outward`). Exits with 1 when a run differs.
@@ -27,7 +27,7 @@ use std::path::Path;
 use anyhow::{anyhow, bail, Context, Result};
 use vtm_explorer::service::ServiceState;
 use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfig};
-use vtm_tests::stepped::{inputs_file, replay_input, ExplorerInput, ReportCheck};
+use vtm_lab::stepped::{inputs_file, replay_input, ExplorerInput, ReportCheck};
 
 fn main() -> Result<()> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();

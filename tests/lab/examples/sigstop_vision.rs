@@ -2,7 +2,7 @@
 //! how soon the robot is at rest, how soon the supervisor has a new vision
 //! running, and whether the map is still correct.
 //!
-//! `cargo run --release -p vtm-tests --example sigstop_vision -- [WORLD] [SEED] [TIME_SCALE] [STOP_S] [MIN_MPS]`
+//! `cargo run --release -p vtm-lab --example sigstop_vision -- [WORLD] [SEED] [TIME_SCALE] [STOP_S] [MIN_MPS]`
 //! (defaults `worlds/default.toml`, 1, 4, 10, 0.15). It needs the service binaries
 //! next to it (`cargo build --release --workspace --bins`).
 //!
@@ -25,11 +25,11 @@ use nix::unistd::Pid;
 use vtm_shared::ports::Subscriber;
 use vtm_shared::runtime::create_node;
 use vtm_shared::topics::GROUND_TRUTH;
-use vtm_tests::launch_state::{pid_of, vision_phase};
+use vtm_lab::launch_state::{pid_of, vision_phase};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let world = root.join(args.first().map_or("worlds/default.toml", |s| s.as_str()));
     let seed = args.get(1).map_or("1", |s| s.as_str()).to_string();
     let scale: f64 = args.get(2).map_or(Ok(4.0), |s| s.parse())?;

@@ -153,7 +153,7 @@ pub fn bounds_markdown(runs: &[RunResult]) -> String {
          (perfect localisation), takes an unexplored exit by the default strategy's exit order, \
          else drives to the nearest crossing with one (fewest paths, then metres), on the ground \
          truth the scorer uses; mean of {GREEDY_SEEDS} seeds. Oracle: the shortest walk driving \
-         every path (`vtm_tests::oracle`). Both count the first arrival, as the runs do; ratios \
+         every path (`vtm_lab::oracle`). Both count the first arrival, as the runs do; ratios \
          are of the per-path means.{}",
         if missing > 0 {
             format!(" {missing} runs without the bounds are left out.")
@@ -170,7 +170,7 @@ mod tests {
 
     #[test]
     fn a_shipped_world_has_both_bounds_and_the_greedy_is_not_below_the_oracle() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let w = expand_world("minimal", &root).unwrap().remove(0);
         let (g, o) = of_world(&w.world);
         let (g, o) = (g.unwrap(), o.unwrap());
@@ -219,7 +219,7 @@ mod tests {
 
     #[test]
     fn fill_loads_the_world_again_once_and_keeps_what_a_run_has() {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
         let mut runs = vec![
             run("worlds/minimal.toml", "minimal", "default", 10, 0.0, 0),
             run("worlds/minimal.toml", "minimal", "paper", 10, 0.0, 0),

@@ -1,6 +1,6 @@
-//! `vtm-tests`: the cross-process integration tests (target `it`, in
-//! `tests/it/`) and the tools that combine several services' libraries with
-//! the ground truth, which no service crate may do itself:
+//! `vtm-lab`: the tools that combine several services' libraries with the
+//! ground truth, which no service crate may do itself (the tests in
+//! `tests/` and the experiments use them; no product binary does):
 //! - [`stepped`]: the whole pipeline stepped in one process (simulated robot,
 //!   renderer, GeNav, explorer) for experiments and fast end-to-end checks;
 //! - [`harness`]: GeNav alone in closed loop against a world, every report
@@ -25,8 +25,8 @@
 //! - `vtm-experiment` (`src/bin/vtm-experiment/`): the paper's Table 1 with
 //!   real vision, both strategies.
 //!
-//! This crate reads and writes no topic itself; its test helpers start the
-//! service binaries, which do.
+//! The library reads and writes no topic itself (`vtm-probe` subscribes to
+//! every topic of a running pipeline).
 
 pub mod bounds;
 pub mod calibration;

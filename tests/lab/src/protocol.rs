@@ -386,7 +386,7 @@ pub fn check_runnable(set: &RunSet, at: &Checkout) -> Result<(), ProtocolError> 
     if at.built != *head {
         return refuse(format!(
             "the binary was built from {} but HEAD is {head}: rebuild it \
-             (cargo build --release -p vtm-tests --bin vtm-experiment) and run again",
+             (cargo build --release -p vtm-lab --bin vtm-experiment) and run again",
             at.built
         ));
     }

@@ -447,7 +447,7 @@ mod tests {
     /// (checked by the scorer against the world's ground truth).
     #[test]
     fn the_stepped_pipeline_maps_the_minimal_world() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/minimal.toml");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds/minimal.toml");
         let world = World::load(std::path::Path::new(path)).unwrap();
         let mut cfg = RunConfig::new(StrategyKind::Default, 1);
         cfg.max_sim_s = 900.0;
@@ -468,7 +468,7 @@ mod tests {
     /// of its own at both ends, by the scorer.
     #[test]
     fn the_stepped_pipeline_maps_two_paths_between_one_pair_of_crossings() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/worlds/parallel-bed.toml");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/parallel-bed.toml");
         let world = World::load(std::path::Path::new(path)).unwrap();
         let mut cfg = RunConfig::new(StrategyKind::Default, 3);
         cfg.max_sim_s = 960.0;
@@ -554,7 +554,7 @@ mod tests {
     /// ones of every shape, among them those vision stops for.
     #[test]
     fn a_runs_inputs_replay_it_exactly_with_injected_errors() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds/default.toml");
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds/default.toml");
         let world = World::load(std::path::Path::new(path)).unwrap();
         let mut cfg = RunConfig::new(StrategyKind::Default, 3);
         cfg.max_sim_s = 300.0;
@@ -599,7 +599,7 @@ mod tests {
     /// to: the approach, the report, the turn and the departure.
     #[test]
     fn partial_frames_drive_vision_exactly_as_whole_frames() {
-        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds");
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds");
         let mut worlds: Vec<(String, World)> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().path())

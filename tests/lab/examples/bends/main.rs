@@ -1,7 +1,7 @@
 //! Vision's reports at a point X where the path turns, against the turn:
 //! the measurement behind the map contract (`vtm_geom::contract`).
 //!
-//! `cargo run --release -p vtm-tests --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--log FILE] [--write docs/vision/bends.md]`
+//! `cargo run --release -p vtm-lab --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--log FILE] [--write docs/vision/bends.md]`
 //!
 //! With `--log`, every finished case is appended to FILE as a JSON line and
 //! cases already there are not run again (a run cut short resumes); the
@@ -14,7 +14,7 @@
 //! turns at A. The path turns at X by 0, 5, ..., 90 degrees (left or right
 //! by seed), with widths 0.8, 1.5, 2.5 and 4 m, along a straight or a curved
 //! (an arc of 10 m radius) approach A-X, and `--seeds` seeds (renderer,
-//! compass noise). GeNav runs in closed loop (`vtm_tests::harness`, true
+//! compass noise). GeNav runs in closed loop (`vtm_lab::harness`, true
 //! pose, 1 degree of compass noise).
 //!
 //! A pass of X is a visit of the harness's (`harness::visits`: from coming
@@ -37,7 +37,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
-use vtm_tests::harness::{run, visits, FrameSource, HarnessOptions};
+use vtm_lab::harness::{run, visits, FrameSource, HarnessOptions};
 use vtm_vision::VisionConfig;
 use vtm_world::{CameraModel, Pose2};
 use worlds::{world_of, Case, Sweep, X_AT};
@@ -302,7 +302,7 @@ fn run_all(todo: &[Case], log: &Option<PathBuf>, camera: &CameraModel) -> Vec<(C
 
 fn main() {
     let a = args();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)

@@ -24,7 +24,7 @@ pub fn page(sweeps: &[Sweep], turns: &[f64], tallies: &[(Case, Tally)], command:
     let wall_s: f64 = tallies.iter().map(|t| t.1.wall_s).sum();
     let _ = writeln!(
         s,
-        "Written by `cargo run --release -p vtm-tests --example bends -- {command}` at commit {} \
+        "Written by `cargo run --release -p vtm-lab --example bends -- {command}` at commit {} \
          (GeNav defaults, `passage.through_tol_deg` = {}): {runs} runs, {:.0} min of run time (summed over \
          threads). Each world is a dead end A, a point X where the path \
          turns, and a dead end B, legs of 12 m; the robot passes X from A's side and again from B's. \

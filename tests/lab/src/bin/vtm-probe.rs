@@ -2,7 +2,7 @@
 //! seconds and prints how many samples arrived, the rate, and the last one.
 //! An operator's first look at a running pipeline (like `iox2 service hz`).
 //!
-//! `cargo run -p vtm-tests --bin vtm-probe -- [SECONDS]` (namespace from `VTM_NS`, default `vtm`).
+//! `cargo run -p vtm-lab --bin vtm-probe -- [SECONDS]` (namespace from `VTM_NS`, default `vtm`).
 
 use std::fmt::Debug;
 use std::time::{Duration, Instant};

@@ -247,7 +247,7 @@ fn the_scan_finds_world_arguments_names_and_generator_calls() {
 }
 
 fn root() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// The repository's registry keeps the rules, and no test, example or
@@ -259,10 +259,11 @@ fn the_registry_keeps_the_rules_and_no_source_pins_an_evaluation_world() {
     let reg = Registry::parse(&text, REGISTRY_FILE).unwrap();
     reg.validate(REGISTRY_FILE).unwrap();
     let pins = scan_tree(&root(), &["tests", "services", "shared", "launch"]).unwrap();
-    // The scan finds what is known to be pinned (a sanity check of it).
+    // The scan finds what is known to be pinned (a sanity check of it),
+    // the lab's sources under tests/lab among what it reads.
     assert!(
         pins.iter()
-            .any(|p| p.file.ends_with("stepped.rs") && p.seeds == (6, 6)),
+            .any(|p| p.file == "tests/lab/src/stepped.rs" && p.seeds == (6, 6)),
         "{pins:?}"
     );
     for (set, (lo, hi)) in reg.evaluation_seeds() {

@@ -2,9 +2,9 @@
 //! real vision in the loop, and the same on any set of worlds.
 //!
 //! Runs the stepped pipeline (simulated P3AT, rendered camera, GeNav,
-//! explorer; `vtm_tests::stepped`) for every world, strategy and seed, in
+//! explorer; `vtm_lab::stepped`) for every world, strategy and seed, in
 //! parallel over the machine's cores, optionally with vision errors injected
-//! on top of the real vision (`vtm_tests::inject`). Writes `DIR/results.json`
+//! on top of the real vision (`vtm_lab::inject`). Writes `DIR/results.json`
 //! (every run), `DIR/results.md` (the table laid out like the paper's, the
 //! paper's row beside ours), `DIR/maps/*.json` and the plots
 //! `DIR/{traversals,failures,time}.svg`. `results.md` also holds the
@@ -32,14 +32,14 @@ use anyhow::{bail, Context, Result};
 use clap::Parser;
 use vtm_explorer::store::load_config;
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::bounds;
-use vtm_tests::calibration::calibrate;
-use vtm_tests::experiment::{
+use vtm_lab::bounds;
+use vtm_lab::calibration::calibrate;
+use vtm_lab::experiment::{
     expand_world, plot_svg, results_markdown, summarise, table_markdown, Plot, Provenance, Results,
     RunResult, RESULTS_FORMAT,
 };
-use vtm_tests::graphsim::VisionErrors;
-use vtm_tests::protocol::REGISTRY_FILE;
+use vtm_lab::graphsim::VisionErrors;
+use vtm_lab::protocol::REGISTRY_FILE;
 use vtm_world::CameraModel;
 
 #[derive(Debug, Parser)]
@@ -236,7 +236,7 @@ fn git(args: &[&str]) -> Option<String> {
         .then(|| String::from_utf8_lossy(&out.stdout).trim().to_string())
 }
 
-/// The commit the runs' code was built from (`tests/build.rs`); when the
+/// The commit the runs' code was built from (`tests/lab/build.rs`); when the
 /// working directory is a checkout at another commit, that one is named
 /// too (a binary copied away for a long evaluation runs in a checkout
 /// that has moved on).

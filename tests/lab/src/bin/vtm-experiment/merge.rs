@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use vtm_tests::experiment::{Provenance, Results, RunResult, SetRecord, RESULTS_FORMAT};
+use vtm_lab::experiment::{Provenance, Results, RunResult, SetRecord, RESULTS_FORMAT};
 
 use crate::{command_line, Args};
 
@@ -55,7 +55,7 @@ pub(crate) fn merge(args: &Args, out_dir: &Path) -> Result<Results> {
         wall_time_s += p.wall_time_s;
         for r in res.runs {
             let trace = r.map_file.replacen("maps/", "traces/", 1);
-            let inputs = vtm_tests::stepped::inputs_file(Path::new(&trace));
+            let inputs = vtm_lab::stepped::inputs_file(Path::new(&trace));
             let inputs = inputs.to_string_lossy();
             for rel in [r.map_file.as_str(), trace.as_str(), &inputs] {
                 let (from, to) = (dir.join(rel), out_dir.join(rel));

@@ -8,9 +8,9 @@ use std::sync::Mutex;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use vtm_explorer::{ExplorerConfig, StrategyKind};
-use vtm_tests::bounds;
-use vtm_tests::experiment::{RunResult, WorldEntry};
-use vtm_tests::stepped::{run, RunConfig};
+use vtm_lab::bounds;
+use vtm_lab::experiment::{RunResult, WorldEntry};
+use vtm_lab::stepped::{run, RunConfig};
 use vtm_world::CameraModel;
 
 use crate::{Args, Plan};
@@ -21,7 +21,7 @@ pub(crate) struct Job<'a> {
     explorer: ExplorerConfig,
     strategy_name: String,
     seed: u64,
-    /// The greedy bound and the oracle on the world (`vtm_tests::bounds`).
+    /// The greedy bound and the oracle on the world (`vtm_lab::bounds`).
     bounds: (Option<f64>, Option<u64>),
 }
 
@@ -46,7 +46,7 @@ fn run_one(job: &Job, camera: &CameraModel, plan: &Plan, trace: bool) -> Result<
         ));
         let text = serde_json::to_string(&out.reports).context("serialising a trace")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
-        let file = vtm_tests::stepped::inputs_file(&file);
+        let file = vtm_lab::stepped::inputs_file(&file);
         let text = serde_json::to_string(&out.inputs).context("serialising a trace's inputs")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
     }

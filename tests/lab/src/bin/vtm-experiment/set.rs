@@ -1,13 +1,13 @@
 //! `--set NAME`: a registered run set (`docs/evaluation/sets.toml`), run
 //! exactly as registered, refused when the protocol says it may not run
-//! (`vtm_tests::protocol::check_runnable`), and recorded in the registry
+//! (`vtm_lab::protocol::check_runnable`), and recorded in the registry
 //! after it ran.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use vtm_tests::experiment::SetRecord;
-use vtm_tests::protocol::{check_runnable, mark_run, run_lines, Checkout, Registry, RunSet};
+use vtm_lab::experiment::SetRecord;
+use vtm_lab::protocol::{check_runnable, mark_run, run_lines, Checkout, Registry, RunSet};
 
 use crate::{errors_of, git, Args, Plan};
 
