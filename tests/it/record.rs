@@ -26,7 +26,8 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-use vtm_record::reader::{Recording, Replayed};
+use vtm_record::reader::Replayed;
+use vtm_record::recording::Recording;
 use vtm_shared::payloads::CrossingDescription;
 
 use crate::common::{

@@ -7,15 +7,16 @@
 //! or `foxglove.CompressedImage`, `foxglove.PoseInFrame`,
 //! `foxglove.FrameTransform`, JSON with a JSON schema for the rest);
 //! [`writer`] writes them as chunked, compressed MCAP to any `Write + Seek`;
-//! [`reader`] reads a recording back into the pipeline's payload types,
-//! naming the file and the byte offset of whatever is corrupt, truncated,
-//! unknown or of the wrong size; [`replay`] is the feeder's policy (what
+//! [`reader`] decodes a recording's bytes back into the pipeline's payload
+//! types (sans-io), naming the file and the byte offset of whatever is
+//! corrupt, truncated, unknown or of the wrong size; [`replay`] is the feeder's policy (what
 //! `--replace` publishes, the `--rate K` schedule, the `--step` handshake
 //! with vision and the explorer).
 //!
-//! Two shell modules, used only by the binaries: [`taps`] subscribes to
-//! every topic and hands over what arrived as records; [`map_file`] watches
-//! the explorer's `map.json`.
+//! Three shell modules, used only by the binaries (and the tests):
+//! [`taps`] subscribes to every topic and hands over what arrived as
+//! records; [`map_file`] watches the explorer's `map.json`; [`recording`]
+//! opens a recording and feeds its bytes to the reader.
 //!
 //! Three binaries wire them: `vtm-record` (subscribes to every topic, writes
 //! the file), `vtm-replay` (the recorded-data feeder that stands in for
@@ -25,6 +26,7 @@
 pub mod channels;
 pub mod map_file;
 pub mod reader;
+pub mod recording;
 pub mod replay;
 pub mod steering_compat;
 pub mod taps;

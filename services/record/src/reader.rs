@@ -1,18 +1,18 @@
-//! Reading a recording back into the pipeline's payload types, streaming
-//! (a recording of raw frames is gigabytes; only one chunk is held).
+//! Reading a recording back into the pipeline's payload types, pure: a
+//! [`Decoder`] takes the file's bytes as they come and gives back messages
+//! (sans-io; the shell module [`crate::recording`] opens the file and feeds
+//! it). It holds at most one record (a chunk of a recording of raw frames,
+//! never the whole file: [`RECORD_LIMIT`]) and never panics on any bytes.
 //!
 //! Every problem names the file and a byte offset: the bytes of the file
-//! read when it was found (a message sits in the chunk ending there). A
+//! fed when it was found (a message sits in the chunk ending there). A
 //! corrupt or truncated file ends the stream with [`ReadError::Corrupt`]
 //! after every message before the damage (a SIGKILLed recorder's file is
 //! readable up to its last finished chunk); a message on an unknown channel
 //! or of the wrong size is reported and skipped; frames of another size
 //! than the pipeline's are refused by name ([`ReadError::FrameSize`]).
 
-use std::cell::Cell;
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 
 use foxglove::schemas::{CompressedImage, RawImage};
 use foxglove::Decode;
@@ -78,14 +78,6 @@ impl ReadError {
     pub fn is_fatal(&self) -> bool {
         !matches!(self, ReadError::BadMessage { .. })
     }
-}
-
-/// A recording that cannot be opened.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot open the recording {}: {source}; check the path (vtm-record writes it)", path.display())]
-pub struct OpenError {
-    pub path: PathBuf,
-    pub source: std::io::Error,
 }
 
 /// Why one message cannot be used.
@@ -184,54 +176,38 @@ fn decode_frame(
 /// recorder's chunks (4 MiB by default), far below a machine's memory.
 pub const RECORD_LIMIT: usize = 256 << 20;
 
-/// Counts the bytes read through it.
-struct Counting<R> {
-    inner: R,
-    read: Rc<Cell<u64>>,
+/// What a [`Decoder`] has next.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// It needs more of the file: [`Decoder::feed`] up to this many bytes
+    /// (exactly what the next record still lacks), or an empty slice at the
+    /// end of the file.
+    NeedBytes(usize),
+    /// A message.
+    Item(Item),
+    /// A problem: a skipped message (decoding goes on), or a fatal one
+    /// ([`ReadError::is_fatal`]; [`Step::End`] follows).
+    Error(ReadError),
+    /// Nothing more: the file ended, or a fatal error was given.
+    End,
 }
 
-impl<R: Read> Read for Counting<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        self.read.set(self.read.get() + n as u64);
-        Ok(n)
-    }
-}
-
-/// A recording read as a stream of [`Item`]s and [`ReadError`]s. It ends
-/// after the last message, or after the first fatal error.
-pub struct Recording<R: Read> {
+/// A recording decoded from its bytes (sans-io: bytes in, [`Step`]s out).
+pub struct Decoder {
     file: PathBuf,
-    inner: mcap::io::MessageReader<Counting<R>>,
-    read: Rc<Cell<u64>>,
+    inner: mcap::sans_io::MessageReader,
+    /// Bytes the last [`Step::NeedBytes`] asked for and not yet fed.
+    wanted: Option<usize>,
+    fed: u64,
     done: bool,
 }
 
-impl Recording<std::io::BufReader<std::fs::File>> {
-    /// Opens the recording at `path`. The error names the file.
-    pub fn open(path: &Path) -> Result<Self, OpenError> {
-        let f = std::fs::File::open(path).map_err(|source| OpenError {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Ok(Recording::new(
-            path,
-            std::io::BufReader::with_capacity(1 << 20, f),
-        ))
-    }
-}
-
-impl<R: Read> Recording<R> {
-    /// A recording read from `source`, named `file` in errors.
-    pub fn new(file: &Path, source: R) -> Self {
-        let read = Rc::new(Cell::new(0));
-        Recording {
+impl Decoder {
+    /// A decoder of the recording named `file` in errors.
+    pub fn new(file: &Path) -> Self {
+        Decoder {
             file: file.to_path_buf(),
-            inner: mcap::io::MessageReader::new_with_options(
-                Counting {
-                    inner: source,
-                    read: read.clone(),
-                },
+            inner: mcap::sans_io::MessageReader::new_with_options(
                 // A damaged chunk yields nothing (its CRC is checked first),
                 // and a damaged length cannot make the reader allocate more
                 // than a chunk may hold.
@@ -239,254 +215,105 @@ impl<R: Read> Recording<R> {
                     .with_prevalidate_chunk_crcs(true)
                     .with_record_length_limit(RECORD_LIMIT),
             ),
-            read,
+            wanted: None,
+            fed: 0,
             done: false,
         }
     }
 
-    /// Bytes of the file read so far.
+    /// Bytes of the file fed so far.
     pub fn offset(&self) -> u64 {
-        self.read.get()
+        self.fed
     }
-}
 
-impl<R: Read> Iterator for Recording<R> {
-    type Item = Result<Item, ReadError>;
+    /// The file's name, as errors give it.
+    pub fn file(&self) -> &Path {
+        &self.file
+    }
 
-    fn next(&mut self) -> Option<Self::Item> {
+    /// Ends decoding: every step from now on is [`Step::End`] (the caller
+    /// cannot go on feeding, e.g. the file cannot be read).
+    pub fn stop(&mut self) {
+        self.done = true;
+    }
+
+    /// Offers the next bytes of the file, an empty slice at its end. Takes
+    /// at most what the last [`Step::NeedBytes`] asked for (nothing when it
+    /// asked for none) and returns how many it took.
+    pub fn feed(&mut self, bytes: &[u8]) -> usize {
+        let Some(wanted) = self.wanted.take() else {
+            return 0;
+        };
+        let n = wanted.min(bytes.len());
+        self.inner.insert(n).copy_from_slice(&bytes[..n]);
+        self.inner.notify_read(n);
+        self.fed += n as u64;
+        n
+    }
+
+    /// The next step: more bytes needed, a message, a problem or the end.
+    pub fn step(&mut self) -> Step {
         loop {
             if self.done {
-                return None;
+                return Step::End;
             }
-            let m = match self.inner.next() {
+            if let Some(n) = self.wanted {
+                return Step::NeedBytes(n);
+            }
+            let m = match self.inner.next_event() {
                 None => {
                     self.done = true;
-                    return None;
+                    return Step::End;
                 }
-                Some(Err(e)) => {
-                    self.done = true;
-                    return Some(Err(ReadError::Corrupt {
-                        file: self.file.clone(),
-                        offset: self.offset(),
-                        what: e.to_string(),
-                    }));
+                Some(Err(e)) => return self.fatal(|file, offset| ReadError::Corrupt {
+                    file,
+                    offset,
+                    what: e.to_string(),
+                }),
+                Some(Ok(mcap::sans_io::MessageReadEvent::ReadRequest(n))) => {
+                    self.wanted = Some(n);
+                    continue;
                 }
-                Some(Ok(m)) => m,
+                Some(Ok(mcap::sans_io::MessageReadEvent::Message(m))) => m,
             };
-            let schema = m
-                .channel
-                .schema
-                .as_ref()
-                .map(|s| s.name.as_str())
-                .unwrap_or("");
-            match decode(&m.channel.topic, schema, m.sequence, &m.data) {
-                Ok(Some(msg)) => {
-                    return Some(Ok(Item {
-                        log_time_ns: m.log_time,
-                        msg,
-                    }))
-                }
-                Ok(None) => continue,
-                Err(DecodeError::FrameSize(width, height)) => {
-                    self.done = true;
-                    return Some(Err(ReadError::FrameSize {
-                        file: self.file.clone(),
-                        offset: self.offset(),
-                        width,
-                        height,
-                    }));
-                }
-                Err(DecodeError::Unknown(what)) => {
-                    return Some(Err(ReadError::BadMessage {
-                        file: self.file.clone(),
-                        offset: self.offset(),
-                        topic: m.channel.topic.clone(),
-                        what,
-                    }))
-                }
+            if let Some(step) = self.message(&m) {
+                return step;
             }
         }
+    }
+
+    /// Ends decoding with the error `make(file, offset)` gives.
+    fn fatal(&mut self, make: impl FnOnce(PathBuf, u64) -> ReadError) -> Step {
+        self.done = true;
+        Step::Error(make(self.file.clone(), self.fed))
+    }
+
+    /// The step of message `m`; `None` for a channel of no use here.
+    fn message(&mut self, m: &mcap::Message<'static>) -> Option<Step> {
+        let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
+        Some(match decode(&m.channel.topic, schema, m.sequence, &m.data) {
+            Ok(Some(msg)) => Step::Item(Item {
+                log_time_ns: m.log_time,
+                msg,
+            }),
+            Ok(None) => return None,
+            Err(DecodeError::FrameSize(width, height)) => {
+                self.fatal(|file, offset| ReadError::FrameSize {
+                    file,
+                    offset,
+                    width,
+                    height,
+                })
+            }
+            Err(DecodeError::Unknown(what)) => Step::Error(ReadError::BadMessage {
+                file: self.file.clone(),
+                offset: self.fed,
+                topic: m.channel.topic.clone(),
+                what,
+            }),
+        })
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::channels::{self, ImageMode, Record};
-    use crate::writer::{McapSink, SinkOptions};
-    use std::io::Cursor;
-
-    /// A frame of noise (xorshift, seeded by `seq`): chunks do not compress,
-    /// so the file is mostly chunks and a cut lands inside one.
-    fn frame(seq: u64, t: u64) -> (FrameHeader, Vec<u8>) {
-        let mut x = seq.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let px = (0..FRAME_BYTES)
-            .map(|_| {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                x as u8
-            })
-            .collect();
-        (FrameHeader::rgb8(seq, t, source_kind::SIM), px)
-    }
-
-    /// A recording of `n` frames, each with an odometry message before it,
-    /// in chunks of about one frame.
-    fn recording(n: u64, image: ImageMode) -> Vec<u8> {
-        let opts = SinkOptions {
-            image,
-            chunk_bytes: 1 << 20,
-            ..Default::default()
-        };
-        let mut sink = McapSink::new(Cursor::new(Vec::new()), opts).unwrap();
-        for i in 0..n {
-            let o = Odometry {
-                seq: i,
-                time_ns: i * 66_000_000,
-                x_m: i as f64 * 0.1,
-                ..Default::default()
-            };
-            for r in channels::odometry_records(&o, i * 66_000_000 + 5) {
-                sink.write(&r).unwrap();
-            }
-            let (h, px) = frame(i, i * 66_000_000 + 1);
-            sink.write(&channels::frame_record(&h, &px, i * 66_000_000 + 9, image).unwrap())
-                .unwrap();
-        }
-        sink.finish().unwrap().into_inner()
-    }
-
-    fn read_all(bytes: &[u8]) -> (Vec<Item>, Vec<ReadError>) {
-        let (mut items, mut errs) = (vec![], vec![]);
-        for r in Recording::new(Path::new("rec.mcap"), bytes) {
-            match r {
-                Ok(i) => items.push(i),
-                Err(e) => errs.push(e),
-            }
-        }
-        (items, errs)
-    }
-
-    #[test]
-    fn round_trip_gives_back_the_payloads() {
-        let bytes = recording(5, ImageMode::Raw);
-        let (items, errs) = read_all(&bytes);
-        assert!(errs.is_empty(), "{errs:?}");
-        assert_eq!(items.len(), 10);
-        let Replayed::Frame(h, px) = &items[3].msg else {
-            panic!("{:?}", items[3].msg)
-        };
-        assert_eq!(
-            (h.seq, h.capture_time_ns, h.source_kind),
-            (1, 66_000_001, source_kind::REPLAY)
-        );
-        assert_eq!(px, &frame(1, 0).1);
-        assert_eq!(items[3].log_time_ns, 66_000_009);
-        let Replayed::Odometry(o) = &items[2].msg else {
-            panic!()
-        };
-        assert_eq!(o.x_m, 0.1);
-    }
-
-    #[test]
-    fn jpeg_frames_come_back_at_the_frame_size() {
-        let bytes = recording(2, ImageMode::Jpeg { quality: 90 });
-        let (items, errs) = read_all(&bytes);
-        assert!(errs.is_empty(), "{errs:?}");
-        let Replayed::Frame(h, px) = &items[1].msg else {
-            panic!()
-        };
-        assert_eq!(px.len(), FRAME_BYTES);
-        assert_eq!(h.capture_time_ns, 1);
-    }
-
-    #[test]
-    fn a_truncated_file_names_file_and_offset_and_keeps_what_is_readable() {
-        let bytes = recording(8, ImageMode::Raw);
-        let cut = &bytes[..bytes.len() * 6 / 10];
-        let (items, errs) = read_all(cut);
-        assert_eq!(errs.len(), 1, "{errs:?}");
-        let msg = errs[0].to_string();
-        assert!(
-            msg.starts_with("rec.mcap: corrupt or truncated MCAP at byte "),
-            "{msg}"
-        );
-        let ReadError::Corrupt { offset, .. } = &errs[0] else {
-            panic!()
-        };
-        assert!(*offset <= cut.len() as u64);
-        // Whole chunks before the cut are all there.
-        assert!(items.len() >= 6, "{} items", items.len());
-        assert!(items.len() < 16);
-    }
-
-    #[test]
-    fn corrupt_bytes_are_an_error_not_a_crash() {
-        let mut bytes = recording(4, ImageMode::Raw);
-        let mid = bytes.len() / 2;
-        for b in &mut bytes[mid..mid + 64] {
-            *b ^= 0x5a;
-        }
-        let (_, errs) = read_all(&bytes);
-        assert!(errs.iter().any(|e| e.is_fatal()), "{errs:?}");
-        let (_, errs) = read_all(b"not an mcap file at all");
-        assert!(errs[0].to_string().contains("rec.mcap"), "{errs:?}");
-    }
-
-    #[test]
-    fn another_frame_size_is_refused_by_name() {
-        let img = RawImage {
-            timestamp: Some(channels::timestamp(5)),
-            frame_id: "camera".into(),
-            width: 320,
-            height: 240,
-            encoding: "rgb8".into(),
-            step: 960,
-            data: vec![0u8; 320 * 240 * 3].into(),
-        };
-        let mut data = Vec::new();
-        foxglove::Encode::encode(&img, &mut data).unwrap();
-        let mut sink = McapSink::new(Cursor::new(Vec::new()), SinkOptions::default()).unwrap();
-        sink.write(&Record {
-            chan: Chan::Frame,
-            sequence: 1,
-            log_time_ns: 5,
-            publish_time_ns: 5,
-            data,
-        })
-        .unwrap();
-        let bytes = sink.finish().unwrap().into_inner();
-        let (items, errs) = read_all(&bytes);
-        assert!(items.is_empty());
-        let msg = errs[0].to_string();
-        assert!(msg.contains("320x240") && msg.contains("640x480"), "{msg}");
-    }
-
-    #[test]
-    fn unknown_channels_and_wrong_sizes_are_skipped_with_an_error() {
-        assert!(matches!(
-            decode("lidar/scan", "x", 1, b"{}"),
-            Err(DecodeError::Unknown(e)) if e.contains("unknown channel")
-        ));
-        assert!(matches!(
-            decode("base/odometry", "vtm.Odometry.v1", 1, b"{\"seq\":1}"),
-            Err(DecodeError::Unknown(_))
-        ));
-        let img = RawImage {
-            width: 640,
-            height: 480,
-            encoding: "rgb8".into(),
-            step: 1920,
-            data: vec![0u8; 100].into(),
-            ..Default::default()
-        };
-        let mut data = Vec::new();
-        foxglove::Encode::encode(&img, &mut data).unwrap();
-        let e = decode("camera/frame", "foxglove.RawImage", 1, &data).unwrap_err();
-        assert!(
-            matches!(&e, DecodeError::Unknown(m) if m.contains("100 bytes")),
-            "{e:?}"
-        );
-    }
-}
+mod tests;

@@ -17,7 +17,8 @@ use anyhow::{bail, Result};
 use clap::Parser;
 use tracing::{error, info, warn};
 
-use vtm_record::reader::{ReadError, Recording, Replayed};
+use vtm_record::reader::{ReadError, Replayed};
+use vtm_record::recording::Recording;
 use vtm_record::replay::{Pace, Replace, Schedule, StepGate, Waiting};
 use vtm_shared::clock::LaunchClock;
 use vtm_shared::payloads::{
