@@ -265,11 +265,13 @@ impl Decoder {
                     self.done = true;
                     return Step::End;
                 }
-                Some(Err(e)) => return self.fatal(|file, offset| ReadError::Corrupt {
-                    file,
-                    offset,
-                    what: e.to_string(),
-                }),
+                Some(Err(e)) => {
+                    return self.fatal(|file, offset| ReadError::Corrupt {
+                        file,
+                        offset,
+                        what: e.to_string(),
+                    })
+                }
                 Some(Ok(mcap::sans_io::MessageReadEvent::ReadRequest(n))) => {
                     self.wanted = Some(n);
                     continue;
@@ -291,27 +293,29 @@ impl Decoder {
     /// The step of message `m`; `None` for a channel of no use here.
     fn message(&mut self, m: &mcap::Message<'static>) -> Option<Step> {
         let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
-        Some(match decode(&m.channel.topic, schema, m.sequence, &m.data) {
-            Ok(Some(msg)) => Step::Item(Item {
-                log_time_ns: m.log_time,
-                msg,
-            }),
-            Ok(None) => return None,
-            Err(DecodeError::FrameSize(width, height)) => {
-                self.fatal(|file, offset| ReadError::FrameSize {
-                    file,
-                    offset,
-                    width,
-                    height,
-                })
-            }
-            Err(DecodeError::Unknown(what)) => Step::Error(ReadError::BadMessage {
-                file: self.file.clone(),
-                offset: self.fed,
-                topic: m.channel.topic.clone(),
-                what,
-            }),
-        })
+        Some(
+            match decode(&m.channel.topic, schema, m.sequence, &m.data) {
+                Ok(Some(msg)) => Step::Item(Item {
+                    log_time_ns: m.log_time,
+                    msg,
+                }),
+                Ok(None) => return None,
+                Err(DecodeError::FrameSize(width, height)) => {
+                    self.fatal(|file, offset| ReadError::FrameSize {
+                        file,
+                        offset,
+                        width,
+                        height,
+                    })
+                }
+                Err(DecodeError::Unknown(what)) => Step::Error(ReadError::BadMessage {
+                    file: self.file.clone(),
+                    offset: self.fed,
+                    topic: m.channel.topic.clone(),
+                    what,
+                }),
+            },
+        )
     }
 }
 

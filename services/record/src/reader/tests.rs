@@ -208,8 +208,14 @@ fn unknown_channels_and_wrong_sizes_are_skipped_with_an_error() {
 #[test]
 fn the_golden_recordings_read_as_written() {
     for (name, bytes) in [
-        ("zstd", &include_bytes!("../../tests/golden/recording-zstd.mcap")[..]),
-        ("lz4", &include_bytes!("../../tests/golden/recording-lz4.mcap")[..]),
+        (
+            "zstd",
+            &include_bytes!("../../tests/golden/recording-zstd.mcap")[..],
+        ),
+        (
+            "lz4",
+            &include_bytes!("../../tests/golden/recording-lz4.mcap")[..],
+        ),
     ] {
         for piece in [1, 7, 4096, usize::MAX] {
             let (items, errs) = read_pieces(bytes, piece);
@@ -295,7 +301,11 @@ fn a_golden_recording_cut_anywhere_gives_a_prefix() {
         assert_eq!(items[..], whole[..items.len()], "cut at {cut}");
         let fatal: Vec<_> = errs.iter().filter(|e| e.is_fatal()).collect();
         assert_eq!(fatal.len(), 1, "cut at {cut}: {errs:?}");
-        assert!(fatal[0].to_string().starts_with("rec.mcap: "), "{}", fatal[0]);
+        assert!(
+            fatal[0].to_string().starts_with("rec.mcap: "),
+            "{}",
+            fatal[0]
+        );
     }
 }
 
