@@ -40,7 +40,7 @@
 //!                              # restart by the policy above (default 0: off).
 //!                              # The service gets NOTIFY_SOCKET and WATCHDOG_USEC
 //!                              # and sends READY=1 / WATCHDOG=1 (sd_notify, see
-//!                              # vtm_shared::runtime::heartbeat); until its first
+//!                              # vtm_runtime::runtime::heartbeat); until its first
 //!                              # heartbeat it has policy::WATCHDOG_START (30 s)
 //! only_if = "${record}"       # start this service only when the value is not empty
 //! optional = false             # true: its failure is logged and the run goes on
@@ -54,7 +54,7 @@
 //! Built-in variables: `ns`, `run_dir`, `time_scale`, `time_limit_s`,
 //! `launch_dir` (the directory holding the launch file), `state_dir` (state
 //! that outlives a reboot: `$STATE_DIRECTORY`, `$XDG_STATE_HOME/vtm` or
-//! `~/.local/state/vtm`; see `vtm_shared::files::default_state_dir`).
+//! `~/.local/state/vtm`; see `vtm_runtime::files::default_state_dir`).
 //! The supervisor creates the run directory private (0700, owner checked).
 
 use std::collections::BTreeMap;
@@ -63,7 +63,7 @@ use std::time::Duration;
 
 use serde::Deserialize;
 use toml::Spanned;
-use vtm_shared::config::line_of;
+use vtm_runtime::config::line_of;
 
 use crate::error::{LaunchError, LaunchErrorKind, LaunchErrors};
 use crate::policy::{RestartMode, RestartPolicy};
@@ -364,7 +364,9 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
         .insert("launch_dir".into(), launch_dir(path).display().to_string());
     cx.vars.insert(
         "state_dir".into(),
-        vtm_shared::files::default_state_dir().display().to_string(),
+        vtm_runtime::files::default_state_dir()
+            .display()
+            .to_string(),
     );
     cx.user_vars(&raw, overrides);
 
@@ -376,7 +378,7 @@ pub fn parse(path: &Path, text: &str, overrides: &Overrides) -> Result<LaunchFil
     let run_dir = match (&overrides.run_dir, &raw.run_dir) {
         (Some(d), _) => d.clone(),
         (None, Some(d)) => PathBuf::from(cx.subst(d)),
-        (None, None) => vtm_shared::files::default_run_dir(&namespace),
+        (None, None) => vtm_runtime::files::default_run_dir(&namespace),
     };
     cx.vars
         .insert("run_dir".into(), run_dir.display().to_string());
@@ -500,7 +502,7 @@ impl Ctx<'_> {
     fn time_scale(&mut self, raw: &RawFile, overrides: &Overrides) -> f64 {
         let (time_scale, ts_line) =
             self.setting(overrides.time_scale, &raw.time_scale, "time_scale", 1.0);
-        if let Err(e) = vtm_shared::clock::LaunchClock::new(time_scale, 0) {
+        if let Err(e) = vtm_runtime::clock::LaunchClock::new(time_scale, 0) {
             self.err(
                 LaunchErrorKind::Value,
                 ts_line,

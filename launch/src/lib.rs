@@ -16,7 +16,7 @@
 //! - [`status`]: the status file `$VTM_RUN_DIR/launch-status.json`.
 //!
 //! The launcher itself reads and writes no topic; it only lists and cleans up
-//! iceoryx2 nodes (`vtm_shared::runtime::cleanup_dead_nodes`).
+//! iceoryx2 nodes (`vtm_runtime::runtime::cleanup_dead_nodes`).
 
 pub mod chaos;
 pub mod check;

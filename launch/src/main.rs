@@ -85,7 +85,7 @@ fn print_status(cli: &Cli) -> ExitCode {
     let run_dir = cli
         .run_dir
         .clone()
-        .unwrap_or_else(|| vtm_shared::files::default_run_dir(&ns));
+        .unwrap_or_else(|| vtm_runtime::files::default_run_dir(&ns));
     let path = vtm_launch::status::status_path(&run_dir);
     let st = match vtm_launch::status::read_status(&path) {
         Ok(s) => s,
@@ -121,7 +121,7 @@ fn print_status(cli: &Cli) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    vtm_shared::runtime::init_logging();
+    vtm_runtime::runtime::init_logging();
     if cli.cleanup {
         return cleanup();
     }
@@ -139,7 +139,7 @@ fn main() -> ExitCode {
 
 /// `--cleanup`: removes dead nodes' iceoryx2 resources and reports.
 fn cleanup() -> ExitCode {
-    match vtm_shared::runtime::cleanup_dead_nodes() {
+    match vtm_runtime::runtime::cleanup_dead_nodes() {
         Ok(r) => {
             println!(
                 "iceoryx2 cleanup: {} alive nodes, {} dead nodes removed, {} could not be removed, {} inaccessible",

@@ -48,7 +48,7 @@ pub fn status_path(run_dir: &Path) -> PathBuf {
 /// Writes `status` to `path` atomically.
 pub fn write_status(path: &Path, status: &LaunchStatus) -> std::io::Result<()> {
     let text = serde_json::to_string_pretty(status).map_err(std::io::Error::other)?;
-    vtm_shared::files::write_atomic(path, (text + "\n").as_bytes()).map_err(std::io::Error::other)
+    vtm_runtime::files::write_atomic(path, (text + "\n").as_bytes()).map_err(std::io::Error::other)
 }
 
 /// Reads a status file.

@@ -103,7 +103,7 @@ mod file {
             let f = crate::file::load(&path, &ov).unwrap_or_else(|e| panic!("{e}"));
             let r = check(&f).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(f.namespace, "nsx");
-            let rd = vtm_shared::files::default_run_dir("nsx");
+            let rd = vtm_runtime::files::default_run_dir("nsx");
             assert_eq!(f.run_dir, rd);
             if name == "sim.toml" {
                 assert_eq!(r.ports.len(), 5);
@@ -122,7 +122,7 @@ mod file {
                 // The robot's map outlives a reboot and is never a simulation's:
                 // it lives in the state directory under its own run tag.
                 let ex = f.services.iter().find(|s| s.name == "explorer").unwrap();
-                let state = vtm_shared::files::default_state_dir().join("explorer-state.json");
+                let state = vtm_runtime::files::default_state_dir().join("explorer-state.json");
                 let at = ex.args.iter().position(|a| a == "--state").unwrap();
                 assert_eq!(ex.args[at + 1], state.display().to_string());
                 assert!(!state.starts_with(&rd));
@@ -150,7 +150,7 @@ args = ["${ns}", "${time_scale}", "${run_dir}", "$HOME"]
         assert_eq!(f.namespace, "a1");
         assert_eq!(f.time_scale, 2.5);
         assert_eq!(f.time_limit, Some(Duration::from_secs(30)));
-        let rd = vtm_shared::files::default_run_dir("a1")
+        let rd = vtm_runtime::files::default_run_dir("a1")
             .display()
             .to_string();
         assert_eq!(f.services[0].args, ["a1", "2.5", rd.as_str(), "$HOME"]);

@@ -38,7 +38,7 @@ pub mod source_kind {
 #[repr(C)]
 pub struct FrameHeader {
     pub seq: u64,
-    /// Capture time on the launch clock (see [`crate::clock`]).
+    /// Capture time on the launch clock (see `vtm_runtime::clock`).
     pub capture_time_ns: u64,
     pub width_px: u32,
     pub height_px: u32,

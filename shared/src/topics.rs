@@ -1,7 +1,7 @@
 //! Every topic of the pipeline: its name, payload type and QoS, in one place.
 //!
 //! Services never spell a service name or a QoS value: they open ports through
-//! [`crate::ports`] with one of the [`Topic`] constants below. QoS is fixed by
+//! `vtm_runtime::ports` with one of the [`Topic`] constants below. QoS is fixed by
 //! whichever process creates a service first, so creators and openers must
 //! agree; defining it here makes them agree.
 //!

@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use vtm_runtime::ports::{Publisher, Subscriber};
+use vtm_runtime::runtime::create_node;
 use vtm_shared::payloads::{crossing_flags, decision_kind, CrossingDescription, ExitDecision};
-use vtm_shared::ports::{Publisher, Subscriber};
-use vtm_shared::runtime::create_node;
 use vtm_shared::topics::{CROSSING, DECISION};
 use vtm_world::geometry::azimuth_diff_deg;
 use vtm_world::map::TopoMap;

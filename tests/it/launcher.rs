@@ -362,12 +362,14 @@ fn launcher_restarts_killed_services_without_leaks() {
     });
     let nodes = nodes_of(&ns, &mut ids);
     assert!(settled.is_some(), "nodes after 50 cycles: {nodes:?}");
-    vtm_shared::runtime::init_logging();
+    vtm_runtime::runtime::init_logging();
     // iceoryx2's own view agrees (other users' dead nodes may pass by; ours are gone).
     let (alive, dead) = wait_for(Duration::from_secs(5), || {
-        vtm_shared::runtime::count_nodes().ok().filter(|c| c.1 == 0)
+        vtm_runtime::runtime::count_nodes()
+            .ok()
+            .filter(|c| c.1 == 0)
     })
-    .unwrap_or_else(|| vtm_shared::runtime::count_nodes().unwrap());
+    .unwrap_or_else(|| vtm_runtime::runtime::count_nodes().unwrap());
     assert!(alive >= 3);
     if dead > 0 {
         // Not ours: ours were checked above against /proc.
@@ -718,7 +720,7 @@ subscribes = []
         flag = flag.display()
     );
     std::fs::write(&file, text).unwrap();
-    let before = vtm_shared::clock::monotonic_ns();
+    let before = vtm_runtime::clock::monotonic_ns();
     let mut l = Launcher::start(&file, &ns, &run_dir, &[]);
     let log_path = l.log.clone();
     let log = || std::fs::read_to_string(&log_path).unwrap_or_default();
@@ -735,7 +737,7 @@ subscribes = []
     assert!(!log().contains("[late] late up"));
     std::fs::write(&flag, "").unwrap();
     let code = l.wait_exit(Duration::from_secs(10));
-    let after = vtm_shared::clock::monotonic_ns();
+    let after = vtm_runtime::clock::monotonic_ns();
     let log = log();
     assert_eq!(code, Some(0), "{log}");
     assert!(log.contains("[late] late up"), "{log}");

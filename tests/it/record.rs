@@ -400,8 +400,8 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
         let (ns, stop) = (ns.clone(), stop.clone());
         std::thread::spawn(move || {
             use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
-            let node = vtm_shared::runtime::create_node("view-test").unwrap();
-            let p = vtm_shared::ports::FramePublisher::new_in(
+            let node = vtm_runtime::runtime::create_node("view-test").unwrap();
+            let p = vtm_runtime::ports::FramePublisher::new_in(
                 &node,
                 &vtm_shared::topics::CAMERA_FRAME,
                 &ns,
@@ -412,7 +412,7 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
             while !stop.load(std::sync::atomic::Ordering::SeqCst) {
                 seq += 1;
                 let h = FrameHeader::rgb8(seq, seq * 66_000_000, source_kind::SIM);
-                p.publish_filled(h, vtm_shared::ports::CopyFrame(&px))
+                p.publish_filled(h, vtm_runtime::ports::CopyFrame(&px))
                     .unwrap()
                     .unwrap();
                 std::thread::sleep(Duration::from_millis(66));

@@ -7,12 +7,13 @@
 use crate::common::{bin, root, scratch, unique_ns, wait_for};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+use vtm_runtime::ports::{FramePublisher, Publisher, Subscriber};
+use vtm_runtime::runtime;
 use vtm_shared::payloads::{
     behaviour, compass_flags, decision_kind, source_kind, CompassHeading, CrossingDescription,
     ExitDecision, FrameHeader, Odometry, Steering,
 };
-use vtm_shared::ports::{FramePublisher, Publisher, Subscriber};
-use vtm_shared::{runtime, topics};
+use vtm_shared::topics;
 use vtm_world::geometry::{azimuth_diff_deg, wrap_pi};
 use vtm_world::{CameraModel, Pose2, World};
 
@@ -41,7 +42,7 @@ impl Rig {
         self.seq += 1;
         // Vision times itself by the capture time (and the compass by its
         // own stamp): both on its launch clock, here real time.
-        let now = vtm_shared::clock::monotonic_ns();
+        let now = vtm_runtime::clock::monotonic_ns();
         let header = FrameHeader::rgb8(self.seq, now, source_kind::SIM);
         let frame = vtm_camera::RenderedFrame {
             renderer: &self.renderer,

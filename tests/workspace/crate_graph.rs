@@ -203,3 +203,25 @@ fn the_check_sees_a_lab_binary() {
     assert_eq!(package_of_binary(&meta, "vtm-probe"), "vtm-lab");
     assert_eq!(package_of_binary(&meta, "vtm-heartbeat"), "vtm-tests");
 }
+
+/// The message contract (`vtm-shared`) holds no process runtime: the
+/// runtime (`vtm-runtime`: ports, signals, sd_notify, files) depends on it,
+/// never the other way.
+#[test]
+fn the_contract_holds_no_runtime() {
+    let meta = metadata();
+    let contract = normal_closure(&meta, "vtm-shared");
+    for runtime in [
+        "vtm-runtime",
+        "ctrlc",
+        "sd-notify",
+        "tempfile",
+        "tracing-subscriber",
+    ] {
+        assert!(
+            !contract.contains(runtime),
+            "vtm-shared depends on {runtime}: {contract:?}"
+        );
+    }
+    assert!(normal_closure(&meta, "vtm-runtime").contains("vtm-shared"));
+}

@@ -155,7 +155,10 @@ fn blank_literals(text: &str) -> Vec<u8> {
     while i < b.len() {
         let rest = &b[i..];
         if rest.starts_with(b"//") {
-            let end = rest.iter().position(|&c| c == b'\n').map_or(b.len(), |n| i + n);
+            let end = rest
+                .iter()
+                .position(|&c| c == b'\n')
+                .map_or(b.len(), |n| i + n);
             blank(&mut out, i, end);
             i = end;
         } else if rest.starts_with(b"/*") {
@@ -189,7 +192,10 @@ fn blank_literals(text: &str) -> Vec<u8> {
         } else if b[i] == b'\'' {
             // A char literal ('x', '\n', '\u{..}'), not a lifetime ('a).
             let end = if rest.get(1) == Some(&b'\\') {
-                rest.iter().skip(2).position(|&c| c == b'\'').map(|n| i + n + 3)
+                rest.iter()
+                    .skip(2)
+                    .position(|&c| c == b'\'')
+                    .map(|n| i + n + 3)
             } else if rest.get(2) == Some(&b'\'') {
                 Some(i + 3)
             } else {
@@ -313,7 +319,12 @@ fn functions(text: &str) -> Vec<FnItem> {
             i += 1;
             continue;
         }
-        let name_start = i + 2 + b[i + 2..].iter().take_while(|c| c.is_ascii_whitespace()).count();
+        let name_start = i
+            + 2
+            + b[i + 2..]
+                .iter()
+                .take_while(|c| c.is_ascii_whitespace())
+                .count();
         let name_len = b[name_start..]
             .iter()
             .take_while(|c| c.is_ascii_alphanumeric() || **c == b'_')
@@ -366,8 +377,14 @@ fn offences() -> Vec<(String, String)> {
         let rel = f.strip_prefix(root()).unwrap().display().to_string();
         let text = std::fs::read_to_string(f).unwrap();
         let lines = text.lines().count();
-        let strict = STRICT_DIRS.iter().any(|d| rel.starts_with(&format!("{d}/")));
-        let limit = if strict { STRICT_FILE_LIMIT } else { FILE_LIMIT };
+        let strict = STRICT_DIRS
+            .iter()
+            .any(|d| rel.starts_with(&format!("{d}/")));
+        let limit = if strict {
+            STRICT_FILE_LIMIT
+        } else {
+            FILE_LIMIT
+        };
         if lines > limit {
             out.push((
                 rel.clone(),
@@ -462,5 +479,5 @@ fn test_files_are_told_from_sources() {
     assert!(!test("tests/lab/src/stepped.rs"));
     assert!(!test("tests/lab/examples/compare.rs"));
     assert!(!test("services/vision/src/main.rs"));
-    assert!(!test("shared/src/ports.rs"));
+    assert!(!test("shared/runtime/src/ports.rs"));
 }

@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use vtm_shared::clock::monotonic_ns;
+use vtm_runtime::clock::monotonic_ns;
 
 use super::{describe, notice, Supervisor};
 use crate::chaos::{Candidate, ChaosConfig, FaultKind, FaultRecord, Verdict};

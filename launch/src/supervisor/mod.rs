@@ -41,8 +41,8 @@ use std::sync::atomic::Ordering;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use vtm_shared::clock::monotonic_ns;
-use vtm_shared::runtime;
+use vtm_runtime::clock::monotonic_ns;
+use vtm_runtime::runtime;
 
 use crate::error::{LaunchError, LaunchErrorKind};
 use crate::file::LaunchFile;
@@ -127,7 +127,7 @@ impl Supervisor {
                 "check permissions of the run directory",
             )
         };
-        vtm_shared::files::private_dir(&file.run_dir).map_err(|e| {
+        vtm_runtime::files::private_dir(&file.run_dir).map_err(|e| {
             LaunchError::new(
                 LaunchErrorKind::Io,
                 &file.path,

@@ -215,7 +215,7 @@ impl LinkSource {
             LinkSource::Spec(s) => Ok(s.clone()),
             LinkSource::File(f) => {
                 // Never through a symlink: the file names the device we open.
-                let bytes = vtm_shared::files::read_state(f)
+                let bytes = vtm_runtime::files::read_state(f)
                     .with_context(|| format!("reading link path file {}", f.display()))?
                     .with_context(|| {
                         format!("link path file {} does not exist yet", f.display())

@@ -17,10 +17,10 @@ use vtm_base::driver::{
 use vtm_base::latency::{Recorder, Sample};
 use vtm_base::link::{LinkSource, Reopening};
 use vtm_base::{ArcosClient, CompassEvent, Tcm2Client, Tcm2ClientConfig};
-use vtm_shared::clock::LaunchClock;
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::ports::{Publisher, Subscriber};
+use vtm_runtime::runtime::{self, Shutdown};
 use vtm_shared::payloads::{CompassHeading, Odometry, Steering};
-use vtm_shared::ports::{Publisher, Subscriber};
-use vtm_shared::runtime::{self, Shutdown};
 use vtm_shared::topics;
 
 #[derive(Parser, Debug)]
@@ -76,7 +76,7 @@ impl LatencyLog {
     fn write(&self) -> Result<()> {
         let s = self.rec.summary();
         let text = serde_json::to_vec_pretty(&s)?;
-        vtm_shared::files::write_atomic(&self.out, &text)
+        vtm_runtime::files::write_atomic(&self.out, &text)
             .with_context(|| format!("writing the latency summary {}", self.out.display()))?;
         info!(file = %self.out.display(), frames = s.frames, written = s.written, "latency summary written");
         Ok(())
@@ -98,7 +98,7 @@ impl SessionFile {
 
     /// The persisted number, 0 when there is none; a damaged file is reported and ignored.
     fn load(&self) -> u32 {
-        match vtm_shared::files::read_state(&self.path) {
+        match vtm_runtime::files::read_state(&self.path) {
             Ok(Some(b)) => {
                 let text = String::from_utf8_lossy(&b);
                 let n = parse_session(&text);
@@ -126,10 +126,10 @@ impl SessionFile {
         let r = self
             .path
             .parent()
-            .map(vtm_shared::files::private_dir)
+            .map(vtm_runtime::files::private_dir)
             .unwrap_or(Ok(()))
             .and_then(|_| {
-                vtm_shared::files::write_atomic(&self.path, session_text(session).as_bytes())
+                vtm_runtime::files::write_atomic(&self.path, session_text(session).as_bytes())
             });
         if let Err(e) = r {
             warn!("cannot save session {session}: {e}; a restarted vtm-base may repeat it");

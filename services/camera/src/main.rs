@@ -17,10 +17,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Parser, ValueEnum};
 use tracing::{info, warn};
 
-use vtm_shared::clock::LaunchClock;
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::ports::{FramePublisher, Subscriber};
+use vtm_runtime::runtime::{create_node, init_logging, Shutdown};
 use vtm_shared::payloads::{source_kind, FrameHeader, GroundTruthPose};
-use vtm_shared::ports::{FramePublisher, Subscriber};
-use vtm_shared::runtime::{create_node, init_logging, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, GROUND_TRUTH};
 use vtm_world::{CameraModel, Pose2, World};
 
@@ -107,7 +107,7 @@ fn run_sim(
     let mut next = Instant::now();
     let mut waiting_logged = Instant::now() - Duration::from_secs(60);
     while !shutdown.requested() {
-        vtm_shared::runtime::heartbeat();
+        vtm_runtime::runtime::heartbeat();
         next += period;
         sleep_until(next);
         if Instant::now() > next + period * 4 {
@@ -156,7 +156,7 @@ fn run_v4l(args: &Args, clock: &LaunchClock, shutdown: &Shutdown) -> Result<()> 
     let mut last_bad_log = Instant::now() - Duration::from_secs(60);
     let mut failure: Option<anyhow::Error> = None;
     cam.stream(4, Duration::from_secs(2), |frame| {
-        vtm_shared::runtime::heartbeat();
+        vtm_runtime::runtime::heartbeat();
         if shutdown.requested() {
             return ControlFlow::Break(());
         }

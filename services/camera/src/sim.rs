@@ -4,8 +4,8 @@
 use std::mem::MaybeUninit;
 
 use vtm_render::{FrameSizeError, Renderer};
+use vtm_runtime::ports::FillFrame;
 use vtm_shared::payloads::{FRAME_HEIGHT_PX, FRAME_WIDTH_PX};
-use vtm_shared::ports::FillFrame;
 use vtm_world::camera::CameraModel;
 use vtm_world::geometry::Pose2;
 
@@ -31,7 +31,7 @@ pub fn check_calibration_size(camera: &CameraModel) -> Result<(), CameraError> {
 }
 
 /// One frame of the renderer, seen from `pose`, for
-/// [`vtm_shared::ports::FramePublisher::publish_filled`].
+/// [`vtm_runtime::ports::FramePublisher::publish_filled`].
 pub struct RenderedFrame<'a> {
     pub renderer: &'a Renderer,
     pub pose: Pose2,

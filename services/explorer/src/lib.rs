@@ -10,7 +10,7 @@
 //! time comes in the observations, randomness is a seeded `ChaCha8Rng` that
 //! is part of the serialisable state. The binary wires the topics to a
 //! [`service::Service`], persists its state ([`store::save`], atomically
-//! through `vtm_shared::files::write_atomic`) after every update and writes
+//! through `vtm_runtime::files::write_atomic`) after every update and writes
 //! the outputs ([`store::write_outputs`]: [`Explorer::map`] as `vtm-map/1`,
 //! [`to_dot`], [`to_svg`], the [`Progress`] line). The explorer never sees
 //! ground truth; whether a simulated run's map is correct is decided after

@@ -24,9 +24,9 @@ use tracing::info;
 use vtm_explorer::output::Elapsed;
 use vtm_explorer::service::{Ending, Policy, Service};
 use vtm_explorer::{store, StrategyKind};
-use vtm_shared::clock::{monotonic_ns, LaunchClock};
-use vtm_shared::ports::{Publisher, Subscriber};
-use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown, Wake};
+use vtm_runtime::clock::{monotonic_ns, LaunchClock};
+use vtm_runtime::ports::{Publisher, Subscriber};
+use vtm_runtime::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown, Wake};
 use vtm_shared::topics::{CROSSING, DECISION};
 
 /// The vtm topological explorer.
@@ -107,7 +107,7 @@ fn main() -> Result<()> {
                 svc.sent(monotonic_ns());
                 store::write_outputs(&args.out, &svc.explorer, times())?;
                 info!(progress = %svc.explorer.progress(), "crossing {} handled", d.seq);
-                vtm_shared::runtime::status(&svc.explorer.progress().to_string());
+                vtm_runtime::runtime::status(&svc.explorer.progress().to_string());
             }
         }
         if let Some(rec) = svc.resend_due(monotonic_ns(), wake == Wake::Tick) {

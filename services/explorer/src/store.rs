@@ -1,7 +1,7 @@
 //! The explorer's file shell — the one module of this crate that touches
 //! files: the state file (a [`ServiceState`] as JSON, written atomically
-//! by `vtm_shared::files::write_atomic` and read without following a
-//! symlink by `vtm_shared::files::read_state`), the strategy's TOML
+//! by `vtm_runtime::files::write_atomic` and read without following a
+//! symlink by `vtm_runtime::files::read_state`), the strategy's TOML
 //! configuration, and the outputs (`map.json`, `map.dot`, `map.svg`,
 //! `summary.txt`).
 
@@ -9,7 +9,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use tracing::{info, warn};
-use vtm_shared::files::{read_state, write_atomic};
+use vtm_runtime::files::{read_state, write_atomic};
 
 use crate::output::{summary, Elapsed};
 use crate::service::{ServiceState, SHELL_FORMAT};
@@ -23,8 +23,8 @@ pub fn load_config(kind: StrategyKind, path: Option<&Path>) -> Result<ExplorerCo
         return Ok(ExplorerConfig::new(kind));
     };
     Ok(match kind {
-        StrategyKind::Paper => ExplorerConfig::Paper(vtm_shared::config::load_toml(path)?),
-        StrategyKind::Default => ExplorerConfig::Default(vtm_shared::config::load_toml(path)?),
+        StrategyKind::Paper => ExplorerConfig::Paper(vtm_runtime::config::load_toml(path)?),
+        StrategyKind::Default => ExplorerConfig::Default(vtm_runtime::config::load_toml(path)?),
     })
 }
 
@@ -33,7 +33,7 @@ pub fn prepare_dirs(out: &Path, state: &Path) -> Result<()> {
     std::fs::create_dir_all(out)
         .with_context(|| format!("creating the output directory {}", out.display()))?;
     if let Some(d) = state.parent().filter(|d| !d.as_os_str().is_empty()) {
-        vtm_shared::files::private_dir(d).context("the state directory")?;
+        vtm_runtime::files::private_dir(d).context("the state directory")?;
     }
     Ok(())
 }

@@ -9,14 +9,14 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::port::listener::Listener;
 use tracing::warn;
+use vtm_runtime::ports::{FrameSubscriber, Subscriber, Svc, VtmNode};
+use vtm_runtime::IpcError;
 use vtm_shared::payloads::{
     CompassHeading, CrossingDescription, ExitDecision, GroundTruthPose, Odometry, Steering,
 };
-use vtm_shared::ports::{FrameSubscriber, Subscriber, Svc, VtmNode};
 use vtm_shared::topics::{
     CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING,
 };
-use vtm_shared::IpcError;
 
 use crate::channels::{self, Chan, ImageMode, Record, TopicSelection};
 use crate::map_file::MapWatch;

@@ -10,9 +10,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use vtm_record::reader::{ReadError, Recording, Replayed};
+use vtm_runtime::ports::{CopyFrame, FramePublisher};
+use vtm_runtime::runtime::create_node;
 use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
-use vtm_shared::ports::{CopyFrame, FramePublisher};
-use vtm_shared::runtime::create_node;
 use vtm_shared::topics::CAMERA_FRAME;
 
 fn unique_ns(tag: &str) -> String {

@@ -10,9 +10,9 @@ use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 use tracing::{info, warn};
-use vtm_shared::clock::LaunchClock;
-use vtm_shared::ports::Publisher;
-use vtm_shared::runtime::{self, Shutdown};
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::ports::Publisher;
+use vtm_runtime::runtime::{self, Shutdown};
 use vtm_shared::topics;
 use vtm_sim::cycle::{Active, Simulation};
 use vtm_sim::pty::Pty;
@@ -77,9 +77,9 @@ struct TcpSide {
 
 fn write_path_file(file: &Path, content: &str) -> Result<()> {
     if let Some(d) = file.parent().filter(|d| !d.as_os_str().is_empty()) {
-        vtm_shared::files::private_dir(d)?;
+        vtm_runtime::files::private_dir(d)?;
     }
-    vtm_shared::files::write_atomic(file, format!("{content}\n").as_bytes())?;
+    vtm_runtime::files::write_atomic(file, format!("{content}\n").as_bytes())?;
     Ok(())
 }
 

@@ -109,7 +109,7 @@ impl VisionConfig {
             let msg = format!("{}:{msg}", file.display());
             return Err(VisionError::new(VisionErrorKind::Config, msg));
         }
-        let cfg: VisionConfig = vtm_shared::config::parse_toml(file, text)
+        let cfg: VisionConfig = vtm_runtime::config::parse_toml(file, text)
             .map_err(|e| VisionError::new(VisionErrorKind::Config, e.to_string()))?;
         cfg.validate()?;
         Ok(cfg)

@@ -21,15 +21,15 @@ use clap::Parser;
 use tracing::{info, warn};
 
 use vtm_geom::CameraModel;
-use vtm_shared::clock::{monotonic_ns, LaunchClock};
-use vtm_shared::files::{private_dir, read_state, write_atomic};
+use vtm_runtime::clock::{monotonic_ns, LaunchClock};
+use vtm_runtime::files::{private_dir, read_state, write_atomic};
+use vtm_runtime::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
+use vtm_runtime::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::payloads::{
     behaviour, compass_flags, CompassHeading, CrossingDescription, ExitDecision, Odometry,
     Steering, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
-use vtm_shared::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
 use vtm_shared::resend::Resend;
-use vtm_shared::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
 use vtm_vision::service::{
     decision, description, odom_pose, parse_state, session_id, state_file, SaveSchedule,

@@ -22,7 +22,7 @@
 //! CPU time per frame is measured in both processes (`getrusage`). Both
 //! processes read `CLOCK_MONOTONIC`.
 //!
-//! Run: `cargo bench -p vtm-shared --bench transport` (add `-- --frames N
+//! Run: `cargo bench -p vtm-runtime --bench transport` (add `-- --frames N
 //! --hz F` to change the defaults of 300 frames at 15 Hz).
 
 use std::cell::Cell;
@@ -33,10 +33,10 @@ use std::os::unix::net::{UnixListener, UnixStream};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use vtm_shared::clock::monotonic_ns;
+use vtm_runtime::clock::monotonic_ns;
+use vtm_runtime::ports::{CopyFrame, FillFrame, FrameLenMismatch, FramePublisher, FrameSubscriber};
+use vtm_runtime::runtime::{create_node, EventLoop, Flow, Shutdown};
 use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
-use vtm_shared::ports::{CopyFrame, FillFrame, FrameLenMismatch, FramePublisher, FrameSubscriber};
-use vtm_shared::runtime::{create_node, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::CAMERA_FRAME;
 
 fn arg(args: &[String], name: &str) -> Option<String> {
@@ -84,7 +84,7 @@ fn consumer_iox(frames: usize) {
     let cpu0 = cpu_time_ns();
     let ev = EventLoop::new(vec![sub.listener()], Duration::from_secs(5));
     println!("ready");
-    ev.run::<vtm_shared::IpcError>(&shutdown, |_| {
+    ev.run::<vtm_runtime::IpcError>(&shutdown, |_| {
         let awake_ns = monotonic_ns();
         while let Some(s) = sub.next()? {
             sum = sum.wrapping_add(touch(s.payload()));

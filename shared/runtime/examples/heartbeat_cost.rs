@@ -1,5 +1,5 @@
 //! What a heartbeat costs the service that sends it:
-//! `cargo run --release -p vtm-shared --example heartbeat_cost`.
+//! `cargo run --release -p vtm-runtime --example heartbeat_cost`.
 //!
 //! Binds a notify socket as `vtm-launch` does, then times
 //! `runtime::heartbeat()` when every call sends `WATCHDOG=1` (a watchdog of
@@ -25,10 +25,10 @@ fn main() {
     }
     let n = 20_000;
     let mut buf = [0u8; 64];
-    vtm_shared::runtime::heartbeat(); // READY=1
+    vtm_runtime::runtime::heartbeat(); // READY=1
     let t0 = Instant::now();
     for _ in 0..n {
-        vtm_shared::runtime::heartbeat();
+        vtm_runtime::runtime::heartbeat();
         while sock.recv(&mut buf).is_ok() {}
     }
     let per = t0.elapsed().as_secs_f64() / n as f64;

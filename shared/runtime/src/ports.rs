@@ -1,4 +1,4 @@
-//! Typed iceoryx2 ports built from the [`crate::topics`] contracts.
+//! Typed iceoryx2 ports built from the [`vtm_shared::topics`] contracts.
 //!
 //! Every publisher owns a notifier on the topic's event service and notifies
 //! after each send; every subscriber owns a listener, so consumers sleep in a
@@ -15,8 +15,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 
 use crate::error::{IpcError, IpcErrorKind};
-use crate::payloads::FrameHeader;
-use crate::topics::{Topic, TopicSpec};
+use vtm_shared::payloads::FrameHeader;
+use vtm_shared::topics::{Topic, TopicSpec};
 
 /// The iceoryx2 service flavour used by every process (inter-process).
 pub type Svc = ipc::Service;
@@ -120,9 +120,9 @@ pub struct Publisher<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Publisher<T> {
     /// Opens (or creates, with the contract's QoS) the topic and a publisher
-    /// on it, in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// on it, in the namespace of `$VTM_NS` (see [`vtm_shared::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
-        Self::new_in(node, topic, &crate::topics::namespace())
+        Self::new_in(node, topic, &vtm_shared::topics::namespace())
     }
 
     /// Opens the port in namespace `ns`.
@@ -167,9 +167,9 @@ pub struct Subscriber<T: Debug + ZeroCopySend + Copy + 'static> {
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Subscriber<T> {
     /// Opens (or creates, with the contract's QoS) the topic and a subscriber
-    /// on it, in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// on it, in the namespace of `$VTM_NS` (see [`vtm_shared::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<T>) -> Result<Self, IpcError> {
-        Self::new_in(node, topic, &crate::topics::namespace())
+        Self::new_in(node, topic, &vtm_shared::topics::namespace())
     }
 
     /// Opens the port in namespace `ns`.
@@ -224,16 +224,16 @@ pub struct FramePublisher {
 }
 
 impl FramePublisher {
-    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// Opens the port in the namespace of `$VTM_NS` (see [`vtm_shared::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
-        Self::new_in(node, topic, &crate::topics::namespace())
+        Self::new_in(node, topic, &vtm_shared::topics::namespace())
     }
 
     /// Opens the port in namespace `ns`.
     pub fn new_in(node: &VtmNode, topic: &Topic<[u8]>, ns: &str) -> Result<Self, IpcError> {
         let spec = topic.spec;
         let (sname, ename) = names(&spec, ns);
-        let len = spec.slice_len.unwrap_or(crate::payloads::FRAME_BYTES);
+        let len = spec.slice_len.unwrap_or(vtm_shared::payloads::FRAME_BYTES);
         let publisher = open_frames(node, &spec, &sname)?
             .publisher_builder()
             .initial_max_slice_len(len)
@@ -373,9 +373,9 @@ pub struct FrameSubscriber {
 }
 
 impl FrameSubscriber {
-    /// Opens the port in the namespace of `$VTM_NS` (see [`crate::topics::namespace`]).
+    /// Opens the port in the namespace of `$VTM_NS` (see [`vtm_shared::topics::namespace`]).
     pub fn new(node: &VtmNode, topic: &Topic<[u8]>) -> Result<Self, IpcError> {
-        Self::new_in(node, topic, &crate::topics::namespace())
+        Self::new_in(node, topic, &vtm_shared::topics::namespace())
     }
 
     /// Opens the port in namespace `ns`.
@@ -424,8 +424,8 @@ impl FrameSubscriber {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::payloads::{source_kind, Steering, FRAME_BYTES};
-    use crate::topics::{CAMERA_FRAME, STEERING};
+    use vtm_shared::payloads::{source_kind, Steering, FRAME_BYTES};
+    use vtm_shared::topics::{CAMERA_FRAME, STEERING};
 
     fn unique_ns() -> String {
         // Each test process gets its own namespace so parallel runs never meet.

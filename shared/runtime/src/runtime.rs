@@ -133,7 +133,7 @@ pub fn count_nodes() -> Result<(usize, usize), IpcError> {
 pub fn run_dir() -> PathBuf {
     match std::env::var_os("VTM_RUN_DIR") {
         Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => crate::files::default_run_dir(&crate::topics::namespace()),
+        _ => crate::files::default_run_dir(&vtm_shared::topics::namespace()),
     }
 }
 

@@ -12,8 +12,8 @@
 //! one table row per world and the totals.
 
 use std::path::PathBuf;
-use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
+use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
 use vtm_world::{CameraModel, Pose2, World};
@@ -30,7 +30,7 @@ impl FrameSource for Sim {
 }
 
 fn main() {
-    vtm_shared::runtime::init_logging();
+    vtm_runtime::runtime::init_logging();
     let mut gt = false;
     let mut max_time = 3600.0;
     let mut worlds = Vec::new();

@@ -22,10 +22,10 @@ use std::time::{Duration, Instant};
 
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
-use vtm_shared::ports::Subscriber;
-use vtm_shared::runtime::create_node;
-use vtm_shared::topics::GROUND_TRUTH;
 use vtm_lab::launch_state::{pid_of, vision_phase};
+use vtm_runtime::ports::Subscriber;
+use vtm_runtime::runtime::create_node;
+use vtm_shared::topics::GROUND_TRUTH;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();

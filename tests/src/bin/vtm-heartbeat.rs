@@ -1,7 +1,7 @@
 //! `vtm-heartbeat`: a stand-in service for launcher tests.
 //!
-//! Creates an iceoryx2 node (via `vtm_shared::runtime::create_node`), opens
-//! publishers and subscribers on the named topics (via `vtm_shared::ports`),
+//! Creates an iceoryx2 node (via `vtm_runtime::runtime::create_node`), opens
+//! publishers and subscribers on the named topics (via `vtm_runtime::ports`),
 //! and runs an `EventLoop`: every tick it publishes a default payload on each
 //! published topic and drains its subscriptions. It stops cleanly on
 //! SIGINT/SIGTERM, or after `--exit-after-ms` with `--exit-code`. With
@@ -14,11 +14,11 @@
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+use vtm_runtime::ports::{Publisher, Subscriber, VtmNode};
+use vtm_runtime::runtime::{self, EventLoop, Flow, Shutdown};
+use vtm_runtime::IpcError;
 use vtm_shared::payloads::*;
-use vtm_shared::ports::{Publisher, Subscriber, VtmNode};
-use vtm_shared::runtime::{self, EventLoop, Flow, Shutdown};
 use vtm_shared::topics;
-use vtm_shared::IpcError;
 
 struct Args {
     name: String,

@@ -22,8 +22,8 @@ use tracing::{error, info};
 use vtm_record::channels::{ImageMode, TopicSelection};
 use vtm_record::taps::{Frames, Taps};
 use vtm_record::writer::{Codec, McapSink, SinkOptions};
-use vtm_shared::clock::LaunchClock;
-use vtm_shared::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
 
 /// Records every topic of a running pipeline into an MCAP file.
 #[derive(Debug, Parser)]

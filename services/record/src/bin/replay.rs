@@ -20,12 +20,12 @@ use tracing::{error, info, warn};
 use vtm_record::reader::{ReadError, Replayed};
 use vtm_record::recording::Recording;
 use vtm_record::replay::{Pace, Replace, Schedule, StepGate, Waiting};
-use vtm_shared::clock::LaunchClock;
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::ports::{CopyFrame, FramePublisher, Publisher, Subscriber};
+use vtm_runtime::runtime::{create_node, heartbeat, init_logging, EventLoop, Flow, Shutdown};
 use vtm_shared::payloads::{
     CompassHeading, CrossingDescription, ExitDecision, FrameHeader, Odometry, Steering,
 };
-use vtm_shared::ports::{CopyFrame, FramePublisher, Publisher, Subscriber};
-use vtm_shared::runtime::{create_node, heartbeat, init_logging, EventLoop, Flow, Shutdown};
 use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
 
 /// Replays an MCAP recording of vtm in place of live processes.

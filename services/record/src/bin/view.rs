@@ -16,8 +16,8 @@ use tracing::info;
 
 use vtm_record::channels::{self, Chan, ImageMode, TopicSelection};
 use vtm_record::taps::{Frames, Taps};
-use vtm_shared::clock::LaunchClock;
-use vtm_shared::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
+use vtm_runtime::clock::LaunchClock;
+use vtm_runtime::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
 
 /// Serves a running pipeline to Foxglove over WebSocket.
 #[derive(Debug, Parser)]

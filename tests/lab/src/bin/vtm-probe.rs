@@ -7,8 +7,8 @@
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
-use vtm_shared::ports::{FrameSubscriber, Subscriber};
-use vtm_shared::runtime::create_node;
+use vtm_runtime::ports::{FrameSubscriber, Subscriber};
+use vtm_runtime::runtime::create_node;
 use vtm_shared::topics::{
     Topic, CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING,
 };
@@ -21,7 +21,7 @@ struct Probe<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> {
 }
 
 impl<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> Probe<T> {
-    fn new(node: &vtm_shared::ports::VtmNode, t: &Topic<T>) -> anyhow::Result<Self> {
+    fn new(node: &vtm_runtime::ports::VtmNode, t: &Topic<T>) -> anyhow::Result<Self> {
         Ok(Probe {
             name: t.spec.name,
             sub: Subscriber::new(node, t)?,
