@@ -5,7 +5,6 @@
 
 use nalgebra::Vector2;
 use serde::Deserialize;
-use std::collections::HashMap;
 
 use super::*;
 

@@ -2,6 +2,8 @@
 //! crossing, the base and the start, each checked against the format's
 //! rules with the line of the table in every error.
 
+use std::collections::HashMap;
+
 use super::*;
 
 /// The crossings, checked, and the index of their ids.
