@@ -38,7 +38,6 @@ const KNOWN: &[&str] = &[
     "tests/lab/examples/sigstop_vision.rs:fn main",
     // Left to split.
     "services/base/src/main.rs:fn run",
-    "services/record/src/bin/replay.rs:fn run",
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",
     "shared/world/src/score.rs:fn score_exact",

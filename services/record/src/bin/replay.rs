@@ -21,7 +21,7 @@ use vtm_record::reader::{ReadError, Replayed};
 use vtm_record::recording::Recording;
 use vtm_record::replay::{Pace, Replace, Schedule, StepGate, Waiting};
 use vtm_runtime::clock::LaunchClock;
-use vtm_runtime::ports::{CopyFrame, FramePublisher, Publisher, Subscriber};
+use vtm_runtime::ports::{CopyFrame, FramePublisher, Publisher, Subscriber, VtmNode};
 use vtm_runtime::runtime::{create_node, heartbeat, init_logging, EventLoop, Flow, Shutdown};
 use vtm_shared::payloads::{
     CompassHeading, CrossingDescription, ExitDecision, FrameHeader, Odometry, Steering,
@@ -58,6 +58,51 @@ struct Out {
     compass: Option<Publisher<CompassHeading>>,
 }
 
+impl Out {
+    /// The publishers of the processes `r` replaces.
+    fn open(node: &VtmNode, r: Replace) -> Result<Out> {
+        Ok(Out {
+            frames: r
+                .camera
+                .then(|| FramePublisher::new(node, &CAMERA_FRAME))
+                .transpose()?,
+            odometry: r
+                .base
+                .then(|| Publisher::new(node, &ODOMETRY))
+                .transpose()?,
+            compass: r.base.then(|| Publisher::new(node, &COMPASS)).transpose()?,
+        })
+    }
+
+    /// Publishes `msg` when a replaced process published it; a frame's
+    /// capture time when a frame went out.
+    fn publish(&self, msg: Replayed, r: Replace, clock: &LaunchClock) -> Result<Option<u64>> {
+        match msg {
+            Replayed::Frame(mut h, px) => {
+                if !r.keeps_recorded_times() {
+                    h.capture_time_ns = clock.now_ns();
+                }
+                if let Some(f) = &self.frames {
+                    publish_frame(f, h, &px)?;
+                    return Ok(Some(h.capture_time_ns));
+                }
+            }
+            Replayed::Odometry(o) => {
+                if let Some(p) = &self.odometry {
+                    p.send(&o)?;
+                }
+            }
+            Replayed::Compass(c) => {
+                if let Some(p) = &self.compass {
+                    p.send(&c)?;
+                }
+            }
+            _ => {}
+        }
+        Ok(None)
+    }
+}
+
 struct StepPorts {
     steering: Subscriber<Steering>,
     crossings: Subscriber<CrossingDescription>,
@@ -92,20 +137,7 @@ fn run(args: &Args) -> Result<()> {
     let recording = Recording::open(&args.file)?;
     let node = create_node("vtm-replay")?;
     let r = args.replace;
-    let out = Out {
-        frames: r
-            .camera
-            .then(|| FramePublisher::new(&node, &CAMERA_FRAME))
-            .transpose()?,
-        odometry: r
-            .base
-            .then(|| Publisher::new(&node, &ODOMETRY))
-            .transpose()?,
-        compass: r
-            .base
-            .then(|| Publisher::new(&node, &COMPASS))
-            .transpose()?,
-    };
+    let out = Out::open(&node, r)?;
     let step = match pace {
         Pace::Step => Some(StepPorts {
             steering: Subscriber::new(&node, &STEERING)?,
@@ -155,28 +187,9 @@ fn run(args: &Args) -> Result<()> {
             (Pace::Step, Some(p)) => wait_gate(p, &mut gate, &shutdown, step_timeout)?,
             (Pace::Step, None) => {}
         }
-        match item.msg {
-            Replayed::Frame(mut h, px) => {
-                if !r.keeps_recorded_times() {
-                    h.capture_time_ns = clock.now_ns();
-                }
-                if let Some(f) = &out.frames {
-                    publish_frame(f, h, &px)?;
-                    gate.published(h.capture_time_ns);
-                    frames += 1;
-                }
-            }
-            Replayed::Odometry(o) => {
-                if let Some(p) = &out.odometry {
-                    p.send(&o)?;
-                }
-            }
-            Replayed::Compass(c) => {
-                if let Some(p) = &out.compass {
-                    p.send(&c)?;
-                }
-            }
-            _ => {}
+        if let Some(capture_ns) = out.publish(item.msg, r, &clock)? {
+            gate.published(capture_ns);
+            frames += 1;
         }
         published += 1;
     }
