@@ -41,7 +41,6 @@ const KNOWN: &[&str] = &[
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",
     "shared/world/src/score.rs:fn score_exact",
-    "shared/world/src/world/load.rs:fn check_intersections",
 ];
 
 /// The directories the packages live in.

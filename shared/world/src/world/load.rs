@@ -382,7 +382,11 @@ impl World {
                 }
             }
         }
-        // A path must not run through a crossing it does not join.
+        self.check_clearances(lines)
+    }
+
+    /// A path must not run through a crossing it does not join.
+    fn check_clearances(&self, lines: &Lines<'_>) -> Result<(), WorldError> {
         for (i, path) in self.paths.iter().enumerate() {
             for (c, cr) in self.crossings.iter().enumerate() {
                 if c == path.a || c == path.b {
