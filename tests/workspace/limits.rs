@@ -40,7 +40,6 @@ const KNOWN: &[&str] = &[
     "services/base/src/main.rs:fn run",
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",
-    "shared/world/src/score.rs:fn score_exact",
 ];
 
 /// The directories the packages live in.

@@ -255,9 +255,34 @@ pub fn score_truth(map: &TopoMap, truth: &GroundTruth) -> Score {
         .unwrap_or(whole)
 }
 
+/// What the counts of a map scored as `s` say against it: invalid,
+/// vertices and explored edges other than the world's, exits unexplored.
+fn size_reasons(map: &TopoMap, s: &Score) -> Vec<String> {
+    let mut reasons = Vec::new();
+    if let Err(e) = map.validate() {
+        reasons.push(format!("invalid map: {e}"));
+    }
+    if s.map_vertices != s.world_vertices {
+        reasons.push(format!(
+            "{} vertices, the world has {} crossings",
+            s.map_vertices, s.world_vertices
+        ));
+    }
+    if s.map_edges != s.world_edges {
+        reasons.push(format!(
+            "{} explored directed edges, the world has {}",
+            s.map_edges, s.world_edges
+        ));
+    }
+    let unexplored = map.unexplored();
+    if unexplored > 0 {
+        reasons.push(format!("{unexplored} exits unexplored"));
+    }
+    reasons
+}
+
 /// Scores a map against exactly this graph (every vertex required).
 fn score_exact(map: &TopoMap, truth: &GroundTruth) -> Score {
-    let mut reasons = Vec::new();
     let world_edges: usize = truth.exits.iter().map(Vec::len).sum();
     let map_edges = map.edges.iter().filter(|e| e.to.is_some()).count();
     let mut s = Score {
@@ -270,24 +295,7 @@ fn score_exact(map: &TopoMap, truth: &GroundTruth) -> Score {
         matched_vertices: 0,
         max_azimuth_error_deg: 0.0,
     };
-    if let Err(e) = map.validate() {
-        reasons.push(format!("invalid map: {e}"));
-    }
-    if s.map_vertices != s.world_vertices {
-        reasons.push(format!(
-            "{} vertices, the world has {} crossings",
-            s.map_vertices, s.world_vertices
-        ));
-    }
-    if map_edges != world_edges {
-        reasons.push(format!(
-            "{map_edges} explored directed edges, the world has {world_edges}"
-        ));
-    }
-    let unexplored = map.unexplored();
-    if unexplored > 0 {
-        reasons.push(format!("{unexplored} exits unexplored"));
-    }
+    let mut reasons = size_reasons(map, &s);
     let Some(base) = map.base else {
         reasons.push("the map has no base".to_string());
         s.reasons = reasons;
