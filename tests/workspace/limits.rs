@@ -36,8 +36,7 @@ const KNOWN: &[&str] = &[
     "tests/lab/examples/accuracy.rs:fn table",
     "tests/lab/examples/generated.rs:fn main",
     "tests/lab/examples/sigstop_vision.rs:fn main",
-    // Left to split.
-    "services/base/src/main.rs:fn run",
+    // The renderer's inner loops, left to split with a speed check.
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",
 ];

@@ -145,6 +145,17 @@ fn main() {
     }
 }
 
+/// The ARCOS client's configuration from the arguments.
+fn client_config(args: &Args, robot_compass: bool) -> ClientConfig {
+    ClientConfig {
+        host_baud_code: args.baud_38400.then_some(2),
+        robot_compass,
+        max_forward_mps: args.max_forward_mps,
+        max_turn_radps: args.max_turn_degps.to_radians(),
+        ..ClientConfig::default()
+    }
+}
+
 fn run() -> Result<()> {
     let args = Args::parse();
     let clock = LaunchClock::from_env()?;
@@ -161,14 +172,7 @@ fn run() -> Result<()> {
     let odo_pub = Publisher::new(&node, &topics::ODOMETRY)?;
     let compass_pub = Publisher::new(&node, &topics::COMPASS)?;
 
-    let cfg = ClientConfig {
-        host_baud_code: args.baud_38400.then_some(2),
-        robot_compass,
-        max_forward_mps: args.max_forward_mps,
-        max_turn_radps: args.max_turn_degps.to_radians(),
-        ..ClientConfig::default()
-    };
-    let mut client = ArcosClient::new(cfg);
+    let mut client = ArcosClient::new(client_config(&args, robot_compass));
     let session_file = SessionFile::new();
     let last_session = session_file.load();
     client.set_last_session(last_session);
