@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use vtm_record::reader::{ReadError, Recording, Replayed};
+use vtm_record::reader::{ReadError, Replayed};
+use vtm_record::recording::Recording;
 use vtm_runtime::ports::{CopyFrame, FramePublisher};
 use vtm_runtime::runtime::create_node;
 use vtm_shared::payloads::{source_kind, FrameHeader, FRAME_BYTES};
