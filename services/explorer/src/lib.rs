@@ -10,7 +10,7 @@
 //! time comes in the observations, randomness is a seeded `ChaCha8Rng` that
 //! is part of the serialisable state. The binary wires the topics to a
 //! [`service::Service`], persists its state ([`store::save`], atomically
-//! through `vtm_shared::files::write_atomic`) after every update and writes
+//! through `vtm_runtime::files::write_atomic`) after every update and writes
 //! the outputs ([`store::write_outputs`]: [`Explorer::map`] as `vtm-map/1`,
 //! [`to_dot`], [`to_svg`], the [`Progress`] line). The explorer never sees
 //! ground truth; whether a simulated run's map is correct is decided after
@@ -53,8 +53,8 @@
 //! movable marker, Dudek, Jenkin, Milios and Wilkes ("Robotic exploration as
 //! graph construction", IEEE T-RA 1991) need O(m n^2) (O(n^3)) moves; with a
 //! fixed base as here, the paper's method has no polynomial bound and needs
-//! 3-5 m in its Table 1. `tests/examples/compare.rs` measures both strategies with
-//! the `vtm_tests::graphsim` simulator.
+//! 3-5 m in its Table 1. `tests/lab/examples/compare.rs` measures both
+//! strategies with the `vtm_lab::graphsim` simulator.
 
 pub mod explorer;
 pub mod model;
