@@ -38,7 +38,15 @@ pub mod source_kind {
 #[repr(C)]
 pub struct FrameHeader {
     pub seq: u64,
-    /// Capture time on the launch clock (see [`crate::clock`]).
+    /// Capture time on the launch clock (see [`crate::clock`]): the moment
+    /// the whole frame exists as a camera delivers it, before this pipeline
+    /// does anything with it. `vtm-camera --source sim` stamps it after the
+    /// renderer drew the frame (rendering is the simulated camera's exposure
+    /// and read-out), just before publishing; `--source v4l` stamps the
+    /// moment the driver handed the filled buffer over (the dequeue), before
+    /// the conversion to RGB8, which counts in the frame's first hop;
+    /// `vtm-replay` stamps the moment it publishes a recorded frame. Frame
+    /// latency (`vtm.Steering.v2`'s `frame_capture_ns`) is measured from it.
     pub capture_time_ns: u64,
     pub width_px: u32,
     pub height_px: u32,

@@ -280,14 +280,26 @@ impl FramePublisher {
         header: FrameHeader,
         fill: F,
     ) -> Result<Result<usize, F::Error>, IpcError> {
+        self.publish_filled_stamped(fill, || header)
+    }
+
+    /// [`FramePublisher::publish_filled`] with the header made by `header`
+    /// after `fill` returned, just before the send: a camera whose frame
+    /// exists only once drawn (the simulated camera renders it) stamps its
+    /// capture time there (see [`FrameHeader::capture_time_ns`]).
+    pub fn publish_filled_stamped<F: FillFrame>(
+        &self,
+        fill: F,
+        header: impl FnOnce() -> FrameHeader,
+    ) -> Result<Result<usize, F::Error>, IpcError> {
         let mut sample = self
             .publisher
             .loan_slice_uninit(self.len)
             .map_err(|e| IpcError::io(&self.name, "loan", e))?;
-        *sample.user_header_mut() = header;
         if let Err(e) = fill.fill(sample.payload_mut()) {
             return Ok(Err(e));
         }
+        *sample.user_header_mut() = header();
         // SAFETY: `FillFrame::fill` returned Ok, which its (unsafe) trait
         // contract defines as every byte of the slice written.
         let sample = unsafe { sample.assume_init() };
@@ -509,5 +521,43 @@ mod tests {
             .iter()
             .enumerate()
             .all(|(i, &b)| b == (i % 251) as u8));
+    }
+
+    #[test]
+    fn a_stamped_frame_gets_its_header_after_it_is_filled() {
+        let ns = format!("{}stamp", unique_ns());
+        let node = crate::runtime::create_node("ports-stamp-test").unwrap();
+        let fsub = FrameSubscriber::new_in(&node, &CAMERA_FRAME, &ns).unwrap();
+        let fpub = FramePublisher::new_in(&node, &CAMERA_FRAME, &ns).unwrap();
+        let filled = std::cell::Cell::new(false);
+        struct Marks<'a>(&'a std::cell::Cell<bool>);
+        // SAFETY: returns Ok only after writing every byte of `buf`.
+        unsafe impl FillFrame for Marks<'_> {
+            type Error = ();
+            fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), ()> {
+                buf.iter_mut().for_each(|b| {
+                    b.write(7);
+                });
+                self.0.set(true);
+                Ok(())
+            }
+        }
+        let mut header_made_after_fill = None;
+        fpub.publish_filled_stamped(Marks(&filled), || {
+            header_made_after_fill = Some(filled.get());
+            FrameHeader::rgb8(5, 1234, source_kind::SIM)
+        })
+        .unwrap()
+        .unwrap();
+        assert_eq!(header_made_after_fill, Some(true));
+        let frame = fsub.latest().unwrap().expect("frame arrives");
+        assert_eq!(frame.user_header().capture_time_ns, 1234);
+        assert!(frame.payload().iter().all(|&b| b == 7));
+        // A fill that fails sends nothing and never makes the header.
+        let refused = fpub
+            .publish_filled_stamped(CopyFrame(&[1, 2, 3]), || unreachable!("no header"))
+            .unwrap();
+        assert!(refused.is_err());
+        assert!(fsub.latest().unwrap().is_none());
     }
 }

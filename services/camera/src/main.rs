@@ -131,14 +131,16 @@ fn run_sim(
         }
         let p = pose.unwrap();
         let pose2 = Pose2::new(p.east_m, p.north_m, p.yaw_rad);
-        let header = FrameHeader::rgb8(seq, now, source_kind::SIM);
         let frame = vtm_camera::RenderedFrame {
             renderer: &renderer,
             pose: pose2,
             seq,
         };
+        // The frame exists once rendered: its capture stamp is taken then,
+        // just before it is published (FrameHeader::capture_time_ns).
+        let header = || FrameHeader::rgb8(seq, clock.now_ns(), source_kind::SIM);
         // The size was checked at start: an error here is a bug, so stop.
-        publisher.publish_filled(header, frame)??;
+        publisher.publish_filled_stamped(frame, header)??;
         seq += 1;
     }
     info!(frames = seq, "camera stopped");
@@ -160,6 +162,8 @@ fn run_v4l(args: &Args, clock: &LaunchClock, shutdown: &Shutdown) -> Result<()> 
         if shutdown.requested() {
             return ControlFlow::Break(());
         }
+        // Stamped at the dequeue: the frame as the camera delivered it,
+        // before our conversion (FrameHeader::capture_time_ns).
         let header = FrameHeader::rgb8(seq, clock.now_ns(), source_kind::V4L);
         let sent = publisher.publish_with(header, |buf| frame.convert_into(buf));
         match sent {

@@ -90,7 +90,8 @@ fn doc(idle: &Summary, hog: &Summary, command: &str, commit: &str, note: &str) -
     out.push_str(&format!(
         "Written by `vtm-latency doc` from the runs of\n\n```\n{command}\n```\n\n\
          at commit `{commit}`. {note}\n\n\
-         Hops (launch clock, shared by every process): the camera's capture stamp; vision takes \
+         Hops (launch clock, shared by every process): the camera's capture stamp (the frame \
+         exists: the simulated camera stamps it once rendered, just before publishing); vision takes \
          the frame; vision is done and publishes `vision/steering`; vtm-base receives it; the \
          VEL/RVEL bytes built from it are written to the robot's port. Percentiles are \
          nearest-rank over every frame of the runs.\n\n"
