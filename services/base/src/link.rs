@@ -73,12 +73,13 @@ impl std::fmt::Debug for Link {
 }
 
 impl Link {
-    /// Opens `spec` (serial at `baud`, 8N1); reads time out after `read_timeout`.
-    pub fn open(spec: &LinkSpec, baud: u32, read_timeout: Duration) -> Result<Link, BaseError> {
+    /// Opens `spec` (serial at `baud`, 8N1); a serial write waits at most `write_timeout`
+    /// for room in the port. Reads never wait ([`Link::read`]).
+    pub fn open(spec: &LinkSpec, baud: u32, write_timeout: Duration) -> Result<Link, BaseError> {
         match spec {
             LinkSpec::Serial(path) => {
                 let port = serialport::new(path, baud)
-                    .timeout(read_timeout)
+                    .timeout(write_timeout)
                     .open()
                     .map_err(|e| {
                         BaseError::new(
@@ -114,20 +115,21 @@ impl Link {
                         )
                     })?;
                 s.set_nodelay(true).ok();
-                s.set_read_timeout(Some(read_timeout)).map_err(|e| {
-                    BaseError::new(BaseErrorKind::Io, addr, format!("set_read_timeout: {e}"))
+                s.set_write_timeout(Some(write_timeout)).map_err(|e| {
+                    BaseError::new(BaseErrorKind::Io, addr, format!("set_write_timeout: {e}"))
                 })?;
                 Ok(Link::Tcp(s))
             }
         }
     }
 
-    /// Reads what is available (waiting at most the read timeout). `Ok(0)` means nothing
-    /// arrived in time; an `Err` means the link is gone (EOF, hang-up, I/O error).
+    /// Reads what is there without waiting (the binary waits for the port's bytes, steering
+    /// or its tick elsewhere). `Ok(0)` means nothing was there; an `Err` means the link is
+    /// gone (EOF, hang-up, I/O error).
     pub fn read(&mut self, buf: &mut [u8]) -> Result<usize, BaseError> {
         let r = match self {
-            Link::Serial(p) => p.read(buf),
-            Link::Tcp(s) => match s.read(buf) {
+            Link::Serial(p) => read_now(p.as_mut(), buf),
+            Link::Tcp(s) => match tcp_read_now(s, buf) {
                 Ok(0) => {
                     return Err(BaseError::new(
                         BaseErrorKind::Io,
@@ -192,6 +194,26 @@ impl Link {
         }
     }
 }
+
+/// A serial read that does not wait: the port's timeout (its writes' bound) is zero for it.
+fn read_now(p: &mut dyn serialport::SerialPort, buf: &mut [u8]) -> std::io::Result<usize> {
+    let write_timeout = p.timeout();
+    p.set_timeout(Duration::ZERO)?;
+    let r = p.read(buf);
+    p.set_timeout(write_timeout)?;
+    r
+}
+
+/// A TCP read that does not wait (the socket stays blocking for writes).
+fn tcp_read_now(s: &mut TcpStream, buf: &mut [u8]) -> std::io::Result<usize> {
+    s.set_nonblocking(true)?;
+    let r = s.read(buf);
+    s.set_nonblocking(false)?;
+    r
+}
+
+/// How long a write waits for room in the port before the link counts as failed.
+const WRITE_TIMEOUT: Duration = Duration::from_millis(50);
 
 /// A link given as a spec or as `@FILE`.
 #[derive(Debug, Clone)]
@@ -260,7 +282,7 @@ impl Reopening {
         let r = self
             .source
             .resolve()
-            .and_then(|spec| Ok(Link::open(&spec, self.baud, Duration::from_millis(5))?));
+            .and_then(|spec| Ok(Link::open(&spec, self.baud, WRITE_TIMEOUT)?));
         match r {
             Ok(l) => {
                 if self.policy.opened() {

@@ -20,7 +20,7 @@ use vtm_base::{ArcosClient, CompassEvent, Tcm2Client, Tcm2ClientConfig};
 use vtm_shared::clock::LaunchClock;
 use vtm_shared::payloads::{CompassHeading, Odometry, Steering};
 use vtm_shared::ports::{Publisher, Subscriber};
-use vtm_shared::runtime::{self, Shutdown};
+use vtm_shared::runtime::{self, EventLoop, Flow, Shutdown};
 use vtm_shared::topics;
 
 #[derive(Parser, Debug)]
@@ -47,6 +47,11 @@ struct Args {
     /// prints it.
     #[arg(long, default_value = "")]
     latency_out: String,
+    /// Longest wait between two turns of the serial side (the robot's SIPs, the compass, the
+    /// client's timers and the heartbeat), milliseconds, 1-250. A steering message wakes the
+    /// loop at once (its event); without one the loop wakes after this.
+    #[arg(long, default_value_t = 10)]
+    serial_tick_ms: u64,
 }
 
 /// The latest samples kept for `--latency-out` (at 15 fps, about 1.8 hours).
@@ -147,6 +152,12 @@ fn main() {
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    if !(1..=250).contains(&args.serial_tick_ms) {
+        anyhow::bail!(
+            "--serial-tick-ms {} is out of range 1-250 (the robot drops a link without SIPs read for 0.8 s)",
+            args.serial_tick_ms
+        );
+    }
     let clock = LaunchClock::from_env()?;
     let shutdown = Shutdown::install()?;
     let robot_src = LinkSource::parse(&args.robot)?;
@@ -172,7 +183,7 @@ fn run() -> Result<()> {
     let session_file = SessionFile::new();
     let last_session = session_file.load();
     client.set_last_session(last_session);
-    let mut d = Driver {
+    let d = Driver {
         clock: &clock,
         robot: Reopening::new(robot_src),
         session_file,
@@ -180,49 +191,65 @@ fn run() -> Result<()> {
         compass_pub,
         compass_seq: 0,
     };
-    let mut compass = compass_src.map(|s| {
+    let compass = compass_src.map(|s| {
         (
             Reopening::new(s),
             Tcm2Client::new(Tcm2ClientConfig::default()),
         )
     });
-    let mut buf = [0u8; 1024];
-    let mut tracker = SteerTracker::new();
-    let mut latency = LatencyLog::new(&args.latency_out);
-    let mut faults = FaultLog::new(client.stats());
     info!(robot = %d.robot.source.describe(), last_session, "vtm-base starting");
+    let mut base = Base {
+        faults: FaultLog::new(client.stats()),
+        d,
+        client,
+        compass,
+        buf: [0u8; 1024],
+        tracker: SteerTracker::new(),
+        latency: LatencyLog::new(&args.latency_out),
+    };
+    // Wake on each steering message (its event) or after the serial tick; the reads that
+    // follow never wait, so a steering message is written as soon as it arrives.
+    let tick = Duration::from_millis(args.serial_tick_ms);
+    let wake = EventLoop::new(vec![steering.listener()], tick);
+    wake.run(&shutdown, |_| -> Result<Flow> {
+        base.turn(&steering)?;
+        Ok(Flow::Continue)
+    })?;
+    base.shut_down()
+}
 
-    while !shutdown.requested() {
-        runtime::heartbeat();
-        let now = clock.now_ns();
-        let robot = &mut d.robot;
-        if robot.ensure_open(now, "robot") {
-            robot.baud = 9600;
-            client.link_up(now);
-        }
-        match robot.read(&mut buf) {
-            Ok(n) if n > 0 => client.handle_bytes(&buf[..n], clock.now_ns()),
-            Ok(_) => {}
-            Err(e) => {
-                robot.report_failure("robot", &e);
-                client.link_down(clock.now_ns());
-            }
-        }
+/// The client state machine and everything the loop keeps between turns.
+struct Base<'a> {
+    d: Driver<'a>,
+    client: ArcosClient,
+    compass: Option<(Reopening, Tcm2Client)>,
+    buf: [u8; 1024],
+    tracker: SteerTracker,
+    latency: Option<LatencyLog>,
+    faults: FaultLog,
+}
+
+impl Base<'_> {
+    /// One turn: what the robot sent, the steering that came, the bytes to write, the
+    /// client's events, the compass and the fault log. Nothing in it waits.
+    fn turn(&mut self, steering: &Subscriber<Steering>) -> Result<()> {
+        let clock = self.d.clock;
+        self.read_robot();
         steer_and_write(
-            &clock,
-            &steering,
-            &mut client,
-            &mut tracker,
-            &mut d.robot,
-            &mut latency,
+            clock,
+            steering,
+            &mut self.client,
+            &mut self.tracker,
+            &mut self.d.robot,
+            &mut self.latency,
         )?;
-        while let Some(ev) = client.poll_event() {
-            d.robot_event(ev, &client)?;
+        while let Some(ev) = self.client.poll_event() {
+            self.d.robot_event(ev, &self.client)?;
         }
-        if let Some((link, tcm)) = compass.as_mut() {
-            d.serve_compass(link, tcm, &mut buf)?;
+        if let Some((link, tcm)) = self.compass.as_mut() {
+            self.d.serve_compass(link, tcm, &mut self.buf)?;
         }
-        if let Some(s) = faults.check(clock.now_ns(), client.stats()) {
+        if let Some(s) = self.faults.check(clock.now_ns(), self.client.stats()) {
             // Faults are counted by the decoder; logged at most every 5 s.
             warn!(
                 garbage_bytes = s.decoder.garbage_bytes,
@@ -233,20 +260,43 @@ fn run() -> Result<()> {
                 "robot link faults so far (skipped and resynchronised)"
             );
         }
-        if d.robot.link.is_none() {
-            // Nothing to read: do not spin while the link is closed.
-            std::thread::sleep(Duration::from_millis(10));
+        Ok(())
+    }
+
+    /// Opens the robot link when due and hands the client every byte waiting on it.
+    fn read_robot(&mut self) {
+        let clock = self.d.clock;
+        let now = clock.now_ns();
+        let robot = &mut self.d.robot;
+        if robot.ensure_open(now, "robot") {
+            robot.baud = 9600;
+            self.client.link_up(now);
+        }
+        loop {
+            match robot.read(&mut self.buf) {
+                Ok(n) if n > 0 => self.client.handle_bytes(&self.buf[..n], clock.now_ns()),
+                Ok(_) => return,
+                Err(e) => {
+                    robot.report_failure("robot", &e);
+                    self.client.link_down(clock.now_ns());
+                    return;
+                }
+            }
         }
     }
-    info!("vtm-base: shutting down (ENABLE 0, CLOSE)");
-    let now = clock.now_ns();
-    client.shutdown(now);
-    let out = client.tick(now);
-    let _ = d.robot.write(&out);
-    if let Some(l) = &latency {
-        l.write()?;
+
+    /// ENABLE 0 and CLOSE to the robot, and the latency summary.
+    fn shut_down(mut self) -> Result<()> {
+        info!("vtm-base: shutting down (ENABLE 0, CLOSE)");
+        let now = self.d.clock.now_ns();
+        self.client.shutdown(now);
+        let out = self.client.tick(now);
+        let _ = self.d.robot.write(&out);
+        if let Some(l) = &self.latency {
+            l.write()?;
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Hands the steering that arrived to the client, ticks it and writes its bytes; notes for
