@@ -73,6 +73,18 @@ impl ChaosConfig {
     }
 }
 
+impl ChaosConfig {
+    /// The same schedule shape with a fault exactly every `gap` (the first
+    /// one `first_after` in).
+    pub fn every(self, gap: Duration) -> ChaosConfig {
+        ChaosConfig {
+            gap_min: gap,
+            gap_max: gap,
+            ..self
+        }
+    }
+}
+
 /// SplitMix64 (Steele, Lea, Flood 2014).
 #[derive(Debug, Clone)]
 pub struct SplitMix64(u64);

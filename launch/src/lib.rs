@@ -13,7 +13,8 @@
 //! - [`supervisor`]: the process shell around the core (notify sockets and
 //!   watchdog, fault injection);
 //! - [`output`]: prefixed lines, or a progress display on a terminal, and the log file;
-//! - [`status`]: the status file `$VTM_RUN_DIR/launch-status.json`.
+//! - [`status`]: the status file `$VTM_RUN_DIR/launch-status.json`;
+//! - [`soak`]: the soak run's samples, drift, plot and report (pure; binary `vtm-soak`).
 //!
 //! The launcher itself reads and writes no topic; it only lists and cleans up
 //! iceoryx2 nodes (`vtm_shared::runtime::cleanup_dead_nodes`).
@@ -24,6 +25,7 @@ pub mod error;
 pub mod file;
 pub mod output;
 pub mod policy;
+pub mod soak;
 pub mod status;
 pub mod supervisor;
 

@@ -67,6 +67,10 @@ struct Cli {
     /// With --chaos: how many faults.
     #[arg(long, value_name = "N", default_value_t = 4, requires = "chaos")]
     faults: usize,
+    /// With --chaos: a fault every SECONDS of real time (the first after 3 s), instead of
+    /// gaps drawn from 4-12 s (what `launch/vtm soak --chaos-every` uses).
+    #[arg(long, value_name = "SECONDS", requires = "chaos")]
+    chaos_every: Option<f64>,
     /// How to show the run: `auto` (a progress display when stderr is a
     /// terminal, else prefixed lines), `lines`, or `bar`.
     #[arg(long, value_name = "MODE", default_value = "auto")]
@@ -271,7 +275,15 @@ fn run(cli: &Cli, file: LaunchFile, binaries: Vec<PathBuf>) -> Result<ExitCode, 
         ExitCode::from(1)
     })?;
     if let Some(seed) = cli.chaos {
-        sup.set_chaos(vtm_launch::chaos::ChaosConfig::new(seed, cli.faults));
+        let mut cfg = vtm_launch::chaos::ChaosConfig::new(seed, cli.faults);
+        if let Some(every) = cli.chaos_every {
+            if !(every.is_finite() && every >= 1.0) {
+                eprintln!("error: --chaos-every {every} must be at least 1 s (a faulted service needs time to come back)");
+                return Err(ExitCode::from(2));
+            }
+            cfg = cfg.every(std::time::Duration::from_secs_f64(every));
+        }
+        sup.set_chaos(cfg);
     }
     let report = sup.run();
     let complete = report.outcome == vtm_launch::policy::Outcome::Complete;

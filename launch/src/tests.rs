@@ -742,6 +742,17 @@ mod chaos {
     }
 
     #[test]
+    fn a_schedule_every_gap_has_its_faults_that_far_apart() {
+        let cfg = ChaosConfig::new(5, 6).every(Duration::from_secs(7));
+        let at: Vec<u128> = schedule(&cfg, &cands())
+            .iter()
+            .map(|f| f.at.as_millis())
+            .collect();
+        // The first at first_after (a zero span leaves no random part), then every 7 s.
+        assert_eq!(at, vec![3000, 10_000, 17_000, 24_000, 31_000, 38_000]);
+    }
+
+    #[test]
     fn same_seed_same_schedule_other_seed_other() {
         let a = schedule(&ChaosConfig::new(7, 6), &cands());
         assert_eq!(a, schedule(&ChaosConfig::new(7, 6), &cands()));
