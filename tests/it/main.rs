@@ -6,6 +6,7 @@
 
 mod base_against_sim;
 mod base_compass;
+mod base_wake;
 mod chaos;
 mod common;
 mod experiment;
