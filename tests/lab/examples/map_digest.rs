@@ -71,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../worlds"));
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../worlds"));
     let mut worlds: Vec<(&str, World)> = Vec::new();
     for n in WORLDS {
         worlds.push((n, World::load(&dir.join(format!("{n}.toml")))?));

@@ -208,7 +208,7 @@ fn main() {
         .parse()
         .ok()
         .filter(|p: &PathBuf| !p.as_os_str().is_empty());
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)

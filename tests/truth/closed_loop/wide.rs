@@ -17,14 +17,15 @@ fn world(width_m: f64, exits_deg: &[f64]) -> World {
     junction(width_m, exits_deg).expect("the test world loads")
 }
 
+/// The first report, and how often GeNav was restarted before it.
 /// `restarts`: restart GeNav this many frames into each episode of these
 /// modes (`HarnessOptions::restart_in_modes`).
-fn first_report(
+fn first_report_restarted(
     w: &World,
     cfg: &VisionConfig,
     seed: u64,
     restarts: &'static [(u32, u32)],
-) -> ReportCheck {
+) -> (ReportCheck, u32) {
     let cam = camera();
     let mut src = Sim(vtm_render::Renderer::new(w, &cam, seed));
     let opts = HarnessOptions {
@@ -36,7 +37,13 @@ fn first_report(
     };
     let r = run(w, &cam, cfg, &mut src, &opts);
     assert!(r.lost.is_none(), "{:?}", r.lost);
-    r.checks.first().cloned().expect("X reported")
+    let first = r.checks.first().cloned().expect("X reported");
+    (first, r.restarts)
+}
+
+/// The first report, GeNav never restarted.
+fn first_report(w: &World, cfg: &VisionConfig, seed: u64) -> ReportCheck {
+    first_report_restarted(w, cfg, seed, &[]).0
 }
 
 /// Every exit of X reported, none extra, each within 15 degrees.
@@ -49,7 +56,7 @@ fn assert_exits_true(w: &World, c: &ReportCheck) {
 #[test]
 fn a_wide_t_junction_reports_both_side_exits() {
     let w = world(3.5, &[90.0, 270.0]);
-    let c = first_report(&w, &VisionConfig::default(), 3, &[]);
+    let c = first_report(&w, &VisionConfig::default(), 3);
     assert_exits_true(&w, &c);
 }
 
@@ -57,7 +64,7 @@ fn a_wide_t_junction_reports_both_side_exits() {
 fn wide_forks_report_both_branches_not_a_dead_end() {
     for (width_m, seed) in [(2.5, 7), (3.0, 4)] {
         let w = world(width_m, &[300.0, 60.0]);
-        let c = first_report(&w, &VisionConfig::default(), seed, &[]);
+        let c = first_report(&w, &VisionConfig::default(), seed);
         assert_exits_true(&w, &c);
     }
 }
@@ -65,8 +72,23 @@ fn wide_forks_report_both_branches_not_a_dead_end() {
 #[test]
 fn a_wide_four_way_crossing_reports_all_three_exits() {
     let w = world(3.5, &[90.0, 0.0, 270.0]);
-    let c = first_report(&w, &VisionConfig::default(), 5, &[]);
+    let c = first_report(&w, &VisionConfig::default(), 5);
     assert_exits_true(&w, &c);
+}
+
+/// Crossings of 4 m paths whose exits take all but a few degrees of the
+/// disc's rim (a cross), or leave it deepest off its centre (an arrow, the
+/// exits doubling back beside the way in): the approach stops up to 3 m
+/// short, a circle through the edge seen from there is anyone's, and the
+/// report was not at X. The open ground's deepest point, looked round at
+/// again from there, is.
+#[test]
+fn crossings_of_4_m_paths_are_reported_from_their_centre() {
+    for (exits, seed) in [(&[90.0, 0.0, 270.0][..], 5), (&[120.0, 240.0][..], 2)] {
+        let w = world(4.0, exits);
+        let c = first_report(&w, &VisionConfig::default(), seed);
+        assert_exits_true(&w, &c);
+    }
 }
 
 /// Vision restarted (its state through JSON into a new process's GeNav)
@@ -75,7 +97,11 @@ fn a_wide_four_way_crossing_reports_all_three_exits() {
 fn a_restart_while_looking_round_carries_the_look_on() {
     let w = world(3.5, &[90.0, 270.0]);
     let during = &[(vtm_shared::payloads::behaviour::TURN, 40)];
-    let c = first_report(&w, &VisionConfig::default(), 3, during);
+    let (c, restarts) = first_report_restarted(&w, &VisionConfig::default(), 3, during);
+    assert!(
+        restarts >= 1,
+        "GeNav was never restarted during the look round"
+    );
     assert_exits_true(&w, &c);
 }
 
@@ -87,7 +113,7 @@ fn a_restart_while_looking_round_carries_the_look_on() {
 #[test]
 fn a_narrow_way_into_a_wide_base_crossing_is_no_dead_end() {
     let w = junction_of(1.7, &[(240.0, 3.5), (355.0, 1.0)], true).expect("loads");
-    let c = first_report(&w, &VisionConfig::default(), 1, &[]);
+    let c = first_report(&w, &VisionConfig::default(), 1);
     assert_exits_true(&w, &c);
     assert!(c.base_ok, "{c:?}");
 }

@@ -147,6 +147,7 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
     match nearest(slots, s.azimuth_deg, tol) {
         Some(k) => {
             let t = &mut slots[k];
+            t.spread_with(&s);
             let (n1, n2) = (t.seen.max(1) as f64, s.seen.max(1) as f64);
             t.azimuth_deg = wrap_deg(
                 t.azimuth_deg + azimuth_diff_deg(s.azimuth_deg, t.azimuth_deg) * n2 / (n1 + n2),

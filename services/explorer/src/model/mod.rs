@@ -42,6 +42,10 @@ pub struct Slot {
     /// nearest to its bearing), and undone when a measured leg contradicts it.
     #[serde(default)]
     pub through: bool,
+    /// The widest disagreement among this exit's sightings, degrees: how
+    /// far a sighting lay from the mean of those before it.
+    #[serde(default)]
+    pub spread_deg: f64,
 }
 
 impl Slot {
@@ -57,12 +61,16 @@ impl Slot {
             delta_n: 0,
             traversals: 0,
             through: false,
+            spread_deg: 0.0,
         }
     }
 
     /// One more sighting of this exit at `az`: the running mean azimuth.
     pub fn observe(&mut self, az: f64) {
         let n = self.seen as f64;
+        self.spread_deg = self
+            .spread_deg
+            .max(azimuth_diff_deg(az, self.azimuth_deg).abs());
         self.azimuth_deg =
             wrap_deg(self.azimuth_deg + azimuth_diff_deg(az, self.azimuth_deg) / (n + 1.0));
         self.seen += 1;
@@ -74,6 +82,13 @@ impl Slot {
         let m = self.delta_m.unwrap_or([0.0; 2]);
         self.delta_m = Some([(m[0] * n + d[0]) / (n + 1.0), (m[1] * n + d[1]) / (n + 1.0)]);
         self.delta_n += 1;
+    }
+
+    /// Takes `other`'s spread as this slot's when wider (the two fused).
+    /// How far apart their means lie is no sighting's disagreement: slots
+    /// are fused when they turn out to lead to one place.
+    pub fn spread_with(&mut self, other: &Slot) {
+        self.spread_deg = self.spread_deg.max(other.spread_deg);
     }
 
     /// Forgets the link and its measurements (the slot is unexplored again).

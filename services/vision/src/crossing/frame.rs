@@ -42,6 +42,14 @@ pub struct CrossingFrame {
     /// ground seen not to be path (two cells in a row), m ahead; `None` when
     /// the line starts off the path or stays on it.
     pub edge_ahead_m: Option<f64>,
+    /// How far the path runs clear along the analysis line, m ahead: to
+    /// [`Self::edge_ahead_m`] when it is seen, to the last path cell seen
+    /// when the line stays on the path, to the grid's near end when the line
+    /// starts off it.
+    pub clear_ahead_m: f64,
+    /// The path ends along the analysis line within the view: its edge is
+    /// seen, or the line starts off it (the edge is nearer than the grid).
+    pub ends_ahead: bool,
 }
 
 /// Constants of the per-frame analysis.
@@ -163,16 +171,17 @@ fn find_centre(
     }
 }
 
-/// [`CrossingFrame::edge_ahead_m`]: walking the analysis line out from the
-/// grid's near end.
+/// [`CrossingFrame::edge_ahead_m`] and [`CrossingFrame::clear_ahead_m`]:
+/// walking the analysis line out from the grid's near end.
 fn edge_along_line(
     grid: &GroundGrid,
     cells: &[u8],
     mask: &[bool],
     p: &AnalysisParams,
-) -> Option<f64> {
+) -> (Option<f64>, f64, bool) {
     let mut on_path = false;
     let mut off: Option<f64> = None;
+    let mut clear = 0.0;
     for ix in 0..grid.nx {
         let x = grid.x0_m + (ix as f64 + 0.5) * CELL_M;
         let Some(i) = grid.index(Vector2::new(x, p.line_a_m + p.line_b * x)) else {
@@ -181,17 +190,18 @@ fn edge_along_line(
         if mask[i] {
             on_path = true;
             off = None;
+            clear = x + 0.5 * CELL_M;
         } else if cells[i] != UNSEEN {
             if !on_path {
-                return None;
+                return (None, grid.x0_m, true);
             }
             match off {
-                Some(x0) => return Some(x0 - 0.5 * CELL_M),
+                Some(x0) => return (Some(x0 - 0.5 * CELL_M), x0 - 0.5 * CELL_M, true),
                 None => off = Some(x),
             }
         }
     }
-    None
+    (None, clear, false)
 }
 
 /// Whether a connected path cell lies within two cells of ground point `g`
@@ -294,7 +304,8 @@ pub fn analyze_frame(
     grid.classify(frame, lut, &mut scratch.cells);
     connected_mask(grid, &scratch.cells, p, &mut scratch.mask);
     out.centre = find_centre(grid, &scratch.cells, &scratch.mask, p);
-    out.edge_ahead_m = edge_along_line(grid, &scratch.cells, &scratch.mask, p);
+    (out.edge_ahead_m, out.clear_ahead_m, out.ends_ahead) =
+        edge_along_line(grid, &scratch.cells, &scratch.mask, p);
     if scratch.border.is_empty() {
         scratch.border = periphery(w, h, geo.top_row.min(h - 1), 4);
     }

@@ -16,12 +16,14 @@
 //! - [`disc_fit`]: the disc as a circle through its edge (the look round
 //!   at a wide crossing measures its centre with it).
 
+pub mod clearance;
 pub mod disc_fit;
 pub mod frame;
 pub mod grid;
 pub mod pose;
 pub mod tracker;
 
+pub use clearance::{clearance_centre, Clearance, Ray};
 pub use disc_fit::{fit_disc, DiscFit};
 pub use frame::{analyze_frame, periphery_pixels, AnalysisParams, CrossingFrame, Region, Scratch};
 pub use grid::{GroundGrid, BASEC, CELL_M, GRASS, GRID_HALF_WIDTH_M, PATHC, UNSEEN};

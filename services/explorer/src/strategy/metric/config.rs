@@ -65,6 +65,13 @@ pub struct MetricConfig {
     /// (flagged rather than asserted on one report; off: it flags nearly
     /// every map of a world with dead ends, the same page).
     pub doubt_once_seen_dead_ends: bool,
+    /// Mark a vertex with a doubt when the sightings of one of its exits
+    /// disagree by more than this, degrees ([`Slot::spread_deg`](crate::model::Slot::spread_deg)):
+    /// their mean, the map's azimuth, may then be off by more than a map
+    /// may be. 0 (the default): never. Off because it flags many more
+    /// correct maps than it catches wrong ones in the graph simulator; what
+    /// it catches and costs: `docs/experiments.md`, "Exits seen far apart".
+    pub doubt_spread_deg: f64,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
     /// that loop closures correct the drift of the whole loop.
@@ -117,6 +124,7 @@ impl Default for MetricConfig {
             verify_dead_ends: true,
             verify_every_dead_end: false,
             doubt_once_seen_dead_ends: false,
+            doubt_spread_deg: 0.0,
             relax: true,
             exit_order: ExitOrder::Random,
         }

@@ -38,6 +38,9 @@ impl MetricMap<'_> {
             let Some((i, j, wide)) = pair else { return };
             let b = self.g.v[v].slots.remove(j);
             let a = &mut self.g.v[v].slots[i];
+            if !wide {
+                a.spread_with(&b);
+            }
             let (na, nb) = (a.seen.max(1) as f64, b.seen.max(1) as f64);
             a.azimuth_deg = if wide {
                 // Not one exit seen with noise: keep the better-seen one.

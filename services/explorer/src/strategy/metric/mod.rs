@@ -283,6 +283,16 @@ impl Strategy for Metric {
                 }
             }
             for s in &vx.slots {
+                let spread = self.cfg.doubt_spread_deg;
+                if spread > 0.0 && s.spread_deg > spread {
+                    out.push((
+                        v,
+                        format!(
+                            "exit at {:.0} deg seen {:.0} deg apart in {} sightings",
+                            s.azimuth_deg, s.spread_deg, s.seen
+                        ),
+                    ));
+                }
                 let Some(t) = s.to.map(|t| g.find(t)) else {
                     continue;
                 };

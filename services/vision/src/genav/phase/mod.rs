@@ -23,6 +23,7 @@ mod traverse;
 mod turn;
 mod wait;
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use vtm_shared::payloads::behaviour;
 
@@ -125,4 +126,43 @@ fn drive(forward_mps: f64, turn_rate_radps: f64, mode: u32) -> StepOutput {
         },
         ..Default::default()
     }
+}
+
+/// Where driving to a point on the ground stands ([`drive_toward`]).
+enum Toward {
+    /// There: within twice `passage.centre_tolerance_m` of it, just past it,
+    /// or `max_m` driven from the start without reaching it.
+    There,
+    /// On the way: this frame's steering (turning toward the point on the
+    /// spot first, then driving to it).
+    Driving(StepOutput),
+}
+
+/// One frame of driving to `goal` (odometry frame) from `from`, for the
+/// phases that drive to a spot without following a path ([`Scan`] to the
+/// fitted centre, [`Return`] back to the reported centre).
+fn drive_toward(
+    core: &Core,
+    t: &Tick,
+    goal: Vector2<f64>,
+    from: Vector2<f64>,
+    max_m: f64,
+) -> Toward {
+    let p = &core.setup.cfg.passage;
+    let r = t.odom.to_robot(goal);
+    let dist = r.norm();
+    if dist <= 2.0 * p.centre_tolerance_m
+        || (r.x <= 0.0 && dist <= 0.4)
+        || (t.pos() - from).norm() > max_m
+    {
+        return Toward::There;
+    }
+    let ang = r.y.atan2(r.x);
+    let v = if ang.abs() < 0.5 {
+        p.approach_mps.min(0.8 * dist + 0.03) * ang.cos()
+    } else {
+        0.0
+    };
+    let turn = (1.5 * ang).clamp(-p.turn_max_radps, p.turn_max_radps);
+    Toward::Driving(drive(v, turn, behaviour::APPROACH))
 }

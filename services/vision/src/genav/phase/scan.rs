@@ -6,15 +6,18 @@
 //! join the approach's measurement. The look round also sees the disc's
 //! edge all round: a circle through it ([`fit_disc`]) gives the centre,
 //! which the approach misplaces on a wide disc; the robot drives there, and
-//! the exits are measured from it.
+//! the exits are measured from it. The centre is the open ground's deepest
+//! point ([`clearance_centre`]), or, when the rays show none, the circle
+//! through the edge; a centre more than `SECOND_LOOK_M` away is looked round
+//! at again once there.
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use vtm_shared::payloads::behaviour;
 
 use super::approach::conclude;
-use super::{drive, Phase};
-use crate::crossing::{fit_disc, AnalysisParams, CrossingTracker};
+use super::{drive, drive_toward, Phase, Toward};
+use crate::crossing::{clearance_centre, fit_disc, AnalysisParams, CrossingTracker, Ray};
 use crate::genav::core::{Core, Tick};
 use crate::genav::io::StepOutput;
 
@@ -30,6 +33,15 @@ const FIT_MAX_GAP_DEG: f64 = 240.0;
 const FIT_MAX_SD_M: f64 = 0.2;
 /// ...and a centre this near the robot, m.
 const FIT_MAX_SHIFT_M: f64 = 3.0;
+/// The open ground's deepest point is looked for this far from the robot, m...
+const CLEAR_SEARCH_M: f64 = 4.0;
+/// ...among this many edge points at least...
+const CLEAR_MIN_EDGES: usize = 20;
+/// ...and is the centre when it lies this deep at least, m.
+const CLEAR_MIN_DEPTH_M: f64 = 0.3;
+/// A centre found this far from where the robot looked round is looked
+/// round at again from there (once), m.
+const SECOND_LOOK_M: f64 = 1.0;
 /// A region this far beyond the way-in's half width from the path driven is
 /// off it, m.
 const TRAIL_CLEARANCE_M: f64 = 0.6;
@@ -51,6 +63,12 @@ pub struct Scan {
     pub centre: Option<Vector2<f64>>,
     #[serde(default)]
     pub turned_at: Option<Vector2<f64>>,
+    /// Every frame's look straight ahead so far (odometry frame).
+    #[serde(default)]
+    pub rays: Vec<Ray>,
+    /// 0 for the first look round at this crossing, 1 for the second.
+    #[serde(default)]
+    pub round: u32,
 }
 
 impl Scan {
@@ -72,7 +90,12 @@ impl Scan {
     }
 
     /// Starts looking round at `t`, still on the spot.
-    pub(crate) fn start(mut tracker: Box<CrossingTracker>, t: &Tick) -> (Phase, StepOutput) {
+    pub(crate) fn start(tracker: Box<CrossingTracker>, t: &Tick) -> (Phase, StepOutput) {
+        Scan::start_round(tracker, t, 0)
+    }
+
+    /// Starts look round number `round` (from 0) at `t`.
+    fn start_round(mut tracker: Box<CrossingTracker>, t: &Tick, round: u32) -> (Phase, StepOutput) {
         // The approach's regions of a wide disc are cut by the view's sides
         // and lie between its exits as often as on them: the look round
         // measures the exits alone, each where it crosses the range-limit
@@ -80,6 +103,7 @@ impl Scan {
         tracker.clear_regions();
         tracing::info!(
             disc_m = tracker.disc_radius_m(),
+            round,
             "wide crossing: looking round at the centre"
         );
         let scan = Scan {
@@ -90,6 +114,8 @@ impl Scan {
             edge: Vec::new(),
             centre: None,
             turned_at: None,
+            rays: Vec::new(),
+            round,
         };
         (Phase::Scan(scan), drive(0.0, 0.0, behaviour::TURN))
     }
@@ -125,8 +151,24 @@ impl Scan {
         }
     }
 
-    /// The centre of the circle through the edge seen, when the fit holds.
+    /// The open ground's deepest point when the rays show one, else the
+    /// centre of the circle through the edge seen, when the fit holds.
     fn fitted_centre(&self, t: &Tick) -> Option<Vector2<f64>> {
+        if let Some(c) = clearance_centre(&self.rays, CLEAR_SEARCH_M, CLEAR_MIN_EDGES) {
+            let holds = c.clearance_m >= CLEAR_MIN_DEPTH_M;
+            tracing::info!(
+                depth_m = c.clearance_m,
+                shift_m = (c.centre - t.pos()).norm(),
+                centre_odom = ?(c.centre.x, c.centre.y),
+                robot_odom = ?(t.pos().x, t.pos().y),
+                edges = c.edges,
+                holds,
+                "deepest open ground seen looking round"
+            );
+            if holds {
+                return Some(c.centre);
+            }
+        }
         let f = fit_disc(&self.edge, FIT_RADIUS_M, FIT_TOL_M, FIT_MIN_POINTS)?;
         let shift = (f.centre - t.pos()).norm();
         let holds = f.largest_gap_deg <= FIT_MAX_GAP_DEG
@@ -153,23 +195,13 @@ impl Scan {
         c: Vector2<f64>,
         from: Vector2<f64>,
     ) -> (Phase, StepOutput) {
-        let p = &core.setup.cfg.passage;
-        let r = t.odom.to_robot(c);
-        let dist = r.norm();
-        if dist <= 2.0 * p.centre_tolerance_m
-            || (r.x <= 0.0 && dist <= 0.4)
-            || (t.pos() - from).norm() > FIT_MAX_SHIFT_M + 1.0
-        {
-            return conclude(core, t, &self.tracker, Some(c));
+        match drive_toward(core, t, c, from, CLEAR_SEARCH_M.max(FIT_MAX_SHIFT_M) + 1.0) {
+            Toward::Driving(out) => (Phase::Scan(self), out),
+            Toward::There if self.round == 0 && (c - from).norm() > SECOND_LOOK_M => {
+                Scan::start_round(self.tracker, t, 1)
+            }
+            Toward::There => conclude(core, t, &self.tracker, Some(c)),
         }
-        let ang = r.y.atan2(r.x);
-        let v = if ang.abs() < 0.5 {
-            p.approach_mps.min(0.8 * dist + 0.03) * ang.cos()
-        } else {
-            0.0
-        };
-        let turn = (1.5 * ang).clamp(-p.turn_max_radps, p.turn_max_radps);
-        (Phase::Scan(self), drive(v, turn, behaviour::APPROACH))
     }
 
     /// Analyses `t`'s frame from the spot: the path regions connected to
@@ -195,6 +227,12 @@ impl Scan {
         if let Some(x) = cf.edge_ahead_m {
             self.edge.push(t.odom.to_odom(Vector2::new(x, 0.0)));
         }
+        self.rays.push(Ray {
+            from: t.pos(),
+            heading_rad: t.odom.heading_rad,
+            clear_m: cf.clear_ahead_m,
+            edge: cf.ends_ahead,
+        });
         if let Some(c) = self.tracker.centre() {
             core.scratch.analysis.centre_robot = Some(t.odom.to_robot(c));
         }

@@ -295,3 +295,34 @@ fn an_exit_seen_twice_and_not_found_is_a_doubt() {
     g.unrefute(v, 245.0, 15.0);
     assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
 }
+
+/// Recorded from the real vision on a tuning garden (`gen-garden-20-s1`,
+/// garden variety, run seed 2): an exit at 164 degrees seen at 198 from
+/// one way in and at 171 from another. The map's mean, 184.7, was 20.6
+/// degrees off, and the map was asserted complete. With
+/// `doubt_spread_deg` at 20, sightings of one exit that far apart are a
+/// doubt on the crossing; sightings within it are not; at 0, nothing is.
+#[test]
+fn an_exit_seen_far_apart_is_a_doubt() {
+    let mut g = Graph::default();
+    let v = g.add_vertex([0.0, 0.0], true);
+    let w = g.add_vertex([20.0, 0.0], false);
+    let tol = MetricConfig::default().match_tol_deg;
+    for az in [198.2, 171.2] {
+        g.observe_slot(v, az, tol, None);
+    }
+    for az in [40.0, 52.0, 47.0] {
+        g.observe_slot(w, az, tol, None);
+    }
+    assert_eq!((g.v[v].slots.len(), g.v[w].slots.len()), (1, 1));
+    let m = Metric::new(MetricConfig {
+        doubt_spread_deg: 20.0,
+        ..MetricConfig::default()
+    });
+    let doubts = m.doubts(&g);
+    assert_eq!(doubts.len(), 1, "{doubts:?}");
+    assert_eq!(doubts[0].0, v);
+    assert!(doubts[0].1.contains("27 deg apart"), "{doubts:?}");
+    let off = Metric::new(MetricConfig::default());
+    assert!(off.doubts(&g).is_empty());
+}
