@@ -1,5 +1,8 @@
-//! Drift of one measured series over a soak (pure): the least-squares slope per hour,
-//! relative to the series' mean, and how far the series strays from its mean.
+//! Drift of one measured series over a soak (pure): the Theil-Sen slope per hour (the
+//! median of the slopes between every two points, which a few samples taken while a
+//! service restarts do not move),
+//! relative to the series' mean, the change that slope makes over the series, and how far
+//! single points stray from the mean.
 
 use serde::Serialize;
 
@@ -12,19 +15,26 @@ pub struct Drift {
     pub mean: f64,
     pub min: f64,
     pub max: f64,
-    /// Least-squares slope, units per hour (0 with fewer than two distinct times).
+    /// Theil-Sen slope, units per hour (0 with fewer than two distinct times).
     pub per_hour: f64,
     /// `per_hour` as a percentage of the mean (0 when the mean is 0).
     pub pct_per_hour: f64,
+    /// Hours from the first point to the last.
+    pub span_h: f64,
+    /// The fitted line's change from the first point's time to the last's, percent of
+    /// the mean (its magnitude; 0 when the mean is 0).
+    pub trend_pct: f64,
     /// The largest distance of a point from the mean, percent of the mean (0 when the mean
     /// is 0 and every point is 0; infinite when the mean is 0 and a point is not).
     pub max_dev_pct: f64,
 }
 
 impl Drift {
-    /// Flat within `pct`: no point further than `pct` percent from the mean.
+    /// Flat within `pct`: the fitted line changes by at most `pct` percent of the mean
+    /// over the series. Single points may stray further (a sample taken while a service
+    /// restarts after a fault): they are transients, not a trend; `max_dev_pct` shows them.
     pub fn flat_within(&self, pct: f64) -> bool {
-        self.max_dev_pct <= pct
+        self.trend_pct <= pct
     }
 }
 
@@ -32,14 +42,21 @@ impl Drift {
 pub fn drift(points: &[(f64, f64)]) -> Option<Drift> {
     let (&(_, first), &(_, last)) = (points.first()?, points.last()?);
     let n = points.len() as f64;
-    let mean_t = points.iter().map(|p| p.0).sum::<f64>() / n;
     let mean = points.iter().map(|p| p.1).sum::<f64>() / n;
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for &(t, v) in points {
-        sxy += (t - mean_t) * (v - mean);
-        sxx += (t - mean_t) * (t - mean_t);
+    let mut slopes: Vec<f64> = Vec::new();
+    for (i, a) in points.iter().enumerate() {
+        for b in &points[i + 1..] {
+            if b.0 != a.0 {
+                slopes.push((b.1 - a.1) / (b.0 - a.0));
+            }
+        }
     }
-    let per_hour = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    slopes.sort_by(f64::total_cmp);
+    let per_hour = match slopes.len() {
+        0 => 0.0,
+        k if k % 2 == 1 => slopes[k / 2],
+        k => 0.5 * (slopes[k / 2 - 1] + slopes[k / 2]),
+    };
     let min = points.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
     let max = points.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max);
     let dev = (max - mean).max(mean - min);
@@ -52,6 +69,8 @@ pub fn drift(points: &[(f64, f64)]) -> Option<Drift> {
             f64::INFINITY
         }
     };
+    let span_h = points.last()?.0 - points.first()?.0;
+    let pct_per_hour = if mean != 0.0 { pct(per_hour) } else { 0.0 };
     Some(Drift {
         points: points.len(),
         first,
@@ -60,7 +79,9 @@ pub fn drift(points: &[(f64, f64)]) -> Option<Drift> {
         min,
         max,
         per_hour,
-        pct_per_hour: if mean != 0.0 { pct(per_hour) } else { 0.0 },
+        pct_per_hour,
+        span_h,
+        trend_pct: (pct_per_hour * span_h).abs(),
         max_dev_pct: pct(dev),
     })
 }
@@ -88,7 +109,24 @@ mod tests {
             (d.first, d.last, d.min, d.max),
             (100.0, 106.0, 100.0, 106.0)
         );
-        assert!(d.flat_within(5.0) && !d.flat_within(2.0));
+        // The fit rises 6 over 3 h: 5.8% of the mean.
+        assert!(close(d.trend_pct, 600.0 / 103.0), "{d:?}");
+        assert!(d.flat_within(6.0) && !d.flat_within(5.0));
+    }
+
+    /// A service caught restarting (one sample at a third of its size) is a transient: the
+    /// series stays flat. A leak of 6% over the soak is not flat.
+    #[test]
+    fn a_restart_sample_is_a_transient_a_slow_leak_a_trend() {
+        let mut pts: Vec<(f64, f64)> = (0..=40).map(|i| (i as f64 * 0.1, 60.0)).collect();
+        pts[17].1 = 20.0;
+        let d = drift(&pts).unwrap();
+        assert!(d.max_dev_pct > 50.0 && d.flat_within(5.0), "{d:?}");
+        let leak: Vec<(f64, f64)> = (0..=40)
+            .map(|i| (i as f64 * 0.1, 60.0 + i as f64 * 0.09))
+            .collect();
+        let d = drift(&leak).unwrap();
+        assert!(!d.flat_within(5.0), "{d:?}");
     }
 
     #[test]

@@ -230,10 +230,13 @@ pub fn report(
     let _ = write!(
         out,
         "\n\n{} samples over {hours:.2} simulated hours, {} explorations. Drift is over the \
-         samples from exploration {from} on; \"flat\" means no sample more than {FLAT_PCT}% \
-         from the mean.\n\n![soak]({svg_name})\n\n\
-         | service | metric | first | last | mean | drift per hour | max from mean | flat |\n\
-         |---|---|---:|---:|---:|---:|---:|---|\n",
+         samples from exploration {from} on: the Theil-Sen slope, and its change \
+         over those samples; \"flat\" means that change is at most {FLAT_PCT}% of the mean. \
+         \"Max from mean\" is the farthest single sample, a transient where a sample caught a \
+         service restarting after a fault.\n\n![soak]({svg_name})\n\n\
+         | service | metric | first | last | mean | drift per hour | change over the soak | \
+         max from mean | flat |\n\
+         |---|---|---:|---:|---:|---:|---:|---:|---|\n",
         samples.len(),
         explorations.len()
     );
@@ -277,12 +280,13 @@ pub fn report(
 fn row(out: &mut String, who: &str, what: &str, d: &Drift) {
     let _ = writeln!(
         out,
-        "| {who} | {what} | {:.1} | {:.1} | {:.1} | {:+.2} ({:+.2}%) | {:.1}% | {} |",
+        "| {who} | {what} | {:.1} | {:.1} | {:.1} | {:+.2} ({:+.2}%) | {:.1}% | {:.1}% | {} |",
         d.first,
         d.last,
         d.mean,
         d.per_hour,
         d.pct_per_hour,
+        d.trend_pct,
         d.max_dev_pct,
         if d.flat_within(FLAT_PCT) { "yes" } else { "no" }
     );

@@ -73,7 +73,9 @@ fn the_report_judges_from_the_second_exploration_on() {
     ];
     let md = report("Command: `x`", &samples, &ex, "soak.svg");
     assert!(
-        md.contains("| vtm-vision | RSS (MiB) | 2.0 | 2.0 | 2.0 | +0.00 (+0.00%) | 0.0% | yes |"),
+        md.contains(
+            "| vtm-vision | RSS (MiB) | 2.0 | 2.0 | 2.0 | +0.00 (+0.00%) | 0.0% | 0.0% | yes |"
+        ),
         "{md}"
     );
     assert!(
