@@ -271,6 +271,8 @@ fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
 /// chosen azimuth (true heading) without oscillating.
 #[path = "closed_loop/wide.rs"]
 mod wide;
+#[path = "closed_loop/wide_exits.rs"]
+mod wide_exits;
 
 mod recovery {
     use super::*;

@@ -175,9 +175,26 @@ impl Core<'_> {
         g.y.abs() <= 0.35 * g.x + 0.3
     }
 
-    /// After turning at a crossing centre: is there a path leading away in front?
-    pub fn exit_ahead(&self, f: &PathFeatures) -> bool {
-        f.reach_m >= self.setup.cfg.passage.exit_check_reach_m && self.path_leads_ahead()
+    /// After turning at a crossing centre to `t`'s heading: is there a path
+    /// leading away in front? Either the traversing's rows reach
+    /// `passage.exit_check_reach_m` and lead ahead, or the connected path
+    /// runs on straight ahead past that reach with no edge in view (a
+    /// crossing analysis along the heading). On a wide disc the rows can
+    /// follow the disc or a wider neighbouring exit out of the view's side
+    /// while a narrow exit lies dead ahead.
+    pub(crate) fn exit_ahead(&mut self, t: &Tick) -> bool {
+        let reach = self.setup.cfg.passage.exit_check_reach_m;
+        if t.feats.reach_m >= reach && self.path_leads_ahead() {
+            return true;
+        }
+        let params = AnalysisParams {
+            line_a_m: 0.0,
+            line_b: 0.0,
+            path_width_m: self.kept.detect.path_width(&t.feats),
+            template_ratio: self.setup.cfg.crossing.centre_template_ratio,
+        };
+        let cf = self.analyze_crossing(t.frame, &params);
+        !cf.ends_ahead && cf.clear_ahead_m >= reach
     }
 
     /// A new report of `report`'s crossing without the exit at `target_deg`,

@@ -165,7 +165,8 @@ impl Approach {
 /// it. Traversing then resumes with detection armed again, so that
 /// crossing is detected and measured in full.
 /// `centre`: the crossing centre when measured otherwise than on the
-/// approach (odometry frame).
+/// approach (odometry frame): by a look round there, whose exits are then
+/// measured as [`crate::crossing::ExitParams::look_round`] says.
 pub(crate) fn conclude(
     core: &mut Core,
     t: &Tick,
@@ -175,7 +176,7 @@ pub(crate) fn conclude(
     let params = core.exit_params();
     let crossing = |m: &CrossingMeasurement| m.base_seen || !straight_on(core, m);
     let measured = match centre {
-        Some(c) => tracker.finish_at(c, &params),
+        Some(c) => tracker.finish_at(c, &params.look_round()),
         None => tracker.finish(&params),
     };
     match measured.filter(crossing) {

@@ -36,7 +36,7 @@ impl Turn {
         }
         let timed_out = t.now.saturating_sub(started) as f64 * 1e-9 > cfg.passage.turn_timeout_s;
         if self.settle >= cfg.passage.turn_settle_frames || timed_out {
-            if !timed_out && core.exit_ahead(&t.feats) {
+            if !timed_out && core.exit_ahead(t) {
                 let depart = Depart {
                     start: t.pos(),
                     centre: self.report.odom.position(),
