@@ -11,12 +11,16 @@
 //! types (sans-io), naming the file and the byte offset of whatever is
 //! corrupt, truncated, unknown or of the wrong size; [`replay`] is the feeder's policy (what
 //! `--replace` publishes, the `--rate K` schedule, the `--step` handshake
-//! with vision and the explorer).
+//! with vision and the explorer); [`origin`] says which web pages may open
+//! the live view (the handshake's `Origin` header) and which `--host` is
+//! this machine only.
 //!
-//! Three shell modules, used only by the binaries (and the tests):
+//! Four shell modules, used only by the binaries (and the tests):
 //! [`taps`] subscribes to every topic and hands over what arrived as
 //! records; [`map_file`] watches the explorer's `map.json`; [`recording`]
-//! opens a recording and feeds its bytes to the reader.
+//! opens a recording and feeds its bytes to the reader; [`front`] is the
+//! live view's front door, the `Origin` check before the Foxglove server
+//! (its request-head check, [`front::inspect`], pure).
 //!
 //! Three binaries wire them: `vtm-record` (subscribes to every topic, writes
 //! the file), `vtm-replay` (the recorded-data feeder that stands in for
@@ -24,7 +28,9 @@
 //! Foxglove WebSocket server on a running pipeline).
 
 pub mod channels;
+pub mod front;
 pub mod map_file;
+pub mod origin;
 pub mod reader;
 pub mod recording;
 pub mod replay;

@@ -7,12 +7,14 @@
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use foxglove::schemas::RawImage;
 use vtm_record::channels::{self, Chan, ImageMode, Record};
 use vtm_record::writer::{McapSink, SinkOptions};
 use vtm_shared::payloads::{source_kind, FrameHeader, Odometry, FRAME_BYTES};
+
+mod common;
 
 fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -23,24 +25,12 @@ fn scratch(name: &str) -> PathBuf {
 
 /// `vtm-replay FILE --replace camera,base --rate 1000`, bounded to 60 s.
 fn replay(tag: &str, file: &Path) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_vtm-replay"))
-        .arg(file)
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_vtm-replay"));
+    cmd.arg(file)
         .args(["--replace", "camera,base", "--rate", "1000"])
         .env("VTM_NS", format!("vtmrep{tag}{}", std::process::id()))
-        .env("VTM_LOG", "warn")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("start vtm-replay");
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(60) {
-            let _ = child.kill();
-            panic!("vtm-replay did not end within 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child.wait_with_output().unwrap()
+        .env("VTM_LOG", "warn");
+    common::run_bounded(&mut cmd, Duration::from_secs(60), "vtm-replay")
 }
 
 /// A recording of `n` frames of noise (they do not compress, so a cut
