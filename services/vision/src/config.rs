@@ -281,6 +281,7 @@ impl VisionConfig {
                 "passage.exit_check_reach_m",
                 self.passage.exit_check_reach_m,
             ),
+            ("passage.exit_check_line_m", self.passage.exit_check_line_m),
             ("passage.inhibit_s", self.passage.inhibit_s),
             ("passage.inhibit_m", self.passage.inhibit_m),
             ("passage.through_tol_deg", self.passage.through_tol_deg),

@@ -69,6 +69,9 @@ pub struct HarnessOptions {
     pub odom_reset_new_session: bool,
     /// Record the robot's true track in [`HarnessReport::track`].
     pub record_track: bool,
+    /// At the first report, take the reported exit nearest this azimuth
+    /// (degrees) instead of the first not taken.
+    pub first_exit_deg: Option<f64>,
 }
 
 impl Default for HarnessOptions {
@@ -92,6 +95,7 @@ impl Default for HarnessOptions {
             odom_reset_every_frames: 0,
             odom_reset_new_session: true,
             record_track: false,
+            first_exit_deg: None,
         }
     }
 }
@@ -414,6 +418,20 @@ impl<'a> Loop<'a> {
                     .is_none_or(|u| azimuth_diff_deg(*a, u).abs() > 20.0)
             })
             .collect();
+        let nearest = |want: f64| {
+            usable.iter().copied().min_by(|a, b| {
+                azimuth_diff_deg(*a, want)
+                    .abs()
+                    .total_cmp(&azimuth_diff_deg(*b, want).abs())
+            })
+        };
+        if let Some(want) = self
+            .opts
+            .first_exit_deg
+            .filter(|_| self.rep.checks.is_empty())
+        {
+            return nearest(want);
+        }
         let taken = &self.truth.taken;
         usable
             .iter()

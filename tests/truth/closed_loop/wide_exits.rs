@@ -12,8 +12,15 @@ use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
 use vtm_world::World;
 
-/// A closed-loop run on `w` until `reports` reports or `max_time_s`.
-fn run_on(w: &World, seed: u64, reports: usize, max_time_s: f64) -> HarnessReport {
+/// A closed-loop run on `w` until `reports` reports or `max_time_s`,
+/// leaving the first crossing by the exit nearest `first_exit_deg`.
+fn run_on(
+    w: &World,
+    seed: u64,
+    reports: usize,
+    max_time_s: f64,
+    first_exit_deg: Option<f64>,
+) -> HarnessReport {
     let cam = camera();
     let mut src = Sim(vtm_render::Renderer::new(w, &cam, seed));
     let opts = HarnessOptions {
@@ -23,6 +30,7 @@ fn run_on(w: &World, seed: u64, reports: usize, max_time_s: f64) -> HarnessRepor
         odometry: OdometryErrorModel::default(),
         compass: Tcm2Emulator::new(Tcm2Config::default()).model(),
         sensor_delay_frames: 2,
+        first_exit_deg,
         ..Default::default()
     };
     let r = run(w, &cam, &VisionConfig::default(), &mut src, &opts);
@@ -41,7 +49,28 @@ fn a_narrow_exit_beside_a_wide_way_in_is_left_by() {
     let w = junction_of(3.9, &[(229.0, 1.3)], false).expect("the test world loads");
     let (x, e) = (w.crossing_index("X"), w.crossing_index("E0"));
     for seed in [1, 2, 3] {
-        let r = run_on(&w, seed, 2, 180.0);
+        let r = run_on(&w, seed, 2, 180.0, None);
+        let at: Vec<_> = r
+            .checks
+            .iter()
+            .map(|c| (c.crossing, c.unavailable))
+            .collect();
+        assert_eq!(at, [(x, false), (e, false)], "seed {seed}: {:?}", r.checks);
+    }
+}
+
+/// A 0.8 m exit 69 degrees right of straight on, with a 1.5 m one 51
+/// degrees beyond it (a generated tree of 20 crossings, world seed 1):
+/// turned to the narrow one, the traversing's rows followed the wider one
+/// out of the view, and the narrow one was reported unavailable; the map
+/// lacked its subtree. It is left by, and its end reached.
+#[test]
+fn a_narrow_exit_beside_a_wider_one_is_left_by() {
+    let exits = [(300.0, 1.5), (249.3, 0.8), (72.2, 0.8)];
+    let w = junction_of(1.4, &exits, false).expect("the test world loads");
+    let (x, e) = (w.crossing_index("X"), w.crossing_index("E1"));
+    for seed in [1, 2] {
+        let r = run_on(&w, seed, 2, 180.0, Some(249.3));
         let at: Vec<_> = r
             .checks
             .iter()
@@ -103,7 +132,7 @@ fraction = 0.4
 fn a_curving_exit_is_measured_by_its_bearing_from_the_centre() {
     let w = World::from_toml_str(CURVE).expect("the test world loads");
     for seed in [1, 2] {
-        let r = run_on(&w, seed, 1, 90.0);
+        let r = run_on(&w, seed, 1, 90.0, None);
         let c = r.checks.first().expect("X reported");
         assert_eq!(c.crossing, w.crossing_index("X"), "{c:?}");
         assert_eq!((c.missing, c.extra), (0, 0), "{c:?}");

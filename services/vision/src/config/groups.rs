@@ -191,8 +191,12 @@ pub struct PassageConfig {
     pub turn_settle_frames: u32,
     /// Give up a turn after this long, s.
     pub turn_timeout_s: f64,
-    /// Exit check after the turn: the path in front must reach this far, m.
+    /// Exit check after the turn: the path in front must reach this far, m...
     pub exit_check_reach_m: f64,
+    /// ...or the connected path straight ahead this far, m: beyond the
+    /// widest crossing disc the world format allows and
+    /// `crossing.beyond_disc_m`, so that a disc alone never passes.
+    pub exit_check_line_m: f64,
     /// Distance driven after the turn before traversing resumes, m.
     pub depart_m: f64,
     /// Speed while departing, m/s.
@@ -238,6 +242,7 @@ impl Default for PassageConfig {
             turn_settle_frames: 3,
             turn_timeout_s: 30.0,
             exit_check_reach_m: 2.6,
+            exit_check_line_m: 4.0,
             depart_m: 1.5,
             depart_mps: 0.3,
             inhibit_s: 3.0,

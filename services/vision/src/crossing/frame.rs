@@ -204,6 +204,22 @@ fn edge_along_line(
     (None, clear, false)
 }
 
+/// [`CrossingFrame::clear_ahead_m`] along the line `y = line_a_m + line_b x`
+/// (robot frame) in the frame last analysed with `scratch`, its connected
+/// path seeded from the line the analysis used, m.
+pub fn clear_along(grid: &GroundGrid, scratch: &Scratch, line_a_m: f64, line_b: f64) -> f64 {
+    let p = AnalysisParams {
+        line_a_m,
+        line_b,
+        path_width_m: 0.0,
+        template_ratio: 0.0,
+    };
+    if scratch.cells.len() != grid.nx * grid.ny || scratch.mask.len() != scratch.cells.len() {
+        return grid.x0_m;
+    }
+    edge_along_line(grid, &scratch.cells, &scratch.mask, &p).1
+}
+
 /// Whether a connected path cell lies within two cells of ground point `g`
 /// (border samples fall on cells only partly in the image, which stay unseen).
 fn mask_near(grid: &GroundGrid, mask: &[bool], g: Vector2<f64>) -> bool {

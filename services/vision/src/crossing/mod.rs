@@ -25,7 +25,9 @@ pub mod tracker;
 
 pub use clearance::{clearance_centre, Clearance, Ray};
 pub use disc_fit::{fit_disc, DiscFit};
-pub use frame::{analyze_frame, periphery_pixels, AnalysisParams, CrossingFrame, Region, Scratch};
+pub use frame::{
+    analyze_frame, clear_along, periphery_pixels, AnalysisParams, CrossingFrame, Region, Scratch,
+};
 pub use grid::{GroundGrid, BASEC, CELL_M, GRASS, GRID_HALF_WIDTH_M, PATHC, UNSEEN};
 pub use pose::OdomPose;
 pub use tracker::{CrossingMeasurement, CrossingTracker, ExitParams};

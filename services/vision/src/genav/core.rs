@@ -15,7 +15,9 @@ use super::scratch::PerFrame;
 use super::setup::Setup;
 use super::state::Persisted;
 use crate::color::ColorLut;
-use crate::crossing::{analyze_frame, AnalysisParams, CrossingFrame, ExitParams, OdomPose};
+use crate::crossing::{
+    analyze_frame, clear_along, AnalysisParams, CrossingFrame, ExitParams, OdomPose,
+};
 use crate::traverse::PathFeatures;
 
 /// One frame as the phases see it: the frame, its time and the sensor values
@@ -178,12 +180,14 @@ impl Core<'_> {
     /// After turning at a crossing centre to `t`'s heading: is there a path
     /// leading away in front? Either the traversing's rows reach
     /// `passage.exit_check_reach_m` and lead ahead, or the connected path
-    /// runs on straight ahead past that reach with no edge in view (a
-    /// crossing analysis along the heading). On a wide disc the rows can
-    /// follow the disc or a wider neighbouring exit out of the view's side
-    /// while a narrow exit lies dead ahead.
+    /// runs on straight for `passage.exit_check_line_m` along a line within
+    /// twice `passage.turn_tolerance_deg` of the heading (a crossing
+    /// analysis of the frame). On a wide disc, or beside a wider
+    /// neighbour, the rows can follow the disc's rim or that neighbour out
+    /// of the view's side while a narrow exit lies ahead.
     pub(crate) fn exit_ahead(&mut self, t: &Tick) -> bool {
-        let reach = self.setup.cfg.passage.exit_check_reach_m;
+        let passage = &self.setup.cfg.passage;
+        let (reach, line) = (passage.exit_check_reach_m, passage.exit_check_line_m);
         if t.feats.reach_m >= reach && self.path_leads_ahead() {
             return true;
         }
@@ -193,8 +197,15 @@ impl Core<'_> {
             path_width_m: self.kept.detect.path_width(&t.feats),
             template_ratio: self.setup.cfg.crossing.centre_template_ratio,
         };
-        let cf = self.analyze_crossing(t.frame, &params);
-        !cf.ends_ahead && cf.clear_ahead_m >= reach
+        if self.analyze_crossing(t.frame, &params).clear_ahead_m >= line {
+            return true;
+        }
+        let fan_deg = 2.0 * passage.turn_tolerance_deg;
+        let (grid, scratch) = (&self.setup.grid, &self.scratch.crossing);
+        (1..=fan_deg.ceil() as i32)
+            .flat_map(|k| [k, -k])
+            .map(|k| (f64::from(k).min(fan_deg)).to_radians().tan())
+            .any(|b| clear_along(grid, scratch, 0.0, b) >= line)
     }
 
     /// A new report of `report`'s crossing without the exit at `target_deg`,

@@ -21,13 +21,15 @@ impl MetricMap<'_> {
                     let (same_to, both_to) = match (a.to, b.to) {
                         (Some(x), Some(y)) => {
                             let same = self.g.find(x) == self.g.find(y);
-                            (same, same)
+                            (same, same && self.ways_back(self.g.find(x), v) < 2)
                         }
                         _ => (true, false),
                     };
                     let diff = azimuth_diff_deg(a.azimuth_deg, b.azimuth_deg).abs();
-                    // Two exits of one side leading to one vertex: a phantom
-                    // exit vision saw once beside a real one, driven along it.
+                    // Two exits of one side leading to one vertex, which one
+                    // exit leads back from: a phantom exit vision saw once
+                    // beside a real one, driven along it. Two paths between
+                    // one pair enter the far end by two exits.
                     let wide = both_to && diff < self.cfg.geometry_tol_deg;
                     if same_to && diff < tol || wide {
                         pair = Some((i, j, wide));
@@ -63,6 +65,16 @@ impl MetricMap<'_> {
             a.suspect = a.suspect.max(b.suspect);
             a.traversals += b.traversals;
         }
+    }
+
+    /// How many of `x`'s slots lead to `v` (by their vertices' roots).
+    fn ways_back(&self, x: usize, v: usize) -> usize {
+        let v = self.g.find(v);
+        self.g.v[x]
+            .slots
+            .iter()
+            .filter(|s| s.to.is_some_and(|t| self.g.find(t) == v))
+            .count()
     }
 
     /// The slot of `v` of the type of `az`, added when there is none (an

@@ -118,6 +118,37 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
     assert_eq!(g.v[a].slots[0].to, Some(b));
 }
 
+/// Two paths between one pair of crossings whose exits at one end vision
+/// measured 35 degrees apart (a generated random world of 20, world seed
+/// 1, a tuning world: three paths joined the pair, one of them curving,
+/// 46 degrees apart where the map contract measures): they enter the far
+/// end by two exits, so they are two paths, not a phantom beside a real
+/// one. Fused, one path was lost from the map.
+#[test]
+fn two_exits_to_one_vertex_entering_it_by_two_are_kept() {
+    let mut g = Graph::default();
+    let a = vertex(
+        &mut g,
+        [0.0, 0.0],
+        &[(162.0, Some(1)), (197.0, Some(1)), (250.0, None)],
+    );
+    g.v[a].slots[0].seen = 4;
+    let b = vertex(
+        &mut g,
+        [-13.0, -19.0],
+        &[(85.0, Some(a)), (47.0, Some(a)), (350.0, None)],
+    );
+    let cfg = MetricConfig::default();
+    MetricMap {
+        g: &mut g,
+        cfg: &cfg,
+    }
+    .dedupe_slots(a);
+    let az: Vec<f64> = g.v[a].slots.iter().map(|s| s.azimuth_deg).collect();
+    assert_eq!(az, [162.0, 197.0, 250.0]);
+    assert!(g.v[a].slots[..2].iter().all(|s| s.to == Some(b)));
+}
+
 /// `sharpest_turn` takes the unexplored exit farthest from straight on
 /// (the way in counts 180 degrees), whatever the seed; `random` takes
 /// each of them for some seed.
