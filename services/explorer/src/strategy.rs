@@ -97,7 +97,7 @@ pub struct Report<'a> {
 }
 
 /// A report driven through as a possible spurious crossing, kept until the
-/// next report (see [`Strategy::pass_through`]).
+/// next report (see [`ErrorModel::pass_through`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PassThrough {
     pub seq: u64,
@@ -120,30 +120,15 @@ pub struct Placed {
     pub short_of_m: Option<[f64; 2]>,
 }
 
-/// One exploration strategy over the shared [`Graph`]. The explorer places
-/// the first crossing itself (a new vertex with the exits seen) and asks the
-/// strategy for everything else.
+/// One exploration strategy over the shared [`Graph`]: what every
+/// strategy does for real. The explorer places the first crossing itself
+/// (a new vertex with the exits seen) and asks the strategy for everything
+/// else; a strategy with a model of vision's errors adds [`ErrorModel`].
 pub trait Strategy {
     /// The strategy and its tunables.
     fn config(&self) -> ExplorerConfig;
     /// Azimuth precision: two exits are of the same type within it (degrees).
     fn precision_deg(&self) -> f64;
-
-    /// A report to drive through without changing the map: the exit to
-    /// take, with `leg` extended by the metres since `at_odom`. `None` (the
-    /// default): the report is placed.
-    fn pass_through(&mut self, _leg: &mut Leg, _at_odom: [f64; 2], _r: &Report) -> Option<f64> {
-        None
-    }
-
-    /// Vision reported the exit of a pass-through unavailable: the report
-    /// to place instead, if report `seq` was one. Forgets any other.
-    fn take_pass_through(&mut self, _seq: u64) -> Option<PassThrough> {
-        None
-    }
-
-    /// A report is being placed: any pass-through before it was not one.
-    fn forget_pass_through(&mut self) {}
 
     /// Places an arrival at the end of `leg` (`travelled_m` metres long)
     /// in `g`; returns the vertex the robot is at.
@@ -151,49 +136,54 @@ pub trait Strategy {
 
     /// Which of the unexplored slots `open` of `at` to take; the robot
     /// arrived by the way in `entry_deg` (the azimuth back along it), and
-    /// the base was last seen `since_base_s` seconds ago. The default: a
-    /// uniform random choice.
+    /// the base was last seen `since_base_s` seconds ago.
     fn choose(
         &self,
-        _g: &Graph,
+        g: &Graph,
         rng: &mut ChaCha8Rng,
-        _at: usize,
+        at: usize,
         open: &[usize],
-        _entry_deg: Option<f64>,
-        _since_base_s: f64,
-    ) -> usize {
-        uniform(rng, open)
-    }
+        entry_deg: Option<f64>,
+        since_base_s: f64,
+    ) -> usize;
+}
+
+/// What a strategy with a model of vision's errors adds to [`Strategy`]
+/// ([`Metric`]; [`Paper`] takes every report as true and has none): the
+/// walk asks for these through [`AnyStrategy::errors`], and a strategy
+/// without them does nothing there.
+pub trait ErrorModel {
+    /// A report to drive through without changing the map: the exit to
+    /// take, with `leg` extended by the metres since `at_odom`. `None`:
+    /// the report is placed.
+    fn pass_through(&mut self, leg: &mut Leg, at_odom: [f64; 2], r: &Report) -> Option<f64>;
+
+    /// Vision reported the exit of a pass-through unavailable: the report
+    /// to place instead, if report `seq` was one. Forgets any other.
+    fn take_pass_through(&mut self, seq: u64) -> Option<PassThrough>;
+
+    /// A report is being placed: any pass-through before it was not one.
+    fn forget_pass_through(&mut self);
 
     /// No vertex with an unexplored exit is reachable from `at`: another
     /// goal to drive to before completing (first slot, goal), if any.
-    fn verify_route(&self, _g: &Graph, _at: usize) -> Option<(usize, usize)> {
-        None
-    }
+    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)>;
 
-    /// The probability, under the strategy's model of vision's errors, that
-    /// the map has every exit of every vertex it found; `None` without a model.
-    fn confidence(&self, _g: &Graph) -> Option<f64> {
-        None
-    }
+    /// The probability, under the model, that the map has every exit of
+    /// every vertex it found.
+    fn confidence(&self, g: &Graph) -> f64;
 
     /// What the map's evidence leaves in doubt: (vertex, why) for every
     /// vertex whose identity or exits rest on evidence that contradicts
     /// itself. Shown in the map ([`vtm_geom::map::MapVertex::doubt`]).
-    /// The default: nothing.
-    fn doubts(&self, _g: &Graph) -> Vec<(usize, String)> {
-        Vec::new()
-    }
+    fn doubts(&self, g: &Graph) -> Vec<(usize, String)>;
 
-    /// The exploration completes: a last tidy of the map (the default:
-    /// nothing).
-    fn finish(&self, _g: &mut Graph) {}
+    /// The exploration completes: a last tidy of the map.
+    fn finish(&self, g: &mut Graph);
 
     /// Unexplored exits remain but none is reachable from `at`: the slot to
-    /// take instead. `None` (the default): the last exit is repeated.
-    fn unreachable_exit(&self, _g: &Graph, _rng: &mut ChaCha8Rng, _at: usize) -> Option<usize> {
-        None
-    }
+    /// take instead. `None`: the last exit is repeated.
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize>;
 }
 
 /// The strategy an [`Explorer`](crate::Explorer) runs, serialised with its state.
@@ -222,6 +212,21 @@ impl AnyStrategy {
         match self {
             AnyStrategy::Paper(s) => s,
             AnyStrategy::Default(s) => s,
+        }
+    }
+
+    /// The strategy's model of vision's errors, if it has one.
+    pub fn errors(&self) -> Option<&dyn ErrorModel> {
+        match self {
+            AnyStrategy::Paper(_) => None,
+            AnyStrategy::Default(s) => Some(s),
+        }
+    }
+
+    pub fn errors_mut(&mut self) -> Option<&mut dyn ErrorModel> {
+        match self {
+            AnyStrategy::Paper(_) => None,
+            AnyStrategy::Default(s) => Some(s),
         }
     }
 }

@@ -162,15 +162,15 @@ impl Explorer {
     /// exploration was given up ([`Explorer::failure`]): exits may be left
     /// unexplored.
     pub fn map(&self) -> TopoMap {
-        let s = self.strategy.get();
+        let errors = self.strategy.errors();
         let g = &self.walk.g;
         let complete = self.walk.complete && self.walk.failed.is_none();
-        let mut doubts = s.doubts(g);
+        let mut doubts = errors.map_or_else(Vec::new, |e| e.doubts(g));
         if let (Some(why), Some(v)) = (&self.walk.failed, self.walk.failed_at) {
             doubts.push((v, format!("exploration given up here: {why}")));
         }
         let mut map = g.to_map(complete, &doubts);
-        map.confidence = s.confidence(g);
+        map.confidence = errors.map(|e| e.confidence(g));
         map
     }
 
@@ -254,13 +254,13 @@ impl Explorer {
     /// A crossing was reached. Repeated `seq` values return the decision
     /// already made (the shell re-sends until acknowledged).
     pub fn on_crossing(&mut self, obs: &CrossingObs) -> Decision {
-        self.walk.on_crossing(self.strategy.get_mut(), obs)
+        self.walk.on_crossing(&mut self.strategy, obs)
     }
 
     /// Vision could not find the exit it was sent to at crossing `seq`: the
     /// exit is removed and a new decision made for the same crossing.
     pub fn on_exit_unavailable(&mut self, seq: u64, azimuth_deg: f64) -> Decision {
         self.walk
-            .on_exit_unavailable(self.strategy.get_mut(), seq, azimuth_deg)
+            .on_exit_unavailable(&mut self.strategy, seq, azimuth_deg)
     }
 }

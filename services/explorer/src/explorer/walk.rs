@@ -12,7 +12,7 @@ impl Walk {
         self.owe(seq, Decision::Complete { seq })
     }
 
-    pub(super) fn on_crossing(&mut self, s: &mut dyn Strategy, obs: &CrossingObs) -> Decision {
+    pub(super) fn on_crossing(&mut self, s: &mut AnyStrategy, obs: &CrossingObs) -> Decision {
         if let Some((seq, d)) = self.last {
             if obs.seq <= seq {
                 return d;
@@ -60,11 +60,12 @@ impl Walk {
             time_ns: obs.time_ns,
         };
         let at_odom = self.at_odom;
-        if let Some(d) = self.repeat_of_last(s, &r) {
+        if let Some(d) = self.repeat_of_last(s.get(), &r) {
             return d;
         }
         if let Some(leg) = self.leg.as_mut() {
-            if let Some(azimuth_deg) = s.pass_through(leg, at_odom, &r) {
+            let errors = s.errors_mut();
+            if let Some(azimuth_deg) = errors.and_then(|e| e.pass_through(leg, at_odom, &r)) {
                 self.at_odom = r.odom_m;
                 let d = Decision::Exit {
                     seq: r.seq,
@@ -114,13 +115,15 @@ impl Walk {
     }
 
     /// Places a crossing report in the map and decides where to go.
-    fn place(&mut self, s: &mut dyn Strategy, r: &Report) -> Decision {
-        s.forget_pass_through();
+    fn place(&mut self, s: &mut AnyStrategy, r: &Report) -> Decision {
+        if let Some(e) = s.errors_mut() {
+            e.forget_pass_through();
+        }
         let mut short_of_m = None;
         let v = match (self.at, self.leg) {
             (Some(_), Some(leg)) => {
                 let travelled = leg.length_m + dist(r.odom_m, self.at_odom);
-                let placed = s.arrive(&mut self.g, leg, r, travelled);
+                let placed = s.get_mut().arrive(&mut self.g, leg, r, travelled);
                 if placed.base_merge {
                     self.base_merges += 1;
                 }
@@ -129,7 +132,7 @@ impl Walk {
             }
             _ => {
                 // The very first crossing.
-                let tol = s.precision_deg();
+                let tol = s.get().precision_deg();
                 let v = self.g.add_vertex(r.odom_m, r.base_seen);
                 for &a in r.exits {
                     self.g.observe_slot(v, a, tol, r.entry);
@@ -205,7 +208,7 @@ impl Walk {
 
     pub(super) fn on_exit_unavailable(
         &mut self,
-        s: &mut dyn Strategy,
+        s: &mut AnyStrategy,
         seq: u64,
         azimuth_deg: f64,
     ) -> Decision {
@@ -229,7 +232,7 @@ impl Walk {
                 ),
             );
         }
-        if let Some(p) = s.take_pass_through(seq) {
+        if let Some(p) = s.errors_mut().and_then(|e| e.take_pass_through(seq)) {
             // Not a spurious crossing: a real one without a way
             // straight on. Place it with the exits vision did find.
             self.leg.get_or_insert(Leg {
@@ -253,7 +256,7 @@ impl Walk {
         let Some(v) = self.at else {
             return Decision::Complete { seq };
         };
-        let tol = s.precision_deg();
+        let tol = s.get().precision_deg();
         let explored = self
             .g
             .slot_near(v, a, tol)
@@ -308,7 +311,7 @@ impl Walk {
     /// given up, every way out was reported unavailable).
     fn decide_avoiding_unavailable(
         &mut self,
-        s: &mut dyn Strategy,
+        s: &mut AnyStrategy,
         seq: u64,
         v: usize,
         tol: f64,
@@ -374,7 +377,7 @@ impl Walk {
     /// else the way to the nearest vertex with one (fewest hops, then
     /// fewest metres), else what the strategy does when none is reachable,
     /// else complete when nothing is unexplored, else the last exit again.
-    fn decide(&mut self, s: &mut dyn Strategy, seq: u64, time_ns: u64) -> Decision {
+    fn decide(&mut self, s: &mut AnyStrategy, seq: u64, time_ns: u64) -> Decision {
         let Some(at) = self.at.map(|a| self.g.find(a)) else {
             return Decision::Complete { seq };
         };
@@ -387,15 +390,22 @@ impl Walk {
         if !open.is_empty() {
             self.routing = 0;
             let since = self.since_base_s(time_ns);
-            let k = s.choose(&self.g, &mut self.rng, at, &open, self.at_entry, since);
+            let k = s
+                .get()
+                .choose(&self.g, &mut self.rng, at, &open, self.at_entry, since);
             return exit(&self.g, k);
         }
         let g = &self.g;
         let open_at = |x: usize| g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none());
-        let route = g.route_to(at, open_at).or_else(|| s.verify_route(g, at));
+        let errors = s.errors();
+        let route = g
+            .route_to(at, open_at)
+            .or_else(|| errors?.verify_route(g, at));
         if route.is_none() && self.g.total_unexplored() == 0 {
             // Terminal condition: no vertex has an unexplored exit.
-            s.finish(&mut self.g);
+            if let Some(e) = errors {
+                e.finish(&mut self.g);
+            }
             self.complete = true;
             return Decision::Complete { seq };
         }
@@ -414,7 +424,7 @@ impl Walk {
         if let Some((k, _)) = route {
             return exit(&self.g, k);
         }
-        if let Some(k) = s.unreachable_exit(&self.g, &mut self.rng, at) {
+        if let Some(k) = errors.and_then(|e| e.unreachable_exit(&self.g, &mut self.rng, at)) {
             return exit(&self.g, k);
         }
         // Unexplored exits remain but none can be reached from here (this

@@ -315,7 +315,7 @@ impl Graph {
 
     /// The map in `vtm-map/1` form, vertices renumbered densely in order of id.
     /// `doubts` are the strategy's reasons to doubt vertices (see
-    /// [`crate::strategy::Strategy::doubts`]), joined per vertex.
+    /// [`crate::strategy::ErrorModel::doubts`]), joined per vertex.
     pub fn to_map(&self, complete: bool, doubts: &[(usize, String)]) -> TopoMap {
         let live: Vec<usize> = self.alive().collect();
         let mut id = vec![u32::MAX; self.v.len()];

@@ -71,7 +71,7 @@ impl MetricMap<'_> {
     /// at each other, is left unlinked (its exit unexplored, to be driven
     /// again): not when it is a curved path ([`Self::curved_fits`]), nor
     /// after the second leg by `p.kp` that does not fit (then linked with a
-    /// doubt: [`Strategy::doubts`](crate::strategy::Strategy::doubts)).
+    /// doubt: [`ErrorModel::doubts`](crate::strategy::ErrorModel::doubts)).
     pub(super) fn refuse_unfit(
         &mut self,
         p: usize,

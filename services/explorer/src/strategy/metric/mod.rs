@@ -31,7 +31,7 @@
 //! curves between a known crossing's exits (shorter than the corner a
 //! crossing driven through would make), else left unexplored once and
 //! driven again (`curve`). Straight-through degree-2 reports are
-//! driven on as possible spurious crossings ([`Strategy::pass_through`]),
+//! driven on as possible spurious crossings ([`ErrorModel::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
 //! vote exits in; exits vision cannot find are refuted (and tried again
 //! when reported from another way in, see [`Graph::observe_slot`]); slots split by
@@ -49,9 +49,9 @@
 //! the vertex positions are refit to all of them ([`Graph::relax`], a pose
 //! graph over the map): a loop closure corrects the drift of the whole
 //! loop, not only of its last vertex. The map says what it is not sure of
-//! ([`Strategy::doubts`]: a driven exit seen once in three reports or more,
+//! ([`ErrorModel::doubts`]: a driven exit seen once in three reports or more,
 //! a leg linked against the map, an edge the relaxed map does not fit) and
-//! how likely it is to have every exit ([`Strategy::confidence`]).
+//! how likely it is to have every exit ([`ErrorModel::confidence`]).
 //! Verification before completing: `verify_long_legs` (on) drives again
 //! every edge driven once that is much longer than the median edge (a
 //! crossing driven through unreported joins two edges into one),
@@ -75,7 +75,7 @@ mod verify;
 
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
-use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
+use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
 use crate::model::Graph;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -146,6 +146,25 @@ impl Strategy for Metric {
         super::uniform(rng, &first)
     }
 
+    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
+        let mut m = MetricMap { g, cfg: &self.cfg };
+        let short = m.end_on_known_edge(leg, r, travelled_m);
+        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
+            return Placed {
+                vertex: w,
+                base_merge: false,
+                short_of_m: Some(short_of_m),
+            };
+        }
+        Placed {
+            vertex: m.arrive(leg, r, travelled_m),
+            base_merge: false,
+            short_of_m: None,
+        }
+    }
+}
+
+impl ErrorModel for Metric {
     /// A straight-through degree-2 report is a possible spurious crossing:
     /// drive on without changing the map.
     fn pass_through(&mut self, leg: &mut Leg, at_odom: [f64; 2], r: &Report) -> Option<f64> {
@@ -174,23 +193,6 @@ impl Strategy for Metric {
 
     fn forget_pass_through(&mut self) {
         self.passed = None;
-    }
-
-    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
-        let mut m = MetricMap { g, cfg: &self.cfg };
-        let short = m.end_on_known_edge(leg, r, travelled_m);
-        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
-            return Placed {
-                vertex: w,
-                base_merge: false,
-                short_of_m: Some(short_of_m),
-            };
-        }
-        Placed {
-            vertex: m.arrive(leg, r, travelled_m),
-            base_merge: false,
-            short_of_m: None,
-        }
     }
 
     /// Verification before completion: a vertex reported only once with at
@@ -228,10 +230,7 @@ impl Strategy for Metric {
                 return r;
             }
         }
-        if self
-            .confidence(g)
-            .is_none_or(|c| c >= self.cfg.verify_confidence)
-        {
+        if self.confidence(g) >= self.cfg.verify_confidence {
             return None;
         }
         let fewest = g
@@ -245,7 +244,7 @@ impl Strategy for Metric {
     /// The product over vertices of `1 - p^reports` (no exit unseen),
     /// times `1 - p` per dead end seen once (vision may have turned back
     /// at an end that is not there), halved per vertex in doubt.
-    fn confidence(&self, g: &Graph) -> Option<f64> {
+    fn confidence(&self, g: &Graph) -> f64 {
         let p = self.cfg.report_error_p.clamp(0.0, 1.0);
         let exits: f64 = g
             .alive()
@@ -254,7 +253,7 @@ impl Strategy for Metric {
         let ends = (1.0 - p).powi(g.alive().filter(|&x| once_seen_dead_end(g, x)).count() as i32);
         let mut doubted: Vec<usize> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
         doubted.dedup();
-        Some(exits * ends * 0.5f64.powi(doubted.len() as i32))
+        exits * ends * 0.5f64.powi(doubted.len() as i32)
     }
 
     /// The map's own contradictions: an explored exit seen in only one of
