@@ -64,6 +64,7 @@ pub mod store;
 pub mod strategy;
 
 pub use explorer::{Explorer, STATE_FORMAT};
+pub use model::VertexId;
 pub use output::{to_dot, to_svg};
 pub use strategy::{ExitOrder, ExplorerConfig, MetricConfig, PaperConfig, StrategyKind};
 

@@ -14,7 +14,7 @@ pub mod paper;
 pub use metric::{ExitOrder, Metric, MetricConfig};
 pub use paper::{Paper, PaperConfig};
 
-use crate::model::Graph;
+use crate::model::{Graph, VertexId};
 use crate::{ExplorerError, ExplorerErrorKind};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -70,7 +70,7 @@ impl ExplorerConfig {
 /// Where the robot is going: the exit it left by.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Leg {
-    pub from: usize,
+    pub from: VertexId,
     pub azimuth_deg: f64,
     /// Odometry when leaving `from`.
     pub odom_m: [f64; 2],
@@ -110,7 +110,7 @@ pub struct PassThrough {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Placed {
     /// The vertex the robot is at.
-    pub vertex: usize,
+    pub vertex: VertexId,
     /// Whether the arrival merged vertices into the base (the paper's merging phase).
     pub base_merge: bool,
     /// A dead end reported short of the known crossing `vertex` (vision
@@ -141,7 +141,7 @@ pub trait Strategy {
         &self,
         g: &Graph,
         rng: &mut ChaCha8Rng,
-        at: usize,
+        at: VertexId,
         open: &[usize],
         entry_deg: Option<f64>,
         since_base_s: f64,
@@ -167,7 +167,7 @@ pub trait ErrorModel {
 
     /// No vertex with an unexplored exit is reachable from `at`: another
     /// goal to drive to before completing (first slot, goal), if any.
-    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)>;
+    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(usize, VertexId)>;
 
     /// The probability, under the model, that the map has every exit of
     /// every vertex it found.
@@ -176,14 +176,14 @@ pub trait ErrorModel {
     /// What the map's evidence leaves in doubt: (vertex, why) for every
     /// vertex whose identity or exits rest on evidence that contradicts
     /// itself. Shown in the map ([`vtm_geom::map::MapVertex::doubt`]).
-    fn doubts(&self, g: &Graph) -> Vec<(usize, String)>;
+    fn doubts(&self, g: &Graph) -> Vec<(VertexId, String)>;
 
     /// The exploration completes: a last tidy of the map.
     fn finish(&self, g: &mut Graph);
 
     /// Unexplored exits remain but none is reachable from `at`: the slot to
     /// take instead. `None`: the last exit is repeated.
-    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize>;
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<usize>;
 }
 
 /// The strategy an [`Explorer`](crate::Explorer) runs, serialised with its state.

@@ -26,7 +26,7 @@ use std::path::Path;
 
 use anyhow::{anyhow, bail, Context, Result};
 use vtm_explorer::service::ServiceState;
-use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfig};
+use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfig, VertexId};
 use vtm_lab::stepped::{inputs_file, replay_input, ExplorerInput, ReportCheck};
 
 fn main() -> Result<()> {
@@ -54,6 +54,8 @@ fn main() -> Result<()> {
             None => println!("{file}: same ({n} {what})"),
             Some((i, recorded, replayed)) => {
                 differ += 1;
+                let (recorded, replayed) =
+                    (recorded.map(VertexId::index), replayed.map(VertexId::index));
                 println!(
                     "{file}: first difference at {i} of {n} {what}: recorded vertex {recorded:?}, replayed {replayed:?}"
                 );
@@ -68,7 +70,7 @@ fn main() -> Result<()> {
     std::process::exit(i32::from(differ > 0));
 }
 
-type Difference = (usize, Option<usize>, Option<usize>);
+type Difference = (usize, Option<VertexId>, Option<VertexId>);
 
 /// The number of inputs, the first one placed differently (if any) and
 /// what was replayed.

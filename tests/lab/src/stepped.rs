@@ -15,7 +15,7 @@
 use std::time::Instant;
 
 use vtm_explorer::service::{handle, ServiceState};
-use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind};
+use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind, VertexId};
 use vtm_render::Renderer;
 use vtm_shared::payloads::decision_kind;
 use vtm_vision::genav::phase::Wait;
@@ -88,7 +88,7 @@ pub struct ReportCheck {
     pub odom_m: [f64; 2],
     /// The explorer's vertex after the report (its internal id; `None`
     /// before the first placement or when injection kept it from the explorer).
-    pub vertex: Option<usize>,
+    pub vertex: Option<VertexId>,
     /// The crossing nearest to the true pose when the report was made.
     pub crossing: usize,
     /// Distance from the robot to that crossing, metres.
@@ -113,7 +113,7 @@ pub struct ExplorerInput {
     pub now_ns: u64,
     pub report: CrossingReport,
     /// The explorer's vertex after it (its internal id).
-    pub vertex: Option<usize>,
+    pub vertex: Option<VertexId>,
 }
 
 /// Gives `input` to `explorer` as the run gave it (the same payload

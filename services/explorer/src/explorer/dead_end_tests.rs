@@ -165,9 +165,10 @@ fn the_same_arrival_over_and_over_ends_the_run() {
 fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
     use crate::model::Graph;
     let mut g = Graph::default();
-    let mut vertex = |pos: [f64; 2], slots: &[(f64, Option<usize>)]| g.test_vertex(pos, slots, 2);
+    let mut vertex =
+        |pos: [f64; 2], slots: &[(f64, Option<VertexId>)]| g.test_vertex(pos, slots, 2);
     // U's and W's other neighbours (far away; only their ids matter).
-    let n: Vec<usize> = (0..6)
+    let n: Vec<VertexId> = (0..6)
         .map(|i| vertex([100.0 + 20.0 * i as f64, 100.0], &[(0.0, None)]))
         .collect();
     let u = vertex(
@@ -219,12 +220,9 @@ fn a_dead_end_short_of_a_known_crossing_is_that_crossing() {
     assert_eq!(g.alive().count(), vertices, "a vertex was added");
     let ku = g.slot_near(u, 44.6, 20.0).unwrap();
     let kw = g.slot_near(w, 213.1, 20.0).unwrap();
-    assert_eq!(
-        (g.v[u].slots[ku].to, g.v[w].slots[kw].to),
-        (Some(w), Some(u))
-    );
+    assert_eq!((g[u].slots[ku].to, g[w].slots[kw].to), (Some(w), Some(u)));
     // W itself is not moved to the dead end, nor counted as reported.
-    assert_eq!((g.v[w].pos, g.v[w].reports), ([-31.0, 38.7], 2));
+    assert_eq!((g[w].pos, g[w].reports), ([-31.0, 38.7], 2));
     // The way back is its only way out: retried, not replaced by
     // W's other exits (which the robot, short of W, cannot see).
     let d = e.on_exit_unavailable(75, 213.1);

@@ -3,7 +3,7 @@
 //! unavailable, the bounds on repeated reports, the terminal condition —
 //! driving one [`Strategy`].
 
-use crate::model::Graph;
+use crate::model::{Graph, VertexId};
 use crate::strategy::{dist, AnyStrategy, ExplorerConfig, Leg, Report, Strategy};
 use crate::{CrossingObs, Decision, ExplorerError, ExplorerErrorKind, Progress};
 use rand::SeedableRng;
@@ -69,7 +69,7 @@ struct Walk {
     g: Graph,
     rng: ChaCha8Rng,
     /// Current vertex (after the last arrival).
-    at: Option<usize>,
+    at: Option<VertexId>,
     /// Odometry at the current vertex.
     at_odom: [f64; 2],
     leg: Option<Leg>,
@@ -111,7 +111,7 @@ struct Walk {
     /// The vertex the robot was at when the run was given up (its doubt
     /// in the map says why).
     #[serde(default)]
-    failed_at: Option<usize>,
+    failed_at: Option<VertexId>,
 }
 
 impl Explorer {
@@ -176,7 +176,7 @@ impl Explorer {
 
     /// The vertex the robot is at (the explorer's internal id, as in its
     /// state; for diagnosis), if any.
-    pub fn at_vertex(&self) -> Option<usize> {
+    pub fn at_vertex(&self) -> Option<VertexId> {
         self.walk.at.map(|a| self.walk.g.find(a))
     }
 
@@ -231,17 +231,11 @@ impl Explorer {
                 ),
             ));
         }
-        let (w, n) = (&e.walk, e.walk.g.v.len());
-        let bad = w.g.fwd.len() != n
-            || w.g.fwd.iter().any(|&f| f >= n)
-            || w.at.is_some_and(|a| a >= n)
-            || w.failed_at.is_some_and(|a| a >= n)
-            || w.leg.is_some_and(|l| l.from >= n)
-            || w.g.base.is_some_and(|b| b >= n)
-            || w.g
-                .v
-                .iter()
-                .any(|v| v.slots.iter().any(|s| s.to.is_some_and(|t| t >= n)));
+        let (w, g) = (&e.walk, &e.walk.g);
+        let bad = !g.ids_consistent()
+            || w.at.is_some_and(|a| !g.contains(a))
+            || w.failed_at.is_some_and(|a| !g.contains(a))
+            || w.leg.is_some_and(|l| !g.contains(l.from));
         if bad {
             return Err(ExplorerError::new(
                 ExplorerErrorKind::State,

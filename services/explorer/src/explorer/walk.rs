@@ -83,7 +83,7 @@ impl Walk {
     /// report is driven through on the leg's way out, the map unchanged.
     fn repeat_of_last(&mut self, s: &dyn Strategy, r: &Report) -> Option<Decision> {
         let (at, leg) = (self.at?, self.leg.as_mut()?);
-        let v = &self.g.v[self.g.find(at)];
+        let v = &self.g[self.g.find(at)];
         let tol = s.precision_deg();
         let seen: Vec<f64> = r.exits.iter().copied().chain(r.entry).collect();
         let fits = |a: &f64| {
@@ -101,7 +101,7 @@ impl Walk {
         }
         tracing::info!(
             seq = r.seq,
-            vertex = at,
+            vertex = at.index(),
             "the crossing just left reported again: driving on"
         );
         leg.length_m += dist(r.odom_m, self.at_odom);
@@ -140,7 +140,7 @@ impl Walk {
                 if let Some(en) = r.entry {
                     self.g.observe_slot(v, en, tol, r.entry);
                 }
-                self.g.v[v].reports = 1;
+                self.g[v].reports = 1;
                 v
             }
         };
@@ -177,7 +177,7 @@ impl Walk {
         let g = &self.g;
         let explored: usize = g
             .alive()
-            .map(|v| g.v[v].slots.iter().filter(|s| s.to.is_some()).count())
+            .map(|v| g[v].slots.iter().filter(|s| s.to.is_some()).count())
             .sum();
         if explored as u32 > self.explored_max {
             self.explored_max = explored as u32;
@@ -236,7 +236,7 @@ impl Walk {
             // Not a spurious crossing: a real one without a way
             // straight on. Place it with the exits vision did find.
             self.leg.get_or_insert(Leg {
-                from: self.at.unwrap_or(0),
+                from: self.at.unwrap_or(VertexId::FIRST),
                 azimuth_deg: a,
                 odom_m: p.odom_m,
                 length_m: 0.0,
@@ -260,8 +260,8 @@ impl Walk {
         let explored = self
             .g
             .slot_near(v, a, tol)
-            .is_some_and(|k| self.g.v[v].slots[k].to.is_some());
-        let only_way = self.g.v[v].slots.len() <= 1 || self.short_of;
+            .is_some_and(|k| self.g[v].slots[k].to.is_some());
+        let only_way = self.g[v].slots.len() <= 1 || self.short_of;
         let d = if explored && only_way {
             match self.retry_only_way(seq, a, tol) {
                 Ok(d) => d,
@@ -313,14 +313,14 @@ impl Walk {
         &mut self,
         s: &mut AnyStrategy,
         seq: u64,
-        v: usize,
+        v: VertexId,
         tol: f64,
     ) -> Result<Decision, Decision> {
         let saved = self.g.clone();
         let mut skipped = false;
         for u in self.unavailable.clone() {
             if let Some(k) = self.g.slot_near(v, u, tol) {
-                self.g.v[v].slots.remove(k);
+                self.g[v].slots.remove(k);
                 skipped = true;
             }
         }
@@ -384,7 +384,7 @@ impl Walk {
         self.at = Some(at);
         let exit = |g: &Graph, k: usize| Decision::Exit {
             seq,
-            azimuth_deg: g.v[at].slots[k].azimuth_deg,
+            azimuth_deg: g[at].slots[k].azimuth_deg,
         };
         let open = self.g.unexplored(at);
         if !open.is_empty() {
@@ -396,7 +396,7 @@ impl Walk {
             return exit(&self.g, k);
         }
         let g = &self.g;
-        let open_at = |x: usize| g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none());
+        let open_at = |x: VertexId| g[x].alive && g[x].slots.iter().any(|s| s.to.is_none());
         let errors = s.errors();
         let route = g
             .route_to(at, open_at)

@@ -1,6 +1,6 @@
 //! The paper's merge (Algorithms 2 and 3), optionally checked.
 
-use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Vertex};
+use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Vertex, VertexId};
 use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
 
 impl Graph {
@@ -13,8 +13,8 @@ impl Graph {
     /// of the worst pair relative to its gate (0 without check).
     pub fn merge(
         &mut self,
-        a: usize,
-        b: usize,
+        a: VertexId,
+        b: VertexId,
         check: Option<(&MergeCheck, &Graph)>,
         precision_deg: f64,
     ) -> Result<f64, MergeConflict> {
@@ -28,13 +28,13 @@ impl Graph {
             if let Some((c, snap)) = check {
                 worst = worst.max(self.compatible(x, y, c, snap)?);
             }
-            let (keep, gone) = if self.v[y].base || (!self.v[x].base && y < x) {
+            let (keep, gone) = if self[y].base || (!self[x].base && y < x) {
                 (y, x)
             } else {
                 (x, y)
             };
             let g = std::mem::replace(
-                &mut self.v[gone],
+                &mut self[gone],
                 Vertex {
                     alive: false,
                     base: false,
@@ -47,7 +47,7 @@ impl Graph {
                     reports: 0,
                 },
             );
-            self.fwd[gone] = keep;
+            self.fwd[gone.index()] = keep;
             // Redirect every edge into `gone`.
             for v in &mut self.v {
                 for s in &mut v.slots {
@@ -56,7 +56,7 @@ impl Graph {
                     }
                 }
             }
-            let k = &mut self.v[keep];
+            let k = &mut self[keep];
             let w = k.weight + g.weight;
             if !k.base {
                 for i in 0..2 {
@@ -72,14 +72,14 @@ impl Graph {
                 if s.to == Some(gone) {
                     s.to = Some(keep);
                 }
-                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
+                fuse_slot(&mut self[keep].slots, s, precision_deg, &mut work);
             }
             // Slots of the same type within the kept vertex (Algorithm 2's loop).
-            let slots = std::mem::take(&mut self.v[keep].slots);
+            let slots = std::mem::take(&mut self[keep].slots);
             for s in slots {
-                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
+                fuse_slot(&mut self[keep].slots, s, precision_deg, &mut work);
             }
-            if check.is_some() && self.v[keep].slots.iter().any(|s| s.to == Some(keep)) {
+            if check.is_some() && self[keep].slots.iter().any(|s| s.to == Some(keep)) {
                 return Err(MergeConflict); // a path to itself: the world has none
             }
             if self.base == Some(gone) {
@@ -94,18 +94,18 @@ impl Graph {
     /// Returns the position residual over the gate (`< 1`).
     fn compatible(
         &self,
-        x: usize,
-        y: usize,
+        x: VertexId,
+        y: VertexId,
         c: &MergeCheck,
         snap: &Graph,
     ) -> Result<f64, MergeConflict> {
-        let (vx, vy) = (&self.v[x], &self.v[y]);
+        let (vx, vy) = (&self[x], &self[y]);
         if vx.base || vy.base {
             return Err(MergeConflict);
         }
         let d = ((vx.pos[0] - vy.pos[0]).powi(2) + (vx.pos[1] - vy.pos[1]).powi(2)).sqrt();
         let (sx, sy) = (snap.find(x), snap.find(y));
-        let md = if sx < snap.v.len() && sy < snap.v.len() {
+        let md = if snap.contains(sx) && snap.contains(sy) {
             snap.distance_m(sx, sy).unwrap_or(200.0)
         } else {
             200.0
@@ -143,7 +143,7 @@ fn nearest_unused(slots: &[Slot], used: &[bool], az: f64, tol: f64) -> Option<us
 
 /// Adds `s` to `slots`, fusing it with a slot of the same type; two
 /// explored targets of one type are queued for merging.
-fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, usize)>) {
+fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(VertexId, VertexId)>) {
     match nearest(slots, s.azimuth_deg, tol) {
         Some(k) => {
             let t = &mut slots[k];

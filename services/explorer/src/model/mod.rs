@@ -5,18 +5,22 @@ use serde::{Deserialize, Serialize};
 use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
 use vtm_geom::map::{MapEdge, MapVertex, TopoMap, MAP_FORMAT};
 
+mod id;
 mod merge;
 mod relax;
 mod route;
 #[cfg(test)]
 mod tests;
 
+use id::PerVertex;
+pub use id::VertexId;
+
 /// One exit of a vertex.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Slot {
     pub azimuth_deg: f64,
     /// Vertex reached by this exit, `None` while unexplored.
-    pub to: Option<usize>,
+    pub to: Option<VertexId>,
     pub length_m: Option<f64>,
     /// How many observations (or traversals) support this exit.
     pub seen: u32,
@@ -149,10 +153,11 @@ pub struct MergeCheck {
 /// The explorer's map.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Graph {
-    pub v: Vec<Vertex>,
-    pub base: Option<usize>,
+    /// The vertices, by [`VertexId`] (`graph[id]`).
+    v: Vec<Vertex>,
+    pub base: Option<VertexId>,
     /// Union-find forwarding of merged vertices (`fwd[i] == i` for live ones).
-    pub fwd: Vec<usize>,
+    fwd: Vec<VertexId>,
     /// Crossings the map found driven through unreported (a leg linked
     /// through a known crossing, an edge split by a crossing found on it):
     /// the evidence that vision misses crossings on this run.
@@ -172,19 +177,21 @@ pub struct Graph {
 }
 
 impl Graph {
-    pub fn find(&self, mut i: usize) -> usize {
-        while self.fwd[i] != i {
-            i = self.fwd[i];
+    /// The live vertex `i` is (itself, or the one it was merged into).
+    pub fn find(&self, mut i: VertexId) -> VertexId {
+        while self.fwd[i.index()] != i {
+            i = self.fwd[i.index()];
         }
         i
     }
 
-    pub fn alive(&self) -> impl Iterator<Item = usize> + '_ {
-        (0..self.v.len()).filter(|&i| self.v[i].alive)
+    /// The live vertices, in order of id.
+    pub fn alive(&self) -> impl Iterator<Item = VertexId> + '_ {
+        self.ids().filter(|&i| self[i].alive)
     }
 
-    pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> usize {
-        let id = self.v.len();
+    pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> VertexId {
+        let id = self.next_id();
         self.v.push(Vertex {
             alive: true,
             base,
@@ -204,12 +211,12 @@ impl Graph {
     }
 
     /// Index of the slot of `v` nearest `az` within `tol`.
-    pub fn slot_near(&self, v: usize, az: f64, tol: f64) -> Option<usize> {
-        nearest(&self.v[v].slots, az, tol)
+    pub fn slot_near(&self, v: VertexId, az: f64, tol: f64) -> Option<usize> {
+        nearest(&self[v].slots, az, tol)
     }
 
-    fn is_refuted(&self, v: usize, az: f64, tol: f64) -> bool {
-        self.v[v]
+    fn is_refuted(&self, v: VertexId, az: f64, tol: f64) -> bool {
+        self[v]
             .refuted
             .iter()
             .any(|r| azimuth_diff_deg(*r, az).abs() < tol)
@@ -223,9 +230,9 @@ impl Graph {
     /// random-20 world: refuted from 152 degrees, reported again from 95).
     /// Every failed retry adds its way in, so an exit is tried at most once
     /// per way in.
-    fn retry_refuted(&self, v: usize, az: f64, tol: f64, entry: Option<f64>) -> bool {
+    fn retry_refuted(&self, v: VertexId, az: f64, tol: f64, entry: Option<f64>) -> bool {
         let Some(e) = entry else { return false };
-        let mut by = self.v[v]
+        let mut by = self[v]
             .refuted_from
             .iter()
             .filter(|[a, _]| azimuth_diff_deg(*a, az).abs() < tol)
@@ -238,13 +245,13 @@ impl Graph {
     /// (and `entry`, the way in of this report, does not earn it a retry).
     pub fn observe_slot(
         &mut self,
-        v: usize,
+        v: VertexId,
         az: f64,
         tol: f64,
         entry: Option<f64>,
     ) -> Option<usize> {
         if let Some(k) = self.slot_near(v, az, tol) {
-            self.v[v].slots[k].observe(az);
+            self[v].slots[k].observe(az);
             return Some(k);
         }
         if self.is_refuted(v, az, tol) {
@@ -253,40 +260,40 @@ impl Graph {
                 return None;
             }
             tracing::info!(
-                vertex = v,
+                vertex = v.index(),
                 azimuth = az,
                 entry,
                 "a refuted exit reported from another way in: trying it again"
             );
-            let x = &mut self.v[v];
+            let x = &mut self[v];
             x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
             x.refuted_seen
                 .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
         }
-        self.v[v].slots.push(Slot::new(az));
-        Some(self.v[v].slots.len() - 1)
+        self[v].slots.push(Slot::new(az));
+        Some(self[v].slots.len() - 1)
     }
 
     /// Removes an exit vision could not find when sent there from the way
     /// in `entry`.
-    pub fn refute(&mut self, v: usize, az: f64, tol: f64, entry: Option<f64>) {
+    pub fn refute(&mut self, v: VertexId, az: f64, tol: f64, entry: Option<f64>) {
         let (a, seen) = match self.slot_near(v, az, tol) {
             Some(k) => {
-                let s = self.v[v].slots.remove(k);
+                let s = self[v].slots.remove(k);
                 (s.azimuth_deg, s.seen)
             }
             None => (wrap_deg(az), 0),
         };
-        self.v[v].refuted.push(a);
+        self[v].refuted.push(a);
         self.sighted_refuted(v, a, tol, seen);
         if let Some(e) = entry {
-            self.v[v].refuted_from.push([a, wrap_deg(e)]);
+            self[v].refuted_from.push([a, wrap_deg(e)]);
         }
     }
 
     /// Counts `n` more sightings of the refuted exit at `az`.
-    fn sighted_refuted(&mut self, v: usize, az: f64, tol: f64, n: u32) {
-        let x = &mut self.v[v];
+    fn sighted_refuted(&mut self, v: VertexId, az: f64, tol: f64, n: u32) {
+        let x = &mut self[v];
         match (x.refuted_seen.iter_mut()).find(|[r, _]| azimuth_diff_deg(*r, az).abs() < tol) {
             Some(e) => e[1] += f64::from(n),
             None => x.refuted_seen.push([wrap_deg(az), f64::from(n)]),
@@ -294,8 +301,8 @@ impl Graph {
     }
 
     /// Forgets that an exit at `az` was refuted (the robot drove it).
-    pub fn unrefute(&mut self, v: usize, az: f64, tol: f64) {
-        let x = &mut self.v[v];
+    pub fn unrefute(&mut self, v: VertexId, az: f64, tol: f64) {
+        let x = &mut self[v];
         x.refuted.retain(|r| azimuth_diff_deg(*r, az).abs() >= tol);
         x.refuted_seen
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
@@ -303,9 +310,9 @@ impl Graph {
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
     }
 
-    pub fn unexplored(&self, v: usize) -> Vec<usize> {
-        (0..self.v[v].slots.len())
-            .filter(|&k| self.v[v].slots[k].to.is_none())
+    pub fn unexplored(&self, v: VertexId) -> Vec<usize> {
+        (0..self[v].slots.len())
+            .filter(|&k| self[v].slots[k].to.is_none())
             .collect()
     }
 
@@ -316,15 +323,15 @@ impl Graph {
     /// The map in `vtm-map/1` form, vertices renumbered densely in order of id.
     /// `doubts` are the strategy's reasons to doubt vertices (see
     /// [`crate::strategy::ErrorModel::doubts`]), joined per vertex.
-    pub fn to_map(&self, complete: bool, doubts: &[(usize, String)]) -> TopoMap {
-        let live: Vec<usize> = self.alive().collect();
-        let mut id = vec![u32::MAX; self.v.len()];
+    pub fn to_map(&self, complete: bool, doubts: &[(VertexId, String)]) -> TopoMap {
+        let live: Vec<VertexId> = self.alive().collect();
+        let mut id = PerVertex::new(self, u32::MAX);
         for (n, &v) in live.iter().enumerate() {
             id[v] = n as u32;
         }
         let mut edges = Vec::new();
         for &v in &live {
-            for s in &self.v[v].slots {
+            for s in &self[v].slots {
                 edges.push(MapEdge {
                     from: id[v],
                     to: s.to.map(|t| id[self.find(t)]),
@@ -344,7 +351,7 @@ impl Graph {
                 .map(|&v| MapVertex {
                     id: id[v],
                     base: Some(id[v]) == base,
-                    position_m: Some(self.v[v].pos),
+                    position_m: Some(self[v].pos),
                     doubt: {
                         let why: Vec<&str> = doubts
                             .iter()
@@ -378,16 +385,16 @@ impl Graph {
     pub(crate) fn test_vertex(
         &mut self,
         pos: [f64; 2],
-        slots: &[(f64, Option<usize>)],
+        slots: &[(f64, Option<VertexId>)],
         reports: u32,
-    ) -> usize {
+    ) -> VertexId {
         let v = self.add_vertex(pos, false);
         for &(a, to) in slots {
             let mut s = Slot::new(a);
             s.to = to;
-            self.v[v].slots.push(s);
+            self[v].slots.push(s);
         }
-        self.v[v].reports = reports;
+        self[v].reports = reports;
         v
     }
 }

@@ -1,7 +1,7 @@
 //! The pose-graph fit of the vertex positions to every leg's measured
 //! displacement ([`Graph::relax`]).
 
-use super::Graph;
+use super::{Graph, PerVertex, VertexId};
 
 impl Graph {
     /// Pose-graph relaxation: moves every live vertex to the least-squares
@@ -12,13 +12,13 @@ impl Graph {
     /// vertex tied weakly to where it was (so a part the measurements do
     /// not connect stays put). A loop closure thus spreads the drift it
     /// reveals over the loop instead of leaving it at the closing vertex.
-    pub fn relax(&mut self, anchor: usize) {
-        let live: Vec<usize> = self.alive().collect();
+    pub fn relax(&mut self, anchor: VertexId) {
+        let live: Vec<VertexId> = self.alive().collect();
         let n = live.len();
         if n < 2 {
             return;
         }
-        let mut ix = vec![usize::MAX; self.v.len()];
+        let mut ix = PerVertex::new(self, usize::MAX);
         for (i, &v) in live.iter().enumerate() {
             ix[v] = i;
         }
@@ -27,9 +27,9 @@ impl Graph {
         for (i, &v) in live.iter().enumerate() {
             let prior = if v == anchor { 1e4 } else { 1e-6 };
             a[(i, i)] += prior;
-            b[(i, 0)] += prior * self.v[v].pos[0];
-            b[(i, 1)] += prior * self.v[v].pos[1];
-            for s in &self.v[v].slots {
+            b[(i, 0)] += prior * self[v].pos[0];
+            b[(i, 1)] += prior * self[v].pos[1];
+            for s in &self[v].slots {
                 let (Some(t), Some(d)) = (s.to, s.delta_m) else {
                     continue;
                 };
@@ -53,7 +53,7 @@ impl Graph {
         let x = ch.solve(&b);
         for (i, &v) in live.iter().enumerate() {
             if x[(i, 0)].is_finite() && x[(i, 1)].is_finite() {
-                self.v[v].pos = [x[(i, 0)], x[(i, 1)]];
+                self[v].pos = [x[(i, 0)], x[(i, 1)]];
             }
         }
     }

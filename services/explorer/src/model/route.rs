@@ -1,18 +1,22 @@
 //! Shortest routes over the map: by edges then metres, and by metres.
 
-use super::Graph;
+use super::{Graph, PerVertex, VertexId};
 use std::collections::{BinaryHeap, VecDeque};
 
 impl Graph {
     /// First slot to take from `from` on a shortest path (fewest edges, then
     /// fewest metres) to a vertex satisfying `goal`; `None` if unreachable.
-    pub fn route_to(&self, from: usize, goal: impl Fn(usize) -> bool) -> Option<(usize, usize)> {
+    pub fn route_to(
+        &self,
+        from: VertexId,
+        goal: impl Fn(VertexId) -> bool,
+    ) -> Option<(usize, VertexId)> {
         // BFS by hops, tracking the first slot; tie broken by length.
-        let n = self.v.len();
-        let mut best: Vec<Option<(usize, f64, usize)>> = vec![None; n]; // (hops, metres, first slot)
+        // (hops, metres, first slot)
+        let mut best: PerVertex<Option<(usize, f64, usize)>> = PerVertex::new(self, None);
         best[from] = Some((0, 0.0, usize::MAX));
         let mut q = VecDeque::from([from]);
-        let mut found: Option<(usize, f64, usize, usize)> = None;
+        let mut found: Option<(usize, f64, usize, VertexId)> = None;
         while let Some(x) = q.pop_front() {
             let (h, m, first) = best[x].unwrap_or((0, 0.0, usize::MAX));
             if let Some((fh, ..)) = found {
@@ -26,7 +30,7 @@ impl Graph {
                 }
                 continue;
             }
-            for (k, s) in self.v[x].slots.iter().enumerate() {
+            for (k, s) in self[x].slots.iter().enumerate() {
                 let Some(t) = s.to else { continue };
                 let nm = m + s.length_m.unwrap_or(10.0);
                 let nf = if x == from { k } else { first };
@@ -44,9 +48,9 @@ impl Graph {
     }
 
     /// Map distance in metres between two vertices (Dijkstra), `None` if not connected.
-    pub fn distance_m(&self, a: usize, b: usize) -> Option<f64> {
+    pub fn distance_m(&self, a: VertexId, b: VertexId) -> Option<f64> {
         #[derive(PartialEq)]
-        struct Item(f64, usize);
+        struct Item(f64, VertexId);
         impl Eq for Item {}
         impl PartialOrd for Item {
             fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
@@ -58,7 +62,7 @@ impl Graph {
                 o.0.total_cmp(&self.0)
             }
         }
-        let mut dist = vec![f64::INFINITY; self.v.len()];
+        let mut dist = PerVertex::new(self, f64::INFINITY);
         dist[a] = 0.0;
         let mut h = BinaryHeap::from([Item(0.0, a)]);
         while let Some(Item(d, x)) = h.pop() {
@@ -68,7 +72,7 @@ impl Graph {
             if d > dist[x] {
                 continue;
             }
-            for s in &self.v[x].slots {
+            for s in &self[x].slots {
                 if let Some(t) = s.to {
                     let nd = d + s.length_m.unwrap_or(10.0);
                     if nd < dist[t] {

@@ -16,7 +16,7 @@ fn a_refuted_exit_is_tried_again_only_from_another_way_in() {
         g.observe_slot(v, a, tol, None);
     }
     g.refute(v, 53.0, tol, Some(152.0));
-    assert_eq!(g.v[v].slots.len(), 2, "the refuted slot is removed");
+    assert_eq!(g[v].slots.len(), 2, "the refuted slot is removed");
     assert_eq!(
         g.observe_slot(v, 50.0, tol, Some(160.0)),
         None,
@@ -25,7 +25,7 @@ fn a_refuted_exit_is_tried_again_only_from_another_way_in() {
     assert_eq!(g.observe_slot(v, 50.0, tol, None), None, "no way in");
     let k = g.observe_slot(v, 46.5, tol, Some(95.0));
     assert!(k.is_some(), "another way in: tried again");
-    assert!(g.v[v].refuted.is_empty());
+    assert!(g[v].refuted.is_empty());
     // The retry fails too: each way in now has had its try.
     g.refute(v, 46.5, tol, Some(95.0));
     assert_eq!(g.observe_slot(v, 46.0, tol, Some(152.0)), None);
@@ -34,24 +34,25 @@ fn a_refuted_exit_is_tried_again_only_from_another_way_in() {
     // Driving the exit forgets its refutations.
     g.refute(v, 46.0, tol, Some(270.0));
     g.unrefute(v, 40.0, tol);
-    assert!(g.v[v].refuted.is_empty() && g.v[v].refuted_from.is_empty());
+    assert!(g[v].refuted.is_empty() && g[v].refuted_from.is_empty());
     // A merge keeps the refutations of both vertices.
     g.refute(v, 45.0, tol, Some(152.0));
     let w = g.add_vertex([1.0, 0.0], false);
     g.refute(w, 200.0, tol, Some(10.0));
     g.merge(v, w, None, tol).unwrap();
     let k = g.find(v);
-    assert_eq!(g.v[k].refuted.len(), 2);
-    assert_eq!(g.v[k].refuted_from.len(), 2);
+    assert_eq!(g[k].refuted.len(), 2);
+    assert_eq!(g[k].refuted_from.len(), 2);
     assert_eq!(g.observe_slot(k, 200.0, tol, Some(20.0)), None);
     // A state written before the ways in were recorded.
-    let mut old = serde_json::to_value(&g.v[k]).unwrap();
+    let mut old = serde_json::to_value(&g[k]).unwrap();
     old.as_object_mut().unwrap().remove("refuted_from");
     let mut h = Graph::default();
     h.add_vertex([0.0, 0.0], false);
-    h.v[0] = serde_json::from_value(old).unwrap();
-    assert!(h.v[0].refuted_from.is_empty());
-    assert_eq!(h.observe_slot(0, 45.0, tol, Some(95.0)), None);
+    let first = VertexId::FIRST;
+    h[first] = serde_json::from_value(old).unwrap();
+    assert!(h[first].refuted_from.is_empty());
+    assert_eq!(h.observe_slot(first, 45.0, tol, Some(95.0)), None);
 }
 
 /// A map saved before missed crossings were counted loads with none
@@ -97,33 +98,34 @@ fn relaxation_spreads_the_drift_a_loop_closure_reveals() {
         g.add_vertex(pos, i == 0);
         pos = [pos[0] + d[0], pos[1] + d[1]];
     }
+    let id = VertexId::from;
     for (i, &d) in measured.iter().enumerate() {
-        let j = (i + 1) % 4;
+        let (i, j) = (id(i), id((i + 1) % 4));
         let mut s = Slot::new(0.0);
         s.to = Some(j);
         s.length_m = Some(20.0);
         s.measure(d);
-        g.v[i].slots.push(s);
+        g[i].slots.push(s);
         let mut back = Slot::new(180.0);
         back.to = Some(i);
         back.length_m = Some(20.0);
         back.measure([-d[0], -d[1]]);
-        g.v[j].slots.push(back);
+        g[j].slots.push(back);
     }
     let err = |g: &Graph, i: usize| {
-        let p = g.v[i].pos;
+        let p = g[id(i)].pos;
         (p[0] - truth[i][0]).hypot(p[1] - truth[i][1])
     };
     let gap = |g: &Graph| {
-        let (p, q) = (g.v[3].pos, g.v[0].pos);
+        let (p, q) = (g[id(3)].pos, g[id(0)].pos);
         (q[0] - p[0] - measured[3][0]).hypot(q[1] - p[1] - measured[3][1])
     };
     let before: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
     let gap_before = gap(&g);
-    g.relax(0);
+    g.relax(id(0));
     let after: Vec<f64> = (0..4).map(|i| err(&g, i)).collect();
     assert!(
-        g.v[0].pos[0].hypot(g.v[0].pos[1]) < 1e-3,
+        g[id(0)].pos[0].hypot(g[id(0)].pos[1]) < 1e-3,
         "the anchor stays"
     );
     assert!(
@@ -145,15 +147,34 @@ fn relaxation_spreads_the_drift_a_loop_closure_reveals() {
 #[test]
 fn relaxation_leaves_unconnected_vertices_in_place() {
     let mut g = Graph::default();
-    g.add_vertex([0.0, 0.0], true);
-    g.add_vertex([10.0, 0.0], false);
-    g.add_vertex([50.0, 50.0], false);
+    let a = g.add_vertex([0.0, 0.0], true);
+    let b = g.add_vertex([10.0, 0.0], false);
+    let c = g.add_vertex([50.0, 50.0], false);
     let mut s = Slot::new(90.0);
-    s.to = Some(1);
+    s.to = Some(b);
     s.measure([12.0, 0.0]);
-    g.v[0].slots.push(s);
-    g.relax(0);
-    assert!((g.v[1].pos[0] - 12.0).abs() < 1e-3, "{:?}", g.v[1].pos);
-    assert!(g.v[0].pos[0].abs() < 1e-3, "{:?}", g.v[0].pos);
-    assert!((g.v[2].pos[0] - 50.0).abs() < 1e-9 && (g.v[2].pos[1] - 50.0).abs() < 1e-9);
+    g[a].slots.push(s);
+    g.relax(a);
+    assert!((g[b].pos[0] - 12.0).abs() < 1e-3, "{:?}", g[b].pos);
+    assert!(g[a].pos[0].abs() < 1e-3, "{:?}", g[a].pos);
+    assert!((g[c].pos[0] - 50.0).abs() < 1e-9 && (g[c].pos[1] - 50.0).abs() < 1e-9);
+}
+
+/// The ids are saved as the bare numbers they stand for: a state file
+/// written before they had types reads the same, and is written the same.
+#[test]
+fn ids_are_saved_as_bare_numbers() {
+    let mut g = Graph::default();
+    let a = g.add_vertex([0.0, 0.0], true);
+    let b = g.add_vertex([10.0, 0.0], false);
+    let mut s = Slot::new(90.0);
+    s.to = Some(b);
+    g[a].slots.push(s);
+    let text = serde_json::to_string(&g).unwrap();
+    for part in [r#""to":1,"#, r#""base":0,"#, r#""fwd":[0,1]"#] {
+        assert!(text.contains(part), "{part} in {text}");
+    }
+    let back: Graph = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, g);
+    assert_eq!(serde_json::to_string(&back).unwrap(), text);
 }

@@ -24,7 +24,7 @@
 //!   vertex, it repeats the last exit instead of completing.
 
 use super::{uniform, vec2, ExplorerConfig, Leg, Placed, Report, Strategy};
-use crate::model::{Graph, Slot};
+use crate::model::{Graph, Slot, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -66,9 +66,9 @@ impl Paper {
 }
 
 /// Adds an unexplored slot at `az` to `v`; returns its index.
-fn push_slot(g: &mut Graph, v: usize, az: f64) -> usize {
-    g.v[v].slots.push(Slot::new(az));
-    g.v[v].slots.len() - 1
+fn push_slot(g: &mut Graph, v: VertexId, az: f64) -> usize {
+    g[v].slots.push(Slot::new(az));
+    g[v].slots.len() - 1
 }
 
 impl Strategy for Paper {
@@ -88,17 +88,17 @@ impl Strategy for Paper {
         let u = g.find(leg.from);
         let odom = r.odom_m;
         let disp = [odom[0] - leg.odom_m[0], odom[1] - leg.odom_m[1]];
-        let est = [g.v[u].pos[0] + disp[0], g.v[u].pos[1] + disp[1]];
+        let est = [g[u].pos[0] + disp[0], g[u].pos[1] + disp[1]];
         let slot = g.slot_near(u, leg.azimuth_deg, tol);
-        let known = slot.and_then(|k| g.v[u].slots[k].to.map(|t| g.find(t)));
+        let known = slot.and_then(|k| g[u].slots[k].to.map(|t| g.find(t)));
         let v = match known {
             Some(t) => t,
             None => {
                 // An unexplored exit: a new vertex, with the complementary edge.
                 let v = g.add_vertex(est, r.base_seen && g.base.is_none());
                 let k = slot.unwrap_or_else(|| push_slot(g, u, wrap_deg(leg.azimuth_deg)));
-                g.v[u].slots[k].to = Some(v);
-                g.v[u].slots[k].length_m = Some(travelled_m);
+                g[u].slots[k].to = Some(v);
+                g[u].slots[k].length_m = Some(travelled_m);
                 for &a in r.exits {
                     g.observe_slot(v, a, tol, None);
                 }
@@ -106,8 +106,8 @@ impl Strategy for Paper {
                     let back = g
                         .slot_near(v, en, tol)
                         .unwrap_or_else(|| push_slot(g, v, en));
-                    g.v[v].slots[back].to = Some(u);
-                    g.v[v].slots[back].length_m = Some(travelled_m);
+                    g[v].slots[back].to = Some(u);
+                    g[v].slots[back].length_m = Some(travelled_m);
                 }
                 g.find(v)
             }
@@ -117,7 +117,7 @@ impl Strategy for Paper {
         if r.base_seen {
             match g.base {
                 None => {
-                    g.v[v].base = true;
+                    g[v].base = true;
                     g.base = Some(v);
                 }
                 Some(b) if g.find(b) != v => {
@@ -143,7 +143,7 @@ impl Strategy for Paper {
         &self,
         g: &Graph,
         rng: &mut ChaCha8Rng,
-        at: usize,
+        at: VertexId,
         open: &[usize],
         _entry_deg: Option<f64>,
         since_base_s: f64,
@@ -151,11 +151,11 @@ impl Strategy for Paper {
         if let Some(b) = g.base.map(|b| g.find(b)) {
             if b != at && since_base_s > self.cfg.heuristic_after_s && open.len() > 1 {
                 // Metric heuristic: roulette wheel by deviation from the base direction.
-                let toward = bearing_deg(vec2(g.v[at].pos), vec2(g.v[b].pos));
+                let toward = bearing_deg(vec2(g[at].pos), vec2(g[b].pos));
                 let w: Vec<f64> = open
                     .iter()
                     .map(|&k| {
-                        180.0 - azimuth_diff_deg(g.v[at].slots[k].azimuth_deg, toward).abs()
+                        180.0 - azimuth_diff_deg(g[at].slots[k].azimuth_deg, toward).abs()
                             + self.cfg.heuristic_floor
                     })
                     .collect();

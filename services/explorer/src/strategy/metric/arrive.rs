@@ -1,6 +1,7 @@
 //! An arrival placed and its leg linked ([`MetricMap::arrive`]), in steps.
 
 use super::MetricMap;
+use crate::model::VertexId;
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -17,10 +18,10 @@ impl MetricMap<'_> {
     /// Places an arrival by odometry and compass (the nearest vertex within
     /// the drift gate whose exits fit, else a new vertex) and links the leg
     /// it ended, checked against the map geometry.
-    pub(super) fn arrive(&mut self, leg: Leg, r: &Report, travelled: f64) -> usize {
+    pub(super) fn arrive(&mut self, leg: Leg, r: &Report, travelled: f64) -> VertexId {
         let (exits, entry, odom, base_seen) = (r.exits, r.entry, r.odom_m, r.base_seen);
         let u = self.g.find(leg.from);
-        let up = self.g.v[u].pos;
+        let up = self.g[u].pos;
         let est = [
             up[0] + odom[0] - leg.odom_m[0],
             up[1] + odom[1] - leg.odom_m[1],
@@ -30,7 +31,7 @@ impl MetricMap<'_> {
         self.passed_dead_end(u, ku, r, est);
         let expected = self.expected(u, ku, est, travelled);
         let v = self.place_arrival(u, est, r, expected, travelled);
-        let fresh = self.g.v[v].reports == 0;
+        let fresh = self.g[v].reports == 0;
         let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
         if !fresh && !base_seen && self.dead_end_short_of(v, est, &seen) {
             self.move_dead_end(v, est);
@@ -54,12 +55,12 @@ impl MetricMap<'_> {
     /// vertex whose exits fit ([`Self::associate`]), else a new vertex.
     fn place_arrival(
         &mut self,
-        u: usize,
+        u: VertexId,
         est: [f64; 2],
         r: &Report,
-        expected: Option<usize>,
+        expected: Option<VertexId>,
         travelled: f64,
-    ) -> usize {
+    ) -> VertexId {
         let (exits, entry, base_seen) = (r.exits, r.entry, r.base_seen);
         let base = self.g.base.map(|b| self.g.find(b));
         match (base_seen, base) {
@@ -76,18 +77,18 @@ impl MetricMap<'_> {
 
     /// The dead end `v` was a crossing seen short of it, now reported at
     /// `est` ([`Self::dead_end_short_of`]).
-    fn move_dead_end(&mut self, v: usize, est: [f64; 2]) {
+    fn move_dead_end(&mut self, v: VertexId, est: [f64; 2]) {
         // The dead end was this crossing, seen short of it: the crossing
         // is where it is now, and the leg to the dead end measured a
         // shorter way than the edge (forget it for the relaxation).
-        self.g.v[v].pos = est;
-        self.g.v[v].weight = 1.0;
-        let x = self.g.find(self.g.v[v].slots[0].to.unwrap_or(v));
-        self.g.v[v].slots[0].delta_m = None;
-        self.g.v[v].slots[0].delta_n = 0;
-        for k in 0..self.g.v[x].slots.len() {
-            if self.g.v[x].slots[k].to.map(|t| self.g.find(t)) == Some(v) {
-                let s = &mut self.g.v[x].slots[k];
+        self.g[v].pos = est;
+        self.g[v].weight = 1.0;
+        let x = self.g.find(self.g[v].slots[0].to.unwrap_or(v));
+        self.g[v].slots[0].delta_m = None;
+        self.g[v].slots[0].delta_n = 0;
+        for k in 0..self.g[x].slots.len() {
+            if self.g[x].slots[k].to.map(|t| self.g.find(t)) == Some(v) {
+                let s = &mut self.g[x].slots[k];
                 (s.delta_m, s.delta_n) = (None, 0);
             }
         }
@@ -98,8 +99,8 @@ impl MetricMap<'_> {
     /// there); returns the slot of `v` the robot came in by, if any.
     fn observe_report(
         &mut self,
-        v: usize,
-        u: usize,
+        v: VertexId,
+        u: VertexId,
         r: &Report,
         seen: &[f64],
         along_edge: bool,
@@ -130,7 +131,7 @@ impl MetricMap<'_> {
         for (i, (&a, m)) in seen.iter().zip(matched).enumerate() {
             let k = match m {
                 Some(k) => {
-                    self.g.v[v].slots[k].observe(a);
+                    self.g[v].slots[k].observe(a);
                     Some(k)
                 }
                 None => self.g.observe_slot(v, a, tol, entry),
@@ -143,8 +144,8 @@ impl MetricMap<'_> {
     }
 
     /// Counts a report of `v` at `est`: a known vertex moves toward it.
-    fn count_report(&mut self, v: usize, fresh: bool, est: [f64; 2]) {
-        let vx = &mut self.g.v[v];
+    fn count_report(&mut self, v: VertexId, fresh: bool, est: [f64; 2]) {
+        let vx = &mut self.g[v];
         vx.reports += 1;
         if !fresh && !vx.base {
             let w = vx.weight.min(4.0);
@@ -161,26 +162,26 @@ impl MetricMap<'_> {
     /// ([`Graph::relax`](crate::model::Graph::relax), the pose-graph fit).
     fn link_leg(
         &mut self,
-        u: usize,
+        u: VertexId,
         ku: usize,
-        v: usize,
+        v: VertexId,
         kv: Option<usize>,
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) {
-        let driven = self.g.v[u].slots[ku].traversals;
+        let driven = self.g[u].slots[ku].traversals;
         self.connect(u, ku, v, kv, measured, duration_s);
-        if self.g.v[u].slots[ku].traversals == driven {
+        if self.g[u].slots[ku].traversals == driven {
             // Driven out by it even when the leg was not linked (so that
             // an edge driven again to verify it is not driven for ever).
-            self.g.v[u].slots[ku].traversals += 1;
+            self.g[u].slots[ku].traversals += 1;
         }
         self.split_through(v);
         self.dedupe_slots(v);
         self.dedupe_slots(u);
-        self.splice_straight(v);
+        self.splice_straight(Some(v));
         if self.cfg.relax {
-            let anchor = self.g.base.unwrap_or(0);
+            let anchor = self.g.base.unwrap_or(VertexId::FIRST);
             self.g.relax(self.g.find(anchor));
         }
     }
@@ -194,8 +195,8 @@ impl MetricMap<'_> {
     /// generated lattice, issue 13: sent to 311 degrees, it drove the path
     /// at 275 and arrived 274 degrees from the crossing left; the edge was
     /// linked to the exit at 311 and the map was wrong).
-    fn departed_by(&self, u: usize, ku: usize, est: [f64; 2]) -> usize {
-        let vu = &self.g.v[u];
+    fn departed_by(&self, u: VertexId, ku: usize, est: [f64; 2]) -> usize {
+        let vu = &self.g[u];
         if vu.slots[ku].to.is_some() || dist(vu.pos, est) < self.cfg.r_min_m {
             return ku;
         }
@@ -230,13 +231,13 @@ impl MetricMap<'_> {
     /// reported once with two of its three exits fused into one).
     pub(super) fn expected(
         &self,
-        u: usize,
+        u: VertexId,
         ku: usize,
         est: [f64; 2],
         travelled: f64,
-    ) -> Option<usize> {
-        let t = self.g.find(self.g.v[u].slots[ku].to?);
+    ) -> Option<VertexId> {
+        let t = self.g.find(self.g[u].slots[ku].to?);
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
-        (t != u && !self.g.v[t].base && dist(self.g.v[t].pos, est) < gate).then_some(t)
+        (t != u && !self.g[t].base && dist(self.g[t].pos, est) < gate).then_some(t)
     }
 }

@@ -2,7 +2,7 @@
 //! exits matched, and dead ends seen short of a crossing.
 
 use super::MetricMap;
-use crate::model::Slot;
+use crate::model::{Slot, VertexId};
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -33,20 +33,20 @@ impl MetricMap<'_> {
     /// with a penalty per mismatched exit.
     pub(super) fn associate(
         &self,
-        u: usize,
+        u: VertexId,
         est: [f64; 2],
         exits: &[f64],
         entry: Option<f64>,
         travelled: f64,
-    ) -> Option<usize> {
+    ) -> Option<VertexId> {
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
-        let mut best: Option<(f64, usize)> = None;
+        let mut best: Option<(f64, VertexId)> = None;
         for w in self.g.alive() {
-            if w == u || self.g.v[w].base {
+            if w == u || self.g[w].base {
                 continue;
             }
-            let d = dist(self.g.v[w].pos, est);
+            let d = dist(self.g[w].pos, est);
             if d >= gate {
                 continue;
             }
@@ -83,12 +83,12 @@ impl MetricMap<'_> {
         leg: Leg,
         r: &Report,
         travelled: f64,
-    ) -> Option<(usize, [f64; 2])> {
+    ) -> Option<(VertexId, [f64; 2])> {
         let (Some(en), [], false) = (r.entry, r.exits, r.base_seen) else {
             return None;
         };
         let u = self.g.find(leg.from);
-        let up = self.g.v[u].pos;
+        let up = self.g[u].pos;
         let est = [
             up[0] + r.odom_m[0] - leg.odom_m[0],
             up[1] + r.odom_m[1] - leg.odom_m[1],
@@ -103,9 +103,9 @@ impl MetricMap<'_> {
         }
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let tol = self.cfg.geometry_tol_deg;
-        let mut best: Option<(f64, usize, Option<usize>, f64)> = None;
+        let mut best: Option<(f64, VertexId, Option<usize>, f64)> = None;
         for w in self.g.alive() {
-            let vw = &self.g.v[w];
+            let vw = &self.g[w];
             let d = dist(vw.pos, est);
             let (pw, pu) = (vec2(vw.pos), vec2(up));
             // On the straight way from `u` to `w` the dead end may be
@@ -134,7 +134,7 @@ impl MetricMap<'_> {
                 },
             };
             let fits = to.is_none_or(|t| self.g.find(t) == u)
-                && self.g.v[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
+                && self.g[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
                 && azimuth_diff_deg(az, en).abs() < self.cfg.match_tol_deg
                 && azimuth_diff_deg(az, to_est).abs() < tol;
             let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
@@ -145,16 +145,16 @@ impl MetricMap<'_> {
         let (_, w, k, az) = best?;
         let k = k.unwrap_or_else(|| {
             tracing::info!(
-                vertex = w,
+                vertex = w.index(),
                 azimuth = az,
                 "a dead end short of a crossing along an exit refuted there: the exit is back"
             );
             self.g.unrefute(w, az, self.cfg.precision_deg);
-            self.g.v[w].slots.push(Slot::new(az));
-            self.g.v[w].slots.len() - 1
+            self.g[w].slots.push(Slot::new(az));
+            self.g[w].slots.len() - 1
         });
         self.link(u, ku, w, Some(k), None);
-        let pw = self.g.v[w].pos;
+        let pw = self.g[w].pos;
         Some((w, [est[0] - pw[0], est[1] - pw[1]]))
     }
 
@@ -166,8 +166,8 @@ impl MetricMap<'_> {
     /// like the dead end's one, pointing at the vertex `x` the dead end
     /// leads to, and `x` has no other exit toward the crossing (else the
     /// dead end may be a path of its own).
-    pub(super) fn dead_end_short_of(&self, w: usize, est: [f64; 2], seen: &[f64]) -> bool {
-        let vw = &self.g.v[w];
+    pub(super) fn dead_end_short_of(&self, w: VertexId, est: [f64; 2], seen: &[f64]) -> bool {
+        let vw = &self.g[w];
         if vw.base || vw.reports != 1 || vw.slots.len() != 1 || seen.len() < 3 {
             return false;
         }
@@ -182,12 +182,12 @@ impl MetricMap<'_> {
             return false;
         };
         let tol = self.cfg.geometry_tol_deg;
-        let px = vec2(self.g.v[x].pos);
+        let px = vec2(self.g[x].pos);
         if azimuth_diff_deg(seen[i], bearing_deg(vec2(est), px)).abs() >= tol {
             return false;
         }
         self.only_slot_toward(x, bearing_deg(px, vec2(est)))
-            .and_then(|k| self.g.v[x].slots[k].to)
+            .and_then(|k| self.g[x].slots[k].to)
             .is_some_and(|t| self.g.find(t) == w)
     }
 
@@ -195,14 +195,14 @@ impl MetricMap<'_> {
     /// the geometry tolerance) when no slot of `x` may lead that way: every
     /// slot off by more than the matching tolerance and by `precision_deg`
     /// more than it.
-    fn refuted_toward(&self, x: usize, b: f64) -> Option<f64> {
+    fn refuted_toward(&self, x: VertexId, b: f64) -> Option<f64> {
         let off = |a: f64| azimuth_diff_deg(a, b).abs();
-        let a = self.g.v[x]
+        let a = self.g[x]
             .refuted
             .iter()
             .copied()
             .min_by(|p, q| off(*p).total_cmp(&off(*q)))?;
-        self.alone_toward(off(a), self.g.v[x].slots.iter().map(|s| off(s.azimuth_deg)))
+        self.alone_toward(off(a), self.g[x].slots.iter().map(|s| off(s.azimuth_deg)))
             .then_some(a)
     }
 
@@ -222,8 +222,8 @@ impl MetricMap<'_> {
     /// degrees apart, as on a lattice, leave the next one 35-40 off when
     /// one points straight: inside the geometry tolerance, yet not a
     /// second way.
-    fn only_slot_toward(&self, x: usize, b: f64) -> Option<usize> {
-        let off: Vec<f64> = self.g.v[x]
+    fn only_slot_toward(&self, x: VertexId, b: f64) -> Option<usize> {
+        let off: Vec<f64> = self.g[x]
             .slots
             .iter()
             .map(|s| azimuth_diff_deg(s.azimuth_deg, b).abs())

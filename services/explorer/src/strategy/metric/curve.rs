@@ -6,6 +6,7 @@
 //! and on; a curve between the same two exits cuts inside that corner.
 
 use super::MetricMap;
+use crate::model::VertexId;
 use crate::strategy::vec2;
 use nalgebra::Vector2;
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
@@ -74,9 +75,9 @@ impl MetricMap<'_> {
     /// doubt: [`ErrorModel::doubts`](crate::strategy::ErrorModel::doubts)).
     pub(super) fn refuse_unfit(
         &mut self,
-        p: usize,
+        p: VertexId,
         kp: usize,
-        q: usize,
+        q: VertexId,
         kq: Option<usize>,
         measured: [f64; 2],
         duration_s: Option<f64>,
@@ -84,7 +85,7 @@ impl MetricMap<'_> {
         if self.curved_fits((p, kp), (q, kq), measured, duration_s) {
             return false;
         }
-        let s = &mut self.g.v[p].slots[kp];
+        let s = &mut self.g[p].slots[kp];
         s.suspect += 1;
         s.suspect < 2
     }
@@ -117,16 +118,16 @@ impl MetricMap<'_> {
     /// is rarer).
     fn curve_bounds(
         &self,
-        (u, ku): (usize, usize),
-        (v, kv): (usize, Option<usize>),
+        (u, ku): (VertexId, usize),
+        (v, kv): (VertexId, Option<usize>),
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) -> Option<[f64; 3]> {
         let (kv, t) = (kv?, duration_s?);
-        let sv = &self.g.v[v].slots[kv];
+        let sv = &self.g[v].slots[kv];
         let chord = measured[0].hypot(measured[1]);
         if sv.to.is_some()
-            || self.g.v[v].reports < 2
+            || self.g[v].reports < 2
             || sv.seen < 2
             || self.g.pace_s_per_m.len() < PACE_MIN_LEGS
             || chord < self.cfg.r_min_m
@@ -134,7 +135,7 @@ impl MetricMap<'_> {
             return None;
         }
         let length = t / median(&self.g.pace_s_per_m);
-        let (out_deg, in_deg) = (self.g.v[u].slots[ku].azimuth_deg, sv.azimuth_deg);
+        let (out_deg, in_deg) = (self.g[u].slots[ku].azimuth_deg, sv.azimuth_deg);
         let b = bearing_deg(Vector2::zeros(), vec2(measured));
         let arc = arc_stretch(
             azimuth_diff_deg(out_deg, b),
@@ -153,8 +154,8 @@ impl MetricMap<'_> {
     /// ([`Self::curve_bounds`]).
     pub(super) fn curved_fits(
         &self,
-        u: (usize, usize),
-        v: (usize, Option<usize>),
+        u: (VertexId, usize),
+        v: (VertexId, Option<usize>),
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) -> bool {

@@ -2,7 +2,7 @@
 //! slots, slots fused, and the slot pointing toward a vertex.
 
 use super::MetricMap;
-use crate::model::Slot;
+use crate::model::{Slot, VertexId};
 use crate::strategy::vec2;
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
 
@@ -10,10 +10,10 @@ impl MetricMap<'_> {
     /// Fuses slots of `v` of one type (azimuth noise can open a second slot
     /// for an exit before the first one's mean settles) unless they lead
     /// to different vertices.
-    pub(super) fn dedupe_slots(&mut self, v: usize) {
+    pub(super) fn dedupe_slots(&mut self, v: VertexId) {
         let tol = self.cfg.precision_deg;
         loop {
-            let slots = &self.g.v[v].slots;
+            let slots = &self.g[v].slots;
             let mut pair = None;
             'find: for i in 0..slots.len() {
                 for j in i + 1..slots.len() {
@@ -36,8 +36,8 @@ impl MetricMap<'_> {
                 }
             }
             let Some((i, j, wide)) = pair else { return };
-            let b = self.g.v[v].slots.remove(j);
-            let a = &mut self.g.v[v].slots[i];
+            let b = self.g[v].slots.remove(j);
+            let a = &mut self.g[v].slots[i];
             if !wide {
                 a.spread_with(&b);
             }
@@ -67,14 +67,14 @@ impl MetricMap<'_> {
 
     /// The slot of `v` of the type of `az`, added when there is none (an
     /// exit the robot drove through is real even if it was refuted before).
-    pub(super) fn slot_or_add(&mut self, v: usize, az: f64) -> usize {
+    pub(super) fn slot_or_add(&mut self, v: VertexId, az: f64) -> usize {
         let tol = self.cfg.precision_deg;
         if let Some(k) = self.g.slot_near(v, az, tol) {
             return k;
         }
         self.g.unrefute(v, az, tol);
-        self.g.v[v].slots.push(Slot::new(az));
-        self.g.v[v].slots.len() - 1
+        self.g[v].slots.push(Slot::new(az));
+        self.g[v].slots.len() - 1
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
@@ -88,16 +88,16 @@ impl MetricMap<'_> {
     /// lattice, issue 13).
     pub(super) fn assign(
         &self,
-        w: usize,
+        w: VertexId,
         seen: &[f64],
         except: Option<usize>,
     ) -> (Vec<Option<usize>>, usize) {
-        let idx: Vec<usize> = (0..self.g.v[w].slots.len())
+        let idx: Vec<usize> = (0..self.g[w].slots.len())
             .filter(|&k| Some(k) != except)
             .collect();
         let slots: Vec<f64> = idx
             .iter()
-            .map(|&k| self.g.v[w].slots[k].azimuth_deg)
+            .map(|&k| self.g[w].slots[k].azimuth_deg)
             .collect();
         let of: Vec<Option<usize>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
             .into_iter()
@@ -110,9 +110,9 @@ impl MetricMap<'_> {
     /// The slot of `v` leading back to `u` that a way in at `entry_deg`
     /// came through: the nearest to it within the geometry tolerance (two
     /// paths may join the same pair of crossings).
-    pub(super) fn back_slot(&self, v: usize, u: usize, entry_deg: f64) -> Option<usize> {
+    pub(super) fn back_slot(&self, v: VertexId, u: VertexId, entry_deg: f64) -> Option<usize> {
         let u = self.g.find(u);
-        self.g.v[v]
+        self.g[v]
             .slots
             .iter()
             .enumerate()
@@ -125,15 +125,15 @@ impl MetricMap<'_> {
 
     /// The slot of `x` pointing toward `y`: the one already leading there,
     /// else the free one nearest the bearing within the geometry tolerance.
-    pub(super) fn slot_toward(&self, x: usize, y: usize) -> Option<usize> {
-        let slots = &self.g.v[x].slots;
+    pub(super) fn slot_toward(&self, x: VertexId, y: VertexId) -> Option<usize> {
+        let slots = &self.g[x].slots;
         if let Some(k) = slots
             .iter()
             .position(|s| s.to.map(|t| self.g.find(t)) == Some(y))
         {
             return Some(k);
         }
-        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
+        let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
         let mut best: Option<(f64, usize)> = None;
         for (k, s) in slots.iter().enumerate() {
             let d = azimuth_diff_deg(s.azimuth_deg, b).abs();
@@ -146,9 +146,9 @@ impl MetricMap<'_> {
     }
 
     /// Whether slot `k` of `x` may lead straight to `y`.
-    pub(super) fn points_at(&self, x: usize, k: usize, y: usize) -> bool {
-        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
-        azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
+    pub(super) fn points_at(&self, x: VertexId, k: usize, y: VertexId) -> bool {
+        let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
+        azimuth_diff_deg(self.g[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
     }
 }
 

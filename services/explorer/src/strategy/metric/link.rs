@@ -3,19 +3,19 @@
 //! on them.
 
 use super::MetricMap;
-use crate::model::Graph;
+use crate::model::{Graph, VertexId};
 use crate::strategy::dist;
 
 impl MetricMap<'_> {
     /// How far `x` is off the straight way from `a` to `b` (metres of detour).
-    fn detour(&self, a: usize, x: usize, b: usize) -> f64 {
-        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+    fn detour(&self, a: VertexId, x: VertexId, b: VertexId) -> f64 {
+        let (pa, px, pb) = (self.g[a].pos, self.g[x].pos, self.g[b].pos);
         dist(pa, px) + dist(px, pb) - dist(pa, pb)
     }
 
     /// Whether `x` lies between `a` and `b` (a crossing driven through).
-    fn between(&self, a: usize, x: usize, b: usize) -> bool {
-        let (pa, px, pb) = (self.g.v[a].pos, self.g.v[x].pos, self.g.v[b].pos);
+    fn between(&self, a: VertexId, x: VertexId, b: VertexId) -> bool {
+        let (pa, px, pb) = (self.g[a].pos, self.g[x].pos, self.g[b].pos);
         let dab = dist(pa, pb);
         let near = 0.2 * dab;
         dist(pa, px) > near
@@ -31,9 +31,9 @@ impl MetricMap<'_> {
     /// again; [`Self::refuse_unfit`]).
     pub(super) fn connect(
         &mut self,
-        u: usize,
+        u: VertexId,
         ku: usize,
-        v: usize,
+        v: VertexId,
         kv: Option<usize>,
         measured: [f64; 2],
         duration_s: Option<f64>,
@@ -41,7 +41,7 @@ impl MetricMap<'_> {
         if u == v {
             return;
         }
-        let mut via: Vec<usize> = self
+        let mut via: Vec<VertexId> = self
             .g
             .alive()
             .filter(|&x| x != u && x != v && self.between(u, x, v))
@@ -55,8 +55,8 @@ impl MetricMap<'_> {
             })
             .collect();
         via.sort_by(|&a, &b| {
-            let pu = self.g.v[u].pos;
-            dist(pu, self.g.v[a].pos).total_cmp(&dist(pu, self.g.v[b].pos))
+            let pu = self.g[u].pos;
+            dist(pu, self.g[a].pos).total_cmp(&dist(pu, self.g[b].pos))
         });
         self.g.missed_found += via.len() as u32;
         let mut nodes = vec![u];
@@ -82,7 +82,7 @@ impl MetricMap<'_> {
             }
             if last == 1
                 && !fits
-                && self.g.v[p].slots[kp].to.is_none()
+                && self.g[p].slots[kp].to.is_none()
                 && self.refuse_unfit(p, kp, q, kq, measured, duration_s)
             {
                 continue;
@@ -98,14 +98,14 @@ impl MetricMap<'_> {
     /// that no exit is driven for ever (before: runs that never ended).
     pub(super) fn link(
         &mut self,
-        p: usize,
+        p: VertexId,
         kp: usize,
-        q: usize,
+        q: VertexId,
         kq: Option<usize>,
         measured: Option<[f64; 2]>,
     ) {
-        fn free(g: &Graph, x: usize, k: usize, y: usize) -> bool {
-            g.v[x].slots[k].to.is_none_or(|t| g.find(t) == y)
+        fn free(g: &Graph, x: VertexId, k: usize, y: VertexId) -> bool {
+            g[x].slots[k].to.is_none_or(|t| g.find(t) == y)
         }
         if !free(self.g, p, kp, q) {
             return;
@@ -113,9 +113,9 @@ impl MetricMap<'_> {
         if let Some(k) = kq.filter(|&k| !free(self.g, q, k, p)) {
             self.unguess(p, kp, q, k, measured.is_some());
         }
-        let len = dist(self.g.v[p].pos, self.g.v[q].pos);
+        let len = dist(self.g[p].pos, self.g[q].pos);
         if kq.is_some_and(|k| !free(self.g, q, k, p)) {
-            let s = &mut self.g.v[p].slots[kp];
+            let s = &mut self.g[p].slots[kp];
             s.suspect += 1;
             if s.suspect >= 2 {
                 s.to = Some(q);
@@ -123,7 +123,7 @@ impl MetricMap<'_> {
             }
             return;
         }
-        let s = &mut self.g.v[p].slots[kp];
+        let s = &mut self.g[p].slots[kp];
         s.to = Some(q);
         s.traversals += 1;
         s.through = measured.is_none() && s.delta_n == 0;
@@ -132,7 +132,7 @@ impl MetricMap<'_> {
             s.measure(d);
         }
         if let Some(k) = kq {
-            let s = &mut self.g.v[q].slots[k];
+            let s = &mut self.g[q].slots[k];
             s.to = Some(p);
             s.traversals += 1;
             s.through = measured.is_none() && s.delta_n == 0;
@@ -153,19 +153,19 @@ impl MetricMap<'_> {
     /// When this leg was measured and points along both slots, the inferred
     /// link is undone at both of its ends (the other end's exit is driven
     /// again) and `q.kq` is free for the leg.
-    fn unguess(&mut self, p: usize, kp: usize, q: usize, kq: usize, measured: bool) {
-        let s = &self.g.v[q].slots[kq];
+    fn unguess(&mut self, p: VertexId, kp: usize, q: VertexId, kq: usize, measured: bool) {
+        let s = &self.g[q].slots[kq];
         if !measured || !s.through || !self.points_at(p, kp, q) || !self.points_at(q, kq, p) {
             return;
         }
         let Some(t) = s.to.map(|t| self.g.find(t)) else {
             return;
         };
-        self.g.v[q].slots[kq].unlink();
-        for j in 0..self.g.v[t].slots.len() {
-            let st = &self.g.v[t].slots[j];
+        self.g[q].slots[kq].unlink();
+        for j in 0..self.g[t].slots.len() {
+            let st = &self.g[t].slots[j];
             if st.through && st.to.map(|x| self.g.find(x)) == Some(q) {
-                self.g.v[t].slots[j].unlink();
+                self.g[t].slots[j].unlink();
             }
         }
     }
@@ -185,31 +185,31 @@ impl MetricMap<'_> {
     /// unlinked; the map split into two parts and the run never ended).
     pub(super) fn found_on_edge(
         &mut self,
-        u: usize,
+        u: VertexId,
         ku: usize,
-        v: usize,
+        v: VertexId,
         kv: usize,
         measured: [f64; 2],
     ) {
-        let Some(t) = self.g.v[u].slots[ku].to.map(|t| self.g.find(t)) else {
+        let Some(t) = self.g[u].slots[ku].to.map(|t| self.g.find(t)) else {
             return;
         };
-        let (pu, pv, pt) = (self.g.v[u].pos, self.g.v[v].pos, self.g.v[t].pos);
+        let (pu, pv, pt) = (self.g[u].pos, self.g[v].pos, self.g[t].pos);
         if t == u || t == v || dist(pu, pv) >= dist(pu, pt) || !self.points_at(v, kv, u) {
             return;
         }
-        let Some(kt) = (0..self.g.v[t].slots.len()).find(|&k| {
-            self.g.v[t].slots[k].to.map(|x| self.g.find(x)) == Some(u) && self.points_at(t, k, v)
+        let Some(kt) = (0..self.g[t].slots.len()).find(|&k| {
+            self.g[t].slots[k].to.map(|x| self.g.find(x)) == Some(u) && self.points_at(t, k, v)
         }) else {
             return;
         };
         let Some(kvt) = self.slot_toward(v, t).filter(|&k| k != kv) else {
             return;
         };
-        let whole = self.g.v[u].slots[ku].delta_m;
+        let whole = self.g[u].slots[ku].delta_m;
         self.g.missed_found += 1;
-        self.g.v[u].slots[ku].unlink();
-        self.g.v[t].slots[kt].unlink();
+        self.g[u].slots[ku].unlink();
+        self.g[t].slots[kt].unlink();
         self.link(v, kvt, t, Some(kt), None);
         if let Some(d) = whole {
             // The rest of the edge's measured displacement is `v`'s part of
@@ -218,21 +218,21 @@ impl MetricMap<'_> {
             // the robot was at by 5 m, and the next arrival was placed at
             // the wrong neighbour: seen on a generated ring-60).
             let rest = [d[0] - measured[0], d[1] - measured[1]];
-            self.g.v[v].slots[kvt].measure(rest);
-            self.g.v[t].slots[kt].measure([-rest[0], -rest[1]]);
+            self.g[v].slots[kvt].measure(rest);
+            self.g[t].slots[kt].measure([-rest[0], -rest[1]]);
         }
     }
 
     /// A vertex `x` found between the two ends of a known edge splits it:
     /// vision drove through `x` unreported when that edge was recorded.
-    pub(super) fn split_through(&mut self, x: usize) {
+    pub(super) fn split_through(&mut self, x: VertexId) {
         for _ in 0..4 {
             let mut found = None;
             'search: for a in self.g.alive() {
                 if a == x {
                     continue;
                 }
-                for (ka, s) in self.g.v[a].slots.iter().enumerate() {
+                for (ka, s) in self.g[a].slots.iter().enumerate() {
                     let Some(b) = s.to.map(|t| self.g.find(t)) else {
                         continue;
                     };
@@ -244,12 +244,12 @@ impl MetricMap<'_> {
                         continue;
                     };
                     if ka2 == kb2
-                        || self.g.v[x].slots[ka2].to.is_some()
-                        || self.g.v[x].slots[kb2].to.is_some()
+                        || self.g[x].slots[ka2].to.is_some()
+                        || self.g[x].slots[kb2].to.is_some()
                     {
                         continue;
                     }
-                    let Some(kb) = self.g.v[b]
+                    let Some(kb) = self.g[b]
                         .slots
                         .iter()
                         .position(|s| s.to.map(|t| self.g.find(t)) == Some(a))
@@ -267,8 +267,8 @@ impl MetricMap<'_> {
                 return;
             };
             self.g.missed_found += 1;
-            self.g.v[a].slots[ka].unlink();
-            self.g.v[b].slots[kb].unlink();
+            self.g[a].slots[ka].unlink();
+            self.g[b].slots[kb].unlink();
             self.link(a, ka, x, Some(xa), None);
             self.link(x, xb, b, Some(kb), None);
         }

@@ -76,7 +76,7 @@ mod verify;
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
 use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
-use crate::model::Graph;
+use crate::model::{Graph, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -110,12 +110,12 @@ impl Strategy for Metric {
         &self,
         g: &Graph,
         rng: &mut ChaCha8Rng,
-        at: usize,
+        at: VertexId,
         open: &[usize],
         entry_deg: Option<f64>,
         _since_base_s: f64,
     ) -> usize {
-        let az = |k: usize| g.v[at].slots[k].azimuth_deg;
+        let az = |k: usize| g[at].slots[k].azimuth_deg;
         // How sharp a turn from straight on (degrees; 180 back the way in).
         let turn = |k: usize| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
         let score: Box<dyn Fn(usize) -> f64> = match self.cfg.exit_order {
@@ -123,7 +123,7 @@ impl Strategy for Metric {
             ExitOrder::SharpestTurn if entry_deg.is_none() => return super::uniform(rng, open),
             ExitOrder::SharpestTurn => Box::new(turn),
             ExitOrder::TurnAndOutward => {
-                let (here, first) = (g.v[at].pos, g.v[g.find(0)].pos);
+                let (here, first) = (g[at].pos, g[g.find(VertexId::FIRST)].pos);
                 // How far the exit points away from the first crossing
                 // (degrees; 180 straight away, 0 at the first crossing).
                 let outward = move |k: usize| {
@@ -200,10 +200,10 @@ impl ErrorModel for Metric {
     /// With `verify_confidence`, while the map's confidence is below it: a
     /// vertex with the fewest reports (every report of it lowers the
     /// chance that it hides an exit by the factor `report_error_p`).
-    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)> {
+    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(usize, VertexId)> {
         if self.cfg.verify_once_seen {
             let r = g.route_to(at, |x| {
-                g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+                g[x].alive && g[x].reports == 1 && g[x].slots.len() == 2
             });
             if r.is_some() {
                 return r;
@@ -212,7 +212,7 @@ impl ErrorModel for Metric {
         if self.cfg.verify_long_legs > 0.0 && g.missed_found >= self.cfg.verify_long_legs_after {
             let long = self.long_legs(g);
             if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
-                return Some((k, g.find(g.v[at].slots[k].to.unwrap_or(at))));
+                return Some((k, g.find(g[at].slots[k].to.unwrap_or(at))));
             }
             let r = g.route_to(at, |x| long.iter().any(|(v, _)| *v == x));
             if r.is_some() {
@@ -233,12 +233,8 @@ impl ErrorModel for Metric {
         if self.confidence(g) >= self.cfg.verify_confidence {
             return None;
         }
-        let fewest = g
-            .alive()
-            .filter(|&x| x != at)
-            .map(|x| g.v[x].reports)
-            .min()?;
-        g.route_to(at, |x| g.v[x].alive && g.v[x].reports == fewest)
+        let fewest = g.alive().filter(|&x| x != at).map(|x| g[x].reports).min()?;
+        g.route_to(at, |x| g[x].alive && g[x].reports == fewest)
     }
 
     /// The product over vertices of `1 - p^reports` (no exit unseen),
@@ -248,10 +244,10 @@ impl ErrorModel for Metric {
         let p = self.cfg.report_error_p.clamp(0.0, 1.0);
         let exits: f64 = g
             .alive()
-            .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
+            .map(|v| 1.0 - p.powi(g[v].reports.max(1) as i32))
             .product();
         let ends = (1.0 - p).powi(g.alive().filter(|&x| once_seen_dead_end(g, x)).count() as i32);
-        let mut doubted: Vec<usize> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
+        let mut doubted: Vec<VertexId> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
         doubted.dedup();
         exits * ends * 0.5f64.powi(doubted.len() as i32)
     }
@@ -264,10 +260,10 @@ impl ErrorModel for Metric {
     /// drift gate (a loop closed at the wrong vertex, or not closed); and an
     /// exit seen in two reports or more that vision could not find when sent
     /// there (refuted).
-    fn doubts(&self, g: &Graph) -> Vec<(usize, String)> {
+    fn doubts(&self, g: &Graph) -> Vec<(VertexId, String)> {
         let mut out = Vec::new();
         for v in g.alive() {
-            let vx = &g.v[v];
+            let vx = &g[v];
             if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
                 out.push((v, "dead end seen in one report".to_string()));
             }
@@ -314,7 +310,7 @@ impl ErrorModel for Metric {
                     ));
                 }
                 if let Some(d) = s.delta_m {
-                    let (p, q) = (vx.pos, g.v[t].pos);
+                    let (p, q) = (vx.pos, g[t].pos);
                     let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
                     let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
                     if r > gate {
@@ -335,20 +331,20 @@ impl ErrorModel for Metric {
     /// Splices out the vertices found straight through, the one the robot
     /// is at too ([`MetricMap::splice_straight`]).
     fn finish(&self, g: &mut Graph) {
-        MetricMap { g, cfg: &self.cfg }.splice_straight(usize::MAX);
+        MetricMap { g, cfg: &self.cfg }.splice_straight(None);
     }
 
     /// Unexplored exits the map cannot reach (a leg left unlinked): drive
     /// on at random until the map connects them.
-    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize> {
-        let n = g.v[at].slots.len();
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<usize> {
+        let n = g[at].slots.len();
         (n > 0).then(|| rng.gen_range(0..n))
     }
 }
 
 /// Whether `x` is a dead end (not the base) reported only once.
-fn once_seen_dead_end(g: &Graph, x: usize) -> bool {
-    let v = &g.v[x];
+fn once_seen_dead_end(g: &Graph, x: VertexId) -> bool {
+    let v = &g[x];
     v.alive && !v.base && v.reports == 1 && v.slots.len() == 1
 }
 

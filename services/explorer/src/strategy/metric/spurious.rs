@@ -7,6 +7,7 @@
 //! is a dead end seen once that a later leg drives past.
 
 use super::MetricMap;
+use crate::model::VertexId;
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -20,9 +21,9 @@ impl MetricMap<'_> {
     /// vertices, turning by less than `straight_tol_deg` from straight on:
     /// its two neighbours are linked to each other, the measured
     /// displacements and lengths added.
-    pub(super) fn splice_straight(&mut self, keep: usize) {
+    pub(super) fn splice_straight(&mut self, keep: Option<VertexId>) {
         for x in self.g.alive().collect::<Vec<_>>() {
-            if x != keep && self.g.v[x].alive {
+            if Some(x) != keep && self.g[x].alive {
                 self.splice(x);
             }
         }
@@ -30,8 +31,8 @@ impl MetricMap<'_> {
 
     /// Splices out `x` when it is a straight pass (see
     /// [`Self::splice_straight`]); `true` when it was.
-    fn splice(&mut self, x: usize) -> bool {
-        let vx = &self.g.v[x];
+    fn splice(&mut self, x: VertexId) -> bool {
+        let vx = &self.g[x];
         let [s0, s1] = &vx.slots[..] else {
             return false;
         };
@@ -59,7 +60,7 @@ impl MetricMap<'_> {
             (a, ka, b, ab, s0.delta_n.min(s1.delta_n)),
             (b, kb, a, rev(ab), s0.delta_n.min(s1.delta_n)),
         ] {
-            let s = &mut self.g.v[p].slots[kp];
+            let s = &mut self.g[p].slots[kp];
             s.to = Some(q);
             s.length_m = len.or(s.length_m);
             (s.delta_m, s.delta_n) = if d.is_some() {
@@ -71,22 +72,22 @@ impl MetricMap<'_> {
             s.suspect = s.suspect.max(s0.suspect).max(s1.suspect);
         }
         tracing::info!(
-            vertex = x,
-            a,
-            b,
+            vertex = x.index(),
+            a = a.index(),
+            b = b.index(),
             "a vertex straight through with no side exit: spliced out"
         );
         self.g.spurious_found += 1;
-        let vx = &mut self.g.v[x];
+        let vx = &mut self.g[x];
         vx.alive = false;
         vx.slots.clear();
         true
     }
 
     /// The one slot of `p` leading to `x`, if exactly one does.
-    fn only_link(&self, p: usize, x: usize) -> Option<usize> {
-        let mut it = (0..self.g.v[p].slots.len())
-            .filter(|&k| self.g.v[p].slots[k].to.map(|t| self.g.find(t)) == Some(x));
+    fn only_link(&self, p: VertexId, x: VertexId) -> Option<usize> {
+        let mut it = (0..self.g[p].slots.len())
+            .filter(|&k| self.g[p].slots[k].to.map(|t| self.g.find(t)) == Some(x));
         let k = it.next()?;
         it.next().is_none().then_some(k)
     }
@@ -103,7 +104,7 @@ impl MetricMap<'_> {
         leg: Leg,
         r: &Report,
         travelled: f64,
-    ) -> Option<(usize, [f64; 2])> {
+    ) -> Option<(VertexId, [f64; 2])> {
         let ([], Some(_), false) = (r.exits, r.entry, r.base_seen) else {
             return None;
         };
@@ -111,32 +112,32 @@ impl MetricMap<'_> {
         let ku = self
             .g
             .slot_near(u, leg.azimuth_deg, self.cfg.precision_deg)?;
-        let su = &self.g.v[u].slots[ku];
+        let su = &self.g[u].slots[ku];
         let t = self.g.find(su.to?);
         // Driven and measured, and the only way out of `u` that way.
         let tol = self.cfg.match_tol_deg;
         let alone =
-            self.g.v[u].slots.iter().enumerate().all(|(k, s)| {
+            self.g[u].slots.iter().enumerate().all(|(k, s)| {
                 k == ku || azimuth_diff_deg(s.azimuth_deg, leg.azimuth_deg).abs() >= tol
             });
         if su.delta_n == 0 || su.through || !alone {
             return None;
         }
-        let up = self.g.v[u].pos;
+        let up = self.g[u].pos;
         let est = [
             up[0] + r.odom_m[0] - leg.odom_m[0],
             up[1] + r.odom_m[1] - leg.odom_m[1],
         ];
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
-        let pt = self.g.v[t].pos;
+        let pt = self.g[t].pos;
         let (pu, pe, ptv) = (vec2(up), vec2(est), vec2(pt));
         let along = dist(up, est) < dist(up, pt)
             && azimuth_diff_deg(bearing_deg(pu, pe), bearing_deg(pu, ptv)).abs() < ALONG_DEG;
-        if t == u || self.g.v[t].slots.len() < 2 || dist(pt, est) < gate || !along {
+        if t == u || self.g[t].slots.len() < 2 || dist(pt, est) < gate || !along {
             return None;
         }
         tracing::info!(
-            vertex = t,
+            vertex = t.index(),
             "a dead end reported on an edge driven through: spurious"
         );
         self.g.spurious_found += 1;
@@ -147,23 +148,26 @@ impl MetricMap<'_> {
     /// at a crossing (exits reported) or farther from `u` than `d` is by
     /// the drift gate: the dead end was spurious (vision turned back
     /// mid-path). `d` is removed and `u.ku` is free for this leg.
-    pub(super) fn passed_dead_end(&mut self, u: usize, ku: usize, r: &Report, est: [f64; 2]) {
-        let Some(d) = self.g.v[u].slots[ku].to.map(|t| self.g.find(t)) else {
+    pub(super) fn passed_dead_end(&mut self, u: VertexId, ku: usize, r: &Report, est: [f64; 2]) {
+        let Some(d) = self.g[u].slots[ku].to.map(|t| self.g.find(t)) else {
             return;
         };
-        let vd = &self.g.v[d];
+        let vd = &self.g[d];
         if d == u || vd.base || vd.reports != 1 || vd.slots.len() != 1 || r.base_seen {
             return;
         }
-        let up = self.g.v[u].pos;
+        let up = self.g[u].pos;
         let gate = self.cfg.r_min_m;
         if r.exits.is_empty() && dist(up, est) < dist(up, vd.pos) + gate {
             return;
         }
-        tracing::info!(vertex = d, "a dead end seen once driven past: spurious");
+        tracing::info!(
+            vertex = d.index(),
+            "a dead end seen once driven past: spurious"
+        );
         self.g.spurious_found += 1;
-        self.g.v[u].slots[ku].unlink();
-        let vd = &mut self.g.v[d];
+        self.g[u].slots[ku].unlink();
+        let vd = &mut self.g[d];
         vd.alive = false;
         vd.slots.clear();
     }

@@ -1,7 +1,7 @@
 //! Verification before completing: the long legs to drive again.
 
 use super::Metric;
-use crate::model::{Graph, Slot};
+use crate::model::{Graph, Slot, VertexId};
 
 /// The measured length of an explored slot's edge, if any.
 fn edge_len(s: &Slot) -> Option<f64> {
@@ -17,10 +17,10 @@ const SHORT_END_FRAC: f64 = 0.6;
 impl Metric {
     /// The dead ends seen once (not the base) whose edge is shorter than
     /// [`SHORT_END_FRAC`] of the median edge.
-    pub(super) fn short_dead_ends(&self, g: &Graph) -> Vec<usize> {
+    pub(super) fn short_dead_ends(&self, g: &Graph) -> Vec<VertexId> {
         let mut lens: Vec<f64> = g
             .alive()
-            .flat_map(|v| g.v[v].slots.iter().filter_map(edge_len))
+            .flat_map(|v| g[v].slots.iter().filter_map(edge_len))
             .collect();
         if lens.is_empty() {
             return Vec::new();
@@ -29,17 +29,17 @@ impl Metric {
         let median = lens[lens.len() / 2];
         g.alive()
             .filter(|&x| super::once_seen_dead_end(g, x))
-            .filter(|&x| edge_len(&g.v[x].slots[0]).is_some_and(|l| l < SHORT_END_FRAC * median))
+            .filter(|&x| edge_len(&g[x].slots[0]).is_some_and(|l| l < SHORT_END_FRAC * median))
             .collect()
     }
 
     /// The edges to drive again before completing (`verify_long_legs`):
     /// driven once, between two vertices that are not dead ends, longer
     /// than `verify_long_legs` times the median edge. As (vertex, slot).
-    pub(super) fn long_legs(&self, g: &Graph) -> Vec<(usize, usize)> {
+    pub(super) fn long_legs(&self, g: &Graph) -> Vec<(VertexId, usize)> {
         let mut edges = Vec::new();
         for v in g.alive() {
-            for (k, s) in g.v[v].slots.iter().enumerate() {
+            for (k, s) in g[v].slots.iter().enumerate() {
                 let Some(t) = s.to.map(|t| g.find(t)) else {
                     continue;
                 };
@@ -61,9 +61,9 @@ impl Metric {
         edges
             .into_iter()
             .filter(|&(v, k, t, len)| {
-                g.v[v].slots[k].traversals == 1
-                    && g.v[v].slots.len() > 1
-                    && g.v[t].slots.len() > 1
+                g[v].slots[k].traversals == 1
+                    && g[v].slots.len() > 1
+                    && g[t].slots.len() > 1
                     && len > self.cfg.verify_long_legs * median
             })
             .map(|(v, k, ..)| (v, k))

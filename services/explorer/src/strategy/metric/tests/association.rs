@@ -16,7 +16,12 @@ fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
     let c3 = vertex(
         &mut g,
         [43.5, 2.7],
-        &[(95.0, None), (167.0, None), (338.0, None), (269.0, Some(1))],
+        &[
+            (95.0, None),
+            (167.0, None),
+            (338.0, None),
+            (269.0, Some(id(1))),
+        ],
     );
     let c12 = vertex(
         &mut g,
@@ -24,16 +29,16 @@ fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
         &[(111.0, Some(c3)), (268.0, None), (224.0, None)],
     );
     let c2 = vertex(&mut g, [56.0, 1.6], &[(275.0, None), (213.0, None)]);
-    assert_eq!((c3, c12), (0, 1));
+    assert_eq!((c3, c12), (id(0), id(1)));
     let mut m = Metric::new(MetricConfig::default());
     let leg = leg(c2, 275.0, [56.0, 1.6]);
     let r = report(21, &[2.0, 142.0, 263.0], Some(97.0), [43.9, 2.9]);
     let placed = m.arrive(&mut g, leg, &r, 12.2);
     assert_eq!(placed.vertex, c3, "{g:#?}");
-    assert_eq!(g.v[c3].slots.len(), 4, "{:#?}", g.v[c3].slots);
+    assert_eq!(g[c3].slots.len(), 4, "{:#?}", g[c3].slots);
     let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
-    assert_eq!(g.v[c3].slots[east].to, Some(c2));
-    assert_eq!(g.v[c2].slots[0].to, Some(c3));
+    assert_eq!(g[c3].slots[east].to, Some(c2));
+    assert_eq!(g[c2].slots[0].to, Some(c3));
 }
 
 /// Recorded from the real vision on a generated lattice (issue 13,
@@ -49,11 +54,11 @@ fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
 fn a_crossing_reported_very_close_is_the_same_vertex_with_three_exits_unpaired() {
     for farther in [false, true] {
         let mut g = Graph::default();
-        let west = vertex(&mut g, [63.0, 4.3], &[(88.0, Some(1)), (275.0, None)]);
+        let west = vertex(&mut g, [63.0, 4.3], &[(88.0, Some(id(1))), (275.0, None)]);
         let c = vertex(
             &mut g,
             [78.9, 4.2],
-            &[(79.0, None), (192.0, Some(2)), (272.0, Some(west))],
+            &[(79.0, None), (192.0, Some(id(2))), (272.0, Some(west))],
         );
         vertex(
             &mut g,
@@ -66,13 +71,13 @@ fn a_crossing_reported_very_close_is_the_same_vertex_with_three_exits_unpaired()
         let r = report(112, &[155.0, 230.0, 277.0], Some(79.0), at);
         let placed = m.arrive(&mut g, leg(east, 266.0, [92.9, 5.2]), &r, 13.3);
         if farther {
-            assert_eq!(placed.vertex, 4, "{g:#?}");
+            assert_eq!(placed.vertex, id(4), "{g:#?}");
             continue;
         }
         assert_eq!(placed.vertex, c, "{g:#?}");
-        assert_eq!(g.v[c].slots[0].to, Some(east), "{:#?}", g.v[c].slots);
-        assert_eq!(g.v[east].slots[0].to, Some(c), "{:#?}", g.v[east].slots);
-        assert_eq!(g.v[c].slots[2].to, Some(west), "{:#?}", g.v[c].slots);
+        assert_eq!(g[c].slots[0].to, Some(east), "{:#?}", g[c].slots);
+        assert_eq!(g[east].slots[0].to, Some(c), "{:#?}", g[east].slots);
+        assert_eq!(g[c].slots[2].to, Some(west), "{:#?}", g[c].slots);
     }
 }
 
@@ -91,7 +96,7 @@ fn a_dead_end_seen_short_of_a_crossing_is_that_crossing() {
         let mut g = Graph::default();
         let mut a_slots = vec![
             (30.0, None),
-            (153.0, Some(1)),
+            (153.0, Some(id(1))),
             (270.0, None),
             (304.0, None),
             (211.0, None),
@@ -115,14 +120,14 @@ fn a_dead_end_seen_short_of_a_crossing_is_that_crossing() {
             continue;
         }
         assert_eq!(placed.vertex, dead, "{g:#?}");
-        let b = &g.v[dead];
+        let b = &g[dead];
         assert_eq!(b.slots.len(), 5, "{:#?}", b.slots);
         assert!(dist(b.pos, [3.1, 20.8]) < 1.0, "{:?}", b.pos);
         let north = g.slot_near(dead, 326.0, 20.0).expect("the exit to A");
-        assert_eq!(g.v[dead].slots[north].to, Some(a));
-        assert_eq!(g.v[a].slots[1].to, Some(dead));
+        assert_eq!(g[dead].slots[north].to, Some(a));
+        assert_eq!(g[a].slots[1].to, Some(dead));
         let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
-        assert_eq!(g.v[dead].slots[back].to, Some(west));
+        assert_eq!(g[dead].slots[back].to, Some(west));
     }
 }
 
@@ -170,14 +175,14 @@ fn a_dead_end_half_way_along_the_way_to_a_known_crossing_is_that_crossing() {
         let r = report(86, &[], Some(139.0), at);
         let placed = m.arrive(&mut g, leg(a, 328.0, [63.0, -48.1]), &r, 8.2);
         if too_far {
-            assert_eq!(placed.vertex, 2, "{g:#?}");
-            assert_eq!(g.v[b].slots[1].to, None, "{:#?}", g.v[b].slots);
+            assert_eq!(placed.vertex, id(2), "{g:#?}");
+            assert_eq!(g[b].slots[1].to, None, "{:#?}", g[b].slots);
             continue;
         }
         assert_eq!(placed.vertex, b, "{g:#?}");
         assert!(placed.short_of_m.is_some());
-        assert_eq!(g.v[a].slots[3].to, Some(b), "{:#?}", g.v[a].slots);
-        assert_eq!(g.v[b].slots[1].to, Some(a), "{:#?}", g.v[b].slots);
+        assert_eq!(g[a].slots[3].to, Some(b), "{:#?}", g[a].slots);
+        assert_eq!(g[b].slots[1].to, Some(a), "{:#?}", g[b].slots);
     }
 }
 
@@ -202,7 +207,7 @@ fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_cro
             276.0,
             if second_way { 352.0 } else { 345.0 },
         ];
-        let a_slots: Vec<(f64, Option<usize>)> = a_slots.iter().map(|&z| (z, None)).collect();
+        let a_slots: Vec<(f64, Option<VertexId>)> = a_slots.iter().map(|&z| (z, None)).collect();
         let a = vertex(&mut g, [50.5, 17.6], &a_slots);
         let b = vertex(
             &mut g,
@@ -219,13 +224,13 @@ fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_cro
         let r = report(90, &[], Some(203.0), [54.7, 27.5]);
         let placed = m.arrive(&mut g, leg(a, 27.0, [50.5, 17.6]), &r, 10.8);
         if second_way {
-            assert_eq!(placed.vertex, 2, "{g:#?}");
+            assert_eq!(placed.vertex, id(2), "{g:#?}");
             continue;
         }
         assert_eq!(placed.vertex, b, "{g:#?}");
         assert!(placed.short_of_m.is_some());
-        assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
-        assert_eq!(g.v[b].slots[2].to, Some(a), "{:#?}", g.v[b].slots);
+        assert_eq!(g[a].slots[0].to, Some(b), "{:#?}", g[a].slots);
+        assert_eq!(g[b].slots[2].to, Some(a), "{:#?}", g[b].slots);
     }
 }
 
@@ -246,39 +251,39 @@ fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing()
             [47.92, 16.76],
             &[
                 (25.0, None),
-                (91.0, Some(2)),
+                (91.0, Some(id(2))),
                 (150.0, None),
-                (334.0, Some(3)),
-                (275.0, Some(2)),
+                (334.0, Some(id(3))),
+                (275.0, Some(id(2))),
             ],
         );
         let b = vertex(
             &mut g,
             [53.8, 29.79],
             &[
-                (32.0, Some(2)),
-                (273.0, Some(3)),
-                (336.0, Some(3)),
-                (88.0, Some(2)),
+                (32.0, Some(id(2))),
+                (273.0, Some(id(3))),
+                (336.0, Some(id(3))),
+                (88.0, Some(id(2))),
             ],
         );
         vertex(&mut g, [0.0, 100.0], &[(180.0, None)]);
         vertex(&mut g, [100.0, 0.0], &[(270.0, None)]);
         if refuted {
-            g.v[b].refuted.push(201.0);
+            g[b].refuted.push(201.0);
         }
         let mut m = Metric::new(MetricConfig::default());
         let r = report(91, &[], Some(203.3), [54.75, 27.49]);
         let placed = m.arrive(&mut g, leg(a, 25.1, [50.51, 17.59]), &r, 10.8);
         if !refuted {
-            assert_eq!(placed.vertex, 4, "{g:#?}");
+            assert_eq!(placed.vertex, id(4), "{g:#?}");
             continue;
         }
         assert_eq!(placed.vertex, b, "{g:#?}");
         assert!(placed.short_of_m.is_some());
         let back = g.slot_near(b, 201.0, 1.0).expect("the exit is back");
-        assert_eq!(g.v[b].slots[back].to, Some(a), "{:#?}", g.v[b].slots);
-        assert_eq!(g.v[a].slots[0].to, Some(b), "{:#?}", g.v[a].slots);
-        assert!(g.v[b].refuted.is_empty(), "{:?}", g.v[b].refuted);
+        assert_eq!(g[b].slots[back].to, Some(a), "{:#?}", g[b].slots);
+        assert_eq!(g[a].slots[0].to, Some(b), "{:#?}", g[a].slots);
+        assert!(g[b].refuted.is_empty(), "{:?}", g[b].refuted);
     }
 }

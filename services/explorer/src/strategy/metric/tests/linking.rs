@@ -12,7 +12,7 @@ use super::*;
 #[test]
 fn a_leg_that_left_by_the_neighbouring_exit_is_linked_to_it() {
     let mut g = Graph::default();
-    let back = vertex(&mut g, [-9.0, -0.5], &[(36.0, Some(1))]);
+    let back = vertex(&mut g, [-9.0, -0.5], &[(36.0, Some(id(1)))]);
     let u = vertex(
         &mut g,
         [-1.6, 12.1],
@@ -33,13 +33,8 @@ fn a_leg_that_left_by_the_neighbouring_exit_is_linked_to_it() {
     );
     let v = m.arrive(&mut g, leg, &r, 15.2).vertex;
     assert!(v > u, "a new vertex");
-    let to = |az: f64| g.v[u].slots[g.slot_near(u, az, 5.0).unwrap()].to;
-    assert_eq!(
-        (to(275.0), to(311.0)),
-        (Some(v), None),
-        "{:#?}",
-        g.v[u].slots
-    );
+    let to = |az: f64| g[u].slots[g.slot_near(u, az, 5.0).unwrap()].to;
+    assert_eq!((to(275.0), to(311.0)), (Some(v), None), "{:#?}", g[u].slots);
 }
 
 /// Recorded from the real vision on a held-out generated lattice
@@ -58,7 +53,12 @@ fn the_way_in_along_a_known_edge_corrects_that_edge_at_its_end() {
     let a = vertex(
         &mut g,
         [47.9, 34.0],
-        &[(77.7, None), (181.4, Some(1)), (272.8, None), (358.1, None)],
+        &[
+            (77.7, None),
+            (181.4, Some(id(1))),
+            (272.8, None),
+            (358.1, None),
+        ],
     );
     let b = vertex(
         &mut g,
@@ -70,13 +70,13 @@ fn the_way_in_along_a_known_edge_corrects_that_edge_at_its_end() {
     let r = report(114, &[268.9, 319.3], Some(216.8), [49.9, 33.6]);
     let placed = m.arrive(&mut g, leg, &r, 13.0);
     assert_eq!(placed.vertex, a, "{g:#?}");
-    let to_b: Vec<f64> = g.v[a]
+    let to_b: Vec<f64> = g[a]
         .slots
         .iter()
         .filter(|s| s.to == Some(b))
         .map(|s| s.azimuth_deg)
         .collect();
-    assert_eq!(to_b.len(), 1, "{:#?}", g.v[a].slots);
+    assert_eq!(to_b.len(), 1, "{:#?}", g[a].slots);
     // Within the scorer's tolerance (20 degrees) of the true exit.
     assert!(
         azimuth_diff_deg(to_b[0], 217.0).abs() < 20.0,
@@ -95,7 +95,7 @@ fn a_leg_through_a_known_crossing_is_linked_through_it_and_counted() {
     let x = vertex(
         &mut g,
         [15.0, 0.0],
-        &[(270.0, None), (90.0, None), (0.0, Some(2))],
+        &[(270.0, None), (90.0, None), (0.0, Some(id(2)))],
     );
     let c = vertex(&mut g, [15.0, 15.0], &[(180.0, Some(x))]);
     let mut m = Metric::new(MetricConfig {
@@ -105,10 +105,10 @@ fn a_leg_through_a_known_crossing_is_linked_through_it_and_counted() {
     let r = report(9, &[90.0], Some(270.0), [30.0, 0.0]);
     let b = m.arrive(&mut g, leg(a, 90.0, [0.0, 0.0]), &r, 30.0).vertex;
     assert!(![a, x, c].contains(&b), "a new vertex: {g:#?}");
-    let to = |v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
-    assert_eq!(to(a, 90.0), Some(x), "{:#?}", g.v[a].slots);
-    assert_eq!(to(x, 90.0), Some(b), "{:#?}", g.v[x].slots);
-    assert_eq!(to(b, 270.0), Some(x), "{:#?}", g.v[b].slots);
+    let to = |v: VertexId, az: f64| g[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+    assert_eq!(to(a, 90.0), Some(x), "{:#?}", g[a].slots);
+    assert_eq!(to(x, 90.0), Some(b), "{:#?}", g[x].slots);
+    assert_eq!(to(b, 270.0), Some(x), "{:#?}", g[b].slots);
     assert_eq!(g.missed_found, 1);
 }
 
@@ -124,51 +124,52 @@ fn a_leg_through_a_known_crossing_is_linked_through_it_and_counted() {
 #[test]
 fn a_through_link_a_measured_leg_contradicts_is_undone() {
     let mut g = Graph::default();
-    let b = vertex(&mut g, [43.9, 8.9], &[(88.0, Some(1))]);
+    let b = vertex(&mut g, [43.9, 8.9], &[(88.0, Some(id(1)))]);
     let c = vertex(
         &mut g,
         [57.9, 10.0],
-        &[(116.0, Some(2)), (341.0, None), (270.0, Some(b))],
+        &[(116.0, Some(id(2))), (341.0, None), (270.0, Some(b))],
     );
     let d = vertex(
         &mut g,
         [75.3, 12.0],
-        &[(211.0, Some(3)), (262.0, Some(c)), (328.0, None)],
+        &[(211.0, Some(id(3))), (262.0, Some(c)), (328.0, None)],
     );
     let e = vertex(&mut g, [66.8, 0.0], &[(319.0, None), (35.0, Some(d))]);
-    assert_eq!((b, c, d, e), (0, 1, 2, 3));
-    g.v[c].slots[0].through = true;
-    g.v[d].slots[1].through = true;
+    assert_eq!((b, c, d, e), (id(0), id(1), id(2), id(3)));
+    g[c].slots[0].through = true;
+    g[d].slots[1].through = true;
     let mut m = Metric::new(MetricConfig::default());
     let leg = leg(e, 319.0, [66.8, 0.0]);
     let r = report(36, &[85.0, 267.0, 338.0], Some(137.0), [58.0, 9.3]);
     let placed = m.arrive(&mut g, leg, &r, 13.0);
     assert_eq!(placed.vertex, c, "{g:#?}");
-    let to = |v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
-    assert_eq!(to(c, 137.0), Some(e), "{:#?}", g.v[c].slots);
-    assert_eq!(to(e, 319.0), Some(c), "{:#?}", g.v[e].slots);
-    assert_eq!(to(d, 262.0), None, "the guess undone: {:#?}", g.v[d].slots);
-    assert_eq!(to(c, 85.0), None, "{:#?}", g.v[c].slots);
+    let to = |v: VertexId, az: f64| g[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+    assert_eq!(to(c, 137.0), Some(e), "{:#?}", g[c].slots);
+    assert_eq!(to(e, 319.0), Some(c), "{:#?}", g[e].slots);
+    assert_eq!(to(d, 262.0), None, "the guess undone: {:#?}", g[d].slots);
+    assert_eq!(to(c, 85.0), None, "{:#?}", g[c].slots);
     // A link that was measured is not a guess: the same leg is refused.
     let mut g2 = Graph::default();
-    let b = vertex(&mut g2, [43.9, 8.9], &[(88.0, Some(1))]);
+    let b = vertex(&mut g2, [43.9, 8.9], &[(88.0, Some(id(1)))]);
     vertex(
         &mut g2,
         [57.9, 10.0],
-        &[(116.0, Some(2)), (341.0, None), (270.0, Some(b))],
+        &[(116.0, Some(id(2))), (341.0, None), (270.0, Some(b))],
     );
     vertex(
         &mut g2,
         [75.3, 12.0],
-        &[(211.0, Some(3)), (262.0, Some(1)), (328.0, None)],
+        &[(211.0, Some(id(3))), (262.0, Some(id(1))), (328.0, None)],
     );
-    vertex(&mut g2, [66.8, 0.0], &[(319.0, None), (35.0, Some(2))]);
+    vertex(&mut g2, [66.8, 0.0], &[(319.0, None), (35.0, Some(id(2)))]);
     m.arrive(&mut g2, leg, &r, 13.0);
-    assert_eq!(g2.v[2].slots[1].to, Some(1), "{:#?}", g2.v[2].slots);
+    assert_eq!(g2[id(2)].slots[1].to, Some(id(1)), "{:#?}", g2[id(2)].slots);
     assert_eq!(
-        g2.v[3].slots[0].to, None,
+        g2[id(3)].slots[0].to,
+        None,
         "driven again: {:#?}",
-        g2.v[3].slots
+        g2[id(3)].slots
     );
 }
 
@@ -189,14 +190,14 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
         let a = vertex(
             &mut g,
             [16.7, -53.3],
-            &[(172.0, None), (330.0, Some(1)), (75.0, None)],
+            &[(172.0, None), (330.0, Some(id(1))), (75.0, None)],
         );
-        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(0))]);
+        let b = vertex(&mut g, [-2.4, -42.9], &[(151.0, None), (80.0, Some(id(0)))]);
         (g, a, b)
     };
     let (mut g, a, b) = edge();
-    g.v[a].slots[1].measure([-19.1, 10.4]);
-    g.v[b].slots[1].measure([19.1, -10.4]);
+    g[a].slots[1].measure([-19.1, 10.4]);
+    g[b].slots[1].measure([19.1, -10.4]);
     let mut m = Metric::new(MetricConfig {
         relax: false,
         ..MetricConfig::default()
@@ -205,16 +206,16 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
     let x = m
         .arrive(&mut g, leg(b, 80.0, [-2.4, -42.9]), &r, 13.6)
         .vertex;
-    assert_eq!(x, 2, "a new vertex: {g:#?}");
-    let to = |g: &Graph, v: usize, az: f64| g.v[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
-    assert_eq!(to(&g, b, 80.0), Some(x), "{:#?}", g.v[b].slots);
-    assert_eq!(to(&g, x, 262.0), Some(b), "{:#?}", g.v[x].slots);
-    assert_eq!(to(&g, x, 161.0), Some(a), "{:#?}", g.v[x].slots);
-    assert_eq!(to(&g, a, 330.0), Some(x), "{:#?}", g.v[a].slots);
+    assert_eq!(x, id(2), "a new vertex: {g:#?}");
+    let to = |g: &Graph, v: VertexId, az: f64| g[v].slots[g.slot_near(v, az, 15.0).unwrap()].to;
+    assert_eq!(to(&g, b, 80.0), Some(x), "{:#?}", g[b].slots);
+    assert_eq!(to(&g, x, 262.0), Some(b), "{:#?}", g[x].slots);
+    assert_eq!(to(&g, x, 161.0), Some(a), "{:#?}", g[x].slots);
+    assert_eq!(to(&g, a, 330.0), Some(x), "{:#?}", g[a].slots);
     assert_eq!(g.missed_found, 1, "X was driven through unreported");
     // The link on to A is inferred, not measured: a measured leg that
     // contradicts it undoes it.
-    let on = &g.v[x].slots[g.slot_near(x, 161.0, 15.0).unwrap()];
+    let on = &g[x].slots[g.slot_near(x, 161.0, 15.0).unwrap()];
     assert!(on.through, "{on:?}");
     // It carries the rest of the edge's measured displacement, so that
     // the loops the edge closed stay closed.
@@ -230,8 +231,8 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
     let x = m
         .arrive(&mut g, leg(b, 80.0, [-2.4, -42.9]), &r, 13.6)
         .vertex;
-    assert_eq!(to(&g, a, 330.0), Some(b), "{:#?}", g.v[a].slots);
-    assert_eq!(to(&g, x, 100.0), None, "{:#?}", g.v[x].slots);
+    assert_eq!(to(&g, a, 330.0), Some(b), "{:#?}", g[a].slots);
+    assert_eq!(to(&g, x, 100.0), None, "{:#?}", g[x].slots);
     assert_eq!(g.missed_found, 0);
 }
 
@@ -240,7 +241,7 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
 /// C at 72 degrees and enters D from 108, 72 degrees off the bearing
 /// between them at both ends, and is 33.8 m long. The map has a pace of 2
 /// seconds a metre from the legs that fitted. Returns the map, C and D.
-fn curved_pair() -> (Graph, usize, usize) {
+fn curved_pair() -> (Graph, VertexId, VertexId) {
     let mut g = Graph::default();
     let c = vertex(
         &mut g,
@@ -257,7 +258,7 @@ fn curved_pair() -> (Graph, usize, usize) {
 }
 
 /// A leg out of C by the curved path's exit, timed (`Leg::time_ns`).
-fn curved_leg(c: usize) -> Leg {
+fn curved_leg(c: VertexId) -> Leg {
     Leg {
         time_ns: 1_000_000_000,
         ..leg(c, 71.6, [40.0, 0.0])
@@ -282,10 +283,10 @@ fn a_curved_leg_is_linked_on_its_first_drive() {
     let r = report_at_d(&[180.0, 270.0], 108.4, 33.8);
     let placed = m.arrive(&mut g, curved_leg(c), &r, 20.0);
     assert_eq!(placed.vertex, d, "{g:#?}");
-    let k = |v: usize, az: f64| g.slot_near(v, az, 5.0).unwrap();
-    assert_eq!(g.v[c].slots[k(c, 71.6)].to, Some(d), "{:#?}", g.v[c].slots);
-    assert_eq!(g.v[d].slots[k(d, 108.4)].to, Some(c), "{:#?}", g.v[d].slots);
-    assert_eq!(g.v[c].slots[k(c, 71.6)].suspect, 0);
+    let k = |v: VertexId, az: f64| g.slot_near(v, az, 5.0).unwrap();
+    assert_eq!(g[c].slots[k(c, 71.6)].to, Some(d), "{:#?}", g[c].slots);
+    assert_eq!(g[d].slots[k(d, 108.4)].to, Some(c), "{:#?}", g[d].slots);
+    assert_eq!(g[c].slots[k(c, 71.6)].suspect, 0);
     assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
 }
 
@@ -297,7 +298,7 @@ fn left_unlinked(exits: &[f64], entry: f64, metres: f64) {
     let mut m = Metric::new(MetricConfig::default());
     let r = report_at_d(exits, entry, metres);
     assert_eq!(m.arrive(&mut g, curved_leg(c), &r, 20.0).vertex, d);
-    let s = &g.v[c].slots[g.slot_near(c, 71.6, 5.0).unwrap()];
+    let s = &g[c].slots[g.slot_near(c, 71.6, 5.0).unwrap()];
     assert_eq!((s.to, s.suspect), (None, 1), "{s:?}");
 }
 

@@ -7,11 +7,16 @@ mod order_and_verify;
 
 use super::*;
 
-fn vertex(g: &mut Graph, pos: [f64; 2], slots: &[(f64, Option<usize>)]) -> usize {
+fn vertex(g: &mut Graph, pos: [f64; 2], slots: &[(f64, Option<VertexId>)]) -> VertexId {
     g.test_vertex(pos, slots, 1)
 }
 
-fn leg(from: usize, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
+/// Vertex `i` of a test's map (one added later, or in a loop).
+fn id(i: usize) -> VertexId {
+    VertexId::from(i)
+}
+
+fn leg(from: VertexId, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
     Leg {
         from,
         azimuth_deg,

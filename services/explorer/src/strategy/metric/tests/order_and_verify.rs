@@ -53,42 +53,43 @@ fn a_long_edge_driven_once_is_driven_again_before_completing() {
         let len = if j == 0 { 22.0 } else { 10.0 };
         for (a, b) in [(i, j), (j, i)] {
             let mut s = Slot::new(bearing_deg(vec2(pos[a]), vec2(pos[b])));
-            s.to = Some(b);
+            s.to = Some(id(b));
             s.length_m = Some(len);
             s.traversals = 1;
-            g.v[a].slots.push(s);
+            g[id(a)].slots.push(s);
         }
-        g.v[i].reports = 1;
+        g[id(i)].reports = 1;
     }
     let m = Metric::new(MetricConfig::default());
     let long = m.long_legs(&g);
     assert_eq!(long.len(), 2, "{long:?}");
-    let (k, to) = m.verify_route(&g, 0).expect("drive the long edge");
-    assert_eq!((g.v[0].slots[k].to, to), (Some(4), 4));
-    let (k, _) = m.verify_route(&g, 2).expect("toward the long edge");
-    assert!(matches!(g.v[2].slots[k].to, Some(1) | Some(3)));
+    let (k, to) = m.verify_route(&g, id(0)).expect("drive the long edge");
+    assert_eq!((g[id(0)].slots[k].to, to), (Some(id(4)), id(4)));
+    let (k, _) = m.verify_route(&g, id(2)).expect("toward the long edge");
+    let to = g[id(2)].slots[k].to;
+    assert!(to == Some(id(1)) || to == Some(id(3)), "{to:?}");
     for v in [0, 4] {
-        for s in &mut g.v[v].slots {
+        for s in &mut g[id(v)].slots {
             s.traversals = 2;
         }
     }
-    assert_eq!(m.verify_route(&g, 2), None);
+    assert_eq!(m.verify_route(&g, id(2)), None);
     let off = Metric::new(MetricConfig {
         verify_long_legs: 0.0,
         ..MetricConfig::default()
     });
-    for s in &mut g.v[0].slots {
+    for s in &mut g[id(0)].slots {
         s.traversals = 1;
     }
-    assert_eq!(off.verify_route(&g, 2), None);
+    assert_eq!(off.verify_route(&g, id(2)), None);
     // Gated by evidence: not before the map found a missed crossing.
     let gated = Metric::new(MetricConfig {
         verify_long_legs_after: 1,
         ..MetricConfig::default()
     });
-    assert_eq!(gated.verify_route(&g, 2), None);
+    assert_eq!(gated.verify_route(&g, id(2)), None);
     g.missed_found = 1;
-    assert!(gated.verify_route(&g, 2).is_some());
+    assert!(gated.verify_route(&g, id(2)).is_some());
 }
 
 /// A phantom exit vision reported once beside a real one (recorded on a
@@ -100,9 +101,9 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
     let a = vertex(
         &mut g,
         [0.0, 0.0],
-        &[(33.8, Some(1)), (72.5, Some(1)), (200.0, None)],
+        &[(33.8, Some(id(1))), (72.5, Some(id(1))), (200.0, None)],
     );
-    g.v[a].slots[0].seen = 4;
+    g[a].slots[0].seen = 4;
     let b = vertex(&mut g, [8.0, 12.0], &[(214.0, Some(a))]);
     let cfg = MetricConfig::default();
     MetricMap {
@@ -110,12 +111,12 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
         cfg: &cfg,
     }
     .dedupe_slots(a);
-    assert_eq!(g.v[a].slots.len(), 2, "{:#?}", g.v[a].slots);
+    assert_eq!(g[a].slots.len(), 2, "{:#?}", g[a].slots);
     assert!(
-        (g.v[a].slots[0].azimuth_deg - 33.8).abs() < 1e-9,
+        (g[a].slots[0].azimuth_deg - 33.8).abs() < 1e-9,
         "the better-seen azimuth"
     );
-    assert_eq!(g.v[a].slots[0].to, Some(b));
+    assert_eq!(g[a].slots[0].to, Some(b));
 }
 
 /// `sharpest_turn` takes the unexplored exit farthest from straight on
@@ -125,7 +126,7 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
 fn the_sharpest_turn_is_taken_first() {
     use rand::SeedableRng;
     let mut g = Graph::default();
-    let back = vertex(&mut g, [0.0, -15.0], &[(0.0, Some(1))]);
+    let back = vertex(&mut g, [0.0, -15.0], &[(0.0, Some(id(1)))]);
     let at = vertex(
         &mut g,
         [0.0, 0.0],
@@ -168,7 +169,7 @@ fn the_sharpest_turn_is_taken_first() {
     let open = g.unexplored(first);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let k = sharpest.choose(&g, &mut rng, first, &open, Some(270.0), 0.0);
-    assert_eq!(g.v[first].slots[k].azimuth_deg, 270.0);
+    assert_eq!(g[first].slots[k].azimuth_deg, 270.0);
 }
 
 /// Turn and outward: of two exits turning equally sharply, the one
@@ -190,7 +191,7 @@ fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first()
             (300.0, None),
         ],
     );
-    assert_eq!(first, 0);
+    assert_eq!(first, id(0));
     let open = g.unexplored(at);
     assert_eq!(open, vec![1, 2, 3]);
     let m = Metric::new(MetricConfig {
@@ -216,21 +217,21 @@ fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first()
 fn a_dead_end_seen_once_is_driven_again_or_doubted() {
     let mut g = Graph::default();
     let hub = g.add_vertex([0.0, 0.0], false);
-    let ends: Vec<usize> = [[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]]
+    let ends: Vec<VertexId> = [[10.0, 0.0], [0.0, 10.0], [-10.0, 0.0]]
         .into_iter()
         .map(|p| g.add_vertex(p, false))
         .collect();
     for &e in &ends {
         for (a, b) in [(hub, e), (e, hub)] {
-            let mut s = Slot::new(bearing_deg(vec2(g.v[a].pos), vec2(g.v[b].pos)));
+            let mut s = Slot::new(bearing_deg(vec2(g[a].pos), vec2(g[b].pos)));
             s.to = Some(b);
             s.length_m = Some(10.0);
             s.traversals = 1;
-            g.v[a].slots.push(s);
+            g[a].slots.push(s);
         }
-        g.v[e].reports = 1;
+        g[e].reports = 1;
     }
-    g.v[hub].reports = 1;
+    g[hub].reports = 1;
     let plain = Metric::new(MetricConfig::default());
     assert_eq!(plain.verify_route(&g, hub), None);
     assert!(plain.doubts(&g).is_empty(), "{:?}", plain.doubts(&g));
@@ -240,19 +241,19 @@ fn a_dead_end_seen_once_is_driven_again_or_doubted() {
     });
     for _ in &ends {
         let (k, to) = every.verify_route(&g, hub).expect("a dead end to verify");
-        assert!(ends.contains(&to), "{to}");
-        assert_eq!(g.v[hub].slots[k].to, Some(to));
-        g.v[to].reports = 2;
+        assert!(ends.contains(&to), "{to:?}");
+        assert_eq!(g[hub].slots[k].to, Some(to));
+        g[to].reports = 2;
     }
     assert_eq!(every.verify_route(&g, hub), None);
     for &e in &ends {
-        g.v[e].reports = 1;
+        g[e].reports = 1;
     }
     let doubt = Metric::new(MetricConfig {
         doubt_once_seen_dead_ends: true,
         ..MetricConfig::default()
     });
-    let mut doubted: Vec<usize> = doubt.doubts(&g).into_iter().map(|d| d.0).collect();
+    let mut doubted: Vec<VertexId> = doubt.doubts(&g).into_iter().map(|d| d.0).collect();
     doubted.sort_unstable();
     assert_eq!(doubted, ends);
 }
@@ -273,8 +274,8 @@ fn an_exit_seen_twice_and_not_found_is_a_doubt() {
         g.observe_slot(v, 245.0, 15.0, Some(180.0));
     }
     g.observe_slot(w, 45.0, 15.0, Some(270.0));
-    g.v[v].reports = 2;
-    g.v[w].reports = 1;
+    g[v].reports = 2;
+    g[w].reports = 1;
     g.refute(v, 247.0, 15.0, Some(0.0));
     g.refute(w, 45.0, 15.0, Some(270.0));
     let m = Metric::new(MetricConfig::default());
@@ -314,7 +315,7 @@ fn an_exit_seen_far_apart_is_a_doubt() {
     for az in [40.0, 52.0, 47.0] {
         g.observe_slot(w, az, tol, None);
     }
-    assert_eq!((g.v[v].slots.len(), g.v[w].slots.len()), (1, 1));
+    assert_eq!((g[v].slots.len(), g[w].slots.len()), (1, 1));
     let m = Metric::new(MetricConfig {
         doubt_spread_deg: 20.0,
         ..MetricConfig::default()
