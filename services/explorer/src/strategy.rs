@@ -14,7 +14,7 @@ pub mod paper;
 pub use metric::{ExitOrder, Metric, MetricConfig};
 pub use paper::{Paper, PaperConfig};
 
-use crate::model::{Graph, VertexId};
+use crate::model::{Graph, SlotId, VertexId};
 use crate::{ExplorerError, ExplorerErrorKind};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
@@ -142,10 +142,10 @@ pub trait Strategy {
         g: &Graph,
         rng: &mut ChaCha8Rng,
         at: VertexId,
-        open: &[usize],
+        open: &[SlotId],
         entry_deg: Option<f64>,
         since_base_s: f64,
-    ) -> usize;
+    ) -> SlotId;
 }
 
 /// What a strategy with a model of vision's errors adds to [`Strategy`]
@@ -167,7 +167,7 @@ pub trait ErrorModel {
 
     /// No vertex with an unexplored exit is reachable from `at`: another
     /// goal to drive to before completing (first slot, goal), if any.
-    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(usize, VertexId)>;
+    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(SlotId, VertexId)>;
 
     /// The probability, under the model, that the map has every exit of
     /// every vertex it found.
@@ -183,7 +183,7 @@ pub trait ErrorModel {
 
     /// Unexplored exits remain but none is reachable from `at`: the slot to
     /// take instead. `None`: the last exit is repeated.
-    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<usize>;
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<SlotId>;
 }
 
 /// The strategy an [`Explorer`](crate::Explorer) runs, serialised with its state.
@@ -232,7 +232,7 @@ impl AnyStrategy {
 }
 
 /// A uniform random choice among `open`.
-pub(crate) fn uniform(rng: &mut ChaCha8Rng, open: &[usize]) -> usize {
+pub(crate) fn uniform<T: Copy>(rng: &mut ChaCha8Rng, open: &[T]) -> T {
     open[rng.gen_range(0..open.len())]
 }
 

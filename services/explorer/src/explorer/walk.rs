@@ -2,6 +2,7 @@
 //! decision owed, and the bounds that end a run.
 
 use super::*;
+use crate::model::SlotId;
 
 impl Walk {
     fn give_up(&mut self, seq: u64, why: String) -> Decision {
@@ -382,7 +383,7 @@ impl Walk {
             return Decision::Complete { seq };
         };
         self.at = Some(at);
-        let exit = |g: &Graph, k: usize| Decision::Exit {
+        let exit = |g: &Graph, k: SlotId| Decision::Exit {
             seq,
             azimuth_deg: g[at].slots[k].azimuth_deg,
         };

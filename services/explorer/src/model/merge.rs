@@ -1,6 +1,6 @@
 //! The paper's merge (Algorithms 2 and 3), optionally checked.
 
-use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Vertex, VertexId};
+use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Slots, Vertex, VertexId};
 use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
 
 impl Graph {
@@ -40,7 +40,7 @@ impl Graph {
                     base: false,
                     pos: [0.0; 2],
                     weight: 0.0,
-                    slots: Vec::new(),
+                    slots: Slots::default(),
                     refuted: Vec::new(),
                     refuted_from: Vec::new(),
                     refuted_seen: Vec::new(),
@@ -117,7 +117,7 @@ impl Graph {
         let mut used = vec![false; vy.slots.len()];
         let mut mismatch = 0;
         for s in &vx.slots {
-            match nearest_unused(&vy.slots, &used, s.azimuth_deg, c.precision_deg) {
+            match nearest_unused(vy.slots.as_slice(), &used, s.azimuth_deg, c.precision_deg) {
                 Some(k) => used[k] = true,
                 None => mismatch += 1,
             }
@@ -143,7 +143,7 @@ fn nearest_unused(slots: &[Slot], used: &[bool], az: f64, tol: f64) -> Option<us
 
 /// Adds `s` to `slots`, fusing it with a slot of the same type; two
 /// explored targets of one type are queued for merging.
-fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(VertexId, VertexId)>) {
+fn fuse_slot(slots: &mut Slots, s: Slot, tol: f64, work: &mut Vec<(VertexId, VertexId)>) {
     match nearest(slots, s.azimuth_deg, tol) {
         Some(k) => {
             let t = &mut slots[k];
@@ -162,6 +162,8 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(VertexId,
                 _ => {}
             }
         }
-        None => slots.push(s),
+        None => {
+            slots.push(s);
+        }
     }
 }

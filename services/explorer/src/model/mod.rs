@@ -13,7 +13,7 @@ mod route;
 mod tests;
 
 use id::PerVertex;
-pub use id::VertexId;
+pub use id::{SlotId, Slots, VertexId};
 
 /// One exit of a vertex.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -115,7 +115,7 @@ pub struct Vertex {
     pub pos: [f64; 2],
     /// Weight of the position estimate (number of fused estimates).
     pub weight: f64,
-    pub slots: Vec<Slot>,
+    pub slots: Slots,
     /// Azimuths of exits vision reported but could not find when sent there.
     pub refuted: Vec<f64>,
     /// `[exit azimuth, way in]` of each refutation made with the way in
@@ -197,7 +197,7 @@ impl Graph {
             base,
             pos,
             weight: 1.0,
-            slots: Vec::new(),
+            slots: Slots::default(),
             refuted: Vec::new(),
             refuted_from: Vec::new(),
             refuted_seen: Vec::new(),
@@ -211,7 +211,7 @@ impl Graph {
     }
 
     /// Index of the slot of `v` nearest `az` within `tol`.
-    pub fn slot_near(&self, v: VertexId, az: f64, tol: f64) -> Option<usize> {
+    pub fn slot_near(&self, v: VertexId, az: f64, tol: f64) -> Option<SlotId> {
         nearest(&self[v].slots, az, tol)
     }
 
@@ -249,7 +249,7 @@ impl Graph {
         az: f64,
         tol: f64,
         entry: Option<f64>,
-    ) -> Option<usize> {
+    ) -> Option<SlotId> {
         if let Some(k) = self.slot_near(v, az, tol) {
             self[v].slots[k].observe(az);
             return Some(k);
@@ -270,8 +270,7 @@ impl Graph {
             x.refuted_seen
                 .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
         }
-        self[v].slots.push(Slot::new(az));
-        Some(self[v].slots.len() - 1)
+        Some(self[v].slots.push(Slot::new(az)))
     }
 
     /// Removes an exit vision could not find when sent there from the way
@@ -310,8 +309,8 @@ impl Graph {
             .retain(|[r, _]| azimuth_diff_deg(*r, az).abs() >= tol);
     }
 
-    pub fn unexplored(&self, v: VertexId) -> Vec<usize> {
-        (0..self[v].slots.len())
+    pub fn unexplored(&self, v: VertexId) -> Vec<SlotId> {
+        (self[v].slots.ids())
             .filter(|&k| self[v].slots[k].to.is_none())
             .collect()
     }
@@ -367,9 +366,9 @@ impl Graph {
     }
 }
 
-fn nearest(slots: &[Slot], az: f64, tol: f64) -> Option<usize> {
-    let mut best: Option<(f64, usize)> = None;
-    for (k, s) in slots.iter().enumerate() {
+fn nearest(slots: &Slots, az: f64, tol: f64) -> Option<SlotId> {
+    let mut best: Option<(f64, SlotId)> = None;
+    for (k, s) in slots.enumerate() {
         let d = azimuth_diff_deg(s.azimuth_deg, az).abs();
         if d < tol && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, k));

@@ -1,6 +1,6 @@
 //! Shortest routes over the map: by edges then metres, and by metres.
 
-use super::{Graph, PerVertex, VertexId};
+use super::{Graph, PerVertex, SlotId, VertexId};
 use std::collections::{BinaryHeap, VecDeque};
 
 impl Graph {
@@ -10,15 +10,15 @@ impl Graph {
         &self,
         from: VertexId,
         goal: impl Fn(VertexId) -> bool,
-    ) -> Option<(usize, VertexId)> {
+    ) -> Option<(SlotId, VertexId)> {
         // BFS by hops, tracking the first slot; tie broken by length.
         // (hops, metres, first slot)
-        let mut best: PerVertex<Option<(usize, f64, usize)>> = PerVertex::new(self, None);
-        best[from] = Some((0, 0.0, usize::MAX));
+        let mut best: PerVertex<Option<(usize, f64, Option<SlotId>)>> = PerVertex::new(self, None);
+        best[from] = Some((0, 0.0, None));
         let mut q = VecDeque::from([from]);
-        let mut found: Option<(usize, f64, usize, VertexId)> = None;
+        let mut found: Option<(usize, f64, Option<SlotId>, VertexId)> = None;
         while let Some(x) = q.pop_front() {
-            let (h, m, first) = best[x].unwrap_or((0, 0.0, usize::MAX));
+            let (h, m, first) = best[x].unwrap_or((0, 0.0, None));
             if let Some((fh, ..)) = found {
                 if h > fh {
                     break;
@@ -30,10 +30,10 @@ impl Graph {
                 }
                 continue;
             }
-            for (k, s) in self[x].slots.iter().enumerate() {
+            for (k, s) in self[x].slots.enumerate() {
                 let Some(t) = s.to else { continue };
                 let nm = m + s.length_m.unwrap_or(10.0);
-                let nf = if x == from { k } else { first };
+                let nf = if x == from { Some(k) } else { first };
                 match best[t] {
                     None => {
                         best[t] = Some((h + 1, nm, nf));
@@ -44,7 +44,7 @@ impl Graph {
                 }
             }
         }
-        found.map(|(_, _, first, x)| (first, x))
+        found.and_then(|(_, _, first, x)| Some((first?, x)))
     }
 
     /// Map distance in metres between two vertices (Dijkstra), `None` if not connected.

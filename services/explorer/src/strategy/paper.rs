@@ -24,7 +24,7 @@
 //!   vertex, it repeats the last exit instead of completing.
 
 use super::{uniform, vec2, ExplorerConfig, Leg, Placed, Report, Strategy};
-use crate::model::{Graph, Slot, VertexId};
+use crate::model::{Graph, Slot, SlotId, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -66,9 +66,8 @@ impl Paper {
 }
 
 /// Adds an unexplored slot at `az` to `v`; returns its index.
-fn push_slot(g: &mut Graph, v: VertexId, az: f64) -> usize {
-    g[v].slots.push(Slot::new(az));
-    g[v].slots.len() - 1
+fn push_slot(g: &mut Graph, v: VertexId, az: f64) -> SlotId {
+    g[v].slots.push(Slot::new(az))
 }
 
 impl Strategy for Paper {
@@ -144,10 +143,10 @@ impl Strategy for Paper {
         g: &Graph,
         rng: &mut ChaCha8Rng,
         at: VertexId,
-        open: &[usize],
+        open: &[SlotId],
         _entry_deg: Option<f64>,
         since_base_s: f64,
-    ) -> usize {
+    ) -> SlotId {
         if let Some(b) = g.base.map(|b| g.find(b)) {
             if b != at && since_base_s > self.cfg.heuristic_after_s && open.len() > 1 {
                 // Metric heuristic: roulette wheel by deviation from the base direction.

@@ -1,7 +1,7 @@
 //! An arrival placed and its leg linked ([`MetricMap::arrive`]), in steps.
 
 use super::MetricMap;
-use crate::model::VertexId;
+use crate::model::{SlotId, VertexId};
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -83,10 +83,11 @@ impl MetricMap<'_> {
         // shorter way than the edge (forget it for the relaxation).
         self.g[v].pos = est;
         self.g[v].weight = 1.0;
-        let x = self.g.find(self.g[v].slots[0].to.unwrap_or(v));
-        self.g[v].slots[0].delta_m = None;
-        self.g[v].slots[0].delta_n = 0;
-        for k in 0..self.g[x].slots.len() {
+        let only = SlotId::FIRST;
+        let x = self.g.find(self.g[v].slots[only].to.unwrap_or(v));
+        self.g[v].slots[only].delta_m = None;
+        self.g[v].slots[only].delta_n = 0;
+        for k in self.g[x].slots.ids() {
             if self.g[x].slots[k].to.map(|t| self.g.find(t)) == Some(v) {
                 let s = &mut self.g[x].slots[k];
                 (s.delta_m, s.delta_n) = (None, 0);
@@ -104,7 +105,7 @@ impl MetricMap<'_> {
         r: &Report,
         seen: &[f64],
         along_edge: bool,
-    ) -> Option<usize> {
+    ) -> Option<SlotId> {
         let (exits, entry) = (r.exits, r.entry);
         let tol = self.cfg.precision_deg;
         // The report's azimuths (exits, then the way in) matched one to one
@@ -163,9 +164,9 @@ impl MetricMap<'_> {
     fn link_leg(
         &mut self,
         u: VertexId,
-        ku: usize,
+        ku: SlotId,
         v: VertexId,
-        kv: Option<usize>,
+        kv: Option<SlotId>,
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) {
@@ -195,28 +196,28 @@ impl MetricMap<'_> {
     /// generated lattice, issue 13: sent to 311 degrees, it drove the path
     /// at 275 and arrived 274 degrees from the crossing left; the edge was
     /// linked to the exit at 311 and the map was wrong).
-    fn departed_by(&self, u: VertexId, ku: usize, est: [f64; 2]) -> usize {
+    fn departed_by(&self, u: VertexId, ku: SlotId, est: [f64; 2]) -> SlotId {
         let vu = &self.g[u];
         if vu.slots[ku].to.is_some() || dist(vu.pos, est) < self.cfg.r_min_m {
             return ku;
         }
         let b = bearing_deg(vec2(vu.pos), vec2(est));
-        let off = |k: usize| azimuth_diff_deg(vu.slots[k].azimuth_deg, b).abs();
+        let off = |k: SlotId| azimuth_diff_deg(vu.slots[k].azimuth_deg, b).abs();
         if off(ku) <= DEPARTED_OFF_DEG {
             return ku;
         }
         // Vision confuses neighbouring exits only: no slot between them.
         let from_ku =
-            |k: usize| azimuth_diff_deg(vu.slots[k].azimuth_deg, vu.slots[ku].azimuth_deg).abs();
-        let neighbour = |k: usize| {
+            |k: SlotId| azimuth_diff_deg(vu.slots[k].azimuth_deg, vu.slots[ku].azimuth_deg).abs();
+        let neighbour = |k: SlotId| {
             let (lo, hi) = (vu.slots[ku].azimuth_deg, vu.slots[k].azimuth_deg);
             let d = azimuth_diff_deg(hi, lo);
-            (0..vu.slots.len()).all(|j| {
+            vu.slots.ids().all(|j| {
                 let dj = azimuth_diff_deg(vu.slots[j].azimuth_deg, lo);
                 j == k || j == ku || dj.signum() != d.signum() || dj.abs() > d.abs()
             })
         };
-        (0..vu.slots.len())
+        (vu.slots.ids())
             .filter(|&k| k != ku && vu.slots[k].to.is_none() && off(k) < DEPARTED_FIT_DEG)
             .filter(|&k| from_ku(k) < DEPARTED_NEIGHBOUR_DEG && neighbour(k))
             .min_by(|&a, &b| off(a).total_cmp(&off(b)))
@@ -232,7 +233,7 @@ impl MetricMap<'_> {
     pub(super) fn expected(
         &self,
         u: VertexId,
-        ku: usize,
+        ku: SlotId,
         est: [f64; 2],
         travelled: f64,
     ) -> Option<VertexId> {

@@ -2,7 +2,7 @@
 //! exits matched, and dead ends seen short of a crossing.
 
 use super::MetricMap;
-use crate::model::{Slot, VertexId};
+use crate::model::{Slot, SlotId, VertexId};
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -103,7 +103,7 @@ impl MetricMap<'_> {
         }
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let tol = self.cfg.geometry_tol_deg;
-        let mut best: Option<(f64, VertexId, Option<usize>, f64)> = None;
+        let mut best: Option<(f64, VertexId, Option<SlotId>, f64)> = None;
         for w in self.g.alive() {
             let vw = &self.g[w];
             let d = dist(vw.pos, est);
@@ -150,8 +150,7 @@ impl MetricMap<'_> {
                 "a dead end short of a crossing along an exit refuted there: the exit is back"
             );
             self.g.unrefute(w, az, self.cfg.precision_deg);
-            self.g[w].slots.push(Slot::new(az));
-            self.g[w].slots.len() - 1
+            self.g[w].slots.push(Slot::new(az))
         });
         self.link(u, ku, w, Some(k), None);
         let pw = self.g[w].pos;
@@ -171,7 +170,7 @@ impl MetricMap<'_> {
         if vw.base || vw.reports != 1 || vw.slots.len() != 1 || seen.len() < 3 {
             return false;
         }
-        let Some(x) = vw.slots[0].to.map(|t| self.g.find(t)) else {
+        let Some(x) = vw.slots[SlotId::FIRST].to.map(|t| self.g.find(t)) else {
             return false;
         };
         if x == w {
@@ -222,14 +221,11 @@ impl MetricMap<'_> {
     /// degrees apart, as on a lattice, leave the next one 35-40 off when
     /// one points straight: inside the geometry tolerance, yet not a
     /// second way.
-    fn only_slot_toward(&self, x: VertexId, b: f64) -> Option<usize> {
-        let off: Vec<f64> = self.g[x]
-            .slots
-            .iter()
-            .map(|s| azimuth_diff_deg(s.azimuth_deg, b).abs())
-            .collect();
-        let k = (0..off.len()).min_by(|&i, &j| off[i].total_cmp(&off[j]))?;
-        let others = (0..off.len()).filter(|&j| j != k).map(|j| off[j]);
-        self.alone_toward(off[k], others).then_some(k)
+    fn only_slot_toward(&self, x: VertexId, b: f64) -> Option<SlotId> {
+        let slots = &self.g[x].slots;
+        let off = |k: SlotId| azimuth_diff_deg(slots[k].azimuth_deg, b).abs();
+        let k = slots.ids().min_by(|&i, &j| off(i).total_cmp(&off(j)))?;
+        let others = slots.ids().filter(|&j| j != k).map(off);
+        self.alone_toward(off(k), others).then_some(k)
     }
 }

@@ -6,7 +6,7 @@
 //! and on; a curve between the same two exits cuts inside that corner.
 
 use super::MetricMap;
-use crate::model::VertexId;
+use crate::model::{SlotId, VertexId};
 use crate::strategy::vec2;
 use nalgebra::Vector2;
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
@@ -76,9 +76,9 @@ impl MetricMap<'_> {
     pub(super) fn refuse_unfit(
         &mut self,
         p: VertexId,
-        kp: usize,
+        kp: SlotId,
         q: VertexId,
-        kq: Option<usize>,
+        kq: Option<SlotId>,
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) -> bool {
@@ -118,8 +118,8 @@ impl MetricMap<'_> {
     /// is rarer).
     fn curve_bounds(
         &self,
-        (u, ku): (VertexId, usize),
-        (v, kv): (VertexId, Option<usize>),
+        (u, ku): (VertexId, SlotId),
+        (v, kv): (VertexId, Option<SlotId>),
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) -> Option<[f64; 3]> {
@@ -154,8 +154,8 @@ impl MetricMap<'_> {
     /// ([`Self::curve_bounds`]).
     pub(super) fn curved_fits(
         &self,
-        u: (VertexId, usize),
-        v: (VertexId, Option<usize>),
+        u: (VertexId, SlotId),
+        v: (VertexId, Option<SlotId>),
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) -> bool {

@@ -2,7 +2,7 @@
 //! slots, slots fused, and the slot pointing toward a vertex.
 
 use super::MetricMap;
-use crate::model::{Slot, VertexId};
+use crate::model::{Slot, SlotId, VertexId};
 use crate::strategy::vec2;
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
 
@@ -15,9 +15,8 @@ impl MetricMap<'_> {
         loop {
             let slots = &self.g[v].slots;
             let mut pair = None;
-            'find: for i in 0..slots.len() {
-                for j in i + 1..slots.len() {
-                    let (a, b) = (&slots[i], &slots[j]);
+            'find: for (i, a) in slots.enumerate() {
+                for (j, b) in slots.enumerate().filter(|&(j, _)| j > i) {
                     let (same_to, both_to) = match (a.to, b.to) {
                         (Some(x), Some(y)) => {
                             let same = self.g.find(x) == self.g.find(y);
@@ -67,14 +66,13 @@ impl MetricMap<'_> {
 
     /// The slot of `v` of the type of `az`, added when there is none (an
     /// exit the robot drove through is real even if it was refuted before).
-    pub(super) fn slot_or_add(&mut self, v: VertexId, az: f64) -> usize {
+    pub(super) fn slot_or_add(&mut self, v: VertexId, az: f64) -> SlotId {
         let tol = self.cfg.precision_deg;
         if let Some(k) = self.g.slot_near(v, az, tol) {
             return k;
         }
         self.g.unrefute(v, az, tol);
-        self.g[v].slots.push(Slot::new(az));
-        self.g[v].slots.len() - 1
+        self.g[v].slots.push(Slot::new(az))
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
@@ -90,16 +88,16 @@ impl MetricMap<'_> {
         &self,
         w: VertexId,
         seen: &[f64],
-        except: Option<usize>,
-    ) -> (Vec<Option<usize>>, usize) {
-        let idx: Vec<usize> = (0..self.g[w].slots.len())
+        except: Option<SlotId>,
+    ) -> (Vec<Option<SlotId>>, usize) {
+        let idx: Vec<SlotId> = (self.g[w].slots.ids())
             .filter(|&k| Some(k) != except)
             .collect();
         let slots: Vec<f64> = idx
             .iter()
             .map(|&k| self.g[w].slots[k].azimuth_deg)
             .collect();
-        let of: Vec<Option<usize>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
+        let of: Vec<Option<SlotId>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
             .into_iter()
             .map(|m| m.map(|i| idx[i]))
             .collect();
@@ -110,11 +108,10 @@ impl MetricMap<'_> {
     /// The slot of `v` leading back to `u` that a way in at `entry_deg`
     /// came through: the nearest to it within the geometry tolerance (two
     /// paths may join the same pair of crossings).
-    pub(super) fn back_slot(&self, v: VertexId, u: VertexId, entry_deg: f64) -> Option<usize> {
+    pub(super) fn back_slot(&self, v: VertexId, u: VertexId, entry_deg: f64) -> Option<SlotId> {
         let u = self.g.find(u);
         self.g[v]
             .slots
-            .iter()
             .enumerate()
             .filter(|(_, s)| s.to.map(|t| self.g.find(t)) == Some(u))
             .map(|(k, s)| (azimuth_diff_deg(s.azimuth_deg, entry_deg).abs(), k))
@@ -125,17 +122,14 @@ impl MetricMap<'_> {
 
     /// The slot of `x` pointing toward `y`: the one already leading there,
     /// else the free one nearest the bearing within the geometry tolerance.
-    pub(super) fn slot_toward(&self, x: VertexId, y: VertexId) -> Option<usize> {
+    pub(super) fn slot_toward(&self, x: VertexId, y: VertexId) -> Option<SlotId> {
         let slots = &self.g[x].slots;
-        if let Some(k) = slots
-            .iter()
-            .position(|s| s.to.map(|t| self.g.find(t)) == Some(y))
-        {
+        if let Some(k) = slots.position(|s| s.to.map(|t| self.g.find(t)) == Some(y)) {
             return Some(k);
         }
         let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
-        let mut best: Option<(f64, usize)> = None;
-        for (k, s) in slots.iter().enumerate() {
+        let mut best: Option<(f64, SlotId)> = None;
+        for (k, s) in slots.enumerate() {
             let d = azimuth_diff_deg(s.azimuth_deg, b).abs();
             if s.to.is_none() && d < self.cfg.geometry_tol_deg && best.is_none_or(|(bd, _)| d < bd)
             {
@@ -146,7 +140,7 @@ impl MetricMap<'_> {
     }
 
     /// Whether slot `k` of `x` may lead straight to `y`.
-    pub(super) fn points_at(&self, x: VertexId, k: usize, y: VertexId) -> bool {
+    pub(super) fn points_at(&self, x: VertexId, k: SlotId, y: VertexId) -> bool {
         let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
         azimuth_diff_deg(self.g[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
     }

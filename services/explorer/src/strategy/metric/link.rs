@@ -3,7 +3,7 @@
 //! on them.
 
 use super::MetricMap;
-use crate::model::{Graph, VertexId};
+use crate::model::{Graph, SlotId, VertexId};
 use crate::strategy::dist;
 
 impl MetricMap<'_> {
@@ -32,9 +32,9 @@ impl MetricMap<'_> {
     pub(super) fn connect(
         &mut self,
         u: VertexId,
-        ku: usize,
+        ku: SlotId,
         v: VertexId,
-        kv: Option<usize>,
+        kv: Option<SlotId>,
         measured: [f64; 2],
         duration_s: Option<f64>,
     ) {
@@ -99,12 +99,12 @@ impl MetricMap<'_> {
     pub(super) fn link(
         &mut self,
         p: VertexId,
-        kp: usize,
+        kp: SlotId,
         q: VertexId,
-        kq: Option<usize>,
+        kq: Option<SlotId>,
         measured: Option<[f64; 2]>,
     ) {
-        fn free(g: &Graph, x: VertexId, k: usize, y: VertexId) -> bool {
+        fn free(g: &Graph, x: VertexId, k: SlotId, y: VertexId) -> bool {
             g[x].slots[k].to.is_none_or(|t| g.find(t) == y)
         }
         if !free(self.g, p, kp, q) {
@@ -153,7 +153,7 @@ impl MetricMap<'_> {
     /// When this leg was measured and points along both slots, the inferred
     /// link is undone at both of its ends (the other end's exit is driven
     /// again) and `q.kq` is free for the leg.
-    fn unguess(&mut self, p: VertexId, kp: usize, q: VertexId, kq: usize, measured: bool) {
+    fn unguess(&mut self, p: VertexId, kp: SlotId, q: VertexId, kq: SlotId, measured: bool) {
         let s = &self.g[q].slots[kq];
         if !measured || !s.through || !self.points_at(p, kp, q) || !self.points_at(q, kq, p) {
             return;
@@ -162,7 +162,7 @@ impl MetricMap<'_> {
             return;
         };
         self.g[q].slots[kq].unlink();
-        for j in 0..self.g[t].slots.len() {
+        for j in self.g[t].slots.ids() {
             let st = &self.g[t].slots[j];
             if st.through && st.to.map(|x| self.g.find(x)) == Some(q) {
                 self.g[t].slots[j].unlink();
@@ -186,9 +186,9 @@ impl MetricMap<'_> {
     pub(super) fn found_on_edge(
         &mut self,
         u: VertexId,
-        ku: usize,
+        ku: SlotId,
         v: VertexId,
-        kv: usize,
+        kv: SlotId,
         measured: [f64; 2],
     ) {
         let Some(t) = self.g[u].slots[ku].to.map(|t| self.g.find(t)) else {
@@ -198,7 +198,7 @@ impl MetricMap<'_> {
         if t == u || t == v || dist(pu, pv) >= dist(pu, pt) || !self.points_at(v, kv, u) {
             return;
         }
-        let Some(kt) = (0..self.g[t].slots.len()).find(|&k| {
+        let Some(kt) = self.g[t].slots.ids().find(|&k| {
             self.g[t].slots[k].to.map(|x| self.g.find(x)) == Some(u) && self.points_at(t, k, v)
         }) else {
             return;
@@ -232,7 +232,7 @@ impl MetricMap<'_> {
                 if a == x {
                     continue;
                 }
-                for (ka, s) in self.g[a].slots.iter().enumerate() {
+                for (ka, s) in self.g[a].slots.enumerate() {
                     let Some(b) = s.to.map(|t| self.g.find(t)) else {
                         continue;
                     };
@@ -251,7 +251,6 @@ impl MetricMap<'_> {
                     }
                     let Some(kb) = self.g[b]
                         .slots
-                        .iter()
                         .position(|s| s.to.map(|t| self.g.find(t)) == Some(a))
                     else {
                         continue;

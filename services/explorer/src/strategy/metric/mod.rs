@@ -76,7 +76,7 @@ mod verify;
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
 use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
-use crate::model::{Graph, VertexId};
+use crate::model::{Graph, SlotId, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -111,14 +111,15 @@ impl Strategy for Metric {
         g: &Graph,
         rng: &mut ChaCha8Rng,
         at: VertexId,
-        open: &[usize],
+        open: &[SlotId],
         entry_deg: Option<f64>,
         _since_base_s: f64,
-    ) -> usize {
-        let az = |k: usize| g[at].slots[k].azimuth_deg;
+    ) -> SlotId {
+        let az = |k: SlotId| g[at].slots[k].azimuth_deg;
         // How sharp a turn from straight on (degrees; 180 back the way in).
-        let turn = |k: usize| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
-        let score: Box<dyn Fn(usize) -> f64> = match self.cfg.exit_order {
+        let turn =
+            |k: SlotId| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
+        let score: Box<dyn Fn(SlotId) -> f64> = match self.cfg.exit_order {
             ExitOrder::Random => return super::uniform(rng, open),
             ExitOrder::SharpestTurn if entry_deg.is_none() => return super::uniform(rng, open),
             ExitOrder::SharpestTurn => Box::new(turn),
@@ -126,7 +127,7 @@ impl Strategy for Metric {
                 let (here, first) = (g[at].pos, g[g.find(VertexId::FIRST)].pos);
                 // How far the exit points away from the first crossing
                 // (degrees; 180 straight away, 0 at the first crossing).
-                let outward = move |k: usize| {
+                let outward = move |k: SlotId| {
                     if dist(here, first) < 1.0 {
                         return 0.0;
                     }
@@ -138,7 +139,7 @@ impl Strategy for Metric {
             }
         };
         let best = open.iter().map(|&k| score(k)).fold(f64::MIN, f64::max);
-        let first: Vec<usize> = open
+        let first: Vec<SlotId> = open
             .iter()
             .copied()
             .filter(|&k| score(k) >= best - 1e-9)
@@ -200,7 +201,7 @@ impl ErrorModel for Metric {
     /// With `verify_confidence`, while the map's confidence is below it: a
     /// vertex with the fewest reports (every report of it lowers the
     /// chance that it hides an exit by the factor `report_error_p`).
-    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(usize, VertexId)> {
+    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(SlotId, VertexId)> {
         if self.cfg.verify_once_seen {
             let r = g.route_to(at, |x| {
                 g[x].alive && g[x].reports == 1 && g[x].slots.len() == 2
@@ -336,9 +337,11 @@ impl ErrorModel for Metric {
 
     /// Unexplored exits the map cannot reach (a leg left unlinked): drive
     /// on at random until the map connects them.
-    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<usize> {
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<SlotId> {
         let n = g[at].slots.len();
-        (n > 0).then(|| rng.gen_range(0..n))
+        (n > 0)
+            .then(|| rng.gen_range(0..n))
+            .and_then(|k| g[at].slots.ids().nth(k))
     }
 }
 

@@ -7,7 +7,7 @@
 //! is a dead end seen once that a later leg drives past.
 
 use super::MetricMap;
-use crate::model::VertexId;
+use crate::model::{SlotId, VertexId};
 use crate::strategy::{dist, vec2, Leg, Report};
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg};
 
@@ -33,7 +33,7 @@ impl MetricMap<'_> {
     /// [`Self::splice_straight`]); `true` when it was.
     fn splice(&mut self, x: VertexId) -> bool {
         let vx = &self.g[x];
-        let [s0, s1] = &vx.slots[..] else {
+        let [s0, s1] = vx.slots.as_slice() else {
             return false;
         };
         let turn = 180.0 - azimuth_diff_deg(s0.azimuth_deg, s1.azimuth_deg).abs();
@@ -85,8 +85,8 @@ impl MetricMap<'_> {
     }
 
     /// The one slot of `p` leading to `x`, if exactly one does.
-    fn only_link(&self, p: VertexId, x: VertexId) -> Option<usize> {
-        let mut it = (0..self.g[p].slots.len())
+    fn only_link(&self, p: VertexId, x: VertexId) -> Option<SlotId> {
+        let mut it = (self.g[p].slots.ids())
             .filter(|&k| self.g[p].slots[k].to.map(|t| self.g.find(t)) == Some(x));
         let k = it.next()?;
         it.next().is_none().then_some(k)
@@ -116,10 +116,10 @@ impl MetricMap<'_> {
         let t = self.g.find(su.to?);
         // Driven and measured, and the only way out of `u` that way.
         let tol = self.cfg.match_tol_deg;
-        let alone =
-            self.g[u].slots.iter().enumerate().all(|(k, s)| {
-                k == ku || azimuth_diff_deg(s.azimuth_deg, leg.azimuth_deg).abs() >= tol
-            });
+        let alone = self.g[u]
+            .slots
+            .enumerate()
+            .all(|(k, s)| k == ku || azimuth_diff_deg(s.azimuth_deg, leg.azimuth_deg).abs() >= tol);
         if su.delta_n == 0 || su.through || !alone {
             return None;
         }
@@ -148,7 +148,7 @@ impl MetricMap<'_> {
     /// at a crossing (exits reported) or farther from `u` than `d` is by
     /// the drift gate: the dead end was spurious (vision turned back
     /// mid-path). `d` is removed and `u.ku` is free for this leg.
-    pub(super) fn passed_dead_end(&mut self, u: VertexId, ku: usize, r: &Report, est: [f64; 2]) {
+    pub(super) fn passed_dead_end(&mut self, u: VertexId, ku: SlotId, r: &Report, est: [f64; 2]) {
         let Some(d) = self.g[u].slots[ku].to.map(|t| self.g.find(t)) else {
             return;
         };

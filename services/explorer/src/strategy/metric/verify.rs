@@ -1,7 +1,7 @@
 //! Verification before completing: the long legs to drive again.
 
 use super::Metric;
-use crate::model::{Graph, Slot, VertexId};
+use crate::model::{Graph, Slot, SlotId, VertexId};
 
 /// The measured length of an explored slot's edge, if any.
 fn edge_len(s: &Slot) -> Option<f64> {
@@ -29,17 +29,19 @@ impl Metric {
         let median = lens[lens.len() / 2];
         g.alive()
             .filter(|&x| super::once_seen_dead_end(g, x))
-            .filter(|&x| edge_len(&g[x].slots[0]).is_some_and(|l| l < SHORT_END_FRAC * median))
+            .filter(|&x| {
+                edge_len(&g[x].slots[SlotId::FIRST]).is_some_and(|l| l < SHORT_END_FRAC * median)
+            })
             .collect()
     }
 
     /// The edges to drive again before completing (`verify_long_legs`):
     /// driven once, between two vertices that are not dead ends, longer
     /// than `verify_long_legs` times the median edge. As (vertex, slot).
-    pub(super) fn long_legs(&self, g: &Graph) -> Vec<(VertexId, usize)> {
+    pub(super) fn long_legs(&self, g: &Graph) -> Vec<(VertexId, SlotId)> {
         let mut edges = Vec::new();
         for v in g.alive() {
-            for (k, s) in g[v].slots.iter().enumerate() {
+            for (k, s) in g[v].slots.enumerate() {
                 let Some(t) = s.to.map(|t| g.find(t)) else {
                     continue;
                 };

@@ -38,7 +38,7 @@ fn a_crossing_seen_from_its_other_side_is_the_same_vertex() {
     assert_eq!(g[c3].slots.len(), 4, "{:#?}", g[c3].slots);
     let east = g.slot_near(c3, 97.0, 20.0).expect("the way in");
     assert_eq!(g[c3].slots[east].to, Some(c2));
-    assert_eq!(g[c2].slots[0].to, Some(c3));
+    assert_eq!(g[c2].slots[slot(0)].to, Some(c3));
 }
 
 /// Recorded from the real vision on a generated lattice (issue 13,
@@ -75,9 +75,9 @@ fn a_crossing_reported_very_close_is_the_same_vertex_with_three_exits_unpaired()
             continue;
         }
         assert_eq!(placed.vertex, c, "{g:#?}");
-        assert_eq!(g[c].slots[0].to, Some(east), "{:#?}", g[c].slots);
-        assert_eq!(g[east].slots[0].to, Some(c), "{:#?}", g[east].slots);
-        assert_eq!(g[c].slots[2].to, Some(west), "{:#?}", g[c].slots);
+        assert_eq!(g[c].slots[slot(0)].to, Some(east), "{:#?}", g[c].slots);
+        assert_eq!(g[east].slots[slot(0)].to, Some(c), "{:#?}", g[east].slots);
+        assert_eq!(g[c].slots[slot(2)].to, Some(west), "{:#?}", g[c].slots);
     }
 }
 
@@ -125,7 +125,7 @@ fn a_dead_end_seen_short_of_a_crossing_is_that_crossing() {
         assert!(dist(b.pos, [3.1, 20.8]) < 1.0, "{:?}", b.pos);
         let north = g.slot_near(dead, 326.0, 20.0).expect("the exit to A");
         assert_eq!(g[dead].slots[north].to, Some(a));
-        assert_eq!(g[a].slots[1].to, Some(dead));
+        assert_eq!(g[a].slots[slot(1)].to, Some(dead));
         let back = g.slot_near(dead, 267.0, 20.0).expect("the way in");
         assert_eq!(g[dead].slots[back].to, Some(west));
     }
@@ -176,13 +176,13 @@ fn a_dead_end_half_way_along_the_way_to_a_known_crossing_is_that_crossing() {
         let placed = m.arrive(&mut g, leg(a, 328.0, [63.0, -48.1]), &r, 8.2);
         if too_far {
             assert_eq!(placed.vertex, id(2), "{g:#?}");
-            assert_eq!(g[b].slots[1].to, None, "{:#?}", g[b].slots);
+            assert_eq!(g[b].slots[slot(1)].to, None, "{:#?}", g[b].slots);
             continue;
         }
         assert_eq!(placed.vertex, b, "{g:#?}");
         assert!(placed.short_of_m.is_some());
-        assert_eq!(g[a].slots[3].to, Some(b), "{:#?}", g[a].slots);
-        assert_eq!(g[b].slots[1].to, Some(a), "{:#?}", g[b].slots);
+        assert_eq!(g[a].slots[slot(3)].to, Some(b), "{:#?}", g[a].slots);
+        assert_eq!(g[b].slots[slot(1)].to, Some(a), "{:#?}", g[b].slots);
     }
 }
 
@@ -229,8 +229,8 @@ fn a_dead_end_short_of_a_crossing_beside_an_exit_that_points_past_it_is_that_cro
         }
         assert_eq!(placed.vertex, b, "{g:#?}");
         assert!(placed.short_of_m.is_some());
-        assert_eq!(g[a].slots[0].to, Some(b), "{:#?}", g[a].slots);
-        assert_eq!(g[b].slots[2].to, Some(a), "{:#?}", g[b].slots);
+        assert_eq!(g[a].slots[slot(0)].to, Some(b), "{:#?}", g[a].slots);
+        assert_eq!(g[b].slots[slot(2)].to, Some(a), "{:#?}", g[b].slots);
     }
 }
 
@@ -283,7 +283,7 @@ fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing()
         assert!(placed.short_of_m.is_some());
         let back = g.slot_near(b, 201.0, 1.0).expect("the exit is back");
         assert_eq!(g[b].slots[back].to, Some(a), "{:#?}", g[b].slots);
-        assert_eq!(g[a].slots[0].to, Some(b), "{:#?}", g[a].slots);
+        assert_eq!(g[a].slots[slot(0)].to, Some(b), "{:#?}", g[a].slots);
         assert!(g[b].refuted.is_empty(), "{:?}", g[b].refuted);
     }
 }

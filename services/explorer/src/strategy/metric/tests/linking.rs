@@ -137,8 +137,8 @@ fn a_through_link_a_measured_leg_contradicts_is_undone() {
     );
     let e = vertex(&mut g, [66.8, 0.0], &[(319.0, None), (35.0, Some(d))]);
     assert_eq!((b, c, d, e), (id(0), id(1), id(2), id(3)));
-    g[c].slots[0].through = true;
-    g[d].slots[1].through = true;
+    g[c].slots[slot(0)].through = true;
+    g[d].slots[slot(1)].through = true;
     let mut m = Metric::new(MetricConfig::default());
     let leg = leg(e, 319.0, [66.8, 0.0]);
     let r = report(36, &[85.0, 267.0, 338.0], Some(137.0), [58.0, 9.3]);
@@ -164,9 +164,14 @@ fn a_through_link_a_measured_leg_contradicts_is_undone() {
     );
     vertex(&mut g2, [66.8, 0.0], &[(319.0, None), (35.0, Some(id(2)))]);
     m.arrive(&mut g2, leg, &r, 13.0);
-    assert_eq!(g2[id(2)].slots[1].to, Some(id(1)), "{:#?}", g2[id(2)].slots);
     assert_eq!(
-        g2[id(3)].slots[0].to,
+        g2[id(2)].slots[slot(1)].to,
+        Some(id(1)),
+        "{:#?}",
+        g2[id(2)].slots
+    );
+    assert_eq!(
+        g2[id(3)].slots[slot(0)].to,
         None,
         "driven again: {:#?}",
         g2[id(3)].slots
@@ -196,8 +201,8 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
         (g, a, b)
     };
     let (mut g, a, b) = edge();
-    g[a].slots[1].measure([-19.1, 10.4]);
-    g[b].slots[1].measure([19.1, -10.4]);
+    g[a].slots[slot(1)].measure([-19.1, 10.4]);
+    g[b].slots[slot(1)].measure([19.1, -10.4]);
     let mut m = Metric::new(MetricConfig {
         relax: false,
         ..MetricConfig::default()

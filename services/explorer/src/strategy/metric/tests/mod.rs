@@ -16,6 +16,11 @@ fn id(i: usize) -> VertexId {
     VertexId::from(i)
 }
 
+/// Slot `i` of a vertex of a test's map.
+fn slot(i: usize) -> SlotId {
+    SlotId::from(i)
+}
+
 fn leg(from: VertexId, azimuth_deg: f64, odom_m: [f64; 2]) -> Leg {
     Leg {
         from,

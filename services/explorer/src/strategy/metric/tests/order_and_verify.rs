@@ -103,7 +103,7 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
         [0.0, 0.0],
         &[(33.8, Some(id(1))), (72.5, Some(id(1))), (200.0, None)],
     );
-    g[a].slots[0].seen = 4;
+    g[a].slots[slot(0)].seen = 4;
     let b = vertex(&mut g, [8.0, 12.0], &[(214.0, Some(a))]);
     let cfg = MetricConfig::default();
     MetricMap {
@@ -113,10 +113,10 @@ fn two_exits_of_one_side_to_the_same_vertex_are_fused() {
     .dedupe_slots(a);
     assert_eq!(g[a].slots.len(), 2, "{:#?}", g[a].slots);
     assert!(
-        (g[a].slots[0].azimuth_deg - 33.8).abs() < 1e-9,
+        (g[a].slots[slot(0)].azimuth_deg - 33.8).abs() < 1e-9,
         "the better-seen azimuth"
     );
-    assert_eq!(g[a].slots[0].to, Some(b));
+    assert_eq!(g[a].slots[slot(0)].to, Some(b));
 }
 
 /// `sharpest_turn` takes the unexplored exit farthest from straight on
@@ -138,7 +138,7 @@ fn the_sharpest_turn_is_taken_first() {
         ],
     );
     let open = g.unexplored(at);
-    assert_eq!(open, vec![1, 2, 3]);
+    assert_eq!(open, vec![slot(1), slot(2), slot(3)]);
     let pick = |order: ExitOrder, entry: Option<f64>, seed: u64| {
         let m = Metric::new(MetricConfig {
             exit_order: order,
@@ -148,14 +148,14 @@ fn the_sharpest_turn_is_taken_first() {
         m.choose(&g, &mut rng, at, &open, entry, 0.0)
     };
     for seed in 0..20 {
-        assert_eq!(pick(ExitOrder::SharpestTurn, Some(180.0), seed), 2);
+        assert_eq!(pick(ExitOrder::SharpestTurn, Some(180.0), seed), slot(2));
     }
-    let mut seen: Vec<usize> = (0..40)
+    let mut seen: Vec<SlotId> = (0..40)
         .map(|seed| pick(ExitOrder::Random, Some(180.0), seed))
         .collect();
     seen.sort_unstable();
     seen.dedup();
-    assert_eq!(seen, vec![1, 2, 3]);
+    assert_eq!(seen, vec![slot(1), slot(2), slot(3)]);
     // The way in still unexplored (the first crossing) comes first.
     let sharpest = Metric::new(MetricConfig {
         exit_order: ExitOrder::SharpestTurn,
@@ -193,7 +193,7 @@ fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first()
     );
     assert_eq!(first, id(0));
     let open = g.unexplored(at);
-    assert_eq!(open, vec![1, 2, 3]);
+    assert_eq!(open, vec![slot(1), slot(2), slot(3)]);
     let m = Metric::new(MetricConfig {
         exit_order: ExitOrder::TurnAndOutward,
         ..MetricConfig::default()
@@ -201,7 +201,7 @@ fn turning_alike_the_exit_pointing_away_from_the_first_crossing_is_taken_first()
     for seed in 0..20 {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         // Came in from the east: north and south both turn 90 degrees.
-        assert_eq!(m.choose(&g, &mut rng, at, &open, Some(90.0), 0.0), 1);
+        assert_eq!(m.choose(&g, &mut rng, at, &open, Some(90.0), 0.0), slot(1));
     }
 }
 
