@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::model::SlotId;
+use crate::strategy::PassThrough;
 
 impl Walk {
     fn give_up(&mut self, seq: u64, why: String) -> Decision {
@@ -60,13 +61,20 @@ impl Walk {
             base_seen: obs.base_seen,
             time_ns: obs.time_ns,
         };
+        self.on_report(s, &r)
+    }
+
+    /// A new report, its azimuths and odometry checked: the crossing just
+    /// left seen again, a report the strategy drives through, or a report
+    /// placed.
+    fn on_report(&mut self, s: &mut AnyStrategy, r: &Report) -> Decision {
         let at_odom = self.at_odom;
-        if let Some(d) = self.repeat_of_last(s.get(), &r) {
+        if let Some(d) = self.repeat_of_last(s.get(), r) {
             return d;
         }
         if let Some(leg) = self.leg.as_mut() {
             let errors = s.errors_mut();
-            if let Some(azimuth_deg) = errors.and_then(|e| e.pass_through(leg, at_odom, &r)) {
+            if let Some(azimuth_deg) = errors.and_then(|e| e.pass_through(leg, at_odom, r)) {
                 self.at_odom = r.odom_m;
                 let d = Decision::Exit {
                     seq: r.seq,
@@ -75,7 +83,7 @@ impl Walk {
                 return self.owe(r.seq, d);
             }
         }
-        self.place(s, &r)
+        self.place(s, r)
     }
 
     /// The crossing just left reported again a few metres on (vision saw
@@ -234,24 +242,7 @@ impl Walk {
             );
         }
         if let Some(p) = s.errors_mut().and_then(|e| e.take_pass_through(seq)) {
-            // Not a spurious crossing: a real one without a way
-            // straight on. Place it with the exits vision did find.
-            self.leg.get_or_insert(Leg {
-                from: self.at.unwrap_or(VertexId::FIRST),
-                azimuth_deg: a,
-                odom_m: p.odom_m,
-                length_m: 0.0,
-                time_ns: p.time_ns,
-            });
-            let r = Report {
-                seq,
-                exits: &[],
-                entry: Some(p.entry_deg),
-                odom_m: p.odom_m,
-                base_seen: false,
-                time_ns: p.time_ns,
-            };
-            return self.place(s, &r);
+            return self.place_passed(s, seq, a, p);
         }
         self.leg = None;
         let Some(v) = self.at else {
@@ -278,6 +269,29 @@ impl Walk {
             }
         };
         self.owe(seq, d)
+    }
+
+    /// The way on from the pass-through `p` (report `seq`, driven through
+    /// by the exit at `a`) is unavailable: not a spurious crossing but a
+    /// real one without a way straight on. It is placed with the exits
+    /// vision did find.
+    fn place_passed(&mut self, s: &mut AnyStrategy, seq: u64, a: f64, p: PassThrough) -> Decision {
+        self.leg.get_or_insert(Leg {
+            from: self.at.unwrap_or(VertexId::FIRST),
+            azimuth_deg: a,
+            odom_m: p.odom_m,
+            length_m: 0.0,
+            time_ns: p.time_ns,
+        });
+        let r = Report {
+            seq,
+            exits: &[],
+            entry: Some(p.entry_deg),
+            odom_m: p.odom_m,
+            base_seen: false,
+            time_ns: p.time_ns,
+        };
+        self.place(s, &r)
     }
 
     /// The only way out (e.g. back from a dead end) cannot be missing: it

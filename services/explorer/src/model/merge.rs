@@ -33,52 +33,7 @@ impl Graph {
             } else {
                 (x, y)
             };
-            let g = std::mem::replace(
-                &mut self[gone],
-                Vertex {
-                    alive: false,
-                    base: false,
-                    pos: [0.0; 2],
-                    weight: 0.0,
-                    slots: Slots::default(),
-                    refuted: Vec::new(),
-                    refuted_from: Vec::new(),
-                    refuted_seen: Vec::new(),
-                    reports: 0,
-                },
-            );
-            self.fwd[gone.index()] = keep;
-            // Redirect every edge into `gone`.
-            for v in &mut self.v {
-                for s in &mut v.slots {
-                    if s.to == Some(gone) {
-                        s.to = Some(keep);
-                    }
-                }
-            }
-            let k = &mut self[keep];
-            let w = k.weight + g.weight;
-            if !k.base {
-                for i in 0..2 {
-                    k.pos[i] = (k.pos[i] * k.weight + g.pos[i] * g.weight) / w;
-                }
-            }
-            k.weight = w;
-            k.reports += g.reports;
-            k.refuted.extend(g.refuted);
-            k.refuted_from.extend(g.refuted_from);
-            k.refuted_seen.extend(g.refuted_seen);
-            for mut s in g.slots {
-                if s.to == Some(gone) {
-                    s.to = Some(keep);
-                }
-                fuse_slot(&mut self[keep].slots, s, precision_deg, &mut work);
-            }
-            // Slots of the same type within the kept vertex (Algorithm 2's loop).
-            let slots = std::mem::take(&mut self[keep].slots);
-            for s in slots {
-                fuse_slot(&mut self[keep].slots, s, precision_deg, &mut work);
-            }
+            self.absorb(keep, gone, precision_deg, &mut work);
             if check.is_some() && self[keep].slots.iter().any(|s| s.to == Some(keep)) {
                 return Err(MergeConflict); // a path to itself: the world has none
             }
@@ -87,6 +42,57 @@ impl Graph {
             }
         }
         Ok(worst)
+    }
+
+    /// Makes `gone` part of `keep` (Algorithm 2's step): every edge into
+    /// `gone` leads to `keep`, the positions are averaged by weight, the
+    /// refutations kept, and the slots fused by type (`precision_deg`);
+    /// two explored slots of one type queue their targets in `work`.
+    fn absorb(
+        &mut self,
+        keep: VertexId,
+        gone: VertexId,
+        precision_deg: f64,
+        work: &mut Vec<(VertexId, VertexId)>,
+    ) {
+        let dead = Vertex {
+            alive: false,
+            weight: 0.0,
+            ..Vertex::new([0.0; 2], false)
+        };
+        let g = std::mem::replace(&mut self[gone], dead);
+        self.fwd[gone.index()] = keep;
+        // Redirect every edge into `gone`.
+        for v in &mut self.v {
+            for s in &mut v.slots {
+                if s.to == Some(gone) {
+                    s.to = Some(keep);
+                }
+            }
+        }
+        let k = &mut self[keep];
+        let w = k.weight + g.weight;
+        if !k.base {
+            for i in 0..2 {
+                k.pos[i] = (k.pos[i] * k.weight + g.pos[i] * g.weight) / w;
+            }
+        }
+        k.weight = w;
+        k.reports += g.reports;
+        k.refuted.extend(g.refuted);
+        k.refuted_from.extend(g.refuted_from);
+        k.refuted_seen.extend(g.refuted_seen);
+        for mut s in g.slots {
+            if s.to == Some(gone) {
+                s.to = Some(keep);
+            }
+            fuse_slot(&mut self[keep].slots, s, precision_deg, work);
+        }
+        // Slots of the same type within the kept vertex (Algorithm 2's loop).
+        let slots = std::mem::take(&mut self[keep].slots);
+        for s in slots {
+            fuse_slot(&mut self[keep].slots, s, precision_deg, work);
+        }
     }
 
     /// Whether `x` and `y` may be one place: neither is the base, positions

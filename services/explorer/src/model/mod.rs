@@ -134,6 +134,23 @@ pub struct Vertex {
     pub reports: u32,
 }
 
+impl Vertex {
+    /// A live vertex at `pos` with no slots, reported no times yet.
+    fn new(pos: [f64; 2], base: bool) -> Self {
+        Vertex {
+            alive: true,
+            base,
+            pos,
+            weight: 1.0,
+            slots: Slots::default(),
+            refuted: Vec::new(),
+            refuted_from: Vec::new(),
+            refuted_seen: Vec::new(),
+            reports: 0,
+        }
+    }
+}
+
 /// A checked merge was refused: the two vertices cannot be one place.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MergeConflict;
@@ -192,17 +209,7 @@ impl Graph {
 
     pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> VertexId {
         let id = self.next_id();
-        self.v.push(Vertex {
-            alive: true,
-            base,
-            pos,
-            weight: 1.0,
-            slots: Slots::default(),
-            refuted: Vec::new(),
-            refuted_from: Vec::new(),
-            refuted_seen: Vec::new(),
-            reports: 0,
-        });
+        self.v.push(Vertex::new(pos, base));
         self.fwd.push(id);
         if base && self.base.is_none() {
             self.base = Some(id);

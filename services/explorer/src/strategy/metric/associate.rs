@@ -102,43 +102,12 @@ impl MetricMap<'_> {
             return None;
         }
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
-        let tol = self.cfg.geometry_tol_deg;
         let mut best: Option<(f64, VertexId, Option<SlotId>, f64)> = None;
         for w in self.g.alive() {
-            let vw = &self.g[w];
-            let d = dist(vw.pos, est);
-            let (pw, pu) = (vec2(vw.pos), vec2(up));
-            // On the straight way from `u` to `w` the dead end may be
-            // farther short of `w` than the drift gate.
-            let line = dist(up, vw.pos);
-            let along = dist(up, est) < line
-                && azimuth_diff_deg(bearing_deg(pu, vec2(est)), bearing_deg(pu, pw)).abs()
-                    < SHORT_ALONG_DEG;
-            let reach = if along {
-                gate.max((SHORT_LINE_FRAC * line).min(SHORT_MAX_M))
-            } else {
-                gate
-            };
-            if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= reach {
+            let Some((d, k, az)) = self.short_of(w, (u, ku), est, en, gate) else {
                 continue;
-            }
-            let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
-            // The way back to `u`: a slot of `w`, or an exit of `w` refuted
-            // (vision, sent there, did not find it; the dead end came
-            // along it).
-            let (k, az, to) = match self.only_slot_toward(w, to_u) {
-                Some(k) => (Some(k), vw.slots[k].azimuth_deg, vw.slots[k].to),
-                None => match self.refuted_toward(w, to_u) {
-                    Some(a) => (None, a, None),
-                    None => continue,
-                },
             };
-            let fits = to.is_none_or(|t| self.g.find(t) == u)
-                && self.g[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
-                && azimuth_diff_deg(az, en).abs() < self.cfg.match_tol_deg
-                && azimuth_diff_deg(az, to_est).abs() < tol;
-            let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
-            if fits && toward_w == Some(ku) && best.is_none_or(|(bd, ..)| d < bd) {
+            if best.is_none_or(|(bd, ..)| d < bd) {
                 best = Some((d, w, k, az));
             }
         }
@@ -155,6 +124,52 @@ impl MetricMap<'_> {
         self.link(u, ku, w, Some(k), None);
         let pw = self.g[w].pos;
         Some((w, [est[0] - pw[0], est[1] - pw[1]]))
+    }
+
+    /// Whether a dead end reported at `est` with the way in `en`, on a leg
+    /// that left `u` by `ku`, may be the known crossing `w` seen short of
+    /// it ([`Self::short_of_crossing`], `gate` the drift gate): how far it
+    /// is from `w`, and the slot of `w` it came along (or, `None`, the
+    /// azimuth of the exit of `w` refuted that it came along).
+    fn short_of(
+        &self,
+        w: VertexId,
+        (u, ku): (VertexId, SlotId),
+        est: [f64; 2],
+        en: f64,
+        gate: f64,
+    ) -> Option<(f64, Option<SlotId>, f64)> {
+        let (vw, up) = (&self.g[w], self.g[u].pos);
+        let d = dist(vw.pos, est);
+        let (pw, pu) = (vec2(vw.pos), vec2(up));
+        // On the straight way from `u` to `w` the dead end may be
+        // farther short of `w` than the drift gate.
+        let line = dist(up, vw.pos);
+        let along = dist(up, est) < line
+            && azimuth_diff_deg(bearing_deg(pu, vec2(est)), bearing_deg(pu, pw)).abs()
+                < SHORT_ALONG_DEG;
+        let reach = if along {
+            gate.max((SHORT_LINE_FRAC * line).min(SHORT_MAX_M))
+        } else {
+            gate
+        };
+        if w == u || vw.base || vw.reports == 0 || vw.slots.len() < 3 || d >= reach {
+            return None;
+        }
+        let (to_est, to_u) = (bearing_deg(pw, vec2(est)), bearing_deg(pw, pu));
+        // The way back to `u`: a slot of `w`, or an exit of `w` refuted
+        // (vision, sent there, did not find it; the dead end came
+        // along it).
+        let (k, az, to) = match self.only_slot_toward(w, to_u) {
+            Some(k) => (Some(k), vw.slots[k].azimuth_deg, vw.slots[k].to),
+            None => (None, self.refuted_toward(w, to_u)?, None),
+        };
+        let fits = to.is_none_or(|t| self.g.find(t) == u)
+            && self.g[u].slots[ku].to.is_none_or(|t| self.g.find(t) == w)
+            && azimuth_diff_deg(az, en).abs() < self.cfg.match_tol_deg
+            && azimuth_diff_deg(az, to_est).abs() < self.cfg.geometry_tol_deg;
+        let toward_w = self.only_slot_toward(u, bearing_deg(pu, pw));
+        (fits && toward_w == Some(ku)).then_some((d, k, az))
     }
 
     /// Whether `w` is a dead end seen once that a crossing reported at

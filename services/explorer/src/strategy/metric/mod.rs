@@ -76,7 +76,7 @@ mod verify;
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
 use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
-use crate::model::{Graph, SlotId, VertexId};
+use crate::model::{Graph, Slot, SlotId, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -279,51 +279,7 @@ impl ErrorModel for Metric {
                 }
             }
             for s in &vx.slots {
-                let spread = self.cfg.doubt_spread_deg;
-                if spread > 0.0 && s.spread_deg > spread {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg seen {:.0} deg apart in {} sightings",
-                            s.azimuth_deg, s.spread_deg, s.seen
-                        ),
-                    ));
-                }
-                let Some(t) = s.to.map(|t| g.find(t)) else {
-                    continue;
-                };
-                if s.seen <= 1 && vx.reports >= 3 {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg driven but seen in 1 of {} reports",
-                            s.azimuth_deg, vx.reports
-                        ),
-                    ));
-                }
-                if s.suspect >= 2 {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg linked after {} legs that did not fit the map",
-                            s.azimuth_deg, s.suspect
-                        ),
-                    ));
-                }
-                if let Some(d) = s.delta_m {
-                    let (p, q) = (vx.pos, g[t].pos);
-                    let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
-                    let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
-                    if r > gate {
-                        out.push((
-                            v,
-                            format!(
-                                "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
-                                s.azimuth_deg
-                            ),
-                        ));
-                    }
-                }
+                out.extend(self.slot_doubts(g, v, s).into_iter().map(|why| (v, why)));
             }
         }
         out
@@ -342,6 +298,48 @@ impl ErrorModel for Metric {
         (n > 0)
             .then(|| rng.gen_range(0..n))
             .and_then(|k| g[at].slots.ids().nth(k))
+    }
+}
+
+impl Metric {
+    /// What the evidence leaves in doubt about the exit `s` of `v` (see
+    /// [`ErrorModel::doubts`]).
+    fn slot_doubts(&self, g: &Graph, v: VertexId, s: &Slot) -> Vec<String> {
+        let mut out = Vec::new();
+        let spread = self.cfg.doubt_spread_deg;
+        if spread > 0.0 && s.spread_deg > spread {
+            out.push(format!(
+                "exit at {:.0} deg seen {:.0} deg apart in {} sightings",
+                s.azimuth_deg, s.spread_deg, s.seen
+            ));
+        }
+        let Some(t) = s.to.map(|t| g.find(t)) else {
+            return out;
+        };
+        if s.seen <= 1 && g[v].reports >= 3 {
+            out.push(format!(
+                "exit at {:.0} deg driven but seen in 1 of {} reports",
+                s.azimuth_deg, g[v].reports
+            ));
+        }
+        if s.suspect >= 2 {
+            out.push(format!(
+                "exit at {:.0} deg linked after {} legs that did not fit the map",
+                s.azimuth_deg, s.suspect
+            ));
+        }
+        if let Some(d) = s.delta_m {
+            let (p, q) = (g[v].pos, g[t].pos);
+            let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
+            let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
+            if r > gate {
+                out.push(format!(
+                    "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
+                    s.azimuth_deg
+                ));
+            }
+        }
+        out
     }
 }
 
