@@ -72,21 +72,8 @@ fn main() -> Result<()> {
     let args = Args::parse();
     let shutdown = Shutdown::install()?;
     let clock = LaunchClock::from_env()?;
-    let strategy: StrategyKind = args.strategy.parse()?;
-    let cfg = store::load_config(strategy, args.config.as_deref())?;
-    let state_path = args
-        .state
-        .clone()
-        .unwrap_or_else(|| run_dir().join("explorer-state.json"));
-    store::prepare_dirs(&args.out, &state_path)?;
-    let st = store::load_or_new(&state_path, args.fresh, &args.run, cfg, args.seed)?;
     let resend = Duration::from_millis(args.resend_ms.max(20));
-    let policy = Policy {
-        resend_ns: resend.as_nanos() as u64,
-        linger_ns: clock.real_duration(Duration::from_secs(2)).as_nanos() as u64,
-        exit_on_complete: args.exit_on_complete,
-    };
-    let mut svc = Service::new(st, policy)?;
+    let (mut svc, state_path) = open_service(&args, &clock, resend)?;
 
     let node = create_node("vtm-explorer")?;
     let crossings = Subscriber::new(&node, &CROSSING)?;
@@ -129,6 +116,25 @@ fn main() -> Result<()> {
     }
     info!("explorer stopped");
     Ok(())
+}
+
+/// The service over the state file `--state` (or a new state), with the
+/// configured strategy, resending every `resend`; and the state file.
+fn open_service(args: &Args, clock: &LaunchClock, resend: Duration) -> Result<(Service, PathBuf)> {
+    let strategy: StrategyKind = args.strategy.parse()?;
+    let cfg = store::load_config(strategy, args.config.as_deref())?;
+    let state_path = args
+        .state
+        .clone()
+        .unwrap_or_else(|| run_dir().join("explorer-state.json"));
+    store::prepare_dirs(&args.out, &state_path)?;
+    let st = store::load_or_new(&state_path, args.fresh, &args.run, cfg, args.seed)?;
+    let policy = Policy {
+        resend_ns: resend.as_nanos() as u64,
+        linger_ns: clock.real_duration(Duration::from_secs(2)).as_nanos() as u64,
+        exit_on_complete: args.exit_on_complete,
+    };
+    Ok((Service::new(st, policy)?, state_path))
 }
 
 /// Time since the launch began (or since this process started, without a launcher).

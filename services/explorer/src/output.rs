@@ -45,17 +45,7 @@ pub fn to_dot(map: &TopoMap) -> String {
 /// highlighted, each edge drawn from its `from` end and labelled with its
 /// azimuth; unexplored exits are short dashed stubs.
 pub fn to_svg(map: &TopoMap) -> String {
-    let pts: Vec<[f64; 2]> = map.vertices.iter().filter_map(|v| v.position_m).collect();
-    let (mut x0, mut y0, mut x1, mut y1) = (0.0f64, 0.0f64, 1.0f64, 1.0f64);
-    if let Some(p) = pts.first() {
-        (x0, y0, x1, y1) = (p[0], p[1], p[0], p[1]);
-    }
-    for p in &pts {
-        x0 = x0.min(p[0]);
-        y0 = y0.min(p[1]);
-        x1 = x1.max(p[0]);
-        y1 = y1.max(p[1]);
-    }
+    let (x0, y0, x1, y1) = bounds(map);
     let margin = 10.0;
     let scale = 600.0 / (x1 - x0 + 2.0 * margin).max(y1 - y0 + 2.0 * margin);
     let w = (x1 - x0 + 2.0 * margin) * scale;
@@ -110,6 +100,23 @@ pub fn to_svg(map: &TopoMap) -> String {
     }
     s.push_str("</svg>\n");
     s
+}
+
+/// The least and greatest east and north of the vertex positions
+/// `(x0, y0, x1, y1)`; a unit square at the origin when none is known.
+fn bounds(map: &TopoMap) -> (f64, f64, f64, f64) {
+    let pts: Vec<[f64; 2]> = map.vertices.iter().filter_map(|v| v.position_m).collect();
+    let (mut x0, mut y0, mut x1, mut y1) = (0.0f64, 0.0f64, 1.0f64, 1.0f64);
+    if let Some(p) = pts.first() {
+        (x0, y0, x1, y1) = (p[0], p[1], p[0], p[1]);
+    }
+    for p in &pts {
+        x0 = x0.min(p[0]);
+        y0 = y0.min(p[1]);
+        x1 = x1.max(p[0]);
+        y1 = y1.max(p[1]);
+    }
+    (x0, y0, x1, y1)
 }
 
 /// Time since the launch began: simulated and real seconds.

@@ -182,37 +182,6 @@ pub(super) fn match_one_to_one(a: &[f64], b: &[f64], tol: f64) -> Vec<Option<usi
         }
         return of;
     }
-    struct Search<'c> {
-        cost: &'c [Vec<Option<f64>>],
-        cur: Vec<Option<usize>>,
-        used: Vec<bool>,
-        best: (usize, f64),
-        best_of: Vec<Option<usize>>,
-    }
-    impl Search<'_> {
-        fn go(&mut self, i: usize, n: usize, c: f64) {
-            let left = self.cost.len() - i;
-            // Bound: even matching every remaining azimuth does not win.
-            if n + left < self.best.0 || (n + left == self.best.0 && c >= self.best.1) {
-                return;
-            }
-            if i == self.cost.len() {
-                self.best = (n, c);
-                self.best_of.clone_from(&self.cur);
-                return;
-            }
-            for k in 0..self.used.len() {
-                if let (Some(ck), false) = (self.cost[i][k], self.used[k]) {
-                    self.used[k] = true;
-                    self.cur[i] = Some(k);
-                    self.go(i + 1, n + 1, c + ck);
-                    self.used[k] = false;
-                    self.cur[i] = None;
-                }
-            }
-            self.go(i + 1, n, c);
-        }
-    }
     let mut s = Search {
         cost: &cost,
         cur: vec![None; a.len()],
@@ -222,4 +191,41 @@ pub(super) fn match_one_to_one(a: &[f64], b: &[f64], tol: f64) -> Vec<Option<usi
     };
     s.go(0, 0, 0.0);
     s.best_of
+}
+
+/// The branch and bound of [`match_one_to_one`]: `cost[i][k]`, the squared
+/// difference of azimuths `i` and `k` when within the tolerance; the
+/// matching so far (`cur`, `used`) and the best one found.
+struct Search<'c> {
+    cost: &'c [Vec<Option<f64>>],
+    cur: Vec<Option<usize>>,
+    used: Vec<bool>,
+    best: (usize, f64),
+    best_of: Vec<Option<usize>>,
+}
+
+impl Search<'_> {
+    /// Matches azimuths `i..` given `n` pairs of cost `c` before them.
+    fn go(&mut self, i: usize, n: usize, c: f64) {
+        let left = self.cost.len() - i;
+        // Bound: even matching every remaining azimuth does not win.
+        if n + left < self.best.0 || (n + left == self.best.0 && c >= self.best.1) {
+            return;
+        }
+        if i == self.cost.len() {
+            self.best = (n, c);
+            self.best_of.clone_from(&self.cur);
+            return;
+        }
+        for k in 0..self.used.len() {
+            if let (Some(ck), false) = (self.cost[i][k], self.used[k]) {
+                self.used[k] = true;
+                self.cur[i] = Some(k);
+                self.go(i + 1, n + 1, c + ck);
+                self.used[k] = false;
+                self.cur[i] = None;
+            }
+        }
+        self.go(i + 1, n, c);
+    }
 }

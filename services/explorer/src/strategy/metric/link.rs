@@ -23,6 +23,30 @@ impl MetricMap<'_> {
             && self.detour(a, x, b) < self.cfg.r_min_m * 0.4 + 0.12 * dab
     }
 
+    /// The known vertices a leg from `u.ku` into `v.kv` passed unreported,
+    /// nearest `u` first: between the two, with a slot toward each, which
+    /// the leg's exits point at.
+    fn passed(&self, u: VertexId, ku: SlotId, v: VertexId, kv: Option<SlotId>) -> Vec<VertexId> {
+        let mut via: Vec<VertexId> = self
+            .g
+            .alive()
+            .filter(|&x| x != u && x != v && self.between(u, x, v))
+            .filter(|&x| {
+                let (a, b) = (self.slot_toward(x, u), self.slot_toward(x, v));
+                a.is_some()
+                    && b.is_some()
+                    && a != b
+                    && self.points_at(u, ku, x)
+                    && kv.is_none_or(|k| self.points_at(v, k, x))
+            })
+            .collect();
+        via.sort_by(|&a, &b| {
+            let pu = self.g[u].pos;
+            dist(pu, self.g[a].pos).total_cmp(&dist(pu, self.g[b].pos))
+        });
+        via
+    }
+
     /// Links the leg that left `u` by slot `ku` and entered `v` by slot
     /// `kv` (`measured` apart, in `duration_s`), through the known
     /// vertices it must have passed unreported. A leg whose exits do not
@@ -41,23 +65,7 @@ impl MetricMap<'_> {
         if u == v {
             return;
         }
-        let mut via: Vec<VertexId> = self
-            .g
-            .alive()
-            .filter(|&x| x != u && x != v && self.between(u, x, v))
-            .filter(|&x| {
-                let (a, b) = (self.slot_toward(x, u), self.slot_toward(x, v));
-                a.is_some()
-                    && b.is_some()
-                    && a != b
-                    && self.points_at(u, ku, x)
-                    && kv.is_none_or(|k| self.points_at(v, k, x))
-            })
-            .collect();
-        via.sort_by(|&a, &b| {
-            let pu = self.g[u].pos;
-            dist(pu, self.g[a].pos).total_cmp(&dist(pu, self.g[b].pos))
-        });
+        let via = self.passed(u, ku, v, kv);
         self.g.missed_found += via.len() as u32;
         let mut nodes = vec![u];
         nodes.extend(via);
