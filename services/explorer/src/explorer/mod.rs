@@ -3,7 +3,7 @@
 //! unavailable, the bounds on repeated reports, the terminal condition —
 //! driving one [`Strategy`].
 
-use crate::model::Graph;
+use crate::model::{Graph, VertexId};
 use crate::strategy::{dist, AnyStrategy, ExplorerConfig, Leg, Report, Strategy};
 use crate::{CrossingObs, Decision, ExplorerError, ExplorerErrorKind, Progress};
 use rand::SeedableRng;
@@ -69,7 +69,7 @@ struct Walk {
     g: Graph,
     rng: ChaCha8Rng,
     /// Current vertex (after the last arrival).
-    at: Option<usize>,
+    at: Option<VertexId>,
     /// Odometry at the current vertex.
     at_odom: [f64; 2],
     leg: Option<Leg>,
@@ -111,7 +111,7 @@ struct Walk {
     /// The vertex the robot was at when the run was given up (its doubt
     /// in the map says why).
     #[serde(default)]
-    failed_at: Option<usize>,
+    failed_at: Option<VertexId>,
 }
 
 impl Explorer {
@@ -162,21 +162,21 @@ impl Explorer {
     /// exploration was given up ([`Explorer::failure`]): exits may be left
     /// unexplored.
     pub fn map(&self) -> TopoMap {
-        let s = self.strategy.get();
+        let errors = self.strategy.errors();
         let g = &self.walk.g;
         let complete = self.walk.complete && self.walk.failed.is_none();
-        let mut doubts = s.doubts(g);
+        let mut doubts = errors.map_or_else(Vec::new, |e| e.doubts(g));
         if let (Some(why), Some(v)) = (&self.walk.failed, self.walk.failed_at) {
             doubts.push((v, format!("exploration given up here: {why}")));
         }
         let mut map = g.to_map(complete, &doubts);
-        map.confidence = s.confidence(g);
+        map.confidence = errors.map(|e| e.confidence(g));
         map
     }
 
     /// The vertex the robot is at (the explorer's internal id, as in its
     /// state; for diagnosis), if any.
-    pub fn at_vertex(&self) -> Option<usize> {
+    pub fn at_vertex(&self) -> Option<VertexId> {
         self.walk.at.map(|a| self.walk.g.find(a))
     }
 
@@ -231,17 +231,11 @@ impl Explorer {
                 ),
             ));
         }
-        let (w, n) = (&e.walk, e.walk.g.v.len());
-        let bad = w.g.fwd.len() != n
-            || w.g.fwd.iter().any(|&f| f >= n)
-            || w.at.is_some_and(|a| a >= n)
-            || w.failed_at.is_some_and(|a| a >= n)
-            || w.leg.is_some_and(|l| l.from >= n)
-            || w.g.base.is_some_and(|b| b >= n)
-            || w.g
-                .v
-                .iter()
-                .any(|v| v.slots.iter().any(|s| s.to.is_some_and(|t| t >= n)));
+        let (w, g) = (&e.walk, &e.walk.g);
+        let bad = !g.ids_consistent()
+            || w.at.is_some_and(|a| !g.contains(a))
+            || w.failed_at.is_some_and(|a| !g.contains(a))
+            || w.leg.is_some_and(|l| !g.contains(l.from));
         if bad {
             return Err(ExplorerError::new(
                 ExplorerErrorKind::State,
@@ -254,13 +248,13 @@ impl Explorer {
     /// A crossing was reached. Repeated `seq` values return the decision
     /// already made (the shell re-sends until acknowledged).
     pub fn on_crossing(&mut self, obs: &CrossingObs) -> Decision {
-        self.walk.on_crossing(self.strategy.get_mut(), obs)
+        self.walk.on_crossing(&mut self.strategy, obs)
     }
 
     /// Vision could not find the exit it was sent to at crossing `seq`: the
     /// exit is removed and a new decision made for the same crossing.
     pub fn on_exit_unavailable(&mut self, seq: u64, azimuth_deg: f64) -> Decision {
         self.walk
-            .on_exit_unavailable(self.strategy.get_mut(), seq, azimuth_deg)
+            .on_exit_unavailable(&mut self.strategy, seq, azimuth_deg)
     }
 }

@@ -2,6 +2,8 @@
 //! decision owed, and the bounds that end a run.
 
 use super::*;
+use crate::model::SlotId;
+use crate::strategy::PassThrough;
 
 impl Walk {
     fn give_up(&mut self, seq: u64, why: String) -> Decision {
@@ -12,7 +14,7 @@ impl Walk {
         self.owe(seq, Decision::Complete { seq })
     }
 
-    pub(super) fn on_crossing(&mut self, s: &mut dyn Strategy, obs: &CrossingObs) -> Decision {
+    pub(super) fn on_crossing(&mut self, s: &mut AnyStrategy, obs: &CrossingObs) -> Decision {
         if let Some((seq, d)) = self.last {
             if obs.seq <= seq {
                 return d;
@@ -59,12 +61,20 @@ impl Walk {
             base_seen: obs.base_seen,
             time_ns: obs.time_ns,
         };
+        self.on_report(s, &r)
+    }
+
+    /// A new report, its azimuths and odometry checked: the crossing just
+    /// left seen again, a report the strategy drives through, or a report
+    /// placed.
+    fn on_report(&mut self, s: &mut AnyStrategy, r: &Report) -> Decision {
         let at_odom = self.at_odom;
-        if let Some(d) = self.repeat_of_last(s, &r) {
+        if let Some(d) = self.repeat_of_last(s.get(), r) {
             return d;
         }
         if let Some(leg) = self.leg.as_mut() {
-            if let Some(azimuth_deg) = s.pass_through(leg, at_odom, &r) {
+            let errors = s.errors_mut();
+            if let Some(azimuth_deg) = errors.and_then(|e| e.pass_through(leg, at_odom, r)) {
                 self.at_odom = r.odom_m;
                 let d = Decision::Exit {
                     seq: r.seq,
@@ -73,7 +83,7 @@ impl Walk {
                 return self.owe(r.seq, d);
             }
         }
-        self.place(s, &r)
+        self.place(s, r)
     }
 
     /// The crossing just left reported again a few metres on (vision saw
@@ -82,7 +92,7 @@ impl Walk {
     /// report is driven through on the leg's way out, the map unchanged.
     fn repeat_of_last(&mut self, s: &dyn Strategy, r: &Report) -> Option<Decision> {
         let (at, leg) = (self.at?, self.leg.as_mut()?);
-        let v = &self.g.v[self.g.find(at)];
+        let v = &self.g[self.g.find(at)];
         let tol = s.precision_deg();
         let seen: Vec<f64> = r.exits.iter().copied().chain(r.entry).collect();
         let fits = |a: &f64| {
@@ -100,7 +110,7 @@ impl Walk {
         }
         tracing::info!(
             seq = r.seq,
-            vertex = at,
+            vertex = at.index(),
             "the crossing just left reported again: driving on"
         );
         leg.length_m += dist(r.odom_m, self.at_odom);
@@ -114,13 +124,15 @@ impl Walk {
     }
 
     /// Places a crossing report in the map and decides where to go.
-    fn place(&mut self, s: &mut dyn Strategy, r: &Report) -> Decision {
-        s.forget_pass_through();
+    fn place(&mut self, s: &mut AnyStrategy, r: &Report) -> Decision {
+        if let Some(e) = s.errors_mut() {
+            e.forget_pass_through();
+        }
         let mut short_of_m = None;
         let v = match (self.at, self.leg) {
             (Some(_), Some(leg)) => {
                 let travelled = leg.length_m + dist(r.odom_m, self.at_odom);
-                let placed = s.arrive(&mut self.g, leg, r, travelled);
+                let placed = s.get_mut().arrive(&mut self.g, leg, r, travelled);
                 if placed.base_merge {
                     self.base_merges += 1;
                 }
@@ -129,7 +141,7 @@ impl Walk {
             }
             _ => {
                 // The very first crossing.
-                let tol = s.precision_deg();
+                let tol = s.get().precision_deg();
                 let v = self.g.add_vertex(r.odom_m, r.base_seen);
                 for &a in r.exits {
                     self.g.observe_slot(v, a, tol, r.entry);
@@ -137,7 +149,7 @@ impl Walk {
                 if let Some(en) = r.entry {
                     self.g.observe_slot(v, en, tol, r.entry);
                 }
-                self.g.v[v].reports = 1;
+                self.g[v].reports = 1;
                 v
             }
         };
@@ -174,7 +186,7 @@ impl Walk {
         let g = &self.g;
         let explored: usize = g
             .alive()
-            .map(|v| g.v[v].slots.iter().filter(|s| s.to.is_some()).count())
+            .map(|v| g[v].slots.iter().filter(|s| s.to.is_some()).count())
             .sum();
         if explored as u32 > self.explored_max {
             self.explored_max = explored as u32;
@@ -205,7 +217,7 @@ impl Walk {
 
     pub(super) fn on_exit_unavailable(
         &mut self,
-        s: &mut dyn Strategy,
+        s: &mut AnyStrategy,
         seq: u64,
         azimuth_deg: f64,
     ) -> Decision {
@@ -229,36 +241,19 @@ impl Walk {
                 ),
             );
         }
-        if let Some(p) = s.take_pass_through(seq) {
-            // Not a spurious crossing: a real one without a way
-            // straight on. Place it with the exits vision did find.
-            self.leg.get_or_insert(Leg {
-                from: self.at.unwrap_or(0),
-                azimuth_deg: a,
-                odom_m: p.odom_m,
-                length_m: 0.0,
-                time_ns: p.time_ns,
-            });
-            let r = Report {
-                seq,
-                exits: &[],
-                entry: Some(p.entry_deg),
-                odom_m: p.odom_m,
-                base_seen: false,
-                time_ns: p.time_ns,
-            };
-            return self.place(s, &r);
+        if let Some(p) = s.errors_mut().and_then(|e| e.take_pass_through(seq)) {
+            return self.place_passed(s, seq, a, p);
         }
         self.leg = None;
         let Some(v) = self.at else {
             return Decision::Complete { seq };
         };
-        let tol = s.precision_deg();
+        let tol = s.get().precision_deg();
         let explored = self
             .g
             .slot_near(v, a, tol)
-            .is_some_and(|k| self.g.v[v].slots[k].to.is_some());
-        let only_way = self.g.v[v].slots.len() <= 1 || self.short_of;
+            .is_some_and(|k| self.g[v].slots[k].to.is_some());
+        let only_way = self.g[v].slots.len() <= 1 || self.short_of;
         let d = if explored && only_way {
             match self.retry_only_way(seq, a, tol) {
                 Ok(d) => d,
@@ -274,6 +269,29 @@ impl Walk {
             }
         };
         self.owe(seq, d)
+    }
+
+    /// The way on from the pass-through `p` (report `seq`, driven through
+    /// by the exit at `a`) is unavailable: not a spurious crossing but a
+    /// real one without a way straight on. It is placed with the exits
+    /// vision did find.
+    fn place_passed(&mut self, s: &mut AnyStrategy, seq: u64, a: f64, p: PassThrough) -> Decision {
+        self.leg.get_or_insert(Leg {
+            from: self.at.unwrap_or(VertexId::FIRST),
+            azimuth_deg: a,
+            odom_m: p.odom_m,
+            length_m: 0.0,
+            time_ns: p.time_ns,
+        });
+        let r = Report {
+            seq,
+            exits: &[],
+            entry: Some(p.entry_deg),
+            odom_m: p.odom_m,
+            base_seen: false,
+            time_ns: p.time_ns,
+        };
+        self.place(s, &r)
     }
 
     /// The only way out (e.g. back from a dead end) cannot be missing: it
@@ -308,16 +326,16 @@ impl Walk {
     /// given up, every way out was reported unavailable).
     fn decide_avoiding_unavailable(
         &mut self,
-        s: &mut dyn Strategy,
+        s: &mut AnyStrategy,
         seq: u64,
-        v: usize,
+        v: VertexId,
         tol: f64,
     ) -> Result<Decision, Decision> {
         let saved = self.g.clone();
         let mut skipped = false;
         for u in self.unavailable.clone() {
             if let Some(k) = self.g.slot_near(v, u, tol) {
-                self.g.v[v].slots.remove(k);
+                self.g[v].slots.remove(k);
                 skipped = true;
             }
         }
@@ -374,28 +392,35 @@ impl Walk {
     /// else the way to the nearest vertex with one (fewest hops, then
     /// fewest metres), else what the strategy does when none is reachable,
     /// else complete when nothing is unexplored, else the last exit again.
-    fn decide(&mut self, s: &mut dyn Strategy, seq: u64, time_ns: u64) -> Decision {
+    fn decide(&mut self, s: &mut AnyStrategy, seq: u64, time_ns: u64) -> Decision {
         let Some(at) = self.at.map(|a| self.g.find(a)) else {
             return Decision::Complete { seq };
         };
         self.at = Some(at);
-        let exit = |g: &Graph, k: usize| Decision::Exit {
+        let exit = |g: &Graph, k: SlotId| Decision::Exit {
             seq,
-            azimuth_deg: g.v[at].slots[k].azimuth_deg,
+            azimuth_deg: g[at].slots[k].azimuth_deg,
         };
         let open = self.g.unexplored(at);
         if !open.is_empty() {
             self.routing = 0;
             let since = self.since_base_s(time_ns);
-            let k = s.choose(&self.g, &mut self.rng, at, &open, self.at_entry, since);
+            let k = s
+                .get()
+                .choose(&self.g, &mut self.rng, at, &open, self.at_entry, since);
             return exit(&self.g, k);
         }
         let g = &self.g;
-        let open_at = |x: usize| g.v[x].alive && g.v[x].slots.iter().any(|s| s.to.is_none());
-        let route = g.route_to(at, open_at).or_else(|| s.verify_route(g, at));
+        let open_at = |x: VertexId| g[x].alive && g[x].slots.iter().any(|s| s.to.is_none());
+        let errors = s.errors();
+        let route = g
+            .route_to(at, open_at)
+            .or_else(|| errors?.verify_route(g, at));
         if route.is_none() && self.g.total_unexplored() == 0 {
             // Terminal condition: no vertex has an unexplored exit.
-            s.finish(&mut self.g);
+            if let Some(e) = errors {
+                e.finish(&mut self.g);
+            }
             self.complete = true;
             return Decision::Complete { seq };
         }
@@ -414,7 +439,7 @@ impl Walk {
         if let Some((k, _)) = route {
             return exit(&self.g, k);
         }
-        if let Some(k) = s.unreachable_exit(&self.g, &mut self.rng, at) {
+        if let Some(k) = errors.and_then(|e| e.unreachable_exit(&self.g, &mut self.rng, at)) {
             return exit(&self.g, k);
         }
         // Unexplored exits remain but none can be reached from here (this

@@ -1,6 +1,6 @@
 //! The paper's merge (Algorithms 2 and 3), optionally checked.
 
-use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Vertex};
+use super::{nearest, Graph, MergeCheck, MergeConflict, Slot, Slots, Vertex, VertexId};
 use vtm_geom::geometry::{azimuth_diff_deg, wrap_deg};
 
 impl Graph {
@@ -13,8 +13,8 @@ impl Graph {
     /// of the worst pair relative to its gate (0 without check).
     pub fn merge(
         &mut self,
-        a: usize,
-        b: usize,
+        a: VertexId,
+        b: VertexId,
         check: Option<(&MergeCheck, &Graph)>,
         precision_deg: f64,
     ) -> Result<f64, MergeConflict> {
@@ -28,58 +28,13 @@ impl Graph {
             if let Some((c, snap)) = check {
                 worst = worst.max(self.compatible(x, y, c, snap)?);
             }
-            let (keep, gone) = if self.v[y].base || (!self.v[x].base && y < x) {
+            let (keep, gone) = if self[y].base || (!self[x].base && y < x) {
                 (y, x)
             } else {
                 (x, y)
             };
-            let g = std::mem::replace(
-                &mut self.v[gone],
-                Vertex {
-                    alive: false,
-                    base: false,
-                    pos: [0.0; 2],
-                    weight: 0.0,
-                    slots: Vec::new(),
-                    refuted: Vec::new(),
-                    refuted_from: Vec::new(),
-                    refuted_seen: Vec::new(),
-                    reports: 0,
-                },
-            );
-            self.fwd[gone] = keep;
-            // Redirect every edge into `gone`.
-            for v in &mut self.v {
-                for s in &mut v.slots {
-                    if s.to == Some(gone) {
-                        s.to = Some(keep);
-                    }
-                }
-            }
-            let k = &mut self.v[keep];
-            let w = k.weight + g.weight;
-            if !k.base {
-                for i in 0..2 {
-                    k.pos[i] = (k.pos[i] * k.weight + g.pos[i] * g.weight) / w;
-                }
-            }
-            k.weight = w;
-            k.reports += g.reports;
-            k.refuted.extend(g.refuted);
-            k.refuted_from.extend(g.refuted_from);
-            k.refuted_seen.extend(g.refuted_seen);
-            for mut s in g.slots {
-                if s.to == Some(gone) {
-                    s.to = Some(keep);
-                }
-                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
-            }
-            // Slots of the same type within the kept vertex (Algorithm 2's loop).
-            let slots = std::mem::take(&mut self.v[keep].slots);
-            for s in slots {
-                fuse_slot(&mut self.v[keep].slots, s, precision_deg, &mut work);
-            }
-            if check.is_some() && self.v[keep].slots.iter().any(|s| s.to == Some(keep)) {
+            self.absorb(keep, gone, precision_deg, &mut work);
+            if check.is_some() && self[keep].slots.iter().any(|s| s.to == Some(keep)) {
                 return Err(MergeConflict); // a path to itself: the world has none
             }
             if self.base == Some(gone) {
@@ -89,23 +44,74 @@ impl Graph {
         Ok(worst)
     }
 
+    /// Makes `gone` part of `keep` (Algorithm 2's step): every edge into
+    /// `gone` leads to `keep`, the positions are averaged by weight, the
+    /// refutations kept, and the slots fused by type (`precision_deg`);
+    /// two explored slots of one type queue their targets in `work`.
+    fn absorb(
+        &mut self,
+        keep: VertexId,
+        gone: VertexId,
+        precision_deg: f64,
+        work: &mut Vec<(VertexId, VertexId)>,
+    ) {
+        let dead = Vertex {
+            alive: false,
+            weight: 0.0,
+            ..Vertex::new([0.0; 2], false)
+        };
+        let g = std::mem::replace(&mut self[gone], dead);
+        self.fwd[gone.index()] = keep;
+        // Redirect every edge into `gone`.
+        for v in &mut self.v {
+            for s in &mut v.slots {
+                if s.to == Some(gone) {
+                    s.to = Some(keep);
+                }
+            }
+        }
+        let k = &mut self[keep];
+        let w = k.weight + g.weight;
+        if !k.base {
+            for i in 0..2 {
+                k.pos[i] = (k.pos[i] * k.weight + g.pos[i] * g.weight) / w;
+            }
+        }
+        k.weight = w;
+        k.reports += g.reports;
+        k.refuted.extend(g.refuted);
+        k.refuted_from.extend(g.refuted_from);
+        k.refuted_seen.extend(g.refuted_seen);
+        for mut s in g.slots {
+            if s.to == Some(gone) {
+                s.to = Some(keep);
+            }
+            fuse_slot(&mut self[keep].slots, s, precision_deg, work);
+        }
+        // Slots of the same type within the kept vertex (Algorithm 2's loop).
+        let slots = std::mem::take(&mut self[keep].slots);
+        for s in slots {
+            fuse_slot(&mut self[keep].slots, s, precision_deg, work);
+        }
+    }
+
     /// Whether `x` and `y` may be one place: neither is the base, positions
     /// within the drift gate, exit signatures equal up to `max_slot_mismatch`.
     /// Returns the position residual over the gate (`< 1`).
     fn compatible(
         &self,
-        x: usize,
-        y: usize,
+        x: VertexId,
+        y: VertexId,
         c: &MergeCheck,
         snap: &Graph,
     ) -> Result<f64, MergeConflict> {
-        let (vx, vy) = (&self.v[x], &self.v[y]);
+        let (vx, vy) = (&self[x], &self[y]);
         if vx.base || vy.base {
             return Err(MergeConflict);
         }
         let d = ((vx.pos[0] - vy.pos[0]).powi(2) + (vx.pos[1] - vy.pos[1]).powi(2)).sqrt();
         let (sx, sy) = (snap.find(x), snap.find(y));
-        let md = if sx < snap.v.len() && sy < snap.v.len() {
+        let md = if snap.contains(sx) && snap.contains(sy) {
             snap.distance_m(sx, sy).unwrap_or(200.0)
         } else {
             200.0
@@ -117,7 +123,7 @@ impl Graph {
         let mut used = vec![false; vy.slots.len()];
         let mut mismatch = 0;
         for s in &vx.slots {
-            match nearest_unused(&vy.slots, &used, s.azimuth_deg, c.precision_deg) {
+            match nearest_unused(vy.slots.as_slice(), &used, s.azimuth_deg, c.precision_deg) {
                 Some(k) => used[k] = true,
                 None => mismatch += 1,
             }
@@ -143,7 +149,7 @@ fn nearest_unused(slots: &[Slot], used: &[bool], az: f64, tol: f64) -> Option<us
 
 /// Adds `s` to `slots`, fusing it with a slot of the same type; two
 /// explored targets of one type are queued for merging.
-fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, usize)>) {
+fn fuse_slot(slots: &mut Slots, s: Slot, tol: f64, work: &mut Vec<(VertexId, VertexId)>) {
     match nearest(slots, s.azimuth_deg, tol) {
         Some(k) => {
             let t = &mut slots[k];
@@ -162,6 +168,8 @@ fn fuse_slot(slots: &mut Vec<Slot>, s: Slot, tol: f64, work: &mut Vec<(usize, us
                 _ => {}
             }
         }
-        None => slots.push(s),
+        None => {
+            slots.push(s);
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! slots, slots fused, and the slot pointing toward a vertex.
 
 use super::MetricMap;
-use crate::model::Slot;
+use crate::model::{Slot, SlotId, VertexId};
 use crate::strategy::vec2;
 use vtm_geom::geometry::{azimuth_diff_deg, bearing_deg, wrap_deg};
 
@@ -10,14 +10,13 @@ impl MetricMap<'_> {
     /// Fuses slots of `v` of one type (azimuth noise can open a second slot
     /// for an exit before the first one's mean settles) unless they lead
     /// to different vertices.
-    pub(super) fn dedupe_slots(&mut self, v: usize) {
+    pub(super) fn dedupe_slots(&mut self, v: VertexId) {
         let tol = self.cfg.precision_deg;
         loop {
-            let slots = &self.g.v[v].slots;
+            let slots = &self.g[v].slots;
             let mut pair = None;
-            'find: for i in 0..slots.len() {
-                for j in i + 1..slots.len() {
-                    let (a, b) = (&slots[i], &slots[j]);
+            'find: for (i, a) in slots.enumerate() {
+                for (j, b) in slots.enumerate().filter(|&(j, _)| j > i) {
                     let (same_to, both_to) = match (a.to, b.to) {
                         (Some(x), Some(y)) => {
                             let same = self.g.find(x) == self.g.find(y);
@@ -38,8 +37,8 @@ impl MetricMap<'_> {
                 }
             }
             let Some((i, j, wide)) = pair else { return };
-            let b = self.g.v[v].slots.remove(j);
-            let a = &mut self.g.v[v].slots[i];
+            let b = self.g[v].slots.remove(j);
+            let a = &mut self.g[v].slots[i];
             if !wide {
                 a.spread_with(&b);
             }
@@ -68,9 +67,9 @@ impl MetricMap<'_> {
     }
 
     /// How many of `x`'s slots lead to `v` (by their vertices' roots).
-    fn ways_back(&self, x: usize, v: usize) -> usize {
+    fn ways_back(&self, x: VertexId, v: VertexId) -> usize {
         let v = self.g.find(v);
-        self.g.v[x]
+        self.g[x]
             .slots
             .iter()
             .filter(|s| s.to.is_some_and(|t| self.g.find(t) == v))
@@ -79,14 +78,13 @@ impl MetricMap<'_> {
 
     /// The slot of `v` of the type of `az`, added when there is none (an
     /// exit the robot drove through is real even if it was refuted before).
-    pub(super) fn slot_or_add(&mut self, v: usize, az: f64) -> usize {
+    pub(super) fn slot_or_add(&mut self, v: VertexId, az: f64) -> SlotId {
         let tol = self.cfg.precision_deg;
         if let Some(k) = self.g.slot_near(v, az, tol) {
             return k;
         }
         self.g.unrefute(v, az, tol);
-        self.g.v[v].slots.push(Slot::new(az));
-        self.g.v[v].slots.len() - 1
+        self.g[v].slots.push(Slot::new(az))
     }
 
     /// Matches the azimuths `seen` of a report one to one with the slots
@@ -100,18 +98,18 @@ impl MetricMap<'_> {
     /// lattice, issue 13).
     pub(super) fn assign(
         &self,
-        w: usize,
+        w: VertexId,
         seen: &[f64],
-        except: Option<usize>,
-    ) -> (Vec<Option<usize>>, usize) {
-        let idx: Vec<usize> = (0..self.g.v[w].slots.len())
+        except: Option<SlotId>,
+    ) -> (Vec<Option<SlotId>>, usize) {
+        let idx: Vec<SlotId> = (self.g[w].slots.ids())
             .filter(|&k| Some(k) != except)
             .collect();
         let slots: Vec<f64> = idx
             .iter()
-            .map(|&k| self.g.v[w].slots[k].azimuth_deg)
+            .map(|&k| self.g[w].slots[k].azimuth_deg)
             .collect();
-        let of: Vec<Option<usize>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
+        let of: Vec<Option<SlotId>> = match_one_to_one(seen, &slots, self.cfg.match_tol_deg)
             .into_iter()
             .map(|m| m.map(|i| idx[i]))
             .collect();
@@ -122,11 +120,10 @@ impl MetricMap<'_> {
     /// The slot of `v` leading back to `u` that a way in at `entry_deg`
     /// came through: the nearest to it within the geometry tolerance (two
     /// paths may join the same pair of crossings).
-    pub(super) fn back_slot(&self, v: usize, u: usize, entry_deg: f64) -> Option<usize> {
+    pub(super) fn back_slot(&self, v: VertexId, u: VertexId, entry_deg: f64) -> Option<SlotId> {
         let u = self.g.find(u);
-        self.g.v[v]
+        self.g[v]
             .slots
-            .iter()
             .enumerate()
             .filter(|(_, s)| s.to.map(|t| self.g.find(t)) == Some(u))
             .map(|(k, s)| (azimuth_diff_deg(s.azimuth_deg, entry_deg).abs(), k))
@@ -137,17 +134,14 @@ impl MetricMap<'_> {
 
     /// The slot of `x` pointing toward `y`: the one already leading there,
     /// else the free one nearest the bearing within the geometry tolerance.
-    pub(super) fn slot_toward(&self, x: usize, y: usize) -> Option<usize> {
-        let slots = &self.g.v[x].slots;
-        if let Some(k) = slots
-            .iter()
-            .position(|s| s.to.map(|t| self.g.find(t)) == Some(y))
-        {
+    pub(super) fn slot_toward(&self, x: VertexId, y: VertexId) -> Option<SlotId> {
+        let slots = &self.g[x].slots;
+        if let Some(k) = slots.position(|s| s.to.map(|t| self.g.find(t)) == Some(y)) {
             return Some(k);
         }
-        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
-        let mut best: Option<(f64, usize)> = None;
-        for (k, s) in slots.iter().enumerate() {
+        let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
+        let mut best: Option<(f64, SlotId)> = None;
+        for (k, s) in slots.enumerate() {
             let d = azimuth_diff_deg(s.azimuth_deg, b).abs();
             if s.to.is_none() && d < self.cfg.geometry_tol_deg && best.is_none_or(|(bd, _)| d < bd)
             {
@@ -158,9 +152,9 @@ impl MetricMap<'_> {
     }
 
     /// Whether slot `k` of `x` may lead straight to `y`.
-    pub(super) fn points_at(&self, x: usize, k: usize, y: usize) -> bool {
-        let b = bearing_deg(vec2(self.g.v[x].pos), vec2(self.g.v[y].pos));
-        azimuth_diff_deg(self.g.v[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
+    pub(super) fn points_at(&self, x: VertexId, k: SlotId, y: VertexId) -> bool {
+        let b = bearing_deg(vec2(self.g[x].pos), vec2(self.g[y].pos));
+        azimuth_diff_deg(self.g[x].slots[k].azimuth_deg, b).abs() < self.cfg.geometry_tol_deg
     }
 }
 
@@ -200,37 +194,6 @@ pub(super) fn match_one_to_one(a: &[f64], b: &[f64], tol: f64) -> Vec<Option<usi
         }
         return of;
     }
-    struct Search<'c> {
-        cost: &'c [Vec<Option<f64>>],
-        cur: Vec<Option<usize>>,
-        used: Vec<bool>,
-        best: (usize, f64),
-        best_of: Vec<Option<usize>>,
-    }
-    impl Search<'_> {
-        fn go(&mut self, i: usize, n: usize, c: f64) {
-            let left = self.cost.len() - i;
-            // Bound: even matching every remaining azimuth does not win.
-            if n + left < self.best.0 || (n + left == self.best.0 && c >= self.best.1) {
-                return;
-            }
-            if i == self.cost.len() {
-                self.best = (n, c);
-                self.best_of.clone_from(&self.cur);
-                return;
-            }
-            for k in 0..self.used.len() {
-                if let (Some(ck), false) = (self.cost[i][k], self.used[k]) {
-                    self.used[k] = true;
-                    self.cur[i] = Some(k);
-                    self.go(i + 1, n + 1, c + ck);
-                    self.used[k] = false;
-                    self.cur[i] = None;
-                }
-            }
-            self.go(i + 1, n, c);
-        }
-    }
     let mut s = Search {
         cost: &cost,
         cur: vec![None; a.len()],
@@ -240,4 +203,41 @@ pub(super) fn match_one_to_one(a: &[f64], b: &[f64], tol: f64) -> Vec<Option<usi
     };
     s.go(0, 0, 0.0);
     s.best_of
+}
+
+/// The branch and bound of [`match_one_to_one`]: `cost[i][k]`, the squared
+/// difference of azimuths `i` and `k` when within the tolerance; the
+/// matching so far (`cur`, `used`) and the best one found.
+struct Search<'c> {
+    cost: &'c [Vec<Option<f64>>],
+    cur: Vec<Option<usize>>,
+    used: Vec<bool>,
+    best: (usize, f64),
+    best_of: Vec<Option<usize>>,
+}
+
+impl Search<'_> {
+    /// Matches azimuths `i..` given `n` pairs of cost `c` before them.
+    fn go(&mut self, i: usize, n: usize, c: f64) {
+        let left = self.cost.len() - i;
+        // Bound: even matching every remaining azimuth does not win.
+        if n + left < self.best.0 || (n + left == self.best.0 && c >= self.best.1) {
+            return;
+        }
+        if i == self.cost.len() {
+            self.best = (n, c);
+            self.best_of.clone_from(&self.cur);
+            return;
+        }
+        for k in 0..self.used.len() {
+            if let (Some(ck), false) = (self.cost[i][k], self.used[k]) {
+                self.used[k] = true;
+                self.cur[i] = Some(k);
+                self.go(i + 1, n + 1, c + ck);
+                self.used[k] = false;
+                self.cur[i] = None;
+            }
+        }
+        self.go(i + 1, n, c);
+    }
 }

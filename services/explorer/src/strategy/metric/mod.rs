@@ -31,7 +31,7 @@
 //! curves between a known crossing's exits (shorter than the corner a
 //! crossing driven through would make), else left unexplored once and
 //! driven again (`curve`). Straight-through degree-2 reports are
-//! driven on as possible spurious crossings ([`Strategy::pass_through`]),
+//! driven on as possible spurious crossings ([`ErrorModel::pass_through`]),
 //! and placed as real ones if the way on is unavailable. Repeated visits
 //! vote exits in; exits vision cannot find are refuted (and tried again
 //! when reported from another way in, see [`Graph::observe_slot`]); slots split by
@@ -49,9 +49,9 @@
 //! the vertex positions are refit to all of them ([`Graph::relax`], a pose
 //! graph over the map): a loop closure corrects the drift of the whole
 //! loop, not only of its last vertex. The map says what it is not sure of
-//! ([`Strategy::doubts`]: a driven exit seen once in three reports or more,
+//! ([`ErrorModel::doubts`]: a driven exit seen once in three reports or more,
 //! a leg linked against the map, an edge the relaxed map does not fit) and
-//! how likely it is to have every exit ([`Strategy::confidence`]).
+//! how likely it is to have every exit ([`ErrorModel::confidence`]).
 //! Verification before completing: `verify_long_legs` (on) drives again
 //! every edge driven once that is much longer than the median edge (a
 //! crossing driven through unreported joins two edges into one),
@@ -75,8 +75,8 @@ mod verify;
 
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
-use super::{dist, vec2, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
-use crate::model::Graph;
+use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
+use crate::model::{Graph, Slot, SlotId, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -110,23 +110,24 @@ impl Strategy for Metric {
         &self,
         g: &Graph,
         rng: &mut ChaCha8Rng,
-        at: usize,
-        open: &[usize],
+        at: VertexId,
+        open: &[SlotId],
         entry_deg: Option<f64>,
         _since_base_s: f64,
-    ) -> usize {
-        let az = |k: usize| g.v[at].slots[k].azimuth_deg;
+    ) -> SlotId {
+        let az = |k: SlotId| g[at].slots[k].azimuth_deg;
         // How sharp a turn from straight on (degrees; 180 back the way in).
-        let turn = |k: usize| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
-        let score: Box<dyn Fn(usize) -> f64> = match self.cfg.exit_order {
+        let turn =
+            |k: SlotId| entry_deg.map_or(0.0, |en| azimuth_diff_deg(az(k), en + 180.0).abs());
+        let score: Box<dyn Fn(SlotId) -> f64> = match self.cfg.exit_order {
             ExitOrder::Random => return super::uniform(rng, open),
             ExitOrder::SharpestTurn if entry_deg.is_none() => return super::uniform(rng, open),
             ExitOrder::SharpestTurn => Box::new(turn),
             ExitOrder::TurnAndOutward => {
-                let (here, first) = (g.v[at].pos, g.v[g.find(0)].pos);
+                let (here, first) = (g[at].pos, g[g.find(VertexId::FIRST)].pos);
                 // How far the exit points away from the first crossing
                 // (degrees; 180 straight away, 0 at the first crossing).
-                let outward = move |k: usize| {
+                let outward = move |k: SlotId| {
                     if dist(here, first) < 1.0 {
                         return 0.0;
                     }
@@ -138,7 +139,7 @@ impl Strategy for Metric {
             }
         };
         let best = open.iter().map(|&k| score(k)).fold(f64::MIN, f64::max);
-        let first: Vec<usize> = open
+        let first: Vec<SlotId> = open
             .iter()
             .copied()
             .filter(|&k| score(k) >= best - 1e-9)
@@ -146,6 +147,25 @@ impl Strategy for Metric {
         super::uniform(rng, &first)
     }
 
+    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
+        let mut m = MetricMap { g, cfg: &self.cfg };
+        let short = m.end_on_known_edge(leg, r, travelled_m);
+        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
+            return Placed {
+                vertex: w,
+                base_merge: false,
+                short_of_m: Some(short_of_m),
+            };
+        }
+        Placed {
+            vertex: m.arrive(leg, r, travelled_m),
+            base_merge: false,
+            short_of_m: None,
+        }
+    }
+}
+
+impl ErrorModel for Metric {
     /// A straight-through degree-2 report is a possible spurious crossing:
     /// drive on without changing the map.
     fn pass_through(&mut self, leg: &mut Leg, at_odom: [f64; 2], r: &Report) -> Option<f64> {
@@ -176,32 +196,15 @@ impl Strategy for Metric {
         self.passed = None;
     }
 
-    fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
-        let mut m = MetricMap { g, cfg: &self.cfg };
-        let short = m.end_on_known_edge(leg, r, travelled_m);
-        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
-            return Placed {
-                vertex: w,
-                base_merge: false,
-                short_of_m: Some(short_of_m),
-            };
-        }
-        Placed {
-            vertex: m.arrive(leg, r, travelled_m),
-            base_merge: false,
-            short_of_m: None,
-        }
-    }
-
     /// Verification before completion: a vertex reported only once with at
     /// most two exits may hide an exit vision dropped.
     /// With `verify_confidence`, while the map's confidence is below it: a
     /// vertex with the fewest reports (every report of it lowers the
     /// chance that it hides an exit by the factor `report_error_p`).
-    fn verify_route(&self, g: &Graph, at: usize) -> Option<(usize, usize)> {
+    fn verify_route(&self, g: &Graph, at: VertexId) -> Option<(SlotId, VertexId)> {
         if self.cfg.verify_once_seen {
             let r = g.route_to(at, |x| {
-                g.v[x].alive && g.v[x].reports == 1 && g.v[x].slots.len() == 2
+                g[x].alive && g[x].reports == 1 && g[x].slots.len() == 2
             });
             if r.is_some() {
                 return r;
@@ -210,7 +213,7 @@ impl Strategy for Metric {
         if self.cfg.verify_long_legs > 0.0 && g.missed_found >= self.cfg.verify_long_legs_after {
             let long = self.long_legs(g);
             if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
-                return Some((k, g.find(g.v[at].slots[k].to.unwrap_or(at))));
+                return Some((k, g.find(g[at].slots[k].to.unwrap_or(at))));
             }
             let r = g.route_to(at, |x| long.iter().any(|(v, _)| *v == x));
             if r.is_some() {
@@ -228,33 +231,26 @@ impl Strategy for Metric {
                 return r;
             }
         }
-        if self
-            .confidence(g)
-            .is_none_or(|c| c >= self.cfg.verify_confidence)
-        {
+        if self.confidence(g) >= self.cfg.verify_confidence {
             return None;
         }
-        let fewest = g
-            .alive()
-            .filter(|&x| x != at)
-            .map(|x| g.v[x].reports)
-            .min()?;
-        g.route_to(at, |x| g.v[x].alive && g.v[x].reports == fewest)
+        let fewest = g.alive().filter(|&x| x != at).map(|x| g[x].reports).min()?;
+        g.route_to(at, |x| g[x].alive && g[x].reports == fewest)
     }
 
     /// The product over vertices of `1 - p^reports` (no exit unseen),
     /// times `1 - p` per dead end seen once (vision may have turned back
     /// at an end that is not there), halved per vertex in doubt.
-    fn confidence(&self, g: &Graph) -> Option<f64> {
+    fn confidence(&self, g: &Graph) -> f64 {
         let p = self.cfg.report_error_p.clamp(0.0, 1.0);
         let exits: f64 = g
             .alive()
-            .map(|v| 1.0 - p.powi(g.v[v].reports.max(1) as i32))
+            .map(|v| 1.0 - p.powi(g[v].reports.max(1) as i32))
             .product();
         let ends = (1.0 - p).powi(g.alive().filter(|&x| once_seen_dead_end(g, x)).count() as i32);
-        let mut doubted: Vec<usize> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
+        let mut doubted: Vec<VertexId> = self.doubts(g).iter().map(|d| g.find(d.0)).collect();
         doubted.dedup();
-        Some(exits * ends * 0.5f64.powi(doubted.len() as i32))
+        exits * ends * 0.5f64.powi(doubted.len() as i32)
     }
 
     /// The map's own contradictions: an explored exit seen in only one of
@@ -265,10 +261,10 @@ impl Strategy for Metric {
     /// drift gate (a loop closed at the wrong vertex, or not closed); and an
     /// exit seen in two reports or more that vision could not find when sent
     /// there (refuted).
-    fn doubts(&self, g: &Graph) -> Vec<(usize, String)> {
+    fn doubts(&self, g: &Graph) -> Vec<(VertexId, String)> {
         let mut out = Vec::new();
         for v in g.alive() {
-            let vx = &g.v[v];
+            let vx = &g[v];
             if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
                 out.push((v, "dead end seen in one report".to_string()));
             }
@@ -283,51 +279,7 @@ impl Strategy for Metric {
                 }
             }
             for s in &vx.slots {
-                let spread = self.cfg.doubt_spread_deg;
-                if spread > 0.0 && s.spread_deg > spread {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg seen {:.0} deg apart in {} sightings",
-                            s.azimuth_deg, s.spread_deg, s.seen
-                        ),
-                    ));
-                }
-                let Some(t) = s.to.map(|t| g.find(t)) else {
-                    continue;
-                };
-                if s.seen <= 1 && vx.reports >= 3 {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg driven but seen in 1 of {} reports",
-                            s.azimuth_deg, vx.reports
-                        ),
-                    ));
-                }
-                if s.suspect >= 2 {
-                    out.push((
-                        v,
-                        format!(
-                            "exit at {:.0} deg linked after {} legs that did not fit the map",
-                            s.azimuth_deg, s.suspect
-                        ),
-                    ));
-                }
-                if let Some(d) = s.delta_m {
-                    let (p, q) = (vx.pos, g.v[t].pos);
-                    let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
-                    let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
-                    if r > gate {
-                        out.push((
-                            v,
-                            format!(
-                                "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
-                                s.azimuth_deg
-                            ),
-                        ));
-                    }
-                }
+                out.extend(self.slot_doubts(g, v, s).into_iter().map(|why| (v, why)));
             }
         }
         out
@@ -336,20 +288,64 @@ impl Strategy for Metric {
     /// Splices out the vertices found straight through, the one the robot
     /// is at too ([`MetricMap::splice_straight`]).
     fn finish(&self, g: &mut Graph) {
-        MetricMap { g, cfg: &self.cfg }.splice_straight(usize::MAX);
+        MetricMap { g, cfg: &self.cfg }.splice_straight(None);
     }
 
     /// Unexplored exits the map cannot reach (a leg left unlinked): drive
     /// on at random until the map connects them.
-    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: usize) -> Option<usize> {
-        let n = g.v[at].slots.len();
-        (n > 0).then(|| rng.gen_range(0..n))
+    fn unreachable_exit(&self, g: &Graph, rng: &mut ChaCha8Rng, at: VertexId) -> Option<SlotId> {
+        let n = g[at].slots.len();
+        (n > 0)
+            .then(|| rng.gen_range(0..n))
+            .and_then(|k| g[at].slots.ids().nth(k))
+    }
+}
+
+impl Metric {
+    /// What the evidence leaves in doubt about the exit `s` of `v` (see
+    /// [`ErrorModel::doubts`]).
+    fn slot_doubts(&self, g: &Graph, v: VertexId, s: &Slot) -> Vec<String> {
+        let mut out = Vec::new();
+        let spread = self.cfg.doubt_spread_deg;
+        if spread > 0.0 && s.spread_deg > spread {
+            out.push(format!(
+                "exit at {:.0} deg seen {:.0} deg apart in {} sightings",
+                s.azimuth_deg, s.spread_deg, s.seen
+            ));
+        }
+        let Some(t) = s.to.map(|t| g.find(t)) else {
+            return out;
+        };
+        if s.seen <= 1 && g[v].reports >= 3 {
+            out.push(format!(
+                "exit at {:.0} deg driven but seen in 1 of {} reports",
+                s.azimuth_deg, g[v].reports
+            ));
+        }
+        if s.suspect >= 2 {
+            out.push(format!(
+                "exit at {:.0} deg linked after {} legs that did not fit the map",
+                s.azimuth_deg, s.suspect
+            ));
+        }
+        if let Some(d) = s.delta_m {
+            let (p, q) = (g[v].pos, g[t].pos);
+            let r = ((q[0] - p[0] - d[0]).powi(2) + (q[1] - p[1] - d[1]).powi(2)).sqrt();
+            let gate = self.cfg.r_min_m + self.cfg.drift_frac * d[0].hypot(d[1]);
+            if r > gate {
+                out.push(format!(
+                    "edge at {:.0} deg: the map is {r:.1} m off the measured leg (gate {gate:.1} m)",
+                    s.azimuth_deg
+                ));
+            }
+        }
+        out
     }
 }
 
 /// Whether `x` is a dead end (not the base) reported only once.
-fn once_seen_dead_end(g: &Graph, x: usize) -> bool {
-    let v = &g.v[x];
+fn once_seen_dead_end(g: &Graph, x: VertexId) -> bool {
+    let v = &g[x];
     v.alive && !v.base && v.reports == 1 && v.slots.len() == 1
 }
 
