@@ -38,6 +38,23 @@ fn run_on(
     r
 }
 
+/// The robot reports X, leaves it by the exit nearest `first_exit_deg`
+/// (the first not taken when `None`) and reports the crossing `end` next;
+/// no exit reported unavailable.
+fn assert_left_by(w: &World, seed: u64, first_exit_deg: Option<f64>, end: &str) {
+    let r = run_on(w, seed, 2, 180.0, first_exit_deg);
+    let at: Vec<_> = r
+        .checks
+        .iter()
+        .map(|c| (c.crossing, c.unavailable))
+        .collect();
+    let want = [
+        (w.crossing_index("X"), false),
+        (w.crossing_index(end), false),
+    ];
+    assert_eq!(at, want, "seed {seed}: {:?}", r.checks);
+}
+
 /// A 1.3 m path leaving a 3.9 m way in, 49 degrees off straight on (a
 /// generated garden of 20 crossings, world seed 1, had one at each end of
 /// a path). Turned to it at the centre, the traversing's rows ran along
@@ -47,15 +64,8 @@ fn run_on(
 #[test]
 fn a_narrow_exit_beside_a_wide_way_in_is_left_by() {
     let w = junction_of(3.9, &[(229.0, 1.3)], false).expect("the test world loads");
-    let (x, e) = (w.crossing_index("X"), w.crossing_index("E0"));
     for seed in [1, 2, 3] {
-        let r = run_on(&w, seed, 2, 180.0, None);
-        let at: Vec<_> = r
-            .checks
-            .iter()
-            .map(|c| (c.crossing, c.unavailable))
-            .collect();
-        assert_eq!(at, [(x, false), (e, false)], "seed {seed}: {:?}", r.checks);
+        assert_left_by(&w, seed, None, "E0");
     }
 }
 
@@ -68,15 +78,8 @@ fn a_narrow_exit_beside_a_wide_way_in_is_left_by() {
 fn a_narrow_exit_beside_a_wider_one_is_left_by() {
     let exits = [(300.0, 1.5), (249.3, 0.8), (72.2, 0.8)];
     let w = junction_of(1.4, &exits, false).expect("the test world loads");
-    let (x, e) = (w.crossing_index("X"), w.crossing_index("E1"));
     for seed in [1, 2] {
-        let r = run_on(&w, seed, 2, 180.0, Some(249.3));
-        let at: Vec<_> = r
-            .checks
-            .iter()
-            .map(|c| (c.crossing, c.unavailable))
-            .collect();
-        assert_eq!(at, [(x, false), (e, false)], "seed {seed}: {:?}", r.checks);
+        assert_left_by(&w, seed, Some(249.3), "E1");
     }
 }
 
