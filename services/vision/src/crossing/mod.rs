@@ -18,6 +18,7 @@
 
 pub mod clearance;
 pub mod disc_fit;
+pub mod exit_params;
 pub mod frame;
 pub mod grid;
 pub mod pose;
