@@ -16,20 +16,20 @@ use std::time::Instant;
 
 use vtm_explorer::service::{handle, ServiceState};
 use vtm_explorer::{Explorer, ExplorerConfig, StrategyKind, VertexId};
-use vtm_render::Renderer;
 use vtm_shared::payloads::decision_kind;
-use vtm_vision::genav::phase::Wait;
-use vtm_vision::genav::Phase;
-use vtm_vision::{CrossingReport, Decision, Genav, StepInput, VisionConfig};
+use vtm_vision::{CrossingReport, Decision, VisionConfig};
 use vtm_world::geometry::azimuth_diff_deg;
 use vtm_world::map::TopoMap;
-use vtm_world::robot::{OdometryErrorModel, RobotLimits, SimRobot};
-use vtm_world::score::{score, Score};
+use vtm_world::robot::{OdometryErrorModel, SimRobot};
+use vtm_world::score::Score;
 use vtm_world::{CameraModel, World};
 
 use crate::graphsim::VisionErrors;
-use crate::inject::{InjectedCounts, Injector, Made, Route};
-use crate::sensors::{SensorConfig, Sensors};
+use crate::inject::InjectedCounts;
+use crate::sensors::SensorConfig;
+use pipeline::Pipeline;
+
+mod pipeline;
 
 /// What to run.
 #[derive(Debug, Clone)]
@@ -53,7 +53,8 @@ pub struct RunConfig {
     /// ([`crate::inject`]); none by default.
     pub errors: VisionErrors,
     /// Render whole frames, as `vtm-camera` does (the reference). Off by
-    /// default: only the pixels vision reads ([`Genav::pixels_read`]) are
+    /// default: only the pixels vision reads
+    /// ([`Genav::pixels_read`](vtm_vision::Genav::pixels_read)) are
     /// rendered, the same values, far cheaper (`docs/speed.md`, "Lockstep
     /// speed").
     pub full_frames: bool,
@@ -240,178 +241,14 @@ impl Digest {
 /// Runs one exploration of `world` to completion (or the time limit).
 pub fn run(world: &World, camera: &CameraModel, cfg: &RunConfig) -> RunOutcome {
     let wall = Instant::now();
-    let renderer = Renderer::new(world, camera, cfg.seed);
-    let mut robot = SimRobot::new(
-        world.start_pose(),
-        RobotLimits::default(),
-        cfg.odometry,
-        cfg.seed,
-    );
-    robot.enable_motors(true);
-    let mut genav = Genav::new(cfg.vision.clone(), *camera);
-    let mut explorer = Explorer::new(cfg.explorer, cfg.seed);
-    let mut shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
-    let mut sensors = Sensors::new(cfg.sensors);
-    sensors.sample(0, &robot);
-    let mut inject = Injector::new(cfg.errors, cfg.seed);
-    let mut frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
-    let runs = renderer.pixel_runs(&genav.pixels_read());
-    let mut digest = Digest::default();
+    let mut pipeline = Pipeline::new(world, camera, cfg);
     let dt = 1.0 / cfg.fps;
-    let sub_dt = dt / cfg.substeps.max(1) as f64;
-    let mut frames = 0u64;
-    let mut reports = Vec::new();
-    let mut inputs = Vec::new();
-    let mut complete = false;
     let mut t_s = 0.0;
-    let (mut render_s, mut vision_s) = (0.0, 0.0);
-    while t_s < cfg.max_sim_s && !complete {
-        let now_ns = (t_s * 1e9) as u64;
-        let truth = robot.true_pose();
-        let t0 = Instant::now();
-        if cfg.full_frames {
-            renderer.render_into(&truth, frames, &mut frame);
-        } else {
-            renderer
-                .render_pixels_into(&truth, frames, &runs, &mut frame)
-                .expect("the renderer and vision share the camera");
-        }
-        render_s += t0.elapsed().as_secs_f64();
-        frames += 1;
-        let (compass, odom) = (sensors.compass_deg(), sensors.odom());
-        let t0 = Instant::now();
-        let out = genav.step(
-            &frame,
-            &StepInput {
-                now_ns,
-                compass_deg: compass,
-                odom,
-            },
-        );
-        vision_s += t0.elapsed().as_secs_f64();
-        digest.step(&out);
-        if let Some(rep) = out.crossing {
-            let checked = rep.unavailable_azimuth_deg.is_none();
-            if checked {
-                let mut c = check_report(
-                    world,
-                    &robot,
-                    &rep.exits_azimuth_deg,
-                    rep.entry_azimuth_deg,
-                    rep.base_seen,
-                );
-                c.time_s = t_s;
-                c.odom_m = [rep.dr_east_m, rep.dr_north_m];
-                reports.push(c);
-            }
-            match inject.on_report(&rep) {
-                Route::Vision(d) => genav.on_decision(&d),
-                Route::Explorer(rep) => {
-                    let (d, done) = give(&mut explorer, &mut shell, rep, now_ns, &mut inputs);
-                    complete |= done;
-                    if let Some(d) = d.and_then(|d| inject.to_vision(d)) {
-                        genav.on_decision(&d);
-                    }
-                    if let (true, Some(c)) = (checked, reports.last_mut()) {
-                        c.vertex = explorer.at_vertex();
-                    }
-                }
-            }
-        } else if let (Some(compass), Some(odom)) = (compass, odom) {
-            let dr = genav.dead_reckoning_m();
-            if let Some(made) = inject.poll(genav.phase(), dr, odom, compass, now_ns) {
-                let mut to = Pipeline {
-                    explorer: &mut explorer,
-                    shell: &mut shell,
-                    genav: &mut genav,
-                    inject: &mut inject,
-                    inputs: &mut inputs,
-                };
-                complete |= to.made(made, now_ns);
-            }
-        }
-        robot.set_vel(out.steering.forward_mps);
-        robot.set_rot_vel(out.steering.turn_rate_radps);
-        for k in 1..=cfg.substeps.max(1) {
-            robot.step(sub_dt);
-            sensors.sample(now_ns + (k as f64 * sub_dt * 1e9) as u64, &robot);
-        }
+    while t_s < cfg.max_sim_s && !pipeline.complete {
+        pipeline.step(world, cfg, t_s);
         t_s += dt;
     }
-    let map = explorer.map();
-    let score = score(&map, world);
-    let given_up = explorer.failure().map(str::to_string);
-    RunOutcome {
-        // A given-up exploration's map is not complete.
-        complete: complete && map.complete,
-        given_up,
-        traversals: explorer.progress().traversals,
-        map,
-        score,
-        sim_s: t_s,
-        wall_s: wall.elapsed().as_secs_f64(),
-        frames,
-        vision_digest: digest.0,
-        render_s,
-        vision_s,
-        reports,
-        inputs,
-        injected: inject.counts,
-    }
-}
-
-/// What a report the injector made goes through.
-struct Pipeline<'a> {
-    explorer: &'a mut Explorer,
-    shell: &'a mut ServiceState,
-    genav: &'a mut Genav,
-    inject: &'a mut Injector,
-    inputs: &'a mut Vec<ExplorerInput>,
-}
-
-impl Pipeline<'_> {
-    /// Hands a report the injector made to the explorer; for one vision
-    /// stops for, vision waits on it and gets the explorer's decision (and
-    /// carries on in its phase should none come). Whether the explorer
-    /// says the exploration is complete.
-    fn made(&mut self, made: Made, now_ns: u64) -> bool {
-        let (vision, rep) = match made {
-            Made::DriveOn(rep) => (None, rep),
-            Made::Stop { vision, explorer } => (Some(vision), explorer),
-        };
-        let before = vision.map(|report| {
-            let before = self.genav.phase().clone();
-            self.genav.set_phase(Phase::Wait(Wait { report }));
-            before
-        });
-        let (d, done) = give(self.explorer, self.shell, rep, now_ns, self.inputs);
-        let Some(before) = before else {
-            return done;
-        };
-        match d.and_then(|d| self.inject.to_vision(d)) {
-            Some(d) => self.genav.on_decision(&d),
-            None => self.genav.set_phase(before),
-        }
-        done
-    }
-}
-
-/// [`exchange`], recording the report in `inputs` (every report the
-/// explorer gets goes through here, so the run's inputs are complete).
-fn give(
-    explorer: &mut Explorer,
-    shell: &mut ServiceState,
-    report: CrossingReport,
-    now_ns: u64,
-    inputs: &mut Vec<ExplorerInput>,
-) -> (Option<Decision>, bool) {
-    let out = exchange(explorer, shell, &report, now_ns);
-    inputs.push(ExplorerInput {
-        now_ns,
-        report,
-        vertex: explorer.at_vertex(),
-    });
-    out
+    pipeline.outcome(world, t_s, wall)
 }
 
 /// The file beside a trace that holds the run's [`ExplorerInput`]s:
