@@ -84,12 +84,17 @@ fn main() {
             std::process::exit(2)
         }
     };
+    let opts = RunOptions {
+        gt,
+        lag,
+        seed,
+        max_time,
+        verbose,
+    };
     let mut summaries = Vec::new();
     for &mode in modes {
         println!("sensors: {}", mode.describe());
-        summaries.push(table(
-            &worlds, &camera, &cfg, mode, gt, lag, seed, max_time, verbose,
-        ));
+        summaries.push(table(&worlds, &camera, &cfg, mode, &opts));
     }
     if let [t, s] = &summaries[..] {
         println!("\nside by side: true pose | simulated odometry and compass");
@@ -153,19 +158,93 @@ impl Sensors {
     }
 }
 
+/// How each world of a table runs, and what is printed of it.
+#[derive(Debug, Clone, Copy)]
+struct RunOptions {
+    /// Frames from the flat ground-truth renderer of the harness.
+    gt: bool,
+    /// The real pipeline's actuator lag, sensor latency and accelerations.
+    lag: bool,
+    seed: u64,
+    max_time: f64,
+    /// Print every crossing check of every world.
+    verbose: bool,
+}
+
 /// One table over the worlds; the per-world reports and the total.
-#[allow(clippy::too_many_arguments)]
 fn table(
     worlds: &[PathBuf],
     camera: &CameraModel,
     cfg: &VisionConfig,
     mode: Sensors,
-    gt: bool,
-    lag: bool,
-    seed: u64,
-    max_time: f64,
-    verbose: bool,
+    opts: &RunOptions,
 ) -> Vec<(String, HarnessReport)> {
+    print_header();
+    let mut rows = Vec::new();
+    let mut tot = HarnessReport::default();
+    let mut fails = 0;
+    for path in worlds {
+        let world = World::load(path).unwrap_or_else(|e| {
+            eprintln!("{e}");
+            std::process::exit(2)
+        });
+        let mut src = frame_source(&world, camera, cfg, opts);
+        let harness = harness_options(mode, opts);
+        let r = run(&world, camera, cfg, src.as_mut(), &harness);
+        print_row(&r, &world);
+        if r.lost.is_some() {
+            fails += 1;
+        }
+        if opts.verbose {
+            print_checks(&r, &world);
+        }
+        tot.visits += r.visits;
+        tot.recognised += r.recognised;
+        tot.false_reports += r.false_reports;
+        tot.checks.extend(r.checks.iter().cloned());
+        rows.push((world.name.clone(), r));
+    }
+    print_total(&tot, fails);
+    rows.push(("TOTAL".to_string(), tot));
+    rows
+}
+
+/// Where a run's frames come from: the real renderer, or with `--gt` the
+/// harness's ground-truth one.
+fn frame_source(
+    world: &World,
+    camera: &CameraModel,
+    cfg: &VisionConfig,
+    opts: &RunOptions,
+) -> Box<dyn FrameSource> {
+    if opts.gt {
+        Box::new(GtRenderer::new(world, camera, opts.seed as u32))
+    } else {
+        let r = vtm_render::Renderer::new(world, camera, opts.seed);
+        let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
+        Box::new(Sim(r, runs))
+    }
+}
+
+/// The harness's options for one run with `mode`'s sensors.
+fn harness_options(mode: Sensors, opts: &RunOptions) -> HarnessOptions {
+    let mut h = HarnessOptions {
+        max_time_s: opts.max_time,
+        seed: opts.seed,
+        ..Default::default()
+    };
+    if opts.lag {
+        h.command_delay_frames = 3;
+        h.sensor_delay_frames = 2;
+        h.accel_mps2 = 0.3;
+        h.rot_accel_radps2 = 0.5;
+    }
+    mode.apply(&mut h);
+    h
+}
+
+/// The table's column heads.
+fn print_header() {
     println!(
         "{:<10} {:>7} {:>6} {:>6} {:>5} {:>7} {:>7} {:>5} {:>5} {:>8} {:>8} {:>7} {:>7} {:>6}",
         "world",
@@ -183,88 +262,63 @@ fn table(
         "base",
         "taken"
     );
-    let mut rows = Vec::new();
-    let mut tot = HarnessReport::default();
-    let mut fails = 0;
-    for path in worlds {
-        let world = World::load(path).unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(2)
-        });
-        let mut src: Box<dyn FrameSource> = if gt {
-            Box::new(GtRenderer::new(&world, camera, seed as u32))
-        } else {
-            let r = vtm_render::Renderer::new(&world, camera, seed);
-            let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
-            Box::new(Sim(r, runs))
-        };
-        let mut opts = HarnessOptions {
-            max_time_s: max_time,
-            seed,
-            ..Default::default()
-        };
-        if lag {
-            opts.command_delay_frames = 3;
-            opts.sensor_delay_frames = 2;
-            opts.accel_mps2 = 0.3;
-            opts.rot_accel_radps2 = 0.5;
-        }
-        mode.apply(&mut opts);
-        let r = run(&world, camera, cfg, src.as_mut(), &opts);
-        let (de_ok, de_n) = r.dead_ends(&world);
-        let (b_ok, b_n) = r.bases(&world);
+}
+
+/// A world's row, and the lines on false bases and a lost run under it.
+fn print_row(r: &HarnessReport, world: &World) {
+    let (de_ok, de_n) = r.dead_ends(world);
+    let (b_ok, b_n) = r.bases(world);
+    println!(
+        "{:<10} {:>7.0} {:>6} {:>6} {:>5} {:>7} {:>7} {:>5} {:>5} {:>8.1} {:>8.1} {:>7} {:>7} {:>6}",
+        r.world,
+        r.sim_time_s,
+        r.visits,
+        r.recognised,
+        r.false_reports,
+        r.exits_matched(),
+        r.exits_within(15.0),
+        r.exits_missing(),
+        r.exits_extra(),
+        r.mean_error_deg(),
+        r.max_error_deg(),
+        format!("{de_ok}/{de_n}"),
+        format!("{b_ok}/{b_n}"),
+        format!("{}/{}", r.exits_taken, r.exits_total),
+    );
+    if r.base_false(world) > 0 {
         println!(
-            "{:<10} {:>7.0} {:>6} {:>6} {:>5} {:>7} {:>7} {:>5} {:>5} {:>8.1} {:>8.1} {:>7} {:>7} {:>6}",
-            r.world,
-            r.sim_time_s,
-            r.visits,
-            r.recognised,
-            r.false_reports,
-            r.exits_matched(),
-            r.exits_within(15.0),
-            r.exits_missing(),
-            r.exits_extra(),
-            r.mean_error_deg(),
-            r.max_error_deg(),
-            format!("{de_ok}/{de_n}"),
-            format!("{b_ok}/{b_n}"),
-            format!("{}/{}", r.exits_taken, r.exits_total),
+            "  {} reports claimed the base at another crossing",
+            r.base_false(world)
         );
-        if r.base_false(&world) > 0 {
-            println!(
-                "  {} reports claimed the base at another crossing",
-                r.base_false(&world)
-            );
-        }
-        if let Some(l) = &r.lost {
-            println!("  LOST: {l}");
-            fails += 1;
-        }
-        if verbose {
-            for c in &r.checks {
-                println!(
-                    "  t={:7.1} x={:?} dc={:.2} rep={:?} truth={:?} err={:?} entry_err={:.1} de={} base={} unavail={} frames={}/{}",
-                    c.time_s,
-                    c.crossing.map(|k| world.crossings[k].id.clone()),
-                    c.centre_error_m,
-                    c.reported.iter().map(|a| a.round()).collect::<Vec<_>>(),
-                    c.truth.iter().map(|a| a.round()).collect::<Vec<_>>(),
-                    c.errors_deg.iter().map(|a| (a * 10.0).round() / 10.0).collect::<Vec<_>>(),
-                    c.entry_error_deg,
-                    c.dead_end_ok,
-                    c.base_ok,
-                    c.unavailable,
-                    c.centre_frames,
-                    c.frames
-                );
-            }
-        }
-        tot.visits += r.visits;
-        tot.recognised += r.recognised;
-        tot.false_reports += r.false_reports;
-        tot.checks.extend(r.checks.iter().cloned());
-        rows.push((world.name.clone(), r));
     }
+    if let Some(l) = &r.lost {
+        println!("  LOST: {l}");
+    }
+}
+
+/// Every crossing check of a run (`-v`).
+fn print_checks(r: &HarnessReport, world: &World) {
+    for c in &r.checks {
+        println!(
+            "  t={:7.1} x={:?} dc={:.2} rep={:?} truth={:?} err={:?} entry_err={:.1} de={} base={} unavail={} frames={}/{}",
+            c.time_s,
+            c.crossing.map(|k| world.crossings[k].id.clone()),
+            c.centre_error_m,
+            c.reported.iter().map(|a| a.round()).collect::<Vec<_>>(),
+            c.truth.iter().map(|a| a.round()).collect::<Vec<_>>(),
+            c.errors_deg.iter().map(|a| (a * 10.0).round() / 10.0).collect::<Vec<_>>(),
+            c.entry_error_deg,
+            c.dead_end_ok,
+            c.base_ok,
+            c.unavailable,
+            c.centre_frames,
+            c.frames
+        );
+    }
+}
+
+/// The table's total line.
+fn print_total(tot: &HarnessReport, fails: usize) {
     println!(
         "TOTAL recall {}/{} = {:.1}%, false {}, exits within 15 deg {}/{} (missing {}, extra {}), max error {:.1} deg, lost runs {}",
         tot.recognised,
@@ -278,6 +332,4 @@ fn table(
         tot.max_error_deg(),
         fails
     );
-    rows.push(("TOTAL".to_string(), tot));
-    rows
 }
