@@ -28,8 +28,6 @@ const FN_LIMIT: usize = 100;
 const KNOWN: &[&str] = &[
     // services/vision, being reshaped by other work (issue 32, item 3).
     "services/vision/benches/genav.rs:fn main",
-    // The lab's pipeline and examples, edited by other work meanwhile.
-    "tests/lab/examples/sigstop_vision.rs:fn main",
     // The renderer's inner loops, left to split with a speed check.
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",
