@@ -26,8 +26,6 @@ const FN_LIMIT: usize = 100;
 /// it must shrink (a listed item within the limits fails the test too, so
 /// that it is taken off), never grow.
 const KNOWN: &[&str] = &[
-    // services/vision, being reshaped by other work (issue 32, item 3).
-    "services/vision/benches/genav.rs:fn main",
     // The renderer's inner loops, left to split with a speed check.
     "shared/render/src/frame.rs:fn span_with",
     "shared/render/src/grid.rs:fn rasterise",

@@ -96,6 +96,91 @@ fn print_table(with_p90: &[(&str, f64, f64)], p50_only: &[(&str, f64)]) {
     }
 }
 
+/// Path traversing of `frame` with the lookup table, as vision calls it.
+fn traverse_lut(frame: &[u8], lut: &ColorLut, geo: &ViewGeometry, t: &mut Traversal) {
+    traverse(black_box(frame), lut, geo, 4, 40, 4, 40, t)
+}
+
+/// Path traversing on the stretch through the table and with a naive
+/// per-pixel HSV conversion: p50 and p90 microseconds of each.
+fn traversing(
+    stretch: &[u8],
+    lut: &ColorLut,
+    geo: &ViewGeometry,
+    cfg: &VisionConfig,
+    t: &mut Traversal,
+) -> ((f64, f64), (f64, f64)) {
+    let with_lut = time_us(50, 400, || traverse_lut(stretch, lut, geo, t));
+    println!(
+        "rows traversed on the stretch: {} (r = {})",
+        t.rows.len(),
+        t.last_row
+    );
+    let naive =
+        |r: u8, g: u8, b: u8| classify_naive([r, g, b], &cfg.colour.path_hsv, &cfg.colour.base_hsv);
+    let with_naive = time_us(30, 100, || {
+        traverse_with(black_box(stretch), naive, geo, 4, 40, 4, 40, t)
+    });
+    (with_lut, with_naive)
+}
+
+/// The full crossing analysis of the crossing frame, traversing and then
+/// the analysis with the lines traversed: p50 and p90 microseconds.
+fn crossing_analysis(
+    crossing: &[u8],
+    lut: &ColorLut,
+    geo: &ViewGeometry,
+    grid: &GroundGrid,
+    cfg: &VisionConfig,
+    t: &mut Traversal,
+) -> (f64, f64) {
+    traverse_lut(crossing, lut, geo, t);
+    let f = features(t, geo);
+    let params = AnalysisParams {
+        line_a_m: f.line_a_m,
+        line_b: f.line_b,
+        path_width_m: 1.6,
+        template_ratio: cfg.crossing.centre_template_ratio,
+    };
+    let mut scratch = Scratch::default();
+    let cf = analyze_frame(crossing, lut, geo, grid, &params, &mut scratch);
+    println!(
+        "crossing frame: centre {:?}, {} regions",
+        cf.centre.map(|c| (c.x * 100.0).round() / 100.0),
+        cf.regions.len()
+    );
+    time_us(30, 100, || {
+        traverse_lut(crossing, lut, geo, t);
+        let f = features(t, geo);
+        let p = AnalysisParams {
+            line_a_m: f.line_a_m,
+            line_b: f.line_b,
+            ..params
+        };
+        black_box(analyze_frame(
+            black_box(crossing),
+            lut,
+            geo,
+            grid,
+            &p,
+            &mut scratch,
+        ));
+    })
+}
+
+/// A whole `Genav::step` on the stretch: p50 and p90 microseconds.
+fn genav_step(cfg: &VisionConfig, camera: CameraModel, stretch: &[u8]) -> (f64, f64) {
+    let mut genav = Genav::new(cfg.clone(), camera);
+    let inp = StepInput {
+        now_ns: 1,
+        compass_deg: Some(90.0),
+        odom: Some(OdomPose::default()),
+    };
+    time_us(30, 200, || {
+        black_box(genav.step(black_box(stretch), &inp));
+    })
+}
+
 fn main() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     let world =
@@ -113,63 +198,10 @@ fn main() {
     let (stretch, crossing) = frames(&world, &renderer);
 
     let mut t = Traversal::default();
-    let run =
-        |frame: &[u8], t: &mut Traversal| traverse(black_box(frame), &lut, &geo, 4, 40, 4, 40, t);
-    let (trav_p50, trav_p90) = time_us(50, 400, || run(&stretch, &mut t));
-    println!(
-        "rows traversed on the stretch: {} (r = {})",
-        t.rows.len(),
-        t.last_row
-    );
-    let naive =
-        |r: u8, g: u8, b: u8| classify_naive([r, g, b], &cfg.colour.path_hsv, &cfg.colour.base_hsv);
-    let (naive_p50, naive_p90) = time_us(30, 100, || {
-        traverse_with(black_box(&stretch), naive, &geo, 4, 40, 4, 40, &mut t)
-    });
-
-    run(&crossing, &mut t);
-    let f = features(&t, &geo);
-    let params = AnalysisParams {
-        line_a_m: f.line_a_m,
-        line_b: f.line_b,
-        path_width_m: 1.6,
-        template_ratio: cfg.crossing.centre_template_ratio,
-    };
-    let mut scratch = Scratch::default();
-    let cf = analyze_frame(&crossing, &lut, &geo, &grid, &params, &mut scratch);
-    println!(
-        "crossing frame: centre {:?}, {} regions",
-        cf.centre.map(|c| (c.x * 100.0).round() / 100.0),
-        cf.regions.len()
-    );
-    let (cross_p50, cross_p90) = time_us(30, 100, || {
-        run(&crossing, &mut t);
-        let f = features(&t, &geo);
-        let p = AnalysisParams {
-            line_a_m: f.line_a_m,
-            line_b: f.line_b,
-            ..params
-        };
-        black_box(analyze_frame(
-            black_box(&crossing),
-            &lut,
-            &geo,
-            &grid,
-            &p,
-            &mut scratch,
-        ));
-    });
-
-    let mut genav = Genav::new(cfg.clone(), camera);
-    let inp = StepInput {
-        now_ns: 1,
-        compass_deg: Some(90.0),
-        odom: Some(OdomPose::default()),
-    };
-    let (step_p50, step_p90) = time_us(30, 200, || {
-        black_box(genav.step(black_box(&stretch), &inp));
-    });
-
+    let ((trav_p50, trav_p90), (naive_p50, naive_p90)) =
+        traversing(&stretch, &lut, &geo, &cfg, &mut t);
+    let (cross_p50, cross_p90) = crossing_analysis(&crossing, &lut, &geo, &grid, &cfg, &mut t);
+    let (step_p50, step_p90) = genav_step(&cfg, camera, &stretch);
     let (full_lut, full_naive, touch) = whole_frame(&lut, &cfg, &stretch);
 
     print_table(
