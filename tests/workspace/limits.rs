@@ -2,7 +2,8 @@
 //! over 700 lines, none over 500 in `services/explorer` and
 //! `services/vision`, no function over 100 lines; tests are exempt. Each
 //! offender is named with its file and line. Offenders known when the
-//! limits came in are listed in [`KNOWN`]: that list may only shrink.
+//! limits came in were listed in [`KNOWN`]; the last ones are split, and the
+//! list stays empty.
 //!
 //! Tests are the files of a test target (a package's `tests/` directory or
 //! the directory of a `[[test]]` path in its manifest), unit-test module
@@ -23,13 +24,9 @@ const STRICT_FILE_LIMIT: usize = 500;
 const FN_LIMIT: usize = 100;
 
 /// Offenders known when the limits came in, each `file` or `file:fn NAME`:
-/// it must shrink (a listed item within the limits fails the test too, so
-/// that it is taken off), never grow.
-const KNOWN: &[&str] = &[
-    // The renderer's inner loops, left to split with a speed check.
-    "shared/render/src/frame.rs:fn span_with",
-    "shared/render/src/grid.rs:fn rasterise",
-];
+/// empty since the renderer's loops were split; it must never grow (a listed
+/// item within the limits fails the test too, so that it is taken off).
+const KNOWN: &[&str] = &[];
 
 /// The directories the packages live in.
 const ROOTS: [&str; 4] = ["shared", "services", "launch", "tests"];

@@ -3,9 +3,9 @@
 
 use vtm_world::Pose2;
 
-use crate::grid::{tile_index, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
+use crate::grid::{tile_index, Level, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
 use crate::noise::{hash2_fast, mix64};
-use crate::{Exposure, Renderer, HAZE_RGB, NOISE_LEN};
+use crate::{Exposure, Renderer, RowRay, HAZE_RGB, NOISE_LEN};
 
 /// Per-frame constants of one level: rotation scaled to cells, the robot's
 /// grid position, texture lattice scales, the base disc in cells.
@@ -154,89 +154,57 @@ impl Renderer {
             }
             return;
         };
-        let gain = fc.gain;
-        let [wb_r, wb_b] = fc.wb;
-        let gs = self.grain_seed;
-        // Grid position of the row's first pixel and step per column, in
-        // 32.32 fixed-point cells (exact stepping, no float conversions
-        // per pixel).
         let lv = &self.levels[ray.level];
-        let (tiles, tiles_x) = (&lv.tiles[..], lv.tiles_x);
-        let LevelFrame {
-            s,
-            c,
-            gx0,
-            gy0,
-            fine_shift,
-            mid_shift,
-            base_fx,
-            base_fy,
-            base_r2,
-            nx,
-            ny,
-        } = fc.params[ray.level];
-        let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
-        let haze = ray.haze;
-        let one = 4_294_967_296.0; // 2^32
-        let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
-        // Column 0's position stepped on to `u0` (wrapping, as stepping does).
-        let mut fx =
-            (((gx0 + c * x - s * y0) * one) as i64).wrapping_add(dfx.wrapping_mul(u0 as i64));
-        let mut fy =
-            (((gy0 + s * x + c * y0) * one) as i64).wrapping_add(dfy.wrapping_mul(u0 as i64));
+        let lf = &fc.params[ray.level];
+        let mut walk = RowWalk::start(lf, &ray, u0);
+        let ex = Exposing {
+            gain: fc.gain,
+            wb: fc.wb,
+            haze: ray.haze,
+        };
         let vig_row = &self.vignette[v * w + u0..(v + 1) * w];
         for (px, &vig) in out.chunks_exact_mut(3).zip(vig_row) {
             nidx = (nidx + 1) & mask;
-            let (ix, iy) = (fx >> 32, fy >> 32);
-            let cell = if (ix as u64) < nx && (iy as u64) < ny {
-                tiles[tile_index(tiles_x, ix as usize, iy as usize)]
-            } else {
-                FAR_PACKED
-            };
-            let t = path_weight(&cell, fx, fy);
-
-            // One fine (5 mm) and one mid (2 cm) lattice hash feed both
-            // textures: grass blades / tufts and gravel grains / pebbles.
-            let hf = hash2_fast((fx >> fine_shift) as i32, (fy >> fine_shift) as i32, gs);
-            let hm = hash2_fast(
-                (fx >> mid_shift) as i32,
-                (fy >> mid_shift) as i32,
-                gs ^ 0x5555,
-            );
-            let (bx, by) = (
-                fx.wrapping_sub(base_fx) >> 16,
-                fy.wrapping_sub(base_fy) >> 16,
-            );
-            fx = fx.wrapping_add(dfx);
-            fy = fy.wrapping_add(dfy);
-
-            let on_base = cell.flags & NEAR_BASE != 0
-                && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= base_r2;
-            let (mut r, mut g, mut b) = self.ground_rgb(&cell, t, hf, hm, on_base);
-
-            // Illumination, vignetting, exposure, sensor noise.
-            let l = (cell.light as i32 * vig as i32 * gain) >> 14;
-            let nz = self.noise[nidx];
-            let (lr, lb) = if WB {
-                ((l * wb_r) >> 7, (l * wb_b) >> 7)
-            } else {
-                (l, l)
-            };
-            r = (r * lr) >> 7;
-            g = (g * l) >> 7;
-            b = (b * lb) >> 7;
-            if haze > 0 {
-                r += ((HAZE_RGB[0] - r) * haze) >> 8;
-                g += ((HAZE_RGB[1] - g) * haze) >> 8;
-                b += ((HAZE_RGB[2] - b) * haze) >> 8;
-            }
-            r += nz[0] as i32;
-            g += nz[1] as i32;
-            b += nz[2] as i32;
-            px[0] = wrap(r.clamp(0, 255) as u8);
-            px[1] = wrap(g.clamp(0, 255) as u8);
-            px[2] = wrap(b.clamp(0, 255) as u8);
+            let (rgb, light) = self.ground_at(lv, lf, walk.fx, walk.fy);
+            walk.step();
+            let [r, g, b] = expose::<WB>(rgb, light, vig, &ex, self.noise[nidx]);
+            px[0] = wrap(r);
+            px[1] = wrap(g);
+            px[2] = wrap(b);
         }
+    }
+
+    /// The ground's colour before light and noise at the 32.32 cell position
+    /// `(fx, fy)` of level `lv`, and the cell's illumination.
+    #[inline(always)]
+    fn ground_at(&self, lv: &Level, lf: &LevelFrame, fx: i64, fy: i64) -> ((i32, i32, i32), u8) {
+        let (ix, iy) = (fx >> 32, fy >> 32);
+        let cell = if (ix as u64) < lf.nx && (iy as u64) < lf.ny {
+            lv.tiles[tile_index(lv.tiles_x, ix as usize, iy as usize)]
+        } else {
+            FAR_PACKED
+        };
+        let t = path_weight(&cell, fx, fy);
+        // One fine (5 mm) and one mid (2 cm) lattice hash feed both
+        // textures: grass blades / tufts and gravel grains / pebbles.
+        let gs = self.grain_seed;
+        let hf = hash2_fast(
+            (fx >> lf.fine_shift) as i32,
+            (fy >> lf.fine_shift) as i32,
+            gs,
+        );
+        let hm = hash2_fast(
+            (fx >> lf.mid_shift) as i32,
+            (fy >> lf.mid_shift) as i32,
+            gs ^ 0x5555,
+        );
+        let (bx, by) = (
+            fx.wrapping_sub(lf.base_fx) >> 16,
+            fy.wrapping_sub(lf.base_fy) >> 16,
+        );
+        let on_base = cell.flags & NEAR_BASE != 0
+            && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= lf.base_r2;
+        (self.ground_rgb(&cell, t, hf, hm, on_base), cell.light)
     }
 
     /// The per-frame constants of both levels for `pose`.
@@ -314,6 +282,80 @@ impl Renderer {
         }
         (r, g, b)
     }
+}
+
+/// Stepping along one image row: the pixel's position in 32.32 fixed-point
+/// cells and the step per column (exact, no float conversions per pixel).
+struct RowWalk {
+    fx: i64,
+    fy: i64,
+    dfx: i64,
+    dfy: i64,
+}
+
+impl RowWalk {
+    /// The walk of `ray`'s row from column `u0` (column 0's position stepped
+    /// on, wrapping as stepping does).
+    #[inline(always)]
+    fn start(lf: &LevelFrame, ray: &RowRay, u0: usize) -> RowWalk {
+        let (x, y0, dy) = (ray.x_m, ray.y0_m, ray.dy_m);
+        let (s, c) = (lf.s, lf.c);
+        let one = 4_294_967_296.0; // 2^32
+        let (dfx, dfy) = ((-s * dy * one) as i64, (c * dy * one) as i64);
+        let fx =
+            (((lf.gx0 + c * x - s * y0) * one) as i64).wrapping_add(dfx.wrapping_mul(u0 as i64));
+        let fy =
+            (((lf.gy0 + s * x + c * y0) * one) as i64).wrapping_add(dfy.wrapping_mul(u0 as i64));
+        RowWalk { fx, fy, dfx, dfy }
+    }
+
+    #[inline(always)]
+    fn step(&mut self) {
+        self.fx = self.fx.wrapping_add(self.dfx);
+        self.fy = self.fy.wrapping_add(self.dfy);
+    }
+}
+
+/// A row's exposure: gain, red and blue white balance (128 = 1.0), haze.
+struct Exposing {
+    gain: i32,
+    wb: [i32; 2],
+    haze: i32,
+}
+
+/// A ground colour `rgb` under illumination `light`, vignetting `vig`, the
+/// row's exposure (white balance when `WB`) and sensor noise `nz`.
+#[inline(always)]
+fn expose<const WB: bool>(
+    (mut r, mut g, mut b): (i32, i32, i32),
+    light: u8,
+    vig: u8,
+    ex: &Exposing,
+    nz: [i8; 4],
+) -> [u8; 3] {
+    let l = (light as i32 * vig as i32 * ex.gain) >> 14;
+    let (lr, lb) = if WB {
+        ((l * ex.wb[0]) >> 7, (l * ex.wb[1]) >> 7)
+    } else {
+        (l, l)
+    };
+    r = (r * lr) >> 7;
+    g = (g * l) >> 7;
+    b = (b * lb) >> 7;
+    let haze = ex.haze;
+    if haze > 0 {
+        r += ((HAZE_RGB[0] - r) * haze) >> 8;
+        g += ((HAZE_RGB[1] - g) * haze) >> 8;
+        b += ((HAZE_RGB[2] - b) * haze) >> 8;
+    }
+    r += nz[0] as i32;
+    g += nz[1] as i32;
+    b += nz[2] as i32;
+    [
+        r.clamp(0, 255) as u8,
+        g.clamp(0, 255) as u8,
+        b.clamp(0, 255) as u8,
+    ]
 }
 
 /// Path weight of a pixel in 1/256 (0 grass, 256 path): the edge blends over 2 cm (4 sd

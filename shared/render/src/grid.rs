@@ -146,10 +146,28 @@ impl Renderer {
         self.origin + Vector2::new(ix as f64 + 0.5, iy as f64 + 0.5) * self.cell_m
     }
 
+    /// Draws `world` into the row-major raster: path bodies with ragged
+    /// edges, the base marker's neighbourhood, patches, the light field and
+    /// shadows.
     pub(crate) fn rasterise(&mut self, world: &World) {
-        let seed = self.seed;
-        let s32 = move |k: u64| (mix64(seed ^ k) & 0xffff_ffff) as u32;
-        let (edge_a, edge_b, edge_c) = (s32(1), s32(2), s32(3));
+        self.rasterise_bodies(world);
+        self.mark_base_zone();
+        self.rasterise_patches();
+        let shadows = self.soft_shadows(world);
+        self.rasterise_light();
+        self.apply_soft_shadows(&shadows);
+        self.rasterise_hard_shadows();
+    }
+
+    /// 32 bits of the renderer's seed mixed with `k`.
+    fn seed32(&self, k: u64) -> u32 {
+        (mix64(self.seed ^ k) & 0xffff_ffff) as u32
+    }
+
+    /// Path bodies and crossing discs: signed distance to each segment's
+    /// edge, made ragged by three octaves of value noise.
+    fn rasterise_bodies(&mut self, world: &World) {
+        let (edge_a, edge_b, edge_c) = (self.seed32(1), self.seed32(2), self.seed32(3));
         let ragged = self.look.edge_scale;
         let edge_noise = |p: Vector2<f64>| {
             ragged
@@ -159,8 +177,6 @@ impl Renderer {
         };
         let reach = 127.0 / SD_PER_M + 0.15;
         let quant = |v: f64| (v * SD_PER_M).round().clamp(-127.0, 127.0) as i8;
-
-        // Path bodies: signed distance to each segment's edge.
         let mut shapes: Vec<(Vector2<f64>, Vector2<f64>, f64)> = Vec::new();
         for p in &world.paths {
             for w in p.points.windows(2) {
@@ -189,8 +205,11 @@ impl Renderer {
                 }
             }
         }
+    }
 
-        // Base marker neighbourhood.
+    /// Flags the cells near the base marker (rendering tests the exact disc
+    /// there).
+    fn mark_base_zone(&mut self) {
         let br = self.base_r2.sqrt() + 2.0 * self.cell_m;
         let (x0, y0) = self.cell_of(self.base_at - Vector2::repeat(br));
         let (x1, y1) = self.cell_of(self.base_at + Vector2::repeat(br));
@@ -201,10 +220,11 @@ impl Renderer {
                 }
             }
         }
+    }
 
-        self.rasterise_patches();
-
-        // Shadows: soft dark blobs, mostly near paths so that they are seen.
+    /// Soft shadows as `(centre, radius, depth)`: dark blobs, mostly near
+    /// paths so that they are seen, one per 9 m of path (3 to 400).
+    fn soft_shadows(&self, world: &World) -> Vec<(Vector2<f64>, f64, f64)> {
         let mut rng = SplitMix(mix64(self.seed ^ 0x5348_4144));
         let total_len: f64 = world.paths.iter().map(|p| p.length_m).sum();
         let n_shadows = ((total_len / 9.0).round() as usize).clamp(3, 400);
@@ -219,7 +239,14 @@ impl Renderer {
             let depth = rng.range(0.3, 0.5) * self.look.contrast;
             shadows.push((centre, radius, depth));
         }
-        let (light_a, light_b, var_a, var_b) = (s32(4), s32(5), s32(6), s32(7));
+        shadows
+    }
+
+    /// Every cell's illumination (a low-frequency field) and medium-scale
+    /// colour variation.
+    fn rasterise_light(&mut self) {
+        let (light_a, light_b) = (self.seed32(4), self.seed32(5));
+        let (var_a, var_b) = (self.seed32(6), self.seed32(7));
         let (nx, ny) = (self.nx, self.ny);
         let (k, ts) = (self.look.contrast, self.look.texture_scale);
         for iy in 0..ny {
@@ -235,7 +262,14 @@ impl Renderer {
                 cell.var = (128.0 + 100.0 * var).round().clamp(0.0, 255.0) as u8;
             }
         }
-        for (c, r, depth) in shadows {
+    }
+
+    /// Darkens the cells under each of `shadows`: a soft edge over the
+    /// outer 45% of the radius, slightly ragged like foliage.
+    fn apply_soft_shadows(&mut self, shadows: &[(Vector2<f64>, f64, f64)]) {
+        let light_b = self.seed32(5);
+        let nx = self.nx;
+        for &(c, r, depth) in shadows {
             let (x0, y0) = self.cell_of(c - Vector2::repeat(r));
             let (x1, y1) = self.cell_of(c + Vector2::repeat(r));
             for iy in y0..=y1 {
@@ -245,8 +279,6 @@ impl Renderer {
                     if d2 >= r * r {
                         continue;
                     }
-                    // Soft edge over the outer 45% of the radius, slightly
-                    // ragged like foliage.
                     let d = d2.sqrt() + 0.12 * r * value_noise(p.x, p.y, 0.3, light_b ^ 9);
                     let f = 1.0 - depth * (1.0 - smoothstep(0.55 * r, r, d));
                     let cell = &mut self.grid[iy * nx + ix];
@@ -254,7 +286,6 @@ impl Renderer {
                 }
             }
         }
-        self.rasterise_hard_shadows();
     }
 
     /// Grid cell containing `p`, clamped to the grid.
