@@ -164,7 +164,7 @@ mod contract;
 mod load;
 mod via;
 
-pub use appearance::Appearance;
+pub use appearance::{Appearance, Look};
 pub use contract::CrossingKind;
 pub use via::{via_turn_deg, SharpVia};
 

@@ -1,26 +1,30 @@
 //! The reproduction harness behind `vtm-experiment` (`launch/vtm
-//! experiment`): which worlds, strategies, seeds and vision errors to run,
-//! one result per run, and what is made of the results — the table laid out
-//! like the paper's Table 1 with the paper's row beside ours, and the plots
+//! experiment`): which worlds, strategies, seeds, vision errors and camera
+//! looks to run, one result per run, and what is made of the results — the
+//! table laid out like the paper's Table 1 with the paper's row beside ours,
+//! and the plots
 //! (traversals per path, failures and exploration time against map size).
 //! Everything here is plain data and text; the binary runs the stepped
-//! pipeline ([`crate::stepped`]) in parallel and writes the files.
+//! pipeline ([`crate::stepped`]) in parallel and writes the files. The
+//! Markdown is in its module `markdown`, the plots in `plot`.
 
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context, Result};
-use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use vtm_world::World;
 use vtm_worldgen::{generate_with, parse_kinds_spec};
 
-use crate::bounds::bounds_markdown;
-use crate::calibration::{calibration_markdown, Calibration};
+use crate::calibration::Calibration;
 use crate::graphsim::VisionErrors;
 use crate::inject::InjectedCounts;
 use crate::protocol::SetKind;
+
+mod markdown;
+mod plot;
+pub use markdown::{results_markdown, table_markdown};
+pub use plot::{plot_svg, Plot};
 
 /// One row of the paper's Table 1 (Košnar et al., simulation results:
 /// 10 runs per map in MobileSim, the published method).
@@ -185,6 +189,12 @@ pub struct RunResult {
     pub strategy: String,
     pub seed: u64,
     pub errors: VisionErrors,
+    /// The camera look the run was rendered under
+    /// ([`vtm_world::world::Look`]): `none` (the world's own look; not
+    /// written, so results without looks read as `none`), `random:SEED`,
+    /// or the stem of an appearance file.
+    #[serde(default = "own_look", skip_serializing_if = "is_own_look")]
+    pub appearance: String,
     /// The explorer ended the exploration and did not give it up.
     pub complete: bool,
     /// Why the explorer gave up, when it did (then `complete` is false).
@@ -217,6 +227,29 @@ pub struct RunResult {
     /// Crossings the oracle traverses on this world ([`crate::oracle`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub oracle_traversals: Option<u64>,
+}
+
+/// The name of the look `none` (the world's own).
+pub const OWN_LOOK: &str = "none";
+
+fn own_look() -> String {
+    OWN_LOOK.into()
+}
+
+pub(crate) fn is_own_look(s: &str) -> bool {
+    s == OWN_LOOK
+}
+
+/// Orders look names as a list names them: `none`, then `random:SEED` by
+/// seed, then files by name.
+pub fn look_key(name: &str) -> (u8, u64, &str) {
+    if name == OWN_LOOK {
+        return (0, 0, "");
+    }
+    match name.strip_prefix("random:").map(str::parse::<u64>) {
+        Some(Ok(seed)) => (1, seed, ""),
+        _ => (2, 0, name),
+    }
 }
 
 impl RunResult {
@@ -283,6 +316,8 @@ pub struct Row {
     /// Mean number of paths over the group's worlds.
     pub paths: f64,
     pub strategy: String,
+    /// The camera look ([`RunResult::appearance`]).
+    pub appearance: String,
     pub runs: usize,
     pub worlds: usize,
     pub traversed: f64,
@@ -295,20 +330,21 @@ pub struct Row {
     pub time_s: f64,
 }
 
-/// Groups the runs by world group and strategy, in the order first seen.
+/// Groups the runs by world group, strategy and look, in map size order.
 pub fn summarise(runs: &[RunResult]) -> Vec<Row> {
-    let mut order: Vec<(String, String)> = Vec::new();
-    let mut groups: BTreeMap<(String, String), Vec<&RunResult>> = BTreeMap::new();
+    type Key = (String, String, String);
+    let mut order: Vec<Key> = Vec::new();
+    let mut groups: BTreeMap<Key, Vec<&RunResult>> = BTreeMap::new();
     for r in runs {
-        let key = (r.group.clone(), r.strategy.clone());
+        let key = (r.group.clone(), r.strategy.clone(), r.appearance.clone());
         if !groups.contains_key(&key) {
             order.push(key.clone());
         }
         groups.entry(key).or_default().push(r);
     }
-    order.sort_by_key(|(g, s)| {
-        let n = groups[&(g.clone(), s.clone())][0].crossings;
-        (n, g.clone(), s.clone())
+    order.sort_by(|a, b| {
+        let n = |k: &Key| groups[k][0].crossings;
+        (n(a), &a.0, &a.1, look_key(&a.2)).cmp(&(n(b), &b.0, &b.1, look_key(&b.2)))
     });
     order
         .into_iter()
@@ -324,6 +360,7 @@ pub fn summarise(runs: &[RunResult]) -> Vec<Row> {
                 crossings: rs[0].crossings,
                 paths: mean(&|r| r.paths as f64),
                 strategy: key.1,
+                appearance: key.2,
                 runs: rs.len(),
                 worlds: worlds.len(),
                 traversed: mean(&|r| r.crossings_traversed as f64),
@@ -335,272 +372,6 @@ pub fn summarise(runs: &[RunResult]) -> Vec<Row> {
             }
         })
         .collect()
-}
-
-fn paper_row(group: &str) -> Option<&'static PaperRow> {
-    PAPER_TABLE_1.iter().find(|p| p.world == group)
-}
-
-/// The table in Markdown, laid out like the paper's Table 1 (map size,
-/// crossings traversed, failures, exploration time), one row per world
-/// group and strategy, with the paper's published row beside the shipped
-/// worlds it names.
-pub fn table_markdown(rows: &[Row]) -> String {
-    let mut s = String::new();
-    s.push_str(
-        "| map (crossings) | paths m | strategy | runs | crossings traversed | per path | failures (wrong maps) | wrong and asserted | exploration time (s) | paper: traversed, failures, time (s) |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for r in rows {
-        let paper = paper_row(&r.group).map_or("".to_string(), |p| {
-            format!("{}, {}, {}", p.traversed, p.failures, p.time_s)
-        });
-        let worlds = if r.worlds > 1 {
-            format!(" ({} worlds)", r.worlds)
-        } else {
-            String::new()
-        };
-        let _ = writeln!(
-            s,
-            "| {} ({}){worlds} | {:.1} | {} | {} | {:.1} | {:.2} | {} ({}) | {} | {:.0} | {paper} |",
-            r.group,
-            r.crossings,
-            r.paths,
-            r.strategy,
-            r.runs,
-            r.traversed,
-            r.traversed_per_path,
-            r.failures,
-            r.wrong,
-            r.asserted,
-            r.time_s
-        );
-    }
-    s
-}
-
-/// `results.md`: provenance, the table, the failed runs and the plots.
-pub fn results_markdown(res: &Results) -> String {
-    let p = &res.provenance;
-    let rows = summarise(&res.runs);
-    let mut s = String::new();
-    let _ = writeln!(s, "# Exploration with real vision: results\n");
-    if let Some(set) = &res.set {
-        let _ = writeln!(
-            s,
-            "Run set `{}` ({} set, fixed at `{}`, registered in `docs/evaluation/sets.toml`), code at commit `{}`.\n",
-            set.name,
-            set.kind.name(),
-            set.fixed_at,
-            set.code_commit
-        );
-    } else {
-        let _ = writeln!(
-            s,
-            "No registered run set: tuning figures (`docs/evaluation.md`).\n"
-        );
-    }
-    let _ = writeln!(
-        s,
-        "Commit `{}`, started {}, {} runs on {} threads in {:.0} s wall time.\n\n```sh\n{}\n```\n",
-        p.commit,
-        p.started,
-        res.runs.len(),
-        p.jobs,
-        p.wall_time_s,
-        p.command
-    );
-    s.push_str(&table_markdown(&rows));
-    let e: Vec<&VisionErrors> = {
-        let mut v: Vec<&VisionErrors> = res.runs.iter().map(|r| &r.errors).collect();
-        v.dedup();
-        v
-    };
-    if let [e] = e[..] {
-        if *e != VisionErrors::NONE {
-            let _ = writeln!(
-                s,
-                "\nInjected on top of real vision: azimuth noise {} deg, {}% missed crossings, {}% spurious crossings per path, {}% wrong exit counts.",
-                e.azimuth_sigma_deg,
-                e.miss_p * 100.0,
-                e.spurious_p * 100.0,
-                e.wrong_count_p * 100.0
-            );
-        }
-    }
-    s.push_str(
-        "\nCrossings traversed: crossing reports answered, mean over the runs; per path: as a multiple of m. \
-         A failure is a run that ended without a complete map, or with a map the scorer finds wrong for the world \
-         (in brackets); wrong and asserted: complete, wrong, and no vertex marked with a doubt (the explorer \
-         did not say so). Exploration time is simulated seconds. The paper's row: Košnar et al., Table 1 \
-         (10 runs per map, MobileSim, its published method).\n",
-    );
-    let calibration = res
-        .calibration
-        .clone()
-        .unwrap_or_else(|| crate::calibration::calibrate(&res.runs));
-    s.push_str(&calibration_markdown(&calibration));
-    s.push_str(&bounds_markdown(&res.runs));
-    let failed: Vec<&RunResult> = res.runs.iter().filter(|r| r.failed()).collect();
-    if !failed.is_empty() {
-        s.push_str("\n## Failed runs\n\n");
-        for r in failed {
-            let _ = writeln!(
-                s,
-                "- {} {} seed {}: {}{}, {} traversals, {:.0} s; {} (map `{}`)",
-                r.world,
-                r.strategy,
-                r.seed,
-                if r.complete { "complete" } else { "incomplete" },
-                if r.doubted_vertices > 0 {
-                    format!(", {} vertices doubted", r.doubted_vertices)
-                } else {
-                    String::new()
-                },
-                r.crossings_traversed,
-                r.exploration_time_s,
-                r.reasons.join("; "),
-                r.map_file
-            );
-        }
-    }
-    s.push_str(
-        "\n## Plots\n\n![traversals per path](traversals.svg)\n![failures](failures.svg)\n![exploration time](time.svg)\n",
-    );
-    s
-}
-
-/// Which plot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Plot {
-    /// Crossings traversed per path against map size.
-    TraversalsPerPath,
-    /// Failed runs (%) against map size.
-    Failures,
-    /// Exploration time against map size.
-    Time,
-}
-
-impl Plot {
-    pub const ALL: [Plot; 3] = [Plot::TraversalsPerPath, Plot::Failures, Plot::Time];
-
-    /// The file name in the results directory.
-    pub fn file(self) -> &'static str {
-        match self {
-            Plot::TraversalsPerPath => "traversals.svg",
-            Plot::Failures => "failures.svg",
-            Plot::Time => "time.svg",
-        }
-    }
-
-    fn caption(self) -> &'static str {
-        match self {
-            Plot::TraversalsPerPath => "crossings traversed per path",
-            Plot::Failures => "failed runs (%)",
-            Plot::Time => "exploration time (s, simulated)",
-        }
-    }
-
-    fn value(self, r: &Row) -> f64 {
-        match self {
-            Plot::TraversalsPerPath => r.traversed_per_path,
-            Plot::Failures => 100.0 * r.failures as f64 / r.runs as f64,
-            Plot::Time => r.time_s,
-        }
-    }
-
-    fn paper_value(self, p: &PaperRow, paths: f64) -> f64 {
-        match self {
-            Plot::TraversalsPerPath => p.traversed / paths,
-            Plot::Failures => 10.0 * p.failures as f64,
-            Plot::Time => p.time_s,
-        }
-    }
-}
-
-/// Points of one series: map size (crossings) → mean of the rows there.
-fn series(rows: &[Row], strategy: &str, plot: Plot) -> Vec<(f64, f64)> {
-    let mut by_n: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
-    for r in rows.iter().filter(|r| r.strategy == strategy) {
-        let e = by_n.entry(r.crossings).or_default();
-        e.0 += plot.value(r) * r.runs as f64;
-        e.1 += r.runs as f64;
-    }
-    by_n.into_iter()
-        .map(|(n, (v, w))| (n as f64, v / w))
-        .collect()
-}
-
-/// One plot as SVG text: a line per strategy, and the paper's Table 1
-/// where its maps were run.
-pub fn plot_svg(rows: &[Row], plot: Plot) -> Result<String> {
-    let mut strategies: Vec<&str> = rows.iter().map(|r| r.strategy.as_str()).collect();
-    strategies.sort_unstable();
-    strategies.dedup();
-    let mut all: Vec<(String, Vec<(f64, f64)>)> = strategies
-        .iter()
-        .map(|s| (format!("vtm, {s} strategy"), series(rows, s, plot)))
-        .collect();
-    let paper: Vec<(f64, f64)> = PAPER_TABLE_1
-        .iter()
-        .filter_map(|p| {
-            let r = rows.iter().find(|r| r.group == p.world)?;
-            Some((p.crossings as f64, plot.paper_value(p, r.paths)))
-        })
-        .collect();
-    if !paper.is_empty() {
-        all.push(("paper's Table 1".to_string(), paper));
-    }
-    let x_max = all
-        .iter()
-        .flat_map(|(_, v)| v.iter().map(|p| p.0))
-        .fold(1.0, f64::max);
-    let y_max = all
-        .iter()
-        .flat_map(|(_, v)| v.iter().map(|p| p.1))
-        .fold(1.0, f64::max);
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (720, 440)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_err)?;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(plot.caption(), ("sans-serif", 20))
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..x_max * 1.08, 0.0..y_max * 1.12)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("map size (crossings)")
-            .y_desc(plot.caption())
-            .draw()
-            .map_err(plot_err)?;
-        for (i, (name, pts)) in all.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                .map_err(plot_err)?
-                .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 4, color.filled())))
-                .map_err(plot_err)?;
-        }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_err)?;
-        root.present().map_err(plot_err)?;
-    }
-    Ok(svg)
-}
-
-fn plot_err<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow!("drawing a plot: {e}")
 }
 
 #[cfg(test)]

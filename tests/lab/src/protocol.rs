@@ -20,6 +20,9 @@ use thiserror::Error;
 pub mod scan;
 pub use scan::{scan, Pin};
 
+use vtm_world::world::Look;
+use vtm_world::WorldError;
+
 use crate::experiment::parse_range;
 
 /// The registry's format name.
@@ -95,6 +98,11 @@ pub struct RunSet {
     pub wrong_count: Option<f64>,
     /// `--max-sim-s`.
     pub max_sim_s: f64,
+    /// `--appearance` entries: camera looks every run is repeated under
+    /// (`none`, `random:SEED`, `random:A-B`, appearance files); absent or
+    /// empty: `none` alone, the worlds' own looks.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub appearance: Vec<String>,
     /// The commit the set was written down at (its runs are at or after it).
     pub fixed_at: String,
     pub status: SetStatus,
@@ -128,6 +136,15 @@ impl RunSet {
     /// The run seeds, first and last.
     pub fn run_seeds(&self) -> Option<(u64, u64)> {
         parse_range(&self.seeds)
+    }
+
+    /// Its camera looks (`none` alone when it names none); the files are
+    /// read only when the worlds are drawn under them.
+    pub fn looks(&self) -> Result<Vec<Look>, WorldError> {
+        if self.appearance.is_empty() {
+            return Ok(vec![Look::Own]);
+        }
+        Look::parse_entries(self.appearance.iter().map(String::as_str))
     }
 
     /// The world seeds of its generated worlds, as ranges.
@@ -292,6 +309,9 @@ fn set_problems(s: &RunSet, out: &mut Vec<String>) {
             "set {n:?}: seeds {:?} is neither a count (3) nor a range (1-3)",
             s.seeds
         ));
+    }
+    if let Err(e) = s.looks() {
+        out.push(format!("set {n:?}: appearance: {e}"));
     }
     if s.max_sim_s.is_nan() || s.max_sim_s <= 0.0 {
         out.push(format!(

@@ -2,11 +2,12 @@
 //! `camera.png` (a rendered camera frame) for people to look at. The map
 //! shows the camera pose as a yellow arrow and the ground it sees (up to 8 m
 //! ahead) as a dotted yellow outline. The frame shows the world's
-//! `[appearance]`, or the look `--appearance` names instead.
+//! `[appearance]`, or the look `--appearance` names instead (`none`: the
+//! world's own; `random:SEED`; a TOML file with an `[appearance]` table).
 //!
 //! ```text
 //! vtm-picture --world worlds/middle.toml --out out/ [--pose EAST,NORTH,AZIMUTH_DEG]
-//!             [--appearance none|random:SEED]
+//!             [--appearance none|random:SEED|FILE.toml]
 //! ```
 
 use anyhow::{bail, Context, Result};
@@ -15,7 +16,7 @@ use image::RgbImage;
 use std::path::PathBuf;
 use vtm_render::map::MapCanvas;
 use vtm_render::Renderer;
-use vtm_world::world::Appearance;
+use vtm_world::world::{Appearance, Look};
 use vtm_world::{azimuth_to_yaw, CameraModel, Pose2, World};
 
 #[derive(Debug, Parser)]
@@ -41,8 +42,9 @@ struct Args {
     /// Frame sequence number (sensor noise).
     #[arg(long, default_value_t = 0)]
     frame: u64,
-    /// Draw the frame under this look instead of the world's `[appearance]`:
-    /// `none` (the built-in look) or `random:SEED`.
+    /// Draw the frame under this look instead of the world's own: `none`
+    /// (the world's own), `random:SEED` or a TOML file with an
+    /// `[appearance]` table (`vtm_world::world::Look`).
     #[arg(long)]
     appearance: Option<String>,
     /// Map scale in pixels per metre.
@@ -71,13 +73,8 @@ fn appearance_of(arg: Option<&str>, world: &World) -> Result<Option<Appearance>>
     let Some(a) = arg else {
         return Ok(world.appearance.clone());
     };
-    if a == "none" {
-        return Ok(None);
-    }
-    match a.strip_prefix("random:").map(str::parse::<u64>) {
-        Some(Ok(seed)) => Ok(Some(Appearance::random(seed, world))),
-        _ => bail!("--appearance {a:?}: expected none or random:SEED, e.g. --appearance random:7"),
-    }
+    let look = Look::parse(a).map_err(anyhow::Error::new)?;
+    look.appearance_for(world).map_err(anyhow::Error::new)
 }
 
 /// One line on the look drawn.

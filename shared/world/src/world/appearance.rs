@@ -77,17 +77,22 @@
 //! key from a seeded distribution of plausible outdoor looks: see
 //! [`Appearance::random`]. Like every top-level key it goes before the
 //! file's first table (next to `name`).
+//!
+//! The tools draw any world under another look by naming it: [`Look`]
+//! (`none`, `random:SEED`, or a file holding an `[appearance]` table).
 
 use nalgebra::Vector2;
 
 use super::World;
 use random::draw_random;
 
+mod look;
 mod parse;
 mod random;
 #[cfg(test)]
 mod tests;
 
+pub use look::{Look, MAX_RANDOM_LOOKS};
 pub(super) use parse::parse;
 
 /// Smallest distance from a shadow caster's footprint to a path's edge.

@@ -11,6 +11,7 @@ pub(crate) fn result(group: &str, n: usize, strategy: &str, seed: u64, ok: bool)
         strategy: strategy.into(),
         seed,
         errors: VisionErrors::NONE,
+        appearance: OWN_LOOK.into(),
         complete: true,
         given_up: None,
         map_correct: ok,
@@ -77,6 +78,63 @@ fn rows_group_by_world_and_strategy_in_map_size_order() {
 }
 
 #[test]
+fn several_looks_get_rows_and_a_column_of_their_own() {
+    let mut runs = vec![
+        result("minimal", 4, "default", 1, true),
+        result("minimal", 4, "default", 1, false),
+        result("minimal", 4, "default", 2, true),
+    ];
+    runs[0].appearance = "random:10".into();
+    runs[1].appearance = "random:2".into();
+    let rows = summarise(&runs);
+    let looks: Vec<&str> = rows.iter().map(|r| r.appearance.as_str()).collect();
+    assert_eq!(looks, ["none", "random:2", "random:10"]);
+    let md = table_markdown(&rows);
+    assert!(md.contains("| strategy | look | runs |"), "{md}");
+    assert!(md.contains("| default | random:2 | 1 |"), "{md}");
+    let res = Results {
+        format: RESULTS_FORMAT.into(),
+        provenance: Provenance {
+            commit: "abc".into(),
+            started: "now".into(),
+            command: "vtm-experiment".into(),
+            jobs: 1,
+            wall_time_s: 1.0,
+        },
+        set: None,
+        runs,
+        calibration: None,
+    };
+    let text = results_markdown(&res);
+    assert!(
+        text.contains(
+            "Camera looks (`--appearance`; `none` is the world's own): none, random:2, random:10."
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("minimal default seed 1 under look random:2: complete"),
+        "{text}"
+    );
+    // One look, the world's own: the table and results.md as before looks.
+    let own = summarise(&res.runs[2..]);
+    assert!(!table_markdown(&own).contains("look"));
+}
+
+#[test]
+fn a_run_of_the_worlds_own_look_is_written_as_before_looks_and_read_back() {
+    let r = result("minimal", 4, "default", 1, true);
+    let json = serde_json::to_string(&r).unwrap();
+    assert!(!json.contains("appearance"), "{json}");
+    assert_eq!(serde_json::from_str::<RunResult>(&json).unwrap(), r);
+    let mut other = r.clone();
+    other.appearance = "random:3".into();
+    let json = serde_json::to_string(&other).unwrap();
+    assert!(json.contains(r#""appearance":"random:3""#), "{json}");
+    assert_eq!(serde_json::from_str::<RunResult>(&json).unwrap(), other);
+}
+
+#[test]
 fn plots_are_svg_with_every_series() {
     let runs = vec![
         result("minimal", 4, "default", 1, true),
@@ -107,4 +165,25 @@ fn world_arguments_expand_to_shipped_and_generated_worlds() {
     assert!(expand_world("gen:grid:10", &root).is_err());
     assert_eq!(parse_range("4-6"), Some((4, 6)));
     assert_eq!(parse_range("0"), None);
+}
+
+#[test]
+fn the_committed_results_read_with_every_run_under_the_worlds_own_look() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/experiments");
+    let mut read = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let file = entry.unwrap().path().join("results.json");
+        let Ok(text) = std::fs::read_to_string(&file) else {
+            continue;
+        };
+        let res: Results =
+            serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        assert!(
+            res.runs.iter().all(|r| r.appearance == OWN_LOOK),
+            "{}",
+            file.display()
+        );
+        read += 1;
+    }
+    assert!(read >= 5, "only {read} results files in {}", dir.display());
 }

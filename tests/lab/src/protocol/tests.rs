@@ -96,6 +96,36 @@ fn broken_rules_are_each_named() {
     assert!(err.starts_with("sets.toml: "), "{err}");
 }
 
+#[test]
+fn a_set_may_name_camera_looks_and_without_them_runs_the_worlds_own() {
+    let r = registry();
+    assert_eq!(r.get("tune", "x").unwrap().looks().unwrap(), [Look::Own]);
+    let text = REGISTRY.replace(
+        "note = \"not run\"",
+        "appearance = [\"none\", \"random:4-5\", \"looks/sunny.toml\"]",
+    );
+    let r = Registry::parse(&text, "sets.toml").unwrap();
+    assert_eq!(r.problems(), Vec::<String>::new());
+    let looks = r.get("eval", "x").unwrap().looks().unwrap();
+    assert_eq!(
+        looks,
+        [
+            Look::Own,
+            Look::Random(4),
+            Look::Random(5),
+            Look::File("looks/sunny.toml".into())
+        ]
+    );
+    let bad = text.replace("random:4-5", "random:5-4");
+    let problems = Registry::parse(&bad, "sets.toml").unwrap().problems();
+    assert!(
+        problems.len() == 1
+            && problems[0].contains("set \"eval\": appearance")
+            && problems[0].contains("random:5-4"),
+        "{problems:?}"
+    );
+}
+
 fn checkout() -> Checkout {
     Checkout {
         head: Some("abc1234".into()),

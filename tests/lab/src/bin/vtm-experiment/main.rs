@@ -4,7 +4,8 @@
 //! Runs the stepped pipeline (simulated P3AT, rendered camera, GeNav,
 //! explorer; `vtm_lab::stepped`) for every world, strategy and seed, in
 //! parallel over the machine's cores, optionally with vision errors injected
-//! on top of the real vision (`vtm_lab::inject`). Writes `DIR/results.json`
+//! on top of the real vision (`vtm_lab::inject`) and under several camera
+//! looks (`--appearance`, `vtm_world::world::Look`). Writes `DIR/results.json`
 //! (every run), `DIR/results.md` (the table laid out like the paper's, the
 //! paper's row beside ours), `DIR/maps/*.json` and the plots
 //! `DIR/{traversals,failures,time}.svg`. `results.md` also holds the
@@ -35,11 +36,12 @@ use vtm_explorer::{ExplorerConfig, StrategyKind};
 use vtm_lab::bounds;
 use vtm_lab::calibration::calibrate;
 use vtm_lab::experiment::{
-    expand_world, plot_svg, results_markdown, summarise, table_markdown, Plot, Provenance, Results,
-    RunResult, RESULTS_FORMAT,
+    expand_world, look_key, plot_svg, results_markdown, summarise, table_markdown, Plot,
+    Provenance, Results, RunResult, OWN_LOOK, RESULTS_FORMAT,
 };
 use vtm_lab::graphsim::VisionErrors;
 use vtm_lab::protocol::REGISTRY_FILE;
+use vtm_world::world::Look;
 use vtm_world::CameraModel;
 
 #[derive(Debug, Parser)]
@@ -86,6 +88,14 @@ struct Args {
     /// Probability that a report drops or adds an exit (overrides --errors).
     #[arg(long)]
     wrong_count: Option<f64>,
+    /// Camera looks, a comma list: every run is repeated under each.
+    /// `none` (the world's own look: its `[appearance]` if any, else the
+    /// built-in one), `random:SEED` or `random:A-B` (the seeded random
+    /// looks of seeds A to B), or TOML files with an `[appearance]` table
+    /// (a world file's will do), named by their file stem in the results
+    /// [default: none].
+    #[arg(long, value_name = "LIST")]
+    appearance: Option<String>,
     /// Parallel runs (default: the machine's cores).
     #[arg(long, short)]
     jobs: Option<usize>,
@@ -100,7 +110,7 @@ struct Args {
     #[arg(long)]
     max_sim_s: Option<f64>,
     /// Run the registered set NAME exactly as registered (no worlds,
-    /// seeds, strategies, errors or time limit on the command line): an
+    /// seeds, strategies, errors, looks or time limit on the command line): an
     /// evaluation set only while its status is `fixed`, from a clean
     /// checkout at or after the commit it was fixed at; the registry then
     /// records the run. See docs/evaluation.md.
@@ -121,8 +131,8 @@ struct Args {
     trace: bool,
     /// Run nothing: join the results of these directories (their
     /// `results.json`, maps and traces) into `--out`; a run (world,
-    /// strategy, seed, errors) of a later directory replaces the same run
-    /// of an earlier one. Repeat for each directory.
+    /// strategy, seed, errors, look) of a later directory replaces the
+    /// same run of an earlier one. Repeat for each directory.
     #[arg(long, value_name = "DIR")]
     merge: Vec<PathBuf>,
 }
@@ -168,6 +178,8 @@ struct Plan {
     seeds: u64,
     strategies: Vec<String>,
     errors: VisionErrors,
+    /// The camera looks, each run repeated under every one.
+    looks: Vec<Look>,
     max_sim_s: f64,
     out: PathBuf,
     set: Option<set::SetRun>,
@@ -195,6 +207,7 @@ impl Plan {
                 a.azimuth_sigma,
                 a.wrong_count,
             )?,
+            looks: Look::parse_list(a.appearance.as_deref().unwrap_or(OWN_LOOK))?,
             max_sim_s: a.max_sim_s.unwrap_or(7200.0),
             out: a.out.clone().unwrap_or_else(|| "out/experiment".into()),
             set: None,
@@ -310,7 +323,7 @@ fn main() -> Result<()> {
         .iter()
         .map(|s| strategy_of(s))
         .collect::<Result<_>>()?;
-    let jobs = run::jobs_of(&worlds, &strategies, &plan);
+    let jobs = run::jobs_of(&worlds, &strategies, &plan)?;
     for dir in std::iter::once("maps").chain(args.trace.then_some("traces")) {
         let d = plan.out.join(dir);
         std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
@@ -321,11 +334,9 @@ fn main() -> Result<()> {
     let command = command_line();
     let provenance_start = (commit(), now_utc());
     eprintln!(
-        "vtm-experiment: {} runs ({} worlds x {} strategies x {} seeds) on {threads} threads, results in {}{}",
+        "vtm-experiment: {} runs ({}) on {threads} threads, results in {}{}",
         jobs.len(),
-        worlds.len(),
-        strategies.len(),
-        plan.seeds,
+        shape(&plan, worlds.len(), strategies.len()),
         plan.out.display(),
         plan.set.as_ref().map_or(String::new(), |s| format!(
             " (set {}, {})",
@@ -356,16 +367,27 @@ fn main() -> Result<()> {
     Ok(())
 }
 
-/// Runs in the order of the results files: by size, world, strategy, seed.
+/// What multiplies to the number of runs, e.g. `4 worlds x 2 strategies x
+/// 10 seeds`, and `x N looks` when there are several.
+fn shape(plan: &Plan, worlds: usize, strategies: usize) -> String {
+    let looks = match plan.looks.len() {
+        1 => String::new(),
+        n => format!(" x {n} looks"),
+    };
+    format!(
+        "{worlds} worlds x {strategies} strategies x {} seeds{looks}",
+        plan.seeds
+    )
+}
+
+/// Runs in the order of the results files: by size, world, strategy,
+/// seed and look.
 fn sort_runs(runs: &mut [RunResult]) {
-    runs.sort_by(|a, b| {
-        (a.crossings, &a.world, &a.strategy, a.seed).cmp(&(
-            b.crossings,
-            &b.world,
-            &b.strategy,
-            b.seed,
-        ))
-    });
+    fn key(r: &RunResult) -> (usize, &str, &str, u64, (u8, u64, &str)) {
+        let look = look_key(&r.appearance);
+        (r.crossings, &r.world, &r.strategy, r.seed, look)
+    }
+    runs.sort_by(|a, b| key(a).cmp(&key(b)));
 }
 
 /// `results.json` (with the calibration, and the yardsticks of runs that
@@ -394,47 +416,4 @@ fn write_outputs(out: &Path, results: &mut Results) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use vtm_explorer::{ExitOrder, MetricConfig};
-
-    fn file(name: &str, text: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("vtm-experiment-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-
-    #[test]
-    fn a_strategy_takes_its_tunables_from_a_file_and_is_named_after_it() {
-        let (name, cfg) = strategy_of("default").unwrap();
-        assert_eq!(name, "default");
-        assert_eq!(cfg, ExplorerConfig::Default(MetricConfig::default()));
-        let p = file("turn.toml", "exit_order = \"sharpest_turn\"\n");
-        let (name, cfg) = strategy_of(&format!("default:{}", p.display())).unwrap();
-        assert_eq!(name, "default:turn");
-        let ExplorerConfig::Default(m) = cfg else {
-            panic!("{cfg:?}")
-        };
-        assert_eq!(m.exit_order, ExitOrder::SharpestTurn);
-        // The other tunables keep their defaults.
-        assert_eq!(m.verify_long_legs, MetricConfig::default().verify_long_legs);
-    }
-
-    #[test]
-    fn a_bad_strategy_file_says_which_and_why() {
-        let p = file("bad.toml", "exit_ordre = \"sharpest_turn\"\n");
-        let e = format!(
-            "{:#}",
-            strategy_of(&format!("default:{}", p.display())).unwrap_err()
-        );
-        assert!(e.contains("bad.toml") && e.contains("exit_ordre"), "{e}");
-        let e = format!(
-            "{:#}",
-            strategy_of("default:/no/such/file.toml").unwrap_err()
-        );
-        assert!(e.contains("/no/such/file.toml"), "{e}");
-        assert!(strategy_of("greedy").is_err());
-    }
-}
+mod tests;

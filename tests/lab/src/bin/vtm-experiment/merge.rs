@@ -70,8 +70,8 @@ pub(crate) fn merge(args: &Args, out_dir: &Path) -> Result<Results> {
                 }
             }
             runs.retain(|o| {
-                (&o.world, &o.strategy, o.seed, o.errors)
-                    != (&r.world, &r.strategy, r.seed, r.errors)
+                (&o.world, &o.strategy, o.seed, o.errors, &o.appearance)
+                    != (&r.world, &r.strategy, r.seed, r.errors, &r.appearance)
             });
             runs.push(r);
         }

@@ -1,23 +1,27 @@
-//! The runs: one job per world, strategy and seed, run on a pool of
-//! workers, longest first.
+//! The runs: one job per world, strategy, seed and camera look, run on a
+//! pool of workers, longest first.
 
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use vtm_explorer::{ExplorerConfig, StrategyKind};
 use vtm_lab::bounds;
-use vtm_lab::experiment::{RunResult, WorldEntry};
+use vtm_lab::experiment::{RunResult, WorldEntry, OWN_LOOK};
 use vtm_lab::stepped::{run, RunConfig};
-use vtm_world::CameraModel;
+use vtm_world::{CameraModel, World};
 
 use crate::{Args, Plan};
 
 /// One run to do.
 pub(crate) struct Job<'a> {
     world: &'a WorldEntry,
+    /// The look's name ([`vtm_world::world::Look::name`]).
+    pub(crate) look: String,
+    /// The world as the run renders it: under the look.
+    pub(crate) seen: Arc<World>,
     explorer: ExplorerConfig,
     strategy_name: String,
     seed: u64,
@@ -25,25 +29,26 @@ pub(crate) struct Job<'a> {
     bounds: (Option<f64>, Option<u64>),
 }
 
-fn run_one(job: &Job, camera: &CameraModel, plan: &Plan, trace: bool) -> Result<RunResult> {
+/// Runs one job: its map (and trace) written into the plan's results
+/// directory, its result returned.
+pub(crate) fn run_one(
+    job: &Job,
+    camera: &CameraModel,
+    plan: &Plan,
+    trace: bool,
+) -> Result<RunResult> {
     let errors = plan.errors;
     let mut cfg = RunConfig::new(StrategyKind::Default, job.seed);
     cfg.explorer = job.explorer;
     cfg.max_sim_s = plan.max_sim_s;
     cfg.errors = errors;
-    let out = run(&job.world.world, camera, &cfg);
-    let map_file = format!(
-        "maps/{}-{}-{}.json",
-        job.world.name, job.strategy_name, job.seed
-    );
+    let out = run(&job.seen, camera, &cfg);
+    let map_file = format!("maps/{}.json", job.file_stem());
     let text = serde_json::to_string_pretty(&out.map).context("serialising a map")?;
     let path = plan.out.join(&map_file);
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     if trace {
-        let file = plan.out.join(format!(
-            "traces/{}-{}-{}.json",
-            job.world.name, job.strategy_name, job.seed
-        ));
+        let file = plan.out.join(format!("traces/{}.json", job.file_stem()));
         let text = serde_json::to_string(&out.reports).context("serialising a trace")?;
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
         let file = vtm_lab::stepped::inputs_file(&file);
@@ -61,6 +66,7 @@ fn run_one(job: &Job, camera: &CameraModel, plan: &Plan, trace: bool) -> Result<
         strategy: job.strategy_name.clone(),
         seed: job.seed,
         errors,
+        appearance: job.look.clone(),
         complete: out.complete,
         given_up: out.given_up.clone(),
         map_correct: out.score.correct,
@@ -89,12 +95,30 @@ fn run_one(job: &Job, camera: &CameraModel, plan: &Plan, trace: bool) -> Result<
     })
 }
 
+impl Job<'_> {
+    /// Its map's and trace's file name without extension:
+    /// `WORLD-STRATEGY-SEED`, and `-LOOK` under a look not the world's own.
+    fn file_stem(&self) -> String {
+        let stem = format!("{}-{}-{}", self.world.name, self.strategy_name, self.seed);
+        if self.look == OWN_LOOK {
+            stem
+        } else {
+            format!("{stem}-{}", self.look)
+        }
+    }
+}
+
 fn line(r: &RunResult) -> String {
     format!(
-        "{} {} seed {}: {} traversals, {:.0} s simulated in {:.1} s, {}{}",
+        "{} {} seed {}{}: {} traversals, {:.0} s simulated in {:.1} s, {}{}",
         r.world,
         r.strategy,
         r.seed,
+        if r.appearance == OWN_LOOK {
+            String::new()
+        } else {
+            format!(" look {}", r.appearance)
+        },
         r.crossings_traversed,
         r.exploration_time_s,
         r.wall_time_s,
@@ -108,24 +132,35 @@ fn line(r: &RunResult) -> String {
 }
 
 /// Every run of the plan, longest first (so the last runs to finish are
-/// short ones), with the yardsticks of each world computed once.
+/// short ones), with the yardsticks of each world computed once and each
+/// world drawn under each look once (a look that cannot be drawn on a
+/// world, e.g. a file's shadow caster on one of its paths, is an error
+/// before anything runs).
 pub(crate) fn jobs_of<'a>(
     worlds: &'a [WorldEntry],
     strategies: &[(String, ExplorerConfig)],
     plan: &Plan,
-) -> Vec<Job<'a>> {
+) -> Result<Vec<Job<'a>>> {
     let mut jobs: Vec<Job> = Vec::new();
     for w in worlds {
         let bounds = bounds::of_world(&w.world);
-        for (name, explorer) in strategies {
-            for seed in plan.first_seed..plan.first_seed + plan.seeds {
-                jobs.push(Job {
-                    world: w,
-                    explorer: *explorer,
-                    strategy_name: name.clone(),
-                    seed,
-                    bounds,
-                });
+        for look in &plan.looks {
+            let seen =
+                Arc::new(look.apply(&w.world).with_context(|| {
+                    format!("--appearance {}: world {}", look.name(), w.source)
+                })?);
+            for (name, explorer) in strategies {
+                for seed in plan.first_seed..plan.first_seed + plan.seeds {
+                    jobs.push(Job {
+                        world: w,
+                        look: look.name(),
+                        seen: seen.clone(),
+                        explorer: *explorer,
+                        strategy_name: name.clone(),
+                        seed,
+                        bounds,
+                    });
+                }
             }
         }
     }
@@ -134,7 +169,7 @@ pub(crate) fn jobs_of<'a>(
         let cost = j.world.world.paths.len() * if paper { 4 } else { 1 };
         std::cmp::Reverse(cost)
     });
-    jobs
+    Ok(jobs)
 }
 
 /// Runs the jobs on `threads` workers with a progress bar; the first

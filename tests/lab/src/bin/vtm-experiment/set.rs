@@ -29,6 +29,7 @@ fn conflicts(a: &Args) -> Vec<&'static str> {
         (a.spurious.is_some(), "--false"),
         (a.azimuth_sigma.is_some(), "--azimuth-sigma"),
         (a.wrong_count.is_some(), "--wrong-count"),
+        (a.appearance.is_some(), "--appearance"),
         (a.max_sim_s.is_some(), "--max-sim-s"),
         (a.camera_config.is_some(), "--camera-config"),
         (!a.merge.is_empty(), "--merge"),
@@ -54,8 +55,8 @@ fn checkout(set: &RunSet, out: &Path) -> Checkout {
     }
 }
 
-/// The plan of `--set NAME`: the set's worlds, seeds, strategies, errors
-/// and time limit; results in `--out`, or `docs/experiments/NAME`.
+/// The plan of `--set NAME`: the set's worlds, seeds, strategies, errors,
+/// camera looks and time limit; results in `--out`, or `docs/experiments/NAME`.
 pub(crate) fn plan_of_set(a: &Args, name: &str) -> Result<Plan> {
     let extra = conflicts(a);
     if !extra.is_empty() {
@@ -85,12 +86,14 @@ pub(crate) fn plan_of_set(a: &Args, name: &str) -> Result<Plan> {
         set.wrong_count,
     )
     .with_context(|| format!("{file}: set {name}"))?;
+    let looks = set.looks().with_context(|| format!("{file}: set {name}"))?;
     Ok(Plan {
         worlds: set.worlds.clone(),
         first_seed: lo,
         seeds: hi - lo + 1,
         strategies: set.strategies.clone(),
         errors,
+        looks,
         max_sim_s: set.max_sim_s,
         out,
         set: Some(SetRun {
