@@ -132,7 +132,7 @@ pub fn summary(explorer: &Explorer, map: &TopoMap, t: Elapsed) -> String {
     let p = explorer.progress();
     let mut s = format!(
         "{}: {} vertices, {} paths explored, {} unexplored exits, {} crossings traversed, simulated time {:.0} s, wall time {:.0} s",
-        if explorer.failure().is_some() { "exploration GIVEN UP" } else if p.complete { "exploration complete" } else { "exploration in progress" },
+        if explorer.failure().is_some() { "exploration GIVEN UP" } else if p.complete && map.base.is_none() { "exploration ended without seeing the base (map incomplete)" } else if p.complete { "exploration complete" } else { "exploration in progress" },
         p.vertices,
         map.edges.iter().filter(|e| e.to.is_some()).count() / 2,
         p.unexplored_exits,

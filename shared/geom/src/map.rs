@@ -35,9 +35,10 @@ pub const MAP_FORMAT: &str = "vtm-map/1";
 pub struct TopoMap {
     /// Always [`MAP_FORMAT`].
     pub format: String,
-    /// True when no vertex has an unexplored exit and the explorer finished;
-    /// false while exploring and when the explorer gave up (its reason is
-    /// in the explorer's progress and summary).
+    /// True when no vertex has an unexplored exit, the explorer finished and
+    /// the base was seen; false while exploring, when the explorer gave up
+    /// (its reason is in the explorer's progress and summary) and when it
+    /// finished without seeing the base (vision missed it).
     pub complete: bool,
     /// Id of the base vertex, `null` while the base has not been seen.
     pub base: Option<u32>,

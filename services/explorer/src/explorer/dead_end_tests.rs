@@ -269,3 +269,44 @@ fn a_state_without_the_budget_fields_loads() {
     assert_eq!(back.map(), e.map());
     assert_eq!(back.config(), e.config());
 }
+
+/// Drives a path with a dead end at each end, the robot starting at its
+/// middle heading north, to the end of the exploration; `base_at_south`
+/// says whether vision sees the base at the south end. Returns the map.
+fn two_dead_ends(strategy: StrategyKind, base_at_south: bool) -> TopoMap {
+    let mut e = Explorer::new(ExplorerConfig::new(strategy), 3);
+    // North end, 10 m ahead: a dead end, the way back south.
+    let d = e.on_crossing(&obs(1, &[], 180.0, [0.0, 10.0]));
+    assert!(
+        matches!(d, Decision::Exit { azimuth_deg, .. } if azimuth_diff_deg(azimuth_deg, 180.0).abs() < 1.0),
+        "{strategy:?}: at the north end {d:?}"
+    );
+    // South end, 20 m back: a dead end, the way back north.
+    let mut south = obs(2, &[], 0.0, [0.0, -10.0]);
+    south.base_seen = base_at_south;
+    let d = e.on_crossing(&south);
+    assert!(
+        matches!(d, Decision::Complete { .. }),
+        "{strategy:?}: both ends seen, the only path driven: {d:?}"
+    );
+    assert!(e.progress().complete, "{strategy:?}");
+    e.map()
+}
+
+/// A world has a base. An exploration that ends without vision ever
+/// seeing it (a missed blob) must not hand out a complete map: the map
+/// says it is incomplete, so that it is never a wrong map asserted (seen
+/// in a generated campus world: every exit explored, no base, complete).
+#[test]
+fn a_map_finished_without_seeing_the_base_is_not_complete() {
+    for strategy in [StrategyKind::Default, StrategyKind::Paper] {
+        let seen = two_dead_ends(strategy, true);
+        assert!(seen.complete, "{strategy:?}: base seen: {seen:?}");
+        assert_eq!(seen.vertices.len(), 2, "{strategy:?}");
+        assert!(seen.base.is_some(), "{strategy:?}");
+        let missed = two_dead_ends(strategy, false);
+        assert_eq!(missed.base, None, "{strategy:?}");
+        assert_eq!(missed.vertices.len(), 2, "{strategy:?}");
+        assert!(!missed.complete, "{strategy:?}: no base, yet complete");
+    }
+}

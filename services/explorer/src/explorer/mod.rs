@@ -160,11 +160,13 @@ impl Explorer {
 
     /// The current map in `vtm-map/1` form. Not `complete` when the
     /// exploration was given up ([`Explorer::failure`]): exits may be left
-    /// unexplored.
+    /// unexplored; nor when it ended without ever seeing the base: every
+    /// world has one, so vision missed it, and the map cannot say which
+    /// vertex is the base.
     pub fn map(&self) -> TopoMap {
         let errors = self.strategy.errors();
         let g = &self.walk.g;
-        let complete = self.walk.complete && self.walk.failed.is_none();
+        let complete = self.walk.complete && self.walk.failed.is_none() && g.base.is_some();
         let mut doubts = errors.map_or_else(Vec::new, |e| e.doubts(g));
         if let (Some(why), Some(v)) = (&self.walk.failed, self.walk.failed_at) {
             doubts.push((v, format!("exploration given up here: {why}")));
