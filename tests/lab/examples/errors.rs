@@ -85,16 +85,9 @@ impl Totals {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let profile = args.first().map_or("every", |s| s.as_str());
-    let sizes: Vec<usize> = args
-        .get(1)
-        .map_or("10,20,40,60", |s| s.as_str())
-        .split(',')
-        .map(str::parse)
-        .collect::<Result<_, _>>()?;
-    let world_seeds: u64 = args.get(2).map_or(Ok(3), |s| s.parse())?;
-    let run_seeds: u64 = args.get(3).map_or(Ok(3), |s| s.parse())?;
+    let a = vtm_lab::sweep::SweepArgs::from_env("every")?;
+    let (profile, sizes, world_seeds, run_seeds) =
+        (a.mode.as_str(), a.sizes, a.world_seeds, a.run_seeds);
     let errors =
         VisionErrors::by_name(profile).ok_or_else(|| format!("unknown profile {profile:?}"))?;
     let sim = SimConfig::new(errors, OdomDrift::TYPICAL);

@@ -34,26 +34,17 @@ struct Args {
 
 impl Args {
     fn parse() -> Result<Args, Box<dyn Error>> {
-        let args: Vec<String> = std::env::args().skip(1).collect();
-        let mode = args.first().map_or("typical", |s| s.as_str()).to_string();
-        let sizes: Vec<usize> = args
-            .get(1)
-            .map_or("10,20,40,60", |s| s.as_str())
-            .split(',')
-            .map(str::parse)
-            .collect::<Result<_, _>>()?;
-        let world_seeds: u64 = args.get(2).map_or(Ok(3), |s| s.parse())?;
-        let run_seeds: u64 = args.get(3).map_or(Ok(3), |s| s.parse())?;
-        let kinds: Vec<Kind> = match args.get(4) {
+        let a = vtm_lab::sweep::SweepArgs::from_env("typical")?;
+        let kinds: Vec<Kind> = match a.rest.first() {
             Some(k) => k.split(',').map(str::parse).collect::<Result<_, _>>()?,
             None => Kind::ALL.to_vec(),
         };
         let verbose = std::env::var_os("VERBOSE").is_some();
         Ok(Args {
-            mode,
-            sizes,
-            world_seeds,
-            run_seeds,
+            mode: a.mode,
+            sizes: a.sizes,
+            world_seeds: a.world_seeds,
+            run_seeds: a.run_seeds,
             kinds,
             verbose,
         })

@@ -43,4 +43,5 @@ pub mod oracle;
 pub mod protocol;
 pub mod sensors;
 pub mod stepped;
+pub mod sweep;
 pub mod vision_errors;
