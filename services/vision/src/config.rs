@@ -286,6 +286,10 @@ impl VisionConfig {
             ("passage.inhibit_m", self.passage.inhibit_m),
             ("passage.through_tol_deg", self.passage.through_tol_deg),
             ("passage.scan_min_disc_m", self.passage.scan_min_disc_m),
+            (
+                "passage.scan_min_disc_ratio",
+                self.passage.scan_min_disc_ratio,
+            ),
             ("passage.scan_deg", self.passage.scan_deg),
             (
                 "recovery.search_found_reach_m",

@@ -470,7 +470,7 @@ mod tests {
     }
 
     /// How long each world of the partial-frame check runs, simulated s.
-    const STRETCH_S: f64 = 20.0;
+    const STRETCH_S: f64 = 40.0;
 }
 
 #[cfg(test)]

@@ -117,3 +117,18 @@ fn a_narrow_way_into_a_wide_base_crossing_is_no_dead_end() {
     assert_exits_true(&w, &c);
     assert!(c.base_ok, "{c:?}");
 }
+
+/// A narrow way in to a bend where a wider path leaves (generated campus
+/// of 10 crossings, world seed 3105, a tuning world since 652c4c4): the
+/// approach saw part of the wider path's disc, put the centre short of it
+/// and took the disc's far edge, straight on, for a second exit. The
+/// explorer was sent there and found grass. A disc wider than the way in
+/// is looked round at (`passage.scan_min_disc_ratio`).
+#[test]
+fn a_narrow_way_into_a_bend_of_a_wider_path_has_one_exit() {
+    for (way_in_m, exit_deg, seed) in [(0.8, 90.0, 1), (1.5, 270.0, 3)] {
+        let w = junction_of(way_in_m, &[(exit_deg, 2.5)], false).expect("loads");
+        let c = first_report(&w, &VisionConfig::default(), seed);
+        assert_exits_true(&w, &c);
+    }
+}

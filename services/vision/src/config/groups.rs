@@ -217,6 +217,12 @@ pub struct PassageConfig {
     /// wide disc that lies outside the view's sides or range for most of
     /// the approach, and a side exit can go unseen.
     pub scan_min_disc_m: f64,
+    /// Look round also where the disc measures at least this many times the
+    /// width of the path driven in: a wider path ends there, whose share of
+    /// the disc the narrow approach sees in part and misplaces (the far
+    /// edge of the disc, straight on, is then taken for an exit); 0: never
+    /// for this reason.
+    pub scan_min_disc_ratio: f64,
     /// Look round also where the approach measured a dead end: a crossing
     /// taken for a dead end turns the exploration back for good.
     pub scan_dead_ends: bool,
@@ -250,6 +256,7 @@ impl Default for PassageConfig {
             through_tol_deg: 30.0,
             turn_settle_rate_degps: 4.0,
             scan_min_disc_m: 1.7,
+            scan_min_disc_ratio: 0.95,
             scan_dead_ends: true,
             scan_deg: 360.0,
             scan_radps: 0.5,

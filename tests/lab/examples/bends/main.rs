@@ -1,7 +1,7 @@
 //! Vision's reports at a point X where the path turns, against the turn:
 //! the measurement behind the map contract (`vtm_geom::contract`).
 //!
-//! `cargo run --release -p vtm-lab --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--log FILE] [--write docs/vision/bends.md]`
+//! `cargo run --release -p vtm-lab --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--width-out W] [--log FILE] [--write docs/vision/bends.md]`
 //!
 //! With `--log`, every finished case is appended to FILE as a JSON line and
 //! cases already there are not run again (a run cut short resumes); the
@@ -127,6 +127,17 @@ fn run_case(c: &Case, camera: &CameraModel, cfg: &VisionConfig) -> Tally {
             continue;
         };
         in_visit[v] += 1;
+        if std::env::var_os("VERBOSE").is_some() {
+            eprintln!(
+                "  {c:?} t {:.0} s at {:.2} m: reported {:.0?} true {:.0?} extra {} missing {}",
+                ch.time_s,
+                (ch.position_m[0] - X_AT[0]).hypot(ch.position_m[1] - X_AT[1]),
+                ch.reported,
+                ch.truth,
+                ch.extra,
+                ch.missing
+            );
+        }
         t.dist_m
             .push((ch.position_m[0] - X_AT[0]).hypot(ch.position_m[1] - X_AT[1]));
         let right = ch.crossing.is_some()
@@ -159,6 +170,8 @@ struct Args {
     sweeps: Vec<Sweep>,
     /// Only these widths (all when empty), for timing a few cases.
     widths: Vec<f64>,
+    /// X-B's width when it differs from A-X's.
+    width_out: Option<f64>,
     log: Option<PathBuf>,
     write: Option<PathBuf>,
 }
@@ -170,6 +183,7 @@ fn args() -> Args {
         turns: Vec::new(),
         sweeps: vec![Sweep::Crossing, Sweep::Kink],
         widths: Vec::new(),
+        width_out: None,
         log: None,
         write: None,
     };
@@ -185,6 +199,7 @@ fn args() -> Args {
             "--width" => a
                 .widths
                 .extend(it.next().and_then(|s| s.parse::<f64>().ok())),
+            "--width-out" => a.width_out = it.next().and_then(|s| s.parse().ok()),
             "--log" => a.log = it.next().map(PathBuf::from),
             "--write" => a.write = it.next().map(PathBuf::from),
             "--sweep" => {
@@ -234,6 +249,7 @@ fn cases(a: &Args) -> Vec<Case> {
                             width_m,
                             curved,
                             seed,
+                            width_out_m: a.width_out,
                         });
                     }
                 }

@@ -30,6 +30,9 @@ pub struct Case {
     pub width_m: f64,
     pub curved: bool,
     pub seed: u64,
+    /// The width of X-B when it differs from A-X's (`width_m`), m.
+    #[serde(default)]
+    pub width_out_m: Option<f64>,
 }
 
 /// The point `s` metres along a polyline from its first point.
@@ -77,10 +80,10 @@ fn legs(c: &Case) -> (Vec<Vector2<f64>>, Vec<Vector2<f64>>) {
 /// otherwise the loader's kind (legs 12 m, exits 90+ degrees apart).
 pub fn world_of(c: &Case) -> World {
     let (a_x, x_b) = legs(c);
-    let seg = |points: Vec<Vector2<f64>>, a: usize, b: usize| PathSeg {
+    let seg = |points: Vec<Vector2<f64>>, a: usize, b: usize, width_m: f64| PathSeg {
         a,
         b,
-        width_m: c.width_m,
+        width_m,
         length_m: length(&points),
         points,
     };
@@ -92,7 +95,10 @@ pub fn world_of(c: &Case) -> World {
     let (crossings, paths, fraction) = match c.sweep {
         Sweep::Crossing => (
             vec![crossing("A", a), crossing("X", x), crossing("B", b)],
-            vec![seg(a_x.clone(), 0, 1), seg(x_b, 1, 2)],
+            vec![
+                seg(a_x.clone(), 0, 1, c.width_m),
+                seg(x_b, 1, 2, c.width_out_m.unwrap_or(c.width_m)),
+            ],
             START_M / length(&a_x),
         ),
         Sweep::Kink => {
@@ -101,7 +107,7 @@ pub fn world_of(c: &Case) -> World {
             let all = length(&points);
             (
                 vec![crossing("A", a), crossing("B", b)],
-                vec![seg(points, 0, 1)],
+                vec![seg(points, 0, 1, c.width_m)],
                 START_M / all,
             )
         }

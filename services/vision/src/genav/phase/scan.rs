@@ -76,6 +76,7 @@ impl Scan {
     /// looking round is on): a frame measured its disc at least
     /// `passage.scan_min_disc_m` (the mean over the frames is pulled down by
     /// those that put the centre off it),
+    /// or at least `passage.scan_min_disc_ratio` times the way in's width,
     /// or it measures as a dead end and `passage.scan_dead_ends` (a crossing
     /// taken for a dead end turns the exploration back for good).
     pub(crate) fn wanted(core: &Core, tracker: &CrossingTracker) -> bool {
@@ -85,8 +86,15 @@ impl Scan {
                 .finish(&core.exit_params())
                 .is_some_and(|m| m.exits_azimuth_deg.is_empty())
         };
+        let wider_than_way_in = || {
+            p.scan_min_disc_ratio > 0.0
+                && tracker.path_width_m() > 0.0
+                && tracker.disc_max_m() >= p.scan_min_disc_ratio * tracker.path_width_m()
+        };
         p.scan_deg > 0.0
-            && (tracker.disc_max_m() >= p.scan_min_disc_m || (p.scan_dead_ends && dead_end()))
+            && (tracker.disc_max_m() >= p.scan_min_disc_m
+                || wider_than_way_in()
+                || (p.scan_dead_ends && dead_end()))
     }
 
     /// Starts looking round at `t`, still on the spot.
