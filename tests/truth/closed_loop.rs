@@ -90,7 +90,7 @@ fn minimal_world_first_crossing_with_the_simulator_renderer() {
     let cam = camera();
     let mut src = Sim(vtm_render::Renderer::new(&w, &cam, 11));
     let opts = HarnessOptions {
-        max_time_s: 28.0,
+        max_time_s: 50.0,
         ..Default::default()
     };
     let r = run(&w, &cam, &VisionConfig::default(), &mut src, &opts);

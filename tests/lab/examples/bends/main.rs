@@ -1,7 +1,7 @@
 //! Vision's reports at a point X where the path turns, against the turn:
 //! the measurement behind the map contract (`vtm_geom::contract`).
 //!
-//! `cargo run --release -p vtm-lab --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|both] [--width W].. [--width-out W] [--log FILE] [--write docs/vision/bends.md]`
+//! `cargo run --release -p vtm-lab --example bends -- [--seeds N] [--step DEG | --turns 0,10,..] [--sweep crossing|kink|arc|both] [--arc-radius R,..] [--width W].. [--width-out W] [--log FILE] [--write docs/vision/bends.md]`
 //!
 //! With `--log`, every finished case is appended to FILE as a JSON line and
 //! cases already there are not run again (a run cut short resumes); the
@@ -9,7 +9,11 @@
 //!
 //! Each world is a dead end A (the base), a point X and a dead end B
 //! (`worlds`): in the *crossing* sweep X is a crossing of two paths, in the
-//! *kink* sweep a via point of the one path A-B (no crossing drawn). The
+//! *kink* sweep a via point of the one path A-B (no crossing drawn), in the
+//! *arc* sweep the middle of a circular arc of the one path A-B
+//! (`--arc-radius`, 5 m by default) that turns by the turn in all, drawn
+//! with a via point every metre (no crossing drawn). `--width-out` makes
+//! the crossing sweep's X-B leg that wide (A-X keeps `--width`). The
 //! robot starts on A-X toward X, passes X, turns at B, passes X again and
 //! turns at A. The path turns at X by 0, 5, ..., 90 degrees (left or right
 //! by seed), with widths 0.8, 1.5, 2.5 and 4 m, along a straight or a curved
@@ -172,6 +176,8 @@ struct Args {
     widths: Vec<f64>,
     /// X-B's width when it differs from A-X's.
     width_out: Option<f64>,
+    /// The arc sweep's radii (its default alone when empty).
+    arc_radii: Vec<f64>,
     log: Option<PathBuf>,
     write: Option<PathBuf>,
 }
@@ -184,6 +190,7 @@ fn args() -> Args {
         sweeps: vec![Sweep::Crossing, Sweep::Kink],
         widths: Vec::new(),
         width_out: None,
+        arc_radii: Vec::new(),
         log: None,
         write: None,
     };
@@ -200,12 +207,17 @@ fn args() -> Args {
                 .widths
                 .extend(it.next().and_then(|s| s.parse::<f64>().ok())),
             "--width-out" => a.width_out = it.next().and_then(|s| s.parse().ok()),
+            "--arc-radius" => {
+                let list = it.next().unwrap_or_default();
+                a.arc_radii = list.split(',').filter_map(|r| r.parse().ok()).collect();
+            }
             "--log" => a.log = it.next().map(PathBuf::from),
             "--write" => a.write = it.next().map(PathBuf::from),
             "--sweep" => {
                 a.sweeps = match it.next().as_deref() {
                     Some("crossing") => vec![Sweep::Crossing],
                     Some("kink") => vec![Sweep::Kink],
+                    Some("arc") => vec![Sweep::Arc],
                     _ => vec![Sweep::Crossing, Sweep::Kink],
                 }
             }
@@ -241,7 +253,21 @@ fn cases(a: &Args) -> Vec<Case> {
                 .iter()
                 .filter(|w| a.widths.is_empty() || a.widths.contains(w))
             {
-                for curved in [false, true] {
+                // The arc sweep's approach is the straight leg before the arc.
+                let curves: &[bool] = if sweep == Sweep::Arc {
+                    &[false]
+                } else {
+                    &[false, true]
+                };
+                let radii: Vec<Option<f64>> = match sweep {
+                    Sweep::Arc if a.arc_radii.is_empty() => vec![Some(worlds::ARC_SWEEP_R_M)],
+                    Sweep::Arc => a.arc_radii.iter().map(|&r| Some(r)).collect(),
+                    _ => vec![None],
+                };
+                for (&curved, &arc_radius_m) in curves
+                    .iter()
+                    .flat_map(|c| radii.iter().map(move |r| (c, r)))
+                {
                     for seed in 1..=a.seeds {
                         out.push(Case {
                             sweep,
@@ -250,6 +276,7 @@ fn cases(a: &Args) -> Vec<Case> {
                             curved,
                             seed,
                             width_out_m: a.width_out,
+                            arc_radius_m,
                         });
                     }
                 }

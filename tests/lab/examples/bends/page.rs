@@ -37,7 +37,20 @@ pub fn page(sweeps: &[Sweep], turns: &[f64], tallies: &[(Case, Tally)], command:
         wall_s / 60.0,
     );
     for &sweep in sweeps {
-        s.push_str(&table(sweep, turns, tallies));
+        if sweep != Sweep::Arc {
+            s.push_str(&table(sweep, turns, tallies));
+            continue;
+        }
+        let mut radii: Vec<f64> = tallies.iter().filter_map(|(c, _)| c.arc_radius_m).collect();
+        radii.sort_by(f64::total_cmp);
+        radii.dedup();
+        for r in radii {
+            let one: Vec<(Case, Tally)> = (tallies.iter())
+                .filter(|(c, _)| c.arc_radius_m == Some(r))
+                .cloned()
+                .collect();
+            s.push_str(&table(sweep, turns, &one));
+        }
     }
     s
 }
@@ -45,18 +58,30 @@ pub fn page(sweeps: &[Sweep], turns: &[f64], tallies: &[(Case, Tally)], command:
 /// One sweep's table and the thresholds it gives.
 fn table(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
     let mut s = String::new();
+    let radius = tallies.iter().find_map(|(c, _)| c.arc_radius_m);
     let title = match sweep {
-        Sweep::Crossing => "## X a crossing of two paths (the path turns there)\n",
-        Sweep::Kink => "## X a via point of one path (the path kinks there, no crossing)\n",
+        Sweep::Crossing => "## X a crossing of two paths (the path turns there)\n".to_string(),
+        Sweep::Kink => {
+            "## X a via point of one path (the path kinks there, no crossing)\n".to_string()
+        }
+        Sweep::Arc => format!(
+            "## X the middle of an arc of {} m radius (the path turns by the turn in all, no crossing)\n",
+            radius.unwrap_or_default()
+        ),
     };
     let _ = writeln!(s, "{title}");
     let _ = write!(s, "| turn (deg) |");
     for w in WIDTHS_M {
         let _ = write!(s, " {w} m |");
     }
+    let last = if sweep == Sweep::Arc {
+        "contract turn"
+    } else {
+        "exits right"
+    };
     let _ = writeln!(
         s,
-        " all | twice | false | mean dist (m) | exits right | lost runs |"
+        " all | twice | false | mean dist (m) | {last} | lost runs |"
     );
     let _ = writeln!(s, "|---:|{}", "---:|".repeat(WIDTHS_M.len() + 6));
     for &turn in turns {
@@ -77,6 +102,7 @@ fn table(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String {
         let exits = match sweep {
             Sweep::Crossing => format!("{}/{}", all.exits_ok, all.dist_m.len()),
             Sweep::Kink => "-".to_string(),
+            Sweep::Arc => arc_contract_turn(tallies, turn),
         };
         let _ = writeln!(
             s,
@@ -130,10 +156,36 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
             show(g(f64::INFINITY)),
             show(g(narrow)),
         ),
+        Sweep::Arc => format!(
+            "\nEvery width's arc reported at most 1% of the time up to an arc of {} in all. \
+             *Contract turn*: the turn the contract measures at the arc's sharpest via point \
+             (`via_turn_deg`, between the points 3 m back and ahead), which it holds to \
+             `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = {r}.\n\n",
+            show(g(f64::INFINITY)),
+        ),
         Sweep::Kink => format!(
             "\nEvery width's kink reported at most 1% of the time up to a kink of {}. The contract \
              has `VIA_MAX_TURN_DEG` = {k} and `VIA_REFUSE_TURN_DEG` = {r}.\n\n",
             show(g(f64::INFINITY)),
         ),
     }
+}
+
+/// The turn the contract measures at the sharpest via point of the arcs of
+/// `turn` in `tallies` (their radii), degrees.
+fn arc_contract_turn(tallies: &[(Case, Tally)], turn: f64) -> String {
+    let mut turns: Vec<f64> = tallies
+        .iter()
+        .filter(|(c, _)| c.sweep == Sweep::Arc && c.turn_deg == turn)
+        .map(|(c, _)| {
+            let pts = &crate::worlds::world_of(c).paths[0].points;
+            (1..pts.len() - 1)
+                .map(|v| vtm_world::world::via_turn_deg(pts, v))
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    turns.sort_by(f64::total_cmp);
+    turns.dedup_by(|a, b| (*a - *b).abs() < 0.5);
+    let list: Vec<String> = turns.iter().map(|t| format!("{t:.0}")).collect();
+    format!("{} deg", list.join(", "))
 }

@@ -1,6 +1,7 @@
 //! The worlds of the sweep: a dead end A (the base), a point X and a dead
 //! end B. In the crossing sweep X is a crossing of two paths A-X and X-B; in
-//! the kink sweep X is a via point of the one path A-B (no crossing there).
+//! the kink sweep X is a via point of the one path A-B (no crossing there);
+//! in the arc sweep X is the middle of an arc of the one path A-B.
 
 use nalgebra::Vector2;
 use vtm_world::geometry::bearing_deg;
@@ -10,6 +11,8 @@ use vtm_world::{Base, Crossing, PathSeg, Start, World};
 pub const LEG_M: f64 = 12.0;
 /// Radius of the curved approach, m.
 const ARC_R_M: f64 = 10.0;
+/// The arc sweep's radius unless the case says, m.
+pub const ARC_SWEEP_R_M: f64 = 5.0;
 /// The robot starts this far from A toward X, m.
 const START_M: f64 = 4.8;
 
@@ -20,6 +23,9 @@ pub enum Sweep {
     Crossing,
     /// A via point of one path that kinks there.
     Kink,
+    /// The middle of a circular arc of one path (no crossing), the arc
+    /// turning by the case's turn in all.
+    Arc,
 }
 
 /// One world of a sweep.
@@ -33,6 +39,9 @@ pub struct Case {
     /// The width of X-B when it differs from A-X's (`width_m`), m.
     #[serde(default)]
     pub width_out_m: Option<f64>,
+    /// The arc's radius (arc sweep), m.
+    #[serde(default)]
+    pub arc_radius_m: Option<f64>,
 }
 
 /// The point `s` metres along a polyline from its first point.
@@ -74,6 +83,23 @@ fn legs(c: &Case) -> (Vec<Vector2<f64>>, Vec<Vector2<f64>>) {
     (from_x.iter().rev().copied().collect(), vec![x, b])
 }
 
+/// The points of the arc sweep's one path: a straight leg of [`LEG_M`], an
+/// arc of `radius_m` turning by `turn_deg` whose middle is X (heading
+/// north there), a straight leg of [`LEG_M`]; via points every metre of arc.
+fn arc_path(turn_deg: f64, radius_m: f64, side: f64) -> Vec<Vector2<f64>> {
+    let half = 0.5 * turn_deg.to_radians();
+    let at = |h: f64| Vector2::new(side * radius_m * (1.0 - h.cos()), radius_m * h.sin());
+    let dir = |h: f64| Vector2::new(side * h.sin(), h.cos());
+    let steps = ((2.0 * half * radius_m).ceil() as usize).max(1);
+    let arc: Vec<Vector2<f64>> = (0..=steps)
+        .map(|k| at(-half + 2.0 * half * k as f64 / steps as f64))
+        .collect();
+    let mut points = vec![at(-half) - dir(-half) * LEG_M];
+    points.extend(arc);
+    points.push(at(half) + dir(half) * LEG_M);
+    points
+}
+
 /// The world of a case. Built directly, not loaded: the loader refuses a
 /// start toward a bend and a sharp via-point kink (the contract's rules for
 /// worlds to map), and these worlds exist to measure them. Their geometry is
@@ -101,6 +127,17 @@ pub fn world_of(c: &Case) -> World {
             ],
             START_M / length(&a_x),
         ),
+        Sweep::Arc => {
+            let side = if c.seed.is_multiple_of(2) { 1.0 } else { -1.0 };
+            let points = arc_path(c.turn_deg, c.arc_radius_m.unwrap_or(ARC_SWEEP_R_M), side);
+            let (a, b) = (points[0], *points.last().expect("a path has points"));
+            let all = length(&points);
+            (
+                vec![crossing("A", a), crossing("B", b)],
+                vec![seg(points, 0, 1, c.width_m)],
+                START_M / all,
+            )
+        }
         Sweep::Kink => {
             let mut points = a_x.clone();
             points.push(b);
