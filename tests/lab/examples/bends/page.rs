@@ -160,7 +160,9 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
             "\nEvery width's arc reported at most 1% of the time up to an arc of {} in all. \
              *Contract turn*: the turn the contract measures at the arc's sharpest via point \
              (`via_turn_deg`, between the points 3 m back and ahead), which it holds to \
-             `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = {r}.\n\n",
+             `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = {r}; in \
+             brackets the same between the points {LONG_PROBE_M} m back and ahead (a kink's \
+             turn at any probe).\n\n",
             show(g(f64::INFINITY)),
         ),
         Sweep::Kink => format!(
@@ -173,19 +175,41 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
 
 /// The turn the contract measures at the sharpest via point of the arcs of
 /// `turn` in `tallies` (their radii), degrees.
+/// With [`LONG_PROBE_M`] in place of the contract's 3 m too: "A (B) deg".
 fn arc_contract_turn(tallies: &[(Case, Tally)], turn: f64) -> String {
-    let mut turns: Vec<f64> = tallies
-        .iter()
-        .filter(|(c, _)| c.sweep == Sweep::Arc && c.turn_deg == turn)
-        .map(|(c, _)| {
-            let pts = &crate::worlds::world_of(c).paths[0].points;
-            (1..pts.len() - 1)
-                .map(|v| vtm_world::world::via_turn_deg(pts, v))
-                .fold(0.0, f64::max)
-        })
-        .collect();
-    turns.sort_by(f64::total_cmp);
-    turns.dedup_by(|a, b| (*a - *b).abs() < 0.5);
-    let list: Vec<String> = turns.iter().map(|t| format!("{t:.0}")).collect();
-    format!("{} deg", list.join(", "))
+    let Some((c, _)) = (tallies.iter()).find(|(c, _)| c.sweep == Sweep::Arc && c.turn_deg == turn)
+    else {
+        return "-".to_string();
+    };
+    let pts = &crate::worlds::world_of(c).paths[0].points;
+    let sharpest = |f: &dyn Fn(usize) -> f64| (1..pts.len() - 1).map(f).fold(0.0, f64::max);
+    let contract = sharpest(&|v| vtm_world::world::via_turn_deg(pts, v));
+    let long = sharpest(&|v| probe_turn_deg(pts, v, LONG_PROBE_M));
+    format!("{contract:.0} ({long:.0}) deg")
+}
+
+/// The longer probe of the arc tables' second turn, m.
+const LONG_PROBE_M: f64 = 5.0;
+
+/// The turn of polyline `pts` at its point `v` between the bearings to
+/// the points `probe_m` back and ahead along it (`via_turn_deg` with
+/// another probe).
+fn probe_turn_deg(pts: &[nalgebra::Vector2<f64>], v: usize, probe_m: f64) -> f64 {
+    let walk = |mut it: Box<dyn Iterator<Item = &nalgebra::Vector2<f64>> + '_>| {
+        let mut prev = *it.next().expect("a polyline has points");
+        let mut left = probe_m;
+        for &p in it {
+            let d = (p - prev).norm();
+            if left <= d {
+                return prev + (p - prev) * (left / d);
+            }
+            left -= d;
+            prev = p;
+        }
+        prev
+    };
+    let back = walk(Box::new(pts[..=v].iter().rev()));
+    let ahead = walk(Box::new(pts[v..].iter()));
+    let bearing = vtm_world::geometry::bearing_deg;
+    vtm_geom::contract::two_path_turn_deg(bearing(pts[v], back), bearing(pts[v], ahead))
 }
