@@ -15,10 +15,9 @@
 //! - any other two-path crossing ([`TwoPathKind::Either`], the grey band)
 //!   the map may have or not;
 //! - a path turns at a via point by at most [`VIA_MAX_TURN_DEG`], measured
-//!   as a crossing's turn is (between the points 3 m back and ahead along
-//!   the path), so that every place vision may take for a crossing is a
-//!   crossing of the world: a curve is drawn with via points close enough
-//!   that none turns more. A sharper via point, up to
+//!   between the points [`VIA_PROBE_M`] back and ahead along the path, so
+//!   that every place vision may take for a crossing is a crossing of the
+//!   world: a curve is drawn gently enough that no via point turns more. A sharper via point, up to
 //!   [`VIA_REFUSE_TURN_DEG`], is in the grey band of via points: the loader
 //!   names it in the world's notes and the map may have a vertex there or
 //!   not (as at a grey-band crossing); the loader refuses one sharper than
@@ -46,11 +45,20 @@ pub const BEND_MAX_TURN_DEG: f64 = 20.0;
 pub const BEND_MAX_WIDTH_M: f64 = 2.5;
 
 /// Largest turn (degrees) of a path at a via point, measured between the
-/// points 3 m back and ahead along it, at which vision nearly never takes
-/// the kink for a crossing: the generator stays within it, and the loader
+/// points [`VIA_PROBE_M`] back and ahead along it, at which vision nearly
+/// never takes the kink or arc for a crossing: the generator stays within it, and the loader
 /// names every sharper via point in the world's notes. A sharper one, up to
 /// [`VIA_REFUSE_TURN_DEG`], a map may have as a vertex or not.
 pub const VIA_MAX_TURN_DEG: f64 = 40.0;
+
+/// How far back and ahead along a path its turn at a via point is measured
+/// (from the via point to each of the two points), m. A kink turns by the
+/// same at any probe; an arc turns by more the farther its ends are seen,
+/// as vision sees them: an arc of 5 m radius turning by 80-120 degrees in
+/// all turns by 34-35 degrees between points 3 m either side and by 52-57
+/// between points 5 m either side, and vision reports it as often as a
+/// kink of that second turn (`bends --sweep arc`, `docs/vision/arcs.md`).
+pub const VIA_PROBE_M: f64 = 5.0;
 
 /// Turn (degrees) at a via point beyond which the loader refuses the world:
 /// vision often reports such a kink as a crossing.

@@ -16,8 +16,9 @@
 //! may have it or not), and the loader refuses a base or a start crossing
 //! that is such a bend. Via points draw curves, not corners: a path should
 //! turn at a via point by at most [`crate::contract::VIA_MAX_TURN_DEG`]
-//! ([`World::via_turn_deg`], measured as a crossing's turn, between the
-//! points [`EXIT_PROBE_M`] back and ahead along the path). A via point
+//! ([`World::via_turn_deg`], measured as a crossing's turn, but between the
+//! points [`crate::contract::VIA_PROBE_M`] back and ahead along the path,
+//! where vision sees the ends of an arc). A via point
 //! turning by more, up to [`crate::contract::VIA_REFUSE_TURN_DEG`], is in
 //! the grey band of via points ([`World::grey_vias`]): named in
 //! [`World::notes`], and a map may have a vertex there or not, as at a

@@ -75,8 +75,8 @@ fn sizes_out_of_range_and_unknown_kinds_are_clear_errors() {
 }
 
 /// The turn of a polyline at its point `k`, by dense resampling: the
-/// bearings from the point to the samples 3 m back and ahead (an
-/// independent reading of the loader's via-point rule).
+/// bearings from the point to the samples 5 m back and ahead (an
+/// independent reading of the loader's via-point rule, `VIA_PROBE_M`).
 fn turn_by_samples(pts: &[nalgebra::Vector2<f64>], k: usize) -> f64 {
     let mut dense = vec![pts[0]];
     for w in pts.windows(2) {
@@ -92,11 +92,11 @@ fn turn_by_samples(pts: &[nalgebra::Vector2<f64>], k: usize) -> f64 {
         dense[i..=j].windows(2).map(|w| (w[1] - w[0]).norm()).sum()
     };
     let mut back = here;
-    while back > 0 && arc(back, here) < 3.0 {
+    while back > 0 && arc(back, here) < 5.0 {
         back -= 1;
     }
     let mut ahead = here;
-    while ahead + 1 < dense.len() && arc(here, ahead) < 3.0 {
+    while ahead + 1 < dense.len() && arc(here, ahead) < 5.0 {
         ahead += 1;
     }
     let (u, v) = (dense[here] - dense[back], dense[ahead] - dense[here]);

@@ -1,7 +1,7 @@
 //! The map contract's rule for via points ([`crate::contract`]): a path
 //! may turn at a via point by at most [`VIA_MAX_TURN_DEG`], measured as a
-//! two-path crossing's turn is (the bearings to the points
-//! [`EXIT_PROBE_M`] along the path either way), so a kink vision could take
+//! two-path crossing's turn is but with the bearings to the points
+//! [`VIA_PROBE_M`] along the path either way, so a kink or arc vision could take
 //! for a crossing is a crossing of the world or is not there at all. A
 //! sharper via point, up to [`VIA_REFUSE_TURN_DEG`], is in the grey band
 //! of via points: named in the world's notes, and a map may have a vertex
@@ -11,8 +11,8 @@
 
 use nalgebra::Vector2;
 
-use super::{Crossing, PathSeg, World, EXIT_PROBE_M};
-use crate::contract::{two_path_turn_deg, VIA_MAX_TURN_DEG, VIA_REFUSE_TURN_DEG};
+use super::{Crossing, PathSeg, World};
+use crate::contract::{two_path_turn_deg, VIA_MAX_TURN_DEG, VIA_PROBE_M, VIA_REFUSE_TURN_DEG};
 use crate::geometry::bearing_deg;
 
 /// A via point where a path turns by more than [`VIA_MAX_TURN_DEG`].
@@ -42,16 +42,16 @@ fn walk<'a>(mut pts: impl Iterator<Item = &'a Vector2<f64>>, s: f64) -> Vector2<
 }
 
 /// The turn (degrees, 0-180) of a polyline at its point `via` (neither end),
-/// measured as [`World::two_path_turn_deg`] measures a crossing's: between
-/// the bearings from the point to the points [`EXIT_PROBE_M`] back and
-/// ahead along the polyline (or its ends, when nearer). The generator
+/// measured as [`World::two_path_turn_deg`] measures a crossing's, but
+/// between the bearings from the point to the points [`VIA_PROBE_M`] back
+/// and ahead along the polyline (or its ends, when nearer). The generator
 /// checks its curves by it.
 ///
 /// Panics if `via` is an end of the polyline or beyond it.
 pub fn via_turn_deg(points: &[Vector2<f64>], via: usize) -> f64 {
     assert!(via >= 1 && via + 1 < points.len(), "no via point {via}");
-    let back = walk(points[..=via].iter().rev(), EXIT_PROBE_M);
-    let ahead = walk(points[via..].iter(), EXIT_PROBE_M);
+    let back = walk(points[..=via].iter().rev(), VIA_PROBE_M);
+    let ahead = walk(points[via..].iter(), VIA_PROBE_M);
     two_path_turn_deg(
         bearing_deg(points[via], back),
         bearing_deg(points[via], ahead),
@@ -182,7 +182,7 @@ impl World {
              {VIA_REFUSE_TURN_DEG:.0} deg a via point may turn (vision often reports so sharp a \
              kink as a crossing; docs/vision/bends.md): make it a crossing (end the path there \
              and start another) or round the curve with more via points, so that it turns by at \
-             most {VIA_MAX_TURN_DEG:.0} deg between the points {EXIT_PROBE_M} m back and ahead \
+             most {VIA_MAX_TURN_DEG:.0} deg between the points {VIA_PROBE_M} m back and ahead \
              of each",
             s.turn_deg, s.via, s.at.x, s.at.y
         )

@@ -159,10 +159,11 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
         Sweep::Arc => format!(
             "\nEvery width's arc reported at most 1% of the time up to an arc of {} in all. \
              *Contract turn*: the turn the contract measures at the arc's sharpest via point \
-             (`via_turn_deg`, between the points 3 m back and ahead), which it holds to \
-             `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = {r}; in \
-             brackets the same between the points {LONG_PROBE_M} m back and ahead (a kink's \
-             turn at any probe).\n\n",
+             (`via_turn_deg`, between the points `VIA_PROBE_M` = {p} m back and ahead), which \
+             it holds to `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = \
+             {r}; in brackets the same between the points {OTHER_PROBE_M} m back and ahead (a \
+             kink's turn at any probe).\n\n",
+            p = vtm_geom::contract::VIA_PROBE_M,
             show(g(f64::INFINITY)),
         ),
         Sweep::Kink => format!(
@@ -175,7 +176,7 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
 
 /// The turn the contract measures at the sharpest via point of the arcs of
 /// `turn` in `tallies` (their radii), degrees.
-/// With [`LONG_PROBE_M`] in place of the contract's 3 m too: "A (B) deg".
+/// With [`OTHER_PROBE_M`] in place of the contract's probe too: "A (B) deg".
 fn arc_contract_turn(tallies: &[(Case, Tally)], turn: f64) -> String {
     let Some((c, _)) = (tallies.iter()).find(|(c, _)| c.sweep == Sweep::Arc && c.turn_deg == turn)
     else {
@@ -184,12 +185,13 @@ fn arc_contract_turn(tallies: &[(Case, Tally)], turn: f64) -> String {
     let pts = &crate::worlds::world_of(c).paths[0].points;
     let sharpest = |f: &dyn Fn(usize) -> f64| (1..pts.len() - 1).map(f).fold(0.0, f64::max);
     let contract = sharpest(&|v| vtm_world::world::via_turn_deg(pts, v));
-    let long = sharpest(&|v| probe_turn_deg(pts, v, LONG_PROBE_M));
-    format!("{contract:.0} ({long:.0}) deg")
+    let other = sharpest(&|v| probe_turn_deg(pts, v, OTHER_PROBE_M));
+    format!("{contract:.0} ({other:.0}) deg")
 }
 
-/// The longer probe of the arc tables' second turn, m.
-const LONG_PROBE_M: f64 = 5.0;
+/// The probe of the arc tables' second turn (the contract's until
+/// `VIA_PROBE_M`), m.
+const OTHER_PROBE_M: f64 = 3.0;
 
 /// The turn of polyline `pts` at its point `v` between the bearings to
 /// the points `probe_m` back and ahead along it (`via_turn_deg` with

@@ -91,19 +91,11 @@ fn a_via_point_sharper_than_vision_ignores_is_noted_and_one_within_is_not() {
 #[test]
 fn the_same_turn_rounded_into_a_curve_loads() {
     // The turn of the refused kink spread over a circular arc: between
-    // points 3 m either side the arc turns by 6 m / radius, within the rule.
+    // points VIA_PROBE_M either side the arc turns by twice that over the
+    // radius, within the rule.
     let turn = (VIA_REFUSE_TURN_DEG + 5.0).to_radians();
-    let r = 6.0 / (0.9 * VIA_MAX_TURN_DEG.to_radians());
-    let n = (r * turn).ceil() as usize;
-    let arc: Vec<[f64; 2]> = (0..=n)
-        .map(|k| {
-            let phi = turn * k as f64 / n as f64;
-            [r - r * phi.cos(), r * phi.sin()]
-        })
-        .collect();
-    let end = arc[n];
-    let b = [end[0] + 12.0 * turn.sin(), end[1] + 12.0 * turn.cos()];
-    let w = world(&arc, b).unwrap();
+    let r = 2.0 * VIA_PROBE_M / (0.9 * VIA_MAX_TURN_DEG.to_radians());
+    let w = arc_world(r, turn.to_degrees());
     assert!(w.sharp_vias().is_empty() && w.notes().is_empty());
     // The curve turns the whole way: B lies where the kink's would.
     let e = w.exits(w.crossing_index("B").unwrap());
@@ -234,4 +226,66 @@ fn tuning_worlds_curve_within_the_rule_and_shipped_worlds_load() {
         }
     }
     assert!(grey > 0, "the shipped worlds have grey-band via points");
+}
+
+/// The path from A north to an arc of `radius_m` starting at the origin
+/// and turning right by `turn_deg` in all, a via point every metre, then
+/// 12 m on to B.
+fn arc_world(radius_m: f64, turn_deg: f64) -> World {
+    let turn = turn_deg.to_radians();
+    let n = (radius_m * turn).ceil() as usize;
+    let arc: Vec<[f64; 2]> = (0..=n)
+        .map(|k| {
+            let phi = turn * k as f64 / n as f64;
+            [radius_m - radius_m * phi.cos(), radius_m * phi.sin()]
+        })
+        .collect();
+    let end = arc[n];
+    world(
+        &arc,
+        [end[0] + 12.0 * turn.sin(), end[1] + 12.0 * turn.cos()],
+    )
+    .unwrap()
+}
+
+/// Arcs as vision sees them (`docs/vision/arcs.md`): one of 5 m radius
+/// turning 90 degrees in all, reported by vision on 19% of passes, is in
+/// the via points' grey band (its turn between points 3 m either side is
+/// 35 degrees, within `VIA_MAX_TURN_DEG`); one of 8 m radius turning 120
+/// degrees, never reported, and one of 5 m turning 50, never reported,
+/// are not.
+#[test]
+fn an_arc_vision_may_report_is_in_the_grey_band_and_one_it_never_reports_is_not() {
+    let w = arc_world(5.0, 90.0);
+    assert!(!w.grey_vias().is_empty(), "{:?}", w.notes());
+    assert!(
+        w.notes().iter().any(|n| n.contains("grey band")),
+        "{:?}",
+        w.notes()
+    );
+    for (radius_m, turn_deg) in [(8.0, 120.0), (5.0, 50.0)] {
+        let w = arc_world(radius_m, turn_deg);
+        assert!(
+            w.grey_vias().is_empty(),
+            "{radius_m} m, {turn_deg} deg: {:?}",
+            w.notes()
+        );
+    }
+}
+
+/// A map of the grey arc above with a vertex at any one of its grey via
+/// points (vision reports an arc once, somewhere along it), or with none,
+/// is correct.
+#[test]
+fn a_map_with_one_vertex_anywhere_on_a_grey_arc_is_correct() {
+    let w = arc_world(5.0, 90.0);
+    let grey = w.grey_vias();
+    assert!(grey.len() >= 2, "{grey:?}");
+    let s = score(&GroundTruth::from_world(&w).exact_map(), &w);
+    assert!(s.correct, "without: {:?}", s.reasons);
+    for g in &grey {
+        let one = GroundTruth::every_crossing(&w.with_vias_as_crossings(&[*g]));
+        let s = score(&one.exact_map(), &w);
+        assert!(s.correct, "a vertex at via {}: {:?}", g.via, s.reasons);
+    }
 }
