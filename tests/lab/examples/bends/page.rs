@@ -163,8 +163,8 @@ fn thresholds(sweep: Sweep, turns: &[f64], tallies: &[(Case, Tally)]) -> String 
              it holds to `VIA_MAX_TURN_DEG` = {k} and refuses beyond `VIA_REFUSE_TURN_DEG` = \
              {r}; in brackets the same between the points {OTHER_PROBE_M} m back and ahead (a \
              kink's turn at any probe).\n\n",
-            p = vtm_geom::contract::VIA_PROBE_M,
             show(g(f64::INFINITY)),
+            p = vtm_geom::contract::VIA_PROBE_M,
         ),
         Sweep::Kink => format!(
             "\nEvery width's kink reported at most 1% of the time up to a kink of {}. The contract \
