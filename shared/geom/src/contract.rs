@@ -53,11 +53,10 @@ pub const VIA_MAX_TURN_DEG: f64 = 40.0;
 
 /// How far back and ahead along a path its turn at a via point is measured
 /// (from the via point to each of the two points), m. A kink turns by the
-/// same at any probe; an arc turns by more the farther its ends are seen,
-/// as vision sees them: an arc of 5 m radius turning by 80-120 degrees in
-/// all turns by 34-35 degrees between points 3 m either side and by 52-57
-/// between points 5 m either side, and vision reports it as often as a
-/// kink of that second turn (`bends --sweep arc`, `docs/vision/arcs.md`).
+/// same at any probe; an arc turns by more the farther its ends are seen.
+/// At this probe vision's reports of arcs and of kinks follow the same
+/// turn, which the crossings' 3 m probe misses for tight arcs (the arc
+/// sweep of `bends`, its figures in `docs/vision/arcs.md`).
 pub const VIA_PROBE_M: f64 = 5.0;
 
 /// Turn (degrees) at a via point beyond which the loader refuses the world:
