@@ -167,7 +167,7 @@ mod via;
 
 pub use appearance::{Appearance, Look};
 pub use contract::CrossingKind;
-pub use via::{via_turn_deg, SharpVia};
+pub use via::{turn_at_probe_deg, via_turn_deg, SharpVia};
 
 impl World {
     /// Reads and checks a `vtm-world/1` file. Errors name the file, the line

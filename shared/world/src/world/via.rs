@@ -49,9 +49,17 @@ fn walk<'a>(mut pts: impl Iterator<Item = &'a Vector2<f64>>, s: f64) -> Vector2<
 ///
 /// Panics if `via` is an end of the polyline or beyond it.
 pub fn via_turn_deg(points: &[Vector2<f64>], via: usize) -> f64 {
+    turn_at_probe_deg(points, via, VIA_PROBE_M)
+}
+
+/// [`via_turn_deg`] between the points `probe_m` back and ahead instead
+/// of [`VIA_PROBE_M`] (the lab's arc tables compare probes).
+///
+/// Panics if `via` is an end of the polyline or beyond it.
+pub fn turn_at_probe_deg(points: &[Vector2<f64>], via: usize, probe_m: f64) -> f64 {
     assert!(via >= 1 && via + 1 < points.len(), "no via point {via}");
-    let back = walk(points[..=via].iter().rev(), VIA_PROBE_M);
-    let ahead = walk(points[via..].iter(), VIA_PROBE_M);
+    let back = walk(points[..=via].iter().rev(), probe_m);
+    let ahead = walk(points[via..].iter(), probe_m);
     two_path_turn_deg(
         bearing_deg(points[via], back),
         bearing_deg(points[via], ahead),

@@ -185,33 +185,10 @@ fn arc_contract_turn(tallies: &[(Case, Tally)], turn: f64) -> String {
     let pts = &crate::worlds::world_of(c).paths[0].points;
     let sharpest = |f: &dyn Fn(usize) -> f64| (1..pts.len() - 1).map(f).fold(0.0, f64::max);
     let contract = sharpest(&|v| vtm_world::world::via_turn_deg(pts, v));
-    let other = sharpest(&|v| probe_turn_deg(pts, v, OTHER_PROBE_M));
+    let other = sharpest(&|v| vtm_world::world::turn_at_probe_deg(pts, v, OTHER_PROBE_M));
     format!("{contract:.0} ({other:.0}) deg")
 }
 
 /// The probe of the arc tables' second turn (the contract's until
 /// `VIA_PROBE_M`), m.
 const OTHER_PROBE_M: f64 = 3.0;
-
-/// The turn of polyline `pts` at its point `v` between the bearings to
-/// the points `probe_m` back and ahead along it (`via_turn_deg` with
-/// another probe).
-fn probe_turn_deg(pts: &[nalgebra::Vector2<f64>], v: usize, probe_m: f64) -> f64 {
-    let walk = |mut it: Box<dyn Iterator<Item = &nalgebra::Vector2<f64>> + '_>| {
-        let mut prev = *it.next().expect("a polyline has points");
-        let mut left = probe_m;
-        for &p in it {
-            let d = (p - prev).norm();
-            if left <= d {
-                return prev + (p - prev) * (left / d);
-            }
-            left -= d;
-            prev = p;
-        }
-        prev
-    };
-    let back = walk(Box::new(pts[..=v].iter().rev()));
-    let ahead = walk(Box::new(pts[v..].iter()));
-    let bearing = vtm_world::geometry::bearing_deg;
-    vtm_geom::contract::two_path_turn_deg(bearing(pts[v], back), bearing(pts[v], ahead))
-}
