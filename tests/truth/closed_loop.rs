@@ -269,6 +269,8 @@ fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
 /// to the first crossing and reports it correctly; with actuator lag, sensor
 /// latency and a sluggish base the turns at crossings still settle on the
 /// chosen azimuth (true heading) without oscillating.
+#[path = "closed_loop/textures.rs"]
+mod textures;
 #[path = "closed_loop/wide.rs"]
 mod wide;
 #[path = "closed_loop/wide_exits.rs"]

@@ -2,12 +2,15 @@
 //!
 //! Renders the middle world from several poses (on a path, at a crossing, at
 //! the base, looking across grass) and prints frames/s and ms/frame for each,
-//! in the built-in look and under the random appearance `random:3`.
+//! in the built-in look, under the random appearance `random:3`, and with
+//! grass and gravel from texture images (256 x 256 pixels per metre, made
+//! here).
 //! The target is at least 200 frames/s in a release build.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 use vtm_render::Renderer;
+use vtm_world::world::appearance::{Texture, Textures};
 use vtm_world::world::Appearance;
 use vtm_world::{CameraModel, Pose2, World};
 
@@ -37,8 +40,39 @@ fn main() {
         ..world
     };
     let random = bench_world(&lit);
+    let textured = bench_world(&World {
+        appearance: Some(textured()),
+        ..lit
+    });
     println!("slowest pose: {builtin:.1} frames/s per CPU-second on one core (target >= 200)");
     println!("slowest pose under random:3 ({casters} shadow casters): {random:.1} frames/s");
+    println!("slowest pose with texture images: {textured:.1} frames/s");
+}
+
+/// The built-in look with grass and gravel from two 256 x 256 images.
+fn textured() -> Appearance {
+    let image = |k: u32, base: [u8; 3]| {
+        let rgb: Vec<[u8; 3]> = (0..256 * 256u32)
+            .map(|i| {
+                let h = (i.wrapping_mul(0x9e37_79b9) ^ k).rotate_left(13) % 41;
+                base.map(|c| (c as u32 + h).saturating_sub(20).min(255) as u8)
+            })
+            .collect();
+        Some(Texture {
+            file: format!("bench-{k}.png").into(),
+            width_px: 256,
+            height_px: 256,
+            rgb: rgb.into(),
+        })
+    };
+    Appearance {
+        textures: Textures {
+            grass: image(1, [64, 110, 40]),
+            gravel: image(2, [170, 156, 128]),
+            tile_m: 1.0,
+        },
+        ..Appearance::default()
+    }
 }
 
 /// Frames per CPU-second at the slowest of the poses.

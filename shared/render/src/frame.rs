@@ -5,7 +5,7 @@ use vtm_world::Pose2;
 
 use crate::grid::{tile_index, Level, Packed, FAR_PACKED, NEAR_BASE, PURE_GRASS, PURE_PATH};
 use crate::noise::{hash2_fast, mix64};
-use crate::{Exposure, Renderer, RowRay, HAZE_RGB, NOISE_LEN};
+use crate::{Albedo, Exposure, Renderer, RowRay, HAZE_RGB, NOISE_LEN};
 
 /// Per-frame constants of one level: rotation scaled to cells, the robot's
 /// grid position, texture lattice scales, the base disc in cells.
@@ -27,6 +27,8 @@ pub(crate) struct LevelFrame {
     pub(crate) base_r2: i64,
     pub(crate) nx: u64,
     pub(crate) ny: u64,
+    /// 16.16 texture pixels per cell of the grass and gravel images.
+    pub(crate) tex: [[i64; 2]; 2],
 }
 
 /// Per-frame constants shared by every row: exposure, the noise table
@@ -204,7 +206,12 @@ impl Renderer {
         );
         let on_base = cell.flags & NEAR_BASE != 0
             && bx.wrapping_mul(bx).wrapping_add(by.wrapping_mul(by)) <= lf.base_r2;
-        (self.ground_rgb(&cell, t, hf, hm, on_base), cell.light)
+        let rgb = if self.look.textures.any() {
+            self.textured_rgb(&cell, t, (hf, hm), on_base, (lf, fx, fy))
+        } else {
+            self.ground_rgb(&cell, t, hf, hm, on_base)
+        };
+        (rgb, cell.light)
     }
 
     /// The per-frame constants of both levels for `pose`.
@@ -234,6 +241,7 @@ impl Renderer {
                 base_r2: (r_cells * r_cells) as i64,
                 nx: lv.nx as u64,
                 ny: lv.ny as u64,
+                tex: self.look.textures.steps(lv.cell_m),
             }
         })
     }
@@ -250,37 +258,100 @@ impl Renderer {
         on_base: bool,
     ) -> (i32, i32, i32) {
         let alb = &self.albedo[cell.var as usize];
-        let (mut r, mut g, mut b) = (0, 0, 0);
-        if t < 256 {
-            let blade = ((hf >> 24) & 63) as i32 - 32 + (((hm >> 24) & 31) as i32 - 16);
-            r = alb.grass[0] + ((blade * 5) >> 3);
-            g = alb.grass[1] + blade;
-            b = alb.grass[2] + ((blade * 3) >> 3);
+        let grass = (t < 256).then(|| grass_rgb(alb, hf, hm));
+        let gravel = (t > 0).then(|| gravel_rgb(alb, hf, hm));
+        self.on_base(blend(grass, gravel, t), alb, hm, on_base)
+    }
+
+    /// [`Renderer::ground_rgb`] where a texture image replaces a surface's
+    /// procedural colour: `lf`, `fx`, `fy` place the pixel in the images.
+    #[inline(always)]
+    fn textured_rgb(
+        &self,
+        cell: &Packed,
+        t: i32,
+        (hf, hm): (u32, u32),
+        on_base: bool,
+        (lf, fx, fy): (&LevelFrame, i64, i64),
+    ) -> (i32, i32, i32) {
+        let alb = &self.albedo[cell.var as usize];
+        let tex = &self.look.textures;
+        let grass = (t < 256).then(|| match &tex.grass {
+            Some(x) => x.at(lf.tex[0], fx, fy),
+            None => grass_rgb(alb, hf, hm),
+        });
+        let gravel = (t > 0).then(|| match &tex.gravel {
+            Some(x) => x.at(lf.tex[1], fx, fy),
+            None => gravel_rgb(alb, hf, hm),
+        });
+        self.on_base(blend(grass, gravel, t), alb, hm, on_base)
+    }
+
+    /// `rgb`, or the base marker's colour where `on_base`.
+    #[inline(always)]
+    fn on_base(
+        &self,
+        rgb: (i32, i32, i32),
+        alb: &Albedo,
+        hm: u32,
+        on_base: bool,
+    ) -> (i32, i32, i32) {
+        if !on_base {
+            return rgb;
         }
-        if t > 0 {
-            let mut grain = ((hf >> 16) & 63) as i32 - 32 + (((hm >> 16) & 15) as i32 - 8);
-            if (hf >> 8) & 15 == 0 {
-                grain += 40; // a pale pebble
-            }
-            let grey = ((hf >> 12) & 15) as i32 - 8; // grey-brown mix per grain
-            let pr = alb.gravel[0] + grain - grey;
-            let pg = alb.gravel[1] + grain - (grain >> 4);
-            let pb = alb.gravel[2] + grain - (grain >> 3) + grey * 2;
-            if t == 256 {
-                (r, g, b) = (pr, pg, pb);
-            } else {
-                r += ((pr - r) * t) >> 8;
-                g += ((pg - g) * t) >> 8;
-                b += ((pb - b) * t) >> 8;
-            }
-        }
-        if on_base {
-            let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
-            r = self.base_rgb[0] as i32 + spot;
-            g = self.base_rgb[1] as i32 + spot;
-            b = self.base_rgb[2] as i32 + spot;
-        }
-        (r, g, b)
+        let spot = ((hm >> 4) & 15) as i32 - 8 + alb.spot;
+        (
+            self.base_rgb[0] as i32 + spot,
+            self.base_rgb[1] as i32 + spot,
+            self.base_rgb[2] as i32 + spot,
+        )
+    }
+}
+
+/// Procedural grass: the albedo with blades and tufts from the fine and mid
+/// lattice hashes.
+#[inline(always)]
+fn grass_rgb(alb: &Albedo, hf: u32, hm: u32) -> (i32, i32, i32) {
+    let blade = ((hf >> 24) & 63) as i32 - 32 + (((hm >> 24) & 31) as i32 - 16);
+    (
+        alb.grass[0] + ((blade * 5) >> 3),
+        alb.grass[1] + blade,
+        alb.grass[2] + ((blade * 3) >> 3),
+    )
+}
+
+/// Procedural gravel: grains, pale pebbles and a grey-brown mix per grain.
+#[inline(always)]
+fn gravel_rgb(alb: &Albedo, hf: u32, hm: u32) -> (i32, i32, i32) {
+    let mut grain = ((hf >> 16) & 63) as i32 - 32 + (((hm >> 16) & 15) as i32 - 8);
+    if (hf >> 8) & 15 == 0 {
+        grain += 40; // a pale pebble
+    }
+    let grey = ((hf >> 12) & 15) as i32 - 8; // grey-brown mix per grain
+    (
+        alb.gravel[0] + grain - grey,
+        alb.gravel[1] + grain - (grain >> 4),
+        alb.gravel[2] + grain - (grain >> 3) + grey * 2,
+    )
+}
+
+/// Grass and gravel blended by the path weight `t` (each computed only
+/// where it shows: grass for `t < 256`, gravel for `t > 0`).
+#[inline(always)]
+fn blend(
+    grass: Option<(i32, i32, i32)>,
+    gravel: Option<(i32, i32, i32)>,
+    t: i32,
+) -> (i32, i32, i32) {
+    match (grass, gravel) {
+        (Some(g), None) => g,
+        (None, Some(p)) => p,
+        (Some((r, g, b)), Some((pr, pg, pb))) => (
+            r + (((pr - r) * t) >> 8),
+            g + (((pg - g) * t) >> 8),
+            b + (((pb - b) * t) >> 8),
+        ),
+        (None, None) => (0, 0, 0),
     }
 }
 

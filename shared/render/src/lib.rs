@@ -43,6 +43,7 @@ mod grid;
 mod look;
 pub mod map;
 pub mod noise;
+mod texture;
 
 use nalgebra::Vector2;
 use std::mem::MaybeUninit;

@@ -10,6 +10,7 @@ use vtm_world::world::Appearance;
 
 use crate::grid::SD_PER_M;
 use crate::noise::{mix64, smoothstep, value_noise};
+use crate::texture::GroundTex;
 use crate::Renderer;
 
 /// Half-width of the penumbra of a hard shadow.
@@ -52,6 +53,8 @@ pub(crate) struct Look {
     /// Light left in a hard shadow (fraction).
     pub(crate) shadow_light: f64,
     pub(crate) casters: Vec<ShadowCaster>,
+    /// The ground's texture images.
+    pub(crate) textures: GroundTex,
 }
 
 impl Look {
@@ -90,6 +93,7 @@ impl Look {
             shadow_dir: -Vector2::new(az.sin(), az.cos()),
             shadow_per_m: 1.0 / sun.elevation_deg.to_radians().tan(),
             shadow_light: 1.0 - 0.6 * (1.0 - sun.overcast),
+            textures: GroundTex::of(&a.textures),
             casters: a.shadow_casters,
         }
     }

@@ -180,12 +180,13 @@ impl World {
             )
             .in_file(path)
         })?;
-        Self::from_toml_str(&text).map_err(|e| e.in_file(path))
+        load::parse(&text, path.parent()).map_err(|e| e.in_file(path))
     }
 
-    /// Parses and checks a `vtm-world/1` TOML document.
+    /// Parses and checks a `vtm-world/1` TOML document (files it names, such
+    /// as texture images, relative to the current directory).
     pub fn from_toml_str(text: &str) -> Result<World, WorldError> {
-        load::parse(text)
+        load::parse(text, None)
     }
 
     /// Index of the crossing with this id.

@@ -85,12 +85,26 @@ fn describe(a: Option<&Appearance>) -> String {
     let origin = a
         .random_seed
         .map_or("[appearance]".to_string(), |s| format!("random:{s}"));
+    let t = &a.textures;
+    let image = |what: &str, x: &Option<vtm_world::world::appearance::Texture>| {
+        x.as_ref().map_or(String::new(), |x| {
+            format!(
+                "; {what} from {} ({}x{} px per {} m)",
+                x.file.display(),
+                x.width_px,
+                x.height_px,
+                t.tile_m
+            )
+        })
+    };
     format!(
-        "{origin}: sun at azimuth {:.0} deg, elevation {:.0} deg, overcast {:.2}; {} shadow casters",
+        "{origin}: sun at azimuth {:.0} deg, elevation {:.0} deg, overcast {:.2}; {} shadow casters{}{}",
         a.sun.azimuth_deg,
         a.sun.elevation_deg,
         a.sun.overcast,
-        a.shadow_casters.len()
+        a.shadow_casters.len(),
+        image("grass", &t.grass),
+        image("gravel", &t.gravel)
     )
 }
 

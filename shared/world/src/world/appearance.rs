@@ -21,6 +21,9 @@
 //! edge_raggedness = 1.0    # path-edge noise amplitude, 0..=3                (default 1)
 //! patch_density = 0.05     # share of ground in patches of the other surface, 0..=0.3 (default 0)
 //! patch_size_m = 0.6       # typical patch diameter, metres, 0.2..=3         (default 0.6)
+//! grass_texture = "grass.png"   # image tiled over the grass, PNG or JPEG     (default none)
+//! gravel_texture = "gravel.png" # image tiled over the paths                  (default none)
+//! texture_tile_m = 1.0     # side of the ground one image covers, metres, 0.1..=20 (default 1)
 //!
 //! [appearance.camera]
 //! exposure_gain = 1.0      # overall exposure, 0.5..=2                       (default 1)
@@ -71,7 +74,19 @@
 //! image rows (exact at the centre column, a few pixels off at the corners
 //! at 1 degree).
 //!
-//! Not modelled yet: motion blur, camera roll, and ground texture images.
+//! Texture images: a file named relative to the world file's directory (to
+//! the current directory for a world read from a string, to the look file's
+//! for an `--appearance` file), sides of [`MIN_TEXTURE_PX`] to
+//! [`MAX_TEXTURE_PX`] pixels, read once when the world loads. An image
+//! replaces its surface's procedural colour and grain (so `grass` and
+//! `grass_texture`, or `gravel` and `gravel_texture`, are refused together);
+//! the light field, shadows, patches, vignetting, exposure and sensor noise
+//! fall on it as on the procedural ground. Its pixels are the surface's
+//! colour under the built-in look's light (a pixel of the default grass
+//! colour renders as the default grass does), row 0 to the north, tiled
+//! every `texture_tile_m` metres east and north without filtering.
+//!
+//! Not modelled yet: motion blur and camera roll.
 //!
 //! `appearance = "random:SEED"` (a string instead of the table) draws every
 //! key from a seeded distribution of plausible outdoor looks: see
@@ -91,9 +106,13 @@ mod parse;
 mod random;
 #[cfg(test)]
 mod tests;
+mod texture;
+#[cfg(test)]
+mod texture_tests;
 
 pub use look::{Look, MAX_RANDOM_LOOKS};
 pub(super) use parse::parse;
+pub use texture::{Texture, Textures, MAX_TEXTURE_PX, MIN_TEXTURE_PX};
 
 /// Smallest distance from a shadow caster's footprint to a path's edge.
 pub const CASTER_CLEARANCE_M: f64 = 0.3;
@@ -107,6 +126,8 @@ pub struct Appearance {
     pub ground: Ground,
     pub camera: CameraLook,
     pub shadow_casters: Vec<ShadowCaster>,
+    /// Texture images of the ground (none by default).
+    pub textures: Textures,
 }
 
 /// Sun position and sky.
@@ -194,6 +215,7 @@ impl Default for Appearance {
                 tilt_deg: 0.0,
             },
             shadow_casters: Vec::new(),
+            textures: Textures::default(),
         }
     }
 }

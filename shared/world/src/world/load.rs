@@ -160,8 +160,9 @@ fn segments_touch(p1: Vector2<f64>, p2: Vector2<f64>, q1: Vector2<f64>, q2: Vect
     on(q1, q2, p1) || on(q1, q2, p2) || on(p1, p2, q1) || on(p1, p2, q2)
 }
 
-/// Parses and checks a `vtm-world/1` TOML document.
-pub(super) fn parse(text: &str) -> Result<World, WorldError> {
+/// Parses and checks a `vtm-world/1` TOML document; `dir` is the directory
+/// files it names are relative to (`None`: the current directory).
+pub(super) fn parse(text: &str, dir: Option<&Path>) -> Result<World, WorldError> {
     let raw: RawWorld = toml::from_str(text).map_err(|e| {
         let line = e
             .span()
@@ -176,11 +177,11 @@ pub(super) fn parse(text: &str) -> Result<World, WorldError> {
         err.line = line;
         err
     })?;
-    World::from_raw(raw, &Lines { text })
+    World::from_raw(raw, &Lines { text }, dir)
 }
 
 impl World {
-    fn from_raw(raw: RawWorld, lines: &Lines<'_>) -> Result<World, WorldError> {
+    fn from_raw(raw: RawWorld, lines: &Lines<'_>, dir: Option<&Path>) -> Result<World, WorldError> {
         if raw.format != FORMAT {
             return Err(invalid(
                 format!("format is {:?}, expected {FORMAT:?}", raw.format),
@@ -211,7 +212,7 @@ impl World {
         world.check_vias(lines)?;
         world.check_intersections(lines)?;
         world.check_connected(lines)?;
-        world.appearance = super::appearance::parse(raw.appearance, lines.text, &world)?;
+        world.appearance = super::appearance::parse(raw.appearance, lines.text, &world, dir)?;
         Ok(world)
     }
 

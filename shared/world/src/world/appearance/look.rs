@@ -174,6 +174,6 @@ fn from_file(path: &Path, world: &World) -> Result<Appearance, WorldError> {
         e.message = format!("{} (drawn on world {:?})", e.message, world.name);
         e.in_file(path)
     };
-    let appearance = parse(Some(value), &text, world).map_err(on_world)?;
+    let appearance = parse(Some(value), &text, world, path.parent()).map_err(on_world)?;
     appearance.ok_or_else(|| on_world(bad("no appearance read".into())))
 }

@@ -2,9 +2,12 @@
 //! errors, and the range check of every key (the ranges are documented in
 //! [`super`]).
 
+use std::path::Path;
+
 use nalgebra::Vector2;
 use serde::Deserialize;
 
+use super::texture::{textures_of, RawTextures, Textures};
 use super::{Appearance, CameraLook, Ground, ShadowCaster, Sun, CASTER_CLEARANCE_M};
 use crate::error::{WorldError, WorldErrorKind};
 use crate::world::World;
@@ -42,6 +45,9 @@ struct RawGround {
     edge_raggedness: Option<f64>,
     patch_density: Option<f64>,
     patch_size_m: Option<f64>,
+    grass_texture: Option<String>,
+    gravel_texture: Option<String>,
+    texture_tile_m: Option<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -97,22 +103,22 @@ fn line_of(text: &str, header: &str, n: usize, key: Option<&str>) -> Option<usiz
     Some(start + 1 + found.map_or(0, |k| k + 1))
 }
 
-fn invalid(text: &str, header: &str, n: usize, key: &str, msg: String) -> WorldError {
+pub(super) fn invalid(text: &str, header: &str, n: usize, key: &str, msg: String) -> WorldError {
     let mut e = WorldError::new(WorldErrorKind::Invalid, msg).for_item(header.to_string());
     e.line = line_of(text, header, n, Some(key)).or_else(|| line_of(text, "[appearance]", 0, None));
     e
 }
 
 /// Where a key lives, for error messages: its table header and occurrence.
-struct At<'a> {
-    text: &'a str,
-    header: &'a str,
-    n: usize,
+pub(super) struct At<'a> {
+    pub(super) text: &'a str,
+    pub(super) header: &'a str,
+    pub(super) n: usize,
 }
 
 impl At<'_> {
     /// `v` (default `default`) checked against `lo..=hi`.
-    fn ranged(
+    pub(super) fn ranged(
         &self,
         key: &str,
         v: Option<f64>,
@@ -190,11 +196,14 @@ impl At<'_> {
 // Parsing and checks
 
 /// The appearance of `world` from the raw `appearance` value of its file
-/// (`text` for line numbers); `None` when the file has none.
+/// (`text` for line numbers, `dir` the file's directory, which texture
+/// images are named relative to; `None`: the current directory); `None`
+/// when the file has none.
 pub(crate) fn parse(
     value: Option<toml::Value>,
     text: &str,
     world: &World,
+    dir: Option<&Path>,
 ) -> Result<Option<Appearance>, WorldError> {
     let Some(value) = value else { return Ok(None) };
     let raw: RawAppearance = match value {
@@ -220,6 +229,7 @@ pub(crate) fn parse(
         shadow_casters: (raw.shadow_caster.iter().enumerate())
             .map(|(n, c)| caster_of(c, n, text, world))
             .collect::<Result<_, _>>()?,
+        textures: textures_in(&raw.ground, text, dir)?,
     };
     Ok(Some(app))
 }
@@ -280,6 +290,22 @@ fn ground_of(r: &RawGround, text: &str) -> Result<Ground, WorldError> {
         patch_density: at.ranged("patch_density", r.patch_density, d.patch_density, 0.0, 0.3)?,
         patch_size_m: at.ranged("patch_size_m", r.patch_size_m, d.patch_size_m, 0.2, 3.0)?,
     })
+}
+
+fn textures_in(r: &RawGround, text: &str, dir: Option<&Path>) -> Result<Textures, WorldError> {
+    let raw = RawTextures {
+        grass: r.grass_texture.as_deref(),
+        gravel: r.gravel_texture.as_deref(),
+        tile_m: r.texture_tile_m,
+        grass_rgb_given: r.grass.is_some(),
+        gravel_rgb_given: r.gravel.is_some(),
+    };
+    let at = At {
+        text,
+        header: "[appearance.ground]",
+        n: 0,
+    };
+    textures_of(&raw, &at, dir)
 }
 
 fn camera_of(r: &RawCamera, text: &str) -> Result<CameraLook, WorldError> {

@@ -78,6 +78,7 @@ pub(crate) fn draw_random(seed: u64, world: &World) -> Appearance {
         ground,
         camera,
         shadow_casters,
+        textures: super::Textures::default(),
     }
 }
 

@@ -4,7 +4,8 @@
 use super::*;
 use crate::world::World;
 
-const TINY: &str = r##"format = "vtm-world/1"
+/// A two-crossing world, the tests' base (the texture tests' too).
+pub(super) const TINY: &str = r##"format = "vtm-world/1"
 name = "tiny"
 [[crossing]]
 id = "A"
