@@ -1,6 +1,6 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-lab --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--lag] [-v] [worlds/*.toml]`
+//! `cargo run --release -p vtm-lab --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--appearance LIST] [--lag] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
 //! ground-truth renderer of the harness). `--sensors` says what GeNav's
@@ -8,14 +8,18 @@
 //! of compass noise), `sim` the simulated robot's (the odometry error model
 //! of `vtm_world::robot`, the TCM2 emulator's compass model: 3 degrees of
 //! local distortion, 0.5 degrees of noise, and 2 frames, 0.13 s, of sensor
-//! latency), `both` (default) each in turn and the two side by side. Prints
-//! one table row per world and the totals.
+//! latency), `both` (default) each in turn and the two side by side.
+//! `--appearance LIST` runs every world under each camera look of the list
+//! (`none`, `random:A-B`, look files: `vtm_world::world::Look`), a row per
+//! world and look (`WORLD@LOOK`). Prints one table row per world and the
+//! totals.
 
 use std::path::PathBuf;
 use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
 use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
+use vtm_world::world::Look;
 use vtm_world::{CameraModel, Pose2, World};
 
 /// The real renderer, drawing only the pixels GeNav reads (the same values
@@ -39,6 +43,7 @@ fn main() {
     let mut verbose = false;
     let mut seed = 7u64;
     let mut sensors = "both".to_string();
+    let mut looks = "none".to_string();
     // --lag: the real pipeline's conditions, roughly: 0.2 s actuator lag,
     // 0.13 s sensor latency, the P3AT's 0.3 m/s^2 and a slow rotation.
     let mut lag = false;
@@ -51,6 +56,7 @@ fn main() {
             "--config" => config = args.next().map(PathBuf::from),
             "--seed" => seed = args.next().and_then(|s| s.parse().ok()).unwrap_or(seed),
             "--sensors" => sensors = args.next().unwrap_or_default(),
+            "--appearance" => looks = args.next().unwrap_or_default(),
             _ => worlds.push(PathBuf::from(a)),
         }
     }
@@ -64,6 +70,7 @@ fn main() {
         w.sort();
         worlds = w;
     }
+    let worlds = worlds_under_looks(&worlds, &looks);
     let camera = CameraModel::load(&root.join("launch/config/camera.toml")).unwrap_or_else(|e| {
         eprintln!("{e}");
         std::process::exit(2)
@@ -129,6 +136,29 @@ fn main() {
     }
 }
 
+/// Every world of `paths` under every look of `looks` (a `--appearance`
+/// list), named `WORLD@LOOK` but under `none`; exits with the error on a
+/// world or look that does not load.
+fn worlds_under_looks(paths: &[PathBuf], looks: &str) -> Vec<World> {
+    let fail = |e: vtm_world::WorldError| -> ! {
+        eprintln!("{e}");
+        std::process::exit(2)
+    };
+    let looks = Look::parse_list(looks).unwrap_or_else(|e| fail(e));
+    let mut out = Vec::new();
+    for path in paths {
+        let world = World::load(path).unwrap_or_else(|e| fail(e));
+        for look in &looks {
+            let mut w = look.apply(&world).unwrap_or_else(|e| fail(e));
+            if *look != Look::Own {
+                w.name = format!("{}@{}", world.name, look.name());
+            }
+            out.push(w);
+        }
+    }
+    out
+}
+
 /// What GeNav's odometry and compass are.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Sensors {
@@ -173,7 +203,7 @@ struct RunOptions {
 
 /// One table over the worlds; the per-world reports and the total.
 fn table(
-    worlds: &[PathBuf],
+    worlds: &[World],
     camera: &CameraModel,
     cfg: &VisionConfig,
     mode: Sensors,
@@ -183,20 +213,16 @@ fn table(
     let mut rows = Vec::new();
     let mut tot = HarnessReport::default();
     let mut fails = 0;
-    for path in worlds {
-        let world = World::load(path).unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(2)
-        });
-        let mut src = frame_source(&world, camera, cfg, opts);
+    for world in worlds {
+        let mut src = frame_source(world, camera, cfg, opts);
         let harness = harness_options(mode, opts);
-        let r = run(&world, camera, cfg, src.as_mut(), &harness);
-        print_row(&r, &world);
+        let r = run(world, camera, cfg, src.as_mut(), &harness);
+        print_row(&r, world);
         if r.lost.is_some() {
             fails += 1;
         }
         if opts.verbose {
-            print_checks(&r, &world);
+            print_checks(&r, world);
         }
         tot.visits += r.visits;
         tot.recognised += r.recognised;
