@@ -12,6 +12,9 @@ use vtm_world::world::appearance::{Texture, Textures};
 pub(crate) struct Tex {
     w: i64,
     h: i64,
+    /// `w - 1` and `h - 1` when both are powers of two (tiling by a mask,
+    /// not a division).
+    masks: Option<(i64, i64)>,
     rgb: Arc<[[u8; 3]]>,
     /// Image pixels per metre, east and north.
     px_per_m: [f64; 2],
@@ -29,6 +32,8 @@ impl GroundTex {
         let tex = |x: &Texture| Tex {
             w: x.width_px as i64,
             h: x.height_px as i64,
+            masks: (x.width_px.is_power_of_two() && x.height_px.is_power_of_two())
+                .then(|| (x.width_px as i64 - 1, x.height_px as i64 - 1)),
             rgb: x.rgb.clone(),
             px_per_m: [x.width_px as f64 / t.tile_m, x.height_px as f64 / t.tile_m],
         };
@@ -60,8 +65,12 @@ impl Tex {
     /// level's [`Tex::steps`].
     #[inline(always)]
     pub(crate) fn at(&self, k: [i64; 2], fx: i64, fy: i64) -> (i32, i32, i32) {
-        let u = ((fx >> 16).wrapping_mul(k[0]) >> 32).rem_euclid(self.w);
-        let n = ((fy >> 16).wrapping_mul(k[1]) >> 32).rem_euclid(self.h);
+        let u = (fx >> 16).wrapping_mul(k[0]) >> 32;
+        let n = (fy >> 16).wrapping_mul(k[1]) >> 32;
+        let (u, n) = match self.masks {
+            Some((mw, mh)) => (u & mw, n & mh),
+            None => (u.rem_euclid(self.w), n.rem_euclid(self.h)),
+        };
         let p = self.rgb[((self.h - 1 - n) * self.w + u) as usize];
         (p[0] as i32, p[1] as i32, p[2] as i32)
     }
@@ -91,6 +100,23 @@ mod tests {
     /// 32.32 cells of `cell_m` at `m` metres.
     fn fixed(m: f64, cell_m: f64) -> i64 {
         (m / cell_m * 4_294_967_296.0) as i64
+    }
+
+    #[test]
+    fn tiling_by_a_mask_and_by_a_division_agree() {
+        let (p2, odd) = (tex(16, 8, 2.0), tex(12, 6, 1.5));
+        assert!(p2.masks.is_some() && odd.masks.is_none());
+        let cell_m = 0.04;
+        for t in [p2, odd] {
+            let k = t.steps(cell_m);
+            for i in -40..40 {
+                let m = i as f64 * 0.137;
+                let (fx, fy) = (fixed(m, cell_m), fixed(-0.7 * m, cell_m));
+                let u = ((fx >> 16).wrapping_mul(k[0]) >> 32).rem_euclid(t.w);
+                let n = ((fy >> 16).wrapping_mul(k[1]) >> 32).rem_euclid(t.h);
+                assert_eq!(t.at(k, fx, fy), (u as i32, (t.h - 1 - n) as i32, 7));
+            }
+        }
     }
 
     #[test]
