@@ -168,7 +168,7 @@ fn world_arguments_expand_to_shipped_and_generated_worlds() {
 }
 
 #[test]
-fn the_committed_results_read_with_every_run_under_the_worlds_own_look() {
+fn the_committed_results_read_runs_without_a_look_as_the_worlds_own() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/experiments");
     let mut read = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
@@ -178,11 +178,17 @@ fn the_committed_results_read_with_every_run_under_the_worlds_own_look() {
         };
         let res: Results =
             serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
-        assert!(
-            res.runs.iter().all(|r| r.appearance == OWN_LOOK),
-            "{}",
-            file.display()
-        );
+        // Runs written without the key (before looks, or under the own look)
+        // read as the world's own look; runs under a look keep theirs.
+        let raw: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let raw_runs = raw["runs"].as_array().expect("runs");
+        assert_eq!(raw_runs.len(), res.runs.len(), "{}", file.display());
+        for (r, v) in res.runs.iter().zip(raw_runs) {
+            match v.get("appearance").and_then(|a| a.as_str()) {
+                None => assert_eq!(r.appearance, OWN_LOOK, "{}", file.display()),
+                Some(a) => assert_eq!(r.appearance, a, "{}", file.display()),
+            }
+        }
         read += 1;
     }
     assert!(read >= 5, "only {read} results files in {}", dir.display());
