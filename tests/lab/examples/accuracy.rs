@@ -104,35 +104,40 @@ fn main() {
         summaries.push(table(&worlds, &camera, &cfg, mode, &opts));
     }
     if let [t, s] = &summaries[..] {
-        println!("\nside by side: true pose | simulated odometry and compass");
+        print_side_by_side(t, s);
+    }
+}
+
+/// The two sensor modes' rows side by side.
+fn print_side_by_side(t: &[(String, HarnessReport)], s: &[(String, HarnessReport)]) {
+    println!("\nside by side: true pose | simulated odometry and compass");
+    println!(
+        "{:<10} {:>15} {:>15} {:>17} {:>15} {:>15}",
+        "world", "recall", "false", "exits <=15deg", "mean_deg", "max_deg"
+    );
+    for (a, b) in t.iter().zip(s) {
         println!(
-            "{:<10} {:>15} {:>15} {:>17} {:>15} {:>15}",
-            "world", "recall", "false", "exits <=15deg", "mean_deg", "max_deg"
+            "{:<10} {:>7}|{:<7} {:>7}|{:<7} {:>8}|{:<8} {:>7.1}|{:<7.1} {:>7.1}|{:<7.1}",
+            a.0,
+            format!("{}/{}", a.1.recognised, a.1.visits),
+            format!("{}/{}", b.1.recognised, b.1.visits),
+            a.1.false_reports,
+            b.1.false_reports,
+            format!(
+                "{}/{}",
+                a.1.exits_within(15.0),
+                a.1.exits_matched() + a.1.exits_missing()
+            ),
+            format!(
+                "{}/{}",
+                b.1.exits_within(15.0),
+                b.1.exits_matched() + b.1.exits_missing()
+            ),
+            a.1.mean_error_deg(),
+            b.1.mean_error_deg(),
+            a.1.max_error_deg(),
+            b.1.max_error_deg(),
         );
-        for (a, b) in t.iter().zip(s) {
-            println!(
-                "{:<10} {:>7}|{:<7} {:>7}|{:<7} {:>8}|{:<8} {:>7.1}|{:<7.1} {:>7.1}|{:<7.1}",
-                a.0,
-                format!("{}/{}", a.1.recognised, a.1.visits),
-                format!("{}/{}", b.1.recognised, b.1.visits),
-                a.1.false_reports,
-                b.1.false_reports,
-                format!(
-                    "{}/{}",
-                    a.1.exits_within(15.0),
-                    a.1.exits_matched() + a.1.exits_missing()
-                ),
-                format!(
-                    "{}/{}",
-                    b.1.exits_within(15.0),
-                    b.1.exits_matched() + b.1.exits_missing()
-                ),
-                a.1.mean_error_deg(),
-                b.1.mean_error_deg(),
-                a.1.max_error_deg(),
-                b.1.max_error_deg(),
-            );
-        }
     }
 }
 
