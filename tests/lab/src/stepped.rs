@@ -4,8 +4,10 @@
 //! the explorer, wired exactly as the processes wire them but driven by a
 //! simulated clock, with the process pipeline's compass and odometry
 //! ([`crate::sensors`]: `vtm-sim`'s TCM2 emulator read as `vtm-base` reads
-//! it, odometry at the SIP rate): a report goes through the payloads the processes
-//! exchange, converted by the services' own library functions
+//! it, odometry at the SIP rate, their messages taken by vision's own
+//! input policy, [`vtm_vision::intake::Intake`], which also numbers the
+//! steering messages that drive the robot): a report goes through the
+//! payloads the processes exchange, converted by the services' own library functions
 //! (`vtm_vision::service::description`, `vtm_explorer::service::handle`,
 //! `DecisionRecord::to_payload`, `vtm_vision::service::decision`), so the
 //! explorer is placed by vision's dead reckoning exactly as the process
@@ -475,3 +477,6 @@ mod tests {
 
 #[cfg(test)]
 mod bend_tests;
+
+#[cfg(test)]
+mod intake_tests;

@@ -6,8 +6,10 @@ use std::time::Instant;
 use vtm_explorer::service::ServiceState;
 use vtm_explorer::Explorer;
 use vtm_render::{PixelRuns, Renderer};
+use vtm_shared::payloads::behaviour;
 use vtm_vision::genav::phase::Wait;
 use vtm_vision::genav::Phase;
+use vtm_vision::intake::{Answers, Intake};
 use vtm_vision::{CrossingReport, Decision, Genav, OdomPose, SteeringCmd, StepInput, StepOutput};
 use vtm_world::robot::{RobotLimits, SimRobot};
 use vtm_world::score::score;
@@ -15,7 +17,11 @@ use vtm_world::{CameraModel, World};
 
 use super::{check_report, exchange, Digest, ExplorerInput, ReportCheck, RunConfig, RunOutcome};
 use crate::inject::{Injector, Made, Route};
-use crate::sensors::Sensors;
+use crate::sensors::{Sensed, Sensors};
+
+/// `vtm-vision`'s default `--frame-timeout-ms`, ns: frames come at every
+/// step here, so they never go stale, but the policy is the process's.
+const FRAME_TIMEOUT_NS: u64 = 500_000_000;
 
 /// A stepped run between frames: the renderer, the robot and its sensors,
 /// vision, the injector and the explorer, and what the run has recorded.
@@ -27,6 +33,8 @@ pub(super) struct Pipeline {
     robot: SimRobot,
     sensors: Sensors,
     genav: Genav,
+    /// Vision's input and output policy, as `vtm-vision` runs it.
+    intake: Intake,
     inject: Injector,
     explorer: Explorer,
     shell: ServiceState,
@@ -54,8 +62,9 @@ impl Pipeline {
         let genav = Genav::new(cfg.vision.clone(), *camera);
         let explorer = Explorer::new(cfg.explorer, cfg.seed);
         let shell = ServiceState::new("stepped", &explorer).expect("a fresh explorer state");
+        let mut intake = Intake::new(&cfg.vision, FRAME_TIMEOUT_NS);
         let mut sensors = Sensors::new(cfg.sensors);
-        sensors.sample(0, &robot);
+        sensors.sample(0, &robot, |m| take(&mut intake, m));
         let inject = Injector::new(cfg.errors, cfg.seed);
         let frame = vec![0u8; camera.width_px() as usize * camera.height_px() as usize * 3];
         let runs = renderer.pixel_runs(&genav.pixels_read());
@@ -66,6 +75,7 @@ impl Pipeline {
             robot,
             sensors,
             genav,
+            intake,
             inject,
             explorer,
             shell,
@@ -79,24 +89,37 @@ impl Pipeline {
         }
     }
 
-    /// One frame at simulated time `t_s`: rendered, seen by vision, its
-    /// report (or, without one, the injector's) handed on, and the robot
-    /// driven as vision steers for the frame's time.
+    /// One frame at simulated time `t_s`: rendered, seen by vision with
+    /// the input [`Intake`] gives it, its report (or, without one, the
+    /// injector's) handed on, and the robot driven as the steering message
+    /// says for the frame's time.
     pub(super) fn step(&mut self, world: &World, cfg: &RunConfig, t_s: f64) {
         self.render(cfg.full_frames);
-        let input = StepInput {
-            now_ns: (t_s * 1e9) as u64,
-            compass_deg: self.sensors.compass_deg(),
-            odom: self.sensors.odom(),
-        };
+        let now_ns = (t_s * 1e9) as u64;
+        self.intake.frame_arrived(now_ns);
+        let input = self.intake.step_input(now_ns);
         let out = self.see(&input);
         self.digest.step(&out);
         if let Some(rep) = out.crossing {
-            self.report(world, rep, t_s, input.now_ns);
+            // Waiting for this crossing's decision: none carried out.
+            self.intake.reported();
+            self.report(world, rep, t_s, now_ns);
         } else if let (Some(compass), Some(odom)) = (input.compass_deg, input.odom) {
-            self.poll(compass, odom, input.now_ns);
+            self.poll(compass, odom, now_ns);
         }
-        self.drive(cfg, out.steering, input.now_ns);
+        let answers = Answers {
+            frame_seq: self.frames,
+            capture_ns: now_ns,
+            received_ns: now_ns,
+        };
+        let mut steering = self
+            .intake
+            .steering(&out.steering, now_ns, Some(answers), now_ns);
+        if self.intake.frames_stale(now_ns) {
+            let stop = SteeringCmd::stop(behaviour::STOP);
+            steering = self.intake.steering(&stop, now_ns, None, now_ns);
+        }
+        self.drive(cfg, steering.forward_mps, steering.turn_rate_radps, now_ns);
     }
 
     /// Renders the next frame at the robot's true pose.
@@ -141,12 +164,12 @@ impl Pipeline {
             self.reports.push(c);
         }
         match self.inject.on_report(&rep) {
-            Route::Vision(d) => self.genav.on_decision(&d),
+            Route::Vision(d) => self.decide(&d),
             Route::Explorer(rep) => {
                 let (d, done) = self.give(rep, now_ns);
                 self.complete |= done;
                 if let Some(d) = d.and_then(|d| self.inject.to_vision(d)) {
-                    self.genav.on_decision(&d);
+                    self.decide(&d);
                 }
                 if let (true, Some(c)) = (checked, self.reports.last_mut()) {
                     c.vertex = self.explorer.at_vertex();
@@ -185,10 +208,15 @@ impl Pipeline {
             return done;
         };
         match d.and_then(|d| self.inject.to_vision(d)) {
-            Some(d) => self.genav.on_decision(&d),
+            Some(d) => self.decide(&d),
             None => self.genav.set_phase(before),
         }
         done
+    }
+
+    /// A decision for vision, taken as `vtm-vision` takes one.
+    fn decide(&mut self, d: &Decision) {
+        self.intake.take_decision(&mut self.genav, d);
     }
 
     /// [`exchange`], recording the report in the run's inputs (every report
@@ -203,16 +231,18 @@ impl Pipeline {
         out
     }
 
-    /// Drives the robot as `steering` says for one frame's time, the
-    /// sensors sampled after each kinematics sub-step.
-    fn drive(&mut self, cfg: &RunConfig, steering: SteeringCmd, now_ns: u64) {
+    /// Drives the robot at `forward_mps` and `turn_rate_radps` for one
+    /// frame's time, the sensors sampled after each kinematics sub-step
+    /// and their messages given to vision's intake.
+    fn drive(&mut self, cfg: &RunConfig, forward_mps: f64, turn_rate_radps: f64, now_ns: u64) {
         let sub_dt = 1.0 / cfg.fps / cfg.substeps.max(1) as f64;
-        self.robot.set_vel(steering.forward_mps);
-        self.robot.set_rot_vel(steering.turn_rate_radps);
+        self.robot.set_vel(forward_mps);
+        self.robot.set_rot_vel(turn_rate_radps);
         for k in 1..=cfg.substeps.max(1) {
             self.robot.step(sub_dt);
-            self.sensors
-                .sample(now_ns + (k as f64 * sub_dt * 1e9) as u64, &self.robot);
+            let t = now_ns + (k as f64 * sub_dt * 1e9) as u64;
+            let intake = &mut self.intake;
+            self.sensors.sample(t, &self.robot, |m| take(intake, m));
         }
     }
 
@@ -238,5 +268,14 @@ impl Pipeline {
             inputs: self.inputs,
             injected: self.inject.counts,
         }
+    }
+}
+
+/// A message of the base, given to vision's intake as `vtm-vision` drains
+/// `base/compass` and `base/odometry`.
+fn take(intake: &mut Intake, m: Sensed) {
+    match m {
+        Sensed::Compass(c) => intake.compass(&c),
+        Sensed::Odometry(o) => intake.odometry(&o),
     }
 }
