@@ -218,6 +218,7 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         ("sim/ground_truth/pose", "foxglove.PoseInFrame"),
         ("/tf", "foxglove.FrameTransform"),
         ("explorer/map", "vtm-map/1"),
+        ("explorer/map/scene", "foxglove.SceneUpdate"),
     ];
     for (topic, s) in expect {
         assert!(count(topic) > 0, "{topic}: no messages in {text}");
@@ -258,6 +259,47 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
     // JSON messages are the payloads, every field.
     assert!(t["vision/crossing"]["first"]["exits_azimuth_deg"].is_array());
     assert_eq!(t["explorer/map"]["first"]["format"], "vtm-map/1");
+    the_last_scene_draws_the_last_map(t);
+}
+
+/// The recording's last `foxglove.SceneUpdate`, decoded by the protobuf
+/// runtime from the recording's own descriptors, draws the last map it
+/// recorded: the run's final map (scored correct), or one it grew into.
+fn the_last_scene_draws_the_last_map(t: &Value) {
+    let map = vtm_world::map::TopoMap::from_json_str(&t["explorer/map"]["last"].to_string())
+        .expect("the last recorded map is a vtm-map/1 map");
+    let scene = &t["explorer/map/scene"]["last_scene"];
+    eprintln!("last scene: {scene}");
+    assert_eq!(scene["deletions"], 1, "{scene}");
+    let e = &scene["entities"];
+    let placed: Vec<_> = map
+        .vertices
+        .iter()
+        .filter(|v| v.position_m.is_some())
+        .collect();
+    assert!(placed.len() >= 3, "{} placed vertices", placed.len());
+    assert_eq!(e["vertices"]["spheres"], placed.len(), "{scene}");
+    assert_eq!(e["vertices"]["frame_id"], "map");
+    let exits = map
+        .edges
+        .iter()
+        .filter(|x| placed.iter().any(|v| v.id == x.from))
+        .count();
+    assert_eq!(e["exits"]["arrows"], exits, "{scene}");
+    let labels = e["vertices"]["texts"].as_array().unwrap();
+    let base = map.base.expect("the base in the last map");
+    assert!(
+        labels.iter().any(|l| l == &format!("v{base} base")),
+        "{labels:?}"
+    );
+    assert_eq!(
+        e["vertices"]["metadata"]["complete"],
+        map.complete.to_string()
+    );
+    assert_eq!(
+        e["vertices"]["metadata"]["vertices"],
+        map.vertices.len().to_string()
+    );
 }
 
 /// A replay of the live recording with `--replace camera,base --step`, the

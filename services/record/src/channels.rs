@@ -14,6 +14,7 @@
 //! | `sim/ground_truth/pose` | `foxglove.PoseInFrame` (frame `world`) | true pose |
 //! | `/tf` | `foxglove.FrameTransform` | `odom`→`base_link`, `world`→`robot_true` |
 //! | `explorer/map` | `vtm-map/1` (JSON) | the explorer's `map.json` at every update |
+//! | `explorer/map/scene` | `foxglove.SceneUpdate` (frame `map`) | the same map for the 3D panel ([`crate::scene`]) |
 //!
 //! The JSON channels carry every field of the payload (the feeder reads
 //! them back losslessly); their JSON schemas come from the payload types
@@ -23,7 +24,8 @@
 use std::io::Cursor;
 
 use foxglove::schemas::{
-    CompressedImage, FrameTransform, Pose, PoseInFrame, Quaternion, RawImage, Timestamp, Vector3,
+    CompressedImage, FrameTransform, Pose, PoseInFrame, Quaternion, RawImage, SceneUpdate,
+    Timestamp, Vector3,
 };
 use foxglove::Encode;
 use serde::Serialize;
@@ -55,11 +57,12 @@ pub enum Chan {
     GroundTruthPose,
     Tf,
     Map,
+    MapScene,
 }
 
 impl Chan {
     /// Every channel, in the order they are declared in a recording.
-    pub const ALL: [Chan; 11] = [
+    pub const ALL: [Chan; 12] = [
         Chan::Frame,
         Chan::Odometry,
         Chan::OdometryPose,
@@ -71,6 +74,7 @@ impl Chan {
         Chan::GroundTruthPose,
         Chan::Tf,
         Chan::Map,
+        Chan::MapScene,
     ];
 
     /// The MCAP topic name.
@@ -87,6 +91,7 @@ impl Chan {
             Chan::GroundTruthPose => "sim/ground_truth/pose",
             Chan::Tf => "/tf",
             Chan::Map => "explorer/map",
+            Chan::MapScene => "explorer/map/scene",
         }
     }
 
@@ -201,6 +206,7 @@ pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
         Chan::Decision => json_def::<ExitDecision>(chan, t::DECISION.spec.type_name),
         Chan::GroundTruth => json_def::<GroundTruthPose>(chan, t::GROUND_TRUTH.spec.type_name),
         Chan::Tf => foxglove_def::<FrameTransform>(chan),
+        Chan::MapScene => foxglove_def::<SceneUpdate>(chan),
         Chan::Map => ChannelDef {
             chan,
             topic: chan.topic(),
@@ -338,6 +344,8 @@ pub enum RecordError {
     MapNotJson(#[from] serde_json::Error),
     #[error("map.json is not a JSON object")]
     MapNotObject,
+    #[error("map.json is no vtm-map/1 map: {0}")]
+    MapInvalid(#[from] vtm_geom::map::MapError),
 }
 
 fn json_record<T: Serialize>(chan: Chan, seq: u64, time_ns: u64, log: u64, m: &T) -> Record {
@@ -431,6 +439,21 @@ pub fn map_record(text: &[u8], update: u64, log: u64) -> Result<Record, RecordEr
         log_time_ns: log,
         publish_time_ns: log,
         data: serde_json::to_vec(&v).expect("a JSON value serialises"),
+    })
+}
+
+/// The explorer's `map.json` as a scene for the 3D panel
+/// ([`crate::scene::map_scene`]); text that is not a valid `vtm-map/1`
+/// map is refused (its JSON is still recorded by [`map_record`]).
+pub fn map_scene_record(text: &[u8], update: u64, log: u64) -> Result<Record, RecordError> {
+    let text = std::str::from_utf8(text).map_err(|_| RecordError::MapNotObject)?;
+    let map = vtm_geom::map::TopoMap::from_json_str(text)?;
+    Ok(Record {
+        chan: Chan::MapScene,
+        sequence: update as u32,
+        log_time_ns: log,
+        publish_time_ns: log,
+        data: encode(&crate::scene::map_scene(&map, log)),
     })
 }
 

@@ -5,7 +5,8 @@
 //! iceoryx2): [`channels`] is the channel table and the conversion of each
 //! payload into MCAP records under schemas Foxglove shows (`foxglove.RawImage`
 //! or `foxglove.CompressedImage`, `foxglove.PoseInFrame`,
-//! `foxglove.FrameTransform`, JSON with a JSON schema for the rest);
+//! `foxglove.FrameTransform`, `foxglove.SceneUpdate` for the map, drawn by
+//! [`scene`], JSON with a JSON schema for the rest);
 //! [`writer`] writes them as chunked, compressed MCAP to any `Write + Seek`;
 //! [`reader`] decodes a recording's bytes back into the pipeline's payload
 //! types (sans-io), naming the file and the byte offset of whatever is
@@ -34,6 +35,7 @@ pub mod origin;
 pub mod reader;
 pub mod recording;
 pub mod replay;
+pub mod scene;
 pub mod steering_compat;
 pub mod taps;
 pub mod writer;

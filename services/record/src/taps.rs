@@ -163,6 +163,10 @@ impl Taps {
                     Ok(r) => recs.push(r),
                     Err(e) => warn!(map = %m.path().display(), "map not taken: {e}"),
                 }
+                match channels::map_scene_record(&text, m.updates(), now) {
+                    Ok(r) => recs.push(r),
+                    Err(e) => warn!(map = %m.path().display(), "map scene not drawn: {e}"),
+                }
             }
         }
         Ok(recs)
