@@ -316,6 +316,59 @@ pub struct GroundTruthPose {
     pub turn_rate_radps: f64,
 }
 
+/// Rows of a [`VisionOverlay`]: vision's path rows, evenly thinned.
+pub const OVERLAY_ROWS: usize = 32;
+/// Periphery regions of a [`VisionOverlay`].
+pub const OVERLAY_REGIONS: usize = 8;
+
+/// One path row vision found: image row and the path's first and last column.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
+#[type_name("vtm.OverlayRow.v1")]
+#[repr(C)]
+pub struct OverlayRow {
+    pub v_px: u16,
+    pub left_px: u16,
+    pub right_px: u16,
+    pub _reserved: u16,
+}
+
+/// What vision saw in one frame, in image pixels, for drawing over it
+/// (`vision/overlay`; recorded and shown as `foxglove.ImageAnnotations`):
+/// the path rows it segmented, the crossing centre and periphery regions
+/// it detected, and the exits of its last report as rays from the centre.
+/// Only the first `row_count`, `region_count` and `exit_count` entries count.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
+)]
+#[type_name("vtm.VisionOverlay.v1")]
+#[repr(C)]
+pub struct VisionOverlay {
+    pub seq: u64,
+    /// The frame's capture time (launch clock) and its seq.
+    pub time_ns: u64,
+    pub frame_seq: u64,
+    /// Behaviour mode ([`behaviour`]).
+    pub mode: u32,
+    pub row_count: u32,
+    /// Bottom row first.
+    pub rows: [OverlayRow; OVERLAY_ROWS],
+    /// 1 when the crossing centre is in view (then `centre_*_px` count).
+    pub centre_seen: u32,
+    pub region_count: u32,
+    pub centre_u_px: f64,
+    pub centre_v_px: f64,
+    /// Bit `k` set: region `k` is connected to the centre.
+    pub region_connected_bits: u32,
+    pub exit_count: u32,
+    pub region_u_px: [f32; OVERLAY_REGIONS],
+    pub region_v_px: [f32; OVERLAY_REGIONS],
+    /// The far end of each exit's ray (1.5 m from the centre on the ground).
+    pub exit_u_px: [f32; MAX_EXITS],
+    pub exit_v_px: [f32; MAX_EXITS],
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -330,6 +383,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<Odometry>(), 88);
         assert_eq!(std::mem::size_of::<CompassHeading>(), 48);
         assert_eq!(std::mem::size_of::<GroundTruthPose>(), 56);
+        assert_eq!(std::mem::size_of::<VisionOverlay>(), 448);
     }
 
     #[test]

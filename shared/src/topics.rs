@@ -180,11 +180,21 @@ pub const GROUND_TRUTH: Topic<GroundTruthPose> = Topic::new(TopicSpec {
     slice_len: None,
 });
 
+/// What vision saw in each frame it processed, for drawing over the frame
+/// (the recorder and the live view): latest only matters.
+pub const VISION_OVERLAY: Topic<VisionOverlay> = Topic::new(TopicSpec {
+    name: "vision/overlay",
+    type_name: "vtm.VisionOverlay.v1",
+    qos: SMALL,
+    slice_len: None,
+});
+
 /// Every topic, for tools (launch-file checks, cleanup, docs).
 pub const ALL: &[TopicSpec] = &[
     CAMERA_FRAME.spec,
     STEERING.spec,
     CROSSING.spec,
+    VISION_OVERLAY.spec,
     DECISION.spec,
     ODOMETRY.spec,
     COMPASS.spec,
@@ -226,7 +236,7 @@ pub const SERVICES: &[ServicePorts] = &[
     },
     ServicePorts {
         binary: "vtm-vision",
-        publishes: &["vision/steering", "vision/crossing"],
+        publishes: &["vision/steering", "vision/crossing", "vision/overlay"],
         subscribes: &[
             "camera/frame",
             "base/compass",

@@ -219,6 +219,8 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         ("/tf", "foxglove.FrameTransform"),
         ("explorer/map", "vtm-map/1"),
         ("explorer/map/scene", "foxglove.SceneUpdate"),
+        ("vision/overlay", "vtm.VisionOverlay.v1"),
+        ("camera/frame/annotations", "foxglove.ImageAnnotations"),
     ];
     for (topic, s) in expect {
         assert!(count(topic) > 0, "{topic}: no messages in {text}");
@@ -256,6 +258,11 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         "{} crossings",
         live.crossings.len()
     );
+    // What vision saw, once per frame it processed, drawn over the frames:
+    // on the path at the start, it saw path rows.
+    assert_eq!(count("vision/overlay"), count("camera/frame/annotations"));
+    assert!(count("vision/overlay") as f64 > 0.5 * count("camera/frame") as f64);
+    assert!(t["vision/overlay"]["first"]["row_count"].as_u64().unwrap() > 0);
     // JSON messages are the payloads, every field.
     assert!(t["vision/crossing"]["first"]["exits_azimuth_deg"].is_array());
     assert_eq!(t["explorer/map"]["first"]["format"], "vtm-map/1");
@@ -493,6 +500,8 @@ fn launch_vtm_view_serves_frames_to_a_foxglove_client() {
         "vision/steering",
         "vision/crossing",
         "explorer/map",
+        "explorer/map/scene",
+        "camera/frame/annotations",
     ] {
         assert!(adv.get(t).is_some(), "{t} not advertised: {adv}");
     }

@@ -14,6 +14,8 @@
 //! | `sim/ground_truth/pose` | `foxglove.PoseInFrame` (frame `world`) | true pose |
 //! | `/tf` | `foxglove.FrameTransform` | `odom`→`base_link`, `world`→`robot_true` |
 //! | `explorer/map` | `vtm-map/1` (JSON) | the explorer's `map.json` at every update |
+//! | `vision/overlay` | `vtm.VisionOverlay.v1` (JSON) | what vision saw in each frame, in pixels |
+//! | `camera/frame/annotations` | `foxglove.ImageAnnotations` | the same, drawn over the frame ([`crate::annotations`]) |
 //! | `explorer/map/scene` | `foxglove.SceneUpdate` (frame `map`) | the same map for the 3D panel ([`crate::scene`]) |
 //!
 //! The JSON channels carry every field of the payload (the feeder reads
@@ -24,14 +26,14 @@
 use std::io::Cursor;
 
 use foxglove::schemas::{
-    CompressedImage, FrameTransform, Pose, PoseInFrame, Quaternion, RawImage, SceneUpdate,
-    Timestamp, Vector3,
+    CompressedImage, FrameTransform, ImageAnnotations, Pose, PoseInFrame, Quaternion, RawImage,
+    SceneUpdate, Timestamp, Vector3,
 };
 use foxglove::Encode;
 use serde::Serialize;
 use vtm_shared::payloads::{
     CompassHeading, CrossingDescription, ExitDecision, FrameHeader, GroundTruthPose, Odometry,
-    Steering,
+    Steering, VisionOverlay,
 };
 
 /// How frames are recorded.
@@ -58,11 +60,13 @@ pub enum Chan {
     Tf,
     Map,
     MapScene,
+    Overlay,
+    Annotations,
 }
 
 impl Chan {
     /// Every channel, in the order they are declared in a recording.
-    pub const ALL: [Chan; 12] = [
+    pub const ALL: [Chan; 14] = [
         Chan::Frame,
         Chan::Odometry,
         Chan::OdometryPose,
@@ -75,6 +79,8 @@ impl Chan {
         Chan::Tf,
         Chan::Map,
         Chan::MapScene,
+        Chan::Overlay,
+        Chan::Annotations,
     ];
 
     /// The MCAP topic name.
@@ -92,6 +98,8 @@ impl Chan {
             Chan::Tf => "/tf",
             Chan::Map => "explorer/map",
             Chan::MapScene => "explorer/map/scene",
+            Chan::Overlay => "vision/overlay",
+            Chan::Annotations => "camera/frame/annotations",
         }
     }
 
@@ -207,6 +215,8 @@ pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
         Chan::GroundTruth => json_def::<GroundTruthPose>(chan, t::GROUND_TRUTH.spec.type_name),
         Chan::Tf => foxglove_def::<FrameTransform>(chan),
         Chan::MapScene => foxglove_def::<SceneUpdate>(chan),
+        Chan::Overlay => json_def::<VisionOverlay>(chan, t::VISION_OVERLAY.spec.type_name),
+        Chan::Annotations => foxglove_def::<ImageAnnotations>(chan),
         Chan::Map => ChannelDef {
             chan,
             topic: chan.topic(),
@@ -423,6 +433,18 @@ pub fn crossing_record(c: &CrossingDescription, log: u64) -> Record {
 
 pub fn decision_record(d: &ExitDecision, log: u64) -> Record {
     json_record(Chan::Decision, d.crossing_seq, d.time_ns, log, d)
+}
+
+/// Vision's overlay: every field as JSON, and drawn as image annotations
+/// stamped with the frame's capture time.
+pub fn overlay_records(o: &VisionOverlay, log: u64) -> Vec<Record> {
+    vec![
+        json_record(Chan::Overlay, o.seq, o.time_ns, log, o),
+        Record {
+            data: encode(&crate::annotations::image_annotations(o)),
+            ..json_record(Chan::Annotations, o.seq, o.time_ns, log, &())
+        },
+    ]
 }
 
 /// The explorer's `map.json` (`update` counts the updates seen). Text that is

@@ -28,6 +28,7 @@
 //! `vtm-camera`, or for `vtm-camera` and `vtm-base`) and `vtm-view` (the
 //! Foxglove WebSocket server on a running pipeline).
 
+pub mod annotations;
 pub mod channels;
 pub mod front;
 pub mod map_file;

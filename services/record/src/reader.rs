@@ -112,9 +112,13 @@ pub fn decode(
         Chan::Crossing => Replayed::Crossing(serde_json::from_slice(data).map_err(json_err)?),
         Chan::Decision => Replayed::Decision(serde_json::from_slice(data).map_err(json_err)?),
         Chan::GroundTruth => Replayed::GroundTruth(serde_json::from_slice(data).map_err(json_err)?),
-        Chan::OdometryPose | Chan::GroundTruthPose | Chan::Tf | Chan::Map | Chan::MapScene => {
-            return Ok(None)
-        }
+        Chan::OdometryPose
+        | Chan::GroundTruthPose
+        | Chan::Tf
+        | Chan::Map
+        | Chan::MapScene
+        | Chan::Overlay
+        | Chan::Annotations => return Ok(None),
     }))
 }
 

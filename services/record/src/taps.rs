@@ -13,9 +13,10 @@ use vtm_runtime::ports::{FrameSubscriber, Subscriber, Svc, VtmNode};
 use vtm_runtime::IpcError;
 use vtm_shared::payloads::{
     CompassHeading, CrossingDescription, ExitDecision, GroundTruthPose, Odometry, Steering,
+    VisionOverlay,
 };
 use vtm_shared::topics::{
-    CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING,
+    CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING, VISION_OVERLAY,
 };
 
 use crate::channels::{self, Chan, ImageMode, Record, TopicSelection};
@@ -42,6 +43,7 @@ pub struct Taps {
     crossings: Subscriber<CrossingDescription>,
     decisions: Subscriber<ExitDecision>,
     truth: Subscriber<GroundTruthPose>,
+    overlay: Subscriber<VisionOverlay>,
     // Interior mutability: the event loop holds the listeners borrowed
     // while the callback takes what arrived.
     map: RefCell<Option<MapWatch>>,
@@ -61,6 +63,7 @@ impl Taps {
             crossings: Subscriber::new(node, &CROSSING)?,
             decisions: Subscriber::new(node, &DECISION)?,
             truth: Subscriber::new(node, &GROUND_TRUTH)?,
+            overlay: Subscriber::new(node, &VISION_OVERLAY)?,
             map: RefCell::new(map.map(MapWatch::new)),
             last_map: Cell::new(None),
             rejected: Cell::new(0),
@@ -77,6 +80,7 @@ impl Taps {
             self.crossings.listener(),
             self.decisions.listener(),
             self.truth.listener(),
+            self.overlay.listener(),
         ]
     }
 
@@ -129,6 +133,12 @@ impl Taps {
         self.truth.drain(|g| {
             if tru {
                 recs.extend(channels::ground_truth_records(g, now))
+            }
+        })?;
+        let ovl = want(VISION_OVERLAY.spec.name);
+        self.overlay.drain(|o| {
+            if ovl {
+                recs.extend(channels::overlay_records(o, now))
             }
         })?;
         let want_frames = want(CAMERA_FRAME.spec.name);

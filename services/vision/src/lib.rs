@@ -37,6 +37,7 @@ pub mod error;
 pub mod filter;
 pub mod genav;
 pub mod intake;
+pub mod overlay;
 pub mod service;
 pub mod traverse;
 

@@ -6,7 +6,10 @@
 //! for 0.5 s, and at shutdown) and `vision/crossing` (re-sent every 200 ms
 //! until the decision for it arrives, backing off to once a second after
 //! 50 re-sends). Steering names the frame it answers (seq, capture and
-//! receipt), when vision was done with it, and the decision it carries out.
+//! receipt), when vision was done with it, and the decision it carries out. After the steering of each frame it
+//! writes `vision/overlay`: what it saw, in pixels
+//! ([`vtm_vision::overlay`]), which the recorder and the view draw over the
+//! frame.
 //!
 //! The behaviour's state ([`vtm_vision::GenavState`]) is persisted to
 //! `$VTM_RUN_DIR/vision-state.json` at every phase change and at most once a
@@ -27,11 +30,14 @@ use vtm_runtime::ports::{FrameSample, FrameSubscriber, Publisher, Subscriber};
 use vtm_runtime::runtime::{create_node, init_logging, run_dir, EventLoop, Flow, Shutdown};
 use vtm_shared::payloads::{
     behaviour, CompassHeading, CrossingDescription, ExitDecision, Odometry, Steering,
-    FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
+    VisionOverlay, FRAME_HEIGHT_PX, FRAME_WIDTH_PX,
 };
 use vtm_shared::resend::Resend;
-use vtm_shared::topics::{CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING};
+use vtm_shared::topics::{
+    CAMERA_FRAME, COMPASS, CROSSING, DECISION, ODOMETRY, STEERING, VISION_OVERLAY,
+};
 use vtm_vision::intake::{Answers, Intake, RateLimit, Taken};
+use vtm_vision::overlay::overlay;
 use vtm_vision::service::{
     description, parse_state, session_id, state_file, SaveSchedule, SavedState, RESEND_FAST,
     RESEND_SLOW_NS,
@@ -192,6 +198,7 @@ struct Ports {
     decisions: Subscriber<ExitDecision>,
     steering: Publisher<Steering>,
     crossings: Publisher<CrossingDescription>,
+    overlay: Publisher<VisionOverlay>,
 }
 
 /// The running process: the behaviour, the input policy, the schedules.
@@ -341,6 +348,16 @@ impl Shell<'_> {
         // steering of a frame says vision is done with it (and with any
         // crossing it reported), which `vtm-replay --step` waits for.
         self.steer(&out.steering, captured, Some(answers))?;
+        // What vision saw, for drawing over the frame (after the steering:
+        // the robot's loop never waits on it).
+        let o = overlay(
+            self.genav.analysis(),
+            &self.camera,
+            self.frame_count,
+            header.seq,
+            captured,
+        );
+        self.ports.overlay.send(&o)?;
         if let (true, Some(dir)) = (snap, debug) {
             self.debug_picture(dir, sample.payload(), header.seq);
         }
@@ -380,6 +397,7 @@ fn main() -> Result<()> {
         decisions: Subscriber::new(&node, &DECISION)?,
         steering: Publisher::new(&node, &STEERING)?,
         crossings: Publisher::new(&node, &CROSSING)?,
+        overlay: Publisher::new(&node, &VISION_OVERLAY)?,
     };
     info!(session, "vision ready");
     let mut shell = Shell {
