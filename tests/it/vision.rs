@@ -48,6 +48,8 @@ impl Rig {
             renderer: &self.renderer,
             pose: *pose,
             seq: header.seq,
+            // The shipped worlds have no auto-exposure: ignored.
+            exposure: vtm_render::Exposure::NEUTRAL,
         };
         self.frames.publish_filled(header, frame).unwrap().unwrap();
         self.compass

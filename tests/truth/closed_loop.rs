@@ -3,7 +3,7 @@
 //! world's ground truth (`World::exits`, the base, dead ends). The full run
 //! over every shipped world is `examples/accuracy.rs`.
 
-use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
+use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport, Rendered};
 use vtm_vision::VisionConfig;
 use vtm_world::{CameraModel, Pose2, World};
 
@@ -77,18 +77,16 @@ fn minimal_world_first_crossings_with_ground_truth_frames() {
     assert_eq!(r.checks[0].truth.len(), 2);
 }
 
-struct Sim(vtm_render::Renderer);
-impl FrameSource for Sim {
-    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
-        self.0.render_into(pose, seq, out);
-    }
+/// The real renderer, whole frames, as the harness's camera.
+fn sim(r: vtm_render::Renderer) -> Rendered {
+    Rendered::whole(r)
 }
 
 #[test]
 fn minimal_world_first_crossing_with_the_simulator_renderer() {
     let w = world("minimal");
     let cam = camera();
-    let mut src = Sim(vtm_render::Renderer::new(&w, &cam, 11));
+    let mut src = sim(vtm_render::Renderer::new(&w, &cam, 11));
     let opts = HarnessOptions {
         max_time_s: 50.0,
         ..Default::default()

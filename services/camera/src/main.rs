@@ -104,6 +104,8 @@ fn run_sim(
     info!(world = %args.world.display(), fps = args.fps, scale = clock.scale(), "rendering frames from the simulator's true pose");
     let mut pose: Option<GroundTruthPose> = None;
     let mut seq = 0u64;
+    // The look's auto-exposure (none in the built-in look), run frame to frame.
+    let mut exposure = vtm_render::AutoExposure::new();
     let mut next = Instant::now();
     let mut waiting_logged = Instant::now() - Duration::from_secs(60);
     while !shutdown.requested() {
@@ -135,6 +137,7 @@ fn run_sim(
             renderer: &renderer,
             pose: pose2,
             seq,
+            exposure: exposure.at(&renderer, &pose2, now),
         };
         // The frame exists once rendered: its capture stamp is taken then,
         // just before it is published (FrameHeader::capture_time_ns).

@@ -3,7 +3,7 @@
 
 use std::mem::MaybeUninit;
 
-use vtm_render::{FrameSizeError, Renderer};
+use vtm_render::{Exposure, FrameSizeError, Renderer};
 use vtm_runtime::ports::FillFrame;
 use vtm_shared::payloads::{FRAME_HEIGHT_PX, FRAME_WIDTH_PX};
 use vtm_world::camera::CameraModel;
@@ -30,22 +30,27 @@ pub fn check_calibration_size(camera: &CameraModel) -> Result<(), CameraError> {
     Ok(())
 }
 
-/// One frame of the renderer, seen from `pose`, for
+/// One frame of the renderer, seen from `pose` under the auto-exposure
+/// state `exposure` (`vtm_render::AutoExposure`; ignored without
+/// auto-exposure), for
 /// [`vtm_runtime::ports::FramePublisher::publish_filled`].
 pub struct RenderedFrame<'a> {
     pub renderer: &'a Renderer,
     pub pose: Pose2,
     pub seq: u64,
+    pub exposure: Exposure,
 }
 
-// SAFETY: `Renderer::render_into_uninit` returns Ok only for a buffer of
-// exactly its frame length, after writing every byte of it (tested in
-// vtm-render: `uninit_variant_writes_the_same_frame`,
-// `uninit_variant_refuses_a_buffer_of_another_size`).
+// SAFETY: `Renderer::render_exposed_into_uninit` returns Ok only for a
+// buffer of exactly its frame length, after writing every byte of it (tested
+// in vtm-render: `uninit_variant_writes_the_same_frame`,
+// `uninit_variant_refuses_a_buffer_of_another_size`,
+// `a_running_auto_exposure_starts_settled_and_lags_by_the_time_between_frames`).
 unsafe impl FillFrame for RenderedFrame<'_> {
     type Error = FrameSizeError;
     fn fill(self, buf: &mut [MaybeUninit<u8>]) -> Result<(), FrameSizeError> {
-        self.renderer.render_into_uninit(&self.pose, self.seq, buf)
+        self.renderer
+            .render_exposed_into_uninit(&self.pose, self.seq, self.exposure, buf)
     }
 }
 

@@ -31,6 +31,37 @@ impl Exposure {
     pub const NEUTRAL: Exposure = Exposure { gain: 1.0 };
 }
 
+/// A camera's auto-exposure as it runs frame after frame: the state
+/// carried from one frame to the next, with the time of the frame it was
+/// reached on. Every camera the project simulates (`vtm-camera --source
+/// sim`, the stepped pipeline, the closed-loop harness) runs one, so the
+/// look's lag is the same everywhere.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AutoExposure {
+    last: Option<(Exposure, u64)>,
+}
+
+impl AutoExposure {
+    /// No frame yet: the first is exposed as settled on its scene.
+    pub fn new() -> Self {
+        AutoExposure::default()
+    }
+
+    /// The exposure of the frame captured at `time_ns` from `pose`: the
+    /// target for the first frame, then [`Renderer::exposure_after`] the
+    /// time since the last ([`Exposure::NEUTRAL`] without auto-exposure).
+    pub fn at(&mut self, r: &Renderer, pose: &Pose2, time_ns: u64) -> Exposure {
+        let e = match self.last {
+            None => r.exposure_target(pose),
+            Some((prev, t)) => {
+                r.exposure_after(prev, pose, time_ns.saturating_sub(t) as f64 * 1e-9)
+            }
+        };
+        self.last = Some((e, time_ns));
+        e
+    }
+}
+
 impl Renderer {
     /// Whether the world's appearance has auto-exposure
     /// (`auto_exposure_lag_s > 0`).

@@ -54,7 +54,7 @@ use vtm_world::{CameraModel, Pose2, World};
 
 use noise::mix64;
 
-pub use exposure::{Exposure, AUTO_EXPOSURE_REF};
+pub use exposure::{AutoExposure, Exposure, AUTO_EXPOSURE_REF};
 pub use map::world_map_rgb;
 
 /// Edge of one cell of the precomputed world grid.
@@ -349,6 +349,26 @@ impl Renderer {
         out: &mut [u8],
     ) {
         self.render_generic(pose, frame_seq, Some(exposure), out, |b| b);
+    }
+
+    /// [`Renderer::render_into_uninit`] under the auto-exposure state
+    /// `exposure` (as [`Renderer::render_exposed_into`]).
+    pub fn render_exposed_into_uninit(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Exposure,
+        out: &mut [MaybeUninit<u8>],
+    ) -> Result<(), FrameSizeError> {
+        if out.len() != self.frame_len() {
+            return Err(FrameSizeError {
+                width_px: self.width,
+                height_px: self.height,
+                buffer_bytes: out.len(),
+            });
+        }
+        self.render_generic(pose, frame_seq, Some(exposure), out, MaybeUninit::new);
+        Ok(())
     }
 
     /// [`Renderer::render_into`] for an uninitialised buffer such as a loaned

@@ -292,3 +292,40 @@ fn a_tilting_camera_moves_the_horizon_within_its_tilt() {
     let (lo, hi) = (tilted.iter().min().unwrap(), tilted.iter().max().unwrap());
     assert!(hi - lo > max_shift, "the horizon moves: {tilted:?}");
 }
+
+#[test]
+fn a_running_auto_exposure_starts_settled_and_lags_by_the_time_between_frames() {
+    let t = "[appearance.sun]\novercast = 0.5\n[appearance.camera]\nauto_exposure_lag_s = 0.5\n";
+    let r = Renderer::new(&world_with("minimal", "", t), &CameraModel::default(), 4);
+    let path_pose = Pose2::new(3.0, 0.0, 0.0);
+    let grass_pose = Pose2::new(4.0, -4.0, -std::f64::consts::FRAC_PI_2);
+    let mut ae = AutoExposure::new();
+    assert_eq!(ae.at(&r, &path_pose, 1_000), r.exposure_target(&path_pose));
+    // Half a second later, looking at grass: one lag's step, not the target.
+    let on_path = r.exposure_target(&path_pose);
+    let e = ae.at(&r, &grass_pose, 500_001_000);
+    assert_eq!(e, r.exposure_after(on_path, &grass_pose, 0.5));
+    assert!(e.gain < r.exposure_target(&grass_pose).gain);
+    // The exposed uninit variant writes exactly the exposed frame.
+    let mut a = vec![0u8; r.frame_len()];
+    r.render_exposed_into(&grass_pose, 5, e, &mut a);
+    let mut u = vec![std::mem::MaybeUninit::<u8>::uninit(); r.frame_len()];
+    r.render_exposed_into_uninit(&grass_pose, 5, e, &mut u)
+        .unwrap();
+    // SAFETY: render_exposed_into_uninit returned Ok: it wrote every byte.
+    let b: Vec<u8> = u.iter().map(|x| unsafe { x.assume_init() }).collect();
+    assert!(a == b);
+    let mut short = vec![std::mem::MaybeUninit::<u8>::uninit(); r.frame_len() - 1];
+    assert!(r
+        .render_exposed_into_uninit(&grass_pose, 5, e, &mut short)
+        .is_err());
+    // Without auto-exposure the running state is neutral throughout.
+    let plain = Renderer::new(&world_with("minimal", "", ""), &CameraModel::default(), 4);
+    let mut ae = AutoExposure::new();
+    for k in 0..3u64 {
+        assert_eq!(
+            ae.at(&plain, &grass_pose, k * 66_666_667),
+            Exposure::NEUTRAL
+        );
+    }
+}

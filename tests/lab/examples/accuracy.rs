@@ -15,23 +15,12 @@
 //! totals.
 
 use std::path::PathBuf;
-use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport};
+use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport, Rendered};
 use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
 use vtm_world::world::Look;
-use vtm_world::{CameraModel, Pose2, World};
-
-/// The real renderer, drawing only the pixels GeNav reads (the same values
-/// as whole frames: `vtm_render::Renderer::render_pixels_into`).
-struct Sim(vtm_render::Renderer, vtm_render::PixelRuns);
-impl FrameSource for Sim {
-    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
-        if self.0.render_pixels_into(pose, seq, &self.1, out).is_err() {
-            self.0.render_into(pose, seq, out);
-        }
-    }
-}
+use vtm_world::{CameraModel, World};
 
 fn main() {
     vtm_runtime::runtime::init_logging();
@@ -253,7 +242,7 @@ fn frame_source(
     } else {
         let r = vtm_render::Renderer::new(world, camera, opts.seed);
         let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
-        Box::new(Sim(r, runs))
+        Box::new(Rendered::partial(r, runs))
     }
 }
 

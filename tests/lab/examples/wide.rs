@@ -20,12 +20,12 @@
 use rayon::prelude::*;
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use vtm_lab::harness::{run, FrameSource, HarnessOptions};
+use vtm_lab::harness::{run, HarnessOptions, Rendered};
 use vtm_lab::junction::junction;
 use vtm_sim::{Tcm2Config, Tcm2Emulator};
 use vtm_vision::VisionConfig;
 use vtm_world::robot::OdometryErrorModel;
-use vtm_world::{CameraModel, Pose2};
+use vtm_world::CameraModel;
 
 const WIDTHS_M: [f64; 7] = [1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0];
 const SHAPES: [(&str, &[f64]); 5] = [
@@ -35,16 +35,6 @@ const SHAPES: [(&str, &[f64]); 5] = [
     ("arrow", &[120.0, 240.0]),
     ("trident", &[300.0, 0.0, 60.0]),
 ];
-
-/// The real renderer, drawing only the pixels GeNav reads.
-struct Sim(vtm_render::Renderer, vtm_render::PixelRuns);
-impl FrameSource for Sim {
-    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
-        if self.0.render_pixels_into(pose, seq, &self.1, out).is_err() {
-            self.0.render_into(pose, seq, out);
-        }
-    }
-}
 
 /// One run: the shape, the width, the seed, looking round or not.
 #[derive(Debug, Clone, Copy)]
@@ -75,7 +65,7 @@ fn run_case(c: &Case, camera: &CameraModel, sim_sensors: bool) -> (Outcome, f64)
     }
     let r = vtm_render::Renderer::new(&world, camera, c.seed);
     let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
-    let mut src = Sim(r, runs);
+    let mut src = Rendered::partial(r, runs);
     let mut opts = HarnessOptions {
         max_time_s: 120.0,
         max_reports: 1,

@@ -14,7 +14,7 @@ mod check;
 mod frames;
 
 pub use check::{visits, HarnessReport, ReportCheck, Visit, VISIT_ENTER_M, VISIT_LEAVE_M};
-pub use frames::{FrameSource, GtRenderer};
+pub use frames::{FrameSource, GtRenderer, Rendered};
 
 use check::{check_report, first_step_to_untaken};
 use nalgebra::Vector2;
@@ -151,7 +151,8 @@ struct Loop<'a> {
 }
 
 /// The frame period of the closed loop, s (15 Hz).
-const DT: f64 = 1.0 / 15.0;
+/// The harness's frame period, s.
+pub const DT: f64 = 1.0 / 15.0;
 
 /// Runs GeNav in closed loop on `world` until every exit of every crossing
 /// has been taken, the time limit, the report limit, or the robot is lost.

@@ -6,7 +6,7 @@
 //! with an exit missing or as dead ends. At the centre GeNav looks round
 //! (`passage.scan_min_disc_m`) and every exit is reported.
 
-use super::{camera, Sim};
+use super::{camera, sim};
 use vtm_lab::harness::{run, HarnessOptions, ReportCheck};
 use vtm_lab::junction::{junction, junction_of};
 use vtm_vision::VisionConfig;
@@ -27,7 +27,7 @@ fn first_report_restarted(
     restarts: &'static [(u32, u32)],
 ) -> (ReportCheck, u32) {
     let cam = camera();
-    let mut src = Sim(vtm_render::Renderer::new(w, &cam, seed));
+    let mut src = sim(vtm_render::Renderer::new(w, &cam, seed));
     let opts = HarnessOptions {
         max_time_s: 90.0,
         max_reports: 1,

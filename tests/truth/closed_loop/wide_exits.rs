@@ -4,7 +4,7 @@
 //! Both runs use the simulated robot's odometry errors and the TCM2
 //! emulator's compass, with 2 frames of sensor latency.
 
-use super::{camera, Sim};
+use super::{camera, sim};
 use vtm_lab::harness::{run, HarnessOptions, HarnessReport};
 use vtm_lab::junction::junction_of;
 use vtm_sim::{Tcm2Config, Tcm2Emulator};
@@ -22,7 +22,7 @@ fn run_on(
     first_exit_deg: Option<f64>,
 ) -> HarnessReport {
     let cam = camera();
-    let mut src = Sim(vtm_render::Renderer::new(w, &cam, seed));
+    let mut src = sim(vtm_render::Renderer::new(w, &cam, seed));
     let opts = HarnessOptions {
         max_time_s,
         max_reports: reports,

@@ -41,24 +41,14 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
-use vtm_lab::harness::{run, visits, FrameSource, HarnessOptions};
+use vtm_lab::harness::{run, visits, HarnessOptions, Rendered};
 use vtm_vision::VisionConfig;
-use vtm_world::{CameraModel, Pose2};
+use vtm_world::CameraModel;
 use worlds::{world_of, Case, Sweep, X_AT};
 
 const WIDTHS_M: [f64; 4] = [0.8, 1.5, 2.5, 4.0];
 /// A visit of X is a pass when the robot comes this near X's centre, m.
 const PASS_M: f64 = 3.0;
-
-/// The real renderer, drawing only the pixels GeNav reads.
-struct Sim(vtm_render::Renderer, vtm_render::PixelRuns);
-impl FrameSource for Sim {
-    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
-        if self.0.render_pixels_into(pose, seq, &self.1, out).is_err() {
-            self.0.render_into(pose, seq, out);
-        }
-    }
-}
 
 /// What the runs of one case (or a group of cases) saw.
 #[derive(Debug, Default, Clone, serde::Serialize, serde::Deserialize)]
@@ -103,7 +93,7 @@ fn run_case(c: &Case, camera: &CameraModel, cfg: &VisionConfig) -> Tally {
     let world = world_of(c);
     let r = vtm_render::Renderer::new(&world, camera, c.seed);
     let runs = r.pixel_runs(&vtm_vision::Genav::new(cfg.clone(), *camera).pixels_read());
-    let mut src = Sim(r, runs);
+    let mut src = Rendered::partial(r, runs);
     let opts = HarnessOptions {
         max_time_s: 260.0,
         seed: c.seed,

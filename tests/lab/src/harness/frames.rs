@@ -8,8 +8,52 @@ use vtm_world::{CameraModel, Surface, World};
 
 /// Renders the camera frame seen from a true pose.
 pub trait FrameSource {
-    /// Writes a `width * height * 3` RGB8 frame for `pose` into `out`.
+    /// Writes a `width * height * 3` RGB8 frame for `pose` into `out`;
+    /// frame `seq` is captured at `seq` harness periods (`super::DT`).
     fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]);
+}
+
+/// The real renderer as the harness's camera: whole frames, or only the
+/// pixels vision reads (the same values), with the look's auto-exposure
+/// run from frame to frame as `vtm-camera` runs it.
+pub struct Rendered {
+    renderer: vtm_render::Renderer,
+    runs: Option<vtm_render::PixelRuns>,
+    exposure: vtm_render::AutoExposure,
+}
+
+impl Rendered {
+    /// Whole frames of `renderer`.
+    pub fn whole(renderer: vtm_render::Renderer) -> Self {
+        Rendered {
+            renderer,
+            runs: None,
+            exposure: vtm_render::AutoExposure::new(),
+        }
+    }
+
+    /// Only the pixels of `runs` (those vision reads) of `renderer`.
+    pub fn partial(renderer: vtm_render::Renderer, runs: vtm_render::PixelRuns) -> Self {
+        Rendered {
+            runs: Some(runs),
+            ..Rendered::whole(renderer)
+        }
+    }
+}
+
+impl FrameSource for Rendered {
+    fn render(&mut self, pose: &Pose2, seq: u64, out: &mut [u8]) {
+        let time_ns = (seq as f64 * super::DT * 1e9) as u64;
+        let e = self.exposure.at(&self.renderer, pose, time_ns);
+        let r = &self.renderer;
+        let done = self.runs.as_ref().is_some_and(|runs| {
+            r.render_pixels_exposed_into(pose, seq, e, runs, out)
+                .is_ok()
+        });
+        if !done {
+            r.render_exposed_into(pose, seq, e, out);
+        }
+    }
 }
 
 #[inline]

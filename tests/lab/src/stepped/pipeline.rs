@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use vtm_explorer::service::ServiceState;
 use vtm_explorer::Explorer;
-use vtm_render::{PixelRuns, Renderer};
+use vtm_render::{AutoExposure, PixelRuns, Renderer};
 use vtm_shared::payloads::behaviour;
 use vtm_vision::genav::phase::Wait;
 use vtm_vision::genav::Phase;
@@ -30,6 +30,8 @@ pub(super) struct Pipeline {
     /// The pixels vision reads, all that is rendered without `full_frames`.
     runs: PixelRuns,
     frame: Vec<u8>,
+    /// The camera's auto-exposure, as `vtm-camera` runs it.
+    exposure: AutoExposure,
     robot: SimRobot,
     sensors: Sensors,
     genav: Genav,
@@ -72,6 +74,7 @@ impl Pipeline {
             renderer,
             runs,
             frame,
+            exposure: AutoExposure::new(),
             robot,
             sensors,
             genav,
@@ -94,8 +97,8 @@ impl Pipeline {
     /// injector's) handed on, and the robot driven as the steering message
     /// says for the frame's time.
     pub(super) fn step(&mut self, world: &World, cfg: &RunConfig, t_s: f64) {
-        self.render(cfg.full_frames);
         let now_ns = (t_s * 1e9) as u64;
+        self.render(cfg.full_frames, now_ns);
         self.intake.frame_arrived(now_ns);
         let input = self.intake.step_input(now_ns);
         let out = self.see(&input);
@@ -122,16 +125,16 @@ impl Pipeline {
         self.drive(cfg, steering.forward_mps, steering.turn_rate_radps, now_ns);
     }
 
-    /// Renders the next frame at the robot's true pose.
-    fn render(&mut self, full_frames: bool) {
+    /// Renders the next frame, captured at `now_ns`, at the robot's true pose.
+    fn render(&mut self, full_frames: bool, now_ns: u64) {
         let truth = self.robot.true_pose();
         let t0 = Instant::now();
+        let e = self.exposure.at(&self.renderer, &truth, now_ns);
+        let (r, seq) = (&self.renderer, self.frames);
         if full_frames {
-            self.renderer
-                .render_into(&truth, self.frames, &mut self.frame);
+            r.render_exposed_into(&truth, seq, e, &mut self.frame);
         } else {
-            self.renderer
-                .render_pixels_into(&truth, self.frames, &self.runs, &mut self.frame)
+            r.render_pixels_exposed_into(&truth, seq, e, &self.runs, &mut self.frame)
                 .expect("the renderer and vision share the camera");
         }
         self.render_s += t0.elapsed().as_secs_f64();
