@@ -10,7 +10,9 @@
 //! after every message before the damage (a SIGKILLed recorder's file is
 //! readable up to its last finished chunk); a message on an unknown channel
 //! or of the wrong size is reported and skipped; frames of another size
-//! than the pipeline's are refused by name ([`ReadError::FrameSize`]).
+//! than the pipeline's are refused by name ([`ReadError::FrameSize`]). It
+//! reads the foxglove profile only: a `ros2`-profile recording is refused
+//! at its first message, naming the profile ([`ReadError::Ros2Profile`]).
 
 use std::path::{Path, PathBuf};
 
@@ -63,6 +65,11 @@ pub enum ReadError {
         topic: String,
         what: String,
     },
+    /// The recording is of the `ros2` profile (`vtm-record --profile
+    /// ros2`): this reader, and so `vtm-replay`, reads the foxglove profile
+    /// only. Nothing of it is read.
+    #[error("{file}: a ros2-profile recording (message encoding cdr on {topic:?}, as `vtm-record --profile ros2` writes): vtm-replay reads only foxglove-profile recordings; record with the default --profile foxglove to replay, and read this one with ros2 bag or the rosbags library")]
+    Ros2Profile { file: PathBuf, topic: String },
     /// The recording's frames are not the pipeline's size.
     #[error("{file}: the recording's frames on camera/frame are {width}x{height} (message at byte {offset}), but this pipeline carries {}x{} frames; record at {}x{} or replay it with a pipeline of that size", FRAME_WIDTH_PX, FRAME_HEIGHT_PX, FRAME_WIDTH_PX, FRAME_HEIGHT_PX)]
     FrameSize {
@@ -112,7 +119,12 @@ pub fn decode(
         Chan::Crossing => Replayed::Crossing(serde_json::from_slice(data).map_err(json_err)?),
         Chan::Decision => Replayed::Decision(serde_json::from_slice(data).map_err(json_err)?),
         Chan::GroundTruth => Replayed::GroundTruth(serde_json::from_slice(data).map_err(json_err)?),
-        Chan::OdometryPose | Chan::GroundTruthPose | Chan::Tf | Chan::Map => return Ok(None),
+        Chan::OdometryPose
+        | Chan::GroundTruthPose
+        | Chan::Tf
+        | Chan::Map
+        | Chan::CameraInfo
+        | Chan::TfStatic => return Ok(None),
     }))
 }
 
@@ -292,6 +304,10 @@ impl Decoder {
 
     /// The step of message `m`; `None` for a channel of no use here.
     fn message(&mut self, m: &mcap::Message<'static>) -> Option<Step> {
+        if m.channel.message_encoding == "cdr" {
+            let topic = m.channel.topic.clone();
+            return Some(self.fatal(|file, _| ReadError::Ros2Profile { file, topic }));
+        }
         let schema = m.channel.schema.as_ref().map_or("", |s| s.name.as_str());
         Some(
             match decode(&m.channel.topic, schema, m.sequence, &m.data) {

@@ -18,8 +18,9 @@ use vtm_shared::topics::{
     CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING,
 };
 
-use crate::channels::{self, Chan, ImageMode, Record, TopicSelection};
+use crate::channels::{Chan, Record, RecordError, TopicSelection};
 use crate::map_file::MapWatch;
+use crate::profile::Conversion;
 
 /// Which frames are taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,13 +81,14 @@ impl Taps {
         ]
     }
 
-    /// Everything that arrived, as records logged at `now` (launch clock).
-    /// Every queue is drained; only the selected topics are converted.
+    /// Everything that arrived, as records logged at `now` (launch clock),
+    /// converted by `conv`. Every queue is drained; only the selected topics
+    /// are converted (a payload that cannot be is logged and skipped).
     pub fn take(
         &self,
         now: u64,
         sel: &TopicSelection,
-        image: ImageMode,
+        conv: &Conversion,
         frames: Frames,
     ) -> Result<Vec<Record>, IpcError> {
         let mut recs: Vec<Record> = Vec::new();
@@ -103,32 +105,32 @@ impl Taps {
         );
         self.odometry.drain(|o| {
             if odo {
-                recs.extend(channels::odometry_records(o, now))
+                keep(&mut recs, conv.odometry(o, now))
             }
         })?;
         self.compass.drain(|c| {
             if com {
-                recs.push(channels::compass_record(c, now))
+                keep(&mut recs, conv.compass(c, now).map(|r| vec![r]))
             }
         })?;
         self.steering.drain(|s| {
             if ste {
-                recs.push(channels::steering_record(s, now))
+                keep(&mut recs, conv.steering(s, now).map(|r| vec![r]))
             }
         })?;
         self.crossings.drain(|c| {
             if cro {
-                recs.push(channels::crossing_record(c, now))
+                keep(&mut recs, conv.crossing(c, now).map(|r| vec![r]))
             }
         })?;
         self.decisions.drain(|d| {
             if dec {
-                recs.push(channels::decision_record(d, now))
+                keep(&mut recs, conv.decision(d, now).map(|r| vec![r]))
             }
         })?;
         self.truth.drain(|g| {
             if tru {
-                recs.extend(channels::ground_truth_records(g, now))
+                keep(&mut recs, conv.ground_truth(g, now))
             }
         })?;
         let want_frames = want(CAMERA_FRAME.spec.name);
@@ -139,8 +141,8 @@ impl Taps {
             };
             let Some(f) = f else { break };
             if want_frames {
-                match channels::frame_record(f.user_header(), f.payload(), now, image) {
-                    Ok(r) => recs.push(r),
+                match conv.frame(f.user_header(), f.payload(), now) {
+                    Ok(r) => recs.extend(r),
                     Err(e) => {
                         let n = self.rejected.get() + 1;
                         self.rejected.set(n);
@@ -159,12 +161,21 @@ impl Taps {
         if let Some(m) = map.as_mut().filter(|_| map_due && want(Chan::Map.topic())) {
             self.last_map.set(Some(Instant::now()));
             if let Some(text) = m.changed() {
-                match channels::map_record(&text, m.updates(), now) {
+                match conv.map(&text, m.updates(), now) {
                     Ok(r) => recs.push(r),
                     Err(e) => warn!(map = %m.path().display(), "map not taken: {e}"),
                 }
             }
         }
         Ok(recs)
+    }
+}
+
+/// Appends converted records; a payload that cannot be converted (only a
+/// string past 4 GiB in the ros2 profile) is logged and skipped.
+fn keep(recs: &mut Vec<Record>, r: Result<Vec<Record>, RecordError>) {
+    match r {
+        Ok(r) => recs.extend(r),
+        Err(e) => warn!("message not taken: {e}"),
     }
 }

@@ -12,7 +12,9 @@ use std::io::{Seek, Write};
 use mcap::records::MessageHeader;
 use mcap::{Compression, WriteOptions, Writer};
 
-use crate::channels::{channel_table, Chan, ImageMode, Record};
+use crate::channels::{channel_table, Chan, ChannelDef, ImageMode, Record};
+use crate::profile::Profile;
+use crate::ros2;
 
 /// Compression of the chunks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,7 +56,8 @@ impl Default for SinkOptions {
 /// The MCAP profile name of vtm recordings.
 pub const PROFILE: &str = "vtm";
 
-/// An MCAP file being written, with every channel of [`channel_table`] declared.
+/// An MCAP file being written, with every channel of its profile's table
+/// declared ([`channel_table`], [`ros2::channel_table`]).
 pub struct McapSink<W: Write + Seek> {
     writer: Writer<W>,
     ids: BTreeMap<Chan, u16>,
@@ -62,14 +65,31 @@ pub struct McapSink<W: Write + Seek> {
 }
 
 impl<W: Write + Seek> McapSink<W> {
-    /// Starts a recording on `w`: header, schemas and channels.
+    /// Starts a foxglove-profile recording on `w`: header, schemas and
+    /// channels.
     pub fn new(w: W, opts: SinkOptions) -> mcap::McapResult<Self> {
+        Self::with_profile(w, opts, Profile::Foxglove)
+    }
+
+    /// Starts a recording of `profile` on `w`: the header (MCAP profile
+    /// [`PROFILE`], or [`crate::ros2::PROFILE`]), schemas and channels.
+    pub fn with_profile(w: W, opts: SinkOptions, profile: Profile) -> mcap::McapResult<Self> {
         let compression = match opts.codec {
             Codec::Zstd => Compression::Zstd,
             Codec::Lz4 => Compression::Lz4,
         };
+        let (name, table): (&str, Vec<(ChannelDef, ros2::ChannelMeta)>) = match profile {
+            Profile::Foxglove => (
+                PROFILE,
+                channel_table(opts.image)
+                    .into_iter()
+                    .map(|d| (d, Vec::new()))
+                    .collect(),
+            ),
+            Profile::Ros2 => (ros2::PROFILE, ros2::channel_table(opts.image)),
+        };
         let mut writer = WriteOptions::new()
-            .profile(PROFILE)
+            .profile(name)
             .library(format!("vtm-record/{}", env!("CARGO_PKG_VERSION")))
             .compression(Some(compression))
             // zstd level 1: the recorder shares the robot's two cores.
@@ -77,9 +97,10 @@ impl<W: Write + Seek> McapSink<W> {
             .chunk_size(Some(opts.chunk_bytes))
             .create(w)?;
         let mut ids = BTreeMap::new();
-        for d in channel_table(opts.image) {
+        for (d, meta) in table {
             let schema = writer.add_schema(&d.schema_name, &d.schema_encoding, &d.schema_data)?;
-            let id = writer.add_channel(schema, d.topic, &d.message_encoding, &BTreeMap::new())?;
+            let meta: BTreeMap<String, String> = meta.into_iter().collect();
+            let id = writer.add_channel(schema, d.topic, &d.message_encoding, &meta)?;
             ids.insert(d.chan, id);
         }
         Ok(McapSink {
@@ -92,7 +113,12 @@ impl<W: Write + Seek> McapSink<W> {
     /// Appends one record.
     pub fn write(&mut self, r: &Record) -> mcap::McapResult<()> {
         let header = MessageHeader {
-            channel_id: self.ids[&r.chan],
+            // A record of a channel the profile lacks (a caller's mistake)
+            // is an error, not a panic.
+            channel_id: *self
+                .ids
+                .get(&r.chan)
+                .ok_or_else(|| mcap::McapError::UnknownChannel(r.sequence, u16::MAX))?,
             sequence: r.sequence,
             log_time: r.log_time_ns,
             publish_time: r.publish_time_ns,

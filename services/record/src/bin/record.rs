@@ -2,7 +2,9 @@
 //! MCAP (see `vtm_record::channels` for the channel table). Frames are
 //! recorded raw (`foxglove.RawImage`) or, with `--jpeg Q`, as
 //! `foxglove.CompressedImage`; with `--map FILE` the explorer's `map.json`
-//! is recorded at every update.
+//! is recorded at every update. `--profile ros2` writes ROS 2 messages in
+//! CDR instead (see `vtm_record::ros2`), for `ros2 bag` and `rosbags`; its
+//! camera info and camera mount come from `--camera-config`.
 //!
 //! Its memory is bounded by the chunk size; the open chunk is closed every
 //! `--flush-ms`, so a SIGKILLed recorder leaves a file readable up to then.
@@ -19,7 +21,9 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use tracing::{error, info};
 
+use vtm_geom::CameraModel;
 use vtm_record::channels::{ImageMode, TopicSelection};
+use vtm_record::profile::{Conversion, Profile};
 use vtm_record::taps::{Frames, Taps};
 use vtm_record::writer::{Codec, McapSink, SinkOptions};
 use vtm_runtime::clock::LaunchClock;
@@ -52,6 +56,15 @@ struct Args {
     /// The explorer's map.json, recorded at every change (`explorer/map`).
     #[arg(long)]
     map: Option<PathBuf>,
+    /// The recording's profile: foxglove (Foxglove schemas and JSON) or
+    /// ros2 (ROS 2 messages in CDR, for ros2 bag and rosbags).
+    #[arg(long, default_value = "foxglove")]
+    profile: Profile,
+    /// The camera calibration (format vtm-camera/1) the ros2 profile's
+    /// camera info and camera mount come from; without it, the calibration
+    /// shipped in launch/config/camera.toml.
+    #[arg(long)]
+    camera_config: Option<PathBuf>,
 }
 
 fn main() {
@@ -71,6 +84,13 @@ fn run(args: &Args) -> Result<()> {
         Some(quality) if quality > 0 => ImageMode::Jpeg { quality },
         _ => ImageMode::Raw,
     };
+    let camera = match &args.camera_config {
+        Some(p) => *CameraModel::load(p)
+            .with_context(|| format!("--camera-config {}", p.display()))?
+            .calibration(),
+        None => Default::default(),
+    };
+    let conv = Conversion::new(args.profile, image, camera);
     let out = &args.out;
     let file = File::create(out).with_context(|| {
         format!(
@@ -90,18 +110,23 @@ fn run(args: &Args) -> Result<()> {
             out.display()
         )
     };
-    let mut sink = McapSink::new(BufWriter::with_capacity(1 << 20, file), opts)
-        .with_context(|| write_err("cannot start"))?;
+    let mut sink =
+        McapSink::with_profile(BufWriter::with_capacity(1 << 20, file), opts, args.profile)
+            .with_context(|| write_err("cannot start"))?;
+    for r in &conv.start(clock.now_ns())? {
+        sink.write(r)
+            .with_context(|| write_err("cannot write to"))?;
+    }
 
     let node = create_node("vtm-record")?;
     let taps = Taps::new(&node, args.map.clone())?;
-    info!(file = %out.display(), ?image, "recording");
+    info!(file = %out.display(), ?image, profile = ?args.profile, "recording");
     let flush_every = Duration::from_millis(args.flush_ms.max(50));
     let mut last_flush = Instant::now();
     let listeners = taps.listeners();
     let ev = EventLoop::new(listeners, Duration::from_millis(100));
     ev.run::<anyhow::Error>(&shutdown, |_| {
-        let recs = taps.take(clock.now_ns(), &args.topics, image, Frames::All)?;
+        let recs = taps.take(clock.now_ns(), &args.topics, &conv, Frames::All)?;
         for r in &recs {
             sink.write(r)
                 .with_context(|| write_err("cannot write to"))?;

@@ -165,7 +165,7 @@ fn run(args: &Args) -> Result<()> {
                 }
                 continue;
             }
-            Err(e @ ReadError::FrameSize { .. }) => bail!("{e}"),
+            Err(e @ (ReadError::FrameSize { .. } | ReadError::Ros2Profile { .. })) => bail!("{e}"),
             Err(e @ ReadError::Corrupt { .. }) => {
                 if published == 0 {
                     bail!("{e}");

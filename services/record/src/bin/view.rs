@@ -26,6 +26,7 @@ use tracing::{info, warn};
 use vtm_record::channels::{self, Chan, ImageMode, TopicSelection};
 use vtm_record::front::Front;
 use vtm_record::origin::{loopback_host, Origin, OriginPolicy};
+use vtm_record::profile::Conversion;
 use vtm_record::taps::{Frames, Taps};
 use vtm_runtime::clock::LaunchClock;
 use vtm_runtime::runtime::{create_node, init_logging, EventLoop, Flow, Shutdown};
@@ -157,7 +158,8 @@ fn main() -> Result<()> {
     let all = TopicSelection::all();
     let ev = EventLoop::new(taps.listeners(), Duration::from_millis(100));
     ev.run::<anyhow::Error>(&shutdown, |_| {
-        let recs = taps.take(clock.now_ns(), &all, image, Frames::Newest)?;
+        let conv = Conversion::Foxglove(image);
+        let recs = taps.take(clock.now_ns(), &all, &conv, Frames::Newest)?;
         for r in &recs {
             out[&r.chan].log_with_meta(
                 &r.data,

@@ -353,3 +353,32 @@ proptest::proptest! {
         proptest::prop_assert!(items.len() <= 7);
     }
 }
+
+#[test]
+fn a_ros2_recording_is_refused_naming_its_profile() {
+    let ros2 = crate::ros2::Ros2 {
+        image: ImageMode::Raw,
+        camera: Default::default(),
+    };
+    let mut sink = McapSink::with_profile(
+        Cursor::new(Vec::new()),
+        SinkOptions::default(),
+        crate::profile::Profile::Ros2,
+    )
+    .unwrap();
+    sink.write(&ros2.static_tf_record(1).unwrap()).unwrap();
+    let o = Odometry::default();
+    for r in ros2.odometry_records(&o, 2).unwrap() {
+        sink.write(&r).unwrap();
+    }
+    let bytes = sink.finish().unwrap().into_inner();
+    let (items, errors) = read_all(&bytes);
+    assert!(items.is_empty());
+    assert_eq!(errors.len(), 1, "{errors:?}");
+    let e = errors[0].to_string();
+    assert!(errors[0].is_fatal());
+    assert!(
+        e.contains("ros2-profile recording") && e.contains("--profile foxglove"),
+        "{e}"
+    );
+}
