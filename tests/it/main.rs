@@ -15,6 +15,7 @@ mod launcher;
 mod peers;
 mod pipeline;
 mod record;
+mod record_ros2;
 mod recovery;
 mod robot_link;
 mod vision;

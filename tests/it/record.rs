@@ -45,7 +45,7 @@ struct Live {
 
 /// Runs a launcher command to its end (bounded by its own time limit),
 /// calling `tick` every 100 ms meanwhile.
-fn run_launch(mut cmd: Command, what: &str, tick: impl FnMut()) {
+pub(crate) fn run_launch(mut cmd: Command, what: &str, tick: impl FnMut()) {
     let mut child = cmd
         .args(["--time-limit", &TIME_LIMIT_S.to_string()])
         .stdout(Stdio::null())

@@ -15,6 +15,13 @@
 //! | `/tf` | `foxglove.FrameTransform` | `odom`→`base_link`, `world`→`robot_true` |
 //! | `explorer/map` | `vtm-map/1` (JSON) | the explorer's `map.json` at every update |
 //!
+//! That is the foxglove profile (the default). The `ros2` profile
+//! (`vtm-record --profile ros2`) records the same payloads as ROS 2
+//! messages on ROS-style topics (`/camera/image_raw` or
+//! `/camera/image_raw/compressed`, `/camera/camera_info`, `/odom`, `/tf`,
+//! `/tf_static`, `/vision/steering`, `/vision/crossing`, ...): its table is
+//! in [`crate::ros2`].
+//!
 //! The JSON channels carry every field of the payload (the feeder reads
 //! them back losslessly); their JSON schemas come from the payload types
 //! (`schemars`). Log time is the recorder's launch clock at receipt; publish

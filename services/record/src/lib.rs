@@ -6,10 +6,14 @@
 //! payload into MCAP records under schemas Foxglove shows (`foxglove.RawImage`
 //! or `foxglove.CompressedImage`, `foxglove.PoseInFrame`,
 //! `foxglove.FrameTransform`, JSON with a JSON schema for the rest);
+//! [`ros2`] is the `ros2` profile's (`--profile ros2`: ROS 2 messages in
+//! CDR under `ros2msg` schemas, for `ros2 bag` and `rosbags`), and
+//! [`profile`] picks one of the two for every payload;
 //! [`writer`] writes them as chunked, compressed MCAP to any `Write + Seek`;
 //! [`reader`] decodes a recording's bytes back into the pipeline's payload
 //! types (sans-io), naming the file and the byte offset of whatever is
-//! corrupt, truncated, unknown or of the wrong size; [`replay`] is the feeder's policy (what
+//! corrupt, truncated, unknown or of the wrong size (foxglove profile only:
+//! a `ros2` recording is refused by name); [`replay`] is the feeder's policy (what
 //! `--replace` publishes, the `--rate K` schedule, the `--step` handshake
 //! with vision and the explorer); [`origin`] says which web pages may open
 //! the live view (the handshake's `Origin` header) and which `--host` is
