@@ -213,12 +213,12 @@ fn json_def<T: schemars::JsonSchema>(chan: Chan, name: &str) -> ChannelDef {
     }
 }
 
-/// The declaration of channel `chan` when frames are recorded as `image`.
-/// Panics on a channel of the `ros2` profile only ([`Chan::CameraInfo`],
+/// The declaration of channel `chan` when frames are recorded as `image`;
+/// `None` for a channel of the `ros2` profile only ([`Chan::CameraInfo`],
 /// [`Chan::TfStatic`]: [`crate::ros2::channel_table`] declares them).
-pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
+pub fn channel_def(chan: Chan, image: ImageMode) -> Option<ChannelDef> {
     use vtm_shared::topics as t;
-    match chan {
+    Some(match chan {
         Chan::Frame => match image {
             ImageMode::Raw => foxglove_def::<RawImage>(chan),
             ImageMode::Jpeg { .. } => foxglove_def::<CompressedImage>(chan),
@@ -234,9 +234,7 @@ pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
         Chan::MapScene => foxglove_def::<SceneUpdate>(chan),
         Chan::Overlay => json_def::<VisionOverlay>(chan, t::VISION_OVERLAY.spec.type_name),
         Chan::Annotations => foxglove_def::<ImageAnnotations>(chan),
-        Chan::CameraInfo | Chan::TfStatic => {
-            panic!("{chan:?} is a channel of the ros2 profile only (crate::ros2::channel_table)")
-        }
+        Chan::CameraInfo | Chan::TfStatic => return None,
         Chan::Map => ChannelDef {
             chan,
             topic: chan.topic(),
@@ -245,12 +243,15 @@ pub fn channel_def(chan: Chan, image: ImageMode) -> ChannelDef {
             schema_data: br#"{"title":"vtm-map/1","description":"the explorer's map.json (format vtm-map/1) at every update","type":"object"}"#.to_vec(),
             message_encoding: "json".into(),
         },
-    }
+    })
 }
 
 /// Every channel's declaration.
 pub fn channel_table(image: ImageMode) -> Vec<ChannelDef> {
-    Chan::ALL.iter().map(|&c| channel_def(c, image)).collect()
+    Chan::ALL
+        .iter()
+        .filter_map(|&c| channel_def(c, image))
+        .collect()
 }
 
 /// One message of a recording, encoded.

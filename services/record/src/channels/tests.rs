@@ -11,7 +11,7 @@ fn every_channel_has_a_named_schema() {
     assert_eq!(name(Chan::OdometryPose), "foxglove.PoseInFrame");
     assert_eq!(name(Chan::Tf), "foxglove.FrameTransform");
     assert_eq!(name(Chan::Compass), "vtm.CompassHeading.v1");
-    let jpeg = channel_def(Chan::Frame, ImageMode::Jpeg { quality: 80 });
+    let jpeg = channel_def(Chan::Frame, ImageMode::Jpeg { quality: 80 }).unwrap();
     assert_eq!(jpeg.schema_name, "foxglove.CompressedImage");
     for d in &t {
         assert!(!d.schema_data.is_empty(), "{}", d.topic);
@@ -22,9 +22,14 @@ fn every_channel_has_a_named_schema() {
         assert_eq!(Chan::by_topic(d.topic), Some(d.chan));
     }
     // The crossing's schema names its exits, as Foxglove's panels show them.
-    let c = channel_def(Chan::Crossing, ImageMode::Raw);
+    let c = channel_def(Chan::Crossing, ImageMode::Raw).unwrap();
     let text = String::from_utf8(c.schema_data).unwrap();
     assert!(text.contains("exits_azimuth_deg"), "{text}");
+    // The ros2 profile's own channels are not the foxglove table's.
+    for c in [Chan::CameraInfo, Chan::TfStatic] {
+        assert!(channel_def(c, ImageMode::Raw).is_none(), "{c:?}");
+        assert!(!Chan::ALL.contains(&c), "{c:?}");
+    }
 }
 
 #[test]
