@@ -360,15 +360,7 @@ impl Renderer {
         exposure: Exposure,
         out: &mut [MaybeUninit<u8>],
     ) -> Result<(), FrameSizeError> {
-        if out.len() != self.frame_len() {
-            return Err(FrameSizeError {
-                width_px: self.width,
-                height_px: self.height,
-                buffer_bytes: out.len(),
-            });
-        }
-        self.render_generic(pose, frame_seq, Some(exposure), out, MaybeUninit::new);
-        Ok(())
+        self.uninit_into(pose, frame_seq, Some(exposure), out)
     }
 
     /// [`Renderer::render_into`] for an uninitialised buffer such as a loaned
@@ -382,6 +374,17 @@ impl Renderer {
         frame_seq: u64,
         out: &mut [MaybeUninit<u8>],
     ) -> Result<(), FrameSizeError> {
+        self.uninit_into(pose, frame_seq, None, out)
+    }
+
+    /// Both uninit variants: the length checked, then every byte written.
+    fn uninit_into(
+        &self,
+        pose: &Pose2,
+        frame_seq: u64,
+        exposure: Option<Exposure>,
+        out: &mut [MaybeUninit<u8>],
+    ) -> Result<(), FrameSizeError> {
         if out.len() != self.frame_len() {
             return Err(FrameSizeError {
                 width_px: self.width,
@@ -389,7 +392,7 @@ impl Renderer {
                 buffer_bytes: out.len(),
             });
         }
-        self.render_generic(pose, frame_seq, None, out, MaybeUninit::new);
+        self.render_generic(pose, frame_seq, exposure, out, MaybeUninit::new);
         Ok(())
     }
 }
