@@ -18,9 +18,18 @@
 //! line says "reports only".
 //!
 //! `cargo run --release -p vtm-lab --example replay -- [--exit-order ORDER] TRACE.json...`
-//! (the seed is the last number of the file name, as `vtm-experiment`
-//! names traces; `ORDER` as `MetricConfig::exit_order`, e.g.
-//! `turn_and_outward`). Exits with 1 when a run differs.
+//! (the seed is the last number of the file name, before the look's name
+//! if any, as `vtm-experiment` names traces; `ORDER` as
+//! `MetricConfig::exit_order`, e.g. `turn_and_outward`). Exits with 1 when
+//! a run differs.
+//!
+//! At the first difference it says whether the replayed vertex is right by
+//! the trace's ground truth: the crossing the report was made at against
+//! the crossing the trace first placed that vertex at. A change to how
+//! arrivals are placed is so checked on recorded runs without running the
+//! rest of them (up to that difference the decisions were the same).
+//! With `VTM_LOG` set (e.g. `VTM_LOG=debug`) the explorer's log is printed,
+//! each input's lines after a line naming it.
 
 use std::path::Path;
 
@@ -30,6 +39,9 @@ use vtm_explorer::{CrossingObs, ExitOrder, Explorer, ExplorerConfig, MetricConfi
 use vtm_lab::stepped::{inputs_file, replay_input, ExplorerInput, ReportCheck};
 
 fn main() -> Result<()> {
+    if std::env::var_os("VTM_LOG").is_some() {
+        vtm_runtime::runtime::init_logging();
+    }
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut cfg = MetricConfig::default();
     if let Some(i) = args.iter().position(|a| a == "--exit-order") {
@@ -54,10 +66,11 @@ fn main() -> Result<()> {
             None => println!("{file}: same ({n} {what})"),
             Some((i, recorded, replayed)) => {
                 differ += 1;
+                let verdict = truth_of(Path::new(file), i, replayed)?;
                 let (recorded, replayed) =
                     (recorded.map(VertexId::index), replayed.map(VertexId::index));
                 println!(
-                    "{file}: first difference at {i} of {n} {what}: recorded vertex {recorded:?}, replayed {replayed:?}"
+                    "{file}: first difference at {i} of {n} {what}: recorded vertex {recorded:?}, replayed {replayed:?}; {verdict}"
                 );
             }
         }
@@ -78,11 +91,11 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
     let seed: u64 = file
         .file_stem()
         .and_then(|s| s.to_str())
-        .and_then(|s| s.rsplit('-').next())
-        .and_then(|s| s.parse().ok())
+        // WORLD-STRATEGY-SEED, or WORLD-STRATEGY-SEED-LOOK under a look.
+        .and_then(|s| s.rsplit('-').find_map(|x| x.parse().ok()))
         .ok_or_else(|| {
             anyhow!(
-                "{}: no seed at the end of the file name (WORLD-STRATEGY-SEED.json)",
+                "{}: no seed in the file name (WORLD-STRATEGY-SEED.json or WORLD-STRATEGY-SEED-LOOK.json)",
                 file.display()
             )
         })?;
@@ -96,6 +109,9 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
         let mut shell = ServiceState::new("replay", &explorer)
             .map_err(|e| anyhow!("a fresh explorer's state: {e}"))?;
         for (i, input) in inputs.iter().enumerate() {
+            if std::env::var_os("VTM_LOG").is_some() {
+                eprintln!("-- input {i}");
+            }
             replay_input(&mut explorer, &mut shell, input);
             if explorer.at_vertex() != input.vertex {
                 let d = (i, input.vertex, explorer.at_vertex());
@@ -123,4 +139,49 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
         }
     }
     Ok((reports.len(), None, "reports only"))
+}
+
+/// Whether the vertex replayed at input `i` of the run traced in `file` is
+/// the crossing the report was made at: the trace's reports name the true
+/// crossing of each and the vertex it was placed at, so a vertex is the
+/// crossing of the first report placed there.
+fn truth_of(file: &Path, i: usize, replayed: Option<VertexId>) -> Result<String> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("reading {}", file.display()))?;
+    let reports: Vec<ReportCheck> = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a vtm-experiment trace", file.display()))?;
+    let inputs = inputs_file(file);
+    let at_s = if inputs.exists() {
+        let text = std::fs::read_to_string(&inputs)
+            .with_context(|| format!("reading {}", inputs.display()))?;
+        let inputs: Vec<ExplorerInput> = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a trace's inputs", inputs.display()))?;
+        inputs.get(i).map(|x| x.now_ns as f64 * 1e-9)
+    } else {
+        reports.get(i).map(|r| r.time_s)
+    };
+    // The report the input carried: the nearest in time, within a second.
+    let report = at_s.and_then(|t| {
+        (reports.iter())
+            .min_by(|a, b| (a.time_s - t).abs().total_cmp(&(b.time_s - t).abs()))
+            .filter(|r| (r.time_s - t).abs() < 1.0)
+    });
+    let (Some(report), Some(v)) = (report, replayed) else {
+        return Ok("no report or vertex to check".to_string());
+    };
+    let Some(first) = reports.iter().find(|r| r.vertex == Some(v)) else {
+        return Ok(format!(
+            "a new vertex at crossing #{} (no report of the trace placed one there)",
+            report.crossing
+        ));
+    };
+    let right = if first.crossing == report.crossing {
+        "right"
+    } else {
+        "WRONG"
+    };
+    Ok(format!(
+        "{right}: at crossing #{}, the vertex first placed at crossing #{}",
+        report.crossing, first.crossing
+    ))
 }

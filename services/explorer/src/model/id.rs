@@ -74,7 +74,7 @@ impl IndexMut<VertexId> for Graph {
 
 /// Per-vertex values of one computation over the map (the route search's
 /// best paths, the relaxation's rows, the output's dense numbering).
-pub(super) struct PerVertex<T>(Vec<T>);
+pub(crate) struct PerVertex<T>(Vec<T>);
 
 impl<T: Clone> PerVertex<T> {
     /// `x` for every vertex of `g`.

@@ -12,7 +12,7 @@ mod route;
 #[cfg(test)]
 mod tests;
 
-use id::PerVertex;
+pub(crate) use id::PerVertex;
 pub use id::{SlotId, Slots, VertexId};
 
 /// One exit of a vertex.

@@ -58,3 +58,79 @@ impl Graph {
         }
     }
 }
+
+impl Graph {
+    /// How far apart the pose graph holds `u` and each vertex, in metres of
+    /// measured legs: the effective resistance between them in the network
+    /// of measured edges that [`Graph::relax`] fits, each edge's resistance
+    /// its length (the inverse of its weight there). Legs in series add up,
+    /// legs in parallel (a closed loop) hold the two ends tighter, so the
+    /// drift the fitted map may still hold between `u` and a vertex grows
+    /// with it. `f64::INFINITY` for a vertex no measured leg connects to
+    /// `u`, 0 for `u`.
+    pub(crate) fn resistance_from(&self, u: VertexId) -> PerVertex<f64> {
+        let u = self.find(u);
+        let mut out = PerVertex::new(self, f64::INFINITY);
+        out[u] = 0.0;
+        let (comp, edges) = self.measured_component(u);
+        // The Laplacian grounded at `u` (row and column 0 left out): its
+        // inverse's diagonal is each vertex's resistance to `u`.
+        let n = comp.len() - 1;
+        if n == 0 {
+            return out;
+        }
+        let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
+        for (i, j, w) in edges {
+            // Each end's measurement counts half: an edge measured from
+            // both ends (as linked legs are) has its length as resistance.
+            if i > 0 {
+                a[(i - 1, i - 1)] += w / 2.0;
+            }
+            if j > 0 {
+                a[(j - 1, j - 1)] += w / 2.0;
+            }
+            if i > 0 && j > 0 {
+                a[(i - 1, j - 1)] -= w / 2.0;
+                a[(j - 1, i - 1)] -= w / 2.0;
+            }
+        }
+        let Some(ch) = a.cholesky() else {
+            return out;
+        };
+        let inv = ch.inverse();
+        for (k, &v) in comp.iter().enumerate().skip(1) {
+            out[v] = inv[(k - 1, k - 1)].max(0.0);
+        }
+        out
+    }
+
+    /// The vertices measured legs connect to `u` (`u` first), and each
+    /// measured end of a leg among them as (index, index, weight), the
+    /// weight the inverse of the leg's length as in [`Graph::relax`].
+    fn measured_component(&self, u: VertexId) -> (Vec<VertexId>, Vec<(usize, usize, f64)>) {
+        let mut comp = vec![u];
+        let mut ix = PerVertex::new(self, usize::MAX);
+        ix[u] = 0;
+        let mut edges = Vec::new();
+        let mut next = 0;
+        while next < comp.len() {
+            let v = comp[next];
+            next += 1;
+            for s in &self[v].slots {
+                let (Some(t), Some(d)) = (s.to, s.delta_m) else {
+                    continue;
+                };
+                let t = self.find(t);
+                if t == v || !self[t].alive {
+                    continue;
+                }
+                if ix[t] == usize::MAX {
+                    ix[t] = comp.len();
+                    comp.push(t);
+                }
+                edges.push((ix[v], ix[t], 1.0 / d[0].hypot(d[1]).max(1.0)));
+            }
+        }
+        (comp, edges)
+    }
+}

@@ -178,3 +178,40 @@ fn ids_are_saved_as_bare_numbers() {
     assert_eq!(back, g);
     assert_eq!(serde_json::to_string(&back).unwrap(), text);
 }
+
+/// Links `a` and `b` both ways with the displacement `d` measured.
+fn link_measured(g: &mut Graph, a: VertexId, b: VertexId, d: [f64; 2]) {
+    let mut s = Slot::new(0.0);
+    s.to = Some(b);
+    s.measure(d);
+    g[a].slots.push(s);
+    let mut back = Slot::new(180.0);
+    back.to = Some(a);
+    back.measure([-d[0], -d[1]]);
+    g[b].slots.push(back);
+}
+
+/// The pose graph holds two vertices as loosely as the measured legs
+/// between them: legs in series add up, a closed loop holds its far side
+/// as two parallel ways (the effective resistance, checked against the
+/// circuit formulas), and a vertex no measured leg reaches is not held.
+#[test]
+fn resistance_adds_legs_in_series_and_a_loop_halves_them() {
+    let mut g = Graph::default();
+    let v: Vec<VertexId> = (0..5).map(|_| g.add_vertex([0.0, 0.0], false)).collect();
+    link_measured(&mut g, v[0], v[1], [10.0, 0.0]);
+    link_measured(&mut g, v[1], v[2], [0.0, 20.0]);
+    let r = g.resistance_from(v[0]);
+    assert!((r[v[1]] - 10.0).abs() < 1e-6, "{}", r[v[1]]);
+    assert!((r[v[2]] - 30.0).abs() < 1e-6, "{}", r[v[2]]);
+    assert_eq!(r[v[0]], 0.0);
+    assert!(r[v[4]].is_infinite(), "not connected");
+    // Close a square of 20 m sides: 0-1-2 is 30 m one way, 2-3-0 is 40 m
+    // the other; in parallel 30 * 40 / 70.
+    link_measured(&mut g, v[2], v[3], [-20.0, 0.0]);
+    link_measured(&mut g, v[3], v[0], [0.0, -20.0]);
+    let r = g.resistance_from(v[0]);
+    assert!((r[v[2]] - 1200.0 / 70.0).abs() < 1e-6, "{}", r[v[2]]);
+    // Measured from the other end too, the same.
+    assert!((g.resistance_from(v[2])[v[0]] - r[v[2]]).abs() < 1e-6);
+}

@@ -69,7 +69,11 @@ impl MetricMap<'_> {
             (false, _) => {
                 match expected.or_else(|| self.associate(u, est, exits, entry, travelled)) {
                     Some(w) => w,
-                    None => self.g.add_vertex(est, false),
+                    None => {
+                        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+                        self.explain_new(u, est, &seen, travelled);
+                        self.g.add_vertex(est, false)
+                    }
                 }
             }
         }

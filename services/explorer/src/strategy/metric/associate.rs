@@ -26,11 +26,28 @@ const SHORT_ALONG_DEG: f64 = 15.0;
 const SHORT_LINE_FRAC: f64 = 0.6;
 const SHORT_MAX_M: f64 = 9.0;
 
+/// Beyond the drift gate an arrival may still be a known vertex that the
+/// map holds loosely to the vertex the leg left: round a long loop not
+/// closed yet, dead reckoning drifts with every leg between the two, not
+/// with the last leg alone (a generated web of rings came back to a
+/// crossing 14.5 m from where it was mapped over a 17.4 m leg, issue 30,
+/// and the rest of the run went on a copy of the map). The wide gate adds
+/// `drift_frac` of the two vertices' resistance in the pose graph
+/// ([`Graph::resistance_from`](crate::model::Graph)), up to this many
+/// metres in all; crossings look alike, so it takes every exit matched,
+/// the way in an exit not driven yet, at least this many ways, and one
+/// such vertex only ([`MetricMap::associate_wide`]).
+const WIDE_MAX_M: f64 = 15.0;
+const WIDE_MIN_WAYS: usize = 3;
+
 impl MetricMap<'_> {
     /// The known vertex an arrival at `est` is, if any: within the drift
     /// gate, exits matching up to two (a dropped and a phantom exit; three
     /// within [`CLOSE_GATE_FRAC`] of the gate), the nearest in gate units
-    /// with a penalty per mismatched exit.
+    /// with a penalty per mismatched exit. The base, when vision did not
+    /// see its blob, only with every exit matched (vision misses the blob
+    /// now and then, and a generated lattice then mapped the base twice,
+    /// 1.1 m apart: `docs/experiments.md`, "The base unseen").
     pub(super) fn associate(
         &self,
         u: VertexId,
@@ -43,11 +60,8 @@ impl MetricMap<'_> {
         let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
         let mut best: Option<(f64, VertexId)> = None;
         for w in self.g.alive() {
-            if w == u || self.g[w].base {
-                continue;
-            }
             let d = dist(self.g[w].pos, est);
-            if d >= gate {
+            if w == u || d >= gate {
                 continue;
             }
             let mism = if self.dead_end_short_of(w, est, &seen) {
@@ -56,7 +70,9 @@ impl MetricMap<'_> {
                 self.assign(w, &seen, None).1
             };
             let allowed = if d < CLOSE_GATE_FRAC * gate { 3 } else { 2 };
-            if mism > allowed {
+            // The base unseen (vision missed its blob): with every exit as
+            // it has them.
+            if mism > allowed || (self.g[w].base && mism > 0) {
                 continue;
             }
             let score = d / gate + 0.25 * mism as f64;
@@ -65,6 +81,92 @@ impl MetricMap<'_> {
             }
         }
         best.map(|(_, w)| w)
+            .or_else(|| self.associate_wide(u, est, &seen, entry.is_some(), travelled))
+    }
+
+    /// The one known vertex within the wide gate ([`WIDE_MAX_M`]) of an
+    /// arrival at `est` from `u` that nothing in the drift gate explains:
+    /// every exit of the report (`seen`, the way in last when `has_entry`)
+    /// matched one to one, the way in an exit of it not driven yet. `None`
+    /// when none or more than one fits.
+    fn associate_wide(
+        &self,
+        u: VertexId,
+        est: [f64; 2],
+        seen: &[f64],
+        has_entry: bool,
+        travelled: f64,
+    ) -> Option<VertexId> {
+        if seen.len() < WIDE_MIN_WAYS || !has_entry || self.cfg.loop_drift_frac <= 0.0 {
+            return None;
+        }
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let held = self.g.resistance_from(u);
+        // Every vertex beyond the drift gate whose exits all fit, with its
+        // distance and wide gate.
+        let fits: Vec<(VertexId, f64, f64)> = (self.g.alive())
+            .filter(|&w| w != u && !self.g[w].base)
+            .filter_map(|w| {
+                let d = dist(self.g[w].pos, est);
+                let (of, mism) = self.assign(w, seen, None);
+                let way_in = of.last().copied().flatten();
+                let open = way_in.is_some_and(|k| self.g[w].slots[k].to.is_none());
+                // Not held at all (no measured leg between them): no wider.
+                let wide = if held[w].is_finite() {
+                    (gate + self.cfg.loop_drift_frac * held[w]).min(WIDE_MAX_M)
+                } else {
+                    gate
+                };
+                (d >= gate && d < WIDE_MAX_M && mism == 0 && open).then_some((w, d, wide))
+            })
+            .collect();
+        // The one within its wide gate, no other that fits as near.
+        let &(w, off, wide) = fits.iter().find(|(_, d, wide)| d < wide)?;
+        if fits.iter().any(|&(x, d, _)| x != w && d < wide) {
+            return None;
+        }
+        tracing::info!(
+            vertex = w.index(),
+            off_m = off,
+            gate_m = gate,
+            held_m = held[w],
+            "an arrival beyond the drift gate fits a vertex the map holds loosely: closing the loop"
+        );
+        Some(w)
+    }
+
+    /// Logs (at debug level) why an arrival at `est` from `u` became a new
+    /// vertex: the known vertices near it, how far off, their gates and
+    /// how their exits fit.
+    /// `seen` the report's azimuths, the way in last.
+    pub(super) fn explain_new(&self, u: VertexId, est: [f64; 2], seen: &[f64], travelled: f64) {
+        if !tracing::enabled!(tracing::Level::DEBUG) {
+            return;
+        }
+        let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
+        let held = self.g.resistance_from(u);
+        let mut near: Vec<(f64, VertexId)> = (self.g.alive())
+            .map(|w| (dist(self.g[w].pos, est), w))
+            .collect();
+        near.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for &(d, w) in near.iter().take_while(|n| n.0 < 1.5 * WIDE_MAX_M) {
+            let (of, mism) = self.assign(w, seen, None);
+            let open = of
+                .last()
+                .copied()
+                .flatten()
+                .map(|k| self.g[w].slots[k].to.is_none());
+            tracing::debug!(
+                from = u.index(),
+                vertex = w.index(),
+                off_m = d,
+                gate_m = gate,
+                held_m = held[w],
+                mism,
+                way_in_open = ?open,
+                "a new vertex: a known vertex near it"
+            );
+        }
     }
 
     /// The mirror of [`Self::dead_end_short_of`]: a dead end reported

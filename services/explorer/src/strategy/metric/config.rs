@@ -12,6 +12,13 @@ pub struct MetricConfig {
     /// `r_min_m + drift_frac * (metres of the leg)`.
     pub r_min_m: f64,
     pub drift_frac: f64,
+    /// Beyond that drift gate, an arrival whose every exit matches one
+    /// known vertex and no other is that vertex (a long loop closed) within
+    /// `loop_drift_frac` times the metres of measured legs that hold the
+    /// two ends of the leg together (their resistance in the pose graph);
+    /// 0 never. Its tuning: `docs/experiments.md`, "Loops closed beyond
+    /// the drift gate".
+    pub loop_drift_frac: f64,
     /// A report's exits match a vertex's slots one to one within this
     /// (degrees; wider than `precision_deg`, as a crossing seen from
     /// another side can show its exits elsewhere when its paths curve).
@@ -113,6 +120,7 @@ impl Default for MetricConfig {
             precision_deg: 20.0,
             r_min_m: 5.0,
             drift_frac: 0.10,
+            loop_drift_frac: 0.01,
             match_tol_deg: 35.0,
             straight_tol_deg: 30.0,
             geometry_tol_deg: 40.0,

@@ -287,3 +287,89 @@ fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing()
         assert!(g[b].refuted.is_empty(), "{:?}", g[b].refuted);
     }
 }
+
+/// A square of 30 m sides mapped as a chain A-B-C-D, the loop not closed:
+/// the robot leaves D south for A and arrives 8.5 m from where A is
+/// mapped, beyond the leg's drift gate (8 m) but within what the 90 m of
+/// measured legs between D and A may have drifted (`loop_drift_frac` of
+/// them more). Every exit of A
+/// matches, the way in is A's exit not driven yet: it is A, the loop
+/// closes. With a look-alike of A as near, or with the chain not
+/// measured, it is a new vertex (crossings look alike).
+#[test]
+fn a_loop_drifted_beyond_the_leg_gate_closes_at_the_one_vertex_that_fits() {
+    for case in ["alone", "look-alike", "unmeasured"] {
+        let mut g = Graph::default();
+        let [a, b, c, d] = [id(0), id(1), id(2), id(3)];
+        vertex(
+            &mut g,
+            [0.0, 0.0],
+            &[(90.0, Some(b)), (0.0, None), (270.0, None)],
+        );
+        vertex(&mut g, [30.0, 0.0], &[(270.0, Some(a)), (0.0, Some(c))]);
+        vertex(&mut g, [30.0, 30.0], &[(180.0, Some(b)), (270.0, Some(d))]);
+        vertex(&mut g, [0.0, 30.0], &[(90.0, Some(c)), (180.0, None)]);
+        if case != "unmeasured" {
+            for (v, k, dm) in [
+                (a, 0, [30.0, 0.0]),
+                (b, 0, [-30.0, 0.0]),
+                (b, 1, [0.0, 30.0]),
+                (c, 0, [0.0, -30.0]),
+                (c, 1, [-30.0, 0.0]),
+                (d, 0, [30.0, 0.0]),
+            ] {
+                g[v].slots[slot(k)].measure(dm);
+            }
+        }
+        if case == "look-alike" {
+            vertex(
+                &mut g,
+                [14.5, 6.0],
+                &[(90.0, None), (0.0, None), (270.0, None)],
+            );
+        }
+        let mut m = Metric::new(MetricConfig::default());
+        let r = report(9, &[90.0, 270.0], Some(0.0), [6.0, 6.0]);
+        let placed = m.arrive(&mut g, leg(d, 180.0, [0.0, 30.0]), &r, 30.0);
+        if case == "alone" {
+            assert_eq!(placed.vertex, a, "{case}: {g:#?}");
+            assert_eq!(g[a].slots[slot(1)].to, Some(d), "{case}: {:#?}", g[a].slots);
+        } else {
+            assert!(placed.vertex.index() >= 4, "{case}: {g:#?}");
+        }
+    }
+}
+
+/// From a generated lattice's run (issue 30, `gen-lattice-14-s3105`
+/// seed 1, report 15): vision missed the base's blob arriving at it from
+/// one side, reporting its exits right, 1.1 m from where the base was
+/// mapped; the arrival became a second base vertex, and the run ran to
+/// its time limit on a map with two. Within the drift gate, with every
+/// exit as it has them, it is the base; with an exit unlike it, or
+/// beyond the gate, it is not (crossings look alike, and only the blob
+/// tells the base from one).
+#[test]
+fn the_base_unseen_is_the_base_only_where_it_is_with_its_exits() {
+    for (case, at, exits) in [
+        ("close", [30.8, 4.0], [86.0, 153.0, 211.0, 280.0]),
+        ("an exit unlike", [30.8, 4.0], [86.0, 153.0, 211.0, 330.0]),
+        ("3.8 m off", [33.0, 5.6], [86.0, 153.0, 211.0, 280.0]),
+        ("beyond the gate", [38.0, 3.3], [86.0, 153.0, 211.0, 280.0]),
+    ] {
+        let mut g = Graph::default();
+        let base = g.add_vertex([30.0, 3.3], true);
+        for a in [86.0, 153.0, 211.0, 280.0, 31.0] {
+            g[base].slots.push(Slot::new(a));
+        }
+        g[base].reports = 3;
+        let from = vertex(&mut g, [14.0, -6.0], &[(60.0, None), (250.0, None)]);
+        let mut m = Metric::new(MetricConfig::default());
+        let r = report(15, &exits, Some(31.0), at);
+        let placed = m.arrive(&mut g, leg(from, 60.0, [14.0, -6.0]), &r, 18.5);
+        if case == "close" || case == "3.8 m off" {
+            assert_eq!(placed.vertex, base, "{case}: {g:#?}");
+        } else {
+            assert_ne!(placed.vertex, base, "{case}: {g:#?}");
+        }
+    }
+}
