@@ -17,7 +17,9 @@
 //! for a run without exit-unavailable answers and injected errors: the
 //! line says "reports only".
 //!
-//! `cargo run --release -p vtm-lab --example replay -- [--exit-order ORDER] TRACE.json...`
+//! `cargo run --release -p vtm-lab --example replay -- [--config FILE] [--exit-order ORDER] TRACE.json...`
+//! (`FILE` a TOML file of `MetricConfig` fields, absent ones the default,
+//! as the explorer's `--config` takes)
 //! (the seed is the last number of the file name, before the look's name
 //! if any, as `vtm-experiment` names traces; `ORDER` as
 //! `MetricConfig::exit_order`, e.g. `turn_and_outward`). Exits with 1 when
@@ -44,6 +46,14 @@ fn main() -> Result<()> {
     }
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut cfg = MetricConfig::default();
+    if let Some(i) = args.iter().position(|a| a == "--config") {
+        let file = args
+            .get(i + 1)
+            .ok_or_else(|| anyhow!("--config needs a file: a TOML file of MetricConfig fields"))?;
+        let text = std::fs::read_to_string(file).with_context(|| format!("reading {file}"))?;
+        cfg = toml::from_str(&text).map_err(|e| anyhow!("{file}: not a MetricConfig: {e}"))?;
+        args.drain(i..i + 2);
+    }
     if let Some(i) = args.iter().position(|a| a == "--exit-order") {
         let order = args
             .get(i + 1)
@@ -56,7 +66,7 @@ fn main() -> Result<()> {
     args.retain(|a| !a.ends_with(".inputs.json"));
     if args.is_empty() {
         bail!(
-            "usage: replay [--exit-order ORDER] TRACE.json... (vtm-experiment --trace writes them)"
+            "usage: replay [--config FILE] [--exit-order ORDER] TRACE.json... (vtm-experiment --trace writes them)"
         );
     }
     let mut differ = 0;

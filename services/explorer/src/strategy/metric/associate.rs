@@ -32,11 +32,12 @@ const SHORT_MAX_M: f64 = 9.0;
 /// with the last leg alone (a generated web of rings came back to a
 /// crossing 14.5 m from where it was mapped over a 17.4 m leg, issue 30,
 /// and the rest of the run went on a copy of the map). The wide gate adds
-/// `drift_frac` of the two vertices' resistance in the pose graph
+/// `loop_drift_frac` of the two vertices' resistance in the pose graph
 /// ([`Graph::resistance_from`](crate::model::Graph)), up to this many
-/// metres in all; crossings look alike, so it takes every exit matched,
-/// the way in an exit not driven yet, at least this many ways, and one
-/// such vertex only ([`MetricMap::associate_wide`]).
+/// metres in all; crossings look alike, so it takes every exit matched
+/// within `precision_deg`, the way in an exit not driven yet, at least
+/// this many ways, and one such vertex only
+/// ([`MetricMap::associate_wide`]).
 const WIDE_MAX_M: f64 = 15.0;
 const WIDE_MIN_WAYS: usize = 3;
 
@@ -103,8 +104,9 @@ impl MetricMap<'_> {
         let gate = self.cfg.r_min_m + self.cfg.drift_frac * travelled;
         let held = self.g.resistance_from(u);
         // Every vertex beyond the drift gate whose exits all fit, with its
-        // distance and wide gate.
-        let fits: Vec<(VertexId, f64, f64)> = (self.g.alive())
+        // distance, its wide gate and whether every exit is within
+        // `precision_deg` of the report's.
+        let fits: Vec<(VertexId, f64, f64, bool)> = (self.g.alive())
             .filter(|&w| w != u && !self.g[w].base)
             .filter_map(|w| {
                 let d = dist(self.g[w].pos, est);
@@ -117,12 +119,20 @@ impl MetricMap<'_> {
                 } else {
                     gate
                 };
-                (d >= gate && d < WIDE_MAX_M && mism == 0 && open).then_some((w, d, wide))
+                let tight = of.iter().zip(seen).all(|(k, a)| {
+                    k.is_some_and(|k| {
+                        let b = self.g[w].slots[k].azimuth_deg;
+                        azimuth_diff_deg(*a, b).abs() < self.cfg.precision_deg
+                    })
+                });
+                let fit = d >= gate && d < WIDE_MAX_M && mism == 0 && open;
+                fit.then_some((w, d, wide, tight))
             })
             .collect();
-        // The one within its wide gate, no other that fits as near.
-        let &(w, off, wide) = fits.iter().find(|(_, d, wide)| d < wide)?;
-        if fits.iter().any(|&(x, d, _)| x != w && d < wide) {
+        // The one within its wide gate, its exits tight, no other that
+        // fits as near.
+        let &(w, off, wide, _) = fits.iter().find(|&&(_, d, wide, sure)| sure && d < wide)?;
+        if fits.iter().any(|&(x, d, ..)| x != w && d < wide) {
             return None;
         }
         tracing::info!(

@@ -328,7 +328,10 @@ fn a_loop_drifted_beyond_the_leg_gate_closes_at_the_one_vertex_that_fits() {
                 &[(90.0, None), (0.0, None), (270.0, None)],
             );
         }
-        let mut m = Metric::new(MetricConfig::default());
+        let mut m = Metric::new(MetricConfig {
+            loop_drift_frac: 0.01,
+            ..MetricConfig::default()
+        });
         let r = report(9, &[90.0, 270.0], Some(0.0), [6.0, 6.0]);
         let placed = m.arrive(&mut g, leg(d, 180.0, [0.0, 30.0]), &r, 30.0);
         if case == "alone" {
