@@ -110,6 +110,9 @@ impl MetricMap<'_> {
             .filter(|&w| w != u && !self.g[w].base)
             .filter_map(|w| {
                 let d = dist(self.g[w].pos, est);
+                if d < gate || d >= WIDE_MAX_M {
+                    return None;
+                }
                 let (of, mism) = self.assign(w, seen, None);
                 let way_in = of.last().copied().flatten();
                 let open = way_in.is_some_and(|k| self.g[w].slots[k].to.is_none());
@@ -125,13 +128,14 @@ impl MetricMap<'_> {
                         azimuth_diff_deg(*a, b).abs() < self.cfg.precision_deg
                     })
                 });
-                let fit = d >= gate && d < WIDE_MAX_M && mism == 0 && open;
-                fit.then_some((w, d, wide, tight))
+                (mism == 0 && open).then_some((w, d, wide, tight))
             })
             .collect();
-        // The one within its wide gate, its exits tight, no other that
+        // The nearest within its wide gate, its exits tight, no other that
         // fits as near.
-        let &(w, off, wide, _) = fits.iter().find(|&&(_, d, wide, sure)| sure && d < wide)?;
+        let &(w, off, wide, _) = (fits.iter())
+            .filter(|&&(_, d, wide, tight)| tight && d < wide)
+            .min_by(|a, b| a.1.total_cmp(&b.1))?;
         if fits.iter().any(|&(x, d, ..)| x != w && d < wide) {
             return None;
         }
