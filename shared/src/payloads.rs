@@ -120,6 +120,9 @@ pub mod behaviour {
     pub const DEPART: u32 = 5;
     pub const COMPLETE: u32 = 6;
     pub const FAULT: u32 = 7;
+    /// Stopped, or creeping straight on, because vision cannot see the
+    /// path well enough (its segmentation quality is low).
+    pub const WAIT_SEE: u32 = 8;
 }
 
 /// A velocity command from vision to the base driver, with the stamps that
@@ -172,6 +175,10 @@ pub mod crossing_flags {
     /// `entry_azimuth_deg` is meaningful (false for the very first crossing
     /// when the robot's approach is unknown).
     pub const HAS_ENTRY: u32 = 8;
+    /// Vision made the report while it could not see well (its
+    /// segmentation quality was low on a frame since it last traversed a
+    /// path seeing well): the explorer doubts what the report says.
+    pub const UNCERTAIN: u32 = 16;
 }
 
 /// A crossing as vision saw it, sent to the explorer. Re-sent until an
@@ -339,10 +346,12 @@ pub struct OverlayRow {
 /// the path rows it segmented, the crossing centre and periphery regions
 /// it detected, and the exits of its last report as rays from the centre.
 /// Only the first `row_count`, `region_count` and `exit_count` entries count.
+///
+/// v2 (from v1): `segmentation_quality` added; 448 bytes became 456.
 #[derive(
     Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema,
 )]
-#[type_name("vtm.VisionOverlay.v1")]
+#[type_name("vtm.VisionOverlay.v2")]
 #[repr(C)]
 pub struct VisionOverlay {
     pub seq: u64,
@@ -367,6 +376,10 @@ pub struct VisionOverlay {
     /// The far end of each exit's ray (1.5 m from the centre on the ground).
     pub exit_u_px: [f32; MAX_EXITS],
     pub exit_v_px: [f32; MAX_EXITS],
+    /// How well the colour classes separate path from grass in this frame,
+    /// 0 (not at all) to 1 (`vtm_vision::quality`).
+    pub segmentation_quality: f32,
+    pub _reserved: u32,
 }
 
 #[cfg(test)]
@@ -383,7 +396,7 @@ mod tests {
         assert_eq!(std::mem::size_of::<Odometry>(), 88);
         assert_eq!(std::mem::size_of::<CompassHeading>(), 48);
         assert_eq!(std::mem::size_of::<GroundTruthPose>(), 56);
-        assert_eq!(std::mem::size_of::<VisionOverlay>(), 448);
+        assert_eq!(std::mem::size_of::<VisionOverlay>(), 456);
     }
 
     #[test]

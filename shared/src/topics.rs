@@ -184,7 +184,7 @@ pub const GROUND_TRUTH: Topic<GroundTruthPose> = Topic::new(TopicSpec {
 /// (the recorder and the live view): latest only matters.
 pub const VISION_OVERLAY: Topic<VisionOverlay> = Topic::new(TopicSpec {
     name: "vision/overlay",
-    type_name: "vtm.VisionOverlay.v1",
+    type_name: "vtm.VisionOverlay.v2",
     qos: SMALL,
     slice_len: None,
 });

@@ -219,7 +219,7 @@ fn a_recorded_exploration_reads_with_the_official_python_reader() {
         ("/tf", "foxglove.FrameTransform"),
         ("explorer/map", "vtm-map/1"),
         ("explorer/map/scene", "foxglove.SceneUpdate"),
-        ("vision/overlay", "vtm.VisionOverlay.v1"),
+        ("vision/overlay", "vtm.VisionOverlay.v2"),
         ("camera/frame/annotations", "foxglove.ImageAnnotations"),
     ];
     for (topic, s) in expect {

@@ -262,6 +262,8 @@ fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
     }
 }
 
+#[path = "closed_loop/quality.rs"]
+mod quality;
 /// Recovery in the stepped closed loop, checked against the world's ground
 /// truth: a robot that starts off the path searches for it and then traverses
 /// to the first crossing and reports it correctly; with actuator lag, sensor

@@ -123,6 +123,7 @@ fn terminal_condition_no_unexplored_exit() {
         base_seen: base,
         odom_m: [0.0, y],
         time_ns: seq * 1_000_000_000,
+        uncertain: false,
     };
     // Arrive at the north dead end (coming from the south): one unexplored exit.
     let d = ex.on_crossing(&obs(1, 180.0, false, 30.0));
@@ -152,6 +153,7 @@ fn repeated_seq_returns_the_same_decision() {
         base_seen: false,
         odom_m: [1.0, 2.0],
         time_ns: 5,
+        uncertain: false,
     };
     let d = ex.on_crossing(&o);
     for _ in 0..5 {
@@ -352,6 +354,7 @@ fn a_pass_through_without_a_way_on_is_a_real_crossing() {
         base_seen: base,
         odom_m: [x, 0.0],
         time_ns: seq * 1_000_000_000,
+        uncertain: false,
     };
     // The base is a dead end whose only exit leads west.
     let d = ex.on_crossing(&obs(1, vec![], 270.0, true, 0.0));
@@ -415,6 +418,7 @@ fn state_json_round_trips_and_rejects_garbage() {
         base_seen: true,
         odom_m: [0.0, 0.0],
         time_ns: 0,
+        uncertain: false,
     });
     let json = ex.to_state_json().unwrap();
     let back = Explorer::from_state_json(&json).unwrap();
@@ -493,6 +497,7 @@ fn a_crossing_first_seen_with_fused_exits_is_not_mapped_twice() {
             base_seen: at == 0,
             odom_m: [pos[at].x, pos[at].y],
             time_ns: seq * 20_000_000_000,
+            uncertain: false,
         }
     };
     let mut e = Explorer::new(ExplorerConfig::new(StrategyKind::Default), 1);

@@ -84,6 +84,11 @@ pub struct CrossingObs {
     /// `[east, north]` from odometry and compass.
     pub odom_m: [f64; 2],
     pub time_ns: u64,
+    /// Vision made the report while it could not see well (segmentation
+    /// quality low, `crossing_flags::UNCERTAIN`): the vertex it places or
+    /// observes is doubted. Absent in older traces: false.
+    #[serde(default)]
+    pub uncertain: bool,
 }
 
 /// The answer for one crossing (one type with vision's).

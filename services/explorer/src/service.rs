@@ -103,6 +103,7 @@ pub fn handle(
             base_seen: d.flags & crossing_flags::BASE_SEEN != 0,
             odom_m: [d.dr_east_m, d.dr_north_m],
             time_ns: d.time_ns,
+            uncertain: d.flags & crossing_flags::UNCERTAIN != 0,
         })
     };
     st.last_key = Some(key);
@@ -271,6 +272,26 @@ mod tests {
         assert_eq!(s.state.lib_seq, 2);
         let back = Explorer::from_state_json(&s.state.explorer).unwrap();
         assert_eq!(back.progress(), s.explorer.progress());
+    }
+
+    /// A report vision flagged `UNCERTAIN` (made while it could not see
+    /// well) places its vertex with a doubt in the map; the vertex of a
+    /// report without the flag has none.
+    #[test]
+    fn a_report_made_when_vision_could_not_see_puts_a_doubt_on_its_vertex() {
+        let mut s = service(false);
+        let first = s.on_report(&report(1, 1, &[0.0, 90.0])).unwrap();
+        let az = first.expect("a decision").azimuth_deg;
+        let mut d = report(1, 2, &[0.0, 90.0, 270.0]);
+        d.flags |= crossing_flags::UNCERTAIN;
+        d.entry_azimuth_deg = (az + 180.0) % 360.0;
+        (d.dr_east_m, d.dr_north_m) = (20.0 * az.to_radians().sin(), 20.0 * az.to_radians().cos());
+        s.on_report(&d).unwrap().expect("a decision");
+        let map = s.explorer.map();
+        assert_eq!(map.vertices.len(), 2, "{map:?}");
+        let why = |k: usize| map.vertices[k].doubt.clone().unwrap_or_default();
+        assert!(!why(0).contains("could not see"), "{map:?}");
+        assert!(why(1).contains("could not see well"), "{map:?}");
     }
 
     #[test]

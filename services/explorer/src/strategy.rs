@@ -94,6 +94,8 @@ pub struct Report<'a> {
     pub odom_m: [f64; 2],
     pub base_seen: bool,
     pub time_ns: u64,
+    /// Made while vision could not see well ([`crate::CrossingObs::uncertain`]).
+    pub uncertain: bool,
 }
 
 /// A report driven through as a possible spurious crossing, kept until the

@@ -68,6 +68,7 @@ pub fn mode_name(mode: u32) -> &'static str {
         behaviour::DEPART => "depart",
         behaviour::COMPLETE => "complete",
         behaviour::FAULT => "fault",
+        behaviour::WAIT_SEE => "cannot see: waiting",
         _ => "unknown mode",
     }
 }

@@ -14,7 +14,7 @@
 //! | `sim/ground_truth/pose` | `foxglove.PoseInFrame` (frame `world`) | true pose |
 //! | `/tf` | `foxglove.FrameTransform` | `odom`→`base_link`, `world`→`robot_true` |
 //! | `explorer/map` | `vtm-map/1` (JSON) | the explorer's `map.json` at every update |
-//! | `vision/overlay` | `vtm.VisionOverlay.v1` (JSON) | what vision saw in each frame, in pixels |
+//! | `vision/overlay` | `vtm.VisionOverlay.v2` (JSON) | what vision saw in each frame, in pixels |
 //! | `camera/frame/annotations` | `foxglove.ImageAnnotations` | the same, drawn over the frame ([`crate::annotations`]) |
 //! | `explorer/map/scene` | `foxglove.SceneUpdate` (frame `map`) | the same map for the 3D panel ([`crate::scene`]) |
 //!

@@ -5,7 +5,10 @@
 //! there; at e63bfd4, before those channels, the ros2 branch alone gave the
 //! same digests as e63bfd4). A change of the channel table, or an upgrade
 //! of the zstd or JPEG encoder, changes the bytes by itself: then take the
-//! digests from this test run at the commit before the change.
+//! digests from this test run at the commit before the change. The
+//! overlay's type becoming `vtm.VisionOverlay.v2` (its
+//! `segmentation_quality`, issue 31) changed the channel table's overlay
+//! schema, and these digests with it; nothing else in the bytes moved.
 
 use std::io::Cursor;
 
@@ -74,5 +77,5 @@ fn foxglove_recordings_are_byte_for_byte_as_before() {
     assert_eq!((raw, jpeg), (RAW, JPEG));
 }
 
-const RAW: u64 = 0xaa2c20cb5c927c3c;
-const JPEG: u64 = 0x31c1b7b63fc1c964;
+const RAW: u64 = 0xd693134de4138d72;
+const JPEG: u64 = 0x0b50677bdfa0d1f9;

@@ -241,6 +241,10 @@ impl VisionConfig {
                 "supervision.plausible_path_ratio_max",
                 self.supervision.plausible_path_ratio_max,
             ),
+            (
+                "supervision.min_segmentation_quality",
+                self.supervision.min_segmentation_quality,
+            ),
         ]
     }
 
@@ -299,6 +303,14 @@ impl VisionConfig {
                 "recovery.search_near_crossing_m",
                 self.recovery.search_near_crossing_m,
             ),
+            (
+                "supervision.low_quality_wait_s",
+                self.supervision.low_quality_wait_s,
+            ),
+            (
+                "supervision.low_quality_creep_mps",
+                self.supervision.low_quality_creep_mps,
+            ),
         ]
     }
 
@@ -344,6 +356,12 @@ impl VisionConfig {
             return Err(VisionError::new(
                 VisionErrorKind::Config,
                 "crossing.departure_frames, end_frames and measure_frames must be at least 1",
+            ));
+        }
+        if self.supervision.low_quality_frames == 0 || self.supervision.good_quality_frames == 0 {
+            return Err(VisionError::new(
+                VisionErrorKind::Config,
+                "supervision.low_quality_frames and good_quality_frames must be at least 1",
             ));
         }
         Ok(())

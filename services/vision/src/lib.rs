@@ -20,6 +20,8 @@
 //! - [`genav`]: the behaviours and the crossing passage state machine, one
 //!   module and type per phase ([`genav::phase`]); dead reckoning is
 //!   [`vtm_geom::geometry::DeadReckoner`].
+//! - [`quality`]: the per-frame segmentation quality, how well the colour
+//!   table separates path from grass.
 //! - [`annotate`]: debug pictures.
 //! - [`intake`]: the input policy around [`Genav`] (compass age, stale
 //!   frames, decisions, steering numbering, rate-limited warnings), pure,
@@ -38,6 +40,7 @@ pub mod filter;
 pub mod genav;
 pub mod intake;
 pub mod overlay;
+pub mod quality;
 pub mod service;
 pub mod traverse;
 

@@ -43,6 +43,7 @@ pub fn overlay(
         time_ns,
         frame_seq,
         mode: a.mode,
+        segmentation_quality: a.quality.quality as f32,
         ..Default::default()
     };
     let rows = &a.traversal.rows;

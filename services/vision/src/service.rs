@@ -103,6 +103,9 @@ pub fn description(r: &CrossingReport, session: u64) -> CrossingDescription {
     if r.entry_azimuth_deg.is_some() {
         d.flags |= crossing_flags::HAS_ENTRY;
     }
+    if r.uncertain {
+        d.flags |= crossing_flags::UNCERTAIN;
+    }
     d
 }
 

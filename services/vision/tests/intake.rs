@@ -109,6 +109,7 @@ fn waiting(seq: u64) -> Genav {
         dr_east_m: 0.0,
         dr_north_m: 0.0,
         compass_azimuth_deg: 0.0,
+        uncertain: false,
     };
     g.set_phase(Phase::Wait(Wait { report }));
     g

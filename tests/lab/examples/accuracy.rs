@@ -1,6 +1,6 @@
 //! Accuracy of GeNav against ground truth over world files, in closed loop.
 //!
-//! `cargo run --release -p vtm-lab --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--appearance LIST] [--lag] [-v] [worlds/*.toml]`
+//! `cargo run --release -p vtm-lab --example accuracy -- [--sensors true|sim|both] [--gt] [--seed N] [--max-time S] [--config FILE] [--appearance LIST] [--lag] [--quality] [-v] [worlds/*.toml]`
 //!
 //! Frames come from `vtm_render::Renderer` (or, with `--gt`, from the flat
 //! ground-truth renderer of the harness). `--sensors` says what GeNav's
@@ -11,8 +11,11 @@
 //! latency), `both` (default) each in turn and the two side by side.
 //! `--appearance LIST` runs every world under each camera look of the list
 //! (`none`, `random:A-B`, look files: `vtm_world::world::Look`), a row per
-//! world and look (`WORLD@LOOK`). Prints one table row per world and the
-//! totals.
+//! world and look (`WORLD@LOOK`). `--quality` prints under each row the
+//! distribution of GeNav's segmentation quality over the run's frames
+//! (`vtm_vision::quality`: minimum, 1st and 10th percentiles, median) and
+//! the share of frames below `supervision.min_segmentation_quality`.
+//! Prints one table row per world and the totals.
 
 use std::path::PathBuf;
 use vtm_lab::harness::{run, FrameSource, GtRenderer, HarnessOptions, HarnessReport, Rendered};
@@ -30,6 +33,7 @@ fn main() {
     let mut config: Option<PathBuf> = None;
     let mut args = std::env::args().skip(1);
     let mut verbose = false;
+    let mut quality = false;
     let mut seed = 7u64;
     let mut sensors = "both".to_string();
     let mut looks = "none".to_string();
@@ -40,6 +44,7 @@ fn main() {
         match a.as_str() {
             "--gt" => gt = true,
             "-v" => verbose = true,
+            "--quality" => quality = true,
             "--lag" => lag = true,
             "--max-time" => max_time = args.next().and_then(|s| s.parse().ok()).unwrap_or(max_time),
             "--config" => config = args.next().map(PathBuf::from),
@@ -86,6 +91,7 @@ fn main() {
         seed,
         max_time,
         verbose,
+        quality,
     };
     let mut summaries = Vec::new();
     for &mode in modes {
@@ -193,6 +199,8 @@ struct RunOptions {
     max_time: f64,
     /// Print every crossing check of every world.
     verbose: bool,
+    /// Print the distribution of the segmentation quality of every world.
+    quality: bool,
 }
 
 /// One table over the worlds; the per-world reports and the total.
@@ -217,6 +225,9 @@ fn table(
         }
         if opts.verbose {
             print_checks(&r, world);
+        }
+        if opts.quality {
+            print_quality(&r, cfg.supervision.min_segmentation_quality);
         }
         tot.visits += r.visits;
         tot.recognised += r.recognised;
@@ -335,6 +346,26 @@ fn print_checks(r: &HarnessReport, world: &World) {
             c.frames
         );
     }
+}
+
+/// The distribution of a run's segmentation quality (`--quality`).
+fn print_quality(r: &HarnessReport, threshold: f64) {
+    let mut q = r.quality.clone();
+    q.sort_by(f32::total_cmp);
+    let at = |p: f64| {
+        q.get(((q.len() as f64 - 1.0) * p).round() as usize)
+            .copied()
+            .unwrap_or(f32::NAN)
+    };
+    let below = q.iter().filter(|&&x| f64::from(x) < threshold).count();
+    println!(
+        "  quality: min {:.3}, p1 {:.3}, p10 {:.3}, median {:.3}; below {threshold}: {below}/{} frames",
+        at(0.0),
+        at(0.01),
+        at(0.1),
+        at(0.5),
+        q.len()
+    );
 }
 
 /// The table's total line.

@@ -142,6 +142,7 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
             base_seen: r.base_seen,
             odom_m: r.odom_m,
             time_ns: (r.time_s * 1e9) as u64,
+            uncertain: false,
         });
         if explorer.at_vertex() != r.vertex {
             let d = (i, r.vertex, explorer.at_vertex());

@@ -440,6 +440,7 @@ impl<'a> Drive<'a> {
             base_seen: false,
             odom_m: self.odom.pos,
             time_ns: self.time_ns,
+            uncertain: false,
         }
     }
 
@@ -569,6 +570,7 @@ impl<'a> Drive<'a> {
             base_seen: c == self.truth.base,
             odom_m: self.odom.pos,
             time_ns: self.time_ns,
+            uncertain: false,
         }
     }
 

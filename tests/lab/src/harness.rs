@@ -245,6 +245,14 @@ impl<'a> Loop<'a> {
         let inp = self.sense();
         let before = self.genav.mode();
         let out = self.genav.step(frame, &inp);
+        self.rep
+            .quality
+            .push(self.genav.segmentation_quality() as f32);
+        if out.steering.mode == behaviour::WAIT_SEE {
+            self.rep.wait_see_frames += 1;
+            let turn = out.steering.turn_rate_radps.abs();
+            self.rep.wait_see_max_turn_radps = self.rep.wait_see_max_turn_radps.max(turn);
+        }
         self.mode_frames = if self.genav.mode() == before {
             self.mode_frames + 1
         } else {
@@ -252,6 +260,7 @@ impl<'a> Loop<'a> {
         };
         self.watch_turn(&out.steering, &pose);
         if let Some(r) = &out.crossing {
+            self.rep.uncertain_reports += usize::from(r.uncertain);
             self.on_report(r, &pose);
         }
         if !self.deliver_decision() {
@@ -561,6 +570,7 @@ impl<'a> Loop<'a> {
         self.rep.sim_time_s = self.t;
         self.rep.exits_taken = self.truth.taken.len();
         self.rep.searches = self.genav.searches();
+        self.rep.low_quality_stops = self.genav.low_quality_stops();
         self.rep
     }
 }

@@ -259,6 +259,7 @@ impl Injector {
             dr_east_m: 0.0,
             dr_north_m: 0.0,
             compass_azimuth_deg: 0.0,
+            uncertain: false,
         });
         Some(match shape {
             MidPath::TwoWay => {

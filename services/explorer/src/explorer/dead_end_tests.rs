@@ -12,6 +12,7 @@ fn obs(seq: u64, exits: &[f64], entry: f64, odom: [f64; 2]) -> CrossingObs {
         base_seen: false,
         odom_m: odom,
         time_ns: seq * 1_000_000_000,
+        uncertain: false,
     }
 }
 

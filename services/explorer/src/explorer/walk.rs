@@ -60,6 +60,7 @@ impl Walk {
             },
             base_seen: obs.base_seen,
             time_ns: obs.time_ns,
+            uncertain: obs.uncertain,
         };
         self.on_report(s, &r)
     }
@@ -154,6 +155,9 @@ impl Walk {
             }
         };
         let v = self.g.find(v);
+        if r.uncertain {
+            self.g[v].uncertain += 1;
+        }
         if r.base_seen {
             self.last_base_ns = Some(r.time_ns);
         }
@@ -290,6 +294,7 @@ impl Walk {
             odom_m: p.odom_m,
             base_seen: false,
             time_ns: p.time_ns,
+            uncertain: false,
         };
         self.place(s, &r)
     }

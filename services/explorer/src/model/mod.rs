@@ -132,6 +132,10 @@ pub struct Vertex {
     /// Crossing reports placed at this vertex (default strategy).
     #[serde(default)]
     pub reports: u32,
+    /// Of those, reports vision made while it could not see well
+    /// (`Report::uncertain`): the vertex is doubted.
+    #[serde(default)]
+    pub uncertain: u32,
 }
 
 impl Vertex {
@@ -147,6 +151,7 @@ impl Vertex {
             refuted_from: Vec::new(),
             refuted_seen: Vec::new(),
             reports: 0,
+            uncertain: 0,
         }
     }
 }

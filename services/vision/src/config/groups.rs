@@ -303,7 +303,8 @@ impl Default for RecoveryConfig {
     }
 }
 
-/// Input supervision: stale compass, implausible frames.
+/// Input supervision: stale compass, implausible frames, frames vision
+/// cannot segment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SupervisionConfig {
@@ -312,6 +313,16 @@ pub struct SupervisionConfig {
     /// Frames whose path-pixel ratio is outside [min, max] are implausible (black/white/noise): stop.
     pub plausible_path_ratio_min: f64,
     pub plausible_path_ratio_max: f64,
+    /// Segmentation quality (`vtm_vision::quality`, 0..1) below which a frame is one vision cannot see in; 0 never.
+    pub min_segmentation_quality: f64,
+    /// This many frames in a row below `min_segmentation_quality` stop the robot: it waits, then creeps straight on.
+    pub low_quality_frames: u32,
+    /// This many frames in a row at or above `min_segmentation_quality` end the stop: vision goes on as before.
+    pub good_quality_frames: u32,
+    /// How long the robot stands still before it creeps on, s.
+    pub low_quality_wait_s: f64,
+    /// Creeping speed along the last good heading (0: wait for good frames), m/s.
+    pub low_quality_creep_mps: f64,
 }
 
 impl Default for SupervisionConfig {
@@ -320,6 +331,11 @@ impl Default for SupervisionConfig {
             compass_timeout_s: 1.0,
             plausible_path_ratio_min: 0.02,
             plausible_path_ratio_max: 0.97,
+            min_segmentation_quality: 0.2,
+            low_quality_frames: 5,
+            good_quality_frames: 5,
+            low_quality_wait_s: 3.0,
+            low_quality_creep_mps: 0.1,
         }
     }
 }

@@ -6,6 +6,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::crossing::{CrossingFrame, OdomPose};
+use crate::quality::SegmentationQuality;
 use crate::traverse::{PathFeatures, Traversal};
 
 /// The explorer's answer to a crossing report (one type with the explorer's).
@@ -64,6 +65,10 @@ pub struct CrossingReport {
     pub dr_north_m: f64,
     /// Compass azimuth when the exits were last measured, degrees.
     pub compass_azimuth_deg: f64,
+    /// Made after a frame vision could not see well in ([`crate::quality`],
+    /// `crossing_flags::UNCERTAIN`); absent in an older state file: false.
+    #[serde(default)]
+    pub uncertain: bool,
 }
 
 /// Why a frame could not be used; the output is then a stop.
@@ -130,4 +135,6 @@ pub struct FrameAnalysis {
     /// Exits of the last report, as bearings relative to the heading (degrees, CCW positive).
     pub exit_bearings_deg: Vec<f64>,
     pub mode: u32,
+    /// The frame's segmentation quality ([`crate::quality`]).
+    pub quality: SegmentationQuality,
 }

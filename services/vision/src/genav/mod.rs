@@ -4,6 +4,8 @@
 //! sensor values with the time.
 //!
 //! - [`io`]: the values it takes and gives (re-exported here).
+//! - [`blind`]: what it does on frames it cannot see in (segmentation
+//!   quality low): stop, wait, creep straight on, decide nothing.
 //! - [`phase`]: one module and type per phase; [`Phase`] is the state
 //!   between frames.
 //! - the three kinds of its state: `setup` (fixed for a configuration and
@@ -12,6 +14,9 @@
 //!   `core` borrows them for a phase step, with the helpers the phases
 //!   share.
 
+pub mod blind;
+#[cfg(test)]
+mod blind_tests;
 mod core;
 pub mod io;
 pub mod phase;
@@ -31,6 +36,7 @@ use self::setup::Setup;
 use crate::color::ColorLut;
 use crate::config::VisionConfig;
 use crate::crossing::CrossingMeasurement;
+use crate::quality::segmentation_quality;
 use crate::traverse::{features, traverse, ViewGeometry};
 
 pub use io::{
@@ -147,6 +153,27 @@ impl Genav {
         self.state.kept.searches
     }
 
+    /// The last frame's segmentation quality, `[0, 1]` ([`crate::quality`]).
+    pub fn segmentation_quality(&self) -> f64 {
+        self.scratch.analysis.quality.quality
+    }
+
+    /// How many times the robot stopped because vision could not see
+    /// (segmentation quality low for `supervision.low_quality_frames`).
+    pub fn low_quality_stops(&self) -> u64 {
+        self.state.kept.blind.episodes
+    }
+
+    /// How many frames had a segmentation quality below the threshold.
+    pub fn low_quality_frames(&self) -> u64 {
+        self.state.kept.blind.low_frames
+    }
+
+    /// Whether the robot is stopped (or creeping) for low quality now.
+    pub fn blind(&self) -> bool {
+        self.state.kept.blind.since_ns.is_some()
+    }
+
     /// Takes the explorer's decision. Decisions for another report than the
     /// pending one (duplicates, stale re-sends) are ignored.
     pub fn on_decision(&mut self, d: &Decision) {
@@ -178,8 +205,27 @@ impl Genav {
             Ok(tick) => tick,
             Err(out) => return out,
         };
+        let q = core.scratch.analysis.quality.quality;
+        let sup = &core.setup.cfg.supervision;
+        if let Some(out) = core
+            .kept
+            .blind
+            .observe(sup, slot, q, tick.now, tick.compass)
+        {
+            core.scratch.analysis.mode = out.steering.mode;
+            return out;
+        }
         let phase = std::mem::take(slot);
-        let (next, out) = phase.step(&mut core, &tick);
+        let (mut next, mut out) = phase.step(&mut core, &tick);
+        core.kept.blind.took(&out.steering);
+        if let Some(r) = out.crossing.as_mut() {
+            if std::mem::take(&mut core.kept.blind.tainted) {
+                r.uncertain = true;
+                if let Phase::Wait(w) = &mut next {
+                    w.report.uncertain = true;
+                }
+            }
+        }
         *slot = next;
         let analysis = &mut core.scratch.analysis;
         analysis.mode = out.steering.mode;
@@ -246,6 +292,12 @@ fn checked_tick<'f>(
         &mut s.trav,
     );
     let feats = features(&s.trav, &setup.geo);
+    s.analysis.quality = segmentation_quality(
+        frame,
+        lut_in_use(setup, &s.adapted_lut),
+        &setup.geo,
+        &setup.quality_rows,
+    );
     s.analysis.traversal.clone_from(&s.trav);
     s.analysis.features = feats;
     s.analysis.crossing = None;

@@ -11,6 +11,7 @@ use super::io::InputFault;
 use crate::color::ColorLut;
 use crate::config::VisionConfig;
 use crate::crossing::{periphery_pixels, ExitParams, GroundGrid};
+use crate::quality::quality_rows;
 use crate::traverse::{traversed_rows, ViewGeometry};
 
 /// Fixed for a configuration and a camera. See the module documentation.
@@ -21,6 +22,8 @@ pub(crate) struct Setup {
     /// The colour table of the configuration (an adaptive colour table,
     /// when one is learnt, is [`super::scratch::PerFrame::adapted_lut`]).
     pub lut: ColorLut,
+    /// The rows the segmentation quality reads ([`quality_rows`]).
+    pub quality_rows: Vec<usize>,
 }
 
 /// The pixels `(u, v)` of the plausibility sample: each is read with its
@@ -36,11 +39,13 @@ impl Setup {
         let geo = ViewGeometry::new(&camera, cfg.traverse.max_range_m);
         let grid = GroundGrid::new(&camera, &geo);
         let lut = ColorLut::compile(&cfg.colour.path_hsv, &cfg.colour.base_hsv);
+        let quality_rows = quality_rows(&geo, cfg.traverse.row_step_px);
         Setup {
             cfg,
             geo,
             grid,
             lut,
+            quality_rows,
         }
     }
 

@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use vtm_geom::geometry::DeadReckoner;
 
+use super::blind::Blind;
 use super::phase::{Detection, Leaving, Phase};
 use crate::anchor::OdomAnchor;
 use crate::config::VisionConfig;
@@ -27,8 +28,8 @@ use crate::filter::AdaptiveFilter2;
 /// restarted vision to carry on where it was (besides the phase): the
 /// report counter, the dead reckoning with the odometry sample it last
 /// used, the odometry anchor, the path filters and crossing detection, the
-/// recovery's memory, the odometry trail, and the run's counts (searches;
-/// the anchor's restarts). Not kept: what [`super::scratch::PerFrame`]
+/// recovery's memory, the odometry trail, the low-quality state, and the
+/// run's counts (searches; the anchor's restarts; stops for low quality). Not kept: what [`super::scratch::PerFrame`]
 /// holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Persisted {
@@ -61,6 +62,10 @@ pub(crate) struct Persisted {
     /// in a state written before it was kept).
     #[serde(default)]
     pub unconfirmed: Option<Vector2<f64>>,
+    /// The low-quality state and its counts (absent in a state written
+    /// before it was kept).
+    #[serde(default)]
+    pub blind: Blind,
 }
 
 impl Persisted {
@@ -84,6 +89,7 @@ impl Persisted {
             searches: 0,
             trail: VecDeque::new(),
             unconfirmed: None,
+            blind: Blind::default(),
         }
     }
 

@@ -7,7 +7,7 @@ use vtm_geom::geometry::wrap_deg;
 
 const DT: f64 = 1.0 / 15.0;
 
-fn camera() -> CameraModel {
+pub(super) fn camera() -> CameraModel {
     let p = format!(
         "{}/../../launch/config/camera.toml",
         env!("CARGO_MANIFEST_DIR")
@@ -34,15 +34,15 @@ fn frame(path: bool, seq: u32) -> Vec<u8> {
 }
 
 /// The true robot: azimuth (degrees) and position (odometry = truth).
-struct Robot {
-    az: f64,
-    x: f64,
-    y: f64,
-    t: f64,
+pub(super) struct Robot {
+    pub az: f64,
+    pub x: f64,
+    pub y: f64,
+    pub t: f64,
 }
 
 impl Robot {
-    fn step(&mut self, g: &mut Genav, f: &[u8]) -> StepOutput {
+    pub(super) fn step(&mut self, g: &mut Genav, f: &[u8]) -> StepOutput {
         let yaw = (90.0 - self.az).to_radians();
         let out = g.step(
             f,
@@ -138,6 +138,7 @@ fn chosen_exit_lost_after_departing_is_searched_then_reported_unavailable_from_t
         dr_east_m: 0.0,
         dr_north_m: 0.0,
         compass_azimuth_deg: 90.0,
+        uncertain: false,
     };
     g.state.kept.seq = 1;
     g.set_phase(Phase::Wait(phase::Wait { report }));
@@ -222,6 +223,7 @@ fn the_phase_keeps_the_state_file_format() {
         dr_east_m: 1.0,
         dr_north_m: 2.0,
         compass_azimuth_deg: 90.0,
+        uncertain: false,
     };
     let g = Genav::new(VisionConfig::default(), camera());
     let mut saved = serde_json::to_value(g.snapshot()).unwrap();

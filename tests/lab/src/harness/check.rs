@@ -68,6 +68,16 @@ pub struct HarnessReport {
     /// The robot's true track, `(time s, [east, north] m)` per frame, when
     /// [`super::HarnessOptions::record_track`] asks for it.
     pub track: Vec<(f64, [f64; 2])>,
+    /// GeNav's segmentation quality of every frame (`vtm_vision::quality`).
+    pub quality: Vec<f32>,
+    /// Stops GeNav made because it could not see (quality low), and the
+    /// frames it steered in mode `behaviour::WAIT_SEE`, with the largest
+    /// turn rate it commanded in them, rad/s.
+    pub low_quality_stops: u64,
+    pub wait_see_frames: u64,
+    pub wait_see_max_turn_radps: f64,
+    /// Reports GeNav flagged uncertain.
+    pub uncertain_reports: usize,
 }
 
 impl HarnessReport {

@@ -17,6 +17,7 @@ fn report(seq: u64, exits: &[f64], entry: f64) -> CrossingReport {
         dr_east_m: 0.0,
         dr_north_m: 0.0,
         compass_azimuth_deg: 0.0,
+        uncertain: false,
     }
 }
 

@@ -260,11 +260,21 @@ impl ErrorModel for Metric {
     /// measured displacement the relaxed map is farther from than the
     /// drift gate (a loop closed at the wrong vertex, or not closed); and an
     /// exit seen in two reports or more that vision could not find when sent
-    /// there (refuted).
+    /// there (refuted); and a vertex placed or observed by a report vision
+    /// made while it could not see well (`Report::uncertain`).
     fn doubts(&self, g: &Graph) -> Vec<(VertexId, String)> {
         let mut out = Vec::new();
         for v in g.alive() {
             let vx = &g[v];
+            if vx.uncertain > 0 {
+                out.push((
+                    v,
+                    format!(
+                        "placed or seen by {} report(s) made when vision could not see well",
+                        vx.uncertain
+                    ),
+                ));
+            }
             if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
                 out.push((v, "dead end seen in one report".to_string()));
             }

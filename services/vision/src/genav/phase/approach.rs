@@ -273,6 +273,7 @@ fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutp
         dr_east_m: dr.x,
         dr_north_m: dr.y,
         compass_azimuth_deg: core.kept.measured_compass_deg,
+        uncertain: false,
     };
     core.scratch.last_measurement = Some(m);
     Wait::report(report)

@@ -39,5 +39,6 @@ fn report<'a>(seq: u64, exits: &'a [f64], entry: Option<f64>, odom_m: [f64; 2]) 
         odom_m,
         base_seen: false,
         time_ns: 0,
+        uncertain: false,
     }
 }
