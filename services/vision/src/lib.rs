@@ -5,7 +5,9 @@
 //!
 //! The binary `vtm-vision` reads topics `camera/frame` (in place, no copy),
 //! `base/compass`, `base/odometry` and `explorer/decision`, and writes
-//! `vision/steering` (every frame; a stop when inputs go stale) and
+//! `vision/steering` (every frame; a stop when inputs go stale, and a stop,
+//! a wait and a straight creep when the frames' segmentation quality says
+//! it cannot see, [`genav::blind`]) and
 //! `vision/crossing` (re-sent every 200 ms until decided).
 //!
 //! Modules:
