@@ -326,14 +326,16 @@ mod tests {
     /// found none of them, and the run ended there). Every report is made
     /// at a crossing and claims no exit the crossing lacks.
     ///
-    /// OPEN FAULT, kept as an expected failure: since the stepped pipeline
-    /// reads the process pipeline's compass (the TCM2 emulator's bias,
-    /// distortion and word rate, `crate::sensors`), this run reports the
-    /// second crossing 1.4 m from its centre with one exit 36 degrees off
-    /// (`docs/history.md`, 2026-12-23). When vision is fixed for it, this
-    /// test fails: remove the `should_panic`.
+    /// It was an expected failure from the stepped pipeline reading the
+    /// process pipeline's compass (the second crossing reported 1.4 m from
+    /// its centre with one exit 36 degrees off, `docs/history.md`,
+    /// 2026-12-23) until vision's segmentation-quality gate (issue 31,
+    /// 943a284): under the built-in look this generated world has frames
+    /// below `supervision.min_segmentation_quality`, on which vision now
+    /// decides nothing, and the run reports every crossing right. Why those
+    /// frames are low, and whether that fixed the fault or only moved it,
+    /// is not yet looked into.
     #[test]
-    #[should_panic(expected = "ReportCheck")]
     fn a_crossing_detected_again_at_its_mouth_is_reported_at_its_centre() {
         let world = vtm_worldgen::generate(vtm_worldgen::Kind::Grid, 50, 6)
             .unwrap()
