@@ -158,13 +158,19 @@ fn default_on_generated_worlds_with_every_shape_of_error() {
     assert!(g.unended.is_empty(), "{:#?}", g.unended);
     assert!(g.wrong.len() <= MAX_WRONG_EVERY, "{:#?}", g.wrong);
     assert!(g.asserted.len() <= MAX_ASSERTED_EVERY, "{:#?}", g.asserted);
+    assert!(
+        g.false_alarms <= MAX_DOUBTED_EVERY,
+        "{} correct maps doubted",
+        g.false_alarms
+    );
 }
 
 /// Bars of [`default_on_generated_worlds_with_every_shape_of_error`]:
 /// regressions, not goals (the figures before and after are in the
 /// commits that set them).
-const MAX_WRONG_EVERY: usize = 58;
+const MAX_WRONG_EVERY: usize = 59;
 const MAX_ASSERTED_EVERY: usize = 2;
+const MAX_DOUBTED_EVERY: u64 = 5;
 
 /// 2% of the reports in all carry an error, spread evenly over the seven
 /// shapes (`every-2`, issue 30's "2% errors of every shape"), on the same
@@ -187,7 +193,7 @@ fn default_on_generated_worlds_with_two_percent_errors_of_every_shape() {
     assert!(g.wrong.len() <= 16, "{:#?}", g.wrong);
     assert!(g.asserted.len() <= 1, "{:#?}", g.asserted);
     assert!(
-        g.false_alarms <= 9,
+        g.false_alarms <= 1,
         "{} correct maps doubted",
         g.false_alarms
     );

@@ -50,6 +50,38 @@ pub struct Slot {
     /// far a sighting lay from the mean of those before it.
     #[serde(default)]
     pub spread_deg: f64,
+    /// Default strategy: a link made after legs that did not fit the map
+    /// (`suspect` of 2 or more), checked by a leg driven back along it
+    /// from its other end.
+    #[serde(default)]
+    pub back: BackCheck,
+}
+
+/// What a leg driven back along a link made against the map geometry
+/// found ([`Slot::back`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BackCheck {
+    /// Not driven back yet.
+    #[default]
+    Unchecked,
+    /// Driven back, it arrived here by this exit, the crossing showing
+    /// the exits the map has.
+    Confirmed,
+    /// Driven back, it arrived elsewhere or otherwise.
+    Refuted,
+}
+
+impl BackCheck {
+    /// The stronger evidence of two fused slots: a refutation stands.
+    pub fn fuse(self, other: BackCheck) -> BackCheck {
+        use BackCheck::*;
+        match (self, other) {
+            (Refuted, _) | (_, Refuted) => Refuted,
+            (Confirmed, _) | (_, Confirmed) => Confirmed,
+            _ => Unchecked,
+        }
+    }
 }
 
 impl Slot {
@@ -66,6 +98,7 @@ impl Slot {
             traversals: 0,
             through: false,
             spread_deg: 0.0,
+            back: BackCheck::Unchecked,
         }
     }
 
@@ -103,6 +136,7 @@ impl Slot {
         self.delta_n = 0;
         self.traversals = 0;
         self.through = false;
+        self.back = BackCheck::Unchecked;
     }
 }
 

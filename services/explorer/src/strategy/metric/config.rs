@@ -69,6 +69,12 @@ pub struct MetricConfig {
     /// Its cost and the alternative: `docs/experiments.md`, "A crossing
     /// reported as a dead end".
     pub verify_every_dead_end: bool,
+    /// Before completing, drive back along every link made after two legs
+    /// that did not fit the map geometry, from its other end: arriving by
+    /// the link's exit at a crossing that shows the map's exits confirms
+    /// it (no doubt); arriving otherwise leaves the doubt
+    /// ([`Slot::back`](crate::model::Slot::back)).
+    pub verify_unfit_links: bool,
     /// Mark every dead end seen once in the finished map with a doubt
     /// (flagged rather than asserted on one report; off: it flags nearly
     /// every map of a world with dead ends, the same page).
@@ -132,6 +138,7 @@ impl Default for MetricConfig {
             verify_long_legs_after: 0,
             verify_dead_ends: true,
             verify_every_dead_end: false,
+            verify_unfit_links: true,
             doubt_once_seen_dead_ends: false,
             doubt_spread_deg: 0.0,
             relax: true,

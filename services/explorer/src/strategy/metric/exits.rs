@@ -62,6 +62,7 @@ impl MetricMap<'_> {
                 (a.delta_m, a.delta_n) = (b.delta_m, b.delta_n);
             }
             a.suspect = a.suspect.max(b.suspect);
+            a.back = a.back.fuse(b.back);
             a.traversals += b.traversals;
         }
     }

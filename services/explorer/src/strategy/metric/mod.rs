@@ -64,6 +64,7 @@
 
 mod arrive;
 mod associate;
+mod back;
 mod config;
 mod curve;
 mod exits;
@@ -76,7 +77,7 @@ mod verify;
 pub use config::{ExitOrder, MetricConfig, TURN_OUTWARD_WEIGHT};
 
 use super::{dist, vec2, ErrorModel, ExplorerConfig, Leg, PassThrough, Placed, Report, Strategy};
-use crate::model::{Graph, Slot, SlotId, VertexId};
+use crate::model::{BackCheck, Graph, Slot, SlotId, VertexId};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -149,18 +150,20 @@ impl Strategy for Metric {
 
     fn arrive(&mut self, g: &mut Graph, leg: Leg, r: &Report, travelled_m: f64) -> Placed {
         let mut m = MetricMap { g, cfg: &self.cfg };
+        let back = m.back_leg(&leg, r);
         let short = m.end_on_known_edge(leg, r, travelled_m);
-        if let Some((w, short_of_m)) = short.or_else(|| m.short_of_crossing(leg, r, travelled_m)) {
-            return Placed {
-                vertex: w,
-                base_merge: false,
-                short_of_m: Some(short_of_m),
-            };
+        let short = short.or_else(|| m.short_of_crossing(leg, r, travelled_m));
+        let (vertex, short_of_m) = match short {
+            Some((w, short_of_m)) => (w, Some(short_of_m)),
+            None => (m.arrive(leg, r, travelled_m), None),
+        };
+        if let Some(b) = back {
+            m.check_back(b, vertex);
         }
         Placed {
-            vertex: m.arrive(leg, r, travelled_m),
+            vertex,
             base_merge: false,
-            short_of_m: None,
+            short_of_m,
         }
     }
 }
@@ -211,11 +214,7 @@ impl ErrorModel for Metric {
             }
         }
         if self.cfg.verify_long_legs > 0.0 && g.missed_found >= self.cfg.verify_long_legs_after {
-            let long = self.long_legs(g);
-            if let Some(&(_, k)) = long.iter().find(|(v, _)| *v == at) {
-                return Some((k, g.find(g[at].slots[k].to.unwrap_or(at))));
-            }
-            let r = g.route_to(at, |x| long.iter().any(|(v, _)| *v == x));
+            let r = drive_or_route(g, at, &self.long_legs(g));
             if r.is_some() {
                 return r;
             }
@@ -227,6 +226,12 @@ impl ErrorModel for Metric {
             } else {
                 g.route_to(at, |x| short.contains(&x))
             };
+            if r.is_some() {
+                return r;
+            }
+        }
+        if self.cfg.verify_unfit_links {
+            let r = drive_or_route(g, at, &self.unfit_links_back(g));
             if r.is_some() {
                 return r;
             }
@@ -332,9 +337,13 @@ impl Metric {
                 s.azimuth_deg, g[v].reports
             ));
         }
-        if s.suspect >= 2 {
+        if s.suspect >= 2 && s.back != BackCheck::Confirmed {
+            let back = match s.back {
+                BackCheck::Refuted => ", not confirmed driven back",
+                _ => "",
+            };
             out.push(format!(
-                "exit at {:.0} deg linked after {} legs that did not fit the map",
+                "exit at {:.0} deg linked after {} legs that did not fit the map{back}",
                 s.azimuth_deg, s.suspect
             ));
         }
@@ -351,6 +360,20 @@ impl Metric {
         }
         out
     }
+}
+
+/// The first step toward driving one of the explored exits `legs` (as
+/// (vertex, slot)) again: that exit when the robot is `at` its vertex,
+/// else the way to the nearest such vertex.
+fn drive_or_route(
+    g: &Graph,
+    at: VertexId,
+    legs: &[(VertexId, SlotId)],
+) -> Option<(SlotId, VertexId)> {
+    if let Some(&(_, k)) = legs.iter().find(|(v, _)| *v == at) {
+        return Some((k, g.find(g[at].slots[k].to.unwrap_or(at))));
+    }
+    g.route_to(at, |x| legs.iter().any(|(v, _)| *v == x))
 }
 
 /// Whether `x` is a dead end (not the base) reported only once.

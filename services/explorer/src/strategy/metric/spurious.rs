@@ -70,6 +70,7 @@ impl MetricMap<'_> {
             };
             s.through = s0.through || s1.through;
             s.suspect = s.suspect.max(s0.suspect).max(s1.suspect);
+            s.back = s.back.fuse(s0.back).fuse(s1.back);
         }
         tracing::info!(
             vertex = x.index(),

@@ -246,7 +246,7 @@ fn a_crossing_found_along_a_known_edge_splits_it_where_the_path_bends() {
 /// C at 72 degrees and enters D from 108, 72 degrees off the bearing
 /// between them at both ends, and is 33.8 m long. The map has a pace of 2
 /// seconds a metre from the legs that fitted. Returns the map, C and D.
-fn curved_pair() -> (Graph, VertexId, VertexId) {
+pub(super) fn curved_pair() -> (Graph, VertexId, VertexId) {
     let mut g = Graph::default();
     let c = vertex(
         &mut g,
@@ -263,7 +263,7 @@ fn curved_pair() -> (Graph, VertexId, VertexId) {
 }
 
 /// A leg out of C by the curved path's exit, timed (`Leg::time_ns`).
-fn curved_leg(c: VertexId) -> Leg {
+pub(super) fn curved_leg(c: VertexId) -> Leg {
     Leg {
         time_ns: 1_000_000_000,
         ..leg(c, 71.6, [40.0, 0.0])
@@ -272,7 +272,7 @@ fn curved_leg(c: VertexId) -> Leg {
 
 /// A report at D entering by `entry`, `metres` of driving after the leg
 /// left C at the pace of [`curved_pair`].
-fn report_at_d<'a>(exits: &'a [f64], entry: f64, metres: f64) -> Report<'a> {
+pub(super) fn report_at_d<'a>(exits: &'a [f64], entry: f64, metres: f64) -> Report<'a> {
     Report {
         time_ns: 1_000_000_000 + (metres * 2.0 * 1e9) as u64,
         ..report(7, exits, Some(entry), [40.0, 20.0])

@@ -2,6 +2,7 @@
 //! reports.
 
 mod association;
+mod back;
 mod linking;
 mod order_and_verify;
 
