@@ -79,3 +79,35 @@ fn a_link_driven_back_that_ends_elsewhere_stays_in_doubt() {
     assert!(!m.doubts(&g).is_empty());
     assert_eq!(m.verify_route(&g, d), None);
 }
+
+/// Two paths between C and D, the curved one linked in doubt and a
+/// straight one: driven out of D along the straight one, the leg arrives
+/// by C's straight exit and says nothing for the curved link (before: it
+/// was refuted, a correct map flagged). The link is then driven back by
+/// D's curved exit, the one off the straight bearing, and confirmed.
+#[test]
+fn a_leg_along_the_other_of_two_paths_checks_nothing() {
+    let (mut g, mut m, c, d) = linked_in_doubt();
+    let kc = g.slot_near(c, 0.0, 5.0).unwrap();
+    let kd = g.slot_near(d, 180.0, 5.0).unwrap();
+    g[c].slots[kc].to = Some(d);
+    g[d].slots[kd].to = Some(c);
+    let out = Leg {
+        time_ns: 100_000_000_000,
+        ..leg(d, 180.0, [40.0, 20.0])
+    };
+    let r = Report {
+        time_ns: 140_000_000_000,
+        ..report(9, &[71.6, 270.0], Some(1.0), [40.0, 0.0])
+    };
+    assert_eq!(m.arrive(&mut g, out, &r, 20.0).vertex, c);
+    let doubts = m.doubts(&g);
+    assert_eq!(doubts.len(), 1, "{doubts:?}");
+    assert!(!doubts[0].1.contains("driven back"), "{doubts:?}");
+    let curved = g.slot_near(d, 108.4, 5.0).unwrap();
+    assert_eq!(m.verify_route(&g, d), Some((curved, c)));
+    let v = drive_back(&mut g, &mut m, d, (&[0.0, 270.0], 73.0, [40.0, 0.0]));
+    assert_eq!(v, c);
+    assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
+    assert_eq!(m.verify_route(&g, d), None);
+}
