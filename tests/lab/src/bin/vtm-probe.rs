@@ -1,5 +1,7 @@
 //! `vtm-probe`: listens to every fixed-size topic of a namespace for a few
-//! seconds and prints how many samples arrived, the rate, and the last one.
+//! seconds and prints how many samples arrived, the rate, and the last one
+//! (for vision's overlay, a one-line digest of it: its rows and points
+//! would fill a screen).
 //! An operator's first look at a running pipeline (like `iox2 service hz`).
 //!
 //! `cargo run -p vtm-lab --bin vtm-probe -- [SECONDS]` (namespace from `VTM_NS`, default `vtm`).
@@ -9,8 +11,10 @@ use std::time::{Duration, Instant};
 
 use vtm_runtime::ports::{FrameSubscriber, Subscriber};
 use vtm_runtime::runtime::create_node;
+use vtm_shared::payloads::VisionOverlay;
 use vtm_shared::topics::{
     Topic, CAMERA_FRAME, COMPASS, CROSSING, DECISION, GROUND_TRUTH, ODOMETRY, STEERING,
+    VISION_OVERLAY,
 };
 
 struct Probe<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> {
@@ -18,6 +22,8 @@ struct Probe<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> {
     sub: Subscriber<T>,
     count: u64,
     last: Option<T>,
+    /// How the last sample is printed.
+    show: fn(&T) -> String,
 }
 
 impl<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> Probe<T> {
@@ -27,6 +33,7 @@ impl<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> Probe<T> {
             sub: Subscriber::new(node, t)?,
             count: 0,
             last: None,
+            show: |v| format!("{v:?}"),
         })
     }
     fn poll(&mut self) -> anyhow::Result<()> {
@@ -43,9 +50,17 @@ impl<T: Debug + Copy + iceoryx2::prelude::ZeroCopySend + 'static> Probe<T> {
             self.name,
             self.count,
             self.count as f64 / secs,
-            self.last
+            self.last.as_ref().map(self.show)
         );
     }
+}
+
+/// The overlay's digest: what vision was doing and how well it saw.
+fn overlay_digest(o: &VisionOverlay) -> String {
+    format!(
+        "seq {} frame {} mode {} rows {} exits {} quality {:.2}",
+        o.seq, o.frame_seq, o.mode, o.row_count, o.exit_count, o.segmentation_quality
+    )
 }
 
 fn main() -> anyhow::Result<()> {
@@ -60,6 +75,10 @@ fn main() -> anyhow::Result<()> {
     let mut odometry = Probe::new(&node, &ODOMETRY)?;
     let mut compass = Probe::new(&node, &COMPASS)?;
     let mut truth = Probe::new(&node, &GROUND_TRUTH)?;
+    let mut overlay = Probe {
+        show: overlay_digest,
+        ..Probe::new(&node, &VISION_OVERLAY)?
+    };
     let frames = FrameSubscriber::new(&node, &CAMERA_FRAME)?;
     let (mut nframes, mut last_header) = (0u64, None);
     let start = Instant::now();
@@ -70,6 +89,7 @@ fn main() -> anyhow::Result<()> {
         odometry.poll()?;
         compass.poll()?;
         truth.poll()?;
+        overlay.poll()?;
         while let Some(f) = frames.next()? {
             nframes += 1;
             last_header = Some(*f.user_header());
@@ -90,5 +110,6 @@ fn main() -> anyhow::Result<()> {
     odometry.print(s);
     compass.print(s);
     truth.print(s);
+    overlay.print(s);
     Ok(())
 }
