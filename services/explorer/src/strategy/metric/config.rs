@@ -73,7 +73,9 @@ pub struct MetricConfig {
     /// that did not fit the map geometry, from its other end: arriving by
     /// the link's exit at a crossing that shows the map's exits confirms
     /// it (no doubt); arriving otherwise leaves the doubt
-    /// ([`Slot::back`](crate::model::Slot::back)).
+    /// ([`Slot::back`](crate::model::Slot::back)). What it changes:
+    /// `docs/experiments.md`, "Links made against the geometry, driven
+    /// back".
     pub verify_unfit_links: bool,
     /// Mark every dead end seen once in the finished map with a doubt
     /// (flagged rather than asserted on one report; off: it flags nearly
