@@ -73,24 +73,26 @@ fn generated(sim: &SimConfig) -> Generated {
 
 /// The default strategy on 216 runs in generated worlds (issue 13's
 /// measure; the place to tune, never the shipped six). With odometry drift
-/// alone: at most 4 wrong maps, at most 1 of them asserted (complete
-/// without a doubt; the rest flagged by the closure residual or left
-/// incomplete). With the typical vision errors: at most 21 wrong, at most
-/// 13 asserted (mostly an exit dropped at a crossing reported once, which
-/// no report contradicts: the map's `confidence` carries that risk). With
-/// 6% of the crossings driven through unreported: at most 28 wrong, at
-/// most 3 asserted. A run the explorer gave up is incomplete, not
-/// asserted. Never more than 1 correct map with a doubt. Mean traversals
+/// alone: at most 1 wrong map, asserted (complete without a doubt; the
+/// rest flagged by the closure residual or left incomplete). With the
+/// typical vision errors: at most 15 wrong, at most 12 asserted (mostly an
+/// exit dropped at a crossing reported once, which no report contradicts:
+/// the map's `confidence` carries that risk). With 6% of the crossings
+/// driven through unreported: at most 17 wrong, at most 3 asserted. A run
+/// the explorer gave up is incomplete, not asserted. At most 3, 3 and 4
+/// correct maps with a doubt (3 more than before long loops were closed
+/// beyond the drift gate with a doubt until seen again: docs/experiments.md,
+/// "Loops closed by default"). Mean traversals
 /// below 2.1 per path, every run counted. Bars catch regressions; what the
 /// runs gave, with the sharpest turn first too, and the wrong ring-60 run
 /// whose traversals hold the typical figure at its bar: docs/experiments.md, "Measured by the explore tests".
 #[test]
 fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     let miss = VisionErrors::by_name("miss").expect("the miss mode");
-    for (errors, max_wrong, max_asserted) in [
-        (VisionErrors::NONE, 4, 1),
-        (VisionErrors::TYPICAL, 21, 13),
-        (miss, 28, 3),
+    for (errors, max_wrong, max_asserted, max_doubted) in [
+        (VisionErrors::NONE, 1, 1, 3),
+        (VisionErrors::TYPICAL, 15, 12, 3),
+        (miss, 17, 3, 4),
     ] {
         let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
         let g = generated(&sim);
@@ -109,7 +111,7 @@ fn default_on_generated_worlds_says_when_its_map_is_wrong() {
             g.asserted
         );
         assert!(
-            g.false_alarms <= 1,
+            g.false_alarms <= max_doubted,
             "{errors:?}: {} correct maps doubted",
             g.false_alarms
         );
@@ -190,10 +192,10 @@ fn default_on_generated_worlds_with_two_percent_errors_of_every_shape() {
         g.unended.len()
     );
     assert!(g.unended.is_empty(), "{:#?}", g.unended);
-    assert!(g.wrong.len() <= 16, "{:#?}", g.wrong);
+    assert!(g.wrong.len() <= 10, "{:#?}", g.wrong);
     assert!(g.asserted.len() <= 1, "{:#?}", g.asserted);
     assert!(
-        g.false_alarms <= 1,
+        g.false_alarms <= 3,
         "{} correct maps doubted",
         g.false_alarms
     );

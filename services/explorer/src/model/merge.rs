@@ -80,6 +80,7 @@ impl Graph {
         k.weight = w;
         k.reports += g.reports;
         k.uncertain += g.uncertain;
+        k.loop_unconfirmed_m = k.loop_unconfirmed_m.or(g.loop_unconfirmed_m);
         k.refuted.extend(g.refuted);
         k.refuted_from.extend(g.refuted_from);
         k.refuted_seen.extend(g.refuted_seen);

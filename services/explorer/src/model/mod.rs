@@ -170,6 +170,11 @@ pub struct Vertex {
     /// (`Report::uncertain`): the vertex is doubted.
     #[serde(default)]
     pub uncertain: u32,
+    /// Metres beyond the drift gate of the arrival that closed a loop at
+    /// this vertex (`MetricConfig::loop_drift_frac`), while no arrival
+    /// since has come to it within the gate: the vertex is doubted.
+    #[serde(default)]
+    pub loop_unconfirmed_m: Option<f64>,
 }
 
 impl Vertex {
@@ -186,6 +191,7 @@ impl Vertex {
             refuted_seen: Vec::new(),
             reports: 0,
             uncertain: 0,
+            loop_unconfirmed_m: None,
         }
     }
 }

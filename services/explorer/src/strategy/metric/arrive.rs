@@ -67,14 +67,22 @@ impl MetricMap<'_> {
             (true, Some(b)) => b,
             (true, None) => self.g.add_vertex(est, true),
             (false, _) => {
-                match expected.or_else(|| self.associate(u, est, exits, entry, travelled)) {
-                    Some(w) => w,
-                    None => {
-                        let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
-                        self.explain_new(u, est, &seen, travelled);
-                        self.g.add_vertex(est, false)
-                    }
+                if let Some(w) =
+                    expected.or_else(|| self.associate(u, est, exits, entry, travelled))
+                {
+                    // Within the gate: a loop closed beyond it here holds.
+                    self.g[w].loop_unconfirmed_m = None;
+                    return w;
                 }
+                let seen: Vec<f64> = exits.iter().copied().chain(entry).collect();
+                if let Some((w, beyond_m)) =
+                    self.associate_wide(u, est, &seen, entry.is_some(), travelled)
+                {
+                    self.g[w].loop_unconfirmed_m = Some(beyond_m);
+                    return w;
+                }
+                self.explain_new(u, est, &seen, travelled);
+                self.g.add_vertex(est, false)
             }
         }
     }

@@ -82,22 +82,22 @@ impl MetricMap<'_> {
             }
         }
         best.map(|(_, w)| w)
-            .or_else(|| self.associate_wide(u, est, &seen, entry.is_some(), travelled))
     }
 
     /// The one known vertex within the wide gate ([`WIDE_MAX_M`]) of an
     /// arrival at `est` from `u` that nothing in the drift gate explains:
     /// every exit of the report (`seen`, the way in last when `has_entry`)
     /// matched one to one, the way in an exit of it not driven yet. `None`
-    /// when none or more than one fits.
-    fn associate_wide(
+    /// when none or more than one fits. With the vertex, how far beyond the
+    /// drift gate the arrival was.
+    pub(super) fn associate_wide(
         &self,
         u: VertexId,
         est: [f64; 2],
         seen: &[f64],
         has_entry: bool,
         travelled: f64,
-    ) -> Option<VertexId> {
+    ) -> Option<(VertexId, f64)> {
         if seen.len() < WIDE_MIN_WAYS || !has_entry || self.cfg.loop_drift_frac <= 0.0 {
             return None;
         }
@@ -146,7 +146,7 @@ impl MetricMap<'_> {
             held_m = held[w],
             "an arrival beyond the drift gate fits a vertex the map holds loosely: closing the loop"
         );
-        Some(w)
+        Some((w, off - gate))
     }
 
     /// Logs (at debug level) why an arrival at `est` from `u` became a new

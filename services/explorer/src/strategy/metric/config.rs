@@ -16,9 +16,11 @@ pub struct MetricConfig {
     /// known vertex and no other is that vertex (a long loop closed) within
     /// `loop_drift_frac` times the metres of measured legs that hold the
     /// two ends of the leg together (their resistance in the pose graph);
-    /// 0 never. Off by default, 0.01 as tuned: `docs/experiments.md`,
-    /// "Loops closed beyond the drift gate", says what it gains and why it
-    /// is not the default yet.
+    /// 0 never. The vertex is doubted until an arrival comes to it within
+    /// the drift gate (crossings look alike, and a closure beyond the gate
+    /// rests on the exits alone). Tuned and made the default:
+    /// `docs/experiments.md`, "Loops closed beyond the drift gate" and
+    /// "Loops closed by default".
     pub loop_drift_frac: f64,
     /// A report's exits match a vertex's slots one to one within this
     /// (degrees; wider than `precision_deg`, as a crossing seen from
@@ -129,7 +131,7 @@ impl Default for MetricConfig {
             precision_deg: 20.0,
             r_min_m: 5.0,
             drift_frac: 0.10,
-            loop_drift_frac: 0.0,
+            loop_drift_frac: 0.01,
             match_tol_deg: 35.0,
             straight_tol_deg: 30.0,
             geometry_tol_deg: 40.0,

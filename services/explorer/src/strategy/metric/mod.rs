@@ -280,6 +280,12 @@ impl ErrorModel for Metric {
                     ),
                 ));
             }
+            if let Some(m) = vx.loop_unconfirmed_m {
+                out.push((
+                    v,
+                    format!("a loop closed here {m:.1} m beyond the drift gate, not seen again"),
+                ));
+            }
             if self.cfg.doubt_once_seen_dead_ends && once_seen_dead_end(g, v) {
                 out.push((v, "dead end seen in one report".to_string()));
             }

@@ -288,6 +288,34 @@ fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing()
     }
 }
 
+/// The square of 30 m sides of the tests below mapped as a chain A-B-C-D,
+/// the loop from D to A not closed; the legs measured or not.
+fn open_square(measured: bool) -> (Graph, [VertexId; 4]) {
+    let mut g = Graph::default();
+    let [a, b, c, d] = [id(0), id(1), id(2), id(3)];
+    vertex(
+        &mut g,
+        [0.0, 0.0],
+        &[(90.0, Some(b)), (0.0, None), (270.0, None)],
+    );
+    vertex(&mut g, [30.0, 0.0], &[(270.0, Some(a)), (0.0, Some(c))]);
+    vertex(&mut g, [30.0, 30.0], &[(180.0, Some(b)), (270.0, Some(d))]);
+    vertex(&mut g, [0.0, 30.0], &[(90.0, Some(c)), (180.0, None)]);
+    if measured {
+        for (v, k, dm) in [
+            (a, 0, [30.0, 0.0]),
+            (b, 0, [-30.0, 0.0]),
+            (b, 1, [0.0, 30.0]),
+            (c, 0, [0.0, -30.0]),
+            (c, 1, [-30.0, 0.0]),
+            (d, 0, [30.0, 0.0]),
+        ] {
+            g[v].slots[slot(k)].measure(dm);
+        }
+    }
+    (g, [a, b, c, d])
+}
+
 /// A square of 30 m sides mapped as a chain A-B-C-D, the loop not closed:
 /// the robot leaves D south for A and arrives 8.5 m from where A is
 /// mapped, beyond the leg's drift gate (8 m) but within what the 90 m of
@@ -299,28 +327,7 @@ fn a_dead_end_short_of_a_crossing_along_an_exit_refuted_there_is_that_crossing()
 #[test]
 fn a_loop_drifted_beyond_the_leg_gate_closes_at_the_one_vertex_that_fits() {
     for case in ["alone", "look-alike", "unmeasured"] {
-        let mut g = Graph::default();
-        let [a, b, c, d] = [id(0), id(1), id(2), id(3)];
-        vertex(
-            &mut g,
-            [0.0, 0.0],
-            &[(90.0, Some(b)), (0.0, None), (270.0, None)],
-        );
-        vertex(&mut g, [30.0, 0.0], &[(270.0, Some(a)), (0.0, Some(c))]);
-        vertex(&mut g, [30.0, 30.0], &[(180.0, Some(b)), (270.0, Some(d))]);
-        vertex(&mut g, [0.0, 30.0], &[(90.0, Some(c)), (180.0, None)]);
-        if case != "unmeasured" {
-            for (v, k, dm) in [
-                (a, 0, [30.0, 0.0]),
-                (b, 0, [-30.0, 0.0]),
-                (b, 1, [0.0, 30.0]),
-                (c, 0, [0.0, -30.0]),
-                (c, 1, [-30.0, 0.0]),
-                (d, 0, [30.0, 0.0]),
-            ] {
-                g[v].slots[slot(k)].measure(dm);
-            }
-        }
+        let (mut g, [a, _, _, d]) = open_square(case != "unmeasured");
         if case == "look-alike" {
             vertex(
                 &mut g,
@@ -341,6 +348,33 @@ fn a_loop_drifted_beyond_the_leg_gate_closes_at_the_one_vertex_that_fits() {
             assert!(placed.vertex.index() >= 4, "{case}: {g:#?}");
         }
     }
+}
+
+/// A loop closed beyond the drift gate rests on the exits alone (crossings
+/// look alike: in the graph simulator, a report with an exit at a wrong
+/// angle closed a ring of 60 at a look-alike, asserted wrong): the vertex
+/// is doubted until an arrival comes to it within the gate.
+#[test]
+fn a_loop_closed_beyond_the_gate_is_doubted_until_seen_within_it() {
+    let (mut g, [a, b, _, d]) = open_square(true);
+    let mut m = Metric::new(MetricConfig {
+        loop_drift_frac: 0.01,
+        ..MetricConfig::default()
+    });
+    let r = report(9, &[90.0, 270.0], Some(0.0), [6.0, 6.0]);
+    assert_eq!(
+        m.arrive(&mut g, leg(d, 180.0, [0.0, 30.0]), &r, 30.0)
+            .vertex,
+        a
+    );
+    let doubts = m.doubts(&g);
+    assert_eq!(doubts.len(), 1, "{doubts:?}");
+    assert_eq!(g.find(doubts[0].0), a);
+    assert!(doubts[0].1.contains("beyond the drift gate"), "{doubts:?}");
+    let back = report(10, &[0.0, 270.0], Some(90.0), [70.0, 100.0]);
+    let placed = m.arrive(&mut g, leg(b, 270.0, [100.0, 100.0]), &back, 30.0);
+    assert_eq!(placed.vertex, a);
+    assert!(m.doubts(&g).is_empty(), "{:?}", m.doubts(&g));
 }
 
 /// From a generated lattice's run (issue 30, `gen-lattice-14-s3105`
