@@ -22,7 +22,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::collections::{HashSet, VecDeque};
 use vtm_shared::payloads::behaviour;
-use vtm_world::geometry::{azimuth_diff_deg, wrap_pi, Pose2};
+use vtm_world::geometry::{azimuth_diff_deg, wrap_deg, wrap_pi, Pose2};
 use vtm_world::robot::{CompassErrorModel, OdometryErrorModel, RobotLimits, SimRobot};
 use vtm_world::{CameraModel, World};
 
@@ -394,10 +394,13 @@ impl<'a> Loop<'a> {
             }
         } else {
             self.rep.false_reports += 1;
-            // A false crossing: send the robot on straight ahead.
+            // A false crossing: send the robot on straight ahead, or, when
+            // vision answered that it found no path that way, by the
+            // reported way nearest it (before: straight ahead again, for
+            // ever; a generated tree's run counted 199 false crossings).
             Decision::Exit {
                 seq: r.seq,
-                azimuth_deg: pose.azimuth_deg(),
+                azimuth_deg: on_from_false(r, pose.azimuth_deg()),
             }
         };
         self.pending = Some((self.opts.decision_delay_frames, d));
@@ -572,5 +575,47 @@ impl<'a> Loop<'a> {
         self.rep.searches = self.genav.searches();
         self.rep.low_quality_stops = self.genav.low_quality_stops();
         self.rep
+    }
+}
+
+/// Where to send the robot on from a false crossing reported as `r` when
+/// it heads `heading_deg`: straight ahead, unless `r` says vision found no
+/// path that way; then the reported way (an exit or the way in) nearest
+/// straight ahead of those more than 20 degrees from the one it did not
+/// find.
+fn on_from_false(r: &CrossingReport, heading_deg: f64) -> f64 {
+    let Some(u) = r.unavailable_azimuth_deg else {
+        return heading_deg;
+    };
+    let off = |a: f64| azimuth_diff_deg(a, heading_deg).abs();
+    (r.exits_azimuth_deg
+        .iter()
+        .copied()
+        .chain(r.entry_azimuth_deg))
+    .filter(|&a| azimuth_diff_deg(a, u).abs() > 20.0)
+    .min_by(|&a, &b| off(a).total_cmp(&off(b)))
+    .unwrap_or(wrap_deg(u + 180.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A false crossing vision answered "no path that way" for: the robot
+    /// goes on by the reported way nearest straight ahead, not straight
+    /// ahead again (which looped for ever).
+    #[test]
+    fn a_false_crossing_with_no_path_ahead_goes_on_by_another_way() {
+        let mut r = CrossingReport {
+            exits_azimuth_deg: vec![0.0, 90.0],
+            entry_azimuth_deg: Some(183.0),
+            ..CrossingReport::default()
+        };
+        assert_eq!(on_from_false(&r, 183.0), 183.0);
+        r.unavailable_azimuth_deg = Some(183.2);
+        assert_eq!(on_from_false(&r, 183.0), 90.0);
+        r.exits_azimuth_deg.clear();
+        r.entry_azimuth_deg = None;
+        assert!((on_from_false(&r, 183.0) - 3.2).abs() < 1e-9);
     }
 }

@@ -44,7 +44,7 @@ impl SteeringCmd {
 }
 
 /// A crossing description for the explorer.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct CrossingReport {
     /// Counts reports of this Genav, from 1.
     pub seq: u64,
