@@ -135,20 +135,14 @@ fn a_report_made_after_frames_it_could_not_see_in_is_uncertain() {
         let mut g = Genav::new(cfg, camera());
         let report = CrossingReport {
             seq: 1,
-            time_ns: 0,
             exits_azimuth_deg: vec![90.0, 180.0],
             entry_azimuth_deg: Some(270.0),
-            base_seen: false,
-            dead_end: false,
-            unavailable_azimuth_deg: None,
             odom: OdomPose {
                 session: 1,
                 ..OdomPose::default()
             },
-            dr_east_m: 0.0,
-            dr_north_m: 0.0,
             compass_azimuth_deg: 90.0,
-            uncertain: false,
+            ..CrossingReport::default()
         };
         g.state.kept.seq = 1;
         g.set_phase(Phase::Wait(phase::Wait { report }));
