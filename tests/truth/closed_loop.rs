@@ -262,6 +262,8 @@ fn an_approach_that_measures_only_the_way_on_reports_the_crossing_beyond() {
     }
 }
 
+#[path = "closed_loop/discless.rs"]
+mod discless;
 #[path = "closed_loop/quality.rs"]
 mod quality;
 /// Recovery in the stepped closed loop, checked against the world's ground

@@ -9,7 +9,8 @@ use crate::error::{VisionError, VisionErrorKind};
 
 mod groups;
 pub use groups::{
-    ColourConfig, CrossingConfig, PassageConfig, RecoveryConfig, SupervisionConfig, TraverseConfig,
+    ColourConfig, CrossingConfig, Discless, PassageConfig, RecoveryConfig, SupervisionConfig,
+    TraverseConfig,
 };
 
 /// An HSV box: hue in degrees (the range may wrap through 0, e.g. 340..20),

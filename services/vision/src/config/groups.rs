@@ -152,6 +152,21 @@ impl Default for CrossingConfig {
     }
 }
 
+/// [`PassageConfig::discless`]: a crossing measured with no frame finding
+/// its disc.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Discless {
+    /// Reported as measured.
+    Report,
+    /// Reported, marked uncertain.
+    Uncertain,
+    /// Not confirmed: traversing resumes.
+    Traverse,
+    /// Looked round at the guessed centre (as a wide crossing).
+    Scan,
+}
+
 /// Crossing passage: approach to the centre, re-detection, the turn, the exit check, departure.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -180,6 +195,12 @@ pub struct PassageConfig {
     /// approach drove 5 m on between the branches and reported there);
     /// 0: never.
     pub redetect_disc_frames: u32,
+    /// What an approach makes of a crossing with exits whose disc no frame
+    /// found (its centre is the guess made at detection): report it,
+    /// report it marked uncertain (the explorer doubts the vertex), take it
+    /// as not confirmed and traverse on, or look round there as at a wide
+    /// crossing (`scan_deg`), which measures the centre and exits afresh.
+    pub discless: Discless,
     /// Turning gain on the compass error, rad/s per degree.
     pub turn_gain_radps_per_deg: f64,
     /// Turning speed limits, rad/s.
@@ -241,6 +262,7 @@ impl Default for PassageConfig {
             redetect_within_m: 4.0,
             redetect_line_m: 5.0,
             redetect_disc_frames: 3,
+            discless: Discless::Scan,
             turn_gain_radps_per_deg: 0.02,
             turn_max_radps: 0.7,
             turn_min_radps: 0.08,

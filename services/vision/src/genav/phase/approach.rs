@@ -10,6 +10,7 @@ use vtm_geom::geometry::azimuth_diff_deg;
 use vtm_shared::payloads::{behaviour, MAX_EXITS};
 
 use super::{drive, stop, Phase, Scan, Traverse, Wait};
+use crate::config::Discless;
 use crate::crossing::tracker::principal_axis;
 use crate::crossing::{AnalysisParams, CrossingMeasurement, CrossingTracker, OdomPose};
 use crate::genav::core::{Core, Tick};
@@ -179,8 +180,24 @@ pub(crate) fn conclude(
         Some(c) => tracker.finish_at(c, &params.look_round()),
         None => tracker.finish(&params),
     };
+    let discless = centre.is_none() && tracker.centre_frames() == 0;
+    let rule = core.setup.cfg.passage.discless;
+    let measured = measured.filter(|m| {
+        let drop = discless && !m.exits_azimuth_deg.is_empty() && rule == Discless::Traverse;
+        if drop {
+            tracing::info!("no frame found the crossing disc: not confirmed");
+        }
+        !drop
+    });
     match measured.filter(crossing) {
-        Some(m) => report(core, t, m),
+        Some(m) => {
+            let uncertain =
+                discless && !m.exits_azimuth_deg.is_empty() && rule == Discless::Uncertain;
+            if uncertain {
+                tracing::info!("no frame found the crossing disc: reported uncertain");
+            }
+            report(core, t, m, uncertain)
+        }
         None => {
             tracing::info!("crossing not confirmed: resuming path traversing");
             core.kept.unconfirmed = Some(t.pos());
@@ -195,7 +212,7 @@ pub(crate) fn conclude(
 
 /// Whether `m` shows one exit besides the way in, straight on (within
 /// `through_tol_deg`).
-fn straight_on(core: &Core, m: &CrossingMeasurement) -> bool {
+pub(super) fn straight_on(core: &Core, m: &CrossingMeasurement) -> bool {
     matches!(m.exits_azimuth_deg[..], [only]
         if azimuth_diff_deg(only, m.entry_azimuth_deg + 180.0).abs() < core.setup.cfg.passage.through_tol_deg)
 }
@@ -253,7 +270,13 @@ fn line_in_robot(odom: &OdomPose, (p, d): (Vector2<f64>, Vector2<f64>)) -> Optio
 }
 
 /// At the centre: the crossing report of measurement `m`, then waiting.
-fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutput) {
+/// `uncertain`: the measurement rests on a guess (no frame found the disc).
+fn report(
+    core: &mut Core,
+    t: &Tick,
+    m: CrossingMeasurement,
+    uncertain: bool,
+) -> (Phase, StepOutput) {
     core.kept.seq += 1;
     let dr = core.dr_m();
     let report = CrossingReport {
@@ -273,7 +296,7 @@ fn report(core: &mut Core, t: &Tick, m: CrossingMeasurement) -> (Phase, StepOutp
         dr_east_m: dr.x,
         dr_north_m: dr.y,
         compass_azimuth_deg: core.kept.measured_compass_deg,
-        uncertain: false,
+        uncertain,
     };
     core.scratch.last_measurement = Some(m);
     Wait::report(report)

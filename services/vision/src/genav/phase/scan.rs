@@ -15,8 +15,9 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use vtm_shared::payloads::behaviour;
 
-use super::approach::conclude;
+use super::approach::{conclude, straight_on};
 use super::{drive, drive_toward, Phase, Toward};
+use crate::config::Discless;
 use crate::crossing::{clearance_centre, fit_disc, AnalysisParams, CrossingTracker, Ray};
 use crate::genav::core::{Core, Tick};
 use crate::genav::io::StepOutput;
@@ -91,8 +92,18 @@ impl Scan {
                 && tracker.path_width_m() > 0.0
                 && tracker.disc_max_m() >= p.scan_min_disc_ratio * tracker.path_width_m()
         };
+        // No frame found the disc, yet exits were measured off the way on:
+        // they are seen from a guessed centre.
+        let discless = || {
+            p.discless == Discless::Scan
+                && tracker.centre_frames() == 0
+                && tracker
+                    .finish(&core.exit_params())
+                    .is_some_and(|m| !m.exits_azimuth_deg.is_empty() && !straight_on(core, &m))
+        };
         p.scan_deg > 0.0
             && (tracker.disc_max_m() >= p.scan_min_disc_m
+                || discless()
                 || wider_than_way_in()
                 || (p.scan_dead_ends && dead_end()))
     }
