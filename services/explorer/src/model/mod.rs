@@ -252,6 +252,25 @@ impl Graph {
         self.ids().filter(|&i| self[i].alive)
     }
 
+    /// Takes vertex `v` (a crossing vision made up) out of the map: it is
+    /// no longer alive and has no slots, and every exit of another vertex
+    /// that led to it is unexplored again (a link left to it would lead
+    /// nowhere).
+    pub fn remove(&mut self, v: VertexId) {
+        let v = self.find(v);
+        let into: Vec<(VertexId, SlotId)> = self
+            .alive()
+            .flat_map(|u| self[u].slots.ids().map(move |k| (u, k)))
+            .filter(|&(u, k)| self[u].slots[k].to.map(|t| self.find(t)) == Some(v))
+            .collect();
+        for (u, k) in into {
+            self[u].slots[k].unlink();
+        }
+        let vx = &mut self[v];
+        vx.alive = false;
+        vx.slots.clear();
+    }
+
     pub fn add_vertex(&mut self, pos: [f64; 2], base: bool) -> VertexId {
         let id = self.next_id();
         self.v.push(Vertex::new(pos, base));

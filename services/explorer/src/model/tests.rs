@@ -215,3 +215,27 @@ fn resistance_adds_legs_in_series_and_a_loop_halves_them() {
     // Measured from the other end too, the same.
     assert!((g.resistance_from(v[2])[v[0]] - r[v[2]]).abs() < 1e-6);
 }
+
+/// A vertex taken out of the map (a crossing vision made up) leaves no
+/// exit leading to it: on a generated lattice (world seed 3105, a tuning
+/// world) a vertex spliced out as straight through was still the end of a
+/// third vertex's exit, a later arrival was placed at the dead vertex and
+/// the map written at the end named a vertex that was not in it.
+#[test]
+fn a_removed_vertex_leaves_no_exit_leading_to_it() {
+    let mut g = Graph::default();
+    let a = g.test_vertex([0.0, 0.0], &[(90.0, None)], 1);
+    let c = g.test_vertex([0.0, 20.0], &[(135.0, None), (0.0, None)], 1);
+    let x = g.test_vertex([10.0, 0.0], &[(270.0, Some(a)), (315.0, Some(c))], 1);
+    g[a].slots[SlotId::from(0)].to = Some(x);
+    g[c].slots[SlotId::from(0)].to = Some(x);
+    g.remove(x);
+    assert!(!g[x].alive && g[x].slots.is_empty());
+    for v in [a, c] {
+        assert_eq!(g[v].slots[SlotId::from(0)].to, None, "vertex {v:?}");
+    }
+    let map = g.to_map(false, &[]);
+    map.validate()
+        .expect("every edge leads to a vertex of the map");
+    assert_eq!(map.vertices.len(), 2);
+}

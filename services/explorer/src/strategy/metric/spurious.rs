@@ -79,9 +79,7 @@ impl MetricMap<'_> {
             "a vertex straight through with no side exit: spliced out"
         );
         self.g.spurious_found += 1;
-        let vx = &mut self.g[x];
-        vx.alive = false;
-        vx.slots.clear();
+        self.g.remove(x);
         true
     }
 
@@ -168,8 +166,6 @@ impl MetricMap<'_> {
         );
         self.g.spurious_found += 1;
         self.g[u].slots[ku].unlink();
-        let vd = &mut self.g[d];
-        vd.alive = false;
-        vd.slots.clear();
+        self.g.remove(d);
     }
 }
