@@ -4,7 +4,8 @@
 use super::*;
 use crate::StrategyKind;
 
-fn obs(seq: u64, exits: &[f64], entry: f64, odom: [f64; 2]) -> CrossingObs {
+/// A report of exits `exits` with the way in `entry` at `odom`.
+pub(super) fn obs(seq: u64, exits: &[f64], entry: f64, odom: [f64; 2]) -> CrossingObs {
     CrossingObs {
         seq,
         exits_deg: exits.to_vec(),

@@ -14,6 +14,8 @@ use vtm_geom::map::TopoMap;
 
 #[cfg(test)]
 mod dead_end_tests;
+#[cfg(test)]
+mod uncertain_tests;
 mod walk;
 
 /// Version tag of [`Explorer::to_state_json`] (2: the strategy and its

@@ -90,6 +90,15 @@ pub struct MetricConfig {
     /// correct maps than it catches wrong ones in the graph simulator; what
     /// it catches and costs: `docs/experiments.md`, "Exits seen far apart".
     pub doubt_spread_deg: f64,
+    /// A vertex placed or seen by reports made when vision could not see
+    /// well (`Report::uncertain`) is not doubted once at least this many
+    /// reports are placed there and all agree: each saw every exit the
+    /// vertex has, none was refuted, and no exit's sightings lie farther
+    /// apart than half of `precision_deg` (two poor views from different
+    /// ways in that measured the same crossing). 0: always doubted. What
+    /// it changes: `docs/experiments.md`, "A crossing whose disc no frame
+    /// found; uncertain reports that agree".
+    pub uncertain_agreeing_reports: u32,
     /// After every arrival, refit the vertex positions to the measured leg
     /// displacements ([`Graph::relax`](crate::model::Graph::relax)), so
     /// that loop closures correct the drift of the whole loop.
@@ -145,6 +154,7 @@ impl Default for MetricConfig {
             verify_unfit_links: true,
             doubt_once_seen_dead_ends: false,
             doubt_spread_deg: 0.0,
+            uncertain_agreeing_reports: 2,
             relax: true,
             exit_order: ExitOrder::Random,
         }

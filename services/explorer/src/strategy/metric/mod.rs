@@ -70,6 +70,20 @@ mod curve;
 mod exits;
 mod link;
 mod spurious;
+
+/// Whether the reports placed at `vx` are enough and all agree
+/// ([`MetricConfig::uncertain_agreeing_reports`]).
+fn reports_agree(cfg: &MetricConfig, vx: &crate::model::Vertex) -> bool {
+    let n = cfg.uncertain_agreeing_reports;
+    n > 0
+        && vx.reports >= n
+        && vx.refuted.is_empty()
+        && vx
+            .slots
+            .iter()
+            .all(|s| s.seen == vx.reports && s.spread_deg <= 0.5 * cfg.precision_deg)
+}
+
 #[cfg(test)]
 mod tests;
 mod verify;
@@ -271,7 +285,7 @@ impl ErrorModel for Metric {
         let mut out = Vec::new();
         for v in g.alive() {
             let vx = &g[v];
-            if vx.uncertain > 0 {
+            if vx.uncertain > 0 && !reports_agree(&self.cfg, vx) {
                 out.push((
                     v,
                     format!(
