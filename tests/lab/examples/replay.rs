@@ -18,6 +18,8 @@
 //! line says "reports only".
 //!
 //! `cargo run --release -p vtm-lab --example replay -- [--config FILE] [--exit-order ORDER] TRACE.json...`
+//! (`VTM_DOUBTS=1`: after a whole run replayed the same, its map's doubts,
+//! and what is wrong with it if it is not a valid `vtm-map/1`)
 //! (`FILE` a TOML file of `MetricConfig` fields, absent ones the default,
 //! as the explorer's `--config` takes)
 //! (the seed is the last number of the file name, before the look's name
@@ -126,6 +128,23 @@ fn replay(file: &Path, cfg: MetricConfig) -> Result<(usize, Option<Difference>, 
             if explorer.at_vertex() != input.vertex {
                 let d = (i, input.vertex, explorer.at_vertex());
                 return Ok((inputs.len(), Some(d), "inputs"));
+            }
+        }
+        if std::env::var_os("VTM_DOUBTS").is_some() {
+            let map = explorer.map();
+            if let Ok(out) = std::env::var("VTM_MAP_OUT") {
+                std::fs::write(&out, serde_json::to_string_pretty(&map)?)?;
+            }
+            if let Err(e) = map.validate() {
+                println!("{}: the map is invalid: {e}", file.display());
+            }
+            for v in map.vertices.iter().filter(|v| v.doubt.is_some()) {
+                println!(
+                    "{}: doubt at vertex {}: {}",
+                    file.display(),
+                    v.id,
+                    v.doubt.as_deref().unwrap_or("")
+                );
             }
         }
         return Ok((inputs.len(), None, "inputs"));
