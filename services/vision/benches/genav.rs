@@ -141,6 +141,7 @@ fn crossing_analysis(
         line_b: f.line_b,
         path_width_m: 1.6,
         template_ratio: cfg.crossing.centre_template_ratio,
+        centre_guess: None,
     };
     let mut scratch = Scratch::default();
     let cf = analyze_frame(crossing, lut, geo, grid, &params, &mut scratch);

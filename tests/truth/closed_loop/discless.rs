@@ -6,7 +6,9 @@
 //! disc in any of its 101 frames, stopped 1.9 m short of N at the centre
 //! guessed at detection and reported the exit 283 degrees, 33 off; both
 //! run seeds of the exploration ended with a wrong map. Such an approach
-//! now looks round where it stopped, and the look round finds N.
+//! now looks round where it stopped, and the look round finds N. And
+//! the base is looked for where the approach put the centre when no frame
+//! found the disc.
 
 use super::camera;
 use vtm_lab::harness::{run, HarnessOptions, Rendered};
@@ -55,20 +57,25 @@ toward = "M"
 fraction = 0.4
 "#;
 
+/// The simulated robot's sensors, as `examples/accuracy --sensors sim`.
+fn sensors_and_lag(max_time_s: f64, max_reports: usize, seed: u64) -> HarnessOptions {
+    HarnessOptions {
+        max_time_s,
+        max_reports,
+        seed,
+        odometry: OdometryErrorModel::default(),
+        compass: Tcm2Emulator::new(Tcm2Config::default()).model(),
+        sensor_delay_frames: 2,
+        ..Default::default()
+    }
+}
+
 #[test]
 fn a_crossing_whose_disc_no_frame_found_is_looked_round_at_and_reported_there() {
     let w = World::from_toml_str(WORLD).expect("the test world loads");
     let cam = camera();
     let mut src = Rendered::whole(vtm_render::Renderer::new(&w, &cam, 1));
-    let opts = HarnessOptions {
-        max_time_s: 260.0,
-        max_reports: 2,
-        seed: 1,
-        odometry: OdometryErrorModel::default(),
-        compass: Tcm2Emulator::new(Tcm2Config::default()).model(),
-        sensor_delay_frames: 2,
-        ..Default::default()
-    };
+    let opts = sensors_and_lag(260.0, 2, 1);
     let r = run(&w, &cam, &VisionConfig::default(), &mut src, &opts);
     assert!(r.lost.is_none(), "{:?}", r.lost);
     let [m, n] = &r.checks[..] else {
@@ -79,4 +86,46 @@ fn a_crossing_whose_disc_no_frame_found_is_looked_round_at_and_reported_there() 
     assert!(n.centre_error_m < 0.5, "{n:?}");
     assert_eq!((n.missing, n.extra), (0, 0), "{n:?}");
     assert!(n.errors_deg.iter().all(|e| *e <= 15.0), "{n:?}");
+}
+
+/// The base at a dead end of a 1 m path (cut from a generated corridor of
+/// 32 crossings, world seed 3105, a tuning world: its map had no base).
+/// With actuator lag, run seed 1, no frame of the approach found the disc
+/// (the base fills most of it) and the dead end was reported without the
+/// base.
+#[test]
+fn the_base_at_a_dead_end_whose_disc_no_frame_found_is_seen() {
+    let w = World::from_toml_str(
+        r#"format = "vtm-world/1"
+name = "base-dead-end"
+[[crossing]]
+id = "S"
+at = [90.4, 138.18]
+[[crossing]]
+id = "T"
+at = [100.24, 147.22]
+[[path]]
+between = ["S", "T"]
+width_m = 1.0
+[base]
+crossing = "T"
+[start]
+from = "S"
+toward = "T"
+fraction = 0.3
+"#,
+    )
+    .expect("the test world loads");
+    let cam = camera();
+    let mut src = Rendered::whole(vtm_render::Renderer::new(&w, &cam, 1));
+    let opts = HarnessOptions {
+        command_delay_frames: 3,
+        accel_mps2: 0.3,
+        rot_accel_radps2: 0.5,
+        ..sensors_and_lag(60.0, 1, 1)
+    };
+    let r = run(&w, &cam, &VisionConfig::default(), &mut src, &opts);
+    let t = r.checks.first().expect("T reported");
+    assert_eq!(t.crossing, w.crossing_index("T"), "{t:?}");
+    assert!(t.dead_end_ok && t.base_ok, "{t:?}");
 }

@@ -36,6 +36,9 @@ pub struct CrossingFrame {
     pub regions: Vec<Region>,
     /// Base-coloured ground near the centre, m^2.
     pub base_area_m2: f64,
+    /// Base-coloured ground within 1 m of [`AnalysisParams::centre_guess`]
+    /// when the frame found no centre, m^2.
+    pub base_area_at_guess_m2: Option<f64>,
     /// Radius of the largest path disc at the centre (the crossing disc), m.
     pub disc_radius_m: f64,
     /// Where the connected path along the analysis line first gives way to
@@ -62,6 +65,9 @@ pub struct AnalysisParams {
     pub path_width_m: f64,
     /// Centre template radius / path width.
     pub template_ratio: f64,
+    /// The crossing centre estimated so far (robot frame), where the base
+    /// is looked for when the frame finds no disc.
+    pub centre_guess: Option<Vector2<f64>>,
 }
 
 /// Flood fill of path cells connected to the approach path near the robot.
@@ -213,6 +219,7 @@ pub fn clear_along(grid: &GroundGrid, scratch: &Scratch, line_a_m: f64, line_b: 
         line_b,
         path_width_m: 0.0,
         template_ratio: 0.0,
+        centre_guess: None,
     };
     if scratch.cells.len() != grid.nx * grid.ny || scratch.mask.len() != scratch.cells.len() {
         return grid.x0_m;
@@ -329,6 +336,8 @@ pub fn analyze_frame(
     if let Some(c) = out.centre {
         out.disc_radius_m = disc_radius(grid, &scratch.cells, &scratch.mask, c, p);
         out.base_area_m2 = base_area(grid, &scratch.cells, c);
+    } else if let Some(g) = p.centre_guess {
+        out.base_area_at_guess_m2 = Some(base_area(grid, &scratch.cells, g));
     }
     out
 }

@@ -78,6 +78,12 @@ pub struct CrossingTracker {
     /// The largest disc radius one frame measured, m.
     #[serde(default)]
     disc_max_m: f64,
+    /// Frames with no centre estimate that looked for the base at the
+    /// centre estimated so far, and those of them that found it.
+    #[serde(default)]
+    guess_frames: u32,
+    #[serde(default)]
+    guess_base_frames: u32,
     /// Path width of the approach, m.
     path_width_m: f64,
     /// Sum of unit vectors of (compass azimuth + odometry heading) in degrees.
@@ -130,6 +136,9 @@ impl CrossingTracker {
             if f.base_area_m2 >= base_min_area_m2 {
                 self.base_frames += 1;
             }
+        } else if let Some(a) = f.base_area_at_guess_m2 {
+            self.guess_frames += 1;
+            self.guess_base_frames += u32::from(a >= base_min_area_m2);
         }
         self.add_regions(f, odom, compass_deg);
     }
@@ -379,8 +388,15 @@ impl CrossingTracker {
     /// (odometry frame).
     pub fn finish_at(&self, c: Vector2<f64>, p: &ExitParams) -> Option<CrossingMeasurement> {
         let m = self.measure(c, p)?;
-        let base_seen = self.centre_frames > 0
-            && self.base_frames as f64 >= p.base_min_frame_ratio * self.centre_frames as f64;
+        // With no frame that found the disc, the base as seen at the
+        // centre estimated (a dead end the base fills, its disc never
+        // measured whole, was reported without it).
+        let (base, of) = if self.centre_frames > 0 {
+            (self.base_frames, self.centre_frames)
+        } else {
+            (self.guess_base_frames, self.guess_frames)
+        };
+        let base_seen = of > 0 && base as f64 >= p.base_min_frame_ratio * of as f64;
         Some(CrossingMeasurement {
             exits_azimuth_deg: m.exits,
             entry_azimuth_deg: m.back_az,

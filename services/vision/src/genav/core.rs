@@ -196,6 +196,7 @@ impl Core<'_> {
             line_b: 0.0,
             path_width_m: self.kept.detect.path_width(&t.feats),
             template_ratio: self.setup.cfg.crossing.centre_template_ratio,
+            centre_guess: None,
         };
         if self.analyze_crossing(t.frame, &params).clear_ahead_m >= line {
             return true;

@@ -135,6 +135,7 @@ impl Approach {
             line_b: b,
             path_width_m: core.kept.detect.path_width(&t.feats),
             template_ratio: core.setup.cfg.crossing.centre_template_ratio,
+            centre_guess: self.tracker.centre().map(|c| t.odom.to_robot(c)),
         };
         let cf = core.analyze_crossing(t.frame, &params);
         let pos = t.pos();

@@ -232,6 +232,7 @@ impl Scan {
             line_b: 0.0,
             path_width_m: self.tracker.path_width_m(),
             template_ratio: core.setup.cfg.crossing.centre_template_ratio,
+            centre_guess: None,
         };
         let cf = core.analyze_crossing(t.frame, &params);
         // Each exit where it crosses the range-limit row whole; the way in
