@@ -181,10 +181,14 @@ pub(crate) fn conclude(
         Some(c) => tracker.finish_at(c, &params.look_round()),
         None => tracker.finish(&params),
     };
-    let discless = centre.is_none() && tracker.centre_frames() == 0;
+    // No frame found the disc, yet exits were measured: what
+    // `passage.discless` says is done with the report.
+    let discless = |m: &CrossingMeasurement| {
+        centre.is_none() && tracker.centre_frames() == 0 && !m.exits_azimuth_deg.is_empty()
+    };
     let rule = core.setup.cfg.passage.discless;
     let measured = measured.filter(|m| {
-        let drop = discless && !m.exits_azimuth_deg.is_empty() && rule == Discless::Traverse;
+        let drop = rule == Discless::Traverse && discless(m);
         if drop {
             tracing::info!("no frame found the crossing disc: not confirmed");
         }
@@ -192,8 +196,7 @@ pub(crate) fn conclude(
     });
     match measured.filter(crossing) {
         Some(m) => {
-            let uncertain =
-                discless && !m.exits_azimuth_deg.is_empty() && rule == Discless::Uncertain;
+            let uncertain = rule == Discless::Uncertain && discless(&m);
             if uncertain {
                 tracing::info!("no frame found the crossing disc: reported uncertain");
             }

@@ -82,9 +82,12 @@ impl Scan {
     /// taken for a dead end turns the exploration back for good).
     pub(crate) fn wanted(core: &Core, tracker: &CrossingTracker) -> bool {
         let p = &core.setup.cfg.passage;
+        // Measured once, when a rule below needs it.
+        let measured = std::cell::OnceCell::new();
+        let measured = || measured.get_or_init(|| tracker.finish(&core.exit_params()));
         let dead_end = || {
-            tracker
-                .finish(&core.exit_params())
+            measured()
+                .as_ref()
                 .is_some_and(|m| m.exits_azimuth_deg.is_empty())
         };
         let wider_than_way_in = || {
@@ -97,9 +100,9 @@ impl Scan {
         let discless = || {
             p.discless == Discless::Scan
                 && tracker.centre_frames() == 0
-                && tracker
-                    .finish(&core.exit_params())
-                    .is_some_and(|m| !m.exits_azimuth_deg.is_empty() && !straight_on(core, &m))
+                && measured()
+                    .as_ref()
+                    .is_some_and(|m| !m.exits_azimuth_deg.is_empty() && !straight_on(core, m))
         };
         p.scan_deg > 0.0
             && (tracker.disc_max_m() >= p.scan_min_disc_m
