@@ -78,11 +78,15 @@ fn generated(sim: &SimConfig) -> Generated {
 /// typical vision errors: at most 15 wrong, at most 12 asserted (mostly an
 /// exit dropped at a crossing reported once, which no report contradicts:
 /// the map's `confidence` carries that risk). With 6% of the crossings
-/// driven through unreported: at most 17 wrong, at most 3 asserted. A run
-/// the explorer gave up is incomplete, not asserted. At most 3, 3 and 4
+/// driven through unreported: at most 16 wrong, at most 4 asserted (one
+/// more since a shifted copy of the map is merged onto it: ring-60-s3
+/// seed 1, incomplete with 72 vertices before, is complete with one vertex
+/// whose edges are 25 degrees off, a vertex the merge did not touch:
+/// docs/experiments.md, "A shifted copy of the map closed onto it"). A run
+/// the explorer gave up is incomplete, not asserted. At most 3, 3 and 5
 /// correct maps with a doubt (3 more than before long loops were closed
 /// beyond the drift gate with a doubt until seen again: docs/experiments.md,
-/// "Loops closed by default"). Mean traversals
+/// "Loops closed by default"; 1 more with copies merged). Mean traversals
 /// below 2.1 per path, every run counted. Bars catch regressions; what the
 /// runs gave, with the sharpest turn first too, and the wrong ring-60 run
 /// whose traversals hold the typical figure at its bar: docs/experiments.md, "Measured by the explore tests".
@@ -92,7 +96,7 @@ fn default_on_generated_worlds_says_when_its_map_is_wrong() {
     for (errors, max_wrong, max_asserted, max_doubted) in [
         (VisionErrors::NONE, 1, 1, 3),
         (VisionErrors::TYPICAL, 15, 12, 3),
-        (miss, 17, 3, 4),
+        (miss, 16, 4, 5),
     ] {
         let sim = SimConfig::new(errors, OdomDrift::TYPICAL);
         let g = generated(&sim);

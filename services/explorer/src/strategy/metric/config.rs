@@ -22,6 +22,13 @@ pub struct MetricConfig {
     /// `docs/experiments.md`, "Loops closed beyond the drift gate" and
     /// "Loops closed by default".
     pub loop_drift_frac: f64,
+    /// A part of the map built a second time, shifted by a drift no gate
+    /// allows, is merged onto the first when at least this many of its
+    /// vertices, joined as their originals are, are shifted alike, and the
+    /// merged vertex is doubted as a loop closed beyond the gate
+    /// (`MetricMap::close_copy`); 0 never. What it changes:
+    /// `docs/experiments.md`, "A shifted copy of the map closed onto it".
+    pub copy_min_pairs: u32,
     /// A report's exits match a vertex's slots one to one within this
     /// (degrees; wider than `precision_deg`, as a crossing seen from
     /// another side can show its exits elsewhere when its paths curve).
@@ -141,6 +148,7 @@ impl Default for MetricConfig {
             r_min_m: 5.0,
             drift_frac: 0.10,
             loop_drift_frac: 0.01,
+            copy_min_pairs: 4,
             match_tol_deg: 35.0,
             straight_tol_deg: 30.0,
             geometry_tol_deg: 40.0,

@@ -66,6 +66,7 @@ mod arrive;
 mod associate;
 mod back;
 mod config;
+mod copy;
 mod curve;
 mod exits;
 mod link;
@@ -174,6 +175,10 @@ impl Strategy for Metric {
         if let Some(b) = back {
             m.check_back(b, vertex);
         }
+        // The leg joined both ends: either may now show a copy.
+        let vertex = m.close_copy(vertex, travelled_m);
+        m.close_copy(leg.from, travelled_m);
+        let vertex = m.g.find(vertex);
         Placed {
             vertex,
             base_merge: false,

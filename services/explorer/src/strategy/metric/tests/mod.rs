@@ -3,6 +3,7 @@
 
 mod association;
 mod back;
+mod copy;
 mod linking;
 mod order_and_verify;
 
