@@ -33,16 +33,18 @@ impl MetricMap<'_> {
     /// explored exits are a shifted copy of older vertices, merges the
     /// copy onto them and returns the vertex `v` now is; else `v`.
     ///
-    /// A copy: at least `copy_min_pairs` vertices, each created after
-    /// every vertex of the original, each with its exits matched one to
-    /// one within `precision_deg` to its original's, joined as their
-    /// originals are (an explored exit of the copy and the matching one of
-    /// the original lead to a copy and its original, or to one vertex, or
-    /// the original's is unexplored), all shifted alike (within
-    /// [`COPY_SHIFT_TOL_M`]) by no more than the drift the legs between
-    /// them allow; and no other older vertex is an original so. The merged
-    /// vertex is doubted as a loop closed beyond the gate until an arrival
-    /// comes to it within the gate.
+    /// A copy: at least `copy_min_pairs` of copied vertices and of
+    /// explored exits of a copy and its original leading to one vertex;
+    /// every copied vertex's exits matched one to one within
+    /// `precision_deg` to its original's, turned by at most
+    /// [`COPY_TURN_TOL_DEG`] on average; joined as their originals are (an
+    /// explored exit of the copy and the matching one of the original lead
+    /// to a copy and its original, or to one vertex, or one is
+    /// unexplored); no vertex both a copy and an original; all shifted
+    /// alike (within [`COPY_SHIFT_TOL_M`]), beyond the drift gate and by no
+    /// more than the drift the legs between them allow; and no other
+    /// vertex an original so. The merged vertex is doubted as a loop
+    /// closed beyond the gate until an arrival comes to it within the gate.
     pub(super) fn close_copy(&mut self, v: VertexId, travelled: f64) -> VertexId {
         let min_pairs = self.cfg.copy_min_pairs as usize;
         let v = self.g.find(v);
